@@ -1,0 +1,242 @@
+/*
+ * dop853.h -- Dormand-Prince 8(5,3) explicit Runge-Kutta integrator with
+ * 7th-order dense output and event location.
+ *
+ * C99.  No globals and no static mutable state: every call works only on its
+ * arguments and its own stack, so the integrator is re-entrant (an rhs may
+ * itself call hp_dop853) and thread-safe (concurrent calls on distinct
+ * argument objects need no locking).
+ *
+ * The algorithm follows scipy.integrate.solve_ivp(method="DOP853") step for
+ * step, so that step sequences, counters and results agree with scipy:
+ *   - the same Butcher tableau, 5th/3rd-order blended error estimate and RMS
+ *     error norm (scipy DOP853._estimate_error_norm);
+ *   - the same step-size control: SAFETY = 0.9, MIN_FACTOR = 0.2,
+ *     MAX_FACTOR = 10, error exponent -1/8, no growth right after a rejection,
+ *     step clipped to max_step and to t_end, minimum step
+ *     10*|nextafter(t, direction*inf) - t|;
+ *   - the same automatic initial step (scipy common.select_initial_step);
+ *   - the same dense output (scipy Dop853DenseOutput: 3 extra stages, 7
+ *     coefficient rows), evaluated with the same Horner-like scheme;
+ *   - the same event handling (scipy ivp.find_active_events, handle_events,
+ *     solve_event_equation), the root being found by Brent's method with the
+ *     algorithm and tolerances of scipy.optimize.brentq(xtol=4*DBL_EPSILON,
+ *     rtol=4*DBL_EPSILON, maxiter=100).
+ * nfev counts right-hand-side evaluations exactly as scipy's nfev does: one
+ * at t0, one for the automatic initial step, 12 per attempted step and 3 each
+ * time a step's dense output is built (only for a step with an event or with
+ * requested samples, as solve_ivp does).
+ *
+ * Deliberate differences from scipy (all documented where they apply):
+ *   - a NaN or Inf in a derivative or in a new state stops the integration at
+ *     once with HP_ODE_NONFINITE (scipy instead keeps shrinking the step until
+ *     "step size too small");
+ *   - a step budget (hp_ode_options.max_steps);
+ *   - scipy raises ValueError if brentq sees no sign change of g through the
+ *     dense output although the step-end values changed sign (possible by
+ *     rounding, as the dense output at the step end is y_old + (y - y_old)
+ *     rather than y); here the step end is then taken as the root.
+ *
+ * Integration backwards in time (t_end < t0) is supported exactly as scipy
+ * does it (all step sizes are then negative; "direction" of events still
+ * refers to the sign change of the event function along the integration, as
+ * in scipy: +1 means the function goes from negative to positive as the
+ * solver advances, whichever way time runs).
+ *
+ * The region between the cffi-cdef markers below uses only declarations that
+ * cffi's cdef() parser accepts, so bindings may paste it verbatim.
+ */
+#ifndef HALFPIPE_DOP853_H
+#define HALFPIPE_DOP853_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- cffi-cdef-begin ---- */
+
+/* Largest state dimension n accepted. */
+#define HP_ODE_MAX_DIM 16
+/* Largest number of event functions accepted in one call. */
+#define HP_ODE_MAX_EVENTS 32
+
+/* Status codes: the return value of hp_dop853 and hp_ode_result.status. */
+#define HP_ODE_SUCCESS          0   /* reached t_end */
+#define HP_ODE_TERMINATED       1   /* a terminal event occurred */
+#define HP_ODE_BAD_INPUT       -1   /* invalid arguments; nothing integrated */
+#define HP_ODE_STEP_TOO_SMALL  -2   /* step below 10*|nextafter(t)-t| (scipy) */
+#define HP_ODE_MAX_STEPS       -3   /* options.max_steps attempted steps used */
+#define HP_ODE_RHS_FAILED      -4   /* the rhs returned nonzero: see rhs_code */
+#define HP_ODE_NONFINITE       -5   /* NaN/Inf in a derivative or a state */
+
+/*
+ * Right-hand side dy/dt = f(t, y).  Writes n values to dydt.  Returns 0 on
+ * success; any nonzero value aborts the integration with HP_ODE_RHS_FAILED
+ * and is stored in hp_ode_result.rhs_code.  ctx is passed through untouched.
+ * The rhs is called at stage points of trial steps too, including rejected
+ * ones, always with t inside the closed interval [t0, t_end].
+ */
+typedef int (*hp_rhs_fn)(void *ctx, double t, const double *y, double *dydt);
+
+/* Event function g(t, y); an event is a zero of g along the solution.  It
+ * receives the same ctx as the rhs.  A NaN value never triggers an event. */
+typedef double (*hp_event_fn)(void *ctx, double t, const double *y);
+
+typedef struct {
+    hp_event_fn fn;
+    /* As scipy's event.direction: +1 only g going - to +, -1 only + to -,
+     * 0 either way.  Values > 0 are taken as +1 and < 0 as -1. */
+    int direction;
+    /* As scipy's event.terminal: 0 = never stops the integration; k > 0 =
+     * the integration stops at the k-th occurrence of this event (1 is
+     * scipy's terminal=True).  Negative values are HP_ODE_BAD_INPUT. */
+    int terminal;
+} hp_event;
+
+typedef struct {
+    /* Scalar tolerances as scipy: error scale = atol + rtol*max(|y_old|,|y_new|).
+     * rtol below 100*DBL_EPSILON (including 0) is raised to 100*DBL_EPSILON as
+     * scipy does (without a warning); negative or non-finite rtol, negative or
+     * non-finite atol are HP_ODE_BAD_INPUT. */
+    double rtol, atol;
+    /* 0 = select automatically (scipy select_initial_step); otherwise the
+     * magnitude of the first step, which must be > 0 and <= |t_end - t0|. */
+    double first_step;
+    /* Largest step magnitude; 0 = unlimited.  Must be >= 0. */
+    double max_step;
+    /* Budget of attempted (accepted + rejected) steps; 0 = 1000000.  When it
+     * is used up before t_end the result is HP_ODE_MAX_STEPS.  Must be >= 0. */
+    long   max_steps;
+} hp_ode_options;
+
+typedef struct {
+    int    status;      /* HP_ODE_SUCCESS, HP_ODE_TERMINATED or a negative code */
+    int    event_index; /* index of the terminal event, or -1 */
+    int    rhs_code;    /* nonzero code returned by the rhs, if it failed; else 0 */
+    /* Final time and state: t_end, or the terminal event time with the dense
+     * output there.  On a failure (negative status other than BAD_INPUT):
+     * the last accepted time and state, which are finite. */
+    double t;
+    double y[HP_ODE_MAX_DIM];
+    /* On HP_ODE_RHS_FAILED / HP_ODE_NONFINITE: the time argument of the rhs
+     * evaluation that failed or returned a non-finite value, or the time of
+     * the non-finite new state.  Otherwise equal to t. */
+    double t_fail;
+    /* Counters as scipy: nsteps = naccepted + nrejected (attempted steps);
+     * nfev counts rhs evaluations (see the top of this file). */
+    long   nsteps, naccepted, nrejected, nfev;
+    long   nevents;     /* events that occurred (what scipy puts in t_events) */
+} hp_ode_result;
+
+/*
+ * Optional record of the solution at the step ends -- the same points as
+ * scipy's sol.t / sol.y without t_eval: the initial point, the end of every
+ * accepted step, and, when a terminal event stops the integration, the event
+ * point in place of the last step end.  Caller-provided buffers; capacity is
+ * in points.  hp_dop853 resets count/overflow/total at entry, then stores
+ * (t, y) while count < capacity; points beyond capacity are dropped (the
+ * integration continues), overflow is set to 1 and total still counts them.
+ * y may be NULL to record times only.
+ */
+typedef struct {
+    double *t;          /* capacity */
+    double *y;          /* capacity*n, row-major (point i at y + i*n), or NULL */
+    long    capacity;
+    long    count;      /* out: points stored */
+    int     overflow;   /* out: 1 if points were dropped */
+    long    total;      /* out: points that would have been stored */
+} hp_ode_record;
+
+/*
+ * Optional log of every event that occurred (terminal or not): the union of
+ * scipy's t_events / y_events.  Within one step the events are logged in
+ * chronological order (ties by event index); across steps in step order.
+ * Like scipy, an event whose root falls exactly on a step end is seen by the
+ * step ending there and, if the function then leaves zero in a matching
+ * direction, again by the next step (same time, logged twice).
+ * Same overflow convention as hp_ode_record.  y may be NULL.
+ */
+typedef struct {
+    int    *index;      /* capacity: which event (index into events[]) */
+    double *t;          /* capacity: event time */
+    double *y;          /* capacity*n, row-major: dense-output state, or NULL */
+    long    capacity;
+    long    count;
+    int     overflow;
+    long    total;
+} hp_ode_event_log;
+
+/*
+ * Optional samples of the solution at requested times (scipy's t_eval).  The
+ * times must be finite, inside the closed interval between t0 and t_end, and
+ * strictly monotone in the direction of integration (increasing when
+ * t_end > t0).  Each is evaluated with the dense output of the step that
+ * covers it (a time equal to a step end uses the step ending there), exactly
+ * as scipy.  filled tells how many were reached: all of them on
+ * HP_ODE_SUCCESS, those up to the event time on HP_ODE_TERMINATED, those up
+ * to the last accepted step on a failure.
+ */
+typedef struct {
+    const double *t;    /* count requested times */
+    double       *y;    /* count*n, row-major output */
+    long          count;
+    long          filled; /* out */
+} hp_ode_samples;
+
+/*
+ * The dense output (continuous extension, order 7) of one accepted step from
+ * t_old to t = t_old + h: y(s) for s between t_old and t.  scipy's F array.
+ */
+typedef struct {
+    int    n;
+    double t_old, t, h;
+    double y_old[HP_ODE_MAX_DIM];
+    double F[7][HP_ODE_MAX_DIM];
+} hp_dop853_dense;
+
+/* Evaluates a dense output at time s (intended for s between t_old and t)
+ * into y[0..n-1].  Pure function of its arguments. */
+void hp_dop853_dense_eval(const hp_dop853_dense *d, double s, double *y);
+
+/* Optional extras for hp_dop853_ex; any pointer may be NULL. */
+typedef struct {
+    hp_ode_event_log *event_log;
+    hp_ode_samples   *samples;
+    /* If non-NULL and the integration made at least one step and ended with
+     * HP_ODE_SUCCESS or HP_ODE_TERMINATED: the dense output of the last
+     * accepted step (built if not already, costing 3 rhs evaluations counted
+     * in nfev).  last_dense->n is set to 0 when none is available. */
+    hp_dop853_dense  *last_dense;
+} hp_ode_extras;
+
+/*
+ * Integrates dy/dt = rhs(t, y), y(t0) = y0 (n values, 1 <= n <= HP_ODE_MAX_DIM)
+ * from t0 to t_end (either direction; t0 == t_end returns at once, events
+ * whose value at t0 is exactly 0 occurring there as in scipy).
+ * opt may be NULL: scipy's defaults rtol = 1e-3, atol = 1e-6, automatic first
+ * step, unlimited max_step, max_steps = 1000000.  events may be NULL when
+ * nevents == 0 (0 <= nevents <= HP_ODE_MAX_EVENTS).  res is required and is
+ * always fully written (also on HP_ODE_BAD_INPUT, with t = t0, y = y0 as far
+ * as those were readable).  record may be NULL.
+ * Returns res->status.
+ */
+int hp_dop853(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, double t_end,
+              const hp_ode_options *opt, const hp_event *events, int nevents,
+              hp_ode_result *res, hp_ode_record *record);
+
+/* hp_dop853 with the optional extras (extras may be NULL). */
+int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, double t_end,
+                 const hp_ode_options *opt, const hp_event *events, int nevents,
+                 hp_ode_result *res, hp_ode_record *record, const hp_ode_extras *extras);
+
+/* A static, human-readable message for a status code ("unknown status" for
+ * an unknown one). */
+const char *hp_ode_status_message(int status);
+
+/* ---- cffi-cdef-end ---- */
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* HALFPIPE_DOP853_H */
