@@ -249,18 +249,20 @@ def integrate(
         li = ffi.new("int[]", log)
         lt = ffi.new("double[]", log)
         ly = ffi.new("double[]", log * max(n, 1))
-        extras.event_log = ffi.new(
-            "hp_ode_event_log *", {"index": li, "t": lt, "y": ly, "capacity": log}
-        )
-        keep += [li, lt, ly, extras.event_log]
+        # cffi: the owner of each buffer must stay referenced (a struct field does not own)
+        lg = ffi.new("hp_ode_event_log *", {"index": li, "t": lt, "y": ly, "capacity": log})
+        extras.event_log = lg
+        keep += [li, lt, ly, lg]
     if samples is not None:
         st_ = ffi.new("double[]", [float(v) for v in samples] or [0.0])
         sy = ffi.new("double[]", max(len(samples), 1) * max(n, 1))
-        extras.samples = ffi.new("hp_ode_samples *", {"t": st_, "y": sy, "count": len(samples)})
-        keep += [st_, sy, extras.samples]
+        smp = ffi.new("hp_ode_samples *", {"t": st_, "y": sy, "count": len(samples)})
+        extras.samples = smp
+        keep += [st_, sy, smp]
     if last_dense:
-        extras.last_dense = ffi.new("hp_dop853_dense *")
-        keep.append(extras.last_dense)
+        dense = ffi.new("hp_dop853_dense *")
+        extras.last_dense = dense
+        keep.append(dense)
     rhs_fn = ffi.addressof(lib, "rhs_" + rhs) if rhs else ffi.NULL
     ret = lib.hp_dop853_ex(
         rhs_fn, ctx, n, t_span[0], y0c, t_span[1], opt, ev, len(events), res, rec, extras
@@ -287,19 +289,16 @@ def integrate(
             np.array([[ry[i * n + j] for j in range(n)] for i in range(k)]) if record_y else None
         )
     if log:
-        lg = extras.event_log
         k = lg.count
         out.log_count, out.log_overflow, out.log_total = lg.count, lg.overflow, lg.total
         out.log_index = [li[i] for i in range(k)]
         out.log_t = np.array([lt[i] for i in range(k)])
         out.log_y = np.array([[ly[i * n + j] for j in range(n)] for i in range(k)]).reshape(k, n)
     if samples is not None:
-        out.filled = extras.samples.filled
+        out.filled = smp.filled
         out.samples_y = np.array([[sy[i * n + j] for j in range(n)] for i in range(out.filled)])
     if last_dense:
-        d = extras.last_dense
-        out.dense = d
-        keep.append(d)
+        out.dense = dense
     out._keep = keep
     return out
 

@@ -444,7 +444,7 @@ static int dp_step(dp_solver *s)
     const int n = s->n;
     hp_ode_result *res = s->res;
     double y_new[HP_ODE_MAX_DIM];
-    double min_step = 10.0 * fabs(nextafter(s->t, s->dir * INFINITY) - s->t);
+    double min_step = 10.0 * fabs(nextafter(s->t, s->dir * (double)INFINITY) - s->t);
     double h_abs = s->h_abs, h = 0.0, t_new = s->t;
     int rejected = 0, rc;
 
@@ -846,7 +846,7 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
     s.atol = opt != NULL ? opt->atol : 1e-6;
     if (s.rtol < 100.0 * DBL_EPSILON)
         s.rtol = 100.0 * DBL_EPSILON;
-    s.max_step = (opt != NULL && opt->max_step > 0.0) ? opt->max_step : INFINITY;
+    s.max_step = (opt != NULL && opt->max_step > 0.0) ? opt->max_step : (double)INFINITY;
     s.max_steps = (opt != NULL && opt->max_steps > 0) ? opt->max_steps : DP_DEFAULT_MAX_STEPS;
     s.res = res;
     s.t = t0;

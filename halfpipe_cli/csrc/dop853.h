@@ -8,7 +8,11 @@
  * argument objects need no locking).
  *
  * The algorithm follows scipy.integrate.solve_ivp(method="DOP853") step for
- * step, so that step sequences, counters and results agree with scipy:
+ * step, so that step sequences, counters and results agree with scipy (up to
+ * roundoff: numpy's BLAS sums the stages in another order, and the
+ * cancellation in the error estimate -- worst in the tiny first step -- makes
+ * step sizes differ by up to ~1e-7 relative; a single accept/reject decision
+ * can then flip in a roundoff-dominated case, e.g. rtol = 1e-12):
  *   - the same Butcher tableau, 5th/3rd-order blended error estimate and RMS
  *     error norm (scipy DOP853._estimate_error_norm);
  *   - the same step-size control: SAFETY = 0.9, MIN_FACTOR = 0.2,
@@ -21,7 +25,8 @@
  *   - the same event handling (scipy ivp.find_active_events, handle_events,
  *     solve_event_equation), the root being found by Brent's method with the
  *     algorithm and tolerances of scipy.optimize.brentq(xtol=4*DBL_EPSILON,
- *     rtol=4*DBL_EPSILON, maxiter=100).
+ *     rtol=4*DBL_EPSILON, maxiter=100; if that does not converge, the last
+ *     iterate is used where scipy would raise).
  * nfev counts right-hand-side evaluations exactly as scipy's nfev does: one
  * at t0, one for the automatic initial step, 12 per attempted step and 3 each
  * time a step's dense output is built (only for a step with an event or with
@@ -73,8 +78,9 @@ extern "C" {
  * Right-hand side dy/dt = f(t, y).  Writes n values to dydt.  Returns 0 on
  * success; any nonzero value aborts the integration with HP_ODE_RHS_FAILED
  * and is stored in hp_ode_result.rhs_code.  ctx is passed through untouched.
- * The rhs is called at stage points of trial steps too, including rejected
- * ones, always with t inside the closed interval [t0, t_end].
+ * The rhs is also called at the stage points of trial steps, rejected ones
+ * included, with t between t0 and t_end (up to the rounding of t + c*h, as in
+ * scipy).  It must be deterministic for results to be reproducible.
  */
 typedef int (*hp_rhs_fn)(void *ctx, double t, const double *y, double *dydt);
 
@@ -122,8 +128,9 @@ typedef struct {
      * evaluation that failed or returned a non-finite value, or the time of
      * the non-finite new state.  Otherwise equal to t. */
     double t_fail;
-    /* Counters as scipy: nsteps = naccepted + nrejected (attempted steps);
-     * nfev counts rhs evaluations (see the top of this file). */
+    /* Counters as scipy: nsteps = naccepted + nrejected (attempted steps; a
+     * step aborted by a failure counts as rejected); nfev counts rhs
+     * evaluations (see the top of this file). */
     long   nsteps, naccepted, nrejected, nfev;
     long   nevents;     /* events that occurred (what scipy puts in t_events) */
 } hp_ode_result;
@@ -217,7 +224,8 @@ typedef struct {
  * step, unlimited max_step, max_steps = 1000000.  events may be NULL when
  * nevents == 0 (0 <= nevents <= HP_ODE_MAX_EVENTS).  res is required and is
  * always fully written (also on HP_ODE_BAD_INPUT, with t = t0, y = y0 as far
- * as those were readable).  record may be NULL.
+ * as those were readable); with res == NULL nothing is done and
+ * HP_ODE_BAD_INPUT is returned.  record may be NULL.
  * Returns res->status.
  */
 int hp_dop853(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, double t_end,
