@@ -10,7 +10,9 @@ from pathlib import Path
 import cffi
 
 CSRC = Path(__file__).resolve().parent.parent / "halfpipe_cli" / "csrc"
-CFLAGS = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror"]
+# Warnings are shown, not fatal: test_dop853 checks the C sources with -Werror on their own, and
+# cffi's generated wrapper code is not ours to keep warning-free on every compiler.
+CFLAGS = ["-O2", "-std=c99", "-Wall", "-Wextra"]
 
 
 def header_cdef(header: str) -> str:
