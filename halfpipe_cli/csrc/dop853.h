@@ -124,15 +124,16 @@ typedef struct {
      * the last accepted time and state, which are finite. */
     double t;
     double y[HP_ODE_MAX_DIM];
-    /* On HP_ODE_RHS_FAILED / HP_ODE_NONFINITE: the time argument of the rhs
-     * evaluation that failed or returned a non-finite value, or the time of
-     * the non-finite new state.  Otherwise equal to t. */
-    double t_fail;
     /* Counters as scipy: nsteps = naccepted + nrejected (attempted steps; a
      * step aborted by a failure counts as rejected); nfev counts rhs
      * evaluations (see the top of this file). */
     long   nsteps, naccepted, nrejected, nfev;
+    /* Fields beyond the original interface (kept last for layout stability). */
     long   nevents;     /* events that occurred (what scipy puts in t_events) */
+    /* On HP_ODE_RHS_FAILED / HP_ODE_NONFINITE: the time argument of the rhs
+     * evaluation that failed or returned a non-finite value, or the time of
+     * the non-finite new state.  Otherwise equal to t. */
+    double t_fail;
 } hp_ode_result;
 
 /*
