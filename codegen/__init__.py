@@ -1,0 +1,28 @@
+"""The symbolic side of halfpipe: SymPy only, no numerics.
+
+Stages, each importable and inspectable on its own:
+
+* :mod:`codegen.notation` -- the symbols of ``docs/physics.md`` (one place).
+* :mod:`codegen.geometry` -- frame, centre-of-mass path, curvatures (physics.md §1).
+* :mod:`codegen.forward` -- the exact and the paper's forward models (§2-3).
+* :mod:`codegen.torque` -- the paper's torque functional and its Taylor data (§4).
+* :mod:`codegen.euler_lagrange` -- Euler-Lagrange builder for higher-order integrands.
+* :mod:`codegen.pumping` -- the named pumping strategies ``h(y)``.
+* :mod:`codegen.program` -- straight-line programs: CSE, derivatives after CSE.
+* :mod:`codegen.emit` -- deterministic C99 emission.
+* :mod:`codegen.model` -- the list of emitted functions; ``python -m codegen`` writes them.
+"""
+
+CODEGEN_VERSION = "1"
+
+
+def source_stamp() -> str:
+    """sha256 of the codegen sources (cheap, imports nothing; changes when they change)."""
+    import hashlib
+    from pathlib import Path
+
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode() + b"\0")
+        digest.update(path.read_bytes().replace(b"\r\n", b"\n"))
+    return digest.hexdigest()

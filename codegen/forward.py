@@ -1,0 +1,183 @@
+"""The forward problem in arc-length form: the exact model and the paper's eq. 3.
+
+State: the feet arc length σ and its rate σ' (``ds_dt``). Both models take the local
+geometry (θ, κ, κ_σ) of the feet path and the pumping (h, h_σ, h_σσ) at a point, so any
+ramp and any pumping law can feed them.
+
+Exact model (physics.md §3): a frictionless point mass pushed only by ``λN`` along the
+*ramp* normal, ``m p'' = m g⃗ + λN``::
+
+    (1 − hκ) σ'' = −g sin θ + (2 h_σ κ + h κ_σ) σ'²
+    λ/m = (h_σσ + κ(1 − hκ)) σ'² + h_σ σ'' + g cos θ
+
+Paper model (its eq. 3, physics.md §2): angular momentum about a point O,
+``R × F_g + R × F_c = m R × p''`` with ``F_c = m |p'|² κ_p N_p``. With
+``p'' = P_σσ σ'² + P_σ σ''`` and ``MR·F = R × F``::
+
+    (R × P_σ) σ'' = R × g⃗_used + σ'² |P_σ| κ_p (R · P_σ) − σ'² (R × P_σσ)
+
+``g⃗_used`` is the whole gravity (eq. 3 as printed) or its component along the CoM
+path (the text's reading); κ_p is the paper's approximation or the exact CoM curvature.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from codegen import notation as n
+from codegen.emit import CFunction, make_function
+from codegen.geometry import (
+    com_curvature_exact,
+    com_curvature_paper,
+    com_path_derivatives,
+    cross,
+    dot,
+    frame,
+    paper_curvature_denominator,
+)
+
+CURVATURES = ("approx", "exact")
+GRAVITIES = ("full", "tangential")
+
+_LOCAL = [
+    (n.theta, "tangent angle of the feet path (rad)"),
+    (n.kappa, "signed curvature of the feet path (1/m)"),
+    (n.kappa_s, "d kappa / d sigma (1/m^2)"),
+    (n.h, "CoM height above the feet along the normal (m)"),
+    (n.h_s, "dh/dsigma"),
+    (n.h_ss, "d2h/dsigma2 (1/m)"),
+    (n.speed, "feet arc-length speed dsigma/dt (m/s)"),
+]
+_POSITION = [(n.x, "feet x (m)"), (n.y, "feet y (m)")]
+_G = [(n.g, "gravitational acceleration (m/s^2)")]
+_O = [(n.origin_x, "x of the torque origin O (m)"), (n.origin_y, "y of the torque origin O (m)")]
+
+
+def exact_acceleration() -> sp.Expr:
+    """σ'' of the exact model."""
+    a = 1 - n.h * n.kappa
+    return (-n.g * sp.sin(n.theta) + (2 * n.h_s * n.kappa + n.h * n.kappa_s) * n.speed**2) / a
+
+
+def normal_force_per_mass(accel: sp.Expr) -> sp.Expr:
+    """λ/m, the ramp's push along its normal per unit mass, for a given σ''."""
+    a = 1 - n.h * n.kappa
+    return (n.h_ss + n.kappa * a) * n.speed**2 + n.h_s * accel + n.g * sp.cos(n.theta)
+
+
+def paper_terms(curvature: str, gravity: str) -> dict[str, sp.Expr]:
+    """The pieces of the paper's eq. 3 for one variant (see the module docstring)."""
+    if curvature not in CURVATURES or gravity not in GRAVITIES:
+        raise ValueError(f"unknown variant {curvature!r}, {gravity!r}")
+    _, normal = frame(n.theta)
+    p_s, p_ss = com_path_derivatives(n.theta, n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
+    radius = sp.Matrix([n.x, n.y]) + n.h * normal - sp.Matrix([n.origin_x, n.origin_y])
+    gravity_vector = sp.Matrix([0, -n.g])
+    if gravity == "full":
+        gravity_torque = cross(radius, gravity_vector)
+    else:  # only the component of gravity along the CoM path
+        gravity_torque = dot(gravity_vector, p_s) * cross(radius, p_s) / dot(p_s, p_s)
+    if curvature == "approx":
+        com_curvature = com_curvature_paper(n.kappa, n.h, n.h_s)
+    else:
+        com_curvature = com_curvature_exact(n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
+    lever = cross(radius, p_s)
+    speed_of_com_per_rate = sp.sqrt(dot(p_s, p_s))
+    centripetal_torque = n.speed**2 * speed_of_com_per_rate * com_curvature * dot(radius, p_s)
+    accel = (gravity_torque + centripetal_torque - n.speed**2 * cross(radius, p_ss)) / lever
+    return {
+        "accel": accel,
+        "lever": lever,
+        "com_curvature": com_curvature,
+        "gravity_torque": gravity_torque,
+        "centripetal_torque": centripetal_torque,
+    }
+
+
+def functions() -> list[CFunction]:
+    """Every forward-model function emitted to ``generated/forward.c``."""
+    accel = exact_acceleration()
+    a = 1 - n.h * n.kappa
+    result = [
+        make_function(
+            "forward_exact",
+            "exact frictionless point-mass model: sigma'' and the normal force (physics.md 3)",
+            _LOCAL,
+            _G,
+            [
+                ("d2s_dt2", accel, "sigma'' (m/s^2)"),
+                ("normal_force_per_mass", normal_force_per_mass(accel),
+                 "lambda/m along the ramp normal (m/s^2); the rider leaves the ramp where < 0"),
+                ("pumping_power_per_mass", normal_force_per_mass(accel) * n.h_s * n.speed,
+                 "dE/dt / m = (lambda/m) h_sigma sigma' (W/kg)"),
+                ("com_denominator", a, "1 - h kappa (must stay > 0)"),
+            ],
+        ),
+        make_function(
+            "normal_force",
+            "normal force per mass for a given sigma'' (any model's trajectory)",
+            _LOCAL + [(n.accel, "sigma'' (m/s^2)")],
+            _G,
+            [("normal_force_per_mass", normal_force_per_mass(n.accel), "lambda/m (m/s^2)")],
+        ),
+    ]
+    for curvature in CURVATURES:
+        for gravity in GRAVITIES:
+            terms = paper_terms(curvature, gravity)
+            result.append(
+                make_function(
+                    f"forward_paper_{curvature}_{gravity}",
+                    f"the paper's eq. 3: curvature {curvature}, gravity {gravity}",
+                    _POSITION + _LOCAL,
+                    _G + _O,
+                    [
+                        ("d2s_dt2", terms["accel"], "sigma'' (m/s^2)"),
+                        ("lever", terms["lever"],
+                         "R x P_sigma (m); eq. 3 is singular where it vanishes"),
+                        ("com_curvature", terms["com_curvature"], "kappa_p used (1/m)"),
+                        ("curvature_denominator",
+                         paper_curvature_denominator(n.kappa, n.h, n.h_s),
+                         "1 - h kappa - h_sigma^2/2: the approximation needs it > 0"),
+                    ],
+                )
+            )
+    tangent, normal = frame(n.theta)
+    p_s, _ = com_path_derivatives(n.theta, n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
+    com = sp.Matrix([n.x, n.y]) + n.h * normal
+    velocity = p_s * n.speed
+    result.append(
+        make_function(
+            "com_state",
+            "CoM position, velocity and energy per mass E/m = |p'|^2/2 + g p_y",
+            _POSITION + [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)"),
+                         (n.h, "CoM height (m)"), (n.h_s, "dh/dsigma"),
+                         (n.speed, "dsigma/dt (m/s)")],
+            _G,
+            [
+                ("com_x", com[0], "CoM x (m)"),
+                ("com_y", com[1], "CoM y (m)"),
+                ("com_vx", velocity[0], "CoM vx (m/s)"),
+                ("com_vy", velocity[1], "CoM vy (m/s)"),
+                ("energy_per_mass", dot(velocity, velocity) / 2 + n.g * com[1], "E/m (J/kg)"),
+            ],
+        )
+    )
+    h_sigma = n.h_y * sp.sin(n.theta) + n.h_s_partial
+    h_sigma_sigma = (
+        n.h_yy * sp.sin(n.theta) ** 2
+        + n.h_y * n.kappa * sp.cos(n.theta)
+        + 2 * n.h_ys * sp.sin(n.theta)
+        + n.h_ss_partial
+    )
+    result.append(
+        make_function(
+            "pumping_chain",
+            "chain rule: h(y, s) along the ramp -> dh/dsigma, d2h/dsigma2 (y feet height)",
+            [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)"),
+             (n.h_y, "dh/dy"), (n.h_yy, "d2h/dy2"), (n.h_ys, "d2h/dy ds"),
+             (n.h_s_partial, "dh/ds (partial)"), (n.h_ss_partial, "d2h/ds2 (partial)")],
+            [],
+            [("h_s", h_sigma, "dh/dsigma"), ("h_ss", h_sigma_sigma, "d2h/dsigma2")],
+        )
+    )
+    return result

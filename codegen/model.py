@@ -1,0 +1,48 @@
+"""The whole emitted model: which functions go into which file of ``generated/``.
+
+:func:`build` returns ``{file name: text}``; ``python -m codegen --out DIR`` writes it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from codegen import euler_lagrange, forward, pumping, source_stamp, torque
+from codegen.emit import CFunction, header_file, manifest_file, source_file
+
+HEADER = "halfpipe_model.h"
+
+#: group name -> builder of its functions; each group becomes ``generated/GROUP.c``.
+GROUPS: dict[str, Callable[[], list[CFunction]]] = {
+    "forward": forward.functions,
+    "pumping": pumping.functions,
+    "torque": torque.functions,
+    "euler_lagrange": euler_lagrange.functions,
+}
+
+
+def build(groups: dict[str, Callable[[], list[CFunction]]] | None = None) -> dict[str, str]:
+    """Derive and emit every group; return the file texts by name."""
+    stamp = source_stamp()
+    built = {name: builder() for name, builder in (groups or GROUPS).items()}
+    files = {f"{name}.c": source_file(name, members, stamp) for name, members in built.items()}
+    files[HEADER] = header_file(built, stamp)
+    files["manifest.c"] = manifest_file(built, stamp)
+    return files
+
+
+def write(out: Path, files: dict[str, str]) -> list[str]:
+    """Write ``files`` into ``out`` atomically; return the names that changed."""
+    out.mkdir(parents=True, exist_ok=True)
+    changed = []
+    for name, text in sorted(files.items()):
+        target = out / name
+        data = text.encode()
+        if target.exists() and target.read_bytes() == data:
+            continue
+        temporary = target.with_name(f".{name}.tmp")
+        temporary.write_bytes(data)
+        temporary.replace(target)
+        changed.append(name)
+    return changed
