@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import importlib.util
-import re
 import sys
 from pathlib import Path
 
 import cffi
+
+from halfpipe_cli.native import extract_cdef
 
 CSRC = Path(__file__).resolve().parent.parent / "halfpipe_cli" / "csrc"
 # Warnings are shown, not fatal: test_dop853 checks the C sources with -Werror on their own, and
@@ -16,14 +17,8 @@ CFLAGS = ["-O2", "-std=c99", "-Wall", "-Wextra"]
 
 
 def header_cdef(header: str) -> str:
-    """The cffi-parsable public part of a csrc header (between its cdef markers)."""
-    text = (CSRC / header).read_text()
-    m = re.search(
-        r"/\* ---- cffi-cdef-begin ---- \*/(.*)/\* ---- cffi-cdef-end ---- \*/", text, re.DOTALL
-    )
-    if m is None:
-        raise ValueError(f"{header} has no cffi-cdef markers")
-    return m.group(1)
+    """The cffi-parsable public part of a csrc header (between its CDEF markers)."""
+    return extract_cdef((CSRC / header).read_text())
 
 
 def build_module(tmp_dir: Path, name: str, cdef: str, source: str, sources: list[str]):

@@ -58,7 +58,7 @@
 extern "C" {
 #endif
 
-/* ---- cffi-cdef-begin ---- */
+/* BEGIN CDEF */
 
 /* Largest state dimension n accepted. */
 #define HP_ODE_MAX_DIM 16
@@ -242,7 +242,7 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
  * an unknown one). */
 const char *hp_ode_status_message(int status);
 
-/* ---- cffi-cdef-end ---- */
+/* END CDEF */
 
 #ifdef __cplusplus
 }

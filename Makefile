@@ -1,0 +1,48 @@
+# halfpipe -- the README's commands. Everything installs itself into .venv.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+OUT    := out
+
+.PHONY: all install test demo generated check-generated native bench paper lint clean
+
+all: test
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	@rm -f $(VENV)/.installed-*
+	@touch $@
+
+install: $(STAMP)
+
+## native: build (or find in the cache) the compiled model
+native: $(STAMP)
+	$(BIN)/halfpipe derive --quiet
+
+## test: set up, build, and run the whole test suite
+test: $(STAMP) native
+	$(BIN)/python -m pytest -q
+
+## demo: the main job on the built-in default scenario, outputs into out/
+demo: $(STAMP)
+	@mkdir -p $(OUT)
+	$(BIN)/halfpipe derive --json $(OUT)/derive.json
+
+## generated: re-derive the emitted C in generated/
+generated: $(STAMP)
+	$(BIN)/python -m codegen --out generated
+
+check-generated: $(STAMP)
+	$(BIN)/python -m codegen --out generated --check
+
+bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test,bench]'
+	$(BIN)/python bench/run.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+clean:
+	rm -rf $(VENV) $(OUT) build *.egg-info .pytest_cache .ruff_cache

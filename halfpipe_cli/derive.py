@@ -1,0 +1,262 @@
+"""``halfpipe derive``: (re)derive the symbolic model, compile it, and print the Taylor data.
+
+The symbolic pipeline (:mod:`codegen`) is run only when its sources changed since the C
+in the output directory was emitted (the ``source-stamp`` in ``halfpipe_model.h``) or
+when ``force`` is set; the compiled module is found in the cache by the hash of those C
+sources. The torque functional's second-order Taylor data about the expansion point is
+then evaluated in compiled code, for the pumping law, mass, g and origin given.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.errors import InputError
+from halfpipe_cli.native import MODEL_HEADER, generated_dir, load_model
+from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.scenario import Scenario, resolve
+
+X_NAMES = ("x1", "x2", "x3", "x4", "x5", "x6")
+X_MEANING = ("alpha_x", "alpha_y", "alpha_x'", "alpha_y'", "alpha_x''", "alpha_y''")
+SINGULAR_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Generation:
+    """What the symbolic stage did: where the C is, and whether it was re-derived."""
+
+    directory: str
+    rederived: bool
+    changed: tuple[str, ...]
+    seconds: float
+    source_stamp: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"directory": self.directory, "rederived": self.rederived,
+                "changed": list(self.changed), "seconds": self.seconds,
+                "source_stamp": self.source_stamp}
+
+
+@dataclass(frozen=True)
+class DeriveResult:
+    """The Taylor data of the paper's torque functional at one expansion point.
+
+    ``polynomial`` lists the 28 coefficients of the expanded polynomial in ``x1..x6``
+    (constant, ``x_i``, then ``x_i x_j`` with i ≤ j), the form the paper printed.
+    """
+
+    parameters: dict[str, Any]
+    expansion_point: tuple[float, ...]
+    value: float
+    gradient: tuple[float, ...]
+    hessian: tuple[tuple[float, ...], ...]
+    polynomial: tuple[tuple[str, float], ...]
+    generation: Generation = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form (``halfpipe derive --json``)."""
+        return {
+            "model": "paper torque functional (physics.md section 4), second-order Taylor",
+            "parameters": self.parameters,
+            "expansion_point": list(self.expansion_point),
+            "taylor": {"value": self.value, "gradient": list(self.gradient),
+                       "hessian": [list(row) for row in self.hessian]},
+            "polynomial": [{"monomial": m, "coefficient": c} for m, c in self.polynomial],
+            "generated": self.generation.to_dict(),
+        }
+
+    def table(self) -> str:
+        """A readable table of the Taylor polynomial in the paper's x1..x6 naming."""
+        p = self.parameters
+        lines = [
+            "Second-order Taylor polynomial of the paper's torque tau(x1..x6) [N m]",
+            f"  mass m = {p['mass']:g} kg, g = {p['g']:g} m/s^2, origin O = "
+            f"({p['origin'][0]:g}, {p['origin'][1]:g}) m",
+            f"  pumping h(y) = {p['h']}",
+            "  expansion point a: " + ", ".join(
+                f"{n} = {v:.6g}" for n, v in zip(X_NAMES, self.expansion_point)),
+            "  (x1, x2) = alpha, (x3, x4) = alpha', (x5, x6) = alpha'' of the feet path",
+            f"  tau(a) = {self.value:.10g}",
+            "",
+            f"  {'monomial':<10} {'coefficient':>18}",
+            f"  {'-' * 10} {'-' * 18}",
+        ]
+        lines += [f"  {m:<10} {c:>18.10g}" for m, c in self.polynomial]
+        return "\n".join(lines)
+
+
+_STAMP = re.compile(r"source-stamp: sha256:([0-9a-f]{64})")
+
+
+def _stamp_of(directory: Path) -> str | None:
+    header = directory / MODEL_HEADER
+    try:
+        match = _STAMP.search(header.read_text())
+    except OSError:
+        return None
+    return match.group(1) if match else None
+
+
+def ensure_generated(out: str | Path | None = None, force: bool = False) -> Generation:
+    """Re-derive the C into ``out`` if the codegen sources changed (or ``force``)."""
+    import codegen
+
+    directory = Path(out) if out is not None else generated_dir()
+    stamp = codegen.source_stamp()
+    start = time.perf_counter()
+    if not force and _stamp_of(directory) == stamp:
+        return Generation(str(directory), False, (), time.perf_counter() - start, stamp)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out: cannot create {directory}: {exc.strerror or exc}") from None
+    from codegen import model
+
+    files = model.build()
+    try:
+        changed = model.write(directory, files)
+    except OSError as exc:
+        raise InputError(f"--out: cannot write {directory}: {exc.strerror or exc}") from None
+    return Generation(str(directory), True, tuple(changed), time.perf_counter() - start, stamp)
+
+
+def _parse_floats(text: str | Sequence[float] | None, count: int, what: str) -> tuple | None:
+    if text is None:
+        return None
+    if isinstance(text, str):
+        parts = [p.strip() for p in text.split(",")]
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            raise InputError(f"{what}: expected {count} comma-separated numbers, got "
+                             f"{text!r}") from None
+    else:
+        values = [float(v) for v in text]
+    if len(values) != count:
+        raise InputError(f"{what}: expected {count} numbers, got {len(values)}")
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"{what}: values must be finite, got {values}")
+    return tuple(values)
+
+
+def default_origin(scenario: Scenario) -> tuple[float, float]:
+    """The torque origin: ``[model].origin``, else the transition circle's centre."""
+    origin = scenario.get("model", "origin")
+    if origin is not None:
+        return tuple(origin)
+    radius = scenario.get("ramp", "radius")
+    if scenario.get("ramp", "kind", "quarter-pipe") in ("quarter-pipe", "superpipe") and radius:
+        return (scenario.get("ramp", "flat", 0.0), float(radius))
+    raise InputError("the torque origin O is needed: give --origin X,Y (no circular "
+                     "transition to take its centre from)")
+
+
+def baseline_expansion_point(scenario: Scenario, pumping: Pumping) -> tuple[float, ...]:
+    """The rider's start on the baseline quarter pipe: feet at (0, 0), heading +x.
+
+    Feet speed ``v0/(1 − h/R)`` (``v0`` is the CoM speed) and feet acceleration
+    ``(0, v_feet²/R)`` (the circle's centripetal acceleration).
+    """
+    radius = scenario.get("ramp", "radius")
+    v0 = scenario.get("rider", "v0")
+    if radius is None or v0 is None:
+        raise InputError("no expansion point: give --expand-at X1,...,X6 (the scenario has "
+                         "no transition radius and v0 to build the default from)")
+    h0 = float(pumping.height_derivatives(0.0)[0])
+    if not 0 < h0 < radius:
+        raise InputError(f"the CoM height at the start, h = {h0:g} m, must be between 0 "
+                         f"and the radius {radius:g} m")
+    feet_speed = v0 / (1 - h0 / radius)
+    return (0.0, 0.0, feet_speed, 0.0, 0.0, feet_speed**2 / radius)
+
+
+def derive(
+    *,
+    preset: str | None = None,
+    scenario: str | Path | None = None,
+    mass: float | None = None,
+    g: float | None = None,
+    origin: str | Sequence[float] | None = None,
+    h: str | None = None,
+    expand_at: str | Sequence[float] | None = None,
+    out: str | Path | None = None,
+    force: bool = False,
+) -> DeriveResult:
+    """Derive (if needed) and compile the model; return the torque's Taylor data.
+
+    Parameters
+    ----------
+    preset, scenario
+        Where the parameters come from (default: the ``paper`` preset).
+    mass, g
+        Rider mass (kg) and gravity (m/s²), overriding the scenario.
+    origin
+        Torque origin O as ``"X,Y"`` or a pair (m).
+    h
+        CoM height as an expression in the feet height ``y`` (m).
+    expand_at
+        The expansion point ``x1..x6`` (default: the baseline start state).
+    out
+        Directory for the emitted C (default: ``generated/``).
+    force
+        Re-derive even if the codegen sources did not change.
+    """
+    base = resolve(preset if preset or scenario else "paper", scenario)
+    for name, value in (("--mass", mass), ("--g", g)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+    origin_point = _parse_floats(origin, 2, "--origin")
+    point = _parse_floats(expand_at, 6, "--expand-at")
+    pumping = (Pumping.from_expression(h, "--h") if h is not None
+               else Pumping.from_scenario(base.section("pumping")))
+    if pumping.depends_on_arc_length:
+        raise InputError("--h: the torque functional takes h as a function of the feet "
+                         "height y only; this expression uses s")
+    generation = ensure_generated(out, force)
+    model = load_model(Path(generation.directory) if out is not None else None)
+    mass_value = mass if mass is not None else base.get("rider", "mass", 70.0)
+    g_value = g if g is not None else base.get("model", "g", 9.81)
+    origin_value = origin_point or default_origin(base)
+    if point is None:
+        point = base.get("variational", "expand_at") or baseline_expansion_point(base, pumping)
+    a = np.array(point, dtype=float)
+    if math.hypot(a[2], a[3]) < SINGULAR_TOLERANCE:
+        raise InputError("--expand-at: the feet velocity (x3, x4) is zero there; tau is "
+                         "singular where |alpha'| = 0")
+    h_derivs = pumping.height_derivatives(float(a[1]))
+    if not np.all(np.isfinite(h_derivs)):
+        raise InputError(f"h and its derivatives are not finite at y = {a[1]:g}")
+    params = np.array([mass_value, g_value, *origin_value], dtype=float)
+    torque_fn = model.function("torque")
+    torque = torque_fn(np.concatenate([a, h_derivs[:2]]), params)
+    denominator = torque[torque_fn.outputs.index("curvature_denominator")]
+    if abs(denominator) < SINGULAR_TOLERANCE:
+        raise InputError("--expand-at: tau is singular there: the curvature denominator "
+                         f"1 - h kappa - h_sigma^2/2 = {denominator:.3g} vanishes")
+    taylor_inputs = np.concatenate([a, h_derivs[:4]])
+    data = model.function("taylor_data")(taylor_inputs, params)
+    coefficients_fn = model.function("taylor_polynomial")
+    coefficients = coefficients_fn(taylor_inputs, params)
+    if not (np.all(np.isfinite(data)) and np.all(np.isfinite(coefficients))):
+        raise InputError("--expand-at: the Taylor data are not finite at this point")
+    hessian = data[7:].reshape(6, 6)
+    return DeriveResult(
+        parameters={"mass": mass_value, "g": g_value, "origin": list(origin_value),
+                    "h": pumping.formula(), "pumping": pumping.to_dict(),
+                    "source": base.source},
+        expansion_point=tuple(float(v) for v in a),
+        value=float(data[0]),
+        gradient=tuple(float(v) for v in data[1:7]),
+        hessian=tuple(tuple(float(v) for v in row) for row in hessian),
+        polynomial=tuple(zip(coefficients_fn.outputs, (float(c) for c in coefficients))),
+        generation=generation,
+    )
+

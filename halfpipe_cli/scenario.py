@@ -1,0 +1,291 @@
+"""Scenarios: one TOML schema for every verb, presets shipped with the package.
+
+A scenario has the sections ``[meta]``, ``[ramp]``, ``[rider]``, ``[pumping]``,
+``[model]``, ``[variational]``, ``[solver]`` and ``[outputs]``. :data:`SCHEMA` declares
+every key with its type and range; files are validated key by key (unknown keys are
+errors, with a "did you mean"), and command-line flags override the file.
+
+Presets live in ``halfpipe_cli/presets/NAME.toml``; ``default`` is used when neither
+``--preset`` nor ``--scenario`` is given.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from halfpipe_cli.errors import InputError
+
+DEFAULT_PRESET = "default"
+
+
+@dataclass(frozen=True)
+class Field:
+    """Type and range of one scenario key.
+
+    ``kind`` is one of ``number``, ``positive``, ``nonnegative``, ``fraction`` (in (0, 1)),
+    ``integer``, ``boolean``, ``text``, ``choice``, ``point`` (two numbers),
+    ``numbers`` (a list of ``length`` numbers; any length if 0), ``expression``.
+    """
+
+    kind: str
+    doc: str = ""
+    choices: tuple[str, ...] = ()
+    length: int = 0
+
+    def describe(self) -> str:
+        names = {
+            "number": "a finite number",
+            "positive": "a finite number > 0",
+            "nonnegative": "a finite number >= 0",
+            "fraction": "a number strictly between 0 and 1",
+            "integer": "a whole number",
+            "boolean": "true or false",
+            "text": "a string",
+            "choice": "one of " + ", ".join(repr(c) for c in self.choices),
+            "point": "a pair of finite numbers [x, y]",
+            "numbers": f"a list of {self.length or 'any number of'} finite numbers",
+            "expression": "a formula as a string",
+        }
+        text = names[self.kind]
+        return f"{text} ({self.doc})" if self.doc else text
+
+
+def _n(doc: str = "") -> Field:
+    return Field("number", doc)
+
+
+def _p(doc: str = "") -> Field:
+    return Field("positive", doc)
+
+
+def _nn(doc: str = "") -> Field:
+    return Field("nonnegative", doc)
+
+
+def _c(*choices: str) -> Field:
+    return Field("choice", choices=choices)
+
+
+SCHEMA: dict[str, dict[str, Field]] = {
+    "meta": {"name": Field("text"), "description": Field("text"), "notes": Field("text")},
+    "ramp": {
+        "kind": _c("quarter-pipe", "superpipe", "curve", "csv"),
+        "radius": _p("transition radius, m"),
+        "flat": _nn("flat bottom before the transition, m"),
+        "vert": _nn("vertical extension above the transition, m"),
+        "blend": _nn("curvature blend length at each junction, m"),
+        "x": Field("expression", "x(u) of a parametric curve, m"),
+        "y": Field("expression", "y(u) of a parametric curve, m"),
+        "u_range": Field("numbers", "[u_start, u_end] of the curve", length=2),
+        "path": Field("text", "CSV file of surveyed (x, y) points"),
+        "smoothing": _nn("smoothing factor of the CSV spline"),
+        "width": _p("maximum horizontal extent, m"),
+    },
+    "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s")},
+    "pumping": {
+        "strategy": _c("none", "paper", "stand-up", "expression"),
+        "h": Field("expression", "CoM height h(y, s), m"),
+        "h_const": _p("constant CoM height, m"),
+        "offset": _n("m"),
+        "amplitude": _n("m"),
+        "steepness": _p("1/m"),
+        "y_mid": _n("m"),
+        "h1": _p("CoM height before the stand-up, m"),
+        "h2": _p("CoM height after the stand-up, m"),
+        "y1": _n("feet height where the stand-up starts, m"),
+        "y2": _n("feet height where the stand-up ends, m"),
+        "h_min": _p("m"),
+        "h_max": _p("m"),
+        "rate_limit": _p("max |dh/ds|"),
+    },
+    "model": {
+        "name": _c("exact", "paper", "both"),
+        "g": _p("m/s^2"),
+        "origin": Field("point", "torque origin O of the paper model, m"),
+        "curvature": _c("approx", "exact"),
+        "gravity": _c("full", "tangential"),
+    },
+    "variational": {
+        "method": _c("euler-lagrange", "direct"),
+        "height": _p("lip height H of the feet path, m"),
+        "integrand": _c("taylor", "full"),
+        "end_time": _p("s"),
+        "free_end_time": Field("boolean"),
+        "expand_at": Field("numbers", "expansion point x1..x6", length=6),
+        "max_load": _p("normal-load limit, g"),
+        "seed": Field("integer"),
+    },
+    "solver": {
+        "integrator": _c("scipy", "native"),
+        "method": _c("RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"),
+        "rtol": Field("fraction"),
+        "atol": Field("fraction"),
+        "max_step": _p("s"),
+        "t_max": _p("s"),
+    },
+    "outputs": {"json": Field("text"), "csv": Field("text"), "plot": Field("text")},
+}
+
+
+def _suggest(name: str, candidates) -> str:
+    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def validate_value(where: str, spec: Field, value: Any) -> Any:
+    """Check one value against its field; return it normalised (floats, tuples)."""
+    def fail() -> InputError:
+        return InputError(f"{where}: expected {spec.describe()}, got {value!r} "
+                          f"({type(value).__name__})")
+
+    kind = spec.kind
+    if kind in ("number", "positive", "nonnegative", "fraction"):
+        if not _is_number(value) or not math.isfinite(value):
+            raise fail()
+        value = float(value)
+        if ((kind == "positive" and value <= 0) or (kind == "nonnegative" and value < 0)
+                or (kind == "fraction" and not 0 < value < 1)):
+            raise fail()
+        return value
+    if kind == "integer":
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise fail()
+        return value
+    if kind == "boolean":
+        if not isinstance(value, bool):
+            raise fail()
+        return value
+    if kind in ("text", "expression"):
+        if not isinstance(value, str):
+            raise fail()
+        return value
+    if kind == "choice":
+        if not isinstance(value, str) or value not in spec.choices:
+            raise InputError(f"{where}: expected {spec.describe()}, got {value!r}"
+                             + (_suggest(value, spec.choices) if isinstance(value, str) else ""))
+        return value
+    if kind in ("point", "numbers"):
+        length = 2 if kind == "point" else spec.length
+        if (not isinstance(value, list | tuple) or (length and len(value) != length)
+                or not all(_is_number(v) and math.isfinite(v) for v in value)):
+            raise fail()
+        return tuple(float(v) for v in value)
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def validate(data: Mapping[str, Any], source: str) -> dict[str, dict[str, Any]]:
+    """Validate a parsed scenario; return a new nested dict of normalised values."""
+    result: dict[str, dict[str, Any]] = {}
+    for section, content in data.items():
+        if section not in SCHEMA:
+            raise InputError(f"{source}: unknown section [{section}]{_suggest(section, SCHEMA)}; "
+                             f"sections are {', '.join(SCHEMA)}")
+        if not isinstance(content, Mapping):
+            raise InputError(f"{source}: [{section}] must be a table of keys, got {content!r}")
+        fields = SCHEMA[section]
+        out: dict[str, Any] = {}
+        for key, value in content.items():
+            if key not in fields:
+                raise InputError(f"{source}: unknown key [{section}].{key}"
+                                 f"{_suggest(key, fields)}; known keys: {', '.join(fields)}")
+            out[key] = validate_value(f"{source}: [{section}].{key}", fields[key], value)
+        result[section] = out
+    return result
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: ``data[section][key]``, plus where it came from."""
+
+    data: Mapping[str, Mapping[str, Any]]
+    source: str = "<defaults>"
+    overridden: tuple[str, ...] = field(default=())
+
+    def get(self, section: str, key: str, default: Any = None) -> Any:
+        """The value of ``[section].key``, or ``default``."""
+        return self.data.get(section, {}).get(key, default)
+
+    def section(self, section: str) -> dict[str, Any]:
+        return dict(self.data.get(section, {}))
+
+    def with_overrides(self, overrides: Mapping[str, Mapping[str, Any]], *,
+                       replace_sections: tuple[str, ...] = ()) -> Scenario:
+        """Return a scenario where the given keys (already validated) replace the file's.
+
+        Sections named in ``replace_sections`` are replaced whole when overridden (for
+        example a new pumping strategy drops the old strategy's parameters).
+        """
+        merged = {s: dict(v) for s, v in self.data.items()}
+        names = list(self.overridden)
+        for section, values in overrides.items():
+            clean = {k: v for k, v in values.items() if v is not None}
+            if not clean:
+                continue
+            if section in replace_sections:
+                merged[section] = {}
+            merged.setdefault(section, {}).update(clean)
+            names += [f"{section}.{k}" for k in clean]
+        return Scenario(merged, self.source, tuple(names))
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        return {s: {k: list(v) if isinstance(v, tuple) else v for k, v in vals.items()}
+                for s, vals in self.data.items()}
+
+
+def preset_names() -> list[str]:
+    """Names of the presets shipped with the package."""
+    folder = resources.files("halfpipe_cli") / "presets"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _parse_toml(text: str, source: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: not valid TOML: {exc}") from None
+
+
+def load_preset(name: str) -> Scenario:
+    """Load the preset ``name``."""
+    names = preset_names()
+    if name not in names:
+        raise InputError(f"unknown preset {name!r}{_suggest(name, names)}; presets: "
+                         f"{', '.join(names)}")
+    text = (resources.files("halfpipe_cli") / "presets" / f"{name}.toml").read_text("utf-8")
+    source = f"preset {name!r}"
+    return Scenario(validate(_parse_toml(text, source), source), source)
+
+
+def load_file(path: str | Path) -> Scenario:
+    """Load and validate a scenario file."""
+    path = Path(path)
+    source = str(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot read scenario file {source}: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{source}: not UTF-8 text (byte {exc.start})") from None
+    return Scenario(validate(_parse_toml(text, source), source), source)
+
+
+def resolve(preset: str | None = None, scenario_file: str | Path | None = None) -> Scenario:
+    """The scenario a verb starts from: a file, a preset, or the default preset."""
+    if preset is not None and scenario_file is not None:
+        raise InputError("give either --preset or --scenario, not both")
+    if scenario_file is not None:
+        return load_file(scenario_file)
+    return load_preset(preset or DEFAULT_PRESET)

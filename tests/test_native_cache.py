@@ -1,0 +1,93 @@
+"""The native cache: concurrent cold builds, tampering, unwritable caches, no compiler."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ROOT, run_cli
+
+PROBE = (
+    "import numpy as np\n"
+    "from halfpipe_cli.native import load_model\n"
+    "f = load_model().function('forward_exact')\n"
+    "print(repr(float(f([0.3, 0.2, 0.05, 0.9, 0.1, 0.02, 6.0], [9.81])[0])))\n"
+)
+
+
+def _start(cache: Path, extra_env: dict | None = None) -> subprocess.Popen:
+    env = dict(os.environ, HALFPIPE_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
+    env.update(extra_env or {})
+    return subprocess.Popen([sys.executable, "-c", PROBE], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env, cwd=ROOT)
+
+
+def _builds(cache: Path) -> list[str]:
+    log = cache / "builds.log"
+    return log.read_text().splitlines() if log.exists() else []
+
+
+def _module_files(cache: Path) -> list[Path]:
+    return [p for p in cache.glob("*/_halfpipe_model_*") if p.is_file()]
+
+
+@pytest.mark.parametrize("processes", [4, 8])
+def test_processes_on_a_cold_cache_all_succeed_and_build_once(tmp_path, processes):
+    cache = tmp_path / "cache"
+    started = [_start(cache) for _ in range(processes)]
+    results = [p.communicate(timeout=300) for p in started]
+    codes = [p.returncode for p in started]
+    assert codes == [0] * processes, [r[1].decode()[-2000:] for r in results]
+    values = {r[0].decode().strip() for r in results}
+    assert len(values) == 1  # every process computed the same number
+    assert len(_builds(cache)) == 1
+    assert len(_module_files(cache)) == 1
+
+
+def test_truncated_or_tampered_module_is_rebuilt(tmp_path):
+    cache = tmp_path / "cache"
+    first = _start(cache)
+    out, err = first.communicate(timeout=300)
+    assert first.returncode == 0, err.decode()
+    (module_file,) = _module_files(cache)
+    data = module_file.read_bytes()
+    module_file.write_bytes(data[: len(data) // 3])  # truncated
+    second = _start(cache)
+    out2, err2 = second.communicate(timeout=300)
+    assert second.returncode == 0, err2.decode()
+    assert out2 == out
+    assert len(_builds(cache)) == 2
+    (module_file,) = _module_files(cache)
+    tampered = bytearray(module_file.read_bytes())
+    tampered[len(tampered) // 2] ^= 0xFF  # same size, one byte altered
+    module_file.write_bytes(bytes(tampered))
+    third = _start(cache)
+    out3, err3 = third.communicate(timeout=300)
+    assert third.returncode == 0, err3.decode()
+    assert out3 == out
+    assert len(_builds(cache)) == 3
+
+
+def test_unwritable_cache_falls_back_to_a_private_one_with_a_warning(tmp_path, model):
+    blocker = tmp_path / "not-a-directory"
+    blocker.write_text("a regular file where the cache directory should be")
+    process = _start(blocker / "cache")
+    out, err = process.communicate(timeout=300)
+    assert process.returncode == 0, err.decode()
+    assert "not writable" in err.decode()
+    assert "private temporary cache" in err.decode()
+    expected = model.function("forward_exact")([0.3, 0.2, 0.05, 0.9, 0.1, 0.02, 6.0], [9.81])
+    assert float(out.decode()) == float(expected[0])
+
+
+def test_no_compiler_gives_a_clear_message(tmp_path):
+    result = run_cli("derive", "--quiet", env={"HALFPIPE_CACHE_DIR": str(tmp_path / "c"),
+                                               "CC": "/nonexistent/bin/cc"})
+    assert result.returncode == 1
+    message = result.stderr.decode()
+    assert "no C compiler found" in message and "apt-get install gcc" in message
+    assert "Traceback" not in message
