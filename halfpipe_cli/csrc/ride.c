@@ -1,0 +1,706 @@
+/*
+ * ride.c -- ramps, the ride right-hand side, events, junctions and the
+ * hp_dop853 driver (see ride.h).  C99, re-entrant, no static mutable state.
+ */
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#include "halfpipe_model.h"
+#include "ride.h"
+
+/* Singularity margins (documented in docs/forward.md): the integration stops
+ * with HP_RIDE_SINGULAR before any of them reaches zero. */
+#define RIDE_CENTRE_MARGIN 1e-6       /* 1 - h kappa */
+#define RIDE_LEVER_MARGIN 1e-4        /* |R x P_sigma| / (|R| |P_sigma|) */
+#define RIDE_DENOMINATOR_MARGIN 1e-4  /* 1 - h kappa - h_sigma^2/2 (paper, approx) */
+/* lambda/(m g) below -RIDE_LEAVE_TOLERANCE is a loss of contact; the tolerance
+ * absorbs roundoff on vertical sections, where lambda = 0 exactly. */
+#define RIDE_LEAVE_TOLERANCE 1e-9
+
+/* ------------------------------------------------------------------------ */
+/* Ramps                                                                     */
+
+/* Value and first three derivatives of sum c[k] t^k (k = 0..deg). */
+static void poly_eval(const double *c, int deg, double t, double *d)
+{
+    double p0 = c[deg], p1 = 0.0, p2 = 0.0, p3 = 0.0;
+    int k;
+    for (k = deg - 1; k >= 0; k--) {
+        p3 = p3 * t + p2;
+        p2 = p2 * t + p1;
+        p1 = p1 * t + p0;
+        p0 = p0 * t + c[k];
+    }
+    d[0] = p0;
+    d[1] = p1;
+    d[2] = 2.0 * p2;
+    d[3] = 6.0 * p3;
+}
+
+/* Largest i in [0, npieces-1] with breaks[i] <= u (0 below the first break). */
+static int ramp_locate(const hp_ramp *r, double u)
+{
+    int lo = 0, hi = r->npieces - 1;
+    while (lo < hi) {
+        int mid = (lo + hi + 1) / 2;
+        if (r->breaks[mid] <= u)
+            lo = mid;
+        else
+            hi = mid - 1;
+    }
+    return lo;
+}
+
+static int ramp_valid(const hp_ramp *r)
+{
+    if (r == NULL)
+        return 0;
+    if (r->kind == HP_RAMP_FUNCTION)
+        return r->curve != NULL;
+    if (r->kind != HP_RAMP_ARC_LENGTH && r->kind != HP_RAMP_PARAMETRIC)
+        return 0;
+    return r->npieces >= 1 && r->degree >= 0 && r->degree <= HP_RAMP_MAX_DEGREE
+           && r->breaks != NULL && r->coef != NULL && r->njunctions >= 0
+           && r->njunctions < HP_RIDE_MAX_SEGMENTS
+           && (r->njunctions == 0 || r->junction_piece != NULL);
+}
+
+int hp_ramp_segment_bounds(const hp_ramp *ramp, int segment, double *lo, double *hi)
+{
+    int nj;
+    if (!ramp_valid(ramp))
+        return -1;
+    nj = ramp->kind == HP_RAMP_FUNCTION ? 0 : ramp->njunctions;
+    if (segment < 0 || segment > nj)
+        return -1;
+    *lo = segment == 0 ? ramp->u_start : ramp->breaks[ramp->junction_piece[segment - 1]];
+    *hi = segment == nj ? ramp->u_end : ramp->breaks[ramp->junction_piece[segment]];
+    return 0;
+}
+
+/* theta, kappa, kappa_s and the metric from x, y and three u-derivatives. */
+static void geometry_from_derivatives(const double *dx, const double *dy, hp_ramp_point *p)
+{
+    double x1 = dx[1], x2 = dx[2], x3 = dx[3];
+    double y1 = dy[1], y2 = dy[2], y3 = dy[3];
+    double m2 = x1 * x1 + y1 * y1;
+    double m = sqrt(m2);
+    double cross = x1 * y2 - y1 * x2;
+    double dot = x1 * x2 + y1 * y2;
+    double dcross = x1 * y3 - y1 * x3;
+    double dkappa_du = dcross / (m2 * m) - 3.0 * cross * dot / (m2 * m2 * m);
+    p->x = dx[0];
+    p->y = dy[0];
+    p->theta = atan2(y1, x1);
+    p->kappa = cross / (m2 * m);
+    p->kappa_s = dkappa_du / m;
+    p->metric = m;
+}
+
+int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out)
+{
+    int piece, stride, ncomp;
+    const double *c;
+    double t, d0[4], d1[4], d2[4];
+    if (!ramp_valid(ramp) || out == NULL)
+        return -1;
+    if (ramp->kind == HP_RAMP_FUNCTION) {
+        double in[1], v[8];
+        in[0] = u;
+        ramp->curve(in, ramp->curve_par, v);
+        geometry_from_derivatives(v, v + 4, out);
+        return 0;
+    }
+    piece = ramp_locate(ramp, u);
+    if (segment >= 0) {
+        int first, last;
+        if (segment > ramp->njunctions)
+            return -1;
+        first = segment == 0 ? 0 : ramp->junction_piece[segment - 1];
+        last = segment == ramp->njunctions ? ramp->npieces - 1
+                                           : ramp->junction_piece[segment] - 1;
+        if (piece < first)
+            piece = first;
+        if (piece > last)
+            piece = last;
+    }
+    ncomp = ramp->kind == HP_RAMP_ARC_LENGTH ? 3 : 2;
+    stride = ramp->degree + 1;
+    c = ramp->coef + (size_t)piece * (size_t)(ncomp * stride);
+    t = u - ramp->breaks[piece];
+    if (ramp->kind == HP_RAMP_ARC_LENGTH) {
+        poly_eval(c, ramp->degree, t, d0);
+        poly_eval(c + stride, ramp->degree, t, d1);
+        poly_eval(c + 2 * stride, ramp->degree, t, d2);
+        out->x = d1[0];
+        out->y = d2[0];
+        out->theta = d0[0];
+        out->kappa = d0[1];
+        out->kappa_s = d0[2];
+        out->metric = 1.0;
+    } else {
+        poly_eval(c, ramp->degree, t, d1);
+        poly_eval(c + stride, ramp->degree, t, d2);
+        geometry_from_derivatives(d1, d2, out);
+    }
+    return 0;
+}
+
+int hp_ramp_eval_batch(const hp_ramp *ramp, int segment, long n, const double *u, double *out)
+{
+    long i;
+    for (i = 0; i < n; i++) {
+        hp_ramp_point p;
+        if (hp_ramp_eval(ramp, segment, u[i], &p) != 0)
+            return -1;
+        out[6 * i + 0] = p.x;
+        out[6 * i + 1] = p.y;
+        out[6 * i + 2] = p.theta;
+        out[6 * i + 3] = p.kappa;
+        out[6 * i + 4] = p.kappa_s;
+        out[6 * i + 5] = p.metric;
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------------ */
+/* The local state of the ride at one point                                  */
+
+typedef struct {
+    hp_ramp_point pt;
+    double h, h_s, h_ss;
+    double speed;          /* sigma' */
+    double accel;          /* sigma'' */
+    double lambda;         /* normal force per mass (m/s^2) */
+    double one_minus_hk;
+    double denominator;    /* 1 - h kappa - h_s^2/2 */
+    double lever;          /* R x P_sigma */
+    double lever_ratio;    /* |R x P_sigma| / (|R| |P_sigma|) */
+    double com[5];         /* x, y, vx, vy, E/m */
+} ride_local;
+
+static int ride_valid(const hp_ride *ride)
+{
+    return ride != NULL && ramp_valid(&ride->ramp) && ride->pump != NULL
+           && (ride->model == HP_MODEL_EXACT || ride->model == HP_MODEL_PAPER)
+           && (ride->curvature == HP_CURVATURE_APPROX || ride->curvature == HP_CURVATURE_EXACT)
+           && (ride->gravity == HP_GRAVITY_FULL || ride->gravity == HP_GRAVITY_TANGENTIAL)
+           && isfinite(ride->g) && ride->g > 0.0 && isfinite(ride->mass) && ride->mass > 0.0;
+}
+
+static void ride_local_eval(const hp_ride *ride, int segment, const double *y, ride_local *L)
+{
+    double pin[2], pout[8], cin[7], cout[2], min[9], mout[4], par[3];
+    double st, ct, a, ps_x, ps_y, ps_norm, r_x, r_y;
+    hp_ramp_eval(&ride->ramp, segment, y[0], &L->pt);
+    pin[0] = L->pt.y;
+    pin[1] = y[1];
+    ride->pump(pin, ride->pump_par, pout);
+    cin[0] = L->pt.theta;
+    cin[1] = L->pt.kappa;
+    cin[2] = pout[1]; /* h_y */
+    cin[3] = pout[2]; /* h_yy */
+    cin[4] = pout[7]; /* h_ys */
+    cin[5] = pout[5]; /* h_s (partial) */
+    cin[6] = pout[6]; /* h_ss (partial) */
+    hp_pumping_chain(cin, NULL, cout);
+    L->h = pout[0];
+    L->h_s = cout[0];
+    L->h_ss = cout[1];
+    L->speed = y[2];
+
+    par[0] = ride->g;
+    par[1] = ride->origin_x;
+    par[2] = ride->origin_y;
+    if (ride->model == HP_MODEL_EXACT) {
+        min[0] = L->pt.theta;
+        min[1] = L->pt.kappa;
+        min[2] = L->pt.kappa_s;
+        min[3] = L->h;
+        min[4] = L->h_s;
+        min[5] = L->h_ss;
+        min[6] = L->speed;
+        hp_forward_exact(min, par, mout);
+        L->accel = mout[0];
+        L->lambda = mout[1];
+    } else {
+        double nin[8], nout[1];
+        min[0] = L->pt.x;
+        min[1] = L->pt.y;
+        min[2] = L->pt.theta;
+        min[3] = L->pt.kappa;
+        min[4] = L->pt.kappa_s;
+        min[5] = L->h;
+        min[6] = L->h_s;
+        min[7] = L->h_ss;
+        min[8] = L->speed;
+        if (ride->curvature == HP_CURVATURE_APPROX) {
+            if (ride->gravity == HP_GRAVITY_FULL)
+                hp_forward_paper_approx_full(min, par, mout);
+            else
+                hp_forward_paper_approx_tangential(min, par, mout);
+        } else {
+            if (ride->gravity == HP_GRAVITY_FULL)
+                hp_forward_paper_exact_full(min, par, mout);
+            else
+                hp_forward_paper_exact_tangential(min, par, mout);
+        }
+        L->accel = mout[0];
+        memcpy(nin, min + 2, 7 * sizeof(double));
+        nin[7] = L->accel;
+        hp_normal_force(nin, par, nout);
+        L->lambda = nout[0];
+    }
+
+    st = sin(L->pt.theta);
+    ct = cos(L->pt.theta);
+    a = 1.0 - L->h * L->pt.kappa;
+    L->one_minus_hk = a;
+    L->denominator = a - 0.5 * L->h_s * L->h_s;
+    ps_x = a * ct - L->h_s * st;
+    ps_y = a * st + L->h_s * ct;
+    ps_norm = sqrt(ps_x * ps_x + ps_y * ps_y);
+    r_x = L->pt.x - L->h * st - ride->origin_x;
+    r_y = L->pt.y + L->h * ct - ride->origin_y;
+    L->lever = r_x * ps_y - r_y * ps_x;
+    L->lever_ratio = fabs(L->lever) / (sqrt(r_x * r_x + r_y * r_y) * ps_norm);
+
+    {
+        double sin_[7];
+        sin_[0] = L->pt.x;
+        sin_[1] = L->pt.y;
+        sin_[2] = L->pt.theta;
+        sin_[3] = L->pt.kappa;
+        sin_[4] = L->h;
+        sin_[5] = L->h_s;
+        sin_[6] = L->speed;
+        hp_com_state(sin_, par, L->com);
+    }
+}
+
+static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason)
+{
+    double margin = L->one_minus_hk - RIDE_CENTRE_MARGIN;
+    int which = HP_SINGULAR_CENTRE;
+    if (ride->model == HP_MODEL_PAPER) {
+        double lever = L->lever_ratio - RIDE_LEVER_MARGIN;
+        if (!(lever >= margin)) {
+            margin = lever;
+            which = HP_SINGULAR_LEVER;
+        }
+        if (ride->curvature == HP_CURVATURE_APPROX) {
+            double den = L->denominator - RIDE_DENOMINATOR_MARGIN;
+            if (den < margin) {
+                margin = den;
+                which = HP_SINGULAR_DENOMINATOR;
+            }
+        }
+    }
+    if (reason != NULL)
+        *reason = which;
+    return margin;
+}
+
+static int all_finite(const double *v, int n)
+{
+    int i;
+    for (i = 0; i < n; i++)
+        if (!isfinite(v[i]))
+            return 0;
+    return 1;
+}
+
+int hp_ride_initial_state(const hp_ride *ride, double *y0)
+{
+    ride_local L;
+    double ps;
+    if (!ride_valid(ride) || y0 == NULL || !(ride->v0 > 0.0) || !isfinite(ride->v0))
+        return HP_RIDE_BAD_INPUT;
+    y0[0] = ride->ramp.u_start;
+    y0[1] = 0.0;
+    y0[2] = 1.0;
+    y0[3] = 0.0;
+    ride_local_eval(ride, 0, y0, &L);
+    ps = sqrt(L.one_minus_hk * L.one_minus_hk + L.h_s * L.h_s);
+    y0[2] = ride->v0 / ps;
+    return all_finite(y0, HP_RIDE_NSTATE) && ps > 0.0 ? 0 : HP_RIDE_NONFINITE;
+}
+
+static void ride_derivatives(const ride_local *L, double *dydt)
+{
+    dydt[0] = L->speed / L->pt.metric;
+    dydt[1] = L->speed;
+    dydt[2] = L->accel;
+    dydt[3] = L->lambda * L->h_s * L->speed;
+}
+
+int hp_ride_rhs(const hp_ride *ride, int segment, double t, const double *y, double *dydt)
+{
+    ride_local L;
+    (void)t;
+    ride_local_eval(ride, segment, y, &L);
+    ride_derivatives(&L, dydt);
+    return all_finite(dydt, HP_RIDE_NSTATE) ? 0 : 1;
+}
+
+static void event_values(const hp_ride *ride, int segment, const double *y, double u_end,
+                         double *values)
+{
+    ride_local L;
+    ride_local_eval(ride, segment, y, &L);
+    values[HP_EVENT_SEGMENT_END] = y[0] - u_end;
+    values[HP_EVENT_LEAVE] = L.lambda / ride->g + RIDE_LEAVE_TOLERANCE;
+    values[HP_EVENT_STALL] = y[2];
+    values[HP_EVENT_SINGULAR] = ride_singular_margin(ride, &L, NULL);
+}
+
+void hp_ride_event_values(const hp_ride *ride, int segment, double t, const double *y,
+                          double *values)
+{
+    double lo = 0.0, hi = 0.0;
+    (void)t;
+    hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
+    event_values(ride, segment, y, hi, values);
+}
+
+int hp_ride_singular_reason(const hp_ride *ride, int segment, const double *y)
+{
+    ride_local L;
+    int reason = HP_SINGULAR_NONE;
+    ride_local_eval(ride, segment, y, &L);
+    ride_singular_margin(ride, &L, &reason);
+    return reason;
+}
+
+int hp_ride_junction(const hp_ride *ride, int segment, const double *y_minus, double *y_plus)
+{
+    ride_local before, after;
+    double factor;
+    int k;
+    if (!ride_valid(ride) || segment < 0 || segment >= ride->ramp.njunctions)
+        return HP_RIDE_BAD_INPUT;
+    for (k = 0; k < HP_RIDE_NSTATE; k++)
+        y_plus[k] = y_minus[k];
+    ride_local_eval(ride, segment, y_minus, &before);
+    ride_local_eval(ride, segment + 1, y_minus, &after);
+    if (ride->model == HP_MODEL_EXACT) {
+        if (!(after.one_minus_hk > RIDE_CENTRE_MARGIN))
+            return HP_RIDE_SINGULAR;
+        factor = before.one_minus_hk / after.one_minus_hk;
+    } else {
+        if (!(after.lever_ratio > RIDE_LEVER_MARGIN) || !(before.lever_ratio > RIDE_LEVER_MARGIN))
+            return HP_RIDE_SINGULAR;
+        factor = before.lever / after.lever;
+    }
+    y_plus[2] = y_minus[2] * factor;
+    ride_local_eval(ride, segment + 1, y_plus, &after);
+    y_plus[3] = y_minus[3] + (after.com[4] - before.com[4]);
+    return all_finite(y_plus, HP_RIDE_NSTATE) && factor > 0.0 ? 0 : HP_RIDE_NONFINITE;
+}
+
+void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const double *y,
+                     double *out)
+{
+    long i;
+    for (i = 0; i < n; i++) {
+        ride_local L;
+        double *o = out + i * HP_RIDE_NOBS;
+        ride_local_eval(ride, segment[i], y + i * HP_RIDE_NSTATE, &L);
+        o[HP_OBS_FEET_X] = L.pt.x;
+        o[HP_OBS_FEET_Y] = L.pt.y;
+        o[HP_OBS_THETA] = L.pt.theta;
+        o[HP_OBS_KAPPA] = L.pt.kappa;
+        o[HP_OBS_KAPPA_S] = L.pt.kappa_s;
+        o[HP_OBS_H] = L.h;
+        o[HP_OBS_H_S] = L.h_s;
+        o[HP_OBS_H_SS] = L.h_ss;
+        o[HP_OBS_COM_X] = L.com[0];
+        o[HP_OBS_COM_Y] = L.com[1];
+        o[HP_OBS_COM_VX] = L.com[2];
+        o[HP_OBS_COM_VY] = L.com[3];
+        o[HP_OBS_ACCEL] = L.accel;
+        o[HP_OBS_NORMAL_FORCE] = L.lambda;
+        o[HP_OBS_ENERGY] = L.com[4];
+        o[HP_OBS_PUMPING_POWER] = L.lambda * L.h_s * L.speed;
+        o[HP_OBS_ONE_MINUS_HK] = L.one_minus_hk;
+        o[HP_OBS_DENOMINATOR] = L.denominator;
+        o[HP_OBS_LEVER] = L.lever;
+        o[HP_OBS_LEVER_RATIO] = L.lever_ratio;
+    }
+}
+
+/* ------------------------------------------------------------------------ */
+/* The driver                                                                */
+
+typedef struct {
+    const hp_ride *ride;
+    int segment;
+    double u_end;   /* end of the segment */
+} ride_ctx;
+
+static int ctx_rhs(void *ctx, double t, const double *y, double *dydt)
+{
+    const ride_ctx *c = (const ride_ctx *)ctx;
+    ride_local L;
+    (void)t;
+    ride_local_eval(c->ride, c->segment, y, &L);
+    ride_derivatives(&L, dydt);
+    return 0; /* non-finite values are caught by hp_dop853 (HP_ODE_NONFINITE) */
+}
+
+static double ctx_event(const ride_ctx *c, const double *y, int which)
+{
+    double values[HP_RIDE_NEVENTS];
+    event_values(c->ride, c->segment, y, c->u_end, values);
+    return values[which];
+}
+
+static double ev_segment_end(void *ctx, double t, const double *y)
+{
+    (void)t;
+    return y[0] - ((const ride_ctx *)ctx)->u_end;
+}
+
+static double ev_leave(void *ctx, double t, const double *y)
+{
+    (void)t;
+    return ctx_event((const ride_ctx *)ctx, y, HP_EVENT_LEAVE);
+}
+
+static double ev_stall(void *ctx, double t, const double *y)
+{
+    (void)t;
+    (void)ctx;
+    return y[2];
+}
+
+static double ev_singular(void *ctx, double t, const double *y)
+{
+    (void)t;
+    return ctx_event((const ride_ctx *)ctx, y, HP_EVENT_SINGULAR);
+}
+
+static void mark_left(hp_ride_result *res, int segment, double t, const double *y)
+{
+    if (res->left)
+        return;
+    res->left = 1;
+    res->left_segment = segment;
+    res->t_left = t;
+    memcpy(res->y_left, y, sizeof res->y_left);
+}
+
+static int ride_fault(hp_ride_result *res, int status, int segment, double t, const double *y,
+                      double t_fault)
+{
+    res->status = status;
+    res->segment = segment;
+    res->t = t;
+    memcpy(res->y, y, sizeof res->y);
+    res->t_fault = t_fault;
+    return status;
+}
+
+int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
+                hp_ode_record *record, hp_ode_samples *samples)
+{
+    double t0 = 0.0, y[HP_RIDE_NSTATE];
+    int segment = 0, nsegments, rc;
+    long recorded = 0, recorded_total = 0, sample_next = 0;
+    int record_overflow = 0;
+    hp_event events[HP_RIDE_NEVENTS];
+
+    if (res == NULL)
+        return HP_RIDE_BAD_INPUT;
+    memset(res, 0, sizeof *res);
+    res->left_segment = -1;
+    if (record != NULL) {
+        record->count = 0;
+        record->overflow = 0;
+        record->total = 0;
+    }
+    if (samples != NULL)
+        samples->filled = 0;
+    if (!ride_valid(ride) || opt == NULL || !(opt->t_max > 0.0) || !isfinite(opt->t_max)) {
+        res->status = HP_RIDE_BAD_INPUT;
+        return HP_RIDE_BAD_INPUT;
+    }
+    nsegments = (ride->ramp.kind == HP_RAMP_FUNCTION ? 0 : ride->ramp.njunctions) + 1;
+    rc = hp_ride_initial_state(ride, y);
+    if (rc != 0) {
+        res->status = rc;
+        return rc;
+    }
+
+    events[HP_EVENT_SEGMENT_END].fn = ev_segment_end;
+    events[HP_EVENT_SEGMENT_END].direction = 1;
+    events[HP_EVENT_SEGMENT_END].terminal = 1;
+    events[HP_EVENT_LEAVE].fn = ev_leave;
+    events[HP_EVENT_LEAVE].direction = -1;
+    events[HP_EVENT_LEAVE].terminal = opt->stop_on_leave ? 1 : 0;
+    events[HP_EVENT_STALL].fn = ev_stall;
+    events[HP_EVENT_STALL].direction = -1;
+    events[HP_EVENT_STALL].terminal = 1;
+    events[HP_EVENT_SINGULAR].fn = ev_singular;
+    events[HP_EVENT_SINGULAR].direction = -1;
+    events[HP_EVENT_SINGULAR].terminal = 1;
+
+    for (;;) {
+        ride_ctx ctx;
+        double lo, hi, values[HP_RIDE_NEVENTS];
+        hp_ode_result ode;
+        hp_ode_record sub_record, *sub_record_ptr = NULL;
+        hp_ode_samples sub_samples;
+        hp_ode_event_log log;
+        int log_index[8];
+        double log_t[8], log_y[8 * HP_RIDE_NSTATE];
+        hp_ode_extras extras;
+        long k;
+
+        hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
+        ctx.ride = ride;
+        ctx.segment = segment;
+        ctx.u_end = hi;
+        res->nsegments = segment + 1;
+        res->t_segment[segment] = t0;
+        memcpy(res->y_segment[segment], y, sizeof y);
+        res->record_start[segment] = recorded;
+        res->sample_start[segment] = sample_next;
+
+        /* Conditions at the segment start that no sign change would reveal. */
+        event_values(ride, segment, y, hi, values);
+        if (!all_finite(values, HP_RIDE_NEVENTS)) {
+            ride_fault(res, HP_RIDE_NONFINITE, segment, t0, y, t0);
+            break;
+        }
+        if (values[HP_EVENT_SINGULAR] <= 0.0) {
+            res->singular_reason = hp_ride_singular_reason(ride, segment, y);
+            ride_fault(res, HP_RIDE_SINGULAR, segment, t0, y, t0);
+            break;
+        }
+        if (values[HP_EVENT_LEAVE] < 0.0) {
+            mark_left(res, segment, t0, y);
+            if (opt->stop_on_leave) {
+                if (record != NULL && recorded < record->capacity) {
+                    record->t[recorded] = t0;
+                    if (record->y != NULL)
+                        memcpy(record->y + recorded * HP_RIDE_NSTATE, y, sizeof y);
+                    recorded++;
+                }
+                recorded_total++;
+                res->status = HP_RIDE_LEFT;
+                res->segment = segment;
+                res->t = t0;
+                memcpy(res->y, y, sizeof y);
+                break;
+            }
+        }
+
+        if (record != NULL) {
+            sub_record = *record;
+            sub_record.t = record->t + recorded;
+            sub_record.y = record->y != NULL ? record->y + recorded * HP_RIDE_NSTATE : NULL;
+            sub_record.capacity = record->capacity > recorded ? record->capacity - recorded : 0;
+            sub_record_ptr = &sub_record;
+        }
+        memset(&extras, 0, sizeof extras);
+        if (samples != NULL) {
+            while (sample_next < samples->count && samples->t[sample_next] <= t0
+                   && segment > 0)
+                sample_next++;
+            res->sample_start[segment] = sample_next;
+            sub_samples.t = samples->t + sample_next;
+            sub_samples.y = samples->y + sample_next * HP_RIDE_NSTATE;
+            sub_samples.count = samples->count - sample_next;
+            sub_samples.filled = 0;
+            extras.samples = &sub_samples;
+        }
+        log.index = log_index;
+        log.t = log_t;
+        log.y = log_y;
+        log.capacity = 8;
+        extras.event_log = &log;
+
+        rc = hp_dop853_ex(ctx_rhs, &ctx, HP_RIDE_NSTATE, t0, y, opt->t_max, &opt->ode, events,
+                          HP_RIDE_NEVENTS, &ode, sub_record_ptr, &extras);
+        res->ode_status = rc;
+        res->nsteps += ode.nsteps;
+        res->naccepted += ode.naccepted;
+        res->nrejected += ode.nrejected;
+        res->nfev += ode.nfev;
+        if (sub_record_ptr != NULL) {
+            recorded += sub_record.count;
+            recorded_total += sub_record.total;
+            record_overflow |= sub_record.overflow;
+        }
+        if (samples != NULL) {
+            sample_next += sub_samples.filled;
+            res->nsamples = sample_next;
+        }
+        for (k = 0; k < log.count; k++) {
+            if (log.index[k] == HP_EVENT_LEAVE) {
+                mark_left(res, segment, log.t[k], log.y + k * HP_RIDE_NSTATE);
+                break;
+            }
+        }
+
+        if (rc == HP_ODE_TERMINATED) {
+            int which = ode.event_index;
+            memcpy(y, ode.y, sizeof y);
+            t0 = ode.t;
+            if (which == HP_EVENT_SEGMENT_END) {
+                memcpy(res->y_before[segment], y, sizeof y);
+                if (segment == nsegments - 1) {
+                    res->status = HP_RIDE_LIP;
+                } else {
+                    double y_plus[HP_RIDE_NSTATE];
+                    rc = hp_ride_junction(ride, segment, y, y_plus);
+                    if (rc != 0) {
+                        if (rc == HP_RIDE_SINGULAR)
+                            res->singular_reason = HP_SINGULAR_CENTRE;
+                        ride_fault(res, rc, segment, t0, y, t0);
+                        break;
+                    }
+                    memcpy(y, y_plus, sizeof y);
+                    segment++;
+                    continue;
+                }
+            } else if (which == HP_EVENT_LEAVE) {
+                res->status = HP_RIDE_LEFT;
+            } else if (which == HP_EVENT_STALL) {
+                res->status = HP_RIDE_STALLED;
+            } else {
+                res->singular_reason = hp_ride_singular_reason(ride, segment, y);
+                ride_fault(res, HP_RIDE_SINGULAR, segment, t0, y, t0);
+                break;
+            }
+            res->segment = segment;
+            res->t = t0;
+            memcpy(res->y, y, sizeof y);
+            break;
+        }
+        if (rc == HP_ODE_SUCCESS) {
+            res->status = HP_RIDE_TIME_LIMIT;
+            res->segment = segment;
+            res->t = ode.t;
+            memcpy(res->y, ode.y, sizeof y);
+            break;
+        }
+        ride_fault(res,
+                   (rc == HP_ODE_NONFINITE || rc == HP_ODE_RHS_FAILED) ? HP_RIDE_NONFINITE
+                   : rc == HP_ODE_BAD_INPUT                           ? HP_RIDE_BAD_INPUT
+                                                                       : HP_RIDE_INTEGRATOR,
+                   segment, ode.t, ode.y, ode.t_fail);
+        break;
+    }
+    if (record != NULL) {
+        record->count = recorded;
+        record->total = recorded_total;
+        record->overflow = record_overflow;
+    }
+    if (samples != NULL)
+        samples->filled = sample_next;
+    res->nsamples = sample_next;
+    return res->status;
+}

@@ -1,0 +1,224 @@
+/*
+ * ride.h -- the forward problem in compiled code: ramps, the right-hand side of
+ * the ride ODE (ramp + pumping + model in one call), events, the junction rule
+ * and a driver over hp_dop853.
+ *
+ * C99, re-entrant: no globals and no static mutable state.  Every function
+ * works only on its arguments; a const hp_ride may be shared by concurrent
+ * calls.  See docs/forward.md for the physics.
+ *
+ * State of the ride ODE (HP_RIDE_NSTATE = 4 values):
+ *   y[0] = u       ramp parameter of the feet (arc length for arc-length ramps)
+ *   y[1] = sigma   feet arc length from the start of the ramp (m)
+ *   y[2] = sigma'  feet arc-length speed d sigma/dt (m/s)
+ *   y[3] = W/m     pumping work per mass, int lambda/m h_sigma sigma' dt (J/kg),
+ *                  plus the energy change at junctions (see hp_ride_junction)
+ *
+ * Ramps (hp_ramp) give, at a parameter u, the feet position (x, y), the
+ * tangent angle theta, the signed curvature kappa, d kappa/d sigma and the
+ * metric |d phi/du|:
+ *   HP_RAMP_ARC_LENGTH  pieces of polynomials theta(sigma), x(sigma), y(sigma)
+ *                       (u = sigma, metric 1; kappa = theta', kappa_s = theta'')
+ *   HP_RAMP_PARAMETRIC  pieces of polynomials x(u), y(u) (e.g. a quintic spline)
+ *   HP_RAMP_FUNCTION    a compiled function u -> x, x', x'', x''', y, y', y'', y'''
+ * Polynomial coefficients are in ascending powers of the local variable
+ * t = u - breaks[i], stored as coef[(i*ncomp + comp)*(degree+1) + k] with
+ * ncomp = 3 (theta, x, y) for arc-length ramps and 2 (x, y) for parametric ones.
+ *
+ * Junctions are piece boundaries where the curvature (or its derivative) jumps.
+ * They cut the ramp into segments (segment k lies between junction k-1 and
+ * junction k); within a segment every evaluation uses that segment's own
+ * pieces, extrapolated smoothly past its ends, so the right-hand side is smooth
+ * within each integration.  The driver stops at each junction and restarts
+ * with the jump rule of hp_ride_junction.
+ */
+#ifndef HALFPIPE_RIDE_H
+#define HALFPIPE_RIDE_H
+
+#include "dop853.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* BEGIN CDEF */
+
+#define HP_RAMP_ARC_LENGTH 1
+#define HP_RAMP_PARAMETRIC 2
+#define HP_RAMP_FUNCTION   3
+/* Largest polynomial degree of a ramp piece. */
+#define HP_RAMP_MAX_DEGREE 31
+
+/* The signature of every emitted function (generated C, user modules). */
+typedef void (*hp_point_fn)(const double *in, const double *par, double *out);
+
+typedef struct {
+    int kind;                   /* HP_RAMP_* */
+    int npieces;                /* pieces kinds: number of pieces (>= 1) */
+    int degree;                 /* pieces kinds: degree of every polynomial */
+    const double *breaks;       /* npieces + 1 increasing values of u */
+    const double *coef;         /* see the top of this file */
+    hp_point_fn curve;          /* HP_RAMP_FUNCTION: in[0] = u; 8 outputs */
+    const double *curve_par;    /* its parameters (may be NULL) */
+    double u_start, u_end;      /* the ramp runs from u_start to u_end (the lip) */
+    int njunctions;             /* pieces kinds only; segments = njunctions + 1 */
+    const int *junction_piece;  /* index of the first piece after each junction */
+} hp_ramp;
+
+typedef struct {
+    double x, y;        /* feet position (m) */
+    double theta;       /* tangent angle (rad) */
+    double kappa;       /* signed curvature (1/m) */
+    double kappa_s;     /* d kappa / d sigma (1/m^2) */
+    double metric;      /* |d phi / du| (m per unit of u) */
+} hp_ramp_point;
+
+/* Evaluates the ramp at u using the pieces of `segment` (0..njunctions), or,
+ * with segment = -1, the piece containing u (the right-hand one at a break).
+ * Returns 0, or -1 for bad arguments. */
+int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out);
+/* n points; out holds 6 values per point in the order of hp_ramp_point. */
+int hp_ramp_eval_batch(const hp_ramp *ramp, int segment, long n, const double *u, double *out);
+/* The parameter range [lo, hi] of a segment. Returns 0, or -1. */
+int hp_ramp_segment_bounds(const hp_ramp *ramp, int segment, double *lo, double *hi);
+
+#define HP_MODEL_EXACT 0
+#define HP_MODEL_PAPER 1
+#define HP_CURVATURE_APPROX 0
+#define HP_CURVATURE_EXACT  1
+#define HP_GRAVITY_FULL       0
+#define HP_GRAVITY_TANGENTIAL 1
+
+typedef struct {
+    hp_ramp ramp;
+    hp_point_fn pump;           /* pumping law: in (y, s) -> 8 outputs (codegen.pumping) */
+    const double *pump_par;
+    int model;                  /* HP_MODEL_* */
+    int curvature;              /* paper model: HP_CURVATURE_* */
+    int gravity;                /* paper model: HP_GRAVITY_* */
+    double g;                   /* gravitational acceleration (m/s^2) */
+    double mass;                /* rider mass (kg) */
+    double v0;                  /* CoM speed at the start (m/s) */
+    double origin_x, origin_y;  /* torque origin O (paper model; m) */
+} hp_ride;
+
+#define HP_RIDE_NSTATE 4
+
+/* Columns of hp_ride_observe. */
+#define HP_RIDE_NOBS 20
+#define HP_OBS_FEET_X 0
+#define HP_OBS_FEET_Y 1
+#define HP_OBS_THETA 2
+#define HP_OBS_KAPPA 3
+#define HP_OBS_KAPPA_S 4
+#define HP_OBS_H 5
+#define HP_OBS_H_S 6
+#define HP_OBS_H_SS 7
+#define HP_OBS_COM_X 8
+#define HP_OBS_COM_Y 9
+#define HP_OBS_COM_VX 10
+#define HP_OBS_COM_VY 11
+#define HP_OBS_ACCEL 12
+#define HP_OBS_NORMAL_FORCE 13
+#define HP_OBS_ENERGY 14
+#define HP_OBS_PUMPING_POWER 15
+#define HP_OBS_ONE_MINUS_HK 16
+#define HP_OBS_DENOMINATOR 17
+#define HP_OBS_LEVER 18
+#define HP_OBS_LEVER_RATIO 19
+
+/* Events, in the order of hp_ride_event_values. */
+#define HP_RIDE_NEVENTS 4
+#define HP_EVENT_SEGMENT_END 0  /* u - (end of the segment); the lip on the last one */
+#define HP_EVENT_LEAVE 1        /* lambda/(m g) + 1e-9: the rider leaves the ramp */
+#define HP_EVENT_STALL 2        /* sigma': the rider stops and would slide back */
+#define HP_EVENT_SINGULAR 3     /* min of the singularity margins (see ride.c) */
+
+/* Which singularity margin ran out (hp_ride_result.singular_reason). */
+#define HP_SINGULAR_NONE 0
+#define HP_SINGULAR_CENTRE 1       /* 1 - h kappa: the CoM reached the centre of curvature */
+#define HP_SINGULAR_LEVER 2        /* paper: R x P_sigma -> 0 (CoM moving along R) */
+#define HP_SINGULAR_DENOMINATOR 3  /* paper, approx: 1 - h kappa - h_sigma^2/2 -> 0 */
+
+/* Ride outcomes (hp_ride_result.status); negative values are faults. */
+#define HP_RIDE_LIP 1
+#define HP_RIDE_LEFT 2
+#define HP_RIDE_STALLED 3
+#define HP_RIDE_TIME_LIMIT 4
+#define HP_RIDE_SINGULAR -1
+#define HP_RIDE_NONFINITE -2
+#define HP_RIDE_INTEGRATOR -3
+#define HP_RIDE_BAD_INPUT -4
+
+#define HP_RIDE_MAX_SEGMENTS 64
+
+typedef struct {
+    hp_ode_options ode;   /* tolerances and step limits of hp_dop853 */
+    double t_max;         /* time limit (s), > 0 */
+    int stop_on_leave;    /* 1: lambda < 0 ends the ride; 0: the ramp may pull */
+} hp_ride_options;
+
+typedef struct {
+    int status;           /* HP_RIDE_* */
+    int ode_status;       /* status of the last hp_dop853 call */
+    int singular_reason;  /* HP_SINGULAR_* when status is HP_RIDE_SINGULAR */
+    int segment;          /* segment where the ride ended */
+    /* End of the ride: the lip, the take-off, the stall or the time limit; on
+     * a fault the last good (finite) state. */
+    double t;
+    double y[HP_RIDE_NSTATE];
+    double t_fault;       /* on a fault: when it happened */
+    /* First loss of contact (lambda < 0), also when the ride went on. */
+    int left;
+    int left_segment;
+    double t_left;
+    double y_left[HP_RIDE_NSTATE];
+    /* Segments started (>= 1); the state at each segment start (after the
+     * junction rule) and just before its end (before the rule). */
+    int nsegments;
+    double t_segment[HP_RIDE_MAX_SEGMENTS];
+    double y_segment[HP_RIDE_MAX_SEGMENTS][HP_RIDE_NSTATE];
+    double y_before[HP_RIDE_MAX_SEGMENTS][HP_RIDE_NSTATE];
+    /* Index of the first record point and of the first sample of each segment. */
+    long record_start[HP_RIDE_MAX_SEGMENTS];
+    long sample_start[HP_RIDE_MAX_SEGMENTS];
+    long nsamples;        /* samples filled */
+    /* Integrator counters, summed over the segments. */
+    long nsteps, naccepted, nrejected, nfev;
+} hp_ride_result;
+
+/* The start state: u = u_start, sigma = 0, sigma' = v0/|P_sigma|, W = 0.
+ * Returns 0, or HP_RIDE_BAD_INPUT / HP_RIDE_NONFINITE. */
+int hp_ride_initial_state(const hp_ride *ride, double *y0);
+/* dy/dt on `segment`. Returns 0, or 1 if a value is not finite. */
+int hp_ride_rhs(const hp_ride *ride, int segment, double t, const double *y, double *dydt);
+/* The HP_RIDE_NEVENTS event function values on `segment`. */
+void hp_ride_event_values(const hp_ride *ride, int segment, double t, const double *y,
+                          double *values);
+/* Which margin is smallest at y (HP_SINGULAR_*), for messages. */
+int hp_ride_singular_reason(const hp_ride *ride, int segment, const double *y);
+/* The jump at the junction ending `segment`: exact model, the tangential
+ * component of the CoM momentum is continuous (the impulse is along the ramp
+ * normal); paper model, the angular momentum about O is continuous.  Both make
+ * the CoM velocity continuous wherever h_sigma = 0 there.  y_plus[3] gains the
+ * energy change.  Returns 0, or HP_RIDE_SINGULAR / HP_RIDE_NONFINITE. */
+int hp_ride_junction(const hp_ride *ride, int segment, const double *y_minus, double *y_plus);
+/* HP_RIDE_NOBS observation columns for n states (segment[i] of each). */
+void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const double *y,
+                     double *out);
+
+/* Integrates the ride with hp_dop853 from the start state until the lip, a
+ * loss of contact (if opt->stop_on_leave), a stall, the time limit or a
+ * fault, stopping and restarting at every junction.  record (step ends of
+ * every segment, both sides of each junction) and samples (requested times,
+ * increasing, within [0, t_max]) may be NULL.  Returns res->status. */
+int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
+                hp_ode_record *record, hp_ode_samples *samples);
+
+/* END CDEF */
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* HALFPIPE_RIDE_H */
