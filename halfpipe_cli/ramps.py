@@ -1,0 +1,810 @@
+"""Ramps: the path of the rider's feet, as objects evaluated in compiled code.
+
+Every ramp is a regular plane curve φ(u), u ∈ [u_start, u_end], with the rider's feet
+starting at φ(u_start) moving towards increasing u; the lip is the end φ(u_end). A ramp
+gives, at any u, the feet position (x, y), the tangent angle θ, the signed curvature κ
+(positive when the ramp turns left, physics.md §1), dκ/dσ and the metric |dφ/du|. All
+of it is evaluated by ``hp_ramp_eval`` (``halfpipe_cli/csrc/ride.c``) from exact
+derivatives -- analytic, spline or SymPy ones, never finite differences of samples.
+
+Kinds
+-----
+:class:`QuarterPipe`
+    Flat → circular transition up to vertical → vertical extension; feet start at
+    (0, 0) heading +x. Curvature jumps at the junctions are *junctions* (the ride stops
+    and restarts there, see :mod:`halfpipe_cli.ride`), unless ``blend`` > 0 replaces each
+    jump by a C³ smoothstep of the curvature over that length.
+:class:`CurvatureRamp`
+    A ramp given by its curvature κ(σ) as a piecewise polynomial in arc length; θ, x
+    and y are integrated once, exactly up to rounding, as power series per piece.
+:class:`SplineRamp`
+    A quintic (C⁴) parametric spline through or near surveyed points (scipy), e.g.
+    read from a CSV file.
+:class:`CurveRamp`
+    A parametric curve ``x(u), y(u)`` typed as two formulas; derivatives by SymPy,
+    compiled to C and cached like a pumping law.
+"""
+
+from __future__ import annotations
+
+import abc
+import csv
+import hashlib
+import io as _stdio
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.errors import InputError
+from halfpipe_cli.native import load_model
+
+#: Degree of the θ, x, y polynomials of each arc-length piece. Pieces are split until
+#: the truncated power series of x and y is exact to ~1e-16 relative.
+ARC_DEGREE = 17
+#: Relative size of the dropped tail of the x, y power series of a piece.
+ARC_TAIL_TOLERANCE = 1e-17
+#: Points per piece (and in all for function ramps) where ramps are checked.
+CHECK_POINTS_PER_PIECE = 48
+CHECK_POINTS_FUNCTION = 4001
+
+
+@dataclass(frozen=True)
+class RampPoints:
+    """The ramp at a set of parameters (arrays of equal shape).
+
+    Attributes are the feet position ``x``, ``y`` (m), tangent angle ``theta`` (rad),
+    signed curvature ``kappa`` (1/m), ``kappa_s`` = dκ/dσ (1/m²) and ``metric`` |dφ/du|.
+    """
+
+    u: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    kappa: np.ndarray
+    kappa_s: np.ndarray
+    metric: np.ndarray
+
+
+class NativeRamp:
+    """An ``hp_ramp`` struct in the main native module, with the buffers it points to."""
+
+    def __init__(self, kind: int, *, breaks: np.ndarray | None = None,
+                 coef: np.ndarray | None = None, degree: int = 0,
+                 junction_piece: Sequence[int] = (), curve=None, curve_module=None,
+                 u_start: float = 0.0, u_end: float = 1.0) -> None:
+        model = load_model()
+        ffi = model.ffi
+        self.ffi, self.lib = ffi, model.lib
+        self.struct = ffi.new("hp_ramp *")
+        self._keep: list[Any] = []
+        s = self.struct
+        s.kind = kind
+        s.u_start, s.u_end = float(u_start), float(u_end)
+        if breaks is not None:
+            breaks = np.ascontiguousarray(breaks, dtype=float)
+            coef = np.ascontiguousarray(coef, dtype=float).ravel()
+            s.npieces = len(breaks) - 1
+            s.degree = degree
+            s.breaks = self._buffer("double[]", breaks)
+            s.coef = self._buffer("double[]", coef)
+        pieces = np.ascontiguousarray(np.asarray(junction_piece, dtype=np.int32))
+        s.njunctions = len(pieces)
+        if len(pieces):
+            s.junction_piece = self._buffer("int[]", pieces)
+        if curve is not None:
+            address = int(curve_module.ffi.cast("uintptr_t", curve))
+            s.curve = ffi.cast("hp_point_fn", address)
+            self._keep.append(curve_module)
+
+    def _buffer(self, ctype: str, array: np.ndarray):
+        self._keep.append(array)
+        pointer = self.ffi.from_buffer(ctype, array)
+        self._keep.append(pointer)
+        return pointer
+
+    def evaluate(self, u: np.ndarray, segment: int = -1) -> np.ndarray:
+        """``(n, 6)`` values x, y, θ, κ, κ_σ, metric at parameters ``u``."""
+        values = np.ascontiguousarray(np.atleast_1d(u), dtype=float)
+        out = np.empty((values.size, 6))
+        status = self.lib.hp_ramp_eval_batch(self.struct, segment, values.size,
+                                             self.ffi.from_buffer("double[]", values),
+                                             self.ffi.from_buffer("double[]", out))
+        if status != 0:
+            raise InputError(f"the ramp cannot be evaluated on segment {segment}")
+        return out
+
+
+class Ramp(abc.ABC):
+    """A feet path. Subclasses build their :class:`NativeRamp` in :meth:`_build_native`."""
+
+    kind: str = "ramp"
+
+    @property
+    @abc.abstractmethod
+    def u_start(self) -> float:
+        """Parameter of the start of the ramp."""
+
+    @property
+    @abc.abstractmethod
+    def u_end(self) -> float:
+        """Parameter of the lip (the end of the ramp)."""
+
+    @property
+    def junctions(self) -> tuple[float, ...]:
+        """Parameters where the curvature or its derivative jumps (the ride restarts there)."""
+        return ()
+
+    @abc.abstractmethod
+    def _build_native(self) -> NativeRamp: ...
+
+    @abc.abstractmethod
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters that define the ramp (for results)."""
+
+    def native(self) -> NativeRamp:
+        """The compiled ramp (built once per object)."""
+        cached = self.__dict__.get("_native_cache")
+        if cached is None:
+            cached = self._build_native()
+            object.__setattr__(self, "_native_cache", cached)
+        return cached
+
+    @property
+    def segments(self) -> int:
+        return len(self.junctions) + 1
+
+    def segment_bounds(self, segment: int) -> tuple[float, float]:
+        """Parameter range of a segment (between junctions)."""
+        edges = (self.u_start, *self.junctions, self.u_end)
+        return edges[segment], edges[segment + 1]
+
+    def evaluate(self, u: np.ndarray | float, segment: int = -1) -> RampPoints:
+        """The ramp at parameters ``u`` (``segment`` -1: the piece containing each u)."""
+        values = np.atleast_1d(np.asarray(u, dtype=float))
+        out = self.native().evaluate(values, segment)
+        return RampPoints(values, *out.T)
+
+    def check_grid(self, segment: int) -> np.ndarray:
+        """Parameters of a segment where the ramp is checked (pieces and their ends)."""
+        lo, hi = self.segment_bounds(segment)
+        return np.linspace(lo, hi, CHECK_POINTS_FUNCTION)
+
+    def check_grid_all(self) -> np.ndarray:
+        """The check grids of all segments, merged."""
+        return np.unique(np.concatenate([self.check_grid(k) for k in range(self.segments)]))
+
+    def arc_length(self, u: np.ndarray | float) -> np.ndarray:
+        """Feet arc length σ from the start of the ramp at parameters ``u``."""
+        values = np.atleast_1d(np.asarray(u, dtype=float))
+        return _arc_length_by_quadrature(self, values)
+
+    @property
+    def length(self) -> float:
+        """Total arc length (m)."""
+        return float(self.arc_length(self.u_end)[0])
+
+    def default_origin(self) -> tuple[float, float] | None:
+        """The paper model's default torque origin (the transition circle's centre)."""
+        return None
+
+    def lip(self) -> RampPoints:
+        return self.evaluate(self.u_end, self.segments - 1)
+
+
+def _arc_length_by_quadrature(ramp: Ramp, u: np.ndarray) -> np.ndarray:
+    """σ(u) by composite Gauss–Legendre quadrature of the metric between sorted knots."""
+    knots = np.unique(np.concatenate([ramp.check_grid_all(), u]))
+    nodes, weights = np.polynomial.legendre.leggauss(12)
+    a, b = knots[:-1], knots[1:]
+    mid, half = (a + b) / 2, (b - a) / 2
+    points = (mid[:, None] + half[:, None] * nodes[None, :]).ravel()
+    metric = ramp.evaluate(points).metric.reshape(len(a), -1)
+    pieces = half * (metric @ weights)
+    cumulative = np.concatenate([[0.0], np.cumsum(pieces)])
+    return cumulative[np.searchsorted(knots, u)]
+
+
+# --- arc-length ramps -----------------------------------------------------------------
+
+
+def _exp_series(g: np.ndarray, count: int) -> np.ndarray:
+    """Coefficients f_0..f_{count-1} of exp(i g(t)) for a real series g with g_0 = 0.
+
+    From f' = i g' f: f_n = (i/n) Σ_{k=1..n} k g_k f_{n−k}.
+    """
+    f = np.zeros(count, dtype=complex)
+    f[0] = 1.0
+    weighted = np.arange(len(g)) * g
+    for n in range(1, count):
+        top = min(n, len(g) - 1)
+        if top < 1:
+            break
+        ks = np.arange(1, top + 1)
+        f[n] = 1j / n * np.dot(weighted[ks], f[n - ks])
+    return f
+
+
+def _shift(coefficients: np.ndarray, a: float) -> np.ndarray:
+    """Ascending coefficients of p(t + a) for p with ascending ``coefficients``."""
+    p = np.polynomial.Polynomial(coefficients)
+    shifted = p(np.polynomial.Polynomial([a, 1.0]))
+    out = np.zeros(len(coefficients))
+    out[: len(shifted.coef)] = shifted.coef
+    return out
+
+
+def _horner(c: np.ndarray, t: float) -> float:
+    value = 0.0
+    for coefficient in c[::-1]:
+        value = value * t + coefficient
+    return value
+
+
+def integrate_curvature(breaks: np.ndarray, kappa: Sequence[np.ndarray], theta0: float,
+                        start: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """θ, x, y polynomials of a ramp with piecewise polynomial curvature.
+
+    Parameters
+    ----------
+    breaks
+        Increasing arc lengths σ_0 < … < σ_n of the curvature pieces.
+    kappa
+        For each piece, ascending coefficients of κ in the local ``t = σ − σ_i``.
+    theta0, start
+        Tangent angle (rad) and feet position (m) at σ_0.
+
+    Returns
+    -------
+    breaks_out, coef, first_piece
+        Sub-piece breaks, coefficients ``(pieces, 3, ARC_DEGREE + 1)`` (θ, x, y in
+        ascending powers of the local variable) and, per curvature piece, the index of
+        its first sub-piece.
+    """
+    size = ARC_DEGREE + 1
+    out_breaks = [float(breaks[0])]
+    out_coef: list[np.ndarray] = []
+    first_piece: list[int] = []
+    theta_start, x_start, y_start = float(theta0), float(start[0]), float(start[1])
+    for index, k_coef in enumerate(kappa):
+        k_coef = np.trim_zeros(np.asarray(k_coef, dtype=float), "b")
+        if len(k_coef) + 1 > size:
+            raise InputError(f"curvature piece {index}: degree {len(k_coef) - 1} is above "
+                             f"the largest supported, {size - 2}")
+        first_piece.append(len(out_coef))
+        theta_local = np.zeros(size)
+        theta_local[0] = theta_start
+        for j, c in enumerate(k_coef):
+            theta_local[j + 1] = c / (j + 1)
+        lo, hi = float(breaks[index]), float(breaks[index + 1])
+        todo = [(0.0, hi - lo)]
+        while todo:
+            a, b = todo.pop(0)
+            length = b - a
+            theta_sub = _shift(theta_local, a) if a else theta_local.copy()
+            series = _exp_series(np.concatenate([[0.0], theta_sub[1:]]), size + 4)
+            powers = length ** np.arange(1, size + 5) / np.arange(1, size + 5)
+            tail = np.sum(np.abs(series[size - 1:]) * powers[size - 1:])
+            if tail > ARC_TAIL_TOLERANCE * max(length, 1e-300) and length > 1e-9 * (hi - lo):
+                middle = a + length / 2
+                todo[:0] = [(a, middle), (middle, b)]
+                continue
+            rotation = complex(math.cos(theta_sub[0]), math.sin(theta_sub[0]))
+            position = np.zeros(size, dtype=complex)
+            position[1:] = rotation * series[: size - 1] / np.arange(1, size)
+            x_poly = position.real.copy()
+            y_poly = position.imag.copy()
+            x_poly[0], y_poly[0] = x_start, y_start
+            out_coef.append(np.stack([theta_sub, x_poly, y_poly]))
+            out_breaks.append(lo + b)
+            x_start, y_start = _horner(x_poly, length), _horner(y_poly, length)
+        theta_start = _horner(theta_local, hi - lo)
+    out_breaks[-1] = float(breaks[-1])
+    return np.array(out_breaks), np.array(out_coef), first_piece
+
+
+class CurvatureRamp(Ramp):
+    """A ramp given by its curvature κ(σ), a piecewise polynomial in arc length.
+
+    Parameters
+    ----------
+    breaks
+        Arc lengths σ_0 < σ_1 < … < σ_n (m) of the pieces; the ramp starts at σ_0 and its
+        lip is at σ_n. The ramp parameter u is σ.
+    coefficients
+        One sequence per piece: ascending coefficients of κ in the local variable
+        ``t = σ − σ_i`` (so ``[1/R]`` is an arc of radius R, ``[0]`` a straight piece).
+    theta0
+        Tangent angle at the start (rad; default 0, heading +x).
+    start
+        Feet position at the start (m; default the origin).
+
+    Boundaries where κ or dκ/dσ jumps become junctions. See also :meth:`from_ppoly` and
+    :meth:`from_samples`.
+    """
+
+    kind = "curvature"
+
+    def __init__(self, breaks: Sequence[float], coefficients: Sequence[Sequence[float]],
+                 theta0: float = 0.0, start: tuple[float, float] = (0.0, 0.0)) -> None:
+        breaks_array = np.asarray(breaks, dtype=float)
+        if breaks_array.ndim != 1 or len(breaks_array) < 2:
+            raise InputError("a curvature ramp needs at least two breaks")
+        if not np.all(np.isfinite(breaks_array)) or not np.all(np.diff(breaks_array) > 0):
+            raise InputError("the breaks of a curvature ramp must be finite and increasing")
+        if len(coefficients) != len(breaks_array) - 1:
+            raise InputError(f"a curvature ramp with {len(breaks_array)} breaks needs "
+                             f"{len(breaks_array) - 1} coefficient sequences, got "
+                             f"{len(coefficients)}")
+        pieces = [np.atleast_1d(np.asarray(c, dtype=float)) for c in coefficients]
+        if not all(np.all(np.isfinite(c)) and c.ndim == 1 and c.size for c in pieces):
+            raise InputError("curvature coefficients must be non-empty finite sequences")
+        if not (math.isfinite(theta0) and all(math.isfinite(v) for v in start)):
+            raise InputError("theta0 and start must be finite")
+        self.breaks = breaks_array
+        self.coefficients = tuple(pieces)
+        self.theta0 = float(theta0)
+        self.start = (float(start[0]), float(start[1]))
+        self._sub_breaks, self._coef, self._first = integrate_curvature(
+            breaks_array, pieces, self.theta0, self.start)
+        self._junctions = self._find_junctions()
+
+    @classmethod
+    def from_ppoly(cls, ppoly, theta0: float = 0.0,
+                   start: tuple[float, float] = (0.0, 0.0)) -> CurvatureRamp:
+        """From a :class:`scipy.interpolate.PPoly` of κ(σ) (its descending coefficients)."""
+        coefficients = [ppoly.c[::-1, i] for i in range(ppoly.c.shape[1])]
+        return cls(ppoly.x, coefficients, theta0, start)
+
+    @classmethod
+    def from_samples(cls, sigma: Sequence[float], kappa: Sequence[float], theta0: float = 0.0,
+                     start: tuple[float, float] = (0.0, 0.0), degree: int = 5) -> CurvatureRamp:
+        """Interpolate curvature samples κ(σ_i) by a spline of ``degree`` (C^{degree−1})."""
+        from scipy.interpolate import PPoly, make_interp_spline
+
+        sigma_array = np.asarray(sigma, dtype=float)
+        if len(sigma_array) < degree + 1:
+            raise InputError(f"need at least {degree + 1} curvature samples, got "
+                             f"{len(sigma_array)}")
+        spline = make_interp_spline(sigma_array, np.asarray(kappa, dtype=float), k=degree)
+        ppoly = PPoly.from_spline(spline)
+        keep = np.diff(ppoly.x) > 0
+        pieces = [ppoly.c[::-1, i] for i in np.flatnonzero(keep)]
+        breaks = np.concatenate([ppoly.x[:-1][keep], [ppoly.x[1:][keep][-1]]])
+        return cls(breaks, pieces, theta0, start)
+
+    @property
+    def u_start(self) -> float:
+        return float(self.breaks[0])
+
+    @property
+    def u_end(self) -> float:
+        return float(self.breaks[-1])
+
+    def _find_junctions(self) -> tuple[int, ...]:
+        """Indices i (1..n-1) of breaks where κ or dκ/dσ is discontinuous."""
+        found = []
+        scale = max(max(abs(c[0]) for c in self.coefficients), 1e-300)
+        for i in range(1, len(self.breaks) - 1):
+            left = np.polynomial.Polynomial(self.coefficients[i - 1])
+            length = self.breaks[i] - self.breaks[i - 1]
+            right = self.coefficients[i]
+            kappa_jump = abs(left(length) - right[0])
+            slope_jump = abs(left.deriv()(length) - (right[1] if len(right) > 1 else 0.0))
+            if kappa_jump > 1e-12 * scale or slope_jump * length > 1e-12 * scale:
+                found.append(i)
+        return tuple(found)
+
+    @property
+    def junctions(self) -> tuple[float, ...]:
+        return tuple(float(self.breaks[i]) for i in self._junctions)
+
+    def _build_native(self) -> NativeRamp:
+        model = load_model()
+        return NativeRamp(model.lib.HP_RAMP_ARC_LENGTH, breaks=self._sub_breaks,
+                          coef=self._coef, degree=ARC_DEGREE,
+                          junction_piece=[self._first[i] for i in self._junctions],
+                          u_start=self.u_start, u_end=self.u_end)
+
+    def check_grid(self, segment: int) -> np.ndarray:
+        lo, hi = self.segment_bounds(segment)
+        inside = self._sub_breaks[(self._sub_breaks >= lo) & (self._sub_breaks <= hi)]
+        edges = np.unique(np.concatenate([[lo, hi], inside]))
+        grid = [np.linspace(a, b, CHECK_POINTS_PER_PIECE, endpoint=False)
+                for a, b in zip(edges[:-1], edges[1:])]
+        return np.concatenate([*grid, [hi]])
+
+    def arc_length(self, u: np.ndarray | float) -> np.ndarray:
+        return np.atleast_1d(np.asarray(u, dtype=float)) - self.u_start
+
+    def curvature(self, sigma: np.ndarray | float) -> np.ndarray:
+        """κ at arc lengths σ (the defining polynomials, for checks)."""
+        values = np.atleast_1d(np.asarray(sigma, dtype=float))
+        index = np.clip(np.searchsorted(self.breaks, values, side="right") - 1, 0,
+                        len(self.coefficients) - 1)
+        return np.array([np.polynomial.Polynomial(self.coefficients[i])(v - self.breaks[i])
+                         for i, v in zip(index, values)])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "breaks": self.breaks.tolist(),
+                "coefficients": [c.tolist() for c in self.coefficients],
+                "theta0": self.theta0, "start": list(self.start), "length": self.length}
+
+
+def smoothstep_coefficients(length: float) -> np.ndarray:
+    """Ascending coefficients in t of the C³ smoothstep ``S(t/length)`` (codegen.pumping)."""
+    s = np.zeros(8)
+    s[4], s[5], s[6], s[7] = 35.0, -84.0, 70.0, -20.0
+    return s / length ** np.arange(8)
+
+
+class QuarterPipe(CurvatureRamp):
+    """Flat of length ``flat``, a circular arc of ``radius`` up to vertical, then ``vert``.
+
+    The feet start at (0, 0) heading +x; the lip is the top of the vertical extension
+    (or of the arc). ``blend`` > 0 replaces each curvature jump by a C³ smoothstep of κ
+    over that length, centred on the junction (the total turning stays π/2; the lip
+    moves by O(blend²)); with ``blend`` = 0 the jumps are junctions.
+
+    Parameters
+    ----------
+    radius
+        Transition radius R (m).
+    flat, vert
+        Lengths (m) of the flat before and of the vertical after the transition.
+    blend
+        Curvature blend length at each junction (m); 0 for none.
+    """
+
+    kind = "quarter-pipe"
+
+    def __init__(self, radius: float, flat: float = 0.0, vert: float = 0.0,
+                 blend: float = 0.0, name: str = "quarter-pipe") -> None:
+        for label, value, positive in (("radius", radius, True), ("flat", flat, False),
+                                       ("vert", vert, False), ("blend", blend, False)):
+            if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+                need = "> 0" if positive else ">= 0"
+                raise InputError(f"--{label}: expected a finite number {need}, got {value!r}")
+        self.radius, self.flat, self.vert, self.blend = (float(radius), float(flat),
+                                                         float(vert), float(blend))
+        self.kind = name
+        arc = math.pi * radius / 2
+        kappa = 1.0 / radius
+        half = blend / 2
+        junctions_present = [flat > 0, vert > 0]
+        if blend > 0:
+            if flat > 0 and flat < half:
+                raise InputError(f"--blend {blend:g}: half the blend must fit on the flat "
+                                 f"({flat:g} m)")
+            if vert > 0 and vert < half:
+                raise InputError(f"--blend {blend:g}: half the blend must fit on the vert "
+                                 f"({vert:g} m)")
+            if half * sum(junctions_present) > arc:
+                raise InputError(f"--blend {blend:g}: the blends do not fit on the "
+                                 f"transition arc ({arc:.4g} m)")
+        breaks: list[float] = [0.0]
+        pieces: list[np.ndarray] = []
+        step = smoothstep_coefficients(blend) if blend > 0 else None
+
+        def add(length: float, coefficients) -> None:
+            if length > 0:
+                breaks.append(breaks[-1] + length)
+                pieces.append(np.asarray(coefficients, dtype=float))
+
+        if flat > 0:
+            if step is not None:
+                add(flat - half, [0.0])
+                add(blend, kappa * step)
+            else:
+                add(flat, [0.0])
+        arc_left = arc - (half if (flat > 0 and step is not None) else 0.0) \
+            - (half if (vert > 0 and step is not None) else 0.0)
+        add(arc_left, [kappa])
+        if vert > 0:
+            if step is not None:
+                falling = -kappa * step
+                falling[0] += kappa
+                add(blend, falling)
+                add(vert - half, [0.0])
+            else:
+                add(vert, [0.0])
+        super().__init__(breaks, pieces, 0.0, (0.0, 0.0))
+
+    def default_origin(self) -> tuple[float, float]:
+        """Centre of the constant-curvature part of the transition (exactly (flat, R)
+        without blends)."""
+        if self.blend == 0:
+            return (self.flat, self.radius)
+        index = next(i for i, c in enumerate(self.coefficients)
+                     if len(np.trim_zeros(c, "b")) == 1 and c[0] > 0)
+        middle = (self.breaks[index] + self.breaks[index + 1]) / 2
+        point = self.evaluate(middle)
+        return (float(point.x[0] - math.sin(point.theta[0]) * self.radius),
+                float(point.y[0] + math.cos(point.theta[0]) * self.radius))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "radius": self.radius, "flat": self.flat,
+                "vert": self.vert, "blend": self.blend, "length": self.length,
+                "height": float(self.lip().y[0])}
+
+
+# --- parametric ramps -----------------------------------------------------------------
+
+
+class SplineRamp(Ramp):
+    """A quintic parametric spline ``x(u), y(u)`` (C⁴), e.g. through surveyed points.
+
+    Build it with :meth:`from_points` or :meth:`from_csv`. The parameter u is the
+    cumulative chord length of the points (m), so u is close to arc length.
+    """
+
+    kind = "spline"
+    degree = 5
+
+    def __init__(self, breaks: np.ndarray, coefficients: np.ndarray, *,
+                 source: str = "points", smoothing: float = 0.0, points: int = 0) -> None:
+        self.breaks = np.asarray(breaks, dtype=float)
+        self.coefficients = np.asarray(coefficients, dtype=float)  # (pieces, 2, degree+1)
+        self.source = source
+        self.smoothing = float(smoothing)
+        self.points = points
+
+    @classmethod
+    def from_points(cls, x: Sequence[float], y: Sequence[float], smoothing: float = 0.0, *,
+                    source: str = "points") -> SplineRamp:
+        """Fit a quintic smoothing spline through the points (x_i, y_i), in ride order.
+
+        ``smoothing`` is FITPACK's ``s``: the fit keeps Σ|residual|² ≤ s (m²); 0
+        interpolates. Needs at least 6 finite, distinct points on a path that never
+        turns back on itself (consecutive chords turning by less than 90°).
+        """
+        from scipy.interpolate import PPoly, splprep
+
+        xs = np.asarray(x, dtype=float).ravel()
+        ys = np.asarray(y, dtype=float).ravel()
+        where = f"{source}: " if source != "points" else ""
+        if xs.shape != ys.shape:
+            raise InputError(f"{where}x and y must have the same number of points")
+        if len(xs) < cls.degree + 1:
+            raise InputError(f"{where}a spline ramp needs at least {cls.degree + 1} points "
+                             f"(quintic spline), got {len(xs)}")
+        bad = np.flatnonzero(~(np.isfinite(xs) & np.isfinite(ys)))
+        if bad.size:
+            i = bad[0]
+            raise InputError(f"{where}point {i + 1} is not finite: ({xs[i]}, {ys[i]})")
+        if not (math.isfinite(smoothing) and smoothing >= 0):
+            raise InputError(f"{where}smoothing must be a finite number >= 0, got {smoothing}")
+        chords = np.hypot(np.diff(xs), np.diff(ys))
+        scale = max(float(np.ptp(xs)), float(np.ptp(ys)), 1e-300)
+        duplicate = np.flatnonzero(chords <= 1e-9 * scale)
+        if duplicate.size:
+            i = duplicate[0]
+            raise InputError(f"{where}points {i + 1} and {i + 2} coincide at "
+                             f"({xs[i]:g}, {ys[i]:g}): remove duplicates")
+        dx, dy = np.diff(xs), np.diff(ys)
+        turn = dx[:-1] * dx[1:] + dy[:-1] * dy[1:]
+        back = np.flatnonzero(turn <= 0)
+        if back.size:
+            i = back[0] + 1
+            raise InputError(f"{where}the path doubles back at point {i + 1} "
+                             f"({xs[i]:g}, {ys[i]:g}): it turns by 90 degrees or more "
+                             "between neighbouring points (are the points in ride order?)")
+        u = np.concatenate([[0.0], np.cumsum(chords)])
+        try:
+            tck, _ = splprep([xs, ys], u=u, k=cls.degree, s=smoothing, quiet=2)
+        except (ValueError, TypeError) as exc:
+            raise InputError(f"{where}the spline fit failed: {exc}") from None
+        knots, (cx, cy), k = tck
+        px = PPoly.from_spline((knots, cx, k))
+        py = PPoly.from_spline((knots, cy, k))
+        keep = np.flatnonzero(np.diff(px.x) > 0)
+        keep = keep[(px.x[keep] >= u[0]) & (px.x[keep + 1] <= u[-1])]
+        breaks = np.concatenate([px.x[keep], [px.x[keep[-1] + 1]]])
+        coefficients = np.stack([px.c[::-1, keep].T, py.c[::-1, keep].T], axis=1)
+        ramp = cls(breaks, coefficients, source=source, smoothing=smoothing, points=len(xs))
+        ramp._check_regular(where)
+        return ramp
+
+    @classmethod
+    def from_csv(cls, path: str | Path, smoothing: float = 0.0) -> SplineRamp:
+        """Read surveyed points from a CSV file of ``x, y`` rows (m; optional header)."""
+        xs, ys = read_points_csv(path)
+        return cls.from_points(xs, ys, smoothing, source=str(path))
+
+    def _check_regular(self, where: str) -> None:
+        grid = self.check_grid(0)
+        points = self.evaluate(grid)
+        if not np.all(np.isfinite(points.kappa)):
+            raise InputError(f"{where}the fitted spline is not finite")
+        typical = float(np.median(points.metric))
+        low = np.flatnonzero(points.metric < 1e-3 * typical)
+        if low.size:
+            i = low[0]
+            raise InputError(f"{where}the fitted spline has a cusp near ({points.x[i]:.4g}, "
+                             f"{points.y[i]:.4g}) m: smooth the survey or increase smoothing")
+
+    @property
+    def u_start(self) -> float:
+        return float(self.breaks[0])
+
+    @property
+    def u_end(self) -> float:
+        return float(self.breaks[-1])
+
+    def _build_native(self) -> NativeRamp:
+        model = load_model()
+        return NativeRamp(model.lib.HP_RAMP_PARAMETRIC, breaks=self.breaks,
+                          coef=self.coefficients, degree=self.degree,
+                          u_start=self.u_start, u_end=self.u_end)
+
+    def check_grid(self, segment: int) -> np.ndarray:
+        edges = self.breaks
+        grid = [np.linspace(a, b, 16, endpoint=False) for a, b in zip(edges[:-1], edges[1:])]
+        return np.concatenate([*grid, [edges[-1]]])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "csv" if self.source != "points" else self.kind,
+                "source": self.source, "points": self.points, "smoothing": self.smoothing,
+                "pieces": len(self.breaks) - 1, "length": self.length}
+
+
+def read_points_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``x, y`` of a CSV file (a first row that is not numeric is a header;
+    lines starting with ``#`` are comments)."""
+    source = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"--path: cannot read {source}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{source}: not UTF-8 text") from None
+    xs: list[float] = []
+    ys: list[float] = []
+    rows = csv.reader(line for line in _stdio.StringIO(text)
+                      if line.strip() and not line.lstrip().startswith("#"))
+    for number, row in enumerate(rows, start=1):
+        cells = [c.strip() for c in row if c.strip()]
+        if len(cells) != 2:
+            raise InputError(f"{source}: row {number} has {len(cells)} values; expected "
+                             "two (x, y)")
+        try:
+            xv, yv = float(cells[0]), float(cells[1])
+        except ValueError:
+            if number == 1 and not xs:
+                continue  # a header
+            raise InputError(f"{source}: row {number} is not two numbers: {row}") from None
+        xs.append(xv)
+        ys.append(yv)
+    return np.array(xs), np.array(ys)
+
+
+class CurveRamp(Ramp):
+    """A parametric curve ``x(u), y(u)`` for u in ``u_range``, typed as two formulas.
+
+    The formulas are parsed by :mod:`halfpipe_cli.expr` (variable ``u``); SymPy
+    differentiates them three times and the result is compiled to C (cached by the
+    formulas' canonical key).
+    """
+
+    kind = "curve"
+
+    def __init__(self, x: str, y: str, u_range: tuple[float, float]) -> None:
+        from halfpipe_cli.expr import parse_expression
+
+        self.x_expression = parse_expression(x, ("u",), what="--x")
+        self.y_expression = parse_expression(y, ("u",), what="--y")
+        lo, hi = (float(v) for v in u_range)
+        if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+            raise InputError(f"--u-range: expected two finite numbers A < B, got {u_range}")
+        self._range = (lo, hi)
+        self.key = hashlib.sha256(
+            f"{self.x_expression.key}\0{self.y_expression.key}".encode()).hexdigest()
+        self._check()
+
+    @property
+    def u_start(self) -> float:
+        return self._range[0]
+
+    @property
+    def u_end(self) -> float:
+        return self._range[1]
+
+    def _native_function(self):
+        from halfpipe_cli.native import user_function
+
+        x_expression, y_expression = self.x_expression, self.y_expression
+
+        def build(name: str):
+            import sympy as sp
+
+            from codegen.emit import make_function
+            from halfpipe_cli.expr import symbol
+
+            u = symbol("u")
+            outputs = []
+            for label, expr in (("x", x_expression.to_sympy()), ("y", y_expression.to_sympy())):
+                for order in range(4):
+                    outputs.append((f"{label}_{order}", expr,
+                                    f"d^{order} {label}/du^{order}"))
+                    expr = sp.diff(expr, u)
+            summary = f"curve ramp x = {x_expression.text}, y = {y_expression.text}"
+            return [make_function(name, summary, [(u, "curve parameter u")], [], outputs)]
+
+        return user_function("curve", self.key, build)
+
+    def _build_native(self) -> NativeRamp:
+        model = load_model()
+        function = self._native_function()
+        return NativeRamp(model.lib.HP_RAMP_FUNCTION, curve=function.pointer,
+                          curve_module=function.module, u_start=self.u_start,
+                          u_end=self.u_end)
+
+    def _check(self) -> None:
+        grid = self.check_grid(0)
+        points = self.evaluate(grid)
+        values = np.column_stack([points.x, points.y, points.kappa, points.kappa_s])
+        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        if bad.size:
+            raise InputError(f"--x/--y: the curve or its derivatives are not finite at "
+                             f"u = {grid[bad[0]]:.6g}")
+        low = np.flatnonzero(points.metric <= 1e-9 * max(float(np.max(points.metric)), 1e-300))
+        if low.size:
+            raise InputError(f"--x/--y: the curve is not regular at u = {grid[low[0]]:.6g} "
+                             "(dx/du = dy/du = 0 there)")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "x": self.x_expression.text, "y": self.y_expression.text,
+                "u_range": list(self._range), "length": self.length}
+
+
+# --- from a scenario ------------------------------------------------------------------
+
+_QUARTER_KEYS = {"kind", "radius", "flat", "vert", "blend"}
+_KIND_KEYS = {
+    "quarter-pipe": _QUARTER_KEYS,
+    "superpipe": _QUARTER_KEYS,
+    "curve": {"kind", "x", "y", "u_range"},
+    "csv": {"kind", "path", "smoothing"},
+}
+
+
+def superpipe_dimensions() -> dict[str, float]:
+    """radius, flat and vert of the ``superpipe`` preset (the one source of them)."""
+    from halfpipe_cli.scenario import load_preset
+
+    section = load_preset("superpipe").section("ramp")
+    return {key: section[key] for key in ("radius", "flat", "vert")}
+
+
+def ramp_from_section(section: dict[str, Any], source: str = "[ramp]") -> Ramp:
+    """Build the ramp described by a validated ``[ramp]`` section."""
+    kind = section.get("kind", "quarter-pipe")
+    allowed = _KIND_KEYS[kind] | {"width"}
+    extra = sorted(set(section) - allowed)
+    if extra:
+        raise InputError(f"{source}: key(s) {', '.join(extra)} do not apply to ramp kind "
+                         f"{kind!r} (it takes {', '.join(sorted(allowed - {'kind', 'width'}))})")
+    if kind in ("quarter-pipe", "superpipe"):
+        values = superpipe_dimensions() if kind == "superpipe" else {}
+        values.update({k: v for k, v in section.items() if k in ("radius", "flat", "vert")})
+        if "radius" not in values:
+            raise InputError(f"{source}: a quarter pipe needs radius (--radius)")
+        return QuarterPipe(values["radius"], values.get("flat", 0.0), values.get("vert", 0.0),
+                           section.get("blend", 0.0), name=kind)
+    if kind == "curve":
+        missing = [k for k in ("x", "y", "u_range") if k not in section]
+        if missing:
+            flags = ", ".join("--" + k.replace("_", "-") for k in missing)
+            raise InputError(f"{source}: a curve ramp needs {', '.join(missing)} ({flags})")
+        return CurveRamp(section["x"], section["y"], tuple(section["u_range"]))
+    if "path" not in section:
+        raise InputError(f"{source}: a csv ramp needs path (--path FILE)")
+    return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0))
+
+
+__all__ = ["CurvatureRamp", "CurveRamp", "NativeRamp", "QuarterPipe", "Ramp", "RampPoints",
+           "SplineRamp", "integrate_curvature", "ramp_from_section",
+           "read_points_csv", "smoothstep_coefficients"]
