@@ -111,6 +111,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "origin": Field("point", "torque origin O of the paper model, m"),
         "curvature": _c("approx", "exact"),
         "gravity": _c("full", "tangential"),
+        "contact": Field("choice", "unilateral: leaving the ramp ends the ride; bilateral: "
+                         "the ramp may pull", choices=("unilateral", "bilateral")),
     },
     "variational": {
         "method": _c("euler-lagrange", "direct"),

@@ -1,0 +1,520 @@
+"""Integrating one ride: the compiled right-hand side, the two integrators, the events.
+
+The ride ODE (state ``u, σ, σ', W/m``; see ``halfpipe_cli/csrc/ride.h``) is evaluated by
+one C call per right-hand-side evaluation: ramp, pumping law and force model together.
+Two integrators drive it, with the same events and the same junction rule:
+
+* :class:`ScipyIntegrator` -- :func:`scipy.integrate.solve_ivp` (default DOP853), one
+  call per segment between junctions;
+* :class:`NativeIntegrator` -- the compiled DOP853 of ``csrc/dop853.c`` driven by
+  ``hp_ride_run`` in C (junctions, events and recording included).
+
+Both return a :class:`RawRide`; faults (a singularity, a NaN, an integrator failure)
+raise :class:`~halfpipe_cli.errors.SolverError` saying what, when and where, and no
+result is returned.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.native import load_model
+from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.ramps import Ramp
+
+NSTATE = 4
+#: Observation columns of ``hp_ride_observe`` (ride.h ``HP_OBS_*``), in order.
+OBSERVATIONS = ("feet_x", "feet_y", "theta", "kappa", "kappa_s", "h", "h_s", "h_ss",
+                "com_x", "com_y", "com_vx", "com_vy", "accel", "normal_force_per_mass",
+                "energy_per_mass", "pumping_power_per_mass", "one_minus_hk",
+                "curvature_denominator", "lever", "lever_ratio")
+EVENT_SEGMENT_END, EVENT_LEAVE, EVENT_STALL, EVENT_SINGULAR = range(4)
+#: Points of the uniform time grid added to the step ends for outputs.
+SAMPLES = 801
+RECORD_CAPACITY = 200_000
+
+
+class Curvature(enum.Enum):
+    """The CoM-path curvature in the paper's centripetal force."""
+
+    APPROX = "approx"  #: its eq. 2: κ_p ≈ κ/(1 − hκ − ½h_σ²)
+    EXACT = "exact"    #: the exact curvature of the CoM path
+
+
+class Gravity(enum.Enum):
+    """Which gravity torque the paper model uses."""
+
+    FULL = "full"              #: eq. 3 as printed: the whole gravity
+    TANGENTIAL = "tangential"  #: the text's reading: gravity along the CoM path only
+
+
+class Contact(enum.Enum):
+    """What happens when the ramp would have to pull (λ < 0)."""
+
+    UNILATERAL = "unilateral"  #: the rider leaves the ramp; the ride ends there
+    BILATERAL = "bilateral"    #: the ramp may pull (what-if / oracle runs); a warning
+
+
+@dataclass(frozen=True)
+class ExactModel:
+    """The exact frictionless point-mass model (physics.md §3)."""
+
+    name: str = field(default="exact", init=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name,
+                "description": "frictionless point mass pushed only along the ramp normal"}
+
+
+@dataclass(frozen=True)
+class PaperModel:
+    """The paper's eq. 3: angular momentum about ``origin`` (physics.md §2)."""
+
+    origin: tuple[float, float]
+    curvature: Curvature = Curvature.APPROX
+    gravity: Gravity = Gravity.FULL
+    name: str = field(default="paper", init=False)
+
+    def __post_init__(self) -> None:
+        if len(self.origin) != 2 or not all(math.isfinite(v) for v in self.origin):
+            raise InputError(f"--origin: expected two finite numbers, got {self.origin}")
+        object.__setattr__(self, "origin", (float(self.origin[0]), float(self.origin[1])))
+        object.__setattr__(self, "curvature", Curvature(self.curvature))
+        object.__setattr__(self, "gravity", Gravity(self.gravity))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "origin": list(self.origin),
+                "curvature": self.curvature.value, "gravity": self.gravity.value,
+                "description": "the paper's eq. 3 (angular momentum about O)"}
+
+
+Model = ExactModel | PaperModel
+
+
+@dataclass(frozen=True)
+class ScipyIntegrator:
+    """:func:`scipy.integrate.solve_ivp` on the compiled right-hand side."""
+
+    method: str = "DOP853"
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_step: float = math.inf
+    name: str = field(default="scipy", init=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"integrator": self.name, "method": self.method, "rtol": self.rtol,
+                "atol": self.atol, "max_step": None if math.isinf(self.max_step)
+                else self.max_step}
+
+    def run(self, ride: NativeRide, t_max: float, contact: Contact) -> RawRide:
+        return _run_scipy(ride, self, t_max, contact)
+
+
+@dataclass(frozen=True)
+class NativeIntegrator:
+    """The compiled DOP853 (``hp_dop853``) driven by ``hp_ride_run``, all in C."""
+
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    max_step: float = math.inf
+    max_steps: int = 1_000_000
+    name: str = field(default="native", init=False)
+    method: str = field(default="DOP853", init=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"integrator": self.name, "method": self.method, "rtol": self.rtol,
+                "atol": self.atol, "max_step": None if math.isinf(self.max_step)
+                else self.max_step}
+
+    def run(self, ride: NativeRide, t_max: float, contact: Contact) -> RawRide:
+        return _run_native(ride, self, t_max, contact)
+
+
+Integrator = ScipyIntegrator | NativeIntegrator
+
+
+class Outcome(enum.Enum):
+    """How a ride ended (a fault is a SolverError, never an outcome)."""
+
+    LIP = "lip"
+    LEFT = "left-ramp"
+    STALLED = "stalled"
+    TIME_LIMIT = "time-limit"
+
+
+@dataclass
+class RawRide:
+    """What an integrator returns: the end, the events and the solution points.
+
+    ``t``, ``y`` (n, 4) and ``segment`` are sorted in time; both sides of every
+    junction are present (same time, different segment).
+    """
+
+    outcome: Outcome
+    t_end: float
+    y_end: np.ndarray
+    segment_end: int
+    left: tuple[float, np.ndarray, int] | None
+    junctions: list[tuple[float, int, np.ndarray, np.ndarray]]
+    t: np.ndarray
+    y: np.ndarray
+    segment: np.ndarray
+    statistics: dict[str, int]
+
+
+class NativeRide:
+    """An ``hp_ride`` struct: ramp, pumping law, model and constants, ready for C."""
+
+    def __init__(self, ramp: Ramp, pumping: Pumping, model: Model, *, g: float, mass: float,
+                 v0: float) -> None:
+        native_model = load_model()
+        self.ffi, self.lib = native_model.ffi, native_model.lib
+        self.ramp, self.pumping, self.model = ramp, pumping, model
+        self.native_ramp = ramp.native()
+        self.struct = self.ffi.new("hp_ride *")
+        s = self.struct
+        s.ramp = self.native_ramp.struct[0]
+        pump = pumping.native()
+        address = int(pump.module.ffi.cast("uintptr_t", pump.pointer))
+        s.pump = self.ffi.cast("hp_point_fn", address)
+        self._pump_module = pump.module
+        self._pump_par = np.ascontiguousarray(pumping.native_parameters, dtype=float)
+        if self._pump_par.size:
+            self._pump_par_ptr = self.ffi.from_buffer("double[]", self._pump_par)
+            s.pump_par = self._pump_par_ptr
+        s.g, s.mass, s.v0 = float(g), float(mass), float(v0)
+        if isinstance(model, PaperModel):
+            s.model = self.lib.HP_MODEL_PAPER
+            s.curvature = (self.lib.HP_CURVATURE_APPROX if model.curvature is Curvature.APPROX
+                           else self.lib.HP_CURVATURE_EXACT)
+            s.gravity = (self.lib.HP_GRAVITY_FULL if model.gravity is Gravity.FULL
+                         else self.lib.HP_GRAVITY_TANGENTIAL)
+            s.origin_x, s.origin_y = model.origin
+        else:
+            s.model = self.lib.HP_MODEL_EXACT
+            origin = ramp.default_origin() or (0.0, 0.0)
+            s.origin_x, s.origin_y = origin
+        self.g, self.mass, self.v0 = float(g), float(mass), float(v0)
+        self.nsegments = ramp.segments
+
+    # -- single calls (the scipy path and checks) --------------------------------------
+
+    def _ptr(self, array: np.ndarray):
+        return self.ffi.from_buffer("double[]", array)
+
+    def initial_state(self) -> np.ndarray:
+        y0 = np.empty(NSTATE)
+        status = self.lib.hp_ride_initial_state(self.struct, self._ptr(y0))
+        if status != 0:
+            raise SolverError("the start state is not finite: check v0 and the pumping "
+                              "law at the start of the ramp")
+        return y0
+
+    def rhs(self, segment: int, t: float, y: np.ndarray) -> np.ndarray:
+        state = np.ascontiguousarray(y, dtype=float)
+        out = np.empty(NSTATE)
+        status = self.lib.hp_ride_rhs(self.struct, segment, t, self._ptr(state), self._ptr(out))
+        if status != 0:
+            raise _NonFiniteError(t, state)
+        return out
+
+    def event_values(self, segment: int, t: float, y: np.ndarray) -> np.ndarray:
+        state = np.ascontiguousarray(y, dtype=float)
+        out = np.empty(4)
+        self.lib.hp_ride_event_values(self.struct, segment, t, self._ptr(state), self._ptr(out))
+        return out
+
+    def singular_reason(self, segment: int, y: np.ndarray) -> int:
+        state = np.ascontiguousarray(y, dtype=float)
+        return int(self.lib.hp_ride_singular_reason(self.struct, segment, self._ptr(state)))
+
+    def junction(self, segment: int, y_minus: np.ndarray) -> tuple[int, np.ndarray]:
+        state = np.ascontiguousarray(y_minus, dtype=float)
+        out = np.empty(NSTATE)
+        status = self.lib.hp_ride_junction(self.struct, segment, self._ptr(state), self._ptr(out))
+        return int(status), out
+
+    def observe(self, y: np.ndarray, segment: np.ndarray) -> dict[str, np.ndarray]:
+        """The :data:`OBSERVATIONS` at states ``y`` (n, 4) on ``segment`` (n,)."""
+        states = np.ascontiguousarray(y, dtype=float).reshape(-1, NSTATE)
+        segments = np.ascontiguousarray(segment, dtype=np.int32)
+        out = np.empty((len(states), len(OBSERVATIONS)))
+        self.lib.hp_ride_observe(self.struct, len(states),
+                                 self.ffi.from_buffer("int[]", segments), self._ptr(states),
+                                 self._ptr(out))
+        return {name: out[:, i] for i, name in enumerate(OBSERVATIONS)}
+
+    # -- messages -----------------------------------------------------------------------
+
+    def where(self, t: float, y: np.ndarray, segment: int) -> str:
+        """``at t = …, s = …, feet at (x, y)`` for messages."""
+        obs = self.observe(np.asarray(y)[None, :], np.array([segment]))
+        return (f"at t = {t:.6g} s, s = {y[1]:.6g} m, feet at "
+                f"({obs['feet_x'][0]:.4g}, {obs['feet_y'][0]:.4g}) m")
+
+    def singular_message(self, reason: int, t: float, y: np.ndarray, segment: int) -> str:
+        what = {
+            1: "the CoM reached the centre of curvature of the ramp (1 - h*kappa -> 0)",
+            2: "the paper model became singular: R x P_sigma -> 0 (the CoM moves along the "
+               "line through the torque origin O; choose another --origin)",
+            3: "the paper model became singular: its approximate rho_p = "
+               "rho*(1 - h*kappa - h_sigma^2/2) reached 0",
+        }.get(reason, "the model became singular")
+        return f"{what} {self.where(t, y, segment)}; no result was produced"
+
+
+class _NonFiniteError(Exception):
+    def __init__(self, t: float, y: np.ndarray) -> None:
+        super().__init__(t)
+        self.t, self.y = t, y
+
+
+def sample_times(t_end: float) -> np.ndarray:
+    """The uniform output grid over [0, t_end]."""
+    return np.linspace(0.0, t_end, SAMPLES) if t_end > 0 else np.zeros(1)
+
+
+def _sorted_points(t: list[np.ndarray], y: list[np.ndarray], segment: list[np.ndarray]):
+    times = np.concatenate(t)
+    states = np.concatenate(y).reshape(-1, NSTATE)
+    segments = np.concatenate(segment).astype(np.int32)
+    order = np.lexsort((segments, times))
+    times, states, segments = times[order], states[order], segments[order]
+    keep = np.ones(len(times), dtype=bool)
+    keep[1:] = (np.diff(times) > 0) | (np.diff(segments) != 0)
+    return times[keep], states[keep], segments[keep]
+
+
+# --- scipy ----------------------------------------------------------------------------
+
+
+def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
+               contact: Contact) -> RawRide:
+    from scipy.integrate import solve_ivp
+
+    y = ride.initial_state()
+    t0 = 0.0
+    segment = 0
+    last = ride.nsegments - 1
+    stop_on_leave = contact is Contact.UNILATERAL
+    left = None
+    junctions: list[tuple[float, int, np.ndarray, np.ndarray]] = []
+    pieces: list[tuple[Any, float, float, int, np.ndarray, np.ndarray]] = []
+    statistics = {"nfev": 0, "nsteps": 0}
+    outcome = None
+    while True:
+        values = ride.event_values(segment, t0, y)
+        if not np.all(np.isfinite(values)):
+            raise SolverError(f"a non-finite value {ride.where(t0, y, segment)}; no result "
+                              "was produced")
+        if values[EVENT_SINGULAR] <= 0:
+            reason = ride.singular_reason(segment, y)
+            raise SolverError(ride.singular_message(reason, t0, y, segment))
+        if values[EVENT_LEAVE] < 0:
+            left = left or (t0, y.copy(), segment)
+            if stop_on_leave:
+                pieces.append((None, t0, t0, segment, np.array([t0]), y[None, :].copy()))
+                outcome, t_end, y_end = Outcome.LEFT, t0, y.copy()
+                break
+        memo: dict[tuple[float, bytes], np.ndarray] = {}
+
+        def values_at(t, state, _segment=segment, _memo=memo):
+            key = (t, np.asarray(state).tobytes())
+            found = _memo.get(key)
+            if found is None:
+                if len(_memo) > 64:
+                    _memo.clear()
+                found = _memo[key] = ride.event_values(_segment, t, state)
+            return found
+
+        def make_event(index: int, terminal: bool, direction: float):
+            def event(t, point):
+                return values_at(t, point)[index]
+
+            event.terminal = terminal
+            event.direction = direction
+            return event
+
+        events = [make_event(EVENT_SEGMENT_END, True, 1.0),
+                  make_event(EVENT_LEAVE, stop_on_leave, -1.0),
+                  make_event(EVENT_STALL, True, -1.0),
+                  make_event(EVENT_SINGULAR, True, -1.0)]
+
+        def fun(t, state, _segment=segment):
+            return ride.rhs(_segment, t, state)
+
+        try:
+            solution = solve_ivp(fun, (t0, t_max), y, method=options.method, rtol=options.rtol,
+                                 atol=options.atol, max_step=options.max_step, events=events,
+                                 dense_output=True)
+        except _NonFiniteError as fault:
+            raise SolverError(f"the right-hand side is not finite "
+                              f"{ride.where(fault.t, _last_finite(fault.y, y), segment)}; "
+                              "no result was produced") from None
+        statistics["nfev"] += int(solution.nfev)
+        statistics["nsteps"] += len(solution.t) - 1
+        if solution.status < 0:
+            state = solution.y[:, -1]
+            raise SolverError(f"scipy {options.method} failed ({solution.message}) "
+                              f"{ride.where(float(solution.t[-1]), state, segment)}; no "
+                              "result was produced")
+        if not np.all(np.isfinite(solution.y)):
+            raise SolverError(f"the solution became non-finite "
+                              f"{ride.where(t0, y, segment)}; no result was produced")
+        leave_times = solution.t_events[EVENT_LEAVE]
+        if len(leave_times) and left is None:
+            left = (float(leave_times[0]), solution.y_events[EVENT_LEAVE][0].copy(), segment)
+        t_seg_end = float(solution.t[-1])
+        y_seg_end = solution.y[:, -1].copy()
+        pieces.append((solution.sol, t0, t_seg_end, segment, solution.t.copy(),
+                       solution.y.T.copy()))
+        if solution.status == 0:
+            outcome, t_end, y_end = Outcome.TIME_LIMIT, t_seg_end, y_seg_end
+            break
+        fired = {i for i in range(4) if events[i].terminal and len(solution.t_events[i])
+                 and solution.t_events[i][-1] == t_seg_end}
+        priority = (EVENT_SINGULAR, EVENT_STALL, EVENT_LEAVE, EVENT_SEGMENT_END)
+        which = next((i for i in priority if i in fired), EVENT_SEGMENT_END)
+        if which == EVENT_SINGULAR:
+            reason = ride.singular_reason(segment, y_seg_end)
+            raise SolverError(ride.singular_message(reason, t_seg_end, y_seg_end, segment))
+        if which == EVENT_STALL:
+            outcome, t_end, y_end = Outcome.STALLED, t_seg_end, y_seg_end
+            break
+        if which == EVENT_LEAVE:
+            outcome, t_end, y_end = Outcome.LEFT, t_seg_end, y_seg_end
+            break
+        if segment == last:
+            outcome, t_end, y_end = Outcome.LIP, t_seg_end, y_seg_end
+            break
+        status, y_plus = ride.junction(segment, y_seg_end)
+        if status != 0:
+            raise SolverError(ride.singular_message(2 if isinstance(ride.model, PaperModel)
+                                                    else 1, t_seg_end, y_seg_end, segment))
+        junctions.append((t_seg_end, segment, y_seg_end, y_plus))
+        t0, y = t_seg_end, y_plus
+        segment += 1
+    grid = sample_times(t_end)
+    ts, ys, ss = [], [], []
+    for sol, start, stop, seg, step_t, step_y in pieces:
+        ts.append(step_t)
+        ys.append(step_y)
+        ss.append(np.full(len(step_t), seg))
+        if sol is not None:
+            inside = grid[(grid > start) & (grid < stop)]
+            if inside.size:
+                ts.append(inside)
+                ys.append(sol(inside).T)
+                ss.append(np.full(inside.size, seg))
+    t, states, segments = _sorted_points(ts, ys, ss)
+    return RawRide(outcome, t_end, y_end, segment, left, junctions, t, states, segments,
+                   statistics)
+
+
+def _last_finite(candidate: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    return candidate if np.all(np.isfinite(candidate)) else fallback
+
+
+# --- native ---------------------------------------------------------------------------
+
+
+_FAULTS = {-1: "singular", -2: "nonfinite", -3: "integrator", -4: "bad input"}
+
+
+def _native_call(ride: NativeRide, options: NativeIntegrator, t_max: float, contact: Contact,
+                 grid: np.ndarray | None):
+    ffi, lib = ride.ffi, ride.lib
+    opt = ffi.new("hp_ride_options *")
+    opt.ode.rtol, opt.ode.atol = options.rtol, options.atol
+    opt.ode.first_step = 0.0
+    opt.ode.max_step = 0.0 if math.isinf(options.max_step) else options.max_step
+    opt.ode.max_steps = options.max_steps
+    opt.t_max = t_max
+    opt.stop_on_leave = 1 if contact is Contact.UNILATERAL else 0
+    result = ffi.new("hp_ride_result *")
+    record_t = np.empty(RECORD_CAPACITY)
+    record_y = np.empty((RECORD_CAPACITY, NSTATE))
+    record = ffi.new("hp_ode_record *")
+    record.t = ffi.from_buffer("double[]", record_t)
+    record.y = ffi.from_buffer("double[]", record_y)
+    record.capacity = RECORD_CAPACITY
+    samples = ffi.NULL
+    sample_y = None
+    if grid is not None:
+        grid = np.ascontiguousarray(grid)
+        sample_y = np.empty((len(grid), NSTATE))
+        samples = ffi.new("hp_ode_samples *")
+        samples.t = ffi.from_buffer("double[]", grid)
+        samples.y = ffi.from_buffer("double[]", sample_y)
+        samples.count = len(grid)
+        status = lib.hp_ride_run(ride.struct, opt, result, record, samples)
+    else:
+        status = lib.hp_ride_run(ride.struct, opt, result, record, ffi.NULL)
+    return status, result, record, record_t, record_y, samples, sample_y
+
+
+def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
+                contact: Contact) -> RawRide:
+    status, result, record, record_t, record_y, _, _ = _native_call(ride, options, t_max,
+                                                                    contact, None)
+    y_end = np.array(list(result.y))
+    if status < 0:
+        segment = int(result.segment)
+        if status == ride.lib.HP_RIDE_SINGULAR:
+            raise SolverError(ride.singular_message(int(result.singular_reason), result.t,
+                                                    y_end, segment))
+        if status == ride.lib.HP_RIDE_NONFINITE:
+            raise SolverError(f"the right-hand side became non-finite at t = "
+                              f"{result.t_fault:.6g} s (last good state "
+                              f"{ride.where(result.t, y_end, segment)}); no result was "
+                              "produced")
+        if status == ride.lib.HP_RIDE_INTEGRATOR:
+            message = ride.ffi.string(ride.lib.hp_ode_status_message(result.ode_status)).decode()
+            raise SolverError(f"the native DOP853 failed ({message}) "
+                              f"{ride.where(result.t, y_end, segment)}; no result was "
+                              "produced")
+        raise SolverError(f"the native ride driver rejected its input (status {status})")
+    if record.overflow:
+        raise SolverError(f"the ride took more than {RECORD_CAPACITY} steps; raise the "
+                          "tolerances or lower t_max")
+    t_end = float(result.t)
+    grid = sample_times(t_end)
+    _, result2, record2, record_t2, record_y2, samples, sample_y = _native_call(
+        ride, options, t_max, contact, grid)
+    if int(result2.status) != status or float(result2.t) != t_end:
+        raise SolverError("the native integrator is not deterministic (a second run with "
+                          "output samples ended elsewhere)")
+    nseg = int(result.nsegments)
+    record_start = [int(result.record_start[k]) for k in range(nseg)] + [int(record.count)]
+    sample_start = [int(result2.sample_start[k]) for k in range(nseg)] + [int(samples.filled)]
+    ts, ys, ss = [], [], []
+    for k in range(nseg):
+        a, b = record_start[k], record_start[k + 1]
+        ts.append(record_t[a:b])
+        ys.append(record_y[a:b])
+        ss.append(np.full(b - a, k))
+        a, b = sample_start[k], sample_start[k + 1]
+        ts.append(grid[a:b])
+        ys.append(sample_y[a:b])
+        ss.append(np.full(b - a, k))
+    t, states, segments = _sorted_points(ts, ys, ss)
+    outcome = {ride.lib.HP_RIDE_LIP: Outcome.LIP, ride.lib.HP_RIDE_LEFT: Outcome.LEFT,
+               ride.lib.HP_RIDE_STALLED: Outcome.STALLED,
+               ride.lib.HP_RIDE_TIME_LIMIT: Outcome.TIME_LIMIT}[status]
+    left = None
+    if result.left:
+        left = (float(result.t_left), np.array(list(result.y_left)), int(result.left_segment))
+    junctions = []
+    for k in range(1, nseg):
+        junctions.append((float(result.t_segment[k]), k - 1,
+                          np.array(list(result.y_before[k - 1])),
+                          np.array(list(result.y_segment[k]))))
+    statistics = {"nfev": int(result.nfev), "nsteps": int(result.naccepted)}
+    return RawRide(outcome, t_end, y_end, int(result.segment), left, junctions, t, states,
+                   segments, statistics)

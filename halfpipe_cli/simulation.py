@@ -1,0 +1,735 @@
+"""``halfpipe simulate``: the forward problem -- ride a ramp, report the exit and the air.
+
+:func:`simulate` mirrors the command (keyword arguments for its options, a scenario or
+preset underneath, flags overriding the file) and returns a :class:`Simulation`, whose
+:meth:`~Simulation.to_dict` is the JSON the command writes. :func:`ride` runs one model
+on a ramp object directly (for designed ramps: the variational problem re-simulates its
+candidates with it).
+
+Physics: ``docs/physics.md`` §1–3; models, junctions, events and the paper model's
+departures from exact physics: ``docs/forward.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.errors import InputError
+from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
+from halfpipe_cli.ramps import Ramp, ramp_from_section
+from halfpipe_cli.ride import (
+    Contact,
+    Curvature,
+    ExactModel,
+    Gravity,
+    Integrator,
+    Model,
+    NativeIntegrator,
+    NativeRide,
+    Outcome,
+    PaperModel,
+    RawRide,
+    ScipyIntegrator,
+)
+from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+
+DEFAULT_MASS = 70.0
+DEFAULT_G = 9.81
+DEFAULT_T_MAX = 60.0
+#: The CoM must stay this far (relative) from the centre of curvature: 1 − hκ ≥ this.
+CENTRE_MARGIN = 1e-6
+#: Validity thresholds of the paper model's approximation (warnings, docs/forward.md).
+PAPER_DENOMINATOR_WARNING = 0.1   # 1 − hκ − ½h_σ² below this: approximate ρ_p near 0
+PAPER_H_SIGMA_WARNING = 0.3       # |h_σ| above this is not small (½h_σ² > 0.045)
+PAPER_LEVER_WARNING = 0.05        # |R × P_σ|/(|R||P_σ|) below this: eq. 3 nearly singular
+JUNCTION_CORNER_TOLERANCE = 1e-9  # |h_σ| at a junction above this: the CoM path has a corner
+
+
+# --- results --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RideWarning:
+    """A warning with where it applies (feet arc length, time and feet position)."""
+
+    code: str
+    message: str
+    s: tuple[float, float] | None = None
+    time: tuple[float, float] | None = None
+    position: tuple[float, float] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"code": self.code, "message": self.message,
+                "s": list(self.s) if self.s else None,
+                "time": list(self.time) if self.time else None,
+                "position": list(self.position) if self.position else None}
+
+
+@dataclass(frozen=True)
+class ExitState:
+    """The CoM at the end of the ride on the ramp (the lip, a take-off or a stall)."""
+
+    position: tuple[float, float]
+    velocity: tuple[float, float]
+    speed: float
+    vertical_speed: float
+    air_height: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"position": list(self.position), "velocity": list(self.velocity),
+                "speed": self.speed, "vertical_speed": self.vertical_speed,
+                "air_height": self.air_height}
+
+
+@dataclass(frozen=True)
+class LeftRamp:
+    """Where the rider first lost contact (λ < 0): time, feet arc length, feet position."""
+
+    time: float
+    s: float
+    position: tuple[float, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"time": self.time, "s": self.s, "position": list(self.position)}
+
+
+#: CSV columns of a trajectory, with units.
+CSV_COLUMNS = (("t", "s"), ("s", "m"), ("ds_dt", "m/s"), ("feet_x", "m"), ("feet_y", "m"),
+               ("com_x", "m"), ("com_y", "m"), ("com_vx", "m/s"), ("com_vy", "m/s"),
+               ("h", "m"), ("normal_force", "N"), ("energy", "J"))
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """The ride sampled at the integrator's steps and a uniform time grid (arrays).
+
+    ``normal_force`` is λ (N), ``energy`` the CoM energy ``m(½|p'|² + g p_y)`` (J),
+    ``pumping_work`` the running W (J). At a junction two rows share a time.
+    """
+
+    t: np.ndarray
+    s: np.ndarray
+    ds_dt: np.ndarray
+    feet_x: np.ndarray
+    feet_y: np.ndarray
+    com_x: np.ndarray
+    com_y: np.ndarray
+    com_vx: np.ndarray
+    com_vy: np.ndarray
+    h: np.ndarray
+    normal_force: np.ndarray
+    energy: np.ndarray
+    pumping_work: np.ndarray
+    segment: np.ndarray
+    extras: Mapping[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    @property
+    def speed(self) -> np.ndarray:
+        """CoM speed |p'| (m/s)."""
+        return np.hypot(self.com_vx, self.com_vy)
+
+    def rows(self) -> np.ndarray:
+        return np.column_stack([getattr(self, name) for name, _ in CSV_COLUMNS])
+
+
+@dataclass(frozen=True)
+class RideResult:
+    """One model's ride: the JSON keys of ``halfpipe simulate`` and the trajectory."""
+
+    model: str
+    reached_lip: bool
+    time_to_lip: float | None
+    left_ramp: LeftRamp | None
+    stalled: bool
+    exit: ExitState
+    pumping_work: float
+    max_normal_load_g: float
+    energy_drift: float
+    warnings: tuple[RideWarning, ...]
+    parameters: dict[str, Any]
+    outcome: Outcome
+    trajectory: Trajectory = field(repr=False)
+    statistics: dict[str, int] = field(default_factory=dict, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON object of this ride (exactly the keys of issue 3)."""
+        return {
+            "model": self.model,
+            "reached_lip": self.reached_lip,
+            "time_to_lip": self.time_to_lip,
+            "left_ramp": self.left_ramp.to_dict() if self.left_ramp else None,
+            "stalled": self.stalled,
+            "exit": self.exit.to_dict(),
+            "pumping_work": self.pumping_work,
+            "max_normal_load_g": self.max_normal_load_g,
+            "energy_drift": self.energy_drift,
+            "warnings": [w.to_dict() for w in self.warnings],
+            "parameters": self.parameters,
+        }
+
+
+_DIFFERENCES = (
+    ("exit_speed", lambda r: r.exit.speed),
+    ("vertical_speed", lambda r: r.exit.vertical_speed),
+    ("air_height", lambda r: r.exit.air_height),
+    ("time_to_lip", lambda r: r.time_to_lip),
+    ("pumping_work", lambda r: r.pumping_work),
+    ("max_normal_load_g", lambda r: r.max_normal_load_g),
+)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """The result of :func:`simulate`: one ride per model asked for."""
+
+    rides: tuple[RideResult, ...]
+
+    def __getitem__(self, model: str) -> RideResult:
+        for ride_result in self.rides:
+            if ride_result.model == model:
+                return ride_result
+        raise KeyError(model)
+
+    @property
+    def models(self) -> tuple[str, ...]:
+        return tuple(r.model for r in self.rides)
+
+    def differences(self) -> dict[str, Any]:
+        """Paper minus exact, for ``--model both``."""
+        exact, paper = self["exact"], self["paper"]
+        out: dict[str, Any] = {"definition": "paper minus exact"}
+        for name, get in _DIFFERENCES:
+            a, b = get(paper), get(exact)
+            out[name] = None if a is None or b is None else a - b
+        out["exit_position"] = [paper.exit.position[0] - exact.exit.position[0],
+                                paper.exit.position[1] - exact.exit.position[1]]
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON of ``halfpipe simulate``: one ride object, or one per model plus
+        ``differences`` for ``--model both``."""
+        if len(self.rides) == 1:
+            return self.rides[0].to_dict()
+        out: dict[str, Any] = {r.model: r.to_dict() for r in self.rides}
+        out["differences"] = self.differences()
+        return out
+
+    def table(self) -> str:
+        """A short summary table."""
+        first = self.rides[0].parameters
+        lines = [f"ramp: {describe_ramp(first['ramp'])}",
+                 f"rider: m = {first['rider']['mass']:g} kg, v0 = {first['rider']['v0']:g} m/s"
+                 f" (CoM); pumping h = {first['pumping']['h']}"]
+        for r in self.rides:
+            if r.model == "paper":
+                m = r.parameters["model"]
+                lines.append(f"paper model: O = ({m['origin'][0]:g}, {m['origin'][1]:g}) m, "
+                             f"curvature {m['curvature']}, gravity {m['gravity']}")
+        header = f"  {'':<24}" + "".join(f"{r.model:>14}" for r in self.rides)
+        lines += ["", header]
+
+        def row(label: str, values: Sequence[Any]) -> str:
+            cells = []
+            for v in values:
+                if v is None:
+                    cells.append(f"{'-':>14}")
+                elif isinstance(v, str):
+                    cells.append(f"{v:>14}")
+                else:
+                    cells.append(f"{v:>14.6g}")
+            return f"  {label:<24}" + "".join(cells)
+
+        lines.append(row("outcome", [r.outcome.value for r in self.rides]))
+        lines.append(row("time to lip (s)", [r.time_to_lip for r in self.rides]))
+        lines.append(row("left ramp at s (m)",
+                         [r.left_ramp.s if r.left_ramp else None for r in self.rides]))
+        lines.append(row("exit speed (m/s)", [r.exit.speed for r in self.rides]))
+        lines.append(row("vertical speed (m/s)", [r.exit.vertical_speed for r in self.rides]))
+        lines.append(row("air height (m)", [r.exit.air_height for r in self.rides]))
+        lines.append(row("pumping work (J)", [r.pumping_work for r in self.rides]))
+        lines.append(row("max normal load (g)", [r.max_normal_load_g for r in self.rides]))
+        lines.append(row("energy drift", [r.energy_drift for r in self.rides]))
+        for r in self.rides:
+            for w in r.warnings:
+                lines.append(f"  warning ({r.model}): {w.message}")
+        return "\n".join(lines)
+
+    def write_csv(self, path: str | Path) -> None:
+        """The trajectories as CSV (atomically): a ``model`` column, then
+        :data:`CSV_COLUMNS`."""
+        from halfpipe_cli.io import atomic_output
+
+        with atomic_output(path, "w") as handle:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow(["model", *(name for name, _ in CSV_COLUMNS)])
+            for r in self.rides:
+                for values in r.trajectory.rows():
+                    writer.writerow([r.model, *(repr(float(v)) for v in values)])
+
+    def plot(self, path: str | Path) -> None:
+        """The figure of the ride(s), format by extension (png, svg, pdf)."""
+        from halfpipe_cli.plots import plot_simulation
+
+        plot_simulation(self, path)
+
+
+def describe_ramp(ramp: Mapping[str, Any]) -> str:
+    kind = ramp.get("kind")
+    if kind in ("quarter-pipe", "superpipe"):
+        text = (f"{kind}, R = {ramp['radius']:g} m, flat {ramp['flat']:g} m, vert "
+                f"{ramp['vert']:g} m, lip at {ramp['height']:.4g} m")
+        return text + (f", blend {ramp['blend']:g} m" if ramp.get("blend") else "")
+    if kind == "curve":
+        return f"curve x = {ramp['x']}, y = {ramp['y']}, u in {ramp['u_range']}"
+    if kind == "csv":
+        return (f"csv {ramp['source']} ({ramp['points']} points, smoothing "
+                f"{ramp['smoothing']:g})")
+    return f"{kind}, length {ramp.get('length', float('nan')):.4g} m"
+
+
+# --- checks before integrating --------------------------------------------------------
+
+
+def check_pumping(ramp: Ramp, pumping: Pumping) -> None:
+    """Require 0 < h < 1/κ (and finite h, h_σ) along the whole ramp, before integrating."""
+    for segment in range(ramp.segments):
+        u = ramp.check_grid(segment)
+        points = ramp.evaluate(u, segment)
+        s = ramp.arc_length(u)
+        values = pumping.evaluate(points.y, s)
+        h = values[:, 0]
+
+        def where(i: int, s=s, points=points) -> str:
+            return f"at s = {s[i]:.4g} m (feet at ({points.x[i]:.4g}, {points.y[i]:.4g}) m)"
+
+        bad = np.flatnonzero(~np.all(np.isfinite(values[:, [0, 1, 2, 5, 6, 7]]), axis=1))
+        if bad.size:
+            raise InputError(f"pumping: h = {pumping.formula()} or its derivatives are not "
+                             f"finite {where(bad[0])}")
+        low = np.flatnonzero(h <= 0)
+        if low.size:
+            i = low[0]
+            raise InputError(f"pumping: the CoM height h = {h[i]:.4g} m {where(i)} is not "
+                             "positive; h must satisfy 0 < h < 1/kappa along the whole ramp")
+        margin = 1 - h * points.kappa
+        high = np.flatnonzero(margin < CENTRE_MARGIN)
+        if high.size:
+            i = high[0]
+            raise InputError(f"pumping: the CoM height h = {h[i]:.4g} m {where(i)} is not "
+                             f"below the radius of curvature 1/kappa = "
+                             f"{1 / points.kappa[i]:.4g} m there; h must satisfy "
+                             "0 < h < 1/kappa along the whole ramp")
+
+
+# --- one ride -------------------------------------------------------------------------
+
+
+def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: float,
+         mass: float = DEFAULT_MASS, g: float = DEFAULT_G,
+         integrator: Integrator | None = None, contact: Contact | str = Contact.UNILATERAL,
+         t_max: float = DEFAULT_T_MAX, parameters: Mapping[str, Any] | None = None,
+         check: bool = True) -> RideResult:
+    """Ride ``ramp`` with ``pumping`` under one model; return its :class:`RideResult`.
+
+    Parameters
+    ----------
+    ramp, pumping
+        The feet path (:mod:`halfpipe_cli.ramps`) and the CoM height law.
+    model
+        :class:`~halfpipe_cli.ride.ExactModel`, :class:`~halfpipe_cli.ride.PaperModel`
+        or ``"exact"`` / ``"paper"`` (the paper model then takes the ramp's default
+        origin, its approximate curvature and full gravity).
+    v0, mass, g
+        CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
+    integrator
+        :class:`~halfpipe_cli.ride.ScipyIntegrator` (default) or
+        :class:`~halfpipe_cli.ride.NativeIntegrator`.
+    contact
+        ``unilateral`` (leaving the ramp ends the ride) or ``bilateral``.
+    t_max
+        Time limit (s).
+    parameters
+        Extra entries for the result's ``parameters`` (e.g. the scenario source).
+    check
+        Check 0 < h < 1/κ along the ramp first.
+
+    Raises
+    ------
+    InputError
+        Bad parameters, or a pumping law that violates 0 < h < 1/κ.
+    SolverError
+        A singularity, a non-finite value or an integrator failure (no result).
+    """
+    for name, value in (("v0", v0), ("mass", mass), ("g", g), ("t_max", t_max)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise InputError(f"--{name.replace('_', '-')}: expected a finite number > 0, "
+                             f"got {value!r}")
+    model = _model_object(model, ramp)
+    integrator = integrator or ScipyIntegrator()
+    contact = Contact(contact)
+    if check:
+        check_pumping(ramp, pumping)
+    native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
+    raw = integrator.run(native, t_max, contact)
+    used = {
+        "ramp": ramp.to_dict(),
+        "rider": {"mass": float(mass), "v0": float(v0)},
+        "pumping": pumping.to_dict(),
+        "model": {**model.to_dict(), "g": float(g), "contact": contact.value,
+                  "junctions": [float(j) for j in ramp.junctions]},
+        "solver": {**integrator.to_dict(), "t_max": float(t_max)},
+    }
+    used.update(parameters or {})
+    return _result(native, raw, model, contact, used)
+
+
+def _model_object(model: Model | str, ramp: Ramp) -> Model:
+    if isinstance(model, ExactModel | PaperModel):
+        return model
+    if model == "exact":
+        return ExactModel()
+    if model == "paper":
+        origin = ramp.default_origin()
+        if origin is None:
+            raise InputError("the paper model needs a torque origin: give --origin X,Y (the "
+                             "ramp has no transition circle to take its centre from)")
+        return PaperModel(origin)
+    raise InputError(f"--model: expected 'exact' or 'paper', got {model!r}")
+
+
+def _result(native: NativeRide, raw: RawRide, model: Model, contact: Contact,
+            parameters: dict[str, Any]) -> RideResult:
+    obs = native.observe(raw.y, raw.segment)
+    mass, g, v0 = native.mass, native.g, native.v0
+    trajectory = Trajectory(
+        t=raw.t, s=raw.y[:, 1], ds_dt=raw.y[:, 2], feet_x=obs["feet_x"], feet_y=obs["feet_y"],
+        com_x=obs["com_x"], com_y=obs["com_y"], com_vx=obs["com_vx"], com_vy=obs["com_vy"],
+        h=obs["h"], normal_force=mass * obs["normal_force_per_mass"],
+        energy=mass * obs["energy_per_mass"], pumping_work=mass * raw.y[:, 3],
+        segment=raw.segment, extras=obs)
+    end = len(raw.t) - 1
+    velocity = (float(obs["com_vx"][end]), float(obs["com_vy"][end]))
+    vertical = velocity[1]
+    exit_state = ExitState(
+        position=(float(obs["com_x"][end]), float(obs["com_y"][end])), velocity=velocity,
+        speed=math.hypot(*velocity), vertical_speed=vertical,
+        air_height=max(vertical, 0.0) ** 2 / (2 * g))
+    left = None
+    if raw.left is not None:
+        t_left, y_left, segment_left = raw.left
+        point = native.observe(y_left[None, :], np.array([segment_left]))
+        left = LeftRamp(time=float(t_left), s=float(y_left[1]),
+                        position=(float(point["feet_x"][0]), float(point["feet_y"][0])))
+    energy = obs["energy_per_mass"]
+    work_per_mass = float(raw.y[end, 3])
+    kinetic_start = 0.5 * v0**2
+    drift = (float(energy[end]) - float(energy[0]) - work_per_mass) / kinetic_start
+    warnings = _warnings(native, raw, obs, model, contact, drift)
+    reached = raw.outcome is Outcome.LIP
+    return RideResult(
+        model=model.name, reached_lip=reached, time_to_lip=raw.t_end if reached else None,
+        left_ramp=left, stalled=raw.outcome is Outcome.STALLED, exit=exit_state,
+        pumping_work=mass * work_per_mass,
+        max_normal_load_g=float(np.max(obs["normal_force_per_mass"]) / g),
+        energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
+        outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics)
+
+
+def _extent(mask: np.ndarray, raw: RawRide, obs: Mapping[str, np.ndarray]):
+    where = np.flatnonzero(mask)
+    first = where[0]
+    s = raw.y[where, 1]
+    t = raw.t[where]
+    return ((float(s.min()), float(s.max())), (float(t.min()), float(t.max())),
+            (float(obs["feet_x"][first]), float(obs["feet_y"][first])))
+
+
+def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], model: Model,
+              contact: Contact, drift: float) -> list[RideWarning]:
+    out: list[RideWarning] = []
+
+    def add(code: str, mask: np.ndarray, text: str) -> None:
+        s, t, position = _extent(mask, raw, obs)
+        out.append(RideWarning(code, f"{text} for s in [{s[0]:.4g}, {s[1]:.4g}] m "
+                                     f"(t in [{t[0]:.4g}, {t[1]:.4g}] s)", s, t, position))
+
+    if isinstance(model, PaperModel):
+        if model.curvature is Curvature.APPROX:
+            den = obs["curvature_denominator"]
+            mask = den < PAPER_DENOMINATOR_WARNING
+            if mask.any():
+                add("paper-rho-p", mask,
+                    "the paper's approximate CoM radius of curvature rho_p = rho(1 - h*kappa"
+                    f" - h_sigma^2/2) is near or below zero (1 - h*kappa - h_sigma^2/2 down "
+                    f"to {den[mask].min():.3g} < {PAPER_DENOMINATOR_WARNING:g}): its eq. 2 is "
+                    "not valid there")
+            h_sigma = np.abs(obs["h_s"])
+            mask = h_sigma > PAPER_H_SIGMA_WARNING
+            if mask.any():
+                add("paper-h-sigma", mask,
+                    f"|h_sigma| reaches {h_sigma.max():.3g} (> {PAPER_H_SIGMA_WARNING:g}): the "
+                    "paper's eq. 2 assumes h changes slowly along the ramp")
+        lever = obs["lever_ratio"]
+        mask = lever < PAPER_LEVER_WARNING
+        if mask.any():
+            add("paper-lever", mask,
+                f"R x P_sigma is near zero (|R x P_sigma|/(|R||P_sigma|) down to "
+                f"{lever[mask].min():.3g} < {PAPER_LEVER_WARNING:g}): eq. 3 is nearly singular "
+                "there (the CoM moves almost along the line to the origin O)")
+        if abs(drift) > 1e-6:
+            out.append(RideWarning(
+                "paper-energy", f"the paper model does not keep E - W constant: E_end - "
+                f"E_start - W = {drift * 0.5 * native.v0**2 * native.mass:.4g} J "
+                f"({drift:.3g} of the initial kinetic energy); its centripetal torque is not "
+                "a real torque once h varies"))
+    for t_junction, segment, y_minus, y_plus in raw.junctions:
+        before = native.observe(y_minus[None, :], np.array([segment]))
+        after = native.observe(y_plus[None, :], np.array([segment + 1]))
+        h_sigma = float(before["h_s"][0])
+        if abs(h_sigma) > JUNCTION_CORNER_TOLERANCE:
+            speed_before = math.hypot(before["com_vx"][0], before["com_vy"][0])
+            speed_after = math.hypot(after["com_vx"][0], after["com_vy"][0])
+            jump = (float(after["energy_per_mass"][0]) - float(before["energy_per_mass"][0]))
+            out.append(RideWarning(
+                "junction-corner",
+                f"the curvature jumps at s = {y_minus[1]:.4g} m while h changes (h_sigma = "
+                f"{h_sigma:.3g}): the CoM path has a corner there and the CoM speed jumps "
+                f"from {speed_before:.6g} to {speed_after:.6g} m/s (energy change "
+                f"{jump * native.mass:.4g} J, counted in the pumping work); use --blend to "
+                "smooth the junction",
+                (float(y_minus[1]), float(y_minus[1])), (t_junction, t_junction),
+                (float(before["feet_x"][0]), float(before["feet_y"][0]))))
+    if raw.left is not None and contact is Contact.BILATERAL:
+        mask = obs["normal_force_per_mass"] < 0
+        if mask.any():
+            add("bilateral", mask, "the ramp had to pull on the rider (lambda < 0); with "
+                "contact = bilateral the ride went on as if the rider were held to it")
+    if raw.outcome is Outcome.TIME_LIMIT:
+        out.append(RideWarning("time-limit", f"the time limit t_max = {raw.t_end:g} s was "
+                               "reached before the lip"))
+    return out
+
+
+# --- the verb -------------------------------------------------------------------------
+
+
+def _parse_numbers(value: Any, count: int, what: str) -> tuple[float, ...]:
+    if isinstance(value, str):
+        try:
+            numbers = [float(p) for p in value.split(",")]
+        except ValueError:
+            raise InputError(f"{what}: expected {count} comma-separated numbers, got "
+                             f"{value!r}") from None
+    else:
+        numbers = [float(v) for v in value]
+    if len(numbers) != count or not all(math.isfinite(v) for v in numbers):
+        raise InputError(f"{what}: expected {count} finite numbers, got {value!r}")
+    return tuple(numbers)
+
+
+def _pump_parameters(values: Mapping[str, Any] | Sequence[str] | None) -> dict[str, float]:
+    if values is None:
+        return {}
+    if isinstance(values, Mapping):
+        return {str(k): v for k, v in values.items()}
+    out: dict[str, Any] = {}
+    for item in values:
+        name, sep, text = str(item).partition("=")
+        if not sep:
+            raise InputError(f"--pump-param: expected NAME=VALUE, got {item!r}")
+        try:
+            out[name.strip()] = float(text)
+        except ValueError:
+            raise InputError(f"--pump-param {name.strip()}: expected a number, got "
+                             f"{text!r}") from None
+    return out
+
+
+def _check(section: str, key: str, value: Any, flag: str) -> Any:
+    return validate_value(flag, SCHEMA[section][key], value)
+
+
+def build_scenario(base: Scenario, options: Mapping[str, Any]) -> Scenario:
+    """Apply the keyword options of :func:`simulate` over a scenario (validated)."""
+    ramp_keys = {"ramp": "kind", "radius": "radius", "flat": "flat", "vert": "vert",
+                 "blend": "blend", "x": "x", "y": "y", "u_range": "u_range", "path": "path",
+                 "smoothing": "smoothing"}
+    overrides: dict[str, dict[str, Any]] = {s: {} for s in ("ramp", "rider", "pumping",
+                                                            "model", "solver")}
+    replace: list[str] = []
+    for option, key in ramp_keys.items():
+        value = options.get(option)
+        if value is None:
+            continue
+        if key == "u_range":
+            value = _parse_numbers(value, 2, "--u-range")
+        if key == "path":
+            value = str(value)
+        overrides["ramp"][key] = _check("ramp", key, value, f"--{option.replace('_', '-')}")
+    new_kind = overrides["ramp"].get("kind")
+    if new_kind is not None and new_kind != base.get("ramp", "kind", "quarter-pipe"):
+        replace.append("ramp")
+    for option in ("mass", "v0"):
+        if options.get(option) is not None:
+            overrides["rider"][option] = _check("rider", option, options[option], f"--{option}")
+    h, pump = options.get("h"), options.get("pump")
+    params = _pump_parameters(options.get("pump_params"))
+    if h is not None and pump is not None:
+        raise InputError("give either --h or --pump, not both")
+    if h is not None:
+        if params:
+            raise InputError("--pump-param applies to --pump strategies, not to --h")
+        overrides["pumping"]["h"] = _check("pumping", "h", h, "--h")
+        replace.append("pumping")
+    if pump is not None:
+        overrides["pumping"]["strategy"] = _check("pumping", "strategy", pump, "--pump")
+        replace.append("pumping")
+    for key, value in params.items():
+        if key not in SCHEMA["pumping"]:
+            known = sorted({k for p in PARAMETERS.values() for k, _ in p})
+            raise InputError(f"--pump-param: unknown parameter {key!r}; known: "
+                             f"{', '.join(known)}")
+        overrides["pumping"][key] = _check("pumping", key, value, f"--pump-param {key}")
+    if options.get("model") is not None:
+        overrides["model"]["name"] = _check("model", "name", options["model"], "--model")
+    if options.get("origin") is not None:
+        overrides["model"]["origin"] = _check("model", "origin",
+                                              _parse_numbers(options["origin"], 2, "--origin"),
+                                              "--origin")
+    for option in ("g", "curvature", "gravity", "contact"):
+        if options.get(option) is not None:
+            overrides["model"][option] = _check("model", option, options[option], f"--{option}")
+    for option in ("integrator", "method", "rtol", "atol", "max_step", "t_max"):
+        if options.get(option) is not None:
+            overrides["solver"][option] = _check("solver", option, options[option],
+                                                 f"--{option.replace('_', '-')}")
+    return base.with_overrides(overrides, replace_sections=tuple(replace))
+
+
+def _pumping_from(scenario: Scenario, value: Any) -> Pumping:
+    if isinstance(value, Pumping):
+        return value
+    section = scenario.section("pumping")
+    if not section:
+        return Pumping.named(Strategy.NONE.value)
+    return Pumping.from_scenario(section)
+
+
+def _integrator_from(solver: Mapping[str, Any], value: Any) -> Integrator:
+    if isinstance(value, ScipyIntegrator | NativeIntegrator):
+        return value
+    name = solver.get("integrator", "scipy")
+    kwargs = {k: solver[k] for k in ("rtol", "atol", "max_step") if k in solver}
+    if name == "native":
+        if solver.get("method", "DOP853") != "DOP853":
+            raise InputError(f"--method {solver['method']}: the native integrator is DOP853 "
+                             "only (use --integrator scipy for other methods)")
+        return NativeIntegrator(**kwargs)
+    return ScipyIntegrator(method=solver.get("method", "DOP853"), **kwargs)
+
+
+def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
+             ramp: str | Ramp | None = None, radius: float | None = None,
+             flat: float | None = None, vert: float | None = None, blend: float | None = None,
+             x: str | None = None, y: str | None = None,
+             u_range: str | Sequence[float] | None = None, path: str | Path | None = None,
+             smoothing: float | None = None, v0: float | None = None,
+             mass: float | None = None, g: float | None = None,
+             h: str | Pumping | None = None, pump: str | None = None,
+             pump_params: Mapping[str, float] | Sequence[str] | None = None,
+             model: str | None = None, origin: str | Sequence[float] | None = None,
+             curvature: str | None = None, gravity: str | None = None,
+             contact: str | None = None, integrator: str | Integrator | None = None,
+             method: str | None = None, rtol: float | None = None, atol: float | None = None,
+             max_step: float | None = None, t_max: float | None = None) -> Simulation:
+    """Simulate a ride, like ``halfpipe simulate``; every option overrides the scenario.
+
+    Parameters
+    ----------
+    preset, scenario
+        Where the parameters come from (default: the ``default`` preset).
+    ramp
+        ``quarter-pipe``, ``superpipe``, ``curve``, ``csv``, or a
+        :class:`~halfpipe_cli.ramps.Ramp` object.
+    radius, flat, vert, blend
+        Quarter-pipe geometry (m).
+    x, y, u_range
+        A curve ramp: formulas in ``u`` and the interval ``"A,B"`` or ``(A, B)``.
+    path, smoothing
+        A csv ramp: the file of surveyed points and the spline smoothing (m²).
+    v0, mass, g
+        CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
+    h, pump, pump_params
+        The CoM height: a formula in ``y`` and ``s`` (or a
+        :class:`~halfpipe_cli.pumping.Pumping`), or a strategy ``none|paper|stand-up``
+        with parameters (``{"h1": 0.6}`` or ``["h1=0.6"]``).
+    model
+        ``exact``, ``paper`` or ``both``.
+    origin, curvature, gravity
+        The paper model: torque origin ``"X,Y"`` (default: the transition circle's
+        centre), ``approx|exact``, ``full|tangential``.
+    contact
+        ``unilateral`` (default; leaving the ramp ends the ride) or ``bilateral``.
+    integrator, method, rtol, atol, max_step, t_max
+        ``scipy`` (default; ``method`` as solve_ivp, default DOP853) or ``native``
+        (compiled DOP853); tolerances, largest step (s) and time limit (s).
+
+    Returns
+    -------
+    Simulation
+        Its ``to_dict()`` is the JSON of ``halfpipe simulate --json``.
+    """
+    base = resolve(preset, scenario)
+    options = {"ramp": ramp if isinstance(ramp, str) else None, "radius": radius,
+               "flat": flat, "vert": vert, "blend": blend, "x": x, "y": y,
+               "u_range": u_range, "path": path, "smoothing": smoothing, "v0": v0,
+               "mass": mass, "h": h if isinstance(h, str) else None, "pump": pump,
+               "pump_params": pump_params, "model": model, "origin": origin, "g": g,
+               "curvature": curvature, "gravity": gravity, "contact": contact,
+               "integrator": integrator if isinstance(integrator, str) else None,
+               "method": method, "rtol": rtol, "atol": atol, "max_step": max_step,
+               "t_max": t_max}
+    merged = build_scenario(base, options)
+    ramp_object = ramp if isinstance(ramp, Ramp) else ramp_from_section(
+        merged.section("ramp"), f"{merged.source}: [ramp]")
+    pumping = _pumping_from(merged, h)
+    v0_value = merged.get("rider", "v0")
+    if v0_value is None:
+        raise InputError("the CoM speed at the start is needed: give --v0")
+    mass_value = merged.get("rider", "mass", DEFAULT_MASS)
+    g_value = merged.get("model", "g", DEFAULT_G)
+    solver = merged.section("solver")
+    integrator_object = _integrator_from(solver, integrator)
+    t_max_value = solver.get("t_max", DEFAULT_T_MAX)
+    contact_value = merged.get("model", "contact", Contact.UNILATERAL.value)
+    names = {"exact": ("exact",), "paper": ("paper",), "both": ("exact", "paper")}[
+        merged.get("model", "name", "exact")]
+    models: list[Model] = []
+    for name in names:
+        if name == "exact":
+            models.append(ExactModel())
+            continue
+        origin_value = merged.get("model", "origin") or ramp_object.default_origin()
+        if origin_value is None:
+            raise InputError("the paper model needs a torque origin: give --origin X,Y (the "
+                             "ramp has no transition circle to take its centre from)")
+        models.append(PaperModel(tuple(origin_value),
+                                 Curvature(merged.get("model", "curvature", "approx")),
+                                 Gravity(merged.get("model", "gravity", "full"))))
+    check_pumping(ramp_object, pumping)
+    extra = {"source": merged.source, "overridden": list(merged.overridden)}
+    rides = tuple(ride(ramp_object, pumping, m, v0=v0_value, mass=mass_value, g=g_value,
+                       integrator=integrator_object, contact=contact_value, t_max=t_max_value,
+                       parameters=extra, check=False) for m in models)
+    return Simulation(rides)
+
+
+__all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "Simulation",
+           "Trajectory", "check_pumping", "ride", "simulate"]
