@@ -89,6 +89,91 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
         click.echo(result.table())
 
 
+@cli.command()
+@click.option("--preset", help="Preset to start from (default: default).")
+@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
+              help="Scenario TOML file to start from.")
+@click.option("--ramp", type=click.Choice(["quarter-pipe", "superpipe", "curve", "csv"]),
+              help="Ramp kind.")
+@click.option("--radius", type=float, help="Transition radius (m).")
+@click.option("--flat", type=float, help="Flat before the transition (m).")
+@click.option("--vert", type=float, help="Vertical extension above the transition (m).")
+@click.option("--blend", type=float,
+              help="Smooth each curvature jump over this length (m); 0: stop and restart "
+                   "at the junctions.")
+@click.option("--x", "x_formula", metavar="EXPR", help="Curve ramp: x(u) (m).")
+@click.option("--y", "y_formula", metavar="EXPR", help="Curve ramp: y(u) (m).")
+@click.option("--u-range", metavar="A,B", help="Curve ramp: the interval of u.")
+@click.option("--path", "csv_path", metavar="FILE", help="CSV ramp: surveyed x,y points (m).")
+@click.option("--smoothing", type=float, help="CSV ramp: spline smoothing s (m^2; 0 "
+                                               "interpolates).")
+@click.option("--v0", type=float, help="CoM speed at the start (m/s).")
+@click.option("--mass", type=float, help="Rider mass (kg).")
+@click.option("--g", "g", type=float, help="Gravitational acceleration (m/s^2).")
+@click.option("--h", "h", metavar="EXPR",
+              help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
+                   "'0.8 + 0.2*tanh(y - 1)'.")
+@click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
+              help="Named pumping strategy.")
+@click.option("--pump-param", "pump_params", multiple=True, metavar="NAME=VALUE",
+              help="A parameter of the strategy (h_const; offset, amplitude, steepness, "
+                   "y_mid; h1, h2, y1, y2). Repeatable.")
+@click.option("--model", type=click.Choice(["exact", "paper", "both"]),
+              help="Force model (default exact).")
+@click.option("--origin", metavar="X,Y",
+              help="Paper model: torque origin O (m; default: the transition circle's "
+                   "centre).")
+@click.option("--curvature", type=click.Choice(["approx", "exact"]),
+              help="Paper model: CoM curvature, its eq. 2 (approx, default) or exact.")
+@click.option("--gravity", type=click.Choice(["full", "tangential"]),
+              help="Paper model: gravity torque as printed (full, default) or only "
+                   "along the path.")
+@click.option("--contact", type=click.Choice(["unilateral", "bilateral"]),
+              help="unilateral (default): lambda < 0 ends the ride; bilateral: the ramp "
+                   "may pull.")
+@click.option("--integrator", type=click.Choice(["scipy", "native"]),
+              help="scipy solve_ivp (default) or the compiled DOP853.")
+@click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
+                                             "LSODA"]),
+              help="scipy method (default DOP853).")
+@click.option("--rtol", type=float, help="Relative tolerance (default 1e-10).")
+@click.option("--atol", type=float, help="Absolute tolerance (default 1e-12).")
+@click.option("--max-step", type=float, help="Largest time step (s).")
+@click.option("--t-max", type=float, help="Time limit (s; default 60).")
+@click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
+@click.option("--csv", "csv_target", metavar="FILE", help="Write the trajectory as CSV.")
+@click.option("--plot", "plot_target", metavar="FILE",
+              help="Write a figure (.png, .svg or .pdf).")
+@click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, y_formula,
+             u_range, csv_path, smoothing, v0, mass, g, h, pump, pump_params, model, origin,
+             curvature, gravity, contact, integrator, method, rtol, atol, max_step, t_max,
+             json_target, csv_target, plot_target, quiet) -> None:
+    """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
+    from halfpipe_cli.plots import plot_format
+    from halfpipe_cli.simulation import simulate as run
+
+    check_outputs(json=json_target if json_target != "-" else None, csv=csv_target,
+                  plot=plot_target)
+    if plot_target is not None:
+        plot_format(plot_target)
+    result = run(preset=preset, scenario=scenario_file, ramp=ramp, radius=radius, flat=flat,
+                 vert=vert, blend=blend, x=x_formula, y=y_formula, u_range=u_range,
+                 path=csv_path, smoothing=smoothing, v0=v0, mass=mass, g=g, h=h, pump=pump,
+                 pump_params=list(pump_params) or None, model=model, origin=origin,
+                 curvature=curvature, gravity=gravity, contact=contact,
+                 integrator=integrator, method=method, rtol=rtol, atol=atol,
+                 max_step=max_step, t_max=t_max)
+    if json_target:
+        emit_json(json_target, result.to_dict())
+    if csv_target:
+        result.write_csv(csv_target)
+    if plot_target:
+        result.plot(plot_target)
+    if not quiet and json_target != "-":
+        click.echo(result.table())
+
+
 def _run(entry: Callable[[], Any]) -> int:
     warnings.showwarning = _show_warning
     try:

@@ -745,15 +745,18 @@ class CurveRamp(Ramp):
     def _check(self) -> None:
         grid = self.check_grid(0)
         points = self.evaluate(grid)
-        values = np.column_stack([points.x, points.y, points.kappa, points.kappa_s])
+        metric = points.metric
+        finite_metric = metric[np.isfinite(metric)]
+        largest = float(np.max(finite_metric)) if finite_metric.size else 0.0
+        low = np.flatnonzero(metric <= 1e-9 * largest)
+        if low.size:
+            raise InputError(f"--x/--y: the curve is not regular at u = {grid[low[0]]:.6g} "
+                             "(dx/du = dy/du = 0 there)")
+        values = np.column_stack([points.x, points.y, points.kappa, points.kappa_s, metric])
         bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
         if bad.size:
             raise InputError(f"--x/--y: the curve or its derivatives are not finite at "
                              f"u = {grid[bad[0]]:.6g}")
-        low = np.flatnonzero(points.metric <= 1e-9 * max(float(np.max(points.metric)), 1e-300))
-        if low.size:
-            raise InputError(f"--x/--y: the curve is not regular at u = {grid[low[0]]:.6g} "
-                             "(dx/du = dy/du = 0 there)")
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "x": self.x_expression.text, "y": self.y_expression.text,

@@ -190,6 +190,7 @@ class Simulation:
     """The result of :func:`simulate`: one ride per model asked for."""
 
     rides: tuple[RideResult, ...]
+    ramp: Ramp | None = field(default=None, repr=False, compare=False)
 
     def __getitem__(self, model: str) -> RideResult:
         for ride_result in self.rides:
@@ -487,8 +488,9 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
             out.append(RideWarning(
                 "paper-energy", f"the paper model does not keep E - W constant: E_end - "
                 f"E_start - W = {drift * 0.5 * native.v0**2 * native.mass:.4g} J "
-                f"({drift:.3g} of the initial kinetic energy); its centripetal torque is not "
-                "a real torque once h varies"))
+                f"({drift:.3g} of the initial kinetic energy): eq. 3 is not a force balance "
+                "(it adds the whole gravity torque to the centripetal one, and its "
+                "centripetal torque is not a real torque once h varies)"))
     for t_junction, segment, y_minus, y_plus in raw.junctions:
         before = native.observe(y_minus[None, :], np.array([segment]))
         after = native.observe(y_plus[None, :], np.array([segment + 1]))
@@ -728,7 +730,7 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
     rides = tuple(ride(ramp_object, pumping, m, v0=v0_value, mass=mass_value, g=g_value,
                        integrator=integrator_object, contact=contact_value, t_max=t_max_value,
                        parameters=extra, check=False) for m in models)
-    return Simulation(rides)
+    return Simulation(rides, ramp_object)
 
 
 __all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "Simulation",

@@ -1,0 +1,172 @@
+"""The figure of ``halfpipe simulate --plot``: geometry, speed, normal load and energy.
+
+Left: the ramp (feet path) with each model's CoM path coloured by speed and the flight
+parabola after the lip (or take-off), in true proportions. Right, against time: CoM
+speed, normal load λ/(mg) and the CoM energy E with E − W (pumping work removed, which
+the exact model keeps constant). ``--model both`` overlays both models.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from halfpipe_cli.errors import InputError
+
+if TYPE_CHECKING:
+    from halfpipe_cli.simulation import RideResult, Simulation
+
+FORMATS = ("png", "svg", "pdf")
+_STYLE = {"exact": {"color": "#1f77b4", "linestyle": "-"},
+          "paper": {"color": "#d62728", "linestyle": "--"}}
+
+
+def plot_format(path: str | Path) -> str:
+    """The figure format of ``path`` from its extension; InputError if unsupported."""
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix not in FORMATS:
+        raise InputError(f"--plot {path}: unknown figure format {suffix or '(none)'!r}; use a "
+                         f"file name ending in {', '.join('.' + f for f in FORMATS)}")
+    return suffix
+
+
+def _flight(ride: RideResult, g: float) -> tuple[np.ndarray, np.ndarray]:
+    (x0, y0), (vx, vy) = ride.exit.position, ride.exit.velocity
+    duration = max(2 * vy / g, 0.0)
+    t = np.linspace(0.0, duration, 100)
+    return x0 + vx * t, y0 + vy * t - 0.5 * g * t**2
+
+
+def plot_simulation(simulation: Simulation, path: str | Path) -> None:
+    """Draw ``simulation`` and save it to ``path`` (png, svg or pdf), atomically."""
+    fmt = plot_format(path)
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+    from matplotlib.lines import Line2D
+
+    from halfpipe_cli.io import atomic_output
+    from halfpipe_cli.simulation import describe_ramp
+
+    rides = simulation.rides
+    first = rides[0]
+    g = first.parameters["model"]["g"]
+    with plt.rc_context({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11,
+                         "legend.fontsize": 9.5, "axes.grid": True, "grid.alpha": 0.3}):
+        fig = plt.figure(figsize=(13.5, 7.6), layout="constrained")
+        grid = fig.add_gridspec(3, 2, width_ratios=[1.25, 1.0])
+        geometry = fig.add_subplot(grid[:, 0])
+        speed_ax = fig.add_subplot(grid[0, 1])
+        load_ax = fig.add_subplot(grid[1, 1], sharex=speed_ax)
+        energy_ax = fig.add_subplot(grid[2, 1], sharex=speed_ax)
+
+        speeds = np.concatenate([r.trajectory.speed for r in rides])
+        norm = Normalize(vmin=float(np.min(speeds)), vmax=float(np.max(speeds)))
+        handles = []
+        # The ramp: the trajectory's feet points cover the ridden part; draw the whole
+        # ramp from its parameters where the result knows them.
+        ramp_x, ramp_y = _ramp_outline(simulation)
+        geometry.fill_between(ramp_x, ramp_y, np.min(ramp_y) - 0.3, color="#e8eef5",
+                              zorder=0)
+        geometry.plot(ramp_x, ramp_y, color="#333333", linewidth=3, zorder=2,
+                      solid_capstyle="round")
+        handles.append(Line2D([], [], color="#333333", linewidth=3, label="ramp (feet path)"))
+        # The CoM path is the same curve under both models (it depends only on the ramp
+        # and h); the exact model's is drawn wide, the paper model's thin on top of it, so
+        # both colourings (speed) show.
+        widths = {"exact": 6.0, "paper": 2.4} if len(rides) > 1 else {r.model: 4.0
+                                                                       for r in rides}
+        for r in rides:
+            style = _STYLE[r.model]
+            tr = r.trajectory
+            points = np.column_stack([tr.com_x, tr.com_y]).reshape(-1, 1, 2)
+            segments = np.concatenate([points[:-1], points[1:]], axis=1)
+            line = LineCollection(segments, cmap="viridis", norm=norm,
+                                  linewidths=widths[r.model], capstyle="butt",
+                                  zorder=3 if r.model == "exact" else 4)
+            line.set_array((tr.speed[:-1] + tr.speed[1:]) / 2)
+            geometry.add_collection(line)
+            fx, fy = _flight(r, g)
+            geometry.plot(fx, fy, color=style["color"], linestyle=":", linewidth=2, zorder=3)
+            apex = int(np.argmax(fy))
+            geometry.plot(fx[apex], fy[apex], marker="^", color=style["color"], markersize=8,
+                          zorder=4)
+            geometry.annotate(f"{r.model}: air {r.exit.air_height:.2f} m",
+                              (fx[apex], fy[apex]), textcoords="offset points",
+                              xytext=(10, -4), ha="left", va="center",
+                              color=style["color"], fontsize=10)
+            if r.left_ramp is not None:
+                geometry.plot(*r.left_ramp.position, marker="X", color=style["color"],
+                              markersize=10, zorder=5)
+            handles.append(Line2D([], [], color="#777777", linewidth=widths[r.model],
+                                  label=f"CoM path, {r.model} model (colour: speed)"))
+        for r in rides:
+            handles.append(Line2D([], [], color=_STYLE[r.model]["color"], linestyle=":",
+                                  linewidth=2, marker="^",
+                                  label=f"flight to the apex, {r.model} (no drag)"))
+        if any(r.left_ramp for r in rides):
+            handles.append(Line2D([], [], color="#555555", marker="X", linestyle="none",
+                                  markersize=9, label="left the ramp (lambda < 0)"))
+        colorbar = fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap="viridis"),
+                                ax=geometry, location="bottom", shrink=0.7, pad=0.02)
+        colorbar.set_label("CoM speed (m/s)")
+        geometry.set_aspect("equal", adjustable="datalim")
+        geometry.autoscale_view()
+        geometry.set_xlabel("x (m)")
+        geometry.set_ylabel("y (m)")
+        geometry.legend(handles=handles, loc="upper left")
+        models = " vs ".join(r.model for r in rides)
+        geometry.set_title(f"{models} model: {describe_ramp(first.parameters['ramp'])}\n"
+                           f"v0 = {first.parameters['rider']['v0']:g} m/s, m = "
+                           f"{first.parameters['rider']['mass']:g} kg, h = "
+                           f"{_short(first.parameters['pumping']['h'])}")
+
+        for r in rides:
+            style = _STYLE[r.model]
+            tr = r.trajectory
+            label = r.model
+            speed_ax.plot(tr.t, tr.speed, label=label, **style)
+            load_ax.plot(tr.t, tr.normal_force / (r.parameters["rider"]["mass"] * g),
+                         label=label, **style)
+            energy_ax.plot(tr.t, tr.energy / 1000, label=f"E, {label}", **style)
+            energy_ax.plot(tr.t, (tr.energy - tr.pumping_work) / 1000,
+                           label=f"E - W, {label}", color=style["color"], linestyle=":",
+                           linewidth=1.8)
+            if r.reached_lip:
+                for ax in (speed_ax, load_ax, energy_ax):
+                    ax.axvline(r.time_to_lip, color=style["color"], alpha=0.35, linewidth=1)
+        load_ax.axhline(0.0, color="black", linewidth=0.8)
+        speed_ax.set_ylabel("CoM speed (m/s)")
+        load_ax.set_ylabel("normal load (g)")
+        energy_ax.set_ylabel("CoM energy (kJ)")
+        energy_ax.set_xlabel("time t (s)")
+        speed_ax.set_title("against time (thin vertical lines: lip reached)")
+        speed_ax.legend(loc="best")
+        load_ax.legend(loc="best")
+        energy_ax.legend(loc="best", ncol=2)
+        for ax in (speed_ax, load_ax):
+            ax.tick_params(labelbottom=False)
+        with atomic_output(path, "wb") as handle:
+            fig.savefig(handle, format=fmt, dpi=130)
+        plt.close(fig)
+
+
+def _short(text: str, limit: int = 60) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _ramp_outline(simulation: Simulation) -> tuple[np.ndarray, np.ndarray]:
+    """The whole ramp as drawn: from the simulation's ramp object where kept, else the
+    ridden feet points."""
+    ramp = simulation.ramp
+    if ramp is not None:
+        u = ramp.check_grid_all()
+        points = ramp.evaluate(u)
+        return points.x, points.y
+    tr = simulation.rides[0].trajectory
+    return tr.feet_x, tr.feet_y
