@@ -385,17 +385,26 @@ class CurvatureRamp(Ramp):
         return float(self.breaks[-1])
 
     def _find_junctions(self) -> tuple[int, ...]:
-        """Indices i (1..n-1) of breaks where κ or dκ/dσ is discontinuous."""
+        """Indices i (1..n-1) of breaks where κ or one of its first four derivatives jumps.
+
+        The ride restarts at each: with the jump rule where κ itself jumps, and with an
+        unchanged state where only a derivative does (an explicit Runge–Kutta step across
+        a jump in a low derivative of the right-hand side is not error-controlled).
+        """
         found = []
-        scale = max(max(abs(c[0]) for c in self.coefficients), 1e-300)
+        scale = max(max(float(np.max(np.abs(c))) for c in self.coefficients), 1e-300)
         for i in range(1, len(self.breaks) - 1):
             left = np.polynomial.Polynomial(self.coefficients[i - 1])
+            right = np.polynomial.Polynomial(self.coefficients[i])
             length = self.breaks[i] - self.breaks[i - 1]
-            right = self.coefficients[i]
-            kappa_jump = abs(left(length) - right[0])
-            slope_jump = abs(left.deriv()(length) - (right[1] if len(right) > 1 else 0.0))
-            if kappa_jump > 1e-12 * scale or slope_jump * length > 1e-12 * scale:
-                found.append(i)
+            local = min(length, self.breaks[i + 1] - self.breaks[i])
+            for order in range(5):
+                jump = abs(left.deriv(order)(length) - right.deriv(order)(0.0)) if order \
+                    else abs(left(length) - right(0.0))
+                size = jump * local**order / math.factorial(order)
+                if size > (1e-12 if order == 0 else 1e-9) * scale * max(local, 1.0) ** order:
+                    found.append(i)
+                    break
         return tuple(found)
 
     @property

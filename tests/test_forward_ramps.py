@@ -78,7 +78,10 @@ def test_blended_quarter_pipe_turns_to_vertical_and_converges_to_the_sharp_one()
     previous = None
     for blend in (0.4, 0.2, 0.1):
         ramp = QuarterPipe(3.5, 1.0, 0.5, blend=blend)
-        assert ramp.junctions == ()
+        # The ride restarts where the blends begin and end (d4 kappa jumps there).
+        ends = (1.0 - blend / 2, 1.0 + blend / 2, 1.0 + 1.75 * math.pi - blend / 2,
+                1.0 + 1.75 * math.pi + blend / 2)
+        assert ramp.junctions == pytest.approx(ends)
         s = np.linspace(0, ramp.u_end, 2000)
         kappa = ramp.evaluate(s).kappa
         assert np.max(np.abs(np.diff(kappa))) < 0.3 / 3.5  # no jumps (a jump is 1/R)

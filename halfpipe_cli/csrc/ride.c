@@ -658,7 +658,9 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
                     rc = hp_ride_junction(ride, segment, y, y_plus);
                     if (rc != 0) {
                         if (rc == HP_RIDE_SINGULAR)
-                            res->singular_reason = HP_SINGULAR_CENTRE;
+                            res->singular_reason = ride->model == HP_MODEL_PAPER
+                                                       ? HP_SINGULAR_LEVER
+                                                       : HP_SINGULAR_CENTRE;
                         ride_fault(res, rc, segment, t0, y, t0);
                         break;
                     }

@@ -1,0 +1,272 @@
+"""The forward problem against the oracles of physics.md §3 (and a few more)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.ramps import CurvatureRamp, CurveRamp, QuarterPipe, SplineRamp
+from halfpipe_cli.ride import (
+    Contact,
+    Curvature,
+    ExactModel,
+    Gravity,
+    NativeIntegrator,
+    Outcome,
+    PaperModel,
+    ScipyIntegrator,
+)
+from halfpipe_cli.simulation import ride, simulate
+
+G = 9.81
+TIGHT = {"scipy": ScipyIntegrator(rtol=1e-11, atol=1e-12),
+         "native": NativeIntegrator(rtol=1e-11, atol=1e-12)}
+CONSTANT = Pumping.named("none", {"h_const": 0.9})
+STAND_UP = Pumping.named("stand-up", {"h1": 0.7, "h2": 1.0, "y1": 0.0, "y2": 3.0})
+
+
+def _circle_points():
+    angle = np.linspace(0.0, math.pi / 2, 30)
+    return 3.0 * np.sin(angle) + angle, 3.0 * (1 - np.cos(angle))
+
+
+RAMPS = {
+    "quarter-pipe with junctions": lambda: QuarterPipe(3.5, 1.0, 0.5),
+    "blended quarter-pipe": lambda: QuarterPipe(3.5, 1.0, 0.5, blend=0.3),
+    "clothoid (curvature ramp)": lambda: CurvatureRamp([0.0, 1.0, 4.0], [[0.0], [0.0, 0.25]]),
+    "spline through points": lambda: SplineRamp.from_points(*_circle_points()),
+    "curve from formulas": lambda: CurveRamp("u", "u**2/4", (0.0, 3.0)),
+}
+
+
+@pytest.mark.parametrize("integrator", ["scipy", "native"])
+@pytest.mark.parametrize("kind", list(RAMPS))
+def test_constant_h_conserves_energy_and_exits_at_the_energy_speed(kind, integrator):
+    ramp = RAMPS[kind]()
+    v0 = 9.0
+    result = ride(ramp, CONSTANT, "exact", v0=v0, integrator=TIGHT[integrator])
+    assert result.reached_lip and result.outcome is Outcome.LIP
+    tr = result.trajectory
+    kinetic = 0.5 * result.parameters["rider"]["mass"] * v0**2
+    assert np.max(np.abs(tr.energy - tr.energy[0])) / kinetic < 1e-9
+    assert abs(result.energy_drift) < 1e-9
+    assert abs(result.pumping_work) < 1e-9  # only rounding at the junctions
+    rise = result.exit.position[1] - tr.com_y[0]
+    assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * rise), rel=1e-9)
+    assert result.exit.air_height == pytest.approx(result.exit.velocity[1] ** 2 / (2 * G))
+
+
+def test_normal_force_on_a_circle_is_g_cos_theta_plus_v2_over_r_minus_h():
+    radius, h, mass, v0 = 3.5, 0.9, 70.0, 9.0
+    result = ride(QuarterPipe(radius), CONSTANT, "exact", v0=v0, mass=mass,
+                  integrator=TIGHT["scipy"])
+    tr = result.trajectory
+    theta = tr.extras["theta"]
+    expected = mass * (G * np.cos(theta) + tr.speed**2 / (radius - h))
+    assert np.max(np.abs(tr.normal_force - expected)) < 1e-8 * expected.max()
+    # At the bottom (the start, theta = 0): m (g + v^2 / (R - h)).
+    assert tr.normal_force[0] == pytest.approx(mass * (G + v0**2 / (radius - h)), rel=1e-13)
+    assert result.max_normal_load_g == pytest.approx(1 + v0**2 / ((radius - h) * G), rel=1e-9)
+
+
+def test_quick_stand_up_at_the_bottom_multiplies_the_speed_by_the_radius_ratio():
+    radius, h1, h2, v0 = 3.5, 0.6, 1.0, 9.0
+    expected = (radius - h1) / (radius - h2)
+    errors = []
+    for band in (0.04, 0.01, 0.0025):  # feet height over which the rider stands up
+        end = radius * math.acos(1 - band / radius)  # the ramp ends where she stands
+        ramp = CurvatureRamp([0.0, end], [[1 / radius]])
+        pumping = Pumping.named("stand-up", {"h1": h1, "h2": h2, "y1": 0.0, "y2": band})
+        result = ride(ramp, pumping, "exact", v0=v0, contact="bilateral",
+                      integrator=TIGHT["native"])
+        assert result.reached_lip and result.left_ramp is not None  # the ramp had to pull
+        assert abs(result.energy_drift) < 1e-8  # W = delta E, even for a 1000 g push
+        errors.append(abs(result.exit.speed / v0 - expected))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 2e-3 * expected
+
+
+@pytest.mark.parametrize("curvature", list(Curvature))
+@pytest.mark.parametrize("gravity", list(Gravity))
+def test_paper_model_equals_exact_on_a_circle_with_constant_h(curvature, gravity):
+    ramp = QuarterPipe(3.5)
+    exact = ride(ramp, CONSTANT, ExactModel(), v0=9.0, integrator=TIGHT["scipy"])
+    paper = ride(ramp, CONSTANT, PaperModel((0.0, 3.5), curvature, gravity), v0=9.0,
+                 integrator=TIGHT["scipy"])
+    assert paper.time_to_lip == pytest.approx(exact.time_to_lip, rel=1e-10)
+    assert paper.exit.speed == pytest.approx(exact.exit.speed, rel=1e-10)
+    assert paper.max_normal_load_g == pytest.approx(exact.max_normal_load_g, rel=1e-9)
+    assert abs(paper.energy_drift) < 1e-9
+
+
+def test_paper_model_departs_from_exact_physics_where_the_paper_is_wrong():
+    # With pumping on the circle (O at its centre) the centripetal torque is not real.
+    ramp = QuarterPipe(3.5, 0.0, 0.5)
+    exact = ride(ramp, STAND_UP, "exact", v0=9.0)
+    paper = ride(ramp, STAND_UP, "paper", v0=9.0)
+    assert paper.parameters["model"]["origin"] == [0.0, 3.5]
+    assert exact.exit.speed - paper.exit.speed > 1.0
+    assert abs(exact.energy_drift) < 1e-9 and paper.energy_drift < -0.1
+    assert "paper-energy" in {w.code for w in paper.warnings}
+    # With constant h, eq. 3 as printed double-counts gravity on the flat and the vert;
+    # the text's reading (tangential gravity only) is exact there for any origin.
+    ramp = QuarterPipe(3.5, 1.0, 0.5)
+    exact = ride(ramp, CONSTANT, "exact", v0=9.0)
+    full = ride(ramp, CONSTANT, PaperModel((1.0, 3.5)), v0=9.0)
+    tangential = ride(ramp, CONSTANT, PaperModel((-2.0, 6.0), gravity=Gravity.TANGENTIAL),
+                      v0=9.0)
+    assert full.exit.speed - exact.exit.speed > 0.3
+    assert tangential.exit.speed == pytest.approx(exact.exit.speed, rel=1e-9)
+
+
+def test_rider_leaves_a_convex_bump_where_v2_kappa_exceeds_g_cos_theta():
+    rho, h, v0 = 5.0, 0.9, 2.0
+    crest = CurveRamp(f"{rho}*sin(u)", f"{rho}*cos(u)", (0.0, 1.2))
+    result = ride(crest, CONSTANT, "exact", v0=v0, integrator=TIGHT["native"])
+    assert not result.reached_lip and result.outcome is Outcome.LEFT
+    radius = rho + h  # the CoM moves on a circle of this radius
+    angle = math.acos((v0**2 / (G * radius) + 2) / 3)
+    assert result.left_ramp.s == pytest.approx(rho * angle, rel=1e-8)
+    assert result.left_ramp.position == pytest.approx((rho * math.sin(angle),
+                                                       rho * math.cos(angle)), rel=1e-8)
+    assert result.exit.speed**2 / radius == pytest.approx(G * math.cos(angle), rel=1e-8)
+    # Just before, v^2 kappa_p < g cos theta: the ramp still pushed.
+    tr = result.trajectory
+    assert np.all(tr.normal_force[:-1] > 0)
+    # A shorter crest is ridden to its end.
+    short = CurveRamp(f"{rho}*sin(u)", f"{rho}*cos(u)", (0.0, 0.6))
+    assert ride(short, CONSTANT, "exact", v0=v0).reached_lip
+
+
+@pytest.mark.parametrize("pumping", [
+    Pumping.named("none"), Pumping.named("paper", {"offset": 1.0, "y_mid": 2.0,
+                                                   "steepness": 1.0, "amplitude": 0.5}),
+    STAND_UP,
+    Pumping.from_expression("0.8 + 0.1*tanh(2*(y - 1.5))"),
+    Pumping.from_expression("0.75 + 0.2*atan(s - 2)/pi"),
+    Pumping.from_expression("0.7 + 0.05*y + 0.02*s"),
+], ids=["none", "paper", "stand-up", "h(y)", "h(s)", "h(y, s)"])
+def test_pumping_work_equals_the_energy_gain(pumping):
+    result = ride(QuarterPipe(3.5, 1.0, 0.0), pumping, "exact", v0=9.0,
+                  integrator=TIGHT["native"])
+    tr = result.trajectory
+    assert result.reached_lip
+    assert result.pumping_work == pytest.approx(tr.energy[-1] - tr.energy[0], rel=1e-8,
+                                                abs=1e-7)
+    kinetic = 0.5 * 70.0 * 81.0
+    assert np.max(np.abs(tr.energy - tr.energy[0] - tr.pumping_work)) / kinetic < 1e-9
+
+
+def test_junction_keeps_the_tangential_com_velocity_and_counts_the_impulse_work():
+    # Standing up across the arc -> vert junction: the CoM path has a corner there.
+    pumping = Pumping.named("stand-up", {"h1": 0.7, "h2": 1.0, "y1": 2.0, "y2": 4.5})
+    result = ride(QuarterPipe(3.5, 1.0, 1.5), pumping, "exact", v0=10.0,
+                  contact="bilateral", integrator=TIGHT["scipy"])
+    tr = result.trajectory
+    junction_rows = np.flatnonzero(np.diff(tr.segment) == 1)
+    rows = [i for i in junction_rows if tr.t[i] == tr.t[i + 1] and tr.feet_y[i] > 3.0]
+    assert len(rows) == 1
+    i = rows[0]
+    assert tr.com_vy[i + 1] == pytest.approx(tr.com_vy[i], rel=1e-14)  # along T = (0, 1)
+    assert tr.com_vx[i + 1] != pytest.approx(tr.com_vx[i], rel=1e-3)   # the corner
+    assert "junction-corner" in {w.code for w in result.warnings}
+    assert abs(result.energy_drift) < 1e-9
+    # Where h_sigma = 0 at a junction the whole CoM velocity is continuous.
+    plain = ride(QuarterPipe(3.5, 1.0, 0.5), STAND_UP, "exact", v0=9.0)
+    tr = plain.trajectory
+    for i in np.flatnonzero((np.diff(tr.segment) == 1) & (np.diff(tr.t) == 0)):
+        assert (tr.com_vx[i + 1], tr.com_vy[i + 1]) == pytest.approx(
+            (tr.com_vx[i], tr.com_vy[i]), rel=1e-13, abs=1e-13)
+        assert tr.ds_dt[i + 1] != tr.ds_dt[i]  # sigma' jumps with 1 - h kappa
+    assert not plain.warnings
+
+
+def test_blended_junctions_converge_to_the_junction_rule():
+    sharp = ride(QuarterPipe(3.5, 1.0, 0.5), STAND_UP, "exact", v0=9.0,
+                 integrator=TIGHT["native"])
+    errors = []
+    for blend in (0.4, 0.2, 0.1, 0.05):
+        blended = ride(QuarterPipe(3.5, 1.0, 0.5, blend=blend), STAND_UP, "exact", v0=9.0,
+                       integrator=TIGHT["native"])
+        errors.append((abs(blended.exit.speed - sharp.exit.speed),
+                       abs(blended.time_to_lip - sharp.time_to_lip)))
+    for (speed_a, time_a), (speed_b, time_b) in zip(errors, errors[1:]):
+        assert speed_a / speed_b > 3.0 and time_a / time_b > 3.0  # O(blend^2)
+    assert errors[-1][0] < 1e-4 and errors[-1][1] < 1e-4
+
+
+def test_integrators_agree():
+    for model in ("exact", "paper"):
+        for ramp in (QuarterPipe(3.5, 1.0, 0.5), CurveRamp("u", "u**2/4", (0.0, 3.0))):
+            if model == "paper" and isinstance(ramp, CurveRamp):
+                model_object = PaperModel((0.0, 4.0))
+            else:
+                model_object = model
+            a = ride(ramp, STAND_UP, model_object, v0=9.0, integrator=ScipyIntegrator())
+            b = ride(ramp, STAND_UP, model_object, v0=9.0, integrator=NativeIntegrator())
+            assert b.time_to_lip == pytest.approx(a.time_to_lip, rel=1e-9)
+            assert b.exit.speed == pytest.approx(a.exit.speed, rel=1e-8)
+            assert b.pumping_work == pytest.approx(a.pumping_work, rel=1e-8)
+            assert b.max_normal_load_g == pytest.approx(a.max_normal_load_g, rel=1e-8)
+
+
+def test_stalling_rider_stops_at_the_energy_height():
+    result = ride(QuarterPipe(3.5, 0.0, 0.5), CONSTANT, "exact", v0=5.0)
+    assert result.stalled and not result.reached_lip and result.time_to_lip is None
+    assert result.exit.speed < 1e-9
+    assert result.exit.position[1] == pytest.approx(0.9 + 25.0 / (2 * G), rel=1e-9)
+
+
+def test_time_limit_is_a_warning_not_a_result_past_it():
+    result = ride(QuarterPipe(3.5, 0.0, 0.5), CONSTANT, "exact", v0=9.0, t_max=0.1)
+    assert result.outcome is Outcome.TIME_LIMIT and not result.reached_lip
+    assert result.trajectory.t[-1] == pytest.approx(0.1)
+    assert [w.code for w in result.warnings] == ["time-limit"]
+
+
+@pytest.mark.parametrize("integrator", [ScipyIntegrator(), NativeIntegrator()])
+def test_faults_are_solver_errors_without_a_result(integrator):
+    nan_later = Pumping.from_expression("0.9 + 1e-9*sqrt(2 - s)")
+    with pytest.raises(InputError, match="not finite at s = 2"):
+        ride(QuarterPipe(3.5, 0.0, 0.5), nan_later, "exact", v0=9.0)
+    with pytest.raises(SolverError, match="not finite|non-finite") as caught:
+        ride(QuarterPipe(3.5, 0.0, 0.5), nan_later, "exact", v0=9.0, integrator=integrator,
+             check=False)
+    assert "no result" in caught.value.message and "feet at" in caught.value.message
+    # The paper model's origin on the CoM's line up the vert: R x P_sigma -> 0.
+    with pytest.raises(SolverError, match="R x P_sigma") as caught:
+        ride(QuarterPipe(3.5, 0.0, 2.0), CONSTANT, PaperModel((2.6, 10.0)), v0=9.0,
+             integrator=integrator)
+    assert "feet at" in caught.value.message
+
+
+@pytest.mark.parametrize("h, message", [("4", "not below the radius of curvature"),
+                                        ("0.5 - y", "not positive")])
+def test_pumping_must_keep_the_com_between_the_feet_and_the_centre(h, message):
+    with pytest.raises(InputError, match=message):
+        ride(QuarterPipe(3.5, 0.0, 0.5), Pumping.from_expression(h), "exact", v0=9.0)
+
+
+def test_paper_presets_warn_where_the_approximation_fails():
+    result = simulate(preset="paper", model="paper")["paper"]
+    codes = {w.code for w in result.warnings}
+    assert {"paper-h-sigma", "paper-rho-p", "paper-energy"} <= codes
+    warning = next(w for w in result.warnings if w.code == "paper-h-sigma")
+    assert warning.s[0] < warning.s[1] and 4.5 < warning.position[1] < 5.5
+    # The paper's arctan stand-up is so quick that the exact rider is thrown off.
+    exact = simulate(preset="paper")["exact"]
+    assert exact.left_ramp is not None and 4.5 < exact.left_ramp.position[1] < 5.5
+
+
+def test_bilateral_contact_goes_on_and_says_so():
+    pumping = Pumping.named("stand-up", {"h1": 0.6, "h2": 1.0, "y1": 0.05, "y2": 0.6})
+    stop = ride(QuarterPipe(3.5, 0.0, 0.5), pumping, "exact", v0=9.0)
+    assert stop.outcome is Outcome.LEFT and stop.left_ramp.s == pytest.approx(1.6131, abs=1e-3)
+    assert stop.exit.speed == pytest.approx(stop.trajectory.speed[-1])
+    go = ride(QuarterPipe(3.5, 0.0, 0.5), pumping, "exact", v0=9.0, contact=Contact.BILATERAL)
+    assert go.reached_lip and go.left_ramp.time == pytest.approx(stop.left_ramp.time)
+    assert "bilateral" in {w.code for w in go.warnings}
