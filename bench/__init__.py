@@ -1,0 +1,1 @@
+"""Benchmarks, kept as code; `make bench` runs them all (bench/run.py)."""

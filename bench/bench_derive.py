@@ -1,0 +1,86 @@
+"""Derivation benchmarks: cold derivation + compile, warm `halfpipe derive`, C vs lambdify."""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from bench.common import ROOT, Row, best_of, run_command
+
+GROUP = "derive"
+
+
+def cold_derivation() -> list[Row]:
+    """The whole symbolic pipeline and the compile, in fresh processes and a cold cache."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "generated"
+        env = {"PYTHONPATH": str(ROOT)}
+        derive_s = run_command([sys.executable, "-m", "codegen", "--out", str(out)], env=env)
+        compile_s = run_command(
+            [sys.executable, "-m", "halfpipe_cli", "derive", "--quiet", "--out", str(out)],
+            env={**env, "HALFPIPE_CACHE_DIR": str(Path(tmp) / "cache")})
+    return [
+        Row(GROUP, "cold: derive all (python -m codegen)", derive_s, "s"),
+        Row(GROUP, "cold: halfpipe derive (compile, cold cache)", compile_s, "s"),
+        Row(GROUP, "cold: total", derive_s + compile_s, "s", "<= 15 s"),
+    ]
+
+
+def warm_derive() -> list[Row]:
+    args = [sys.executable, "-m", "halfpipe_cli", "derive", "--quiet"]
+    run_command(args)
+    seconds = min(run_command(args) for _ in range(5))
+    return [Row(GROUP, "warm: halfpipe derive (inputs unchanged)", seconds, "s", "<= 1 s",
+                "whole process, Python start-up included")]
+
+
+def _lambdified(function):
+    import sympy as sp
+
+    symbols = [p.symbol for p in function.inputs + function.params]
+    if len(function.program.assignments) < 400:
+        expressions = function.program.expand()
+        return sp.lambdify(symbols, expressions, modules="numpy", cse=True)
+    # Large programs: lambdify each assignment in sequence (SymPy's own printer).
+    from sympy.printing.numpy import NumPyPrinter
+
+    printer = NumPyPrinter()
+    lines = [f"def f({', '.join(printer.doprint(s) for s in symbols)}):"]
+    for symbol, expr in function.program.assignments:
+        lines.append(f"    {printer.doprint(symbol)} = {printer.doprint(expr)}")
+    lines.append(f"    return [{', '.join(printer.doprint(o) for o in function.program.outputs)}]")
+    namespace: dict = {}
+    exec("\n".join(lines), {"numpy": np}, namespace)  # noqa: S102 - our own generated text
+    return namespace["f"]
+
+
+def c_versus_lambdify() -> list[Row]:
+    from codegen import model as codegen_model
+    from halfpipe_cli.native import load_model
+
+    functions = {f.name: f for builder in codegen_model.GROUPS.values() for f in builder()}
+    native_model = load_model()
+    rng = np.random.default_rng(0)
+    rows = []
+    count = 100_000
+    for name in ("forward_exact", "torque", "taylor_data", "el_residual"):
+        native = native_model.function(name)
+        inputs = rng.uniform(0.5, 2.0, size=(count, len(native.inputs)))
+        params = rng.uniform(0.5, 2.0, size=len(native.params))
+        c_seconds = best_of(lambda: native(inputs, params), repeats=5)
+        lam = _lambdified(functions[name])
+        columns = [inputs[:, i] for i in range(inputs.shape[1])] + list(params)
+        lam_seconds = best_of(lambda: lam(*columns), repeats=3)
+        rows.append(Row(GROUP, f"batched C, {name}", c_seconds / count * 1e9, "ns/point"))
+        rows.append(Row(GROUP, f"sympy.lambdify (NumPy), {name}", lam_seconds / count * 1e9,
+                        "ns/point"))
+        rows.append(Row(GROUP, f"ratio lambdify/C, {name}", lam_seconds / c_seconds, "x",
+                        ">= 50x"))
+    return rows
+
+
+def run() -> list[Row]:
+    return cold_derivation() + warm_derive() + c_versus_lambdify()

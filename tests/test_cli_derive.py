@@ -1,0 +1,86 @@
+"""`halfpipe derive` end to end through a subprocess, including its error exits."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.conftest import run_cli
+
+
+def test_derive_prints_the_taylor_table_with_its_parameters():
+    result = run_cli("derive")
+    assert result.returncode == 0, result.stderr.decode()
+    text = result.stdout.decode()
+    assert "Second-order Taylor polynomial" in text
+    assert "mass m = 70 kg" in text and "origin O = (0, 6.7)" in text
+    assert "x1*x3" in text and "x6^2" in text
+    assert "up to date" in text  # generated/ is in sync, nothing re-derived
+
+
+def test_derive_json_to_stdout_has_the_documented_keys():
+    result = run_cli("derive", "--json", "-", "--mass", "80", "--g", "9.8",
+                     "--origin", "0.5,6", "--h", "0.7 + 0.2*atan(y - 3)")
+    assert result.returncode == 0, result.stderr.decode()
+    payload = json.loads(result.stdout)
+    assert payload["parameters"]["mass"] == 80.0
+    assert payload["parameters"]["g"] == 9.8
+    assert payload["parameters"]["origin"] == [0.5, 6.0]
+    assert payload["parameters"]["h"] == "0.7 + 0.2*atan(y - 3)"
+    assert len(payload["expansion_point"]) == 6
+    taylor = payload["taylor"]
+    assert len(taylor["gradient"]) == 6 and len(taylor["hessian"]) == 6
+    assert all(len(row) == 6 for row in taylor["hessian"])
+    assert len(payload["polynomial"]) == 28
+    assert payload["polynomial"][0]["monomial"] == "1"
+
+
+def test_derive_matches_the_python_api(tmp_path):
+    from halfpipe_cli.derive import derive
+
+    target = tmp_path / "sub" / "derive.json"
+    result = run_cli("derive", "--json", str(target), "--quiet",
+                     "--expand-at", "0,0,12,0,0,20")
+    assert result.returncode == 0, result.stderr.decode()
+    assert result.stdout == b""
+    from_cli = json.loads(target.read_text())
+    api = derive(expand_at=[0, 0, 12, 0, 0, 20]).to_dict()
+    assert from_cli["taylor"] == api["taylor"]
+    assert from_cli["polynomial"] == api["polynomial"]
+
+
+def test_derive_into_another_directory_rederives_once(tmp_path):
+    out = tmp_path / "gen"
+    first = run_cli("derive", "--out", str(out))
+    assert first.returncode == 0, first.stderr.decode()
+    assert "re-derived" in first.stdout.decode()
+    second = run_cli("derive", "--out", str(out))
+    assert second.returncode == 0
+    assert "up to date" in second.stdout.decode()
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--h", "__import__('os').system('echo pwned')"], "--h"),
+        (["--h", "y +"], "--h"),
+        (["--h", "0.8 + z"], "unknown name 'z'"),
+        (["--h", "0.5 + s"], "feet height y only"),
+        (["--expand-at", "1,2,3"], "--expand-at: expected 6 numbers"),
+        (["--expand-at", "1,2,3,4,5,six"], "--expand-at"),
+        (["--expand-at", "0,0,nan,0,0,1"], "finite"),
+        (["--expand-at", "0,0,0,0,0,1"], "|alpha'| = 0"),
+        (["--h", "0.5", "--expand-at", "0,0,1,0,0,2"], "curvature denominator"),
+        (["--mass", "-1"], "--mass"),
+        (["--origin", "1"], "--origin"),
+        (["--preset", "nope"], "unknown preset"),
+        (["--mass", "abc"], "mass"),
+    ],
+)
+def test_derive_bad_input_exits_2_with_a_message(args, needle):
+    result = run_cli("derive", *args)
+    message = result.stderr.decode()
+    assert result.returncode == 2, (result.returncode, message)
+    assert needle in message
+    assert "Traceback" not in message
