@@ -845,6 +845,8 @@ class _Validator:
         bits = sum(arg.bits for arg in args) + 1
         if name == "atan2" and values[0] == 0.0 and values[1] == 0.0:
             raise self.fail("atan2(0, 0) is undefined", node)
+        if name == "atan2":
+            values[0] += 0.0  # no -0.0 in exact arithmetic, see _evaluate_numpy
         try:
             value = _MATH_FUNCTIONS[name](*values)
         except ValueError:
@@ -962,6 +964,12 @@ def _evaluate_numpy(node: _Node, values: dict[str, numpy.ndarray], np: ModuleTyp
         return _reduce(np.minimum, args)
     if node.function == "max":
         return _reduce(np.maximum, args)
+    if node.function == "atan2":
+        # Follow the exact meaning (SymPy), not IEEE: there is no -0.0, so atan2(-0.0, -1) is
+        # pi, not -pi; and atan2(0, 0) is undefined (NaN), not 0.
+        opposite, adjacent = np.add(args[0], 0.0), args[1]
+        angle = np.arctan2(opposite, adjacent)
+        return np.where((opposite == 0) & (adjacent == 0), np.nan, angle)
     functions = {
         "sin": np.sin,
         "cos": np.cos,

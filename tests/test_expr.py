@@ -468,6 +468,18 @@ def test_check_finite_on_names_the_first_bad_sample() -> None:
         parse("log(y)").check_finite_on(y=np.array([1.0, -2.0]), s=np.array([5.0, 6.0]))
 
 
+def test_atan2_follows_the_exact_meaning_at_zero() -> None:
+    # IEEE atan2(-0.0, -1) is -pi; exact arithmetic (SymPy, the meaning) has no -0.0: pi.
+    expression = parse("atan2(-(0*y), -1)")
+    assert float(expression.evaluate(y=0.5)) == math.pi
+    assert expression.to_sympy() == sympy.pi
+    assert parse("atan2(-0.0, -1)").to_sympy() == sympy.pi
+    assert float(parse("atan2(-0.0, -1)").evaluate()) == math.pi
+    # atan2(0, 0) is undefined: refused as a constant, NaN when it depends on variables.
+    assert math.isnan(float(parse("atan2(0*y, y - y)").evaluate(y=1.0)))
+    assert np.isnan(parse("atan2(y, s)").evaluate(y=np.zeros(2), s=np.array([0.0, 1.0]))[0])
+
+
 def test_to_sympy_rejects_what_is_undefined_exactly() -> None:
     with pytest.raises(InputError, match="undefined"):
         parse("tan(pi/2)").to_sympy()  # finite as a double, complex infinity exactly
@@ -726,7 +738,9 @@ def valid_text() -> st.SearchStrategy[str]:
 
 NUMPY_FUNCTIONS: dict[str, Callable[..., object]] = {
     "sin": np.sin, "cos": np.cos, "tan": np.tan, "asin": np.arcsin, "acos": np.arccos,
-    "atan": np.arctan, "atan2": np.arctan2, "sinh": np.sinh, "cosh": np.cosh, "tanh": np.tanh,
+    "atan": np.arctan,
+    "atan2": lambda a, b: math.nan if a == 0 == b else np.arctan2(a + 0.0, b),
+    "sinh": np.sinh, "cosh": np.cosh, "tanh": np.tanh,
     "exp": np.exp, "log": np.log, "sqrt": np.sqrt, "abs": np.abs,
     "min": lambda *args: functools.reduce(np.minimum, args),
     "max": lambda *args: functools.reduce(np.maximum, args),
@@ -739,9 +753,10 @@ NUMPY_OPERATORS: dict[str, Callable[..., object]] = {
 def noisy_values(expression: Expression, y: float, s: float, seed: int) -> list[float]:
     """Evaluate with a random relative error of 1e-12 in every operation (three times).
 
-    The spread of the results estimates how much rounding can move the value: where it is
-    large (cancellation, branch cuts, ties of min/max) a double result cannot be compared with
-    the exact one, and the comparison is skipped.
+    Returns ``[nan]`` if an intermediate value is not finite. The spread of the results
+    estimates how much rounding can move the value: where it is large (cancellation, branch
+    cuts, ties of min/max) a double result cannot be compared with the exact one, and the
+    comparison is skipped.
     """
     generator = random.Random(seed)
     nodes = expr_module
@@ -759,10 +774,17 @@ def noisy_values(expression: Expression, y: float, s: float, seed: int) -> list[
             value = NUMPY_OPERATORS[node.op](walk(node.left), walk(node.right))
         else:
             value = NUMPY_FUNCTIONS[node.function](*(walk(arg) for arg in node.args))
+        if not math.isfinite(value):
+            # IEEE arithmetic can come back from infinity (atan2(y, 0**-1) is finite), exact
+            # arithmetic cannot: such points are not comparable.
+            raise ArithmeticError
         return float(value) * (1 + generator.uniform(-1e-12, 1e-12))
 
     with np.errstate(all="ignore"):
-        return [walk(expression._root) for _ in range(3)]
+        try:
+            return [walk(expression._root) for _ in range(3)]
+        except ArithmeticError:
+            return [math.nan]
 
 
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
