@@ -1,0 +1,358 @@
+"""Atomic output files: a reader never sees a half-written result.
+
+Every writer goes to a temporary file ``.NAME.XXXXXXXX.tmp`` in the *same directory* as the
+target, is flushed and ``fsync``-ed, and is then renamed over the target with
+:func:`os.replace` (atomic on POSIX); the directory is ``fsync``-ed afterwards, best effort.
+If anything fails before the rename, the temporary file is removed and an existing target is
+left untouched.
+
+A process killed with ``SIGKILL`` (or a power cut) cannot clean up: it may leave its
+``.NAME.*.tmp`` file behind, but the target still holds either its complete old content or
+does not exist. :func:`cleanup_stale_temps` removes such leftovers.
+
+The result gets the permissions a plain ``open(path, "w")`` would give it: an existing
+target keeps its mode; a new file gets ``0o666`` minus the umask. Symbolic links are followed:
+the file a link points to is replaced, the link stays. Targets that exist but are not regular
+files (``/dev/null``, a FIFO) cannot be renamed over and are written directly.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import stat
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from halfpipe_cli.errors import InputError
+
+__all__ = [
+    "atomic_output",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_writable",
+    "cleanup_stale_temps",
+    "to_jsonable",
+    "write_json",
+]
+
+_TEMP_SUFFIX = ".tmp"
+
+PathLike = str | os.PathLike[str]
+
+
+def _umask() -> int:
+    """Return the process umask without changing it (Linux), or by setting and restoring it."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)  # pragma: no cover - only where /proc is missing
+    os.umask(mask)  # pragma: no cover
+    return mask  # pragma: no cover
+
+
+def _describe(path: Path, what: str | None) -> str:
+    return f"{what}: cannot write '{path}'" if what else f"cannot write '{path}'"
+
+
+def _fsync_directory(directory: Path) -> None:
+    """Flush a directory entry to disk; ignore systems and file systems that cannot."""
+    try:
+        descriptor = os.open(directory, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        os.fsync(descriptor)
+    except OSError:
+        pass
+    finally:
+        os.close(descriptor)
+
+
+@contextlib.contextmanager
+def atomic_output(
+    path: PathLike,
+    mode: str = "w",
+    *,
+    encoding: str = "utf-8",
+    newline: str | None = None,
+    what: str | None = None,
+) -> Iterator[IO[Any]]:
+    """Open a file that replaces ``path`` atomically when the ``with`` block succeeds.
+
+    Parameters
+    ----------
+    path
+        The target file. Missing parent directories are created.
+    mode
+        ``"w"`` for text or ``"wb"`` for bytes.
+    encoding, newline
+        As for :func:`open`, text mode only.
+    what
+        The option the path came from (e.g. ``"--json"``), used in messages.
+
+    Yields
+    ------
+    file object
+        Write to it; do not rename it. Closing it early is allowed.
+
+    Raises
+    ------
+    InputError
+        If the directory cannot be created, or the file cannot be written or put in place.
+        Exceptions raised inside the ``with`` block propagate unchanged; in every failure
+        the temporary file is removed and an old target is untouched.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_output mode must be 'w' or 'wb', not {mode!r}")
+    target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
+    try:
+        existing = target.stat()
+    except FileNotFoundError:
+        existing = None
+    except OSError as error:  # e.g. a parent is a regular file
+        check_writable(target, what or "output")
+        raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+    if existing is not None and stat.S_ISDIR(existing.st_mode):
+        raise InputError(f"{_describe(target, what)}: it is a directory")
+    if existing is not None and not stat.S_ISREG(existing.st_mode):
+        # /dev/null, a FIFO, a terminal: renaming over it would destroy it; write through.
+        in_body = False
+        try:
+            with open(target, mode, **_text_options(mode, encoding, newline)) as special:
+                in_body = True
+                yield special
+                in_body = False
+        except OSError as error:
+            if in_body:
+                raise
+            raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+        return
+
+    file_mode = stat.S_IMODE(existing.st_mode) if existing else 0o666 & ~_umask()
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        descriptor, temporary_name = tempfile.mkstemp(
+            dir=target.parent, prefix=f".{target.name}.", suffix=_TEMP_SUFFIX
+        )
+    except OSError as error:
+        check_writable(target, what or "output")  # raises with the precise reason if it can
+        raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+    temporary = Path(temporary_name)
+    in_body = False  # whether an exception comes from the caller's with-block
+    try:
+        try:
+            os.fchmod(descriptor, file_mode)  # mkstemp creates 0o600
+            stream = os.fdopen(descriptor, mode, **_text_options(mode, encoding, newline))
+        except BaseException:
+            os.close(descriptor)
+            raise
+        with stream:
+            in_body = True
+            yield stream
+            in_body = False
+            _flush_and_sync(stream, temporary)
+        os.replace(temporary, target)
+    except BaseException as error:
+        with contextlib.suppress(OSError):
+            temporary.unlink()
+        if isinstance(error, OSError) and not in_body:
+            raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+        raise
+    _fsync_directory(target.parent)
+
+
+def _text_options(mode: str, encoding: str, newline: str | None) -> dict[str, Any]:
+    return {} if "b" in mode else {"encoding": encoding, "newline": newline}
+
+
+def _flush_and_sync(stream: IO[Any], temporary: Path) -> None:
+    """Push the data of ``stream`` to the disk, even if the caller closed it."""
+    if not stream.closed:
+        stream.flush()
+        os.fsync(stream.fileno())
+        return
+    descriptor = os.open(temporary, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
+def atomic_write_bytes(path: PathLike, data: bytes, *, what: str | None = None) -> None:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_output`)."""
+    with atomic_output(path, "wb", what=what) as stream:
+        stream.write(data)
+
+
+def atomic_write_text(
+    path: PathLike, text: str, *, encoding: str = "utf-8", what: str | None = None
+) -> None:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_output`)."""
+    with atomic_output(path, "w", encoding=encoding, what=what) as stream:
+        stream.write(text)
+
+
+def check_writable(path: PathLike, what: str) -> None:
+    """Check, before any expensive work, that an output can be written to ``path``.
+
+    Nothing is created: a missing directory is only checked for the nearest existing
+    ancestor (it must be a writable directory). An existing directory is probed by creating
+    and removing a temporary file, which also catches read-only file systems.
+
+    Parameters
+    ----------
+    path
+        The output path; ``"-"`` means standard output and is always fine.
+    what
+        The option the path came from, e.g. ``"--json"``.
+
+    Raises
+    ------
+    InputError
+        Naming ``what`` and the reason.
+    """
+    if str(path) == "-":
+        return
+    if str(path) == "":
+        raise InputError(f"{what}: the output path is empty")
+    try:
+        _check_writable(Path(path), what)
+    except OSError as error:  # e.g. a directory on the way that may not be searched
+        raise InputError(f"{what}: cannot write '{path}': {error.strerror or error}") from None
+
+
+def _check_writable(path: Path, what: str) -> None:
+    target = Path(os.path.realpath(path)) if os.path.islink(path) else path
+    if target.is_dir():
+        raise InputError(f"{what}: '{path}' is a directory")
+    if target.exists() and not target.is_file():
+        if not os.access(target, os.W_OK):
+            raise InputError(f"{what}: '{path}' is not writable")
+        return
+    ancestor = target.parent
+    while not ancestor.exists():
+        if ancestor.is_symlink():  # dangling link: nothing can be created through it
+            raise InputError(f"{what}: cannot create '{path}': '{ancestor}' is a broken link")
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise InputError(f"{what}: cannot create '{path}': '{ancestor}' is not a directory")
+    if ancestor != target.parent:
+        if not os.access(ancestor, os.W_OK | os.X_OK):
+            raise InputError(
+                f"{what}: cannot create '{path}': directory '{ancestor}' is not writable"
+            )
+        return
+    try:
+        descriptor, probe = tempfile.mkstemp(dir=ancestor, prefix=f".{target.name}.",
+                                             suffix=_TEMP_SUFFIX)
+    except OSError as error:
+        raise InputError(
+            f"{what}: cannot write '{path}': directory '{ancestor}' is not writable "
+            f"({error.strerror})"
+        ) from None
+    os.close(descriptor)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+
+
+def cleanup_stale_temps(directory: PathLike, *, older_than: float = 3600.0) -> list[Path]:
+    """Remove temporary files that a killed writer left in ``directory``.
+
+    Parameters
+    ----------
+    directory
+        The directory of the outputs.
+    older_than
+        Only files not modified for this many seconds are removed, so that a write in
+        progress in another process is left alone.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    removed: list[Path] = []
+    deadline = time.time() - older_than
+    try:
+        entries = list(Path(directory).iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        name = entry.name
+        # ".NAME.XXXXXXXX.tmp" as made by tempfile.mkstemp(prefix=".NAME.", suffix=".tmp")
+        if not (name.startswith(".") and name.endswith(_TEMP_SUFFIX) and name.count(".") >= 3):
+            continue
+        try:
+            info = entry.lstat()
+            if stat.S_ISREG(info.st_mode) and info.st_mtime <= deadline:
+                entry.unlink()
+                removed.append(entry)
+        except OSError:
+            continue
+    return removed
+
+
+def to_jsonable(value: object) -> object:
+    """Convert ``value`` to plain JSON types.
+
+    NumPy scalars and arrays become numbers and lists; tuples become lists; NaN and
+    infinities become ``None`` (JSON has no representation for them, and ``null`` is what
+    most readers expect); dict keys keep their insertion order. Other types are left for
+    :func:`json.dumps` to reject.
+    """
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, dict):
+        return {_json_key(key): to_jsonable(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(item) for item in value]
+    numpy = sys.modules.get("numpy")  # no NumPy objects can exist unless NumPy is loaded
+    if numpy is not None:
+        if isinstance(value, numpy.ndarray):
+            return to_jsonable(value.tolist())
+        if isinstance(value, numpy.generic):
+            return to_jsonable(value.item())
+    return value
+
+
+def _json_key(key: object) -> object:
+    numpy = sys.modules.get("numpy")
+    if numpy is not None and isinstance(key, numpy.generic):
+        return key.item()
+    return key
+
+
+def write_json(path_or_dash: PathLike, obj: object, *, what: str = "--json") -> None:
+    """Write ``obj`` as JSON to a file (atomically) or, for ``"-"``, to standard output.
+
+    The text is ``json.dumps(to_jsonable(obj), indent=2, allow_nan=False)`` plus a trailing
+    newline: NaN and infinities are written as ``null`` (see :func:`to_jsonable`).
+
+    Parameters
+    ----------
+    path_or_dash
+        The output file, or ``"-"`` for standard output.
+    obj
+        Dicts, lists, numbers, strings, booleans, ``None`` and NumPy values.
+    what
+        The option the path came from, used in messages.
+    """
+    text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
+    if str(path_or_dash) == "-":
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    atomic_write_text(path_or_dash, text, what=what)
