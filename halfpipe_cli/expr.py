@@ -317,7 +317,10 @@ class Expression:
         """
         import sympy
 
-        expression = _build_sympy(self._root, sympy)
+        try:
+            expression = _build_sympy(self._root, sympy)
+        except RecursionError:  # pragma: no cover - MAX_NODES keeps trees far shallower
+            raise InputError(f"{self.what}: is too complex for SymPy") from None
         undefined = (sympy.nan, sympy.zoo, sympy.oo, -sympy.oo)
         if expression.has(*undefined):
             raise InputError(f"{self.what}: is undefined (infinite or NaN) in exact arithmetic")
