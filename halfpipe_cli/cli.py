@@ -74,7 +74,7 @@ def cli(debug: bool) -> None:
 def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_target, force,
            quiet) -> None:
     """Derive the model, emit and compile its C, and print the torque's Taylor polynomial."""
-    from halfpipe_cli.derive import derive as run
+    from halfpipe_cli.derivation import derive as run
 
     check_outputs(json=json_target if json_target != "-" else None)
     result = run(preset=preset, scenario=scenario_file, mass=mass, g=g, origin=origin, h=h,

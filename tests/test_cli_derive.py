@@ -37,7 +37,7 @@ def test_derive_json_to_stdout_has_the_documented_keys():
 
 
 def test_derive_matches_the_python_api(tmp_path):
-    from halfpipe_cli.derive import derive
+    from halfpipe_cli.derivation import derive
 
     target = tmp_path / "sub" / "derive.json"
     result = run_cli("derive", "--json", str(target), "--quiet",
