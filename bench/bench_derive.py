@@ -70,15 +70,21 @@ def c_versus_lambdify() -> list[Row]:
         native = native_model.function(name)
         inputs = rng.uniform(0.5, 2.0, size=(count, len(native.inputs)))
         params = rng.uniform(0.5, 2.0, size=len(native.params))
-        c_seconds = best_of(lambda: native(inputs, params), repeats=5)
+        c_seconds = best_of(lambda f=native, x=inputs, p=params: f(x, p), repeats=5)
         lam = _lambdified(functions[name])
         columns = [inputs[:, i] for i in range(inputs.shape[1])] + list(params)
-        lam_seconds = best_of(lambda: lam(*columns), repeats=3)
+        lam_seconds = best_of(lambda f=lam, c=columns: f(*c), repeats=3)
         rows.append(Row(GROUP, f"batched C, {name}", c_seconds / count * 1e9, "ns/point"))
         rows.append(Row(GROUP, f"sympy.lambdify (NumPy), {name}", lam_seconds / count * 1e9,
                         "ns/point"))
         rows.append(Row(GROUP, f"ratio lambdify/C, {name}", lam_seconds / c_seconds, "x",
-                        ">= 50x"))
+                        ">= 50x", "lambdify vectorised over all points"))
+        scalars = [[float(v) for v in row] + [float(v) for v in params] for row in inputs[:200]]
+        per_call = best_of(lambda f=lam, rows_=scalars: [f(*r) for r in rows_], repeats=3)
+        per_call /= len(scalars)
+        rows.append(Row(GROUP, f"ratio lambdify/C, {name}, one point per call",
+                        per_call / (c_seconds / count), "x", ">= 50x",
+                        "as an ODE right-hand side calls it"))
     return rows
 
 

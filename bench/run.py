@@ -33,7 +33,7 @@ def main() -> int:
                 continue
             raise
         rows += module.run()
-    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = "\n".join([
         "# Benchmarks",
         "",
