@@ -151,7 +151,7 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         energy_ax.legend(loc="best", ncol=2)
         for ax in (speed_ax, load_ax):
             ax.tick_params(labelbottom=False)
-        with atomic_output(path, "wb") as handle:
+        with atomic_output(path, "wb", what="--plot") as handle:
             fig.savefig(handle, format=fmt, dpi=130)
         plt.close(fig)
 

@@ -267,7 +267,7 @@ class Simulation:
         :data:`CSV_COLUMNS`."""
         from halfpipe_cli.io import atomic_output
 
-        with atomic_output(path, "w") as handle:
+        with atomic_output(path, "w", newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(["model", *(name for name, _ in CSV_COLUMNS)])
             for r in self.rides:
