@@ -29,6 +29,8 @@ test: $(STAMP) native
 demo: $(STAMP)
 	@mkdir -p $(OUT)
 	$(BIN)/halfpipe derive --json $(OUT)/derive.json
+	$(BIN)/halfpipe simulate --model both --json $(OUT)/simulate.json \
+		--csv $(OUT)/simulate.csv --plot $(OUT)/simulate.png
 
 ## generated: re-derive the emitted C in generated/
 generated: $(STAMP)

@@ -618,6 +618,8 @@ def build_scenario(base: Scenario, options: Mapping[str, Any]) -> Scenario:
 def _pumping_from(scenario: Scenario, value: Any) -> Pumping:
     if isinstance(value, Pumping):
         return value
+    if isinstance(value, str):
+        return Pumping.from_expression(value, "--h")
     section = scenario.section("pumping")
     if not section:
         return Pumping.named(Strategy.NONE.value)
