@@ -108,7 +108,7 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         for r in rides:
             handles.append(Line2D([], [], color=_STYLE[r.model]["color"], linestyle=":",
                                   linewidth=2, marker="^",
-                                  label=f"flight to the apex, {r.model} (no drag)"))
+                                  label=f"flight after the ramp, {r.model} (no drag)"))
         if any(r.left_ramp for r in rides):
             handles.append(Line2D([], [], color="#555555", marker="X", linestyle="none",
                                   markersize=9, label="left the ramp (lambda < 0)"))
