@@ -202,12 +202,20 @@ def test_blended_junctions_converge_to_the_junction_rule():
 def test_integrators_agree():
     for model in ("exact", "paper"):
         for ramp in (QuarterPipe(3.5, 1.0, 0.5), CurveRamp("u", "u**2/4", (0.0, 3.0))):
-            if model == "paper" and isinstance(ramp, CurveRamp):
-                model_object = PaperModel((0.0, 4.0))
-            else:
-                model_object = model
-            a = ride(ramp, STAND_UP, model_object, v0=9.0, integrator=ScipyIntegrator())
-            b = ride(ramp, STAND_UP, model_object, v0=9.0, integrator=NativeIntegrator())
+            # On the gentle parabola the stand-up would throw the rider off: let the ramp
+            # pull there, which also runs the non-terminal leave event of both.
+            curve = isinstance(ramp, CurveRamp)
+            model_object = PaperModel((0.0, 4.0)) if model == "paper" and curve else model
+            contact = "bilateral" if curve else "unilateral"
+            a = ride(ramp, STAND_UP, model_object, v0=9.0, integrator=ScipyIntegrator(),
+                     contact=contact)
+            b = ride(ramp, STAND_UP, model_object, v0=9.0, integrator=NativeIntegrator(),
+                     contact=contact)
+            assert a.reached_lip and b.reached_lip
+            assert (a.left_ramp is None) == (b.left_ramp is None) == (not curve)
+            if curve:
+                assert b.left_ramp.time == pytest.approx(a.left_ramp.time, rel=1e-9)
+                assert b.left_ramp.s == pytest.approx(a.left_ramp.s, rel=1e-9)
             assert b.time_to_lip == pytest.approx(a.time_to_lip, rel=1e-9)
             assert b.exit.speed == pytest.approx(a.exit.speed, rel=1e-8)
             assert b.pumping_work == pytest.approx(a.pumping_work, rel=1e-8)
