@@ -151,8 +151,14 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
              json_target, csv_target, plot_target, quiet) -> None:
     """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
     from halfpipe_cli.plots import plot_format
+    from halfpipe_cli.scenario import resolve
     from halfpipe_cli.simulation import simulate as run
 
+    # [outputs] of the scenario, unless a flag says otherwise.
+    outputs = resolve(preset, scenario_file).section("outputs")
+    json_target = json_target or outputs.get("json")
+    csv_target = csv_target or outputs.get("csv")
+    plot_target = plot_target or outputs.get("plot")
     check_outputs(json=json_target if json_target != "-" else None, csv=csv_target,
                   plot=plot_target)
     if plot_target is not None:

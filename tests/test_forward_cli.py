@@ -162,6 +162,19 @@ def test_input_errors_exit_2_with_a_message(args, message, tmp_path):
     assert not list(tmp_path.iterdir())  # nothing written
 
 
+def test_scenario_outputs_are_written_unless_a_flag_overrides_them(tmp_path):
+    scenario = tmp_path / "outs.toml"
+    scenario.write_text(f'[ramp]\nkind = "quarter-pipe"\nradius = 3.0\n[rider]\nv0 = 8.0\n'
+                        f'[outputs]\njson = "{tmp_path / "a.json"}"\n'
+                        f'csv = "{tmp_path / "a.csv"}"\n')
+    result = run_cli("simulate", "--scenario", str(scenario), "--csv", str(tmp_path / "b.csv"),
+                     "--quiet")
+    assert result.returncode == 0, result.stderr.decode()
+    ride = json.loads((tmp_path / "a.json").read_text())
+    assert ride["parameters"]["ramp"]["radius"] == 3.0 and ride["reached_lip"]
+    assert (tmp_path / "b.csv").exists() and not (tmp_path / "a.csv").exists()
+
+
 def test_a_bad_scenario_key_names_the_key(tmp_path):
     scenario = tmp_path / "bad.toml"
     scenario.write_text("[ramp]\nradios = 3.0\n")
