@@ -133,6 +133,11 @@ class NativeIntegrator:
                 else self.max_step}
 
     def run(self, ride: NativeRide, t_max: float, contact: Contact) -> RawRide:
+        limit = int(ride.lib.HP_RIDE_MAX_SEGMENTS)
+        if ride.nsegments > limit:
+            raise InputError(f"the native integrator handles ramps of at most {limit} "
+                             f"segments; this one has {ride.nsegments} (use --integrator "
+                             "scipy)")
         return _run_native(ride, self, t_max, contact)
 
 

@@ -278,3 +278,16 @@ def test_bilateral_contact_goes_on_and_says_so():
     go = ride(QuarterPipe(3.5, 0.0, 0.5), pumping, "exact", v0=9.0, contact=Contact.BILATERAL)
     assert go.reached_lip and go.left_ramp.time == pytest.approx(stop.left_ramp.time)
     assert "bilateral" in {w.code for w in go.warnings}
+
+
+def test_many_junctions_ride_with_scipy_and_are_refused_clearly_by_native():
+    # 80 curvature steps up a 90 degree turn: 79 junctions.
+    breaks = np.linspace(0.0, 80 * 0.07, 81)
+    kappa = [[(math.pi / 2) / (80 * 0.07) * (1 + 0.2 * (-1) ** i)] for i in range(80)]
+    ramp = CurvatureRamp(breaks, kappa)
+    assert len(ramp.junctions) == 79
+    result = ride(ramp, CONSTANT, "exact", v0=9.0, integrator=TIGHT["scipy"])
+    rise = result.exit.position[1] - 0.9
+    assert result.exit.speed == pytest.approx(math.sqrt(81 - 2 * G * rise), rel=1e-9)
+    with pytest.raises(InputError, match="at most 64 segments"):
+        ride(ramp, CONSTANT, "exact", v0=9.0, integrator=NativeIntegrator())

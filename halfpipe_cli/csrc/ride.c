@@ -62,7 +62,6 @@ static int ramp_valid(const hp_ramp *r)
         return 0;
     return r->npieces >= 1 && r->degree >= 0 && r->degree <= HP_RAMP_MAX_DEGREE
            && r->breaks != NULL && r->coef != NULL && r->njunctions >= 0
-           && r->njunctions < HP_RIDE_MAX_SEGMENTS
            && (r->njunctions == 0 || r->junction_piece != NULL);
 }
 
@@ -527,6 +526,10 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         return HP_RIDE_BAD_INPUT;
     }
     nsegments = (ride->ramp.kind == HP_RAMP_FUNCTION ? 0 : ride->ramp.njunctions) + 1;
+    if (nsegments > HP_RIDE_MAX_SEGMENTS) {
+        res->status = HP_RIDE_BAD_INPUT;
+        return HP_RIDE_BAD_INPUT;
+    }
     rc = hp_ride_initial_state(ride, y);
     if (rc != 0) {
         res->status = rc;
