@@ -171,6 +171,8 @@ class RawRide:
     y: np.ndarray
     segment: np.ndarray
     statistics: dict[str, int]
+    #: The largest normal force per mass λ/m of the ride and when (see :func:`locate_peak`).
+    peak: tuple[float, float] | None = None
 
 
 class NativeRide:
@@ -278,6 +280,61 @@ class _NonFiniteError(Exception):
     def __init__(self, t: float, y: np.ndarray) -> None:
         super().__init__(t)
         self.t, self.y = t, y
+
+
+#: Golden-section iterations when locating a maximum of λ within one step (ride.c
+#: ``RIDE_PEAK_ITERATIONS``).
+PEAK_ITERATIONS = 40
+_GOLDEN = 0.61803398874989484820
+
+
+def _golden_maximum(function, a: float, b: float) -> tuple[float, float]:
+    """The largest of the two last golden-section points on [a, b], as ride.c does."""
+    x1, x2 = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
+    f1, f2 = function(x1), function(x2)
+    for _ in range(PEAK_ITERATIONS):
+        if f1 >= f2:
+            b, x2, f2 = x2, x1, f1
+            x1 = b - _GOLDEN * (b - a)
+            f1 = function(x1)
+        else:
+            a, x1, f1 = x1, x2, f2
+            x2 = a + _GOLDEN * (b - a)
+            f2 = function(x2)
+    return (f1, x1) if f1 >= f2 else (f2, x2)
+
+
+def locate_peak(t: np.ndarray, lam: np.ndarray, dense_lambda) -> tuple[float, float]:
+    """The largest λ of one segment: λ at its step ends ``t``, each local maximum of
+    those refined on the steps on both sides by golden-section search of
+    ``dense_lambda(t)`` (the same rule as ``ride.c``, ``hp_ride_options.track_peak``)."""
+    best, when = -math.inf, math.nan
+
+    def offer(value: float, at: float) -> None:
+        nonlocal best, when
+        if math.isfinite(value) and value > best:
+            best, when = value, at
+
+    def refine(j: int) -> None:
+        if t[j] > t[j - 1]:
+            offer(*_golden_maximum(dense_lambda, float(t[j - 1]), float(t[j])))
+
+    offer(float(lam[0]), float(t[0]))
+    rising = True
+    last = len(t) - 1
+    for j in range(1, last + 1):
+        offer(float(lam[j]), float(t[j]))
+        if lam[j] > lam[j - 1]:
+            if j == last:
+                refine(j)
+            rising = True
+        else:
+            if rising:
+                if j >= 2 and lam[j - 1] > lam[j - 2]:
+                    refine(j - 1)
+                refine(j)
+            rising = False
+    return best, when
 
 
 def sample_times(t_end: float) -> np.ndarray:
@@ -405,6 +462,18 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         junctions.append((t_seg_end, segment, y_seg_end, y_plus))
         t0, y = t_seg_end, y_plus
         segment += 1
+    peak = (-math.inf, math.nan)
+    for sol, _, _, seg, step_t, step_y in pieces:
+        lam = ride.observe(step_y, np.full(len(step_t), seg))["normal_force_per_mass"]
+
+        def dense_lambda(time: float, _sol=sol, _seg=seg) -> float:
+            state = _sol(time)
+            return float(ride.observe(state[None, :], np.array([_seg]))
+                         ["normal_force_per_mass"][0])
+
+        found = locate_peak(step_t, lam, dense_lambda)
+        if found[0] > peak[0]:
+            peak = found
     grid = sample_times(t_end)
     ts, ys, ss = [], [], []
     for sol, start, stop, seg, step_t, step_y in pieces:
@@ -419,7 +488,7 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
                 ss.append(np.full(inside.size, seg))
     t, states, segments = _sorted_points(ts, ys, ss)
     return RawRide(outcome, t_end, y_end, segment, left, junctions, t, states, segments,
-                   statistics)
+                   statistics, peak if math.isfinite(peak[0]) else None)
 
 
 def _last_finite(candidate: np.ndarray, fallback: np.ndarray) -> np.ndarray:
@@ -442,6 +511,7 @@ def _native_call(ride: NativeRide, options: NativeIntegrator, t_max: float, cont
     opt.ode.max_steps = options.max_steps
     opt.t_max = t_max
     opt.stop_on_leave = 1 if contact is Contact.UNILATERAL else 0
+    opt.track_peak = 1
     result = ffi.new("hp_ride_result *")
     record_t = np.empty(RECORD_CAPACITY)
     record_y = np.empty((RECORD_CAPACITY, NSTATE))
@@ -521,5 +591,6 @@ def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
                           np.array(list(result.y_before[k - 1])),
                           np.array(list(result.y_segment[k]))))
     statistics = {"nfev": int(result.nfev), "nsteps": int(result.naccepted)}
+    peak = (float(result.peak_lambda), float(result.t_peak)) if result.have_peak else None
     return RawRide(outcome, t_end, y_end, int(result.segment), left, junctions, t, states,
-                   segments, statistics)
+                   segments, statistics, peak)

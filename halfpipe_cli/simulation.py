@@ -438,7 +438,8 @@ def _result(native: NativeRide, raw: RawRide, model: Model, contact: Contact,
         model=model.name, reached_lip=reached, time_to_lip=raw.t_end if reached else None,
         left_ramp=left, stalled=raw.outcome is Outcome.STALLED, exit=exit_state,
         pumping_work=mass * work_per_mass,
-        max_normal_load_g=float(np.max(obs["normal_force_per_mass"]) / g),
+        max_normal_load_g=(raw.peak[0] if raw.peak is not None
+                           else float(np.max(obs["normal_force_per_mass"]))) / g,
         energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics)
 

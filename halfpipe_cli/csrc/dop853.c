@@ -793,6 +793,35 @@ static int dp_check_inputs(hp_rhs_fn rhs, int n, double t0, const double *y0, do
 /* ------------------------------------------------------------------------ */
 /* Driver (scipy solve_ivp's main loop).                                     */
 
+/* What hp_ode_step.solver points to. */
+typedef struct {
+    dp_solver *s;
+    hp_dop853_dense *dense;
+    int *dense_ok;
+} dp_step_view;
+
+int hp_dop853_step_dense(const hp_ode_step *step, hp_dop853_dense *out)
+{
+    dp_step_view *v;
+    if (step == NULL || step->solver == NULL || out == NULL)
+        return -1;
+    v = (dp_step_view *)step->solver;
+    if (!*v->dense_ok) {
+        int saved_code = v->s->res->rhs_code;
+        double saved_fail = v->s->res->t_fail;
+        int rc = dp_build_dense(v->s, v->dense);
+        v->s->res->rhs_code = saved_code;
+        v->s->res->t_fail = saved_fail;
+        if (rc != 0) {
+            out->n = 0;
+            return rc;
+        }
+        *v->dense_ok = 1;
+    }
+    *out = *v->dense;
+    return 0;
+}
+
 int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, double t_end,
                  const hp_ode_options *opt, const hp_event *events, int nevents,
                  hp_ode_result *res, hp_ode_record *record, const hp_ode_extras *extras)
@@ -805,6 +834,7 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
     hp_ode_event_log *log = extras != NULL ? extras->event_log : NULL;
     hp_ode_samples *smp = extras != NULL ? extras->samples : NULL;
     hp_dop853_dense *last_dense = extras != NULL ? extras->last_dense : NULL;
+    hp_step_fn on_step = extras != NULL ? extras->on_step : NULL;
     int status = HP_ODE_SUCCESS, i, rc;
     double t_out;
     double y_out[HP_ODE_MAX_DIM];
@@ -986,6 +1016,22 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
         }
 
         dp_record_point(record, n, t_out, y_out);
+        if (on_step != NULL) {
+            hp_ode_step step;
+            dp_step_view view;
+            view.s = &s;
+            view.dense = &dense;
+            view.dense_ok = &dense_ok;
+            step.t_old = s.t_old;
+            step.t = s.t;
+            step.t_end = t_out;
+            step.y_old = s.y_old;
+            step.y = s.y;
+            step.y_end = y_out;
+            step.last = terminate || s.dir * (s.t - s.t_bound) >= 0.0;
+            step.solver = &view;
+            on_step(ctx, &step);
+        }
         if (terminate)
             break;
         if (s.dir * (s.t - s.t_bound) >= 0.0)

@@ -206,6 +206,29 @@ typedef struct {
  * into y[0..n-1].  Pure function of its arguments. */
 void hp_dop853_dense_eval(const hp_dop853_dense *d, double s, double *y);
 
+/*
+ * One accepted step, as shown to hp_ode_extras.on_step: the step from
+ * (t_old, y_old) to (t, y), and where the integration stands after it --
+ * (t_end, y_end) is (t, y), or the terminal event on the last step.  The
+ * pointers are valid only during the call.  The step's dense output is
+ * available through hp_dop853_step_dense (built on demand).
+ */
+typedef struct {
+    double t_old, t, t_end;
+    const double *y_old, *y, *y_end;
+    int last;           /* 1 on the step that ends the integration (terminal event or t_end) */
+    void *solver;       /* opaque, for hp_dop853_step_dense */
+} hp_ode_step;
+
+/* Called after every accepted step (its events, samples and record done),
+ * with the ctx of the rhs.  Must not call hp_dop853 on the same ctx. */
+typedef void (*hp_step_fn)(void *ctx, const hp_ode_step *step);
+
+/* The dense output of the step being shown to on_step: built if not already
+ * (3 rhs evaluations, counted in nfev; then reused for samples/last_dense).
+ * Returns 0, or nonzero if an evaluation failed (out->n is then 0). */
+int hp_dop853_step_dense(const hp_ode_step *step, hp_dop853_dense *out);
+
 /* Optional extras for hp_dop853_ex; any pointer may be NULL. */
 typedef struct {
     hp_ode_event_log *event_log;
@@ -215,6 +238,8 @@ typedef struct {
      * accepted step (built if not already, costing 3 rhs evaluations counted
      * in nfev).  last_dense->n is set to 0 when none is available. */
     hp_dop853_dense  *last_dense;
+    /* If non-NULL: called after every accepted step (see hp_ode_step). */
+    hp_step_fn        on_step;
 } hp_ode_extras;
 
 /*

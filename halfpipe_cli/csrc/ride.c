@@ -38,6 +38,39 @@ static void poly_eval(const double *c, int deg, double t, double *d)
     d[3] = 6.0 * p3;
 }
 
+/* Value, first and second derivative of sum c[k] t^k: the same recurrences
+ * as poly_eval (so the same bits), without the third derivative.  Leading
+ * zero coefficients are skipped (Horner steps with them change nothing). */
+static void poly_eval2(const double *c, int deg, double t, double *d)
+{
+    double p0, p1 = 0.0, p2 = 0.0;
+    int k;
+    while (deg > 0 && c[deg] == 0.0)
+        deg--;
+    p0 = c[deg];
+    for (k = deg - 1; k >= 0; k--) {
+        p2 = p2 * t + p1;
+        p1 = p1 * t + p0;
+        p0 = p0 * t + c[k];
+    }
+    d[0] = p0;
+    d[1] = p1;
+    d[2] = 2.0 * p2;
+}
+
+/* Value of sum c[k] t^k (the p0 recurrence of poly_eval). */
+static double poly_value(const double *c, int deg, double t)
+{
+    double p0;
+    int k;
+    while (deg > 0 && c[deg] == 0.0)
+        deg--;
+    p0 = c[deg];
+    for (k = deg - 1; k >= 0; k--)
+        p0 = p0 * t + c[k];
+    return p0;
+}
+
 /* Largest i in [0, npieces-1] with breaks[i] <= u (0 below the first break). */
 static int ramp_locate(const hp_ramp *r, double u)
 {
@@ -97,6 +130,46 @@ static void geometry_from_derivatives(const double *dx, const double *dy, hp_ram
     p->metric = m;
 }
 
+/* The piece used at u on `segment` (-1: the piece containing u), or -1. */
+static int ramp_piece(const hp_ramp *ramp, int segment, double u)
+{
+    int piece = ramp_locate(ramp, u);
+    if (segment >= 0) {
+        int first, last;
+        if (segment > ramp->njunctions)
+            return -1;
+        first = segment == 0 ? 0 : ramp->junction_piece[segment - 1];
+        last = segment == ramp->njunctions ? ramp->npieces - 1
+                                           : ramp->junction_piece[segment] - 1;
+        if (piece < first)
+            piece = first;
+        if (piece > last)
+            piece = last;
+    }
+    return piece;
+}
+
+/* What the exact model's right-hand side needs of an arc-length ramp: theta,
+ * kappa, kappa_s and y (x is left unset), bit for bit as hp_ramp_eval. */
+static void ramp_eval_arc_lean(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out)
+{
+    int piece = ramp_piece(ramp, segment, u);
+    int stride = ramp->degree + 1;
+    const double *c;
+    double t, d0[3];
+    if (piece < 0)
+        piece = 0; /* the driver only passes valid segments */
+    c = ramp->coef + (size_t)piece * (size_t)(3 * stride);
+    t = u - ramp->breaks[piece];
+    poly_eval2(c, ramp->degree, t, d0);
+    out->x = NAN;
+    out->y = poly_value(c + 2 * stride, ramp->degree, t);
+    out->theta = d0[0];
+    out->kappa = d0[1];
+    out->kappa_s = d0[2];
+    out->metric = 1.0;
+}
+
 int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out)
 {
     int piece, stride, ncomp;
@@ -111,19 +184,9 @@ int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out)
         geometry_from_derivatives(v, v + 4, out);
         return 0;
     }
-    piece = ramp_locate(ramp, u);
-    if (segment >= 0) {
-        int first, last;
-        if (segment > ramp->njunctions)
-            return -1;
-        first = segment == 0 ? 0 : ramp->junction_piece[segment - 1];
-        last = segment == ramp->njunctions ? ramp->npieces - 1
-                                           : ramp->junction_piece[segment] - 1;
-        if (piece < first)
-            piece = first;
-        if (piece > last)
-            piece = last;
-    }
+    piece = ramp_piece(ramp, segment, u);
+    if (piece < 0)
+        return -1;
     ncomp = ramp->kind == HP_RAMP_ARC_LENGTH ? 3 : 2;
     stride = ramp->degree + 1;
     c = ramp->coef + (size_t)piece * (size_t)(ncomp * stride);
@@ -278,6 +341,66 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
     }
 }
 
+/* What the integration needs at one point: sigma'', lambda and the margins.
+ * Bit for bit the values of ride_local_eval, computed with less work for the
+ * exact model (no CoM state, no lever; an arc-length ramp without x). */
+typedef struct {
+    double metric;
+    double accel;
+    double lambda;
+    double h_s;
+    double margin;     /* ride_singular_margin */
+} ride_fast;
+
+static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason);
+
+static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ride_fast *F)
+{
+    double pin[2], pout[8], cin[7], cout[2], min[7], mout[4], par[1];
+    hp_ramp_point pt;
+    double h;
+    if (ride->model != HP_MODEL_EXACT) {
+        ride_local L;
+        ride_local_eval(ride, segment, y, &L);
+        F->metric = L.pt.metric;
+        F->accel = L.accel;
+        F->lambda = L.lambda;
+        F->h_s = L.h_s;
+        F->margin = ride_singular_margin(ride, &L, NULL);
+        return;
+    }
+    if (ride->ramp.kind == HP_RAMP_ARC_LENGTH)
+        ramp_eval_arc_lean(&ride->ramp, segment, y[0], &pt);
+    else
+        hp_ramp_eval(&ride->ramp, segment, y[0], &pt);
+    pin[0] = pt.y;
+    pin[1] = y[1];
+    ride->pump(pin, ride->pump_par, pout);
+    cin[0] = pt.theta;
+    cin[1] = pt.kappa;
+    cin[2] = pout[1];
+    cin[3] = pout[2];
+    cin[4] = pout[7];
+    cin[5] = pout[5];
+    cin[6] = pout[6];
+    hp_pumping_chain(cin, NULL, cout);
+    h = pout[0];
+    par[0] = ride->g;
+    min[0] = pt.theta;
+    min[1] = pt.kappa;
+    min[2] = pt.kappa_s;
+    min[3] = h;
+    min[4] = cout[0];
+    min[5] = cout[1];
+    min[6] = y[2];
+    hp_forward_exact(min, par, mout);
+    F->metric = pt.metric;
+    F->accel = mout[0];
+    F->lambda = mout[1];
+    F->h_s = cout[0];
+    F->margin = (1.0 - h * pt.kappa) - RIDE_CENTRE_MARGIN;
+}
+
 static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason)
 {
     double margin = L->one_minus_hk - RIDE_CENTRE_MARGIN;
@@ -334,13 +457,29 @@ static void ride_derivatives(const ride_local *L, double *dydt)
     dydt[3] = L->lambda * L->h_s * L->speed;
 }
 
+static void fast_derivatives(const ride_fast *F, const double *y, double *dydt)
+{
+    dydt[0] = y[2] / F->metric;
+    dydt[1] = y[2];
+    dydt[2] = F->accel;
+    dydt[3] = F->lambda * F->h_s * y[2];
+}
+
 int hp_ride_rhs(const hp_ride *ride, int segment, double t, const double *y, double *dydt)
 {
-    ride_local L;
+    ride_fast F;
     (void)t;
-    ride_local_eval(ride, segment, y, &L);
-    ride_derivatives(&L, dydt);
+    ride_fast_eval(ride, segment, y, &F);
+    fast_derivatives(&F, y, dydt);
     return all_finite(dydt, HP_RIDE_NSTATE) ? 0 : 1;
+}
+
+long hp_ride_rhs_many(const hp_ride *ride, int segment, long n, const double *y, double *dydt)
+{
+    long i, bad = 0;
+    for (i = 0; i < n; i++)
+        bad += hp_ride_rhs(ride, segment, 0.0, y + i * HP_RIDE_NSTATE, dydt + i * HP_RIDE_NSTATE);
+    return bad;
 }
 
 static void event_values(const hp_ride *ride, int segment, const double *y, double u_end,
@@ -432,27 +571,48 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
 /* ------------------------------------------------------------------------ */
 /* The driver                                                                */
 
+/* Golden-section iterations when locating a maximum of lambda in one step:
+ * the bracket shrinks to 0.618^40 = 4e-9 of the step. */
+#define RIDE_PEAK_ITERATIONS 40
+
 typedef struct {
     const hp_ride *ride;
     int segment;
     double u_end;   /* end of the segment */
+    /* The event values at the last point asked for (events are evaluated
+     * one function at a time at the same point). */
+    int cached;
+    double cache_t, cache_y[HP_RIDE_NSTATE];
+    ride_fast cache;
+    /* Peak tracking (hp_ride_options.track_peak). */
+    int track_peak;
+    int rising;                 /* lambda rose over the last step */
+    int have_prev_dense;        /* prev_dense: the last step, kept while lambda rises */
+    double lambda_prev;         /* lambda at the last step end */
+    hp_dop853_dense prev_dense;
+    double peak, t_peak;        /* largest lambda found so far */
+    int peak_segment;
 } ride_ctx;
+
+static const ride_fast *ctx_point(ride_ctx *c, double t, const double *y)
+{
+    if (!c->cached || c->cache_t != t || memcmp(c->cache_y, y, sizeof c->cache_y) != 0) {
+        ride_fast_eval(c->ride, c->segment, y, &c->cache);
+        c->cache_t = t;
+        memcpy(c->cache_y, y, sizeof c->cache_y);
+        c->cached = 1;
+    }
+    return &c->cache;
+}
 
 static int ctx_rhs(void *ctx, double t, const double *y, double *dydt)
 {
     const ride_ctx *c = (const ride_ctx *)ctx;
-    ride_local L;
+    ride_fast F;
     (void)t;
-    ride_local_eval(c->ride, c->segment, y, &L);
-    ride_derivatives(&L, dydt);
+    ride_fast_eval(c->ride, c->segment, y, &F);
+    fast_derivatives(&F, y, dydt);
     return 0; /* non-finite values are caught by hp_dop853 (HP_ODE_NONFINITE) */
-}
-
-static double ctx_event(const ride_ctx *c, const double *y, int which)
-{
-    double values[HP_RIDE_NEVENTS];
-    event_values(c->ride, c->segment, y, c->u_end, values);
-    return values[which];
 }
 
 static double ev_segment_end(void *ctx, double t, const double *y)
@@ -463,8 +623,8 @@ static double ev_segment_end(void *ctx, double t, const double *y)
 
 static double ev_leave(void *ctx, double t, const double *y)
 {
-    (void)t;
-    return ctx_event((const ride_ctx *)ctx, y, HP_EVENT_LEAVE);
+    ride_ctx *c = (ride_ctx *)ctx;
+    return ctx_point(c, t, y)->lambda / c->ride->g + RIDE_LEAVE_TOLERANCE;
 }
 
 static double ev_stall(void *ctx, double t, const double *y)
@@ -476,8 +636,101 @@ static double ev_stall(void *ctx, double t, const double *y)
 
 static double ev_singular(void *ctx, double t, const double *y)
 {
-    (void)t;
-    return ctx_event((const ride_ctx *)ctx, y, HP_EVENT_SINGULAR);
+    return ctx_point((ride_ctx *)ctx, t, y)->margin;
+}
+
+static void peak_offer(ride_ctx *c, double lambda, double t)
+{
+    if (isfinite(lambda) && (c->peak_segment < 0 || lambda > c->peak)) {
+        c->peak = lambda;
+        c->t_peak = t;
+        c->peak_segment = c->segment;
+    }
+}
+
+static double dense_lambda(ride_ctx *c, const hp_dop853_dense *d, double t)
+{
+    double y[HP_ODE_MAX_DIM];
+    ride_fast F;
+    hp_dop853_dense_eval(d, t, y);
+    ride_fast_eval(c->ride, c->segment, y, &F);
+    return F.lambda;
+}
+
+/* The largest lambda on [a, b] of one step's dense output, by golden-section
+ * search (lambda is smooth within a step); offered to the peak. */
+static void peak_refine(ride_ctx *c, const hp_dop853_dense *d, double a, double b)
+{
+    const double r = 0.61803398874989484820;
+    double x1, x2, f1, f2;
+    int k;
+    if (!(b > a))
+        return;
+    x1 = b - r * (b - a);
+    x2 = a + r * (b - a);
+    f1 = dense_lambda(c, d, x1);
+    f2 = dense_lambda(c, d, x2);
+    for (k = 0; k < RIDE_PEAK_ITERATIONS; k++) {
+        if (f1 >= f2) {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - r * (b - a);
+            f1 = dense_lambda(c, d, x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + r * (b - a);
+            f2 = dense_lambda(c, d, x2);
+        }
+    }
+    peak_offer(c, f1, x1);
+    peak_offer(c, f2, x2);
+}
+
+/* Start of a segment: lambda at its first point. */
+static void peak_segment_start(ride_ctx *c, double t, const double *y)
+{
+    double lambda = ctx_point(c, t, y)->lambda;
+    c->rising = 1;   /* a fall over the first step makes the start a local maximum */
+    c->have_prev_dense = 0;
+    c->lambda_prev = lambda;
+    peak_offer(c, lambda, t);
+}
+
+/* After each accepted step: lambda at its end; every local maximum of the
+ * step-end values is refined over the steps on both sides of it. */
+static void ctx_on_step(void *ctx, const hp_ode_step *step)
+{
+    ride_ctx *c = (ride_ctx *)ctx;
+    double lambda;
+    hp_dop853_dense d;
+    if (!c->track_peak)
+        return;
+    lambda = ctx_point(c, step->t_end, step->y_end)->lambda;
+    peak_offer(c, lambda, step->t_end);
+    if (lambda > c->lambda_prev) {
+        if (hp_dop853_step_dense(step, &d) == 0) {
+            if (step->last)
+                peak_refine(c, &d, step->t_old, step->t_end);  /* maximum at the end */
+            c->prev_dense = d;
+            c->have_prev_dense = 1;
+        } else {
+            c->have_prev_dense = 0;
+        }
+        c->rising = 1;
+    } else {
+        if (c->rising) {  /* the previous step end (or the start) is a local maximum */
+            if (c->have_prev_dense)
+                peak_refine(c, &c->prev_dense, c->prev_dense.t_old, c->prev_dense.t);
+            if (hp_dop853_step_dense(step, &d) == 0)
+                peak_refine(c, &d, step->t_old, step->t_end);
+        }
+        c->rising = 0;
+        c->have_prev_dense = 0;
+    }
+    c->lambda_prev = lambda;
 }
 
 static void mark_left(hp_ride_result *res, int segment, double t, const double *y)
@@ -506,6 +759,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
 {
     double t0 = 0.0, y[HP_RIDE_NSTATE];
     int segment = 0, nsegments, rc;
+    ride_ctx ctx;
     long recorded = 0, recorded_total = 0, sample_next = 0;
     int record_overflow = 0;
     hp_event events[HP_RIDE_NEVENTS];
@@ -548,9 +802,12 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     events[HP_EVENT_SINGULAR].fn = ev_singular;
     events[HP_EVENT_SINGULAR].direction = -1;
     events[HP_EVENT_SINGULAR].terminal = 1;
+    memset(&ctx, 0, sizeof ctx);
+    ctx.ride = ride;
+    ctx.track_peak = opt->track_peak != 0;
+    ctx.peak_segment = -1;
 
     for (;;) {
-        ride_ctx ctx;
         double lo, hi, values[HP_RIDE_NEVENTS];
         hp_ode_result ode;
         hp_ode_record sub_record, *sub_record_ptr = NULL;
@@ -562,9 +819,9 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         long k;
 
         hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
-        ctx.ride = ride;
         ctx.segment = segment;
         ctx.u_end = hi;
+        ctx.cached = 0;
         res->nsegments = segment + 1;
         res->t_segment[segment] = t0;
         memcpy(res->y_segment[segment], y, sizeof y);
@@ -582,6 +839,8 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
             ride_fault(res, HP_RIDE_SINGULAR, segment, t0, y, t0);
             break;
         }
+        if (ctx.track_peak)
+            peak_segment_start(&ctx, t0, y);
         if (values[HP_EVENT_LEAVE] < 0.0) {
             mark_left(res, segment, t0, y);
             if (opt->stop_on_leave) {
@@ -624,6 +883,8 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         log.y = log_y;
         log.capacity = 8;
         extras.event_log = &log;
+        if (ctx.track_peak)
+            extras.on_step = ctx_on_step;
 
         rc = hp_dop853_ex(ctx_rhs, &ctx, HP_RIDE_NSTATE, t0, y, opt->t_max, &opt->ode, events,
                           HP_RIDE_NEVENTS, &ode, sub_record_ptr, &extras);
@@ -707,5 +968,90 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     if (samples != NULL)
         samples->filled = sample_next;
     res->nsamples = sample_next;
+    if (ctx.track_peak && ctx.peak_segment >= 0) {
+        res->have_peak = 1;
+        res->peak_lambda = ctx.peak;
+        res->t_peak = ctx.t_peak;
+        res->peak_segment = ctx.peak_segment;
+    }
     return res->status;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Many rides                                                                */
+
+static void summary_row(const hp_ride *ride, const hp_ride_result *res, double *row)
+{
+    ride_local L;
+    double y0[HP_RIDE_NSTATE];
+    int k;
+    for (k = 0; k < HP_SUMMARY_NCOLS; k++)
+        row[k] = NAN;
+    row[HP_SUM_STATUS] = res->status;
+    row[HP_SUM_SEGMENT] = res->segment;
+    row[HP_SUM_SINGULAR_REASON] = res->singular_reason;
+    row[HP_SUM_ODE_STATUS] = res->ode_status;
+    row[HP_SUM_NSEGMENTS] = res->nsegments;
+    row[HP_SUM_NFEV] = (double)res->nfev;
+    row[HP_SUM_NACCEPTED] = (double)res->naccepted;
+    row[HP_SUM_NREJECTED] = (double)res->nrejected;
+    row[HP_SUM_LEFT] = res->left;
+    if (res->status == HP_RIDE_BAD_INPUT)
+        return;
+    row[HP_SUM_T_END] = res->t;
+    for (k = 0; k < HP_RIDE_NSTATE; k++)
+        row[HP_SUM_U_END + k] = res->y[k];
+    if (res->status < 0)
+        row[HP_SUM_T_FAULT] = res->t_fault;
+    ride_local_eval(ride, res->segment, res->y, &L);
+    for (k = 0; k < 5; k++)
+        row[HP_SUM_COM_X + k] = L.com[k];
+    if (hp_ride_initial_state(ride, y0) == 0) {
+        ride_local_eval(ride, 0, y0, &L);
+        row[HP_SUM_ENERGY_START] = L.com[4];
+    }
+    if (res->left) {
+        ride_local_eval(ride, res->left_segment, res->y_left, &L);
+        row[HP_SUM_T_LEFT] = res->t_left;
+        row[HP_SUM_S_LEFT] = res->y_left[1];
+        row[HP_SUM_LEFT_X] = L.pt.x;
+        row[HP_SUM_LEFT_Y] = L.pt.y;
+    }
+    if (res->have_peak) {
+        row[HP_SUM_PEAK] = res->peak_lambda;
+        row[HP_SUM_T_PEAK] = res->t_peak;
+    }
+}
+
+int hp_ride_batch_run(const hp_ride_batch *batch, long first, long count,
+                      const hp_ride_options *opt, double *summary)
+{
+    long i;
+    if (batch == NULL || opt == NULL || summary == NULL || batch->templates == NULL
+        || batch->ntemplates < 1 || batch->nrides < 0 || first < 0 || count < 0
+        || first > batch->nrides || count > batch->nrides - first || batch->npump < 0
+        || (batch->npump > 0 && batch->pump_par == NULL))
+        return HP_RIDE_BAD_INPUT;
+    for (i = 0; i < count; i++) {
+        long r = first + i;
+        int index = batch->template_index != NULL ? batch->template_index[r] : 0;
+        double *row = summary + i * HP_SUMMARY_NCOLS;
+        hp_ride ride;
+        hp_ride_result res;
+        if (index < 0 || index >= batch->ntemplates) {
+            int k;
+            for (k = 0; k < HP_SUMMARY_NCOLS; k++)
+                row[k] = NAN;
+            row[HP_SUM_STATUS] = HP_RIDE_BAD_INPUT;
+            continue;
+        }
+        ride = batch->templates[index];
+        if (batch->v0 != NULL)
+            ride.v0 = batch->v0[r];
+        if (batch->npump > 0)
+            ride.pump_par = batch->pump_par + r * batch->npump;
+        hp_ride_run(&ride, opt, &res, NULL, NULL);
+        summary_row(&ride, &res, row);
+    }
+    return 0;
 }

@@ -156,6 +156,11 @@ typedef struct {
     hp_ode_options ode;   /* tolerances and step limits of hp_dop853 */
     double t_max;         /* time limit (s), > 0 */
     int stop_on_leave;    /* 1: lambda < 0 ends the ride; 0: the ramp may pull */
+    /* 1: locate the largest normal force of the ride (hp_ride_result.peak_*):
+     * lambda at every step end, each local maximum of those refined by a
+     * golden-section search on the dense output of the steps on both sides
+     * (their dense outputs cost 3 rhs evaluations each, counted in nfev). */
+    int track_peak;
 } hp_ride_options;
 
 typedef struct {
@@ -185,6 +190,12 @@ typedef struct {
     long nsamples;        /* samples filled */
     /* Integrator counters, summed over the segments. */
     long nsteps, naccepted, nrejected, nfev;
+    /* With hp_ride_options.track_peak: the largest lambda/m (m/s^2) up to the
+     * end of the ride, when and on which segment (have_peak = 0 if none). */
+    int have_peak;
+    int peak_segment;
+    double peak_lambda;
+    double t_peak;
 } hp_ride_result;
 
 /* The start state: u = u_start, sigma = 0, sigma' = v0/|P_sigma|, W = 0.
@@ -192,6 +203,9 @@ typedef struct {
 int hp_ride_initial_state(const hp_ride *ride, double *y0);
 /* dy/dt on `segment`. Returns 0, or 1 if a value is not finite. */
 int hp_ride_rhs(const hp_ride *ride, int segment, double t, const double *y, double *dydt);
+/* hp_ride_rhs at n states (y and dydt: n*HP_RIDE_NSTATE values, row-major) in
+ * one call.  Returns how many had a non-finite value. */
+long hp_ride_rhs_many(const hp_ride *ride, int segment, long n, const double *y, double *dydt);
 /* The HP_RIDE_NEVENTS event function values on `segment`. */
 void hp_ride_event_values(const hp_ride *ride, int segment, double t, const double *y,
                           double *values);
@@ -214,6 +228,59 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
  * increasing, within [0, t_max]) may be NULL.  Returns res->status. */
 int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
                 hp_ode_record *record, hp_ode_samples *samples);
+
+/* ---- Many rides in one call (sweeps) ------------------------------------ */
+
+/* A batch of rides: each ride is a template (ramp, pumping law, model,
+ * constants) with its own start speed and pumping parameters.  The arrays are
+ * the caller's; nothing is copied or kept. */
+typedef struct {
+    const hp_ride *templates;   /* ntemplates rides */
+    int ntemplates;
+    long nrides;
+    const int *template_index;  /* nrides indices into templates, or NULL: all use 0 */
+    const double *v0;           /* nrides start speeds (m/s), or NULL: the template's */
+    int npump;                  /* pumping parameters per ride; 0: the template's */
+    const double *pump_par;     /* nrides*npump, row-major */
+} hp_ride_batch;
+
+/* Columns of the per-ride summary written by hp_ride_batch_run (doubles). */
+#define HP_SUMMARY_NCOLS 27
+#define HP_SUM_STATUS 0           /* HP_RIDE_* */
+#define HP_SUM_SEGMENT 1          /* segment where the ride ended */
+#define HP_SUM_SINGULAR_REASON 2  /* HP_SINGULAR_* */
+#define HP_SUM_T_END 3            /* end of the ride (s); on a fault the last good time */
+#define HP_SUM_U_END 4            /* the state there: u, sigma, sigma', W/m */
+#define HP_SUM_S_END 5
+#define HP_SUM_DS_END 6
+#define HP_SUM_WORK 7
+#define HP_SUM_COM_X 8            /* the CoM there (hp_com_state): x, y, vx, vy, E/m */
+#define HP_SUM_COM_Y 9
+#define HP_SUM_COM_VX 10
+#define HP_SUM_COM_VY 11
+#define HP_SUM_ENERGY 12
+#define HP_SUM_ENERGY_START 13    /* E/m at the start */
+#define HP_SUM_LEFT 14            /* 1 if the rider lost contact (lambda < 0) */
+#define HP_SUM_T_LEFT 15          /* where first: time, feet arc length, feet x, y */
+#define HP_SUM_S_LEFT 16
+#define HP_SUM_LEFT_X 17
+#define HP_SUM_LEFT_Y 18
+#define HP_SUM_PEAK 19            /* largest lambda/m (with track_peak; else NaN) */
+#define HP_SUM_T_PEAK 20
+#define HP_SUM_NFEV 21
+#define HP_SUM_NACCEPTED 22
+#define HP_SUM_NREJECTED 23
+#define HP_SUM_T_FAULT 24
+#define HP_SUM_NSEGMENTS 25
+#define HP_SUM_ODE_STATUS 26
+
+/* Rides batch rides first .. first+count-1 with hp_ride_run (no record, no
+ * samples) and writes HP_SUMMARY_NCOLS values per ride to summary (row k for
+ * ride first+k).  Every ride is independent of the others and of how the
+ * batch is split: the same ride gives the same row in any call.  Returns 0,
+ * or HP_RIDE_BAD_INPUT if the batch or the range is invalid (nothing done). */
+int hp_ride_batch_run(const hp_ride_batch *batch, long first, long count,
+                      const hp_ride_options *opt, double *summary);
 
 /* END CDEF */
 
