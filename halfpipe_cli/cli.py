@@ -180,6 +180,70 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
         click.echo(result.table())
 
 
+@cli.command()
+@click.option("--preset", help="Preset to start from (default: default).")
+@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
+              help="Scenario TOML file to start from (its [sweep] section may give the grid).")
+@click.option("--grid", "grid_axes", multiple=True, metavar="NAME=START:STOP:COUNT",
+              help="A grid axis: COUNT values from START to STOP, or NAME=V1,V2,...; "
+                   "repeatable (all combinations, the first slowest). NAME: radius, flat, "
+                   "vert, blend, v0, mass, g, or a pumping parameter (h1, h2, ...).")
+@click.option("--rides", "rides_file", metavar="FILE",
+              help="A list of rides: CSV with a header of parameter names, or TOML with "
+                   "[[ride]] tables.")
+@click.option("--model", type=click.Choice(["exact", "paper"]), help="Force model.")
+@click.option("--contact", type=click.Choice(["unilateral", "bilateral"]),
+              help="unilateral (default): lambda < 0 ends the ride; bilateral: the ramp "
+                   "may pull.")
+@click.option("--rtol", type=float, help="Relative tolerance (default 1e-10).")
+@click.option("--atol", type=float, help="Absolute tolerance (default 1e-12).")
+@click.option("--t-max", type=float, help="Time limit per ride (s; default 60).")
+@click.option("--workers", type=int, help="Processes (default: all cores).")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="Run on a Dask cluster (e.g. tcp://host:8786; needs the dask extra).")
+@click.option("--csv", "csv_target", metavar="FILE|-",
+              help="Write the table as CSV (default: to stdout).")
+@click.option("--json", "json_target", metavar="FILE|-", help="Write the table as JSON.")
+@click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
+def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, atol, t_max,
+          workers, scheduler, csv_target, json_target, quiet) -> None:
+    """Ride many scenarios: a grid or a list in, one row per ride out (CSV/JSON)."""
+    from halfpipe_cli.scenario import resolve
+    from halfpipe_cli.sweep import sweep as run
+
+    outputs = resolve(preset, scenario_file).section("outputs")
+    csv_target = csv_target or outputs.get("csv")
+    json_target = json_target or outputs.get("json")
+    if csv_target is None and json_target is None:
+        csv_target = "-"
+    if csv_target == "-" and json_target == "-":
+        raise click.UsageError("--csv - and --json - cannot both write to stdout")
+    check_outputs(csv=csv_target if csv_target != "-" else None,
+                  json=json_target if json_target != "-" else None)
+    state: dict[str, Any] = {}
+
+    def progress(count: int, total: int) -> None:
+        if "bar" not in state:
+            state["bar"] = click.progressbar(length=total, label="riding", file=sys.stderr)
+            state["bar"].__enter__()
+        state["bar"].update(count)
+
+    try:
+        result = run(preset=preset, scenario=scenario_file,
+                     grid_axes=list(grid_axes) or None, rides=rides_file, model=model,
+                     contact=contact, rtol=rtol, atol=atol, t_max=t_max, workers=workers,
+                     scheduler=scheduler, progress=None if quiet else progress)
+    finally:
+        if "bar" in state:
+            state["bar"].__exit__(None, None, None)
+    if csv_target:
+        result.write_csv(csv_target)
+    if json_target:
+        result.write_json(json_target)
+    if not quiet and "-" not in (csv_target, json_target):
+        click.echo(result.table())
+
+
 def _run(entry: Callable[[], Any]) -> int:
     warnings.showwarning = _show_warning
     try:

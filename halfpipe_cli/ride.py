@@ -284,7 +284,7 @@ class _NonFiniteError(Exception):
 
 #: Golden-section iterations when locating a maximum of λ within one step (ride.c
 #: ``RIDE_PEAK_ITERATIONS``).
-PEAK_ITERATIONS = 40
+PEAK_ITERATIONS = 30
 _GOLDEN = 0.61803398874989484820
 
 

@@ -1,7 +1,7 @@
 """Scenarios: one TOML schema for every verb, presets shipped with the package.
 
 A scenario has the sections ``[meta]``, ``[ramp]``, ``[rider]``, ``[pumping]``,
-``[model]``, ``[variational]``, ``[solver]`` and ``[outputs]``. :data:`SCHEMA` declares
+``[model]``, ``[variational]``, ``[solver]``, ``[outputs]`` and ``[sweep]``. :data:`SCHEMA` declares
 every key with its type and range; files are validated key by key (unknown keys are
 errors, with a "did you mean"), and command-line flags override the file.
 
@@ -52,6 +52,7 @@ class Field:
             "point": "a pair of finite numbers [x, y]",
             "numbers": f"a list of {self.length or 'any number of'} finite numbers",
             "expression": "a formula as a string",
+            "table": "a table of NAME = value",
         }
         text = names[self.kind]
         return f"{text} ({self.doc})" if self.doc else text
@@ -133,6 +134,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "t_max": _p("s"),
     },
     "outputs": {"json": Field("text"), "csv": Field("text"), "plot": Field("text")},
+    "sweep": {
+        "grid": Field("table", "per parameter: \"START:STOP:COUNT\", \"V1,V2\" or a list"),
+        "rides": Field("text", "CSV or TOML file of rides"),
+        "workers": Field("integer", "processes (default: all cores)"),
+    },
 }
 
 
@@ -183,6 +189,14 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
                 or not all(_is_number(v) and math.isfinite(v) for v in value)):
             raise fail()
         return tuple(float(v) for v in value)
+    if kind == "table":
+        ok = isinstance(value, Mapping) and all(
+            isinstance(k, str) and (isinstance(v, str) or _is_number(v) or (
+                isinstance(v, list) and all(_is_number(x) for x in v)))
+            for k, v in value.items())
+        if not ok:
+            raise fail()
+        return {k: list(v) if isinstance(v, list) else v for k, v in value.items()}
     raise AssertionError(kind)  # pragma: no cover
 
 

@@ -572,8 +572,9 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
 /* The driver                                                                */
 
 /* Golden-section iterations when locating a maximum of lambda in one step:
- * the bracket shrinks to 0.618^40 = 4e-9 of the step. */
-#define RIDE_PEAK_ITERATIONS 40
+ * the bracket shrinks to 0.618^30 = 5e-7 of the step, so the value is within
+ * ~1e-13 relative of the maximum of the interpolant. */
+#define RIDE_PEAK_ITERATIONS 30
 
 typedef struct {
     const hp_ride *ride;

@@ -1,0 +1,331 @@
+"""Rides prepared once and run many times: one C call per batch (``hp_ride_batch_run``).
+
+:class:`RideProblem` is one ride (ramp, pumping law, model, tolerances) set up in C once;
+:meth:`RideProblem.run` rides it again in a single C call and returns a small
+:class:`RideSummary` (no trajectory, no warnings), and :meth:`RideProblem.run_many`
+rides it for many start speeds and pumping parameters in one call. :class:`RideBatch`
+is the general form behind both and behind ``halfpipe sweep``: several templates
+(e.g. one per ramp radius) and, per ride, a template index, a start speed and the
+pumping parameters.
+
+The summaries are the same numbers as :func:`halfpipe_cli.simulation.ride` with the
+native integrator (the same C driver, bit for bit): exit state, air height, peak normal
+load (located on the dense output), pumping work, energy drift and the loss of contact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.ramps import Ramp
+from halfpipe_cli.ride import Contact, Model, NativeIntegrator, NativeRide
+
+#: Outcomes by ``HP_RIDE_*`` status; negative ones are faults (no result for that ride).
+OUTCOMES = {1: "lip", 2: "left-ramp", 3: "stalled", 4: "time-limit", -1: "singular",
+            -2: "non-finite", -3: "integrator-failure", -4: "bad-input"}
+#: Columns of a summary table (and of ``halfpipe sweep`` after its inputs).
+SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "vertical_speed",
+                   "air_height", "max_normal_load_g", "left_ramp", "left_time", "left_s",
+                   "pumping_work", "energy_drift", "nfev", "nsteps")
+
+
+@dataclass(frozen=True)
+class RideSummary:
+    """One ride's results, without the trajectory (see :data:`SUMMARY_COLUMNS`)."""
+
+    outcome: str
+    reached_lip: bool
+    time_to_lip: float | None
+    exit_speed: float
+    vertical_speed: float
+    air_height: float
+    max_normal_load_g: float
+    left_ramp: bool
+    left_time: float | None
+    left_s: float | None
+    pumping_work: float
+    energy_drift: float
+    nfev: int
+    nsteps: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in SUMMARY_COLUMNS}
+
+
+class SummaryTable:
+    """The summaries of many rides as columns (numpy arrays), rows in ride order."""
+
+    def __init__(self, raw: np.ndarray, lib, *, mass: np.ndarray, g: np.ndarray,
+                 v0: np.ndarray) -> None:
+        self.raw = raw
+        c = {name: int(getattr(lib, f"HP_SUM_{name}")) for name in (
+            "STATUS", "T_END", "WORK", "COM_VX", "COM_VY", "ENERGY", "ENERGY_START", "LEFT",
+            "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED")}
+        status = raw[:, c["STATUS"]].astype(int)
+        self.status = status
+        self.outcome = [OUTCOMES.get(int(s), "unknown") for s in status]
+        fault = status < 0
+        self.reached_lip = status == 1
+        self.time_to_lip = np.where(self.reached_lip, raw[:, c["T_END"]], np.nan)
+        vx, vy = raw[:, c["COM_VX"]], raw[:, c["COM_VY"]]
+        # math.hypot, as simulate() uses, so that the numbers agree bit for bit.
+        self.exit_speed = np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())])
+        self.vertical_speed = vy.copy()
+        self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)
+        self.max_normal_load_g = raw[:, c["PEAK"]] / g
+        self.left_ramp = raw[:, c["LEFT"]] == 1
+        self.left_time = np.where(self.left_ramp, raw[:, c["T_LEFT"]], np.nan)
+        self.left_s = np.where(self.left_ramp, raw[:, c["S_LEFT"]], np.nan)
+        work = raw[:, c["WORK"]]
+        self.pumping_work = mass * work
+        self.energy_drift = (raw[:, c["ENERGY"]] - raw[:, c["ENERGY_START"]] - work) / (
+            0.5 * v0**2)
+        self.nfev = raw[:, c["NFEV"]].astype(np.int64)
+        self.nsteps = raw[:, c["NACCEPTED"]].astype(np.int64)
+        for name in ("exit_speed", "vertical_speed", "air_height", "max_normal_load_g",
+                     "pumping_work", "energy_drift"):
+            getattr(self, name)[fault] = np.nan
+
+    def __len__(self) -> int:
+        return len(self.raw)
+
+    def column(self, name: str) -> list[Any]:
+        """One column as Python values (None for missing numbers)."""
+        values = getattr(self, name)
+        if isinstance(values, list):
+            return list(values)
+        if values.dtype == bool:
+            return [bool(v) for v in values]
+        if values.dtype.kind in "iu":
+            return [int(v) for v in values]
+        return [None if math.isnan(v) else v for v in values.tolist()]
+
+    def summary(self, i: int) -> RideSummary:
+        return RideSummary(**{name: self.column(name)[i] if name != "outcome"
+                              else self.outcome[i] for name in SUMMARY_COLUMNS})
+
+
+class RideBatch:
+    """Rides of several templates in one C call (``hp_ride_batch_run``).
+
+    Parameters
+    ----------
+    templates
+        The :class:`~halfpipe_cli.ride.NativeRide` structs rides are made from (a ramp,
+        a pumping law, a model and the constants each).
+    integrator
+        Tolerances and step limits (:class:`~halfpipe_cli.ride.NativeIntegrator`).
+    contact, t_max
+        As for :func:`halfpipe_cli.simulation.ride`.
+    peak
+        Locate the peak normal load (costs a few dense outputs per ride); without it
+        ``max_normal_load_g`` is NaN.
+    """
+
+    def __init__(self, templates: Sequence[NativeRide], *,
+                 integrator: NativeIntegrator | None = None,
+                 contact: Contact | str = Contact.UNILATERAL, t_max: float = 60.0,
+                 peak: bool = True) -> None:
+        if not templates:
+            raise InputError("a ride batch needs at least one template")
+        integrator = integrator or NativeIntegrator()
+        if not isinstance(integrator, NativeIntegrator):
+            raise InputError("ride batches run the native integrator only")
+        self.templates = list(templates)
+        limit = int(self.templates[0].lib.HP_RIDE_MAX_SEGMENTS)
+        for template in self.templates:
+            if template.nsegments > limit:
+                raise InputError(f"the native integrator handles ramps of at most {limit} "
+                                 f"segments; one has {template.nsegments}")
+        self.ffi, self.lib = self.templates[0].ffi, self.templates[0].lib
+        self.ncols = int(self.lib.HP_SUMMARY_NCOLS)
+        self._structs = self.ffi.new("hp_ride[]", len(self.templates))
+        for i, template in enumerate(self.templates):
+            self._structs[i] = template.struct[0]
+        opt = self.ffi.new("hp_ride_options *")
+        opt.ode.rtol, opt.ode.atol = integrator.rtol, integrator.atol
+        opt.ode.first_step = 0.0
+        opt.ode.max_step = 0.0 if math.isinf(integrator.max_step) else integrator.max_step
+        opt.ode.max_steps = integrator.max_steps
+        opt.t_max = float(t_max)
+        opt.stop_on_leave = 1 if Contact(contact) is Contact.UNILATERAL else 0
+        opt.track_peak = 1 if peak else 0
+        self._opt = opt
+        self.integrator, self.contact, self.t_max = integrator, Contact(contact), float(t_max)
+
+    def prepare(self, template_index: Sequence[int] | np.ndarray | None = None,
+                v0: Sequence[float] | np.ndarray | None = None,
+                pump_parameters: np.ndarray | None = None, count: int | None = None):
+        """The ``hp_ride_batch`` struct for these per-ride arrays (kept alive with it)."""
+        ffi = self.ffi
+        arrays = {}
+        n = count
+        if template_index is not None:
+            arrays["index"] = np.ascontiguousarray(template_index, dtype=np.int32)
+            n = len(arrays["index"])
+        if v0 is not None:
+            arrays["v0"] = np.ascontiguousarray(v0, dtype=float)
+            n = len(arrays["v0"])
+        if pump_parameters is not None:
+            arrays["pump"] = np.ascontiguousarray(pump_parameters, dtype=float)
+            if arrays["pump"].ndim != 2:
+                raise InputError("pump_parameters: expected a 2-D array (rides, parameters)")
+            n = len(arrays["pump"])
+        if n is None:
+            raise InputError("a ride batch needs its number of rides")
+        for name, array in arrays.items():
+            if len(array) != n:
+                raise InputError(f"ride batch: {name} has {len(array)} rows, expected {n}")
+        if "index" in arrays and n and (arrays["index"].min() < 0
+                                        or arrays["index"].max() >= len(self.templates)):
+            raise InputError("ride batch: a template index is out of range")
+        batch = ffi.new("hp_ride_batch *")
+        batch.templates = self._structs
+        batch.ntemplates = len(self.templates)
+        batch.nrides = n
+        keep = [batch, arrays]
+        if "index" in arrays:
+            pointer = ffi.from_buffer("int[]", arrays["index"])
+            keep.append(pointer)
+            batch.template_index = pointer
+        if "v0" in arrays:
+            pointer = ffi.from_buffer("double[]", arrays["v0"])
+            keep.append(pointer)
+            batch.v0 = pointer
+        if "pump" in arrays and arrays["pump"].shape[1] > 0:
+            pointer = ffi.from_buffer("double[]", arrays["pump"])
+            keep.append(pointer)
+            batch.npump = arrays["pump"].shape[1]
+            batch.pump_par = pointer
+        return batch, keep, n
+
+    def run_raw(self, batch, first: int, count: int, out: np.ndarray | None = None
+                ) -> np.ndarray:
+        """Ride rides ``first .. first+count-1`` of a prepared batch: the raw summary rows."""
+        if out is None:
+            out = np.empty((count, self.ncols))
+        status = self.lib.hp_ride_batch_run(batch, first, count, self._opt,
+                                            self.ffi.from_buffer("double[]", out))
+        if status != 0:
+            raise InputError("the ride batch is invalid (bad sizes or indices)")
+        return out
+
+    def table(self, raw: np.ndarray, template_index: np.ndarray | None = None,
+              v0: np.ndarray | None = None, mass: np.ndarray | None = None) -> SummaryTable:
+        """Summaries of raw rows (mass per ride: default each template's)."""
+        n = len(raw)
+        index = (np.zeros(n, dtype=int) if template_index is None
+                 else np.asarray(template_index, dtype=int))
+        g = np.array([t.g for t in self.templates])[index]
+        if mass is None:
+            mass = np.array([t.mass for t in self.templates])[index]
+        if v0 is None:
+            v0 = np.array([t.v0 for t in self.templates])[index]
+        return SummaryTable(raw, self.lib, mass=np.asarray(mass, float), g=g,
+                            v0=np.asarray(v0, float))
+
+
+class RideProblem:
+    """One ride set up in C once; :meth:`run` rides it again in a single C call.
+
+    Parameters are those of :func:`halfpipe_cli.simulation.ride` (native integrator
+    only); ``peak`` as for :class:`RideBatch`. The pumping law's parameters (named
+    strategies) and the start speed can be changed per run.
+
+    Examples
+    --------
+    >>> problem = RideProblem(QuarterPipe(3.5), Pumping.named("none"), v0=9.0)
+    >>> problem.run().exit_speed  # doctest: +SKIP
+    """
+
+    def __init__(self, ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *,
+                 v0: float, mass: float = 70.0, g: float = 9.81,
+                 integrator: NativeIntegrator | None = None,
+                 contact: Contact | str = Contact.UNILATERAL, t_max: float = 60.0,
+                 peak: bool = True, check: bool = True) -> None:
+        from halfpipe_cli.simulation import _model_object, check_pumping
+
+        for name, value in (("v0", v0), ("mass", mass), ("g", g), ("t_max", t_max)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+        if check:
+            check_pumping(ramp, pumping)
+        self.ramp, self.pumping = ramp, pumping
+        self.model = _model_object(model, ramp)
+        self.native = NativeRide(ramp, pumping, self.model, g=g, mass=mass, v0=v0)
+        self.batch = RideBatch([self.native], integrator=integrator, contact=contact,
+                               t_max=t_max, peak=peak)
+        self.mass, self.g, self.v0 = float(mass), float(g), float(v0)
+        self._v0 = np.array([float(v0)])
+        self._one, self._keep, _ = self.batch.prepare(v0=self._v0)
+        self._row = np.empty((1, self.batch.ncols))
+        self._row_ptr = self.batch.ffi.from_buffer("double[]", self._row)
+        self._run = self.batch.lib.hp_ride_batch_run
+        self._opt = self.batch._opt
+        self._index = {name: int(getattr(self.batch.lib, f"HP_SUM_{name}")) for name in (
+            "STATUS", "T_END", "WORK", "COM_VX", "COM_VY", "ENERGY", "ENERGY_START", "LEFT",
+            "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED")}
+
+    def run(self, v0: float | None = None) -> RideSummary:
+        """Ride once (start speed ``v0``, default the problem's) and summarise.
+
+        Raises
+        ------
+        SolverError
+            If the ride ends in a fault (a singularity, a non-finite value, an
+            integrator failure).
+        """
+        self._v0[0] = self.v0 if v0 is None else v0
+        self._run(self._one, 0, 1, self._opt, self._row_ptr)
+        r = self._row[0].tolist()
+        c = self._index
+        status = int(r[c["STATUS"]])
+        if status < 0:
+            raise SolverError(f"the ride ended in a fault ({OUTCOMES.get(status, status)}) "
+                              f"at t = {r[c['T_END']]:.6g} s; no result was produced")
+        vx, vy, work = r[c["COM_VX"]], r[c["COM_VY"]], r[c["WORK"]]
+        v0_used = float(self._v0[0])
+        left = r[c["LEFT"]] == 1
+        peak = r[c["PEAK"]]
+        return RideSummary(
+            outcome=OUTCOMES[status], reached_lip=status == 1,
+            time_to_lip=r[c["T_END"]] if status == 1 else None,
+            exit_speed=math.hypot(vx, vy), vertical_speed=vy,
+            air_height=max(vy, 0.0) ** 2 / (2 * self.g),
+            max_normal_load_g=peak / self.g, left_ramp=left,
+            left_time=r[c["T_LEFT"]] if left else None,
+            left_s=r[c["S_LEFT"]] if left else None,
+            pumping_work=self.mass * work,
+            energy_drift=(r[c["ENERGY"]] - r[c["ENERGY_START"]] - work) / (0.5 * v0_used**2),
+            nfev=int(r[c["NFEV"]]), nsteps=int(r[c["NACCEPTED"]]))
+
+    def run_many(self, v0: Sequence[float] | np.ndarray | None = None,
+                 pump_parameters: np.ndarray | None = None,
+                 count: int | None = None) -> SummaryTable:
+        """Ride for many start speeds and/or pumping parameters in one C call.
+
+        ``pump_parameters`` is ``(rides, k)`` in the order of the strategy's parameters
+        (:data:`halfpipe_cli.pumping.PARAMETERS`); faults are rows, not exceptions.
+        """
+        if pump_parameters is not None:
+            expected = len(self.pumping.native_parameters)
+            if np.asarray(pump_parameters).shape[-1] != expected:
+                raise InputError(f"pump_parameters: this pumping law takes {expected} "
+                                 "parameters per ride")
+        batch, keep, n = self.batch.prepare(v0=v0, pump_parameters=pump_parameters,
+                                            count=count)
+        raw = self.batch.run_raw(batch, 0, n)
+        del keep
+        v0_values = np.full(n, self.v0) if v0 is None else np.asarray(v0, float)
+        return self.batch.table(raw, v0=v0_values)
+
+
+__all__ = ["OUTCOMES", "SUMMARY_COLUMNS", "RideBatch", "RideProblem", "RideSummary",
+           "SummaryTable"]

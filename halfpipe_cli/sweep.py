@@ -1,0 +1,666 @@
+"""``halfpipe sweep``: many rides -- a grid or a list of scenarios -- in batched C calls.
+
+A sweep starts from a scenario (``--preset``/``--scenario``, as ``simulate``) and varies
+some of its numbers per ride: ramp ``radius``, ``flat``, ``vert``, ``blend`` (quarter
+pipes and superpipes), rider ``v0`` and ``mass``, ``g``, and the parameters of the named
+pumping strategy (``h_const``; ``offset``, ``amplitude``, ``steepness``, ``y_mid``;
+``h1``, ``h2``, ``y1``, ``y2``). The rides are
+
+* a **grid**: ``NAME=START:STOP:COUNT`` (COUNT values from START to STOP inclusive) or
+  ``NAME=V1,V2,...`` per parameter, all combinations, the first parameter varying
+  slowest (``--grid`` options, or ``[sweep] grid = {radius = "3:5:11", v0 = [8, 9]}``);
+* or a **list**: a CSV file whose header names the parameters, one ride per row, or a
+  TOML file with one ``[[ride]]`` table per ride (``--rides FILE``, or
+  ``[sweep] rides = "FILE"``).
+
+Every ride is an independent call of the native ride driver; a ramp is built once per
+distinct ramp, and the rides run in chunks of :data:`CHUNK` through
+``hp_ride_batch_run`` -- no Python per ride. Chunks go to ``workers`` processes (default:
+all cores) or to a Dask cluster (``scheduler``: an address or a ``distributed.Client``);
+rows come back in input order and do not depend on how the work was split. One row per
+ride: the inputs, then :data:`halfpipe_cli.batch.SUMMARY_COLUMNS` and ``error`` (a ride
+whose pumping law breaks 0 < h < 1/κ is a row with that message, not a failed sweep).
+Each row equals ``simulate(..., integrator="native")`` of the same scenario.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import math
+import os
+import pickle
+import threading
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
+from halfpipe_cli.errors import InputError
+from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
+from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+
+#: Rides per chunk (one C call each); fixed, so that chunks never depend on the workers.
+CHUNK = 250
+#: Sweepable parameters: name -> (scenario section, key).
+PARAMETER_SECTIONS: dict[str, tuple[str, str]] = {
+    "radius": ("ramp", "radius"), "flat": ("ramp", "flat"), "vert": ("ramp", "vert"),
+    "blend": ("ramp", "blend"), "v0": ("rider", "v0"), "mass": ("rider", "mass"),
+    "g": ("model", "g"),
+    **{key: ("pumping", key) for params in PARAMETERS.values() for key, _ in params},
+}
+RAMP_PARAMETERS = ("radius", "flat", "vert", "blend")
+#: Columns of a sweep after its input columns.
+RESULT_COLUMNS = (*SUMMARY_COLUMNS, "error")
+#: The most rides one sweep may have.
+MAX_RIDES = 10_000_000
+
+
+# --- what to ride ---------------------------------------------------------------------
+
+
+def _suggest(name: str) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(PARAMETER_SECTIONS), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def check_parameter(name: str, where: str) -> str:
+    """``name`` if it can be swept, else an InputError naming the known ones."""
+    if name not in PARAMETER_SECTIONS:
+        raise InputError(f"{where}: {name!r} is not a sweep parameter{_suggest(name)}; "
+                         f"parameters: {', '.join(PARAMETER_SECTIONS)}")
+    return name
+
+
+def _value(name: str, value: Any, where: str) -> float:
+    section, key = PARAMETER_SECTIONS[name]
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise InputError(f"{where}: {name} = {value!r} is not a number") from None
+    return validate_value(f"{where}: {name}", SCHEMA[section][key], value)
+
+
+def parse_axis(text: str, where: str = "--grid") -> tuple[str, list[float]]:
+    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` -> (name, values)."""
+    name, sep, spec = str(text).partition("=")
+    name, spec = name.strip(), spec.strip()
+    if not sep or not name or not spec:
+        raise InputError(f"{where} {text!r}: expected NAME=START:STOP:COUNT or "
+                         "NAME=V1,V2,...")
+    return name, axis_values(check_parameter(name, where), spec, f"{where} {name}")
+
+
+def axis_values(name: str, spec: Any, where: str) -> list[float]:
+    """The values of one grid axis: a ``START:STOP:COUNT`` string, a ``V1,V2`` string,
+    a number or a list of numbers."""
+    if isinstance(spec, str) and ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise InputError(f"{where}: expected START:STOP:COUNT, got {spec!r}")
+        try:
+            start, stop = float(parts[0]), float(parts[1])
+            count = int(parts[2])
+        except ValueError:
+            raise InputError(f"{where}: expected START:STOP:COUNT with numbers and a whole "
+                             f"COUNT, got {spec!r}") from None
+        if count < 1:
+            raise InputError(f"{where}: COUNT must be at least 1, got {count}")
+        if not (math.isfinite(start) and math.isfinite(stop)):
+            raise InputError(f"{where}: START and STOP must be finite, got {spec!r}")
+        if count == 1 and start != stop:
+            raise InputError(f"{where}: one value from {start:g} to {stop:g} is ambiguous; "
+                             "give COUNT >= 2 or START = STOP")
+        raw: list[Any] = np.linspace(start, stop, count).tolist()
+    elif isinstance(spec, str):
+        raw = [p.strip() for p in spec.split(",")]
+        if not all(raw):
+            raise InputError(f"{where}: an empty value in {spec!r}")
+    elif isinstance(spec, list | tuple):
+        raw = list(spec)
+    else:
+        raw = [spec]
+    if not raw:
+        raise InputError(f"{where}: no values")
+    values = [_value(name, v, where) for v in raw]
+    if len(set(values)) != len(values):
+        raise InputError(f"{where}: repeated values in {spec!r}")
+    return values
+
+
+@dataclass(frozen=True)
+class Rides:
+    """The rides of a sweep: parameter names and one row of values per ride."""
+
+    names: tuple[str, ...]
+    values: np.ndarray  # (rides, len(names))
+    source: str
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+
+def grid(axes: Sequence[tuple[str, Sequence[float]]], source: str = "--grid") -> Rides:
+    """All combinations of the axes (the first varies slowest)."""
+    names = [name for name, _ in axes]
+    if len(set(names)) != len(names):
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        raise InputError(f"{source}: parameter(s) given twice: {', '.join(repeated)}")
+    total = math.prod(len(values) for _, values in axes)
+    if total > MAX_RIDES:
+        raise InputError(f"{source}: {total} rides is more than {MAX_RIDES}")
+    values = np.array(list(itertools.product(*(v for _, v in axes))), dtype=float)
+    return Rides(tuple(names), values.reshape(total, len(names)), source)
+
+
+def rides_from_table(names: Sequence[str], rows: Sequence[Sequence[Any]], source: str) -> Rides:
+    """A list of rides (validated; every row must give every name)."""
+    if not names:
+        raise InputError(f"{source}: no parameters")
+    for name in names:
+        check_parameter(name, source)
+    if len(set(names)) != len(names):
+        raise InputError(f"{source}: a parameter appears twice in the header")
+    if not rows:
+        raise InputError(f"{source}: no rides")
+    values = np.empty((len(rows), len(names)))
+    for i, row in enumerate(rows):
+        if len(row) != len(names):
+            raise InputError(f"{source}: ride {i + 1} has {len(row)} values, expected "
+                             f"{len(names)} ({', '.join(names)})")
+        for j, (name, value) in enumerate(zip(names, row)):
+            values[i, j] = _value(name, value, f"{source}: ride {i + 1}")
+    return Rides(tuple(names), values, source)
+
+
+def read_rides(path: str | Path) -> Rides:
+    """A list of rides from CSV (header = parameter names) or TOML (``[[ride]]`` tables)."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text("utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read rides file {source}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{source}: not UTF-8 text (byte {exc.start})") from None
+    if path.suffix.lower() == ".toml":
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"{source}: not valid TOML: {exc}") from None
+        extra = sorted(set(data) - {"ride"})
+        if extra or not isinstance(data.get("ride"), list):
+            raise InputError(f"{source}: expected only [[ride]] tables"
+                             + (f", found {', '.join(extra)}" if extra else ""))
+        tables = data["ride"]
+        if not tables or not all(isinstance(t, dict) for t in tables):
+            raise InputError(f"{source}: no rides")
+        names = list(tables[0])
+        for i, table in enumerate(tables):
+            if set(table) != set(names):
+                raise InputError(f"{source}: ride {i + 1} sets {sorted(table)}, the first "
+                                 f"sets {sorted(names)}; every ride must set the same keys")
+        return rides_from_table(names, [[t[n] for n in names] for t in tables], source)
+    if path.suffix.lower() != ".csv":
+        raise InputError(f"{source}: a rides file must be .csv or .toml")
+    lines = [row for row in csv.reader(text.splitlines()) if row and any(c.strip() for c in row)]
+    if not lines:
+        raise InputError(f"{source}: empty file")
+    names = [n.strip() for n in lines[0]]
+    return rides_from_table(names, [[c.strip() for c in row] for row in lines[1:]], source)
+
+
+# --- the plan: what every worker needs ------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """Everything needed to ride any chunk of a sweep, picklable for workers.
+
+    ``scenario`` is the base scenario's data (validated); ``rides`` the varied values.
+    """
+
+    scenario: dict[str, dict[str, Any]]
+    source: str
+    rides: Rides
+    model: str
+    contact: str
+    tolerances: tuple[float, float, float]  # rtol, atol, max_step (inf: none)
+    t_max: float
+    key: str = field(default="", compare=False)
+
+
+def make_plan(base: Scenario, rides: Rides, *, model: str | None = None,
+              contact: str | None = None, rtol: float | None = None,
+              atol: float | None = None, t_max: float | None = None) -> SweepPlan:
+    """Check the sweep against its scenario and fix everything the workers need."""
+    data = base.to_dict()
+    model_name = model or base.get("model", "name", "exact")
+    if model_name not in ("exact", "paper"):
+        raise InputError(f"--model {model_name}: a sweep rides one model, exact or paper")
+    contact_value = contact or base.get("model", "contact", "unilateral")
+    validate_value("--contact", SCHEMA["model"]["contact"], contact_value)
+    solver = base.section("solver")
+    values = {"rtol": rtol if rtol is not None else solver.get("rtol", 1e-10),
+              "atol": atol if atol is not None else solver.get("atol", 1e-12),
+              "t_max": t_max if t_max is not None else solver.get("t_max", 60.0)}
+    for name, value in values.items():
+        validate_value(f"--{name.replace('_', '-')}", SCHEMA["solver"][name], value)
+    # Sweeps always ride the native DOP853; [solver].integrator/method apply to simulate.
+    kind = base.get("ramp", "kind", "quarter-pipe")
+    swept_ramp = [n for n in rides.names if n in RAMP_PARAMETERS]
+    if swept_ramp and kind not in ("quarter-pipe", "superpipe"):
+        raise InputError(f"{rides.source}: {', '.join(swept_ramp)} can be swept on quarter "
+                         f"pipes and superpipes only; this scenario's ramp is {kind!r}")
+    pumping = base.section("pumping")
+    swept_pump = [n for n in rides.names if PARAMETER_SECTIONS[n][0] == "pumping"]
+    if swept_pump:
+        if "h" in pumping:
+            raise InputError(f"{rides.source}: {', '.join(swept_pump)} are parameters of "
+                             "named pumping strategies; this scenario's pumping is a formula")
+        strategy = Strategy(pumping.get("strategy", "none"))
+        own = {k for k, _ in PARAMETERS[strategy]}
+        foreign = [n for n in swept_pump if n not in own]
+        if foreign:
+            raise InputError(f"{rides.source}: {', '.join(foreign)} do not apply to the "
+                             f"pumping strategy {strategy.value!r} (it takes "
+                             f"{', '.join(sorted(own))})")
+    if "v0" not in rides.names and base.get("rider", "v0") is None:
+        raise InputError("the CoM speed at the start is needed: give [rider].v0 or sweep v0")
+    plan = SweepPlan(data, base.source, rides, model_name, contact_value,
+                     (float(values["rtol"]), float(values["atol"]),
+                      float(solver.get("max_step", math.inf))), float(values["t_max"]))
+    digest = hashlib.sha256(pickle.dumps((plan.scenario, plan.rides.names,
+                                          plan.rides.values.tobytes(), plan.model,
+                                          plan.contact, plan.tolerances, plan.t_max)))
+    object.__setattr__(plan, "key", digest.hexdigest())
+    # Build once here: input errors (a bad ramp, a pumping law out of range) show now.
+    _prepared(plan)
+    return plan
+
+
+class _Prepared:
+    """A plan turned into native structs: templates, per-ride arrays, a RideBatch."""
+
+    def __init__(self, plan: SweepPlan) -> None:
+        from halfpipe_cli.ramps import ramp_from_section
+        from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, PaperModel
+        from halfpipe_cli.simulation import DEFAULT_G, DEFAULT_MASS, check_pumping
+
+        scenario = Scenario(plan.scenario, plan.source)
+        names = plan.rides.names
+        values = plan.rides.values
+        n = len(values)
+        column = {name: values[:, j] for j, name in enumerate(names)}
+        ramp_names = [nm for nm in names if nm in RAMP_PARAMETERS]
+        template_names = ramp_names + (["g"] if "g" in names else [])
+        pumping_section = scenario.section("pumping")
+        if "h" in pumping_section or not pumping_section:
+            pumping = (Pumping.from_scenario(pumping_section) if pumping_section
+                       else Pumping.named(Strategy.NONE.value))
+            pump_names: list[str] = []
+        else:
+            pumping = Pumping.from_scenario(pumping_section)
+            pump_names = [k for k, _ in pumping.parameters]
+        base_pump = dict(pumping.parameters)
+        swept_pump = [nm for nm in names if nm in base_pump]
+        g_base = scenario.get("model", "g", DEFAULT_G)
+        mass_base = scenario.get("rider", "mass", DEFAULT_MASS)
+        v0_base = scenario.get("rider", "v0", math.nan)
+        # Templates: one per distinct (ramp parameters, g).
+        keys = (np.column_stack([column[nm] for nm in template_names]) if template_names
+                else np.zeros((n, 0)))
+        unique, index = np.unique(keys, axis=0, return_inverse=True)
+        index = np.asarray(index).reshape(-1)
+        self.templates = []
+        self.ramps = []
+        for row in unique:
+            overrides = dict(zip(template_names, row.tolist()))
+            ramp_section = scenario.section("ramp")
+            ramp_section.update({k: overrides[k] for k in ramp_names})
+            ramp = ramp_from_section(ramp_section, f"{plan.source}: [ramp]")
+            if plan.model == "paper":
+                origin = scenario.get("model", "origin") or ramp.default_origin()
+                if origin is None:
+                    raise InputError("the paper model needs a torque origin: give "
+                                     "[model].origin (the ramp has no transition circle)")
+                model = PaperModel(tuple(origin), scenario.get("model", "curvature", "approx"),
+                                   scenario.get("model", "gravity", "full"))
+            else:
+                model = ExactModel()
+            g = overrides.get("g", g_base)
+            self.ramps.append(ramp)
+            self.templates.append(NativeRide(ramp, pumping, model, g=g, mass=mass_base,
+                                             v0=v0_base if math.isfinite(v0_base) else 1.0))
+        self.index = index.astype(np.int32)
+        self.v0 = column["v0"] if "v0" in column else np.full(n, float(v0_base))
+        self.mass = column["mass"] if "mass" in column else np.full(n, float(mass_base))
+        if swept_pump:
+            self.pump = np.column_stack([column[k] if k in column else np.full(n, base_pump[k])
+                                         for k in pump_names])
+        else:
+            self.pump = None
+        rtol, atol, max_step = plan.tolerances
+        self.batch = RideBatch(self.templates,
+                               integrator=NativeIntegrator(rtol=rtol, atol=atol,
+                                                           max_step=max_step),
+                               contact=plan.contact, t_max=plan.t_max, peak=True)
+        self.struct, self._keep, _ = self.batch.prepare(self.index, self.v0, self.pump,
+                                                        count=n)
+        # 0 < h < 1/kappa, once per distinct (ramp, pumping parameters): a message per ride.
+        self.errors: dict[int, str] = {}
+        pump_rows = self.pump if self.pump is not None else np.zeros((n, 0))
+        combos = np.column_stack([self.index, pump_rows])
+        seen: dict[bytes, str | None] = {}
+        for i, combo in enumerate(combos):
+            key = combo.tobytes()
+            if key not in seen:
+                law = pumping
+                if self.pump is not None:
+                    try:
+                        law = Pumping.named(pumping.strategy.value,
+                                            dict(zip(pump_names, self.pump[i].tolist())))
+                    except InputError as exc:
+                        seen[key] = exc.message
+                        self.errors[i] = exc.message
+                        continue
+                try:
+                    check_pumping(self.ramps[int(self.index[i])], law)
+                    seen[key] = None
+                except InputError as exc:
+                    seen[key] = exc.message
+            if seen[key] is not None:
+                self.errors[i] = seen[key]
+
+    def run(self, first: int, count: int) -> np.ndarray:
+        return self.batch.run_raw(self.struct, first, count)
+
+
+_CACHE: dict[str, _Prepared] = {}
+_CACHE_LOCK = threading.Lock()
+
+
+def _prepared(plan: SweepPlan) -> _Prepared:
+    with _CACHE_LOCK:
+        found = _CACHE.get(plan.key)
+        if found is None:
+            if len(_CACHE) > 4:
+                _CACHE.clear()
+            found = _CACHE[plan.key] = _Prepared(plan)
+        return found
+
+
+def run_chunk(plan: SweepPlan, first: int, count: int) -> np.ndarray:
+    """Ride rides ``first .. first+count-1`` of a plan: raw summary rows (any process)."""
+    return _prepared(plan).run(first, count)
+
+
+_WORKER_PLAN: SweepPlan | None = None
+
+
+def _worker_init(plan: SweepPlan) -> None:
+    global _WORKER_PLAN
+    _WORKER_PLAN = plan
+
+
+def _worker_chunk(first: int, count: int) -> tuple[int, np.ndarray]:
+    assert _WORKER_PLAN is not None
+    return first, run_chunk(_WORKER_PLAN, first, count)
+
+
+def chunks(n: int, size: int = CHUNK) -> list[tuple[int, int]]:
+    """The fixed chunks ``(first, count)`` of n rides."""
+    return [(start, min(size, n - start)) for start in range(0, n, size)]
+
+
+# --- results --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """The table of a sweep: input columns, then :data:`RESULT_COLUMNS`, one row per ride."""
+
+    parameters: tuple[str, ...]
+    columns: tuple[str, ...]
+    rows: tuple[tuple[Any, ...], ...]
+    settings: dict[str, Any]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def records(self) -> list[dict[str, Any]]:
+        """The rows as dicts."""
+        return [dict(zip(self.columns, row)) for row in self.rows]
+
+    def column(self, name: str) -> list[Any]:
+        j = self.columns.index(name)
+        return [row[j] for row in self.rows]
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON of ``halfpipe sweep --json``."""
+        return {"parameters": list(self.parameters), "columns": list(self.columns),
+                "count": len(self.rows), "settings": self.settings, "rows": self.records()}
+
+    def write_csv(self, target: str | Path) -> None:
+        """The table as CSV (``-`` for stdout; files atomically)."""
+        from halfpipe_cli.io import atomic_output
+
+        def write(handle) -> None:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow(self.columns)
+            for row in self.rows:
+                writer.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
+                                 for v in row])
+
+        if str(target) == "-":
+            import sys
+
+            write(sys.stdout)
+            return
+        with atomic_output(target, "w", newline="", what="--csv") as handle:
+            write(handle)
+
+    def write_json(self, target: str | Path) -> None:
+        from halfpipe_cli.io import write_json
+
+        write_json(target, self.to_dict())
+
+    def table(self) -> str:
+        """A short summary for the terminal."""
+        outcomes: dict[str, int] = {}
+        for value in self.column("outcome"):
+            outcomes[value] = outcomes.get(value, 0) + 1
+        speeds = [v for v in self.column("exit_speed") if v is not None]
+        lines = [f"{len(self.rows)} rides over {', '.join(self.parameters)} "
+                 f"({self.settings['workers']})",
+                 "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))]
+        if speeds:
+            lines.append(f"exit speed: {min(speeds):.6g} .. {max(speeds):.6g} m/s")
+        errors = sum(1 for v in self.column("error") if v)
+        if errors:
+            lines.append(f"{errors} rides not ridden (input errors; see the error column)")
+        return "\n".join(lines)
+
+
+def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
+    prepared = _prepared(plan)
+    table = prepared.batch.table(raw, prepared.index, prepared.v0, prepared.mass)
+    values = plan.rides.values.tolist()
+    columns = {name: table.column(name) for name in SUMMARY_COLUMNS}
+    rows = []
+    for i in range(len(raw)):
+        error = prepared.errors.get(i, "")
+        if error:
+            result = ["input-error"] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
+        else:
+            result = [columns[name][i] for name in SUMMARY_COLUMNS] + [""]
+        rows.append(tuple(values[i]) + tuple(result))
+    settings = {"source": plan.source, "grid_or_list": plan.rides.source, "model": plan.model,
+                "contact": plan.contact, "integrator": "native", "method": "DOP853",
+                "rtol": plan.tolerances[0], "atol": plan.tolerances[1], "t_max": plan.t_max,
+                "workers": how}
+    return SweepResult(plan.rides.names, (*plan.rides.names, *RESULT_COLUMNS), tuple(rows),
+                       settings)
+
+
+# --- running --------------------------------------------------------------------------
+
+
+def default_workers() -> int:
+    """All the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = None,
+            progress: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Ride every chunk of a plan (in-process, a process pool or Dask); rows in order."""
+    n = len(plan.rides)
+    parts = chunks(n)
+    out = np.empty((n, _prepared(plan).batch.ncols))
+
+    def done(first: int, rows: np.ndarray) -> None:
+        out[first:first + len(rows)] = rows
+        if progress is not None:
+            progress(len(rows), n)
+
+    if progress is not None:
+        progress(0, n)
+
+    if scheduler is not None:
+        how = _run_dask(plan, parts, scheduler, done)
+    else:
+        workers = default_workers() if workers is None else workers
+        if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+            raise InputError(f"--workers: expected a whole number >= 1, got {workers!r}")
+        workers = min(workers, max(1, len(parts)))
+        if workers == 1:
+            for first, count in parts:
+                done(first, run_chunk(plan, first, count))
+            how = "1 process"
+        else:
+            _run_pool(plan, parts, workers, done)
+            how = f"{workers} processes"
+    return _result(plan, out, how)
+
+
+def _run_pool(plan: SweepPlan, parts: list[tuple[int, int]], workers: int, done) -> None:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    methods = multiprocessing.get_all_start_methods()
+    # fork: the workers inherit the built native structs (see _prepared); else spawn.
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                             initializer=_worker_init, initargs=(plan,)) as pool:
+        futures = [pool.submit(_worker_chunk, first, count) for first, count in parts]
+        for future in as_completed(futures):
+            first, rows = future.result()
+            done(first, rows)
+
+
+def _run_dask(plan: SweepPlan, parts: list[tuple[int, int]], scheduler: Any, done) -> str:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError("--scheduler needs dask.distributed: pip install 'halfpipe[dask]'"
+                         ) from None
+    own = not isinstance(scheduler, Client)
+    if own:
+        try:
+            client = Client(str(scheduler), timeout=20)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler "
+                             f"({exc})") from None
+    else:
+        client = scheduler
+    try:
+        [shared] = client.scatter([plan], broadcast=True, hash=False)
+        futures = [client.submit(run_chunk, shared, first, count, pure=False,
+                                 key=f"halfpipe-sweep-{plan.key[:12]}-{first}")
+                   for first, count in parts]
+        starts = {future.key: first for future, (first, _) in zip(futures, parts)}
+        for future in as_completed(futures):
+            done(starts[future.key], future.result())
+        address = client.scheduler.address if client.scheduler else str(scheduler)
+    finally:
+        if own:
+            client.close()
+    return f"dask at {address}"
+
+
+def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
+          grid_axes: Sequence[str] | Mapping[str, Any] | None = None,
+          rides: str | Path | Rides | None = None, model: str | None = None,
+          contact: str | None = None, rtol: float | None = None, atol: float | None = None,
+          t_max: float | None = None, workers: int | None = None, scheduler: Any = None,
+          progress: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Ride a grid or a list of rides, like ``halfpipe sweep``.
+
+    Parameters
+    ----------
+    preset, scenario
+        The base scenario (default: the ``default`` preset); its ``[sweep]`` section
+        may give ``grid`` or ``rides`` (and ``workers``).
+    grid_axes
+        ``["radius=3:5:11", "v0=8,9"]`` or ``{"radius": "3:5:11", "v0": [8, 9]}``.
+    rides
+        A CSV or TOML file of rides, or a :class:`Rides`.
+    model, contact, rtol, atol, t_max
+        Override the scenario (one model: ``exact`` or ``paper``; always the native DOP853).
+    workers
+        Processes (default: the scenario's ``[sweep].workers``, else all cores).
+    scheduler
+        A Dask scheduler address or ``distributed.Client``: run the chunks there.
+    progress
+        ``progress(finished, total)``: called with the rides of each finished chunk.
+
+    Returns
+    -------
+    SweepResult
+        One row per ride, in input order, whatever ran it.
+    """
+    base = resolve(preset, scenario)
+    settings = base.section("sweep")
+    if grid_axes is None and rides is None:
+        grid_axes = settings.get("grid")
+        rides = settings.get("rides")
+        if grid_axes is None and rides is None:
+            raise InputError("nothing to sweep: give --grid NAME=START:STOP:COUNT or --rides "
+                             "FILE (or a [sweep] section with grid or rides)")
+        if grid_axes is not None and rides is not None:
+            raise InputError(f"{base.source}: [sweep] gives both grid and rides; choose one")
+    if grid_axes is not None and rides is not None:
+        raise InputError("give either --grid or --rides, not both")
+    if rides is not None:
+        table = rides if isinstance(rides, Rides) else read_rides(rides)
+    elif isinstance(grid_axes, Mapping):
+        where = f"{base.source}: [sweep].grid" if grid_axes is settings.get("grid") else "grid"
+        table = grid([(check_parameter(str(k), where),
+                       axis_values(str(k), v, f"{where}.{k}")) for k, v in grid_axes.items()],
+                     where)
+    else:
+        if isinstance(grid_axes, str):
+            grid_axes = [grid_axes]
+        if not grid_axes:
+            raise InputError("--grid: no axes")
+        table = grid([parse_axis(a) for a in grid_axes])
+    if workers is None:
+        workers = settings.get("workers")
+    plan = make_plan(base, table, model=model, contact=contact, rtol=rtol, atol=atol,
+                     t_max=t_max)
+    return execute(plan, workers=workers, scheduler=scheduler, progress=progress)
+
+
+__all__ = ["CHUNK", "PARAMETER_SECTIONS", "RESULT_COLUMNS", "Rides", "SweepPlan",
+           "SweepResult", "execute", "grid", "make_plan", "read_rides", "run_chunk", "sweep"]
