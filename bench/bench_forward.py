@@ -1,0 +1,324 @@
+"""Forward benchmarks: one ride three ways (halfpipe, JiTCODE, lambdify + solve_ivp), a
+10,000-ride sweep against the compiled right-hand-side floor, and `halfpipe simulate`.
+
+The one-ride case (issue 5): exact model, quarter pipe R = 3.5 m (no flat, no vert),
+v0 = 9 m/s, h = 0.5 + 0.5*(atan(400*(y - 0.02))/pi + 0.5), rtol 1e-10, atol 1e-12, from
+the bottom to the lip. That quick stand-up needs the ramp to pull (λ < 0 at s = 0.38 m),
+so the ride is taken with bilateral contact: the ODE is integrated to the lip whatever
+the sign of λ, which is the ODE the peers integrate (they know nothing of contact).
+
+The peers integrate the same 4-state ODE (u, σ, σ', W/m), written with SymPy from the
+same codegen expressions (``codegen.forward``) with the ramp (θ = σ/R) and h(y) put in:
+
+* JiTCODE (its ``dop853``: scipy's Fortran DOP853 calling JiTCODE's compiled C
+  function). It has no events, so the lip is found by a safeguarded Newton iteration
+  on σ(t) = σ_lip with forward integration only: from the last point known to be
+  before the lip, step to t + (σ_lip − σ)/σ'; an iterate past the lip becomes the upper
+  bracket, and the next one is taken from the last point before the lip, clipped into
+  the bracket (bisection if outside); until |σ − σ_lip| < 1e-12 σ_lip. Timed per ride
+  with that search (integrations only; the one-time compile is reported separately),
+  and as a lower bound: one integrate() to the lip time, known beforehand.
+* ``scipy.integrate.solve_ivp(method="DOP853")`` with a ``sympy.lambdify`` right-hand
+  side and a terminal lip event.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from bench.common import ROOT, Row, best_of, run_command
+
+GROUP = "forward"
+RADIUS, V0, G = 3.5, 9.0, 9.81
+H_TEXT = "0.5 + 0.5*(atan(400*(y - 0.02))/pi + 0.5)"
+RTOL, ATOL = 1e-10, 1e-12
+AGREEMENT = 1e-8
+
+
+def _symbolic_ode():
+    """The ride ODE on the quarter-pipe arc as SymPy expressions in (u, σ, σ', W)."""
+    import sympy as sp
+
+    from codegen import forward
+    from codegen import notation as n
+
+    u, s, v, w = sp.symbols("u s v w", real=True)
+    y = sp.Symbol("y", real=True)
+    h_of_y = sp.Rational(1, 2) + sp.Rational(1, 2) * (
+        sp.atan(400 * (y - sp.Rational(1, 50))) / sp.pi + sp.Rational(1, 2))
+    theta = s / RADIUS
+    feet_y = RADIUS * (1 - sp.cos(theta))
+    h = h_of_y.subs(y, feet_y)
+    h_s = sp.diff(h, s)
+    h_ss = sp.diff(h_s, s)
+    local = {n.theta: theta, n.kappa: 1 / sp.Float(RADIUS), n.kappa_s: 0, n.h: h,
+             n.h_s: h_s, n.h_ss: h_ss, n.g: G, n.speed: v}
+    accel = forward.exact_acceleration().subs(local)
+    lam = forward.normal_force_per_mass(forward.exact_acceleration()).subs(local)
+    rhs = [v, v, accel, lam * h_s * v]
+    # CoM speed |p'| = σ' |P_σ|, |P_σ| = sqrt((1 − hκ)² + h_σ²).
+    com_speed = v * sp.sqrt((1 - h / RADIUS) ** 2 + h_s**2)
+    return (u, s, v, w), rhs, com_speed
+
+
+def _start_state(state, com_speed) -> list[float]:
+    _, s, v, _ = state
+    factor = float(com_speed.subs({s: 0, v: 1}))
+    return [0.0, 0.0, V0 / factor, 0.0]
+
+
+def halfpipe_ride(peak: bool):
+    from halfpipe_cli.batch import RideProblem
+    from halfpipe_cli.pumping import Pumping
+    from halfpipe_cli.ramps import QuarterPipe
+
+    return RideProblem(QuarterPipe(RADIUS), Pumping.from_expression(H_TEXT), "exact", v0=V0,
+                       g=G, contact="bilateral", peak=peak)
+
+
+def scipy_lambdify(state, rhs, com_speed, y0):
+    import sympy as sp
+    from scipy.integrate import solve_ivp
+
+    f = sp.lambdify([sp.Symbol("t"), state], rhs, modules="math", cse=True)
+    speed = sp.lambdify([state], com_speed, modules="math")
+    lip = math.pi * RADIUS / 2
+
+    def event(t, y):
+        return y[1] - lip
+
+    event.terminal, event.direction = True, 1.0
+
+    def ride():
+        return solve_ivp(f, (0.0, 60.0), y0, method="DOP853", rtol=RTOL, atol=ATOL,
+                         events=event)
+
+    def exit_speed(solution) -> float:
+        return float(speed(solution.y_events[0][0]))
+
+    return ride, exit_speed
+
+
+def jitcode_ride(state, rhs, com_speed, y0):
+    import symengine
+    import sympy as sp
+    from jitcode import jitcode
+    from jitcode import y as jy
+
+    replace = {symengine.Symbol(str(sym)): jy(i) for i, sym in enumerate(state)}
+    f = [symengine.sympify(e).subs(replace) for e in rhs]
+    ode = jitcode(f, verbose=False, module_location=None)
+    start = time.perf_counter()
+    ode.compile_C(verbose=False, modulename="halfpipe_bench_jitcode")
+    compile_s = time.perf_counter() - start
+    ode.set_integrator("dop853", rtol=RTOL, atol=ATOL, nsteps=10**6)
+    speed = sp.lambdify([state], com_speed, modules="math")
+    lip = math.pi * RADIUS / 2
+
+    def ride_to(t_end: float) -> np.ndarray:
+        ode.set_initial_value(y0, 0.0)
+        return ode.integrate(t_end)
+
+    def ride_search() -> tuple[float, np.ndarray, int]:
+        """Safeguarded Newton on σ(t) = σ_lip, integrating forward only (module doc)."""
+        ode.set_initial_value(y0, 0.0)
+        t_lo, y_lo = 0.0, np.array(y0, dtype=float)
+        t_hi = math.inf
+        calls = 0
+        t, y = t_lo, y_lo
+        for _ in range(100):
+            guess = t_lo + (lip - y_lo[1]) / y_lo[2]
+            if not (t_lo < guess < t_hi):
+                guess = 0.5 * (t_lo + t_hi)
+            if t != t_lo:
+                ode.set_initial_value(y_lo, t_lo)
+            y = np.array(ode.integrate(guess))
+            t = guess
+            calls += 1
+            if abs(y[1] - lip) < 1e-12 * lip:
+                return t, y, calls
+            if y[1] < lip:
+                t_lo, y_lo = t, y
+            else:
+                t_hi = t
+        raise RuntimeError("JiTCODE lip search did not converge")
+
+    return ride_to, ride_search, speed, compile_s
+
+
+def one_ride() -> list[Row]:
+    rows: list[Row] = []
+    state, rhs, com_speed = _symbolic_ode()
+    y0 = _start_state(state, com_speed)
+
+    problem = halfpipe_ride(peak=False)
+    problem_peak = halfpipe_ride(peak=True)
+    summary = problem.run()
+    assert summary.reached_lip, summary
+    exit_hp = summary.exit_speed
+    t_lip = summary.time_to_lip
+    hp_s = best_of(problem.run, repeats=7, number=200)
+    hp_peak_s = best_of(problem_peak.run, repeats=7, number=200)
+    nfev = summary.nfev
+
+    solve, scipy_exit = scipy_lambdify(state, rhs, com_speed, y0)
+    solution = solve()
+    exit_scipy = scipy_exit(solution)
+    scipy_s = best_of(solve, repeats=5, number=3)
+
+    figures = {"halfpipe": exit_hp, "lambdify + solve_ivp": exit_scipy}
+    jit_search_s = jit_to_s = compile_s = math.nan
+    calls = 0
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            cwd = os.getcwd()
+            os.chdir(tmp)  # JiTCODE writes its module next to the working directory
+            try:
+                ride_to, ride_search, speed, compile_s = jitcode_ride(state, rhs, com_speed,
+                                                                      y0)
+                _, y_found, calls = ride_search()
+                figures["JiTCODE"] = float(speed(list(y_found)))
+                jit_search_s = best_of(ride_search, repeats=7, number=50)
+                jit_to_s = best_of(lambda: ride_to(t_lip), repeats=7, number=50)
+            finally:
+                os.chdir(cwd)
+        jit_note = ""
+    except ImportError as exc:  # the bench extra missing
+        jit_note = f"JiTCODE not installed ({exc.name})"
+    worst = max(abs(v / exit_hp - 1) for v in figures.values())
+    assert worst < AGREEMENT, f"exit speeds disagree: {figures}"
+    agree = ", ".join(f"{k} {v:.12g}" for k, v in figures.items())
+    rows += [
+        Row(GROUP, "one ride: halfpipe RideProblem.run() (native, lip event)", hp_s * 1e3, "ms",
+            "<= 0.5x JiTCODE", f"{nfev} rhs evaluations; no peak-load search"),
+        Row(GROUP, "one ride: halfpipe, with the peak-load search", hp_peak_s * 1e3, "ms", "",
+            f"{problem_peak.run().nfev} rhs evaluations"),
+        Row(GROUP, "one ride: lambdify + solve_ivp(DOP853), lip event", scipy_s * 1e3, "ms"),
+    ]
+    if not jit_note:
+        rows += [
+            Row(GROUP, "one ride: JiTCODE dop853, lip by Newton search", jit_search_s * 1e3,
+                "ms", "", f"{calls} integrate() calls; compile once: {compile_s:.1f} s "
+                "(JiTCODE's default flags, not timed per ride)"),
+            Row(GROUP, "one ride: JiTCODE dop853, one integrate() to the known lip time",
+                jit_to_s * 1e3, "ms", "", "lower bound: the lip time given, no search"),
+            Row(GROUP, "ratio halfpipe / JiTCODE (Newton search)", hp_s / jit_search_s, "x",
+                "<= 0.5"),
+            Row(GROUP, "ratio halfpipe / JiTCODE (known lip time)", hp_s / jit_to_s, "x",
+                "<= 0.5"),
+            Row(GROUP, "ratio halfpipe with peak search / JiTCODE (known lip time)",
+                hp_peak_s / jit_to_s, "x"),
+        ]
+    rows += [
+        Row(GROUP, "ratio lambdify + solve_ivp / halfpipe", scipy_s / hp_s, "x"),
+        Row(GROUP, "one ride: largest relative exit-speed difference", worst, "",
+            f"< {AGREEMENT:g}", agree + " m/s" + (f"; {jit_note}" if jit_note else "")),
+    ]
+    return rows
+
+
+SWEEP_AXES = ["radius=3:5:20", "v0=8:12:25", "h2=0.9:1.1:20"]  # 10,000 rides
+
+
+def rhs_cost() -> tuple[float, int]:
+    """Seconds per compiled hp_ride_rhs call, from a tight C loop over real states."""
+    from halfpipe_cli.pumping import Pumping
+    from halfpipe_cli.ramps import QuarterPipe
+    from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide
+    from halfpipe_cli.simulation import ride
+
+    ramp = QuarterPipe(3.5, 0.0, 0.5)
+    pumping = Pumping.named("stand-up", {"h1": 0.7, "h2": 1.0, "y1": 0.0, "y2": 3.0})
+    result = ride(ramp, pumping, v0=9.0, integrator=NativeIntegrator())
+    native = NativeRide(ramp, pumping, ExactModel(), g=G, mass=70.0, v0=9.0)
+    mask = result.trajectory.segment == 0
+    states = np.column_stack([result.trajectory.s, result.trajectory.s,
+                              result.trajectory.ds_dt, result.trajectory.pumping_work / 70.0]
+                             )[mask]
+    reps = max(1, 200_000 // len(states))
+    states = np.ascontiguousarray(np.tile(states, (reps, 1)))
+    out = np.empty_like(states)
+    ffi, lib = native.ffi, native.lib
+    sp, op = ffi.from_buffer("double[]", states), ffi.from_buffer("double[]", out)
+    seconds = best_of(lambda: lib.hp_ride_rhs_many(native.struct, 0, len(states), sp, op),
+                      repeats=7)
+    return seconds / len(states), len(states)
+
+
+def sweep_rows() -> list[Row]:
+    from halfpipe_cli import sweep as sweep_module
+    from halfpipe_cli.sweep import default_workers, sweep
+
+    workers = default_workers()
+    sweep(grid_axes=SWEEP_AXES, workers=1)  # build the native module once
+    load = os.getloadavg()[0]
+    times = {}
+    results = {}
+    for w in sorted({1, workers}):
+        best = math.inf
+        for _ in range(3):
+            sweep_module._CACHE.clear()  # every timed sweep builds its ramps and checks
+            start = time.perf_counter()
+            results[w] = sweep(grid_axes=SWEEP_AXES, workers=w)
+            best = min(best, time.perf_counter() - start)
+        times[w] = best
+    table = results[workers]
+    n = len(table)
+    assert results[1].rows == table.rows, "the sweep depends on the number of workers"
+    nfev = sum(table.column("nfev"))
+    cost, _ = rhs_cost()
+    floor_all = nfev * cost / workers
+    rate = n / times[workers]
+    outcomes: dict[str, int] = {}
+    for value in table.column("outcome"):
+        outcomes[value] = outcomes.get(value, 0) + 1
+    outcome_note = ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))
+    return [
+        Row(GROUP, f"sweep: {n} rides (R x v0 x h2), {workers} processes, rides/s", rate,
+            "rides/s", ">= 10000", f"{times[workers]:.3f} s wall, whole sweep() call; "
+            + outcome_note),
+        Row(GROUP, f"sweep: {n} rides, 1 process, rides/s", n / times[1], "rides/s"),
+        Row(GROUP, "sweep: rhs evaluations per ride (mean)", nfev / n, "",
+            "", "including the dense outputs and the peak-load search"),
+        Row(GROUP, "compiled rhs (hp_ride_rhs, tight C loop)", cost * 1e9, "ns/evaluation"),
+        Row(GROUP, f"sweep: floor = evaluations x rhs cost / {workers} cores", floor_all, "s"),
+        Row(GROUP, "sweep: ratio wall time / floor", times[workers] / floor_all, "x", "<= 3"),
+        Row(GROUP, "sweep: ratio 1-process wall time / 1-core floor", times[1] / (nfev * cost),
+            "x", "", "the same on one core"),
+        Row(GROUP, "machine load average before the sweep", load, "",
+            "", "other processes share the cores: figures above include their effect"),
+    ]
+
+
+def simulate_rows() -> list[Row]:
+    from halfpipe_cli.simulation import simulate
+
+    cli = [sys.executable, "-m", "halfpipe_cli", "simulate", "--quiet"]
+    run_command(cli)
+    process_s = min(run_command(cli) for _ in range(5))
+    native_cli = min(run_command(cli + ["--integrator", "native"]) for _ in range(5))
+    simulate()
+    api_s = best_of(simulate, repeats=5)
+    api_native_s = best_of(lambda: simulate(integrator="native"), repeats=5, number=5)
+    start = [sys.executable, "-c", "import halfpipe_cli.cli"]
+    startup_s = min(run_command(start) for _ in range(5))
+    return [
+        Row(GROUP, "halfpipe simulate (default scenario), CLI process", process_s, "s", "",
+            "scipy integrator (the default); Python start-up included"),
+        Row(GROUP, "halfpipe simulate --integrator native, CLI process", native_cli, "s"),
+        Row(GROUP, "python -c 'import halfpipe_cli.cli' (start-up alone)", startup_s, "s"),
+        Row(GROUP, "simulate() API call, scipy", api_s * 1e3, "ms"),
+        Row(GROUP, "simulate() API call, native", api_native_s * 1e3, "ms", "",
+            "trajectory, 801 samples, warnings and checks included"),
+    ]
+
+
+def run() -> list[Row]:
+    os.environ.setdefault("HALFPIPE_CACHE_DIR", str(ROOT / ".bench-cache"))
+    return one_ride() + sweep_rows() + simulate_rows()
