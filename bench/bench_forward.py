@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from bench.common import ROOT, Row, best_of, run_command
+from bench.common import Row, best_of, run_command
 
 GROUP = "forward"
 RADIUS, V0, G = 3.5, 9.0, 9.81
@@ -320,5 +320,4 @@ def simulate_rows() -> list[Row]:
 
 
 def run() -> list[Row]:
-    os.environ.setdefault("HALFPIPE_CACHE_DIR", str(ROOT / ".bench-cache"))
     return one_ride() + sweep_rows() + simulate_rows()
