@@ -133,6 +133,12 @@ class _Printer(C99CodePrinter):
             return f"({text})" if exponent > 0 else f"(1.0/({text}))"
         return super()._print_Pow(expr)
 
+    def _print_DiracDelta(self, expr: sp.Expr) -> str:  # noqa: N802
+        # Derivatives of a kink (abs, min, max: sign and Heaviside already print) are zero
+        # everywhere but at the kink itself, where no derivative exists: print the value
+        # they have almost everywhere.
+        return "0.0"
+
     def _print_Pi(self, expr: sp.Expr) -> str:  # noqa: N802 (M_PI is not ISO C99)
         return "3.14159265358979323846"
 
