@@ -19,6 +19,7 @@ import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
@@ -29,6 +30,10 @@ from codegen.program import Program
 
 PREFIX = "hp_"
 MAX_EXPANDED_POWER = 8
+#: Integers up to this size are exact as C integer literals and as doubles; larger exact
+#: numbers are printed as their correctly rounded double (a C integer literal above 2**63
+#: does not fit any integer type and is silently truncated).
+MAX_EXACT_LITERAL = 2**53
 
 
 @dataclass(frozen=True)
@@ -133,6 +138,17 @@ class _Printer(C99CodePrinter):
             return f"({text})" if exponent > 0 else f"(1.0/({text}))"
         return super()._print_Pow(expr)
 
+    def _print_Integer(self, expr: sp.Integer) -> str:  # noqa: N802
+        if abs(int(expr.p)) <= MAX_EXACT_LITERAL:
+            return super()._print_Integer(expr)
+        return _double_literal(Fraction(int(expr.p)))
+
+    def _print_Rational(self, expr: sp.Rational) -> str:  # noqa: N802
+        p, q = int(expr.p), int(expr.q)
+        if abs(p) <= MAX_EXACT_LITERAL and q <= MAX_EXACT_LITERAL:
+            return super()._print_Rational(expr)
+        return _double_literal(Fraction(p, q))
+
     def _print_DiracDelta(self, expr: sp.Expr) -> str:  # noqa: N802
         # Derivatives of a kink (abs, min, max: sign and Heaviside already print) are zero
         # everywhere but at the kink itself, where no derivative exists: print the value
@@ -152,6 +168,14 @@ class _Printer(C99CodePrinter):
     def _print_Heaviside(self, expr: sp.Expr) -> str:  # noqa: N802
         arg = self._print(expr.args[0])
         return f"((({arg}) > 0) ? 1.0 : ((({arg}) < 0) ? 0.0 : 0.5))"
+
+
+def _double_literal(value: Fraction) -> str:
+    """The correctly rounded double of an exact number, as a C literal (HUGE_VAL beyond)."""
+    try:
+        return repr(float(value))
+    except OverflowError:
+        return "HUGE_VAL" if value > 0 else "(-HUGE_VAL)"
 
 
 _PRINTER = _Printer({"precision": 17})
