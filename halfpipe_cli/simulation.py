@@ -50,6 +50,7 @@ PAPER_DENOMINATOR_WARNING = 0.1   # 1 − hκ − ½h_σ² below this: approxima
 PAPER_H_SIGMA_WARNING = 0.3       # |h_σ| above this is not small (½h_σ² > 0.045)
 PAPER_LEVER_WARNING = 0.05        # |R × P_σ|/(|R||P_σ|) below this: eq. 3 nearly singular
 JUNCTION_CORNER_TOLERANCE = 1e-9  # |h_σ| at a junction above this: the CoM path has a corner
+EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
 
 
 # --- results --------------------------------------------------------------------------
@@ -491,6 +492,13 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
                 f"({drift:.3g} of the initial kinetic energy): eq. 3 is not a force balance "
                 "(it adds the whole gravity torque to the centripetal one, and its "
                 "centripetal torque is not a real torque once h varies)"))
+    elif abs(drift) > EXACT_DRIFT_WARNING:
+        out.append(RideWarning(
+            "exact-energy", f"the exact model conserves E - W, but it changed by "
+            f"{drift * 0.5 * native.v0**2 * native.mass:.4g} J ({drift:.3g} of the initial "
+            "kinetic energy): h or the ramp has a kink (abs, min or max) where the CoM "
+            "velocity jumps without the impulse that would take, or the tolerances are too "
+            "loose; the result is not exact physics"))
     for t_junction, segment, y_minus, y_plus in raw.junctions:
         before = native.observe(y_minus[None, :], np.array([segment]))
         after = native.observe(y_plus[None, :], np.array([segment + 1]))
