@@ -156,9 +156,9 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 
     # [outputs] of the scenario, unless a flag says otherwise.
     outputs = resolve(preset, scenario_file).section("outputs")
-    json_target = json_target or outputs.get("json")
-    csv_target = csv_target or outputs.get("csv")
-    plot_target = plot_target or outputs.get("plot")
+    json_target = json_target if json_target is not None else outputs.get("json")
+    csv_target = csv_target if csv_target is not None else outputs.get("csv")
+    plot_target = plot_target if plot_target is not None else outputs.get("plot")
     check_outputs(json=json_target if json_target != "-" else None, csv=csv_target,
                   plot=plot_target)
     if plot_target is not None:
