@@ -31,13 +31,26 @@ def emit_json(target: str, payload: dict[str, Any]) -> None:
     write_json(target, payload)
 
 
-def check_outputs(**targets: str | None) -> None:
-    """Fail early (exit 2) if an output target cannot be written."""
+def check_outputs(inputs: dict[str, Any] | None = None, **targets: str | None) -> None:
+    """Fail early (exit 2) if an output target cannot be written, if two outputs name the
+    same file, or if an output would overwrite one of the ``inputs`` ({option: path})."""
+    import os
+
+    from halfpipe_cli.errors import InputError
     from halfpipe_cli.io import check_writable
 
-    for option, path in targets.items():
-        if path is not None:
-            check_writable(path, "--" + option.replace("_", "-"))
+    seen: dict[str, str] = {}
+    for option, path in {**(inputs or {}), **targets}.items():
+        if path is None or str(path) == "-":
+            continue
+        flag = option if option.startswith("-") else "--" + option.replace("_", "-")
+        if option in targets:
+            check_writable(path, flag)
+        real = os.path.realpath(path)
+        if real in seen:
+            raise InputError(f"{flag}: '{path}' is the file of {seen[real]} too; an output "
+                             "must not overwrite an input or another output")
+        seen[real] = flag
 
 
 @click.group(context_settings={"max_content_width": 100})
@@ -76,7 +89,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
     """Derive the model, emit and compile its C, and print the torque's Taylor polynomial."""
     from halfpipe_cli.derivation import derive as run
 
-    check_outputs(json=json_target if json_target != "-" else None)
+    check_outputs({"--scenario": scenario_file}, json=json_target)
     result = run(preset=preset, scenario=scenario_file, mass=mass, g=g, origin=origin, h=h,
                  expand_at=expand_at, out=out, force=force)
     if json_target:
@@ -155,12 +168,13 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
     from halfpipe_cli.simulation import simulate as run
 
     # [outputs] of the scenario, unless a flag says otherwise.
-    outputs = resolve(preset, scenario_file).section("outputs")
+    base = resolve(preset, scenario_file)
+    outputs = base.section("outputs")
     json_target = json_target if json_target is not None else outputs.get("json")
     csv_target = csv_target if csv_target is not None else outputs.get("csv")
     plot_target = plot_target if plot_target is not None else outputs.get("plot")
-    check_outputs(json=json_target if json_target != "-" else None, csv=csv_target,
-                  plot=plot_target)
+    check_outputs({"--scenario": scenario_file, "--path": csv_path or base.get("ramp", "path")},
+                  json=json_target, csv=csv_target, plot=plot_target)
     if plot_target is not None:
         plot_format(plot_target)
     result = run(preset=preset, scenario=scenario_file, ramp=ramp, radius=radius, flat=flat,
