@@ -19,6 +19,7 @@ files (``/dev/null``, a FIFO) cannot be renamed over and are written directly.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
@@ -43,6 +44,9 @@ __all__ = [
 ]
 
 _TEMP_SUFFIX = ".tmp"
+#: errno values of a write that the medium refused: reported like any unwritable target,
+#: also when they come out of the caller's writes inside the with-block.
+_WRITE_FAILURES = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS})
 
 PathLike = str | os.PathLike[str]
 
@@ -110,8 +114,10 @@ def atomic_output(
     ------
     InputError
         If the directory cannot be created, or the file cannot be written or put in place.
-        Exceptions raised inside the ``with`` block propagate unchanged; in every failure
-        the temporary file is removed and an old target is untouched.
+        Exceptions raised inside the ``with`` block propagate unchanged, except write
+        failures of the medium (no space left, quota, file too large, I/O error, read-only
+        file system), which become this InputError; in every failure the temporary file is
+        removed and an old target is untouched.
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_output mode must be 'w' or 'wb', not {mode!r}")
@@ -134,7 +140,7 @@ def atomic_output(
                 yield special
                 in_body = False
         except OSError as error:
-            if in_body:
+            if in_body and error.errno not in _WRITE_FAILURES:
                 raise
             raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
         return
@@ -166,7 +172,7 @@ def atomic_output(
     except BaseException as error:
         with contextlib.suppress(OSError):
             temporary.unlink()
-        if isinstance(error, OSError) and not in_body:
+        if isinstance(error, OSError) and (not in_body or error.errno in _WRITE_FAILURES):
             raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
         raise
     _fsync_directory(target.parent)
