@@ -448,12 +448,7 @@ def user_function(kind: str, key: str, build_functions) -> NativeFunction:
     name = f"{kind}_{key[:16]}"
     module = f"hp_user_{name}"
     text_cache = cache_dir() / "sources" / f"{module}-{_codegen_stamp()[:16]}.json"
-    cached: dict | None = None
-    if text_cache.is_file():
-        try:
-            cached = json.loads(text_cache.read_text())
-        except (OSError, ValueError):
-            cached = None
+    cached = _read_text_cache(text_cache, module, name)
     if cached is None:
         from codegen.emit import standalone_files
 
@@ -465,6 +460,7 @@ def user_function(kind: str, key: str, build_functions) -> NativeFunction:
                                    "outputs": [p.name for p in f.outputs]}
                           for f in functions},
         }
+        cached["sha256"] = _text_digest(cached)
         text_cache.parent.mkdir(parents=True, exist_ok=True)
         temporary = text_cache.with_name(f".{text_cache.name}.{os.getpid()}.tmp")
         temporary.write_text(json.dumps(cached, sort_keys=True))
@@ -476,3 +472,25 @@ def user_function(kind: str, key: str, build_functions) -> NativeFunction:
     entry = cached["functions"][name]
     return NativeFunction(name, tuple(entry["inputs"]), tuple(entry["params"]),
                           tuple(entry["outputs"]), loaded)
+
+
+def _text_digest(cached: dict) -> str:
+    body = {"files": cached["files"], "functions": cached["functions"]}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _read_text_cache(path: Path, module: str, name: str) -> dict | None:
+    """The cached C text of a user expression, or None if missing, damaged or altered
+    (then it is emitted again): the same sha256 rule as for built modules."""
+    try:
+        cached = json.loads(path.read_text())
+        files, entry = cached["files"], cached["functions"][name]
+        valid = (isinstance(files, dict) and f"{module}.h" in files
+                 and all(isinstance(k, str) and isinstance(v, str) for k, v in files.items())
+                 and all(isinstance(entry[port], list) and all(isinstance(p, str)
+                                                               for p in entry[port])
+                         for port in ("inputs", "params", "outputs"))
+                 and cached["sha256"] == _text_digest(cached))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+    return cached if valid else None
