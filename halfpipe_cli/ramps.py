@@ -593,7 +593,7 @@ class SplineRamp(Ramp):
             i = duplicate[0]
             raise InputError(f"{where}points {i + 1} and {i + 2} coincide at "
                              f"({xs[i]:g}, {ys[i]:g}): remove duplicates")
-        dx, dy = np.diff(xs), np.diff(ys)
+        dx, dy = np.diff(xs) / chords, np.diff(ys) / chords  # unit chords: no under/overflow
         turn = dx[:-1] * dx[1:] + dy[:-1] * dy[1:]
         back = np.flatnonzero(turn <= 0)
         if back.size:
