@@ -700,14 +700,16 @@ class CurveRamp(Ramp):
 
     kind = "curve"
 
-    def __init__(self, x: str, y: str, u_range: tuple[float, float]) -> None:
+    def __init__(self, x: str, y: str, u_range: tuple[float, float], *,
+                 what: tuple[str, str, str] = ("--x", "--y", "--u-range")) -> None:
         from halfpipe_cli.expr import parse_expression
 
-        self.x_expression = parse_expression(x, ("u",), what="--x")
-        self.y_expression = parse_expression(y, ("u",), what="--y")
+        self._what = what  # how x, y and u_range are named in messages
+        self.x_expression = parse_expression(x, ("u",), what=what[0])
+        self.y_expression = parse_expression(y, ("u",), what=what[1])
         lo, hi = (float(v) for v in u_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
-            raise InputError(f"--u-range: expected two finite numbers A < B, got {u_range}")
+            raise InputError(f"{what[2]}: expected two finite numbers A < B, got {u_range}")
         self._range = (lo, hi)
         self.key = hashlib.sha256(
             f"{self.x_expression.key}\0{self.y_expression.key}".encode()).hexdigest()
@@ -758,13 +760,14 @@ class CurveRamp(Ramp):
         finite_metric = metric[np.isfinite(metric)]
         largest = float(np.max(finite_metric)) if finite_metric.size else 0.0
         low = np.flatnonzero(metric <= 1e-9 * largest)
+        both = f"{self._what[0]}/{self._what[1]}"
         if low.size:
-            raise InputError(f"--x/--y: the curve is not regular at u = {grid[low[0]]:.6g} "
+            raise InputError(f"{both}: the curve is not regular at u = {grid[low[0]]:.6g} "
                              "(dx/du = dy/du = 0 there)")
         values = np.column_stack([points.x, points.y, points.kappa, points.kappa_s, metric])
         bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
         if bad.size:
-            raise InputError(f"--x/--y: the curve or its derivatives are not finite at "
+            raise InputError(f"{both}: the curve or its derivatives are not finite at "
                              f"u = {grid[bad[0]]:.6g}")
 
     def to_dict(self) -> dict[str, Any]:
@@ -791,8 +794,13 @@ def superpipe_dimensions() -> dict[str, float]:
     return {key: section[key] for key in ("radius", "flat", "vert")}
 
 
-def ramp_from_section(section: dict[str, Any], source: str = "[ramp]") -> Ramp:
-    """Build the ramp described by a validated ``[ramp]`` section."""
+def ramp_from_section(section: dict[str, Any], source: str = "[ramp]",
+                      overridden: Sequence[str] = ()) -> Ramp:
+    """Build the ramp described by a validated ``[ramp]`` section.
+
+    Messages name a key by its flag (``--x``) if it is in ``overridden`` (``"ramp.x"``),
+    else by ``source`` and the key (``"file.toml: [ramp].x"``).
+    """
     kind = section.get("kind", "quarter-pipe")
     allowed = _KIND_KEYS[kind] | {"width"}
     extra = sorted(set(section) - allowed)
@@ -811,7 +819,9 @@ def ramp_from_section(section: dict[str, Any], source: str = "[ramp]") -> Ramp:
         if missing:
             flags = ", ".join("--" + k.replace("_", "-") for k in missing)
             raise InputError(f"{source}: a curve ramp needs {', '.join(missing)} ({flags})")
-        return CurveRamp(section["x"], section["y"], tuple(section["u_range"]))
+        what = tuple(f"--{k.replace('_', '-')}" if f"ramp.{k}" in overridden
+                     else f"{source}.{k}" for k in ("x", "y", "u_range"))
+        return CurveRamp(section["x"], section["y"], tuple(section["u_range"]), what=what)
     if "path" not in section:
         raise InputError(f"{source}: a csv ramp needs path (--path FILE)")
     return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0))

@@ -710,7 +710,7 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
                "t_max": t_max}
     merged = build_scenario(base, options)
     ramp_object = ramp if isinstance(ramp, Ramp) else ramp_from_section(
-        merged.section("ramp"), f"{merged.source}: [ramp]")
+        merged.section("ramp"), f"{merged.source}: [ramp]", merged.overridden)
     pumping = _pumping_from(merged, h)
     v0_value = merged.get("rider", "v0")
     if v0_value is None:
