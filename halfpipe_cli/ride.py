@@ -280,6 +280,14 @@ class _NonFiniteError(Exception):
         self.t, self.y = t, y
 
 
+class _StepLimitError(Exception):
+    """The scipy integration exceeded its step budget (t, y: where it had got to)."""
+
+    def __init__(self, t: float, y: np.ndarray) -> None:
+        super().__init__(t)
+        self.t, self.y = t, y
+
+
 def sample_times(t_end: float) -> np.ndarray:
     """The uniform output grid over [0, t_end]."""
     return np.linspace(0.0, t_end, SAMPLES) if t_end > 0 else np.zeros(1)
@@ -312,6 +320,7 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
     junctions: list[tuple[float, int, np.ndarray, np.ndarray]] = []
     pieces: list[tuple[Any, float, float, int, np.ndarray, np.ndarray]] = []
     statistics = {"nfev": 0, "nsteps": 0}
+    steps = [0]  # steps over all segments, counted by the first event (once per step)
     outcome = None
     while True:
         values = ride.event_values(segment, t0, y)
@@ -340,6 +349,10 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
 
         def make_event(index: int, terminal: bool, direction: float):
             def event(t, point):
+                if index == EVENT_SEGMENT_END:
+                    steps[0] += 1
+                    if steps[0] > RECORD_CAPACITY:  # the native driver's limit too
+                        raise _StepLimitError(t, np.array(point, dtype=float))
                 return values_at(t, point)[index]
 
             event.terminal = terminal
@@ -362,6 +375,11 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
             raise SolverError(f"the right-hand side is not finite "
                               f"{ride.where(fault.t, _last_finite(fault.y, y), segment)}; "
                               "no result was produced") from None
+        except _StepLimitError as fault:
+            raise SolverError(f"scipy {options.method} took more than {RECORD_CAPACITY} steps "
+                              f"(reached {ride.where(fault.t, fault.y, segment)}); no result "
+                              "was produced: raise the tolerances or --max-step, or lower "
+                              "--t-max") from None
         statistics["nfev"] += int(solution.nfev)
         statistics["nsteps"] += len(solution.t) - 1
         if solution.status < 0:
