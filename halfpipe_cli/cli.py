@@ -16,6 +16,7 @@ import click
 
 from halfpipe_cli import __version__
 from halfpipe_cli.errors import HalfpipeError
+from halfpipe_cli.options import scenario_number
 
 _state = {"debug": False}
 
@@ -70,8 +71,9 @@ def cli(debug: bool) -> None:
 @click.option("--preset", help="Preset to take parameters from (default: paper).")
 @click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
               help="Scenario TOML file to take parameters from.")
-@click.option("--mass", type=float, help="Rider mass m (kg).")
-@click.option("--g", "g", type=float, help="Gravitational acceleration (m/s^2).")
+@click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass m (kg).")
+@click.option("--g", "g", type=scenario_number("model", "g"),
+              help="Gravitational acceleration (m/s^2).")
 @click.option("--origin", metavar="X,Y", help="Torque origin O (m).")
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h as an expression in the feet height y (m), "
@@ -108,21 +110,24 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="Scenario TOML file to start from.")
 @click.option("--ramp", type=click.Choice(["quarter-pipe", "superpipe", "curve", "csv"]),
               help="Ramp kind.")
-@click.option("--radius", type=float, help="Transition radius (m).")
-@click.option("--flat", type=float, help="Flat before the transition (m).")
-@click.option("--vert", type=float, help="Vertical extension above the transition (m).")
-@click.option("--blend", type=float,
+@click.option("--radius", type=scenario_number("ramp", "radius"), help="Transition radius (m).")
+@click.option("--flat", type=scenario_number("ramp", "flat"),
+              help="Flat before the transition (m).")
+@click.option("--vert", type=scenario_number("ramp", "vert"),
+              help="Vertical extension above the transition (m).")
+@click.option("--blend", type=scenario_number("ramp", "blend"),
               help="Smooth each curvature jump over this length (m); 0: stop and restart "
                    "at the junctions.")
 @click.option("--x", "x_formula", metavar="EXPR", help="Curve ramp: x(u) (m).")
 @click.option("--y", "y_formula", metavar="EXPR", help="Curve ramp: y(u) (m).")
 @click.option("--u-range", metavar="A,B", help="Curve ramp: the interval of u.")
 @click.option("--path", "csv_path", metavar="FILE", help="CSV ramp: surveyed x,y points (m).")
-@click.option("--smoothing", type=float, help="CSV ramp: spline smoothing s (m^2; 0 "
-                                               "interpolates).")
-@click.option("--v0", type=float, help="CoM speed at the start (m/s).")
-@click.option("--mass", type=float, help="Rider mass (kg).")
-@click.option("--g", "g", type=float, help="Gravitational acceleration (m/s^2).")
+@click.option("--smoothing", type=scenario_number("ramp", "smoothing"),
+              help="CSV ramp: spline smoothing s (m^2; 0 interpolates).")
+@click.option("--v0", type=scenario_number("rider", "v0"), help="CoM speed at the start (m/s).")
+@click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass (kg).")
+@click.option("--g", "g", type=scenario_number("model", "g"),
+              help="Gravitational acceleration (m/s^2).")
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
                    "'0.8 + 0.2*tanh(y - 1)'.")
@@ -149,10 +154,14 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
                                              "LSODA"]),
               help="scipy method (default DOP853).")
-@click.option("--rtol", type=float, help="Relative tolerance (default 1e-10).")
-@click.option("--atol", type=float, help="Absolute tolerance (default 1e-12).")
-@click.option("--max-step", type=float, help="Largest time step (s).")
-@click.option("--t-max", type=float, help="Time limit (s; default 60).")
+@click.option("--rtol", type=scenario_number("solver", "rtol"),
+              help="Relative tolerance (default 1e-10).")
+@click.option("--atol", type=scenario_number("solver", "atol"),
+              help="Absolute tolerance (default 1e-12).")
+@click.option("--max-step", type=scenario_number("solver", "max_step"),
+              help="Largest time step (s).")
+@click.option("--t-max", type=scenario_number("solver", "t_max"),
+              help="Time limit (s; default 60).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE", help="Write the trajectory as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
