@@ -178,7 +178,8 @@ def _double_literal(value: Fraction) -> str:
         return "HUGE_VAL" if value > 0 else "(-HUGE_VAL)"
 
 
-_PRINTER = _Printer({"precision": 17})
+# No math_macros: M_LN2, M_PI_4, M_PI_2 ... are POSIX, not ISO C99 (-std=c99 hides them).
+_PRINTER = _Printer({"precision": 17, "math_macros": {}})
 
 
 def ccode(expr: sp.Expr) -> str:
