@@ -50,6 +50,9 @@ ARC_TAIL_TOLERANCE = 1e-17
 #: Points per piece (and in all for function ramps) where ramps are checked.
 CHECK_POINTS_PER_PIECE = 48
 CHECK_POINTS_FUNCTION = 4001
+#: A quarter pipe's flat, vert and blend, if not 0, are at least this fraction of its radius
+#: (shorter ones are lost in the rounding of the arc-length breaks).
+MIN_RELATIVE_LENGTH = 1e-9
 
 
 @dataclass(frozen=True)
@@ -477,6 +480,11 @@ class QuarterPipe(CurvatureRamp):
             if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
                 need = "> 0" if positive else ">= 0"
                 raise InputError(f"--{label}: expected a finite number {need}, got {value!r}")
+        for label, value in (("flat", flat), ("vert", vert), ("blend", blend)):
+            if 0 < value < MIN_RELATIVE_LENGTH * radius:
+                raise InputError(f"--{label} {value:g} ([ramp].{label}): too short to be a "
+                                 f"piece of a ramp of radius {radius:g} m (less than "
+                                 f"{MIN_RELATIVE_LENGTH:g} of it); give 0 for none")
         self.radius, self.flat, self.vert, self.blend = (float(radius), float(flat),
                                                          float(vert), float(blend))
         self.kind = name
