@@ -361,3 +361,21 @@ def test_sigkill_during_the_csv_write_leaves_the_old_file_or_none(tmp_path):
         assert data.count(b"\n") < 126_000
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         ["old.csv", partial_old.name, partial_new.name])
+
+
+def test_the_readme_quotes_these_counts():
+    from tests import test_hostile_properties as properties
+
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Hostile input"):text.index("## Documents")]
+    base = [row for row in HOSTILE if "/dev/full" not in row.args]
+    verbs = [row.args[0] for row in base]
+    formulas = len(properties.PATHS) * properties.FORMULA_EXAMPLES
+    scenarios = 2 * properties.SCENARIO_EXAMPLES
+    for quoted in (f"**{len(base)} hostile or broken inputs**",
+                   f"{verbs.count('simulate')} for `simulate` and {verbs.count('derive')} for "
+                   "`derive`", f"**{len(FAULTS)} numerical faults**",
+                   f"**{formulas + scenarios} random inputs per run**",
+                   f"{formulas} formulas ({properties.FORMULA_EXAMPLES} on each",
+                   f"{scenarios} scenario files", f"{properties.SCENARIO_EXAMPLES} each"):
+        assert quoted in " ".join(section.split()), quoted
