@@ -379,3 +379,11 @@ def test_the_readme_quotes_these_counts():
                    f"{formulas} formulas ({properties.FORMULA_EXAMPLES} on each",
                    f"{scenarios} scenario files", f"{properties.SCENARIO_EXAMPLES} each"):
         assert quoted in " ".join(section.split()), quoted
+
+
+def test_output_directories_are_created_as_needed(tmp_path):
+    result = run("simulate", "--integrator", "native", "--quiet", "--json", "a/b/r.json",
+                 "--csv", "a/c/r.csv", "--plot", "d/r.svg", cwd=tmp_path)
+    result.assert_clean()
+    assert result.code == 0, result.err
+    assert tree(tmp_path) == ["a", "a/b", "a/b/r.json", "a/c", "a/c/r.csv", "d", "d/r.svg"]
