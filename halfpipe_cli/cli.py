@@ -16,6 +16,7 @@ import click
 
 from halfpipe_cli import __version__
 from halfpipe_cli.errors import HalfpipeError
+from halfpipe_cli.options import scenario_number
 
 _state = {"debug": False}
 
@@ -31,13 +32,26 @@ def emit_json(target: str, payload: dict[str, Any]) -> None:
     write_json(target, payload)
 
 
-def check_outputs(**targets: str | None) -> None:
-    """Fail early (exit 2) if an output target cannot be written."""
+def check_outputs(inputs: dict[str, Any] | None = None, **targets: str | None) -> None:
+    """Fail early (exit 2) if an output target cannot be written, if two outputs name the
+    same file, or if an output would overwrite one of the ``inputs`` ({option: path})."""
+    import os
+
+    from halfpipe_cli.errors import InputError
     from halfpipe_cli.io import check_writable
 
-    for option, path in targets.items():
-        if path is not None:
-            check_writable(path, "--" + option.replace("_", "-"))
+    seen: dict[str, str] = {}
+    for option, path in {**(inputs or {}), **targets}.items():
+        if path is None or str(path) == "-":
+            continue
+        flag = option if option.startswith("-") else "--" + option.replace("_", "-")
+        if option in targets:
+            check_writable(path, flag)
+        real = os.path.realpath(path)
+        if real in seen:
+            raise InputError(f"{flag}: '{path}' is the file of {seen[real]} too; an output "
+                             "must not overwrite an input or another output")
+        seen[real] = flag
 
 
 @click.group(context_settings={"max_content_width": 100})
@@ -57,8 +71,9 @@ def cli(debug: bool) -> None:
 @click.option("--preset", help="Preset to take parameters from (default: paper).")
 @click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
               help="Scenario TOML file to take parameters from.")
-@click.option("--mass", type=float, help="Rider mass m (kg).")
-@click.option("--g", "g", type=float, help="Gravitational acceleration (m/s^2).")
+@click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass m (kg).")
+@click.option("--g", "g", type=scenario_number("model", "g"),
+              help="Gravitational acceleration (m/s^2).")
 @click.option("--origin", metavar="X,Y", help="Torque origin O (m).")
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h as an expression in the feet height y (m), "
@@ -76,7 +91,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
     """Derive the model, emit and compile its C, and print the torque's Taylor polynomial."""
     from halfpipe_cli.derivation import derive as run
 
-    check_outputs(json=json_target if json_target != "-" else None)
+    check_outputs({"--scenario": scenario_file}, json=json_target)
     result = run(preset=preset, scenario=scenario_file, mass=mass, g=g, origin=origin, h=h,
                  expand_at=expand_at, out=out, force=force)
     if json_target:
@@ -95,21 +110,24 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="Scenario TOML file to start from.")
 @click.option("--ramp", type=click.Choice(["quarter-pipe", "superpipe", "curve", "csv"]),
               help="Ramp kind.")
-@click.option("--radius", type=float, help="Transition radius (m).")
-@click.option("--flat", type=float, help="Flat before the transition (m).")
-@click.option("--vert", type=float, help="Vertical extension above the transition (m).")
-@click.option("--blend", type=float,
+@click.option("--radius", type=scenario_number("ramp", "radius"), help="Transition radius (m).")
+@click.option("--flat", type=scenario_number("ramp", "flat"),
+              help="Flat before the transition (m).")
+@click.option("--vert", type=scenario_number("ramp", "vert"),
+              help="Vertical extension above the transition (m).")
+@click.option("--blend", type=scenario_number("ramp", "blend"),
               help="Smooth each curvature jump over this length (m); 0: stop and restart "
                    "at the junctions.")
 @click.option("--x", "x_formula", metavar="EXPR", help="Curve ramp: x(u) (m).")
 @click.option("--y", "y_formula", metavar="EXPR", help="Curve ramp: y(u) (m).")
 @click.option("--u-range", metavar="A,B", help="Curve ramp: the interval of u.")
 @click.option("--path", "csv_path", metavar="FILE", help="CSV ramp: surveyed x,y points (m).")
-@click.option("--smoothing", type=float, help="CSV ramp: spline smoothing s (m^2; 0 "
-                                               "interpolates).")
-@click.option("--v0", type=float, help="CoM speed at the start (m/s).")
-@click.option("--mass", type=float, help="Rider mass (kg).")
-@click.option("--g", "g", type=float, help="Gravitational acceleration (m/s^2).")
+@click.option("--smoothing", type=scenario_number("ramp", "smoothing"),
+              help="CSV ramp: spline smoothing s (m^2; 0 interpolates).")
+@click.option("--v0", type=scenario_number("rider", "v0"), help="CoM speed at the start (m/s).")
+@click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass (kg).")
+@click.option("--g", "g", type=scenario_number("model", "g"),
+              help="Gravitational acceleration (m/s^2).")
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
                    "'0.8 + 0.2*tanh(y - 1)'.")
@@ -136,10 +154,14 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
                                              "LSODA"]),
               help="scipy method (default DOP853).")
-@click.option("--rtol", type=float, help="Relative tolerance (default 1e-10).")
-@click.option("--atol", type=float, help="Absolute tolerance (default 1e-12).")
-@click.option("--max-step", type=float, help="Largest time step (s).")
-@click.option("--t-max", type=float, help="Time limit (s; default 60).")
+@click.option("--rtol", type=scenario_number("solver", "rtol"),
+              help="Relative tolerance (default 1e-10).")
+@click.option("--atol", type=scenario_number("solver", "atol"),
+              help="Absolute tolerance (default 1e-12).")
+@click.option("--max-step", type=scenario_number("solver", "max_step"),
+              help="Largest time step (s).")
+@click.option("--t-max", type=scenario_number("solver", "t_max"),
+              help="Time limit (s; default 60).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE", help="Write the trajectory as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
@@ -155,12 +177,13 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
     from halfpipe_cli.simulation import simulate as run
 
     # [outputs] of the scenario, unless a flag says otherwise.
-    outputs = resolve(preset, scenario_file).section("outputs")
-    json_target = json_target or outputs.get("json")
-    csv_target = csv_target or outputs.get("csv")
-    plot_target = plot_target or outputs.get("plot")
-    check_outputs(json=json_target if json_target != "-" else None, csv=csv_target,
-                  plot=plot_target)
+    base = resolve(preset, scenario_file)
+    outputs = base.section("outputs")
+    json_target = json_target if json_target is not None else outputs.get("json")
+    csv_target = csv_target if csv_target is not None else outputs.get("csv")
+    plot_target = plot_target if plot_target is not None else outputs.get("plot")
+    check_outputs({"--scenario": scenario_file, "--path": csv_path or base.get("ramp", "path")},
+                  json=json_target, csv=csv_target, plot=plot_target)
     if plot_target is not None:
         plot_format(plot_target)
     result = run(preset=preset, scenario=scenario_file, ramp=ramp, radius=radius, flat=flat,
