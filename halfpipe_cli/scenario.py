@@ -116,7 +116,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
                          "the ramp may pull", choices=("unilateral", "bilateral")),
     },
     "variational": {
-        "method": _c("euler-lagrange", "direct"),
+        "method": _c("euler-lagrange", "direct", "both"),
         "height": _p("lip height H of the feet path, m"),
         "integrand": _c("taylor", "full"),
         "end_time": _p("s"),
@@ -124,6 +124,14 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "expand_at": Field("numbers", "expansion point x1..x6", length=6),
         "max_load": _p("normal-load limit, g"),
         "seed": Field("integer"),
+        # The direct method (halfpipe_cli.direct, docs/optimise.md).
+        "radius_margin": _nn("direct: kappa h <= 1 - radius_margin"),
+        "starts": Field("integer", "direct: number of starts of the multi-start"),
+        "max_iterations": Field("integer", "direct: SLSQP iterations per start"),
+        "basis": Field("integer", "direct: curvature coefficients (quintic B-splines)"),
+        "optimise_pumping": Field("boolean", "direct: optimise h(s) within [pumping] "
+                                  "h_min, h_max, rate_limit"),
+        "pump_degree": Field("integer", "direct: degree of the optimised h(s)"),
     },
     "solver": {
         "integrator": _c("scipy", "native"),

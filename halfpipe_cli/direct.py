@@ -1,0 +1,981 @@
+"""``halfpipe optimise --method direct``: the ramp shape that maximises the exact air height.
+
+The unknown is the ramp's curvature κ(σ) as a smooth function of arc length in a small
+basis, from a flat start (θ = 0 at the feet's start (0, 0)) to a vertical lip (θ = π/2)
+at feet height H. For a given rider (CoM speed v0, mass, pumping law) the exact model of
+``docs/physics.md`` §3 is solved along the ramp and the air height at the lip is
+maximised with :func:`scipy.optimize.minimize` (SLSQP) from several starts, subject to
+the lip height, the vertical lip, a normal-load limit, the CoM staying inside the
+centre of curvature with a margin (κh ≤ 1 − margin), contact (λ ≥ 0), no stall, and an
+optional largest width. Optionally the pumping law is optimised too: h(σ) within
+[h_min, h_max] with |dh/dσ| ≤ rate_limit.
+
+Decision vector (``z``, see :class:`Layout`)::
+
+    z = [ ℓ,  c_0 … c_{n−1},  b_1 … b_m ]
+
+* ``ℓ = L/H``: the ramp's arc length L over the lip height H (a circle: π/2);
+* ``c_j ≥ 0``: curvature coefficients, ``κ(σ) = (π/2L) Σ_j c_j B_j(σ/L)`` with
+  ``B_j`` the clamped quintic B-splines on n − 5 equal intervals of [0, 1]
+  (κ is C⁴, and ``c_j = 1`` for all j is a circle of radius 2L/π). The lip is
+  vertical when ``Σ_j c_j ∫B_j = 1`` (a linear equality); ``c ≥ 0`` makes κ ≥ 0, so
+  θ rises monotonically from 0 to π/2 (no bumps, no overhang);
+* ``b_j`` (only with the pumping optimised): ``h(σ) = Σ_{j=0}^{m} b_j β_{j,m}(σ/L)``,
+  Bernstein polynomials of degree m; ``b_0`` is fixed to the given law's h at the
+  start (the rider arrives in the same state), ``h_min ≤ b_j ≤ h_max``.
+
+:meth:`Layout.pack` and :meth:`Layout.unpack` convert between ``z`` and its parts.
+
+The inner model is the exact model with arc length as the independent variable. With
+``w = ((1 − hκ) σ')²``, the square of the CoM's tangential speed, the equation of motion
+``(1 − hκ) σ'' = −g sin θ + (2 h_σ κ + h κ_σ) σ'²`` becomes the *linear* equation
+
+    dw/dσ = 2 h_σ κ w / (1 − hκ) − 2 g (1 − hκ) sin θ,
+
+solved by an integrating factor with composite Gauss–Lobatto quadrature (w is
+continuous where κ jumps: the exact junction rule). The normal force
+``λ/m = (h_σσ + κ(1 − hκ)) σ'² + h_σ σ'' + g cos θ`` follows at every node, and at the
+vertical lip the CoM's vertical speed is ``√w`` exactly, so the air height is
+``w(L)/(2g)``. Every optimum is ridden again in compiled code
+(:class:`~halfpipe_cli.batch.RideProblem`, the native DOP853 in time) and the two must
+agree; :mod:`halfpipe_cli.optimisation` then re-simulates it with both models.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.polynomial import legendre
+
+from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.ramps import CurvatureRamp
+
+DEGREE = 5
+#: Defaults of :class:`DirectOptions` (documented in docs/optimise.md).
+DEFAULT_MAX_LOAD = 5.0
+DEFAULT_RADIUS_MARGIN = 0.2
+DEFAULT_BASIS = 12
+DEFAULT_STARTS = 6
+DEFAULT_MAX_ITERATIONS = 200
+DEFAULT_PUMP_DEGREE = 8
+DEFAULT_RATE_LIMIT = 0.25
+#: SLSQP's tolerance on the objective and the largest accepted constraint violation.
+FTOL = 1e-10
+FEASIBILITY_TOLERANCE = 1e-7
+#: Central-difference step for the Jacobians (the functions are smooth to ~1e-13).
+FD_STEP = 1e-6
+#: Bounds on ℓ = L/H and on the curvature coefficients.
+LENGTH_BOUNDS = (1.05, 6.0)
+COEFFICIENT_MAX = 30.0
+#: The speed constraint w ≥ SPEED_FLOOR v0² keeps iterates away from stalling.
+SPEED_FLOOR = 1e-3
+#: Quadrature: Gauss–Lobatto nodes per panel and panels per B-spline interval.
+LOBATTO_NODES = 8
+PANELS = 30
+
+
+# --- the decision vector --------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each unknown sits in the decision vector ``z`` (module docstring).
+
+    Attributes
+    ----------
+    curvature
+        n, the number of curvature coefficients (≥ 6: a quintic B-spline).
+    pump_degree
+        m, the degree of the optimised pumping law; 0 when the law is given.
+    """
+
+    curvature: int = DEFAULT_BASIS
+    pump_degree: int = 0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.curvature, int) and 6 <= self.curvature <= 40):
+            raise InputError(f"the curvature basis needs 6 to 40 coefficients, got "
+                             f"{self.curvature!r}")
+        if not (isinstance(self.pump_degree, int) and 0 <= self.pump_degree <= 12):
+            raise InputError(f"the pumping polynomial's degree must be 0 to 12, got "
+                             f"{self.pump_degree!r}")
+
+    @property
+    def size(self) -> int:
+        return 1 + self.curvature + self.pump_degree
+
+    @property
+    def length(self) -> slice:
+        return slice(0, 1)
+
+    @property
+    def coefficients(self) -> slice:
+        return slice(1, 1 + self.curvature)
+
+    @property
+    def pump(self) -> slice:
+        return slice(1 + self.curvature, self.size)
+
+    def pack(self, ell: float, c: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
+        """``z`` from ℓ = L/H, the curvature coefficients and the pumping b_1..b_m."""
+        c = np.asarray(c, dtype=float)
+        if c.shape != (self.curvature,):
+            raise InputError(f"expected {self.curvature} curvature coefficients, got "
+                             f"{c.shape}")
+        b = np.zeros(0) if b is None else np.asarray(b, dtype=float)
+        if b.shape != (self.pump_degree,):
+            raise InputError(f"expected {self.pump_degree} pumping coefficients, got {b.shape}")
+        return np.concatenate([[float(ell)], c, b])
+
+    def unpack(self, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """ℓ, the curvature coefficients and b_1..b_m of ``z``."""
+        z = np.asarray(z, dtype=float)
+        if z.shape != (self.size,):
+            raise InputError(f"expected a decision vector of {self.size} numbers, got {z.shape}")
+        return float(z[0]), z[self.coefficients].copy(), z[self.pump].copy()
+
+    def names(self) -> list[str]:
+        """A name per entry of ``z`` (for reports)."""
+        return (["ell"] + [f"c{j}" for j in range(self.curvature)]
+                + [f"b{j}" for j in range(1, self.pump_degree + 1)])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"z": "[ell, c_0..c_{n-1}, b_1..b_m]", "size": self.size,
+                "curvature_coefficients": self.curvature, "pump_degree": self.pump_degree,
+                "ell": "L/H (arc length over lip height)",
+                "curvature": "kappa(sigma) = (pi/2L) sum_j c_j B_j(sigma/L), clamped quintic "
+                             f"B-splines on {self.curvature - DEGREE} equal intervals",
+                "pumping": ("h(sigma) = sum_j b_j Bernstein_{j,m}(sigma/L), b_0 fixed"
+                            if self.pump_degree else "given law h(y, s)")}
+
+
+def knots(n: int) -> np.ndarray:
+    """Clamped knots on [0, 1] of n quintic B-splines (n − 5 equal intervals)."""
+    inner = np.linspace(0.0, 1.0, n - DEGREE + 1)
+    return np.concatenate([[0.0] * DEGREE, inner, [1.0] * DEGREE])
+
+
+def _basis_matrices(n: int, s: np.ndarray) -> tuple[np.ndarray, ...]:
+    """B_j, B_j' and ∫_0^s B_j at the points s (each (len(s), n)); ∫_0^1 B_j (n,)."""
+    from scipy.interpolate import BSpline
+
+    t = knots(n)
+    values = np.empty((len(s), n))
+    slopes = np.empty_like(values)
+    integrals = np.empty_like(values)
+    totals = np.empty(n)
+    for j in range(n):
+        unit = np.zeros(n)
+        unit[j] = 1.0
+        spline = BSpline(t, unit, DEGREE, extrapolate=False)
+        values[:, j] = np.nan_to_num(spline(s))
+        slopes[:, j] = np.nan_to_num(spline.derivative()(s))
+        antiderivative = spline.antiderivative()
+        integrals[:, j] = np.nan_to_num(antiderivative(s)) - antiderivative(0.0)
+        totals[j] = antiderivative(1.0) - antiderivative(0.0)
+    # At s = 1 the clamped basis is the last function alone (extrapolate=False gives nan).
+    values[s >= 1.0] = np.eye(n)[-1]
+    slopes[s >= 1.0] = _end_slopes(t, n)
+    integrals[s >= 1.0] = totals
+    return values, slopes, integrals, totals
+
+
+def _end_slopes(t: np.ndarray, n: int) -> np.ndarray:
+    from scipy.interpolate import BSpline
+
+    out = np.empty(n)
+    for j in range(n):
+        unit = np.zeros(n)
+        unit[j] = 1.0
+        out[j] = BSpline(t, unit, DEGREE).derivative()(1.0)
+    return out
+
+
+def _bernstein(m: int, s: np.ndarray, order: int) -> np.ndarray:
+    """The order-th derivative (in s) of the degree-m Bernstein polynomials: (len(s), m+1)."""
+    out = np.zeros((len(s), m + 1))
+    for j in range(m + 1):
+        poly = np.polynomial.Polynomial(bernstein_monomials(m, j))
+        out[:, j] = poly.deriv(order)(s) if order else poly(s)
+    return out
+
+
+def bernstein_monomials(m: int, j: int) -> np.ndarray:
+    """Ascending power coefficients of β_{j,m}(u) = C(m, j) u^j (1 − u)^{m−j}."""
+    from math import comb
+
+    coefficients = np.zeros(m + 1)
+    for k in range(j, m + 1):
+        coefficients[k] = comb(m, j) * comb(m - j, k - j) * (-1) ** (k - j)
+    return coefficients
+
+
+def _lobatto(p: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss–Lobatto nodes on [−1, 1] and the matrix S with (S f)_i = ∫_{−1}^{ξ_i} f."""
+    interior = np.sort(legendre.Legendre.basis(p - 1).deriv().roots().real)
+    xi = np.concatenate([[-1.0], interior, [1.0]])
+    vandermonde = legendre.legvander(xi, p - 1)
+    primitive = np.empty((p, p))
+    for j in range(p):
+        unit = np.zeros(p)
+        unit[j] = 1.0
+        primitive[:, j] = legendre.legval(xi, legendre.legint(unit, lbnd=-1))
+    return xi, primitive @ np.linalg.inv(vandermonde)
+
+
+# --- the inner model: the exact ride in arc length ------------------------------------
+
+
+@dataclass(frozen=True)
+class PumpBounds:
+    """Bounds of an optimised pumping law: h_min ≤ h ≤ h_max, |dh/dσ| ≤ rate_limit."""
+
+    h_min: float
+    h_max: float
+    rate_limit: float
+
+    def __post_init__(self) -> None:
+        if not (0 < self.h_min < self.h_max and math.isfinite(self.h_max)):
+            raise InputError(f"pumping bounds: need 0 < h_min < h_max, got h_min = "
+                             f"{self.h_min!r}, h_max = {self.h_max!r}")
+        if not (self.rate_limit > 0 and math.isfinite(self.rate_limit)):
+            raise InputError(f"pumping rate limit: expected a finite number > 0, got "
+                             f"{self.rate_limit!r}")
+
+    def to_dict(self) -> dict[str, float]:
+        return {"h_min": self.h_min, "h_max": self.h_max, "rate_limit": self.rate_limit}
+
+
+class ArcLengthRide:
+    """The exact model along σ for a batch of decision vectors (module docstring).
+
+    Parameters
+    ----------
+    layout
+        The decision vector's layout.
+    pumping
+        The given pumping law h(y, s), or ``None`` when the layout optimises h(σ).
+    h_start
+        h at the start (fixes b_0 of an optimised law).
+    v0, g, height
+        CoM speed at the start (m/s), gravity (m/s²) and the lip height H (m).
+    panels
+        Quadrature panels (rounded up to a whole number per B-spline interval).
+    """
+
+    def __init__(self, layout: Layout, pumping: Pumping | None, h_start: float, *,
+                 v0: float, g: float, height: float, panels: int = PANELS,
+                 nodes: int = LOBATTO_NODES) -> None:
+        if pumping is None and layout.pump_degree == 0:
+            raise InputError("give a pumping law or optimise one")
+        self.layout, self.pumping = layout, pumping
+        self.h_start, self.v0, self.g, self.height = float(h_start), float(v0), float(g), \
+            float(height)
+        intervals = layout.curvature - DEGREE
+        per = max(1, math.ceil(panels / intervals))
+        edges = np.linspace(0.0, 1.0, intervals * per + 1)
+        xi, self._S = _lobatto(nodes)
+        self._half = np.diff(edges) / 2
+        self.s = ((edges[:-1] + edges[1:]) / 2)[:, None] + self._half[:, None] * xi[None, :]
+        self.shape = self.s.shape
+        flat = self.s.ravel()
+        B, dB, IB, self.omega = _basis_matrices(layout.curvature, flat)
+        self._B, self._dB, self._IB = B, dB, IB
+        if layout.pump_degree:
+            m = layout.pump_degree
+            self._P = [_bernstein(m, flat, k) for k in range(3)]
+        # Unique nodes (panel ends are shared) in order: every panel's nodes but its last,
+        # then the very end.
+        keep = np.zeros(self.shape, dtype=bool)
+        keep[:, :-1] = True
+        keep[-1, -1] = True
+        self.unique = keep.ravel()
+
+    def _cumulative(self, f: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """∫_0^σ f dσ at every node for a batch f of shape (k, panels, nodes)."""
+        local = np.einsum("bpj,ij->bpi", f, self._S) * self._half[None, :, None]
+        local *= length[:, None, None]
+        totals = local[:, :, -1]
+        offsets = np.concatenate([np.zeros((len(f), 1)), np.cumsum(totals, axis=1)[:, :-1]],
+                                 axis=1)
+        return local + offsets[:, :, None]
+
+    def pump_full(self, b: np.ndarray) -> np.ndarray:
+        """b_0..b_m of a batch of b_1..b_m (b_0 = h at the start)."""
+        b = np.atleast_2d(b)
+        return np.concatenate([np.full((len(b), 1), self.h_start), b], axis=1)
+
+    def evaluate(self, Z: np.ndarray) -> dict[str, np.ndarray]:
+        """The ride for each row of ``Z``: arrays (k, panels, nodes) and lip values (k,)."""
+        Z = np.atleast_2d(np.asarray(Z, dtype=float))
+        layout, g = self.layout, self.g
+        k = len(Z)
+        length = Z[:, 0] * self.height
+        c = Z[:, layout.coefficients]
+        shape = (k, *self.shape)
+        scale = (math.pi / 2) / length
+        kappa = (c @ self._B.T).reshape(shape) * scale[:, None, None]
+        kappa_s = (c @ self._dB.T).reshape(shape) * (scale / length)[:, None, None]
+        theta = (c @ self._IB.T).reshape(shape) * (math.pi / 2)
+        cos, sin = np.cos(theta), np.sin(theta)
+        x = self._cumulative(cos, length)
+        y = self._cumulative(sin, length)
+        sigma = self.s[None, :, :] * length[:, None, None]
+        if layout.pump_degree:
+            b = self.pump_full(Z[:, layout.pump])
+            h = (b @ self._P[0].T).reshape(shape)
+            h_s = (b @ self._P[1].T).reshape(shape) / length[:, None, None]
+            h_ss = (b @ self._P[2].T).reshape(shape) / (length**2)[:, None, None]
+            h_sigma, h_sigma2 = h_s, h_ss
+        else:
+            values = self.pumping.evaluate(y.ravel(), sigma.ravel())
+            h, h_y, h_yy, h_s, h_ss, h_ys = (values[:, i].reshape(shape)
+                                              for i in (0, 1, 2, 5, 6, 7))
+            h_sigma = h_y * sin + h_s
+            h_sigma2 = h_yy * sin**2 + h_y * kappa * cos + 2 * h_ys * sin + h_ss
+        margin = 1 - h * kappa
+        d = np.maximum(margin, 0.02)  # iterates with h κ ≥ 1 are infeasible; keep finite
+        a = 2 * h_sigma * kappa / d
+        rhs = -2 * g * d * sin
+        A = self._cumulative(a, length)
+        d0, hs0 = d[:, 0, 0], h_sigma[:, 0, 0]
+        w0 = d0**2 * self.v0**2 / (d0**2 + hs0**2)
+        A = np.minimum(A, 50.0)
+        integral = self._cumulative(rhs * np.exp(-A), length)
+        w = np.exp(A) * (w0[:, None, None] + integral)
+        q = w / d**2
+        w_s = a * w + rhs
+        q_s = (w_s * d + 2 * w * (h_sigma * kappa + h * kappa_s)) / d**3
+        load = (h_sigma2 + kappa * d) * q + 0.5 * h_sigma * q_s + g * cos
+        return {"sigma": sigma, "kappa": kappa, "theta": theta, "x": x, "y": y, "h": h,
+                "h_sigma": h_sigma, "kh": h * kappa, "w": w, "load": load / g,
+                "length": length, "air": w[:, -1, -1] / (2 * g),
+                "lip_x": x[:, -1, -1], "lip_y": y[:, -1, -1],
+                "lip_theta": theta[:, -1, -1]}
+
+
+# --- the optimisation problem ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DirectOptions:
+    """The constraints and the solver's settings of the direct method.
+
+    Attributes
+    ----------
+    max_load
+        Largest normal load λ/(mg) anywhere on the ramp (g).
+    radius_margin
+        κ h ≤ 1 − radius_margin: the radius of curvature stays above h/(1 − margin).
+    width
+        Largest horizontal extent of the ramp, x(L) ≤ width (m), or ``None``.
+    starts
+        Number of starts: the first is the circle, the others random (``seed``).
+    seed
+        Seed of :func:`numpy.random.default_rng` for the random starts.
+    max_iterations
+        SLSQP iterations per start.
+    basis
+        Curvature coefficients n (quintic B-splines).
+    pump
+        Optimise the pumping law within these bounds (``None``: keep the given law).
+    pump_degree
+        Degree m of the optimised pumping polynomial.
+    """
+
+    max_load: float = DEFAULT_MAX_LOAD
+    radius_margin: float = DEFAULT_RADIUS_MARGIN
+    width: float | None = None
+    starts: int = DEFAULT_STARTS
+    seed: int = 0
+    max_iterations: int = DEFAULT_MAX_ITERATIONS
+    basis: int = DEFAULT_BASIS
+    pump: PumpBounds | None = None
+    pump_degree: int = DEFAULT_PUMP_DEGREE
+
+    def __post_init__(self) -> None:
+        for name, value in (("--max-load", self.max_load),
+                            ("--radius-margin", self.radius_margin)):
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise InputError(f"{name}: expected a finite number, got {value!r}")
+        if self.max_load <= 0:
+            raise InputError(f"--max-load: expected a number of g > 0, got {self.max_load!r}")
+        if not 0 <= self.radius_margin < 1:
+            raise InputError(f"--radius-margin: expected a number in [0, 1), got "
+                             f"{self.radius_margin!r}")
+        if self.width is not None and not (math.isfinite(self.width) and self.width > 0):
+            raise InputError(f"width: expected a finite number > 0, got {self.width!r}")
+        for name, value, low in (("--starts", self.starts, 1), ("--max-iterations",
+                                                                self.max_iterations, 1)):
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
+                raise InputError(f"{name}: expected a whole number >= {low}, got {value!r}")
+        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool)
+                and self.seed >= 0):
+            raise InputError(f"--seed: expected a whole number >= 0, got {self.seed!r}")
+        Layout(self.basis, self.pump_degree if self.pump else 0)
+
+    @property
+    def layout(self) -> Layout:
+        return Layout(self.basis, self.pump_degree if self.pump else 0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"max_load_g": self.max_load, "radius_margin": self.radius_margin,
+                "width": self.width, "starts": self.starts, "seed": self.seed,
+                "max_iterations": self.max_iterations, "basis": self.basis,
+                "optimise_pumping": self.pump is not None,
+                "pump_bounds": self.pump.to_dict() if self.pump else None,
+                "pump_degree": self.pump_degree if self.pump else None}
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One SLSQP iteration, for progress bars: air height (m) and constraint violation."""
+
+    start: int
+    starts: int
+    iteration: int
+    max_iterations: int
+    air_height: float
+    violation: float
+
+
+@dataclass(frozen=True)
+class DirectDesign:
+    """An optimised ramp (and pumping law): the unpacked decision vector.
+
+    ``coefficients`` are the dimensionless c_j; ``pump`` the Bernstein coefficients
+    b_0..b_m of h(σ) (empty when the given law is kept).
+    """
+
+    height: float
+    length: float
+    coefficients: tuple[float, ...]
+    pump: tuple[float, ...] = ()
+
+    def kappa_spline(self):
+        """κ(σ) as a :class:`scipy.interpolate.BSpline` in σ (1/m)."""
+        from scipy.interpolate import BSpline
+
+        n = len(self.coefficients)
+        c = np.asarray(self.coefficients) * (math.pi / 2) / self.length
+        return BSpline(knots(n) * self.length, c, DEGREE)
+
+    def ramp(self) -> CurvatureRamp:
+        """The ramp as a :class:`~halfpipe_cli.ramps.CurvatureRamp` (feet start at (0, 0))."""
+        from scipy.interpolate import PPoly
+
+        ppoly = PPoly.from_spline(self.kappa_spline())
+        keep = np.flatnonzero(np.diff(ppoly.x) > 0)
+        breaks = np.concatenate([ppoly.x[keep], [ppoly.x[keep[-1] + 1]]])
+        pieces = [ppoly.c[::-1, i] for i in keep]
+        return CurvatureRamp(breaks, pieces, 0.0, (0.0, 0.0))
+
+    def pump_monomials(self) -> np.ndarray:
+        """Ascending power coefficients of h(σ) in σ (m^(1−k))."""
+        m = len(self.pump) - 1
+        u = np.zeros(m + 1)
+        for j, b in enumerate(self.pump):
+            u += b * bernstein_monomials(m, j)
+        return u / self.length ** np.arange(m + 1)
+
+    def pumping(self) -> Pumping | None:
+        """The optimised pumping law as a formula in the arc length s (or ``None``)."""
+        if not self.pump:
+            return None
+        terms = []
+        for k, a in enumerate(self.pump_monomials()):
+            if a == 0:
+                continue
+            sign = "-" if a < 0 else "+"
+            monomial = "" if k == 0 else ("*s" if k == 1 else f"*s**{k}")
+            terms.append(f"{sign} {abs(float(a))!r}{monomial}")
+        text = " ".join(terms).lstrip("+ ")
+        if text.startswith("- "):
+            text = "-" + text[2:]
+        return Pumping.from_expression(text, "optimised pumping law")
+
+    def to_dict(self) -> dict[str, Any]:
+        ramp = self.ramp()
+        return {"height": self.height, "length": self.length, "ell": self.length / self.height,
+                "coefficients": list(self.coefficients),
+                "curvature_breaks": ramp.breaks.tolist(),
+                "curvature_pieces": [c.tolist() for c in ramp.coefficients],
+                "pump_bernstein": list(self.pump) or None,
+                "pump_formula": self.pumping().formula() if self.pump else None}
+
+
+@dataclass(frozen=True)
+class StartResult:
+    """What one start of the multi-start gave."""
+
+    index: int
+    kind: str
+    success: bool
+    message: str
+    iterations: int
+    evaluations: int
+    air_height: float
+    violation: float
+    worst: str
+    seconds: float
+    z: tuple[float, ...] = field(repr=False)
+    check_air_height: float | None = None
+    check_load: float | None = None
+    check_outcome: str | None = None
+    accepted: bool = False
+    reason: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "kind": self.kind, "success": self.success,
+                "message": self.message, "iterations": self.iterations,
+                "evaluations": self.evaluations, "air_height": self.air_height,
+                "violation": self.violation, "worst_constraint": self.worst,
+                "seconds": self.seconds, "check_outcome": self.check_outcome,
+                "check_air_height": self.check_air_height,
+                "check_max_normal_load_g": self.check_load, "accepted": self.accepted,
+                "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class DirectSolution:
+    """The direct method's result before re-simulation.
+
+    ``air_height`` is the inner (arc-length) model's; ``check_air_height`` the compiled
+    time integration's of the same ramp, which must agree.
+    """
+
+    converged: bool
+    message: str
+    design: DirectDesign | None
+    air_height: float
+    violation: float
+    iterations: int
+    evaluations: int
+    seconds: float
+    starts: tuple[StartResult, ...]
+    options: DirectOptions
+    layout: Layout
+    z: tuple[float, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"converged": self.converged, "message": self.message,
+                "air_height_inner_model": self.air_height, "violation": self.violation,
+                "iterations": self.iterations, "evaluations": self.evaluations,
+                "seconds": self.seconds, "options": self.options.to_dict(),
+                "layout": self.layout.to_dict(), "z": list(self.z),
+                "design": self.design.to_dict() if self.design else None,
+                "starts": [s.to_dict() for s in self.starts]}
+
+
+class DirectProblem:
+    """The direct shape optimisation for one rider (see the module docstring).
+
+    Parameters
+    ----------
+    pumping
+        The rider's pumping law h(y, s) (also fixes h at the start when h is optimised).
+    v0, mass, g
+        CoM speed at the start (m/s), mass (kg), gravity (m/s²).
+    height
+        Lip height H of the feet path (m).
+    options
+        :class:`DirectOptions`.
+    """
+
+    def __init__(self, pumping: Pumping, *, v0: float, mass: float, g: float, height: float,
+                 options: DirectOptions | None = None) -> None:
+        for name, value in (("--v0", v0), ("--mass", mass), ("--g", g), ("--height", height)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+        self.options = options or DirectOptions()
+        self.layout = self.options.layout
+        self.pumping = pumping
+        self.v0, self.mass, self.g, self.height = float(v0), float(mass), float(g), float(height)
+        self.h_start = float(pumping.evaluate(0.0, 0.0)[0, 0])
+        if not (math.isfinite(self.h_start) and self.h_start > 0):
+            raise InputError(f"pumping: h at the start is {self.h_start!r}; it must be > 0")
+        pump = self.options.pump
+        if pump is not None and not pump.h_min <= self.h_start <= pump.h_max:
+            raise InputError(f"pumping bounds: h at the start ({self.h_start:.4g} m) is "
+                             f"outside [h_min, h_max] = [{pump.h_min:g}, {pump.h_max:g}] m")
+        self.model = ArcLengthRide(self.layout, None if pump else pumping, self.h_start,
+                                   v0=self.v0, g=self.g, height=self.height)
+        self._cache: dict[bytes, tuple] = {}
+        self._order: list[bytes] = []
+        self.evaluations = 0
+
+    # -- objective and constraints, batched ------------------------------------------
+
+    def _values(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Objective (k,), equalities (k, 2) and inequalities (k, m) for rows of Z."""
+        r = self.model.evaluate(Z)
+        self.evaluations += len(Z)
+        o, unique = self.options, self.model.unique
+        k = len(Z)
+        load = r["load"].reshape(k, -1)[:, unique]
+        parts = [1 - load / o.max_load,          # normal load below the limit
+                 load,                           # contact: lambda >= 0
+                 (1 - o.radius_margin) - r["kh"].reshape(k, -1)[:, unique],
+                 r["w"].reshape(k, -1)[:, unique] / self.v0**2 - SPEED_FLOOR]
+        if o.width is not None:
+            parts.append(((o.width - r["lip_x"]) / self.height)[:, None])
+        if o.pump is not None:
+            rate = r["h_sigma"].reshape(k, -1)[:, unique] / o.pump.rate_limit
+            parts += [1 - rate, 1 + rate]
+        inequalities = np.concatenate(parts, axis=1)
+        c = Z[:, self.layout.coefficients]
+        equalities = np.column_stack([(r["lip_y"] - self.height) / self.height,
+                                      c @ self.model.omega - 1.0])
+        objective = -r["w"][:, -1, -1] / self.v0**2
+        return objective, equalities, inequalities, r
+
+    def _families(self) -> list[tuple[str, int]]:
+        """The inequality families in order, with their sizes."""
+        n = int(self.model.unique.sum())
+        out = [("load", n), ("contact", n), ("radius", n), ("stall", n)]
+        if self.options.width is not None:
+            out.append(("width", 1))
+        if self.options.pump is not None:
+            out += [("rate", n), ("rate", n)]
+        return out
+
+    def describe(self, z: np.ndarray) -> str:
+        """The worst violated constraint at z, in physical units."""
+        _, eq, ineq = self._point(z)
+        o = self.options
+        worst_eq = float(np.max(np.abs(eq)))
+        worst_ineq = float(max(0.0, -np.min(ineq)))
+        if max(worst_eq, worst_ineq) <= 0:
+            return "none"
+        if worst_eq >= worst_ineq:
+            if abs(eq[0]) >= abs(eq[1]):
+                return (f"lip height: the feet reach y = {(1 + eq[0]) * self.height:.4g} m, "
+                        f"not H = {self.height:g} m")
+            return f"vertical lip: the tangent misses vertical by {eq[1] * 90:.3g} degrees"
+        index = int(np.argmin(ineq))
+        value = float(ineq[index])
+        start, family = 0, ""
+        for name, size in self._families():
+            family = name
+            if index < start + size:
+                break
+            start += size
+        r = self.model.evaluate(z)
+        where = r["sigma"].reshape(-1)[self.model.unique]
+        at = (f" at s = {where[index - start]:.3g} m"
+              if family not in ("width",) else "")
+        if family == "load":
+            return (f"load limit: the normal load reaches {(1 - value) * o.max_load:.4g} g > "
+                    f"{o.max_load:g} g{at}")
+        if family == "contact":
+            return (f"contact: the normal load falls to {value:.4g} g{at} (the ramp would have "
+                    "to pull the rider)")
+        if family == "radius":
+            return (f"radius: h kappa reaches {(1 - o.radius_margin) - value:.4g} > "
+                    f"{1 - o.radius_margin:g}{at}")
+        if family == "stall":
+            return f"stall: the rider nearly stops{at}"
+        if family == "width":
+            return (f"width: the lip is at x = {o.width - value * self.height:.4g} m > "
+                    f"{o.width:g} m")
+        return (f"pumping rate: |dh/ds| reaches {(1 - value) * o.pump.rate_limit:.4g} > "
+                f"{o.pump.rate_limit:g}{at}")
+
+    def _remember(self, key: bytes, value: tuple) -> tuple:
+        self._cache[key] = value
+        self._order.append(key)
+        if len(self._order) > 16:
+            self._cache.pop(self._order.pop(0), None)
+        return value
+
+    def _point(self, z: np.ndarray) -> tuple:
+        """Objective, equalities and inequalities at z (cached)."""
+        z = np.asarray(z, dtype=float)
+        key = b"v" + z.tobytes()
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        f, eq, ineq, _ = self._values(z[None, :])
+        return self._remember(key, (f[0], eq[0], ineq[0]))
+
+    def _jacobian(self, z: np.ndarray) -> tuple:
+        """Central-difference Jacobians of the objective and the constraints at z (cached;
+        one batched evaluation of 2 len(z) rides)."""
+        z = np.asarray(z, dtype=float)
+        key = b"j" + z.tobytes()
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        n = len(z)
+        steps = FD_STEP * np.maximum(1.0, np.abs(z))
+        Z = np.vstack([z + np.diag(steps), z - np.diag(steps)])
+        f, eq, ineq, _ = self._values(Z)
+        span = 2 * steps
+        jac_f = (f[:n] - f[n:]) / span
+        jac_eq = ((eq[:n] - eq[n:]) / span[:, None]).T
+        jac_ineq = ((ineq[:n] - ineq[n:]) / span[:, None]).T
+        # The vertical-lip equality is linear: its exact gradient.
+        jac_eq[1] = 0.0
+        jac_eq[1, self.layout.coefficients] = self.model.omega
+        return self._remember(key, (jac_f, jac_eq, jac_ineq))
+
+    def violation(self, z: np.ndarray) -> tuple[float, str]:
+        """Largest constraint violation at z (scaled units) and what it is."""
+        _, eq, ineq = self._point(z)
+        worst = float(max(np.max(np.abs(eq)), max(0.0, -np.min(ineq))))
+        return worst, self.describe(z) if worst > 0 else "none"
+
+    def least_violation(self, z0: np.ndarray) -> tuple[float, np.ndarray, str]:
+        """Relax every inequality by τ ≥ 0 and minimise τ from z0 (SLSQP): evidence of
+        infeasibility. Returns τ, the point and its description."""
+        from scipy.optimize import minimize
+
+        n = len(z0)
+        tau0 = max(0.0, -float(np.min(self._point(z0)[2])))
+
+        def ineq(v):
+            return self._point(v[:n])[2] + v[n]
+
+        def ineq_jac(v):
+            jac = self._jacobian(v[:n])[2]
+            return np.hstack([jac, np.ones((len(jac), 1))])
+
+        constraints = [
+            {"type": "eq", "fun": lambda v: self._point(v[:n])[1],
+             "jac": lambda v: np.hstack([self._jacobian(v[:n])[1], np.zeros((2, 1))])},
+            {"type": "ineq", "fun": ineq, "jac": ineq_jac}]
+        objective_jac = np.zeros(n + 1)
+        objective_jac[n] = 1.0
+        with np.errstate(all="ignore"):
+            result = minimize(lambda v: v[n], np.append(z0, tau0), method="SLSQP",
+                              jac=lambda v: objective_jac,
+                              bounds=self.bounds() + [(0.0, None)],
+                              constraints=constraints,
+                              options={"maxiter": self.options.max_iterations, "ftol": 1e-12})
+        z = np.asarray(result.x[:n], dtype=float)
+        with np.errstate(all="ignore"):
+            worst, _ = self.violation(z)
+            return worst, z, self.describe(z)
+
+    # -- starts ------------------------------------------------------------------------
+
+    def start_points(self) -> list[tuple[str, np.ndarray]]:
+        """The starts: the circle, then random shapes, each scaled to the lip height."""
+        layout, o = self.layout, self.options
+        rng = np.random.default_rng(o.seed)
+        omega = self.model.omega
+        points = []
+        for index in range(o.starts):
+            if index == 0:
+                c = np.ones(layout.curvature)
+                kind = "circle"
+            else:
+                c = rng.uniform(0.2, 2.5, layout.curvature)
+                kind = "random"
+            c = c / (omega @ c)
+            b = np.zeros(layout.pump_degree)
+            if layout.pump_degree:
+                pump = o.pump
+                b = (np.full(layout.pump_degree, self.h_start) if index == 0
+                     else rng.uniform(pump.h_min, pump.h_max, layout.pump_degree))
+            # The lip height scales with L for a fixed normalised shape: y(L) = L Y(c).
+            unit = self.model.evaluate(layout.pack(1.0 / self.height, c, b))
+            ell = float(np.clip(1.0 / unit["lip_y"][0], *LENGTH_BOUNDS))
+            points.append((kind, layout.pack(ell, c, b)))
+        return points
+
+    def bounds(self) -> list[tuple[float | None, float | None]]:
+        out: list[tuple[float | None, float | None]] = [LENGTH_BOUNDS]
+        out += [(0.0, COEFFICIENT_MAX)] * self.layout.curvature
+        if self.options.pump is not None:
+            out += [(self.options.pump.h_min, self.options.pump.h_max)] * \
+                self.layout.pump_degree
+        return out
+
+    def solve_start(self, index: int, kind: str, z0: np.ndarray,
+                    progress: Callable[[Progress], None] | None = None,
+                    max_load_scale: float = 1.0) -> StartResult:
+        """Run SLSQP from z0."""
+        from scipy.optimize import minimize
+
+        o = self.options
+        saved = o
+        if max_load_scale != 1.0:
+            self.options = DirectOptions(**{**_fields(o), "max_load": o.max_load
+                                            * max_load_scale})
+            self._cache.clear()
+            self._order.clear()
+        evaluations_before = self.evaluations
+        started = time.perf_counter()
+        state = {"iteration": 0}
+
+        def callback(zk: np.ndarray) -> None:
+            state["iteration"] += 1
+            if progress is not None:
+                value = self._point(zk)
+                worst, _ = self.violation(zk)
+                progress(Progress(index, o.starts, state["iteration"], o.max_iterations,
+                                  -float(value[0]) * self.v0**2 / (2 * self.g), worst))
+
+        constraints = [
+            {"type": "eq", "fun": lambda z: self._point(z)[1],
+             "jac": lambda z: self._jacobian(z)[1]},
+            {"type": "ineq", "fun": lambda z: self._point(z)[2],
+             "jac": lambda z: self._jacobian(z)[2]},
+        ]
+        try:
+            with np.errstate(all="ignore"):
+                result = minimize(lambda z: self._point(z)[0], z0, method="SLSQP",
+                                  jac=lambda z: self._jacobian(z)[0], bounds=self.bounds(),
+                                  constraints=constraints, callback=callback,
+                                  options={"maxiter": o.max_iterations, "ftol": FTOL})
+            z = np.asarray(result.x, dtype=float)
+            with np.errstate(all="ignore"):
+                value = self._point(z)
+                worst, which = self.violation(z)
+            air = -float(value[0]) * self.v0**2 / (2 * self.g)
+            finite = bool(np.isfinite(air) and np.isfinite(worst))
+            out = StartResult(index, kind, bool(result.success) and finite,
+                              str(result.message), int(result.nit),
+                              self.evaluations - evaluations_before, air if finite else math.nan,
+                              worst if finite else math.inf, which,
+                              time.perf_counter() - started, tuple(float(v) for v in z))
+        finally:
+            self.options = saved
+            if max_load_scale != 1.0:
+                self._cache.clear()
+                self._order.clear()
+        return out
+
+    def design(self, z: np.ndarray | tuple[float, ...]) -> DirectDesign:
+        ell, c, b = self.layout.unpack(np.asarray(z, dtype=float))
+        pump = tuple(float(v) for v in self.model.pump_full(b)[0]) if self.layout.pump_degree \
+            else ()
+        return DirectDesign(self.height, ell * self.height, tuple(float(v) for v in c), pump)
+
+    def check(self, design: DirectDesign):
+        """Ride the design in compiled code (native DOP853 in time): its summary."""
+        from halfpipe_cli.batch import RideProblem
+
+        pumping = design.pumping() or self.pumping
+        problem = RideProblem(design.ramp(), pumping, "exact", v0=self.v0, mass=self.mass,
+                              g=self.g)
+        return problem.run()
+
+    def solve(self, progress: Callable[[Progress], None] | None = None) -> DirectSolution:
+        """Every start, each local optimum checked in compiled code; the best accepted."""
+        o = self.options
+        started = time.perf_counter()
+        results: list[StartResult] = []
+        for index, (kind, z0) in enumerate(self.start_points()):
+            result = self.solve_start(index, kind, z0, progress)
+            results.append(self._judge(result, progress))
+        accepted = [r for r in results if r.accepted]
+        total_iterations = sum(r.iterations for r in results)
+        total_evaluations = sum(r.evaluations for r in results)
+        seconds = time.perf_counter() - started
+        if not accepted:
+            message = _failure(results)
+            finite = [r for r in results if math.isfinite(r.violation)]
+            if finite:
+                least = min(finite, key=lambda r: r.violation)
+                tau, _, text = self.least_violation(np.array(least.z))
+                if tau > FEASIBILITY_TOLERANCE:
+                    message += (f". Minimising the violation from there (every inequality "
+                                f"relaxed alike) leaves {tau:.3g} (scaled): {text}; no "
+                                "feasible ramp of this family was found")
+                else:
+                    message += (". A feasible point exists (the least-violation search "
+                                "reached it) but no start converged from it: try more "
+                                "--starts or --max-iterations")
+            seconds = time.perf_counter() - started
+            return DirectSolution(False, message, None, math.nan, math.nan,
+                                  total_iterations, total_evaluations, seconds, tuple(results),
+                                  o, self.layout)
+        # The best by the compiled ride's air height; ties go to the earlier start.
+        best = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
+        design = self.design(best.z)
+        message = (f"{len(accepted)} of {len(results)} starts converged to a feasible "
+                   f"optimum; best from start {best.index} ({best.kind}): {best.message}")
+        return DirectSolution(True, message, design, best.air_height, best.violation,
+                              total_iterations, total_evaluations, seconds, tuple(results), o,
+                              self.layout, best.z)
+
+    def _judge(self, result: StartResult, progress) -> StartResult:
+        """Accept a start if SLSQP converged, it is feasible, and the compiled ride agrees;
+        tighten the internal load limit if the located peak is above the limit."""
+        o = self.options
+        if not result.success:
+            return _replace(result, reason=f"SLSQP: {result.message}")
+        if result.violation > FEASIBILITY_TOLERANCE:
+            return _replace(result, reason=f"infeasible: {result.worst} "
+                                           f"(violation {result.violation:.3g})")
+        scale = 1.0
+        for _ in range(4):
+            try:
+                summary = self.check(self.design(result.z))
+            except (InputError, SolverError) as exc:
+                return _replace(result, reason=f"compiled ride failed: {exc}")
+            if summary.outcome != "lip":
+                return _replace(result, check_outcome=summary.outcome,
+                                reason=f"the compiled ride ended with {summary.outcome}")
+            if summary.max_normal_load_g <= o.max_load * (1 + 1e-9):
+                break
+            # The located peak lies between quadrature nodes: tighten and polish.
+            scale *= o.max_load / summary.max_normal_load_g * (1 - 1e-7)
+            polished = self.solve_start(result.index, result.kind, np.array(result.z), None,
+                                        max_load_scale=scale)
+            if not polished.success:
+                return _replace(result, reason="polishing under the located peak failed: "
+                                               f"{polished.message}")
+            result = _replace(polished, iterations=result.iterations + polished.iterations,
+                              evaluations=result.evaluations + polished.evaluations,
+                              seconds=result.seconds + polished.seconds)
+        else:
+            return _replace(result, reason="the located peak stays above the load limit")
+        agree = abs(summary.air_height - result.air_height) <= 1e-6 * max(1.0,
+                                                                          result.air_height)
+        if not agree:
+            return _replace(result, check_outcome=summary.outcome,
+                            check_air_height=summary.air_height,
+                            check_load=summary.max_normal_load_g,
+                            reason=f"the compiled ride disagrees: air {summary.air_height:.9g} "
+                                   f"m vs {result.air_height:.9g} m")
+        return _replace(result, check_outcome=summary.outcome,
+                        check_air_height=summary.air_height,
+                        check_load=summary.max_normal_load_g, accepted=True)
+
+
+def _fields(options: DirectOptions) -> dict[str, Any]:
+    return {name: getattr(options, name) for name in DirectOptions.__dataclass_fields__}
+
+
+def _replace(result: StartResult, **changes: Any) -> StartResult:
+    import dataclasses
+
+    return dataclasses.replace(result, **changes)
+
+
+def _failure(results: list[StartResult]) -> str:
+    finite = [r for r in results if math.isfinite(r.violation)]
+    least = min(finite, key=lambda r: r.violation) if finite else None
+    lines = [f"no start of {len(results)} converged to a feasible ramp"]
+    if least is not None:
+        lines.append(f"the least infeasible (start {least.index}, {least.kind}) breaks "
+                     f"{least.worst} after {least.iterations} iterations (SLSQP: "
+                     f"{least.message})")
+    reasons = sorted({r.reason for r in results if r.reason and least is not None
+                      and r.index != least.index})
+    if reasons:
+        lines.append("other starts: " + "; ".join(reasons[:3]))
+    return ". ".join(lines)
+
+
+__all__ = ["ArcLengthRide", "DirectDesign", "DirectOptions", "DirectProblem", "DirectSolution",
+           "Layout", "Progress", "PumpBounds", "StartResult", "bernstein_monomials", "knots"]
