@@ -19,6 +19,8 @@ _LAZY = {
     "DeriveResult": "halfpipe_cli.derivation",
     "simulate": "halfpipe_cli.simulation",
     "Simulation": "halfpipe_cli.simulation",
+    "optimise": "halfpipe_cli.optimisation",
+    "Optimisation": "halfpipe_cli.optimisation",
 }
 
 __all__ = ["HalfpipeError", "InputError", "NativeError", "SolverError", *_LAZY]

@@ -244,6 +244,136 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
         click.echo(result.table())
 
 
+@cli.command()
+@click.option("--method", type=click.Choice(["direct", "euler-lagrange", "both"]),
+              help="direct (default): the exact model's air height, maximised over the "
+                   "ramp's curvature; euler-lagrange: the paper's variational problem; both.")
+@click.option("--preset", help="Preset to start from (default: default).")
+@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
+              help="Scenario TOML file to start from.")
+@click.option("--height", type=float,
+              help="Lip height H of the feet path (m; default: the scenario's quarter pipe).")
+@click.option("--v0", type=float, help="CoM speed at the start (m/s).")
+@click.option("--mass", type=float, help="Rider mass (kg).")
+@click.option("--g", "g", type=float, help="Gravitational acceleration (m/s^2).")
+@click.option("--h", "h", metavar="EXPR",
+              help="CoM height h(y, s) (m): y feet height, s arc length (s: direct only).")
+@click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
+              help="Named pumping strategy.")
+@click.option("--pump-param", "pump_params", multiple=True, metavar="NAME=VALUE",
+              help="A parameter of the strategy (h_const; offset, amplitude, steepness, "
+                   "y_mid; h1, h2, y1, y2). Repeatable.")
+@click.option("--origin", metavar="X,Y",
+              help="Torque origin O of the paper model (m; default: the baseline circle's "
+                   "centre).")
+@click.option("--integrand", type=click.Choice(["taylor", "full"]),
+              help="Euler-Lagrange: the paper's Taylor polynomial (default) or the full "
+                   "torque functional.")
+@click.option("--end-time", type=float, help="Euler-Lagrange: fixed end time t_alpha (s).")
+@click.option("--free-end-time", is_flag=True,
+              help="Euler-Lagrange: t_alpha unknown (transversality condition).")
+@click.option("--expand-at", metavar="X1,...,X6",
+              help="Euler-Lagrange: Taylor expansion point (SI units).")
+@click.option("--max-load", type=float, help="Normal-load limit (g; default 5).")
+@click.option("--width", type=float, help="Direct: largest horizontal extent of the ramp (m).")
+@click.option("--radius-margin", type=float,
+              help="Direct: keep kappa*h <= 1 - margin (default 0.2).")
+@click.option("--seed", type=int, help="Direct: seed of the random starts (default 0).")
+@click.option("--starts", type=int, help="Direct: number of starts (default 6).")
+@click.option("--max-iterations", type=int, help="Direct: SLSQP iterations per start "
+                                                 "(default 200).")
+@click.option("--basis", type=int, help="Direct: curvature coefficients (default 12).")
+@click.option("--optimise-pumping", is_flag=True,
+              help="Direct: optimise h(s) too, within --h-min/--h-max and --rate-limit.")
+@click.option("--h-min", type=float, help="Direct, optimised pumping: lowest h (m).")
+@click.option("--h-max", type=float, help="Direct, optimised pumping: highest h (m).")
+@click.option("--rate-limit", type=float,
+              help="Direct, optimised pumping: largest |dh/ds| (default 0.25).")
+@click.option("--pump-degree", type=int,
+              help="Direct, optimised pumping: degree of the polynomial h(s) (default 8).")
+@click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
+@click.option("--csv", "csv_target", metavar="FILE", help="Write the ramps' points as CSV.")
+@click.option("--plot", "plot_target", metavar="FILE",
+              help="Write a figure (.png, .svg or .pdf).")
+@click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
+def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
+             integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
+             seed, starts, max_iterations, basis, optimise_pumping, h_min, h_max, rate_limit,
+             pump_degree, json_target, csv_target, plot_target, quiet) -> None:
+    """Design a ramp for the most air, and ride every design again under exact physics."""
+    from halfpipe_cli.optimisation import optimise as run
+    from halfpipe_cli.plots import plot_format
+    from halfpipe_cli.scenario import resolve
+
+    outputs = resolve(preset, scenario_file).section("outputs")
+    json_target = json_target or outputs.get("json")
+    csv_target = csv_target or outputs.get("csv")
+    plot_target = plot_target or outputs.get("plot")
+    check_outputs(json=json_target if json_target != "-" else None, csv=csv_target,
+                  plot=plot_target)
+    if plot_target is not None:
+        plot_format(plot_target)
+    progress = None if quiet else _ProgressLine()
+    try:
+        result = run(method=method, preset=preset, scenario=scenario_file, height=height,
+                     v0=v0, mass=mass, g=g, h=h, pump=pump,
+                     pump_params=list(pump_params) or None, origin=origin,
+                     integrand=integrand, end_time=end_time,
+                     free_end_time=free_end_time or None, expand_at=expand_at,
+                     max_load=max_load, width=width, radius_margin=radius_margin, seed=seed,
+                     starts=starts, max_iterations=max_iterations, basis=basis,
+                     optimise_pumping=optimise_pumping or None, h_min=h_min, h_max=h_max,
+                     rate_limit=rate_limit, pump_degree=pump_degree, progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
+    if json_target:
+        emit_json(json_target, result.to_dict())
+    if csv_target:
+        result.write_csv(csv_target)
+    if plot_target:
+        result.plot(plot_target)
+    if not quiet and json_target != "-":
+        click.echo(result.table())
+
+
+class _ProgressLine:
+    """The direct optimiser's progress on stderr: a bar over the starts, with the current
+    iteration, air height and constraint violation (one line per start off a terminal)."""
+
+    def __init__(self) -> None:
+        self.bar = None
+        self.last = None
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, p) -> None:
+        text = (f"start {p.start + 1}/{p.starts}  iteration {p.iteration:>3}  air "
+                f"{p.air_height:8.5f} m  violation {p.violation:8.2e}")
+        if self.bar is None:
+            self.bar = click.progressbar(length=p.starts, label="optimising", file=sys.stderr,
+                                         show_eta=False, item_show_func=lambda t: t)
+            self.bar.__enter__()
+        if self.last is not None and p.start != self.last.start:
+            if not self.tty:
+                click.echo(f"optimising: {self._line(self.last)}", err=True)
+            self.bar.update(p.start - self.last.start, current_item=text)
+        else:
+            self.bar.update(0, current_item=text)
+        self.last = p
+
+    @staticmethod
+    def _line(p) -> str:
+        return (f"start {p.start + 1}/{p.starts} ended after {p.iteration} iterations: air "
+                f"{p.air_height:.6g} m, violation {p.violation:.2e}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            if not self.tty and self.last is not None:
+                click.echo(f"optimising: {self._line(self.last)}", err=True)
+            self.bar.update(self.bar.length - self.bar.pos)
+            self.bar.__exit__(None, None, None)
+
+
 def _run(entry: Callable[[], Any]) -> int:
     warnings.showwarning = _show_warning
     try:

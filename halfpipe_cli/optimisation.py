@@ -1,0 +1,739 @@
+"""``halfpipe optimise``: design a better ramp, and check every design against exact physics.
+
+:func:`optimise` mirrors the command. Two methods (``method``):
+
+* ``direct`` (:mod:`halfpipe_cli.direct`): the ramp's curvature in a small basis,
+  chosen to maximise the **exact** model's air height under a load limit;
+* ``euler-lagrange``: the paper's variational problem, solved by
+  :func:`halfpipe_cli.variational.solve_euler_lagrange` (another module; this one only
+  adapts it, see :func:`solve_euler_lagrange_candidate`);
+* ``both``: the two, one after the other.
+
+Whatever produced a ramp, it is ridden again with :func:`halfpipe_cli.simulation.ride`
+under the exact model and the paper's, beside a baseline circular quarter pipe of the
+same lip height; the result says what each really achieves. :meth:`Optimisation.to_dict`
+is the JSON of ``halfpipe optimise --json``. Physics and decisions: ``docs/optimise.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import enum
+import importlib
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.direct import (
+    DEFAULT_BASIS,
+    DEFAULT_MAX_ITERATIONS,
+    DEFAULT_MAX_LOAD,
+    DEFAULT_PUMP_DEGREE,
+    DEFAULT_RADIUS_MARGIN,
+    DEFAULT_RATE_LIMIT,
+    DEFAULT_STARTS,
+    DirectOptions,
+    DirectProblem,
+    DirectSolution,
+    Progress,
+    PumpBounds,
+)
+from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.pumping import Pumping, Strategy
+from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
+from halfpipe_cli.ride import Contact, ExactModel, PaperModel, ScipyIntegrator
+from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+
+#: Points of the feet path in results (``ramp.x``, ``ramp.y``) and the CSV.
+RAMP_SAMPLES = 201
+#: The Euler–Lagrange solver, looked up when needed (another module of the project).
+EL_MODULE = "halfpipe_cli.variational"
+EL_FUNCTION = "solve_euler_lagrange"
+EL_UNAVAILABLE = "the Euler-Lagrange solver is not available in this build"
+
+
+class Method(enum.Enum):
+    """How the ramp is designed."""
+
+    EULER_LAGRANGE = "euler-lagrange"
+    DIRECT = "direct"
+    BOTH = "both"
+
+
+class Integrand(enum.Enum):
+    """The functional of the Euler–Lagrange method."""
+
+    TAYLOR = "taylor"
+    FULL = "full"
+
+
+# --- the problem ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The rider and the requirements every method is given (SI units).
+
+    ``origin`` is the paper model's torque origin O in the feet frame of the ramps (feet
+    start at (0, 0)); ``baseline`` the circular quarter pipe of lip height ``height``.
+    """
+
+    height: float
+    v0: float
+    mass: float
+    g: float
+    origin: tuple[float, float]
+    pumping: Pumping
+    max_load: float
+    width: float | None
+    baseline: QuarterPipe = field(repr=False)
+    source: str = "<defaults>"
+    overridden: tuple[str, ...] = ()
+
+    @property
+    def h_start(self) -> float:
+        return float(self.pumping.evaluate(0.0, 0.0)[0, 0])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"height": self.height, "v0": self.v0, "mass": self.mass, "g": self.g,
+                "origin": list(self.origin), "pumping": self.pumping.to_dict(),
+                "max_load_g": self.max_load, "width": self.width,
+                "baseline": self.baseline.to_dict(), "source": self.source,
+                "overridden": list(self.overridden)}
+
+
+# --- results --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Check:
+    """A ramp ridden again under the exact model and the paper's.
+
+    ``paper`` is ``None`` when the paper model could not ride it (``paper_error`` says
+    why: its eq. 3 is singular where the CoM moves along the line to O).
+    """
+
+    ramp: Ramp = field(repr=False)
+    pumping: Pumping = field(repr=False)
+    exact: Any = field(repr=False)  # RideResult
+    paper: Any = field(repr=False)  # RideResult | None
+    paper_error: str | None = None
+
+    def paper_dict(self) -> dict[str, Any]:
+        if self.paper is not None:
+            return self.paper.to_dict()
+        return {"model": "paper", "error": self.paper_error}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One designed ramp, with what the method said and what physics says.
+
+    Attributes
+    ----------
+    method
+        ``direct`` or ``euler-lagrange``.
+    converged, iterations, residual, message
+        The solver's report (residual: the largest constraint violation for ``direct``,
+        the largest ODE/boundary residual for ``euler-lagrange``).
+    objective, objective_definition
+        What the method maximised, at its optimum.
+    end_time
+        ``euler-lagrange``: its t_α; ``direct``: the exact ride's time to the lip (s).
+    path
+        The feet path against time α(t): ``t``, ``x``, ``y`` (the solver's samples for
+        ``euler-lagrange``, translated so the feet start at (0, 0); the exact ride's for
+        ``direct``).
+    check
+        The re-simulation (:class:`Check`).
+    details
+        The solver's own result (``DirectSolution.to_dict()`` or the EL ``to_dict()``).
+    """
+
+    method: str
+    converged: bool
+    objective: float
+    objective_definition: str
+    end_time: float | None
+    residual: float
+    iterations: int
+    message: str
+    path: Mapping[str, np.ndarray] = field(repr=False)
+    check: Check = field(repr=False)
+    details: Mapping[str, Any] = field(repr=False)
+    model: str = ""
+    seconds: float = 0.0
+    translation: tuple[float, float] | None = None
+
+    @property
+    def ramp(self) -> Ramp:
+        return self.check.ramp
+
+    def samples(self) -> dict[str, list[float]]:
+        return ramp_samples(self.ramp)
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {"method": self.method, "model": self.model, "converged": self.converged,
+               "objective": self.objective, "objective_definition": self.objective_definition,
+               "end_time": self.end_time, "residual": self.residual,
+               "iterations": self.iterations, "message": self.message,
+               "seconds": self.seconds,
+               "ramp": {**self.samples(), "definition": self.ramp.to_dict(),
+                        "lip": lip_report(self.ramp)},
+               "pumping": self.check.pumping.to_dict(),
+               "exact_check": self.check.exact.to_dict(),
+               "paper_check": self.check.paper_dict()}
+        if self.translation is not None:
+            out["translation"] = list(self.translation)
+        out[self.method.replace("-", "_")] = dict(self.details)
+        return out
+
+
+@dataclass(frozen=True)
+class Optimisation:
+    """The result of :func:`optimise`: the candidates, the baseline and the problem."""
+
+    method: Method
+    problem: Problem
+    baseline: Check
+    candidates: tuple[Candidate, ...]
+    parameters: Mapping[str, Any]
+
+    def __getitem__(self, method: str) -> Candidate:
+        for candidate in self.candidates:
+            if candidate.method == method:
+                return candidate
+        raise KeyError(method)
+
+    def comparison(self, candidate: Candidate) -> dict[str, Any]:
+        """Candidate against the baseline under the exact model, and the energy budget."""
+        return compare(candidate.check, self.baseline, self.problem)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON of ``halfpipe optimise``: one candidate's keys at the top level (for
+        ``both``, one object per method under ``candidates``), plus ``baseline``,
+        ``comparison`` and ``parameters``."""
+        baseline = {"ramp": {**ramp_samples(self.baseline.ramp),
+                             "definition": self.baseline.ramp.to_dict(),
+                             "lip": lip_report(self.baseline.ramp)},
+                    "exact_check": self.baseline.exact.to_dict(),
+                    "paper_check": self.baseline.paper_dict()}
+        if len(self.candidates) == 1:
+            candidate = self.candidates[0]
+            out = candidate.to_dict()
+            out["comparison"] = self.comparison(candidate)
+        else:
+            out = {"method": self.method.value,
+                   "converged": all(c.converged for c in self.candidates),
+                   "candidates": {c.method: {**c.to_dict(), "comparison": self.comparison(c)}
+                                  for c in self.candidates}}
+        out["baseline"] = baseline
+        out["parameters"] = dict(self.parameters)
+        return out
+
+    def table(self) -> str:
+        """A short summary for the terminal."""
+        p = self.problem
+        lines = [f"optimise ({self.method.value}): lip height H = {p.height:g} m, rider m = "
+                 f"{p.mass:g} kg, v0 = {p.v0:g} m/s (CoM), load limit {p.max_load:g} g",
+                 f"pumping h = {p.pumping.formula()}",
+                 f"baseline: circular quarter pipe R = {p.baseline.radius:g} m, vert "
+                 f"{p.baseline.vert:g} m, flat {p.baseline.flat:g} m"]
+        for c in self.candidates:
+            lines.append(f"{c.method}: {c.message}")
+            if c.check.pumping is not p.pumping:
+                lines.append(f"{c.method} pumping: h(s) = {c.check.pumping.formula()}")
+        columns = [("baseline", self.baseline)] + [(c.method, c.check) for c in self.candidates]
+        lines += ["", "  exact model" + " " * 14 + "".join(f"{n:>16}" for n, _ in columns)]
+
+        def row(label: str, values: Sequence[Any]) -> str:
+            cells = []
+            for v in values:
+                if v is None:
+                    cells.append(f"{'-':>16}")
+                elif isinstance(v, str):
+                    cells.append(f"{v:>16}")
+                else:
+                    cells.append(f"{v:>16.6g}")
+            return f"  {label:<25}" + "".join(cells)
+
+        rides = [check.exact for _, check in columns]
+        lines.append(row("outcome", [r.outcome.value for r in rides]))
+        lines.append(row("air height (m)", [r.exit.air_height for r in rides]))
+        lines.append(row("exit speed (m/s)", [r.exit.speed for r in rides]))
+        lines.append(row("pumping work (J)", [r.pumping_work for r in rides]))
+        lines.append(row("max normal load (g)", [r.max_normal_load_g for r in rides]))
+        lines.append(row("time to lip (s)", [r.time_to_lip for r in rides]))
+        lines.append(row("width x(lip) (m)", [lip_report(check.ramp)["x"]
+                                              for _, check in columns]))
+        lines.append(row("length (m)", [check.ramp.length for _, check in columns]))
+        papers = [check.paper for _, check in columns]
+        lines.append(row("paper model: air (m)", [r.exit.air_height if r is not None and
+                                                  r.reached_lip else None for r in papers]))
+        for c in self.candidates:
+            comp = self.comparison(c)
+            if comp.get("air_height_gain") is not None:
+                lines.append("")
+                lines.append(
+                    f"  {c.method}: air height {comp['air_height_gain']:+.4g} m over the "
+                    f"baseline; extra pumping work {comp['pumping_work_gain']:+.4g} J = "
+                    f"{comp['gain_from_work']:+.4g} m of air (ΔW/mg); the rest "
+                    f"{comp['gain_not_from_work']:+.2g} m")
+                if comp.get("work_bound") is not None:
+                    lines.append(f"  bound on the work at {p.max_load:g} g: "
+                                 f"{comp['work_bound']:.4g} J (this ramp uses "
+                                 f"{100 * comp['work_efficiency']:.1f} %)")
+        return "\n".join(lines)
+
+    def write_csv(self, path: str | Path) -> None:
+        """The ramps' points (atomically): ``ramp, s, x, y, theta, kappa``."""
+        from halfpipe_cli.io import atomic_output
+
+        ramps = [("baseline", self.baseline.ramp)] + [(c.method, c.ramp) for c in
+                                                      self.candidates]
+        with atomic_output(path, "w", newline="", what="--csv") as handle:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow(["ramp", "s", "x", "y", "theta", "kappa"])
+            for name, ramp in ramps:
+                samples = ramp_samples(ramp)
+                for values in zip(*(samples[k] for k in ("s", "x", "y", "theta", "kappa"))):
+                    writer.writerow([name, *(repr(float(v)) for v in values)])
+
+    def plot(self, path: str | Path) -> None:
+        """The figure (png, svg or pdf by extension)."""
+        from halfpipe_cli.optimise_plots import plot_optimisation
+
+        plot_optimisation(self, path)
+
+
+def ramp_samples(ramp: Ramp, count: int = RAMP_SAMPLES) -> dict[str, list[float]]:
+    """The feet path at ``count`` points: arc length s, x, y, θ and κ (lists)."""
+    u = np.linspace(ramp.u_start, ramp.u_end, count)
+    points = ramp.evaluate(u)
+    s = ramp.arc_length(u)
+    return {"s": s.tolist(), "x": points.x.tolist(), "y": points.y.tolist(),
+            "theta": points.theta.tolist(), "kappa": points.kappa.tolist()}
+
+
+def lip_report(ramp: Ramp) -> dict[str, float]:
+    """Where the ramp ends: x, y (m), tangent angle θ (rad) and its miss of vertical."""
+    lip = ramp.lip()
+    theta = float(lip.theta[0])
+    return {"x": float(lip.x[0]), "y": float(lip.y[0]), "theta": theta,
+            "from_vertical": theta - math.pi / 2}
+
+
+def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
+    """Air height and pumping work against the baseline, and the energy budget.
+
+    With E the CoM energy and W the pumping work, E − W is constant (exact model), and
+    at a vertical lip of height H the CoM is at height H, so
+
+        air = v0²/(2g) + p_y(0) − p_y(lip) + W/(mg) − vx²/(2g),
+
+    with p_y(0) = h(0) (flat start) and p_y(lip) = H (vertical lip; ``vx``: the CoM's
+    horizontal exit speed). Between two rides that start alike and
+    end at the same lip height, the air gained is ΔW/(mg) − Δ(vx²)/(2g). The work is
+    bounded: W = ∫λ dh ≤ λ_max Σ dh⁺ (the rises of h along the ride).
+    """
+    ride, base = check.exact, baseline.exact
+    g, mass = problem.g, problem.mass
+    out: dict[str, Any] = {"model": "exact"}
+    exit_x = ride.exit.velocity[0]
+    com_start = float(ride.trajectory.com_y[0])
+    predicted = (problem.v0**2 / (2 * g) + com_start - ride.exit.position[1]
+                 + ride.pumping_work / (mass * g) - exit_x**2 / (2 * g))
+    rises = np.diff(ride.trajectory.h)
+    bound = problem.max_load * mass * g * float(np.sum(rises[rises > 0]))
+    out.update({
+        "reached_lip": ride.reached_lip, "air_height": ride.exit.air_height,
+        "baseline_air_height": base.exit.air_height if base.reached_lip else None,
+        "pumping_work": ride.pumping_work,
+        "baseline_pumping_work": base.pumping_work if base.reached_lip else None,
+        "air_height_from_energy": predicted if ride.reached_lip else None,
+        "work_bound": bound if ride.reached_lip else None,
+        "work_efficiency": ride.pumping_work / bound if ride.reached_lip and bound > 0
+        else None,
+    })
+    if ride.reached_lip and base.reached_lip:
+        gain = ride.exit.air_height - base.exit.air_height
+        work_gain = ride.pumping_work - base.pumping_work
+        out.update({"air_height_gain": gain, "pumping_work_gain": work_gain,
+                    "gain_from_work": work_gain / (mass * g),
+                    "gain_not_from_work": gain - work_gain / (mass * g)})
+    else:
+        out.update({"air_height_gain": None, "pumping_work_gain": None,
+                    "gain_from_work": None, "gain_not_from_work": None,
+                    "note": "the baseline or the candidate does not reach the lip (see "
+                            "exact_check.left_ramp / stalled): no gain is defined"})
+    return out
+
+
+# --- re-simulation --------------------------------------------------------------------
+
+
+def check_ramp(ramp: Ramp, pumping: Pumping, problem: Problem, *, what: str) -> Check:
+    """Ride ``ramp`` under the exact model and the paper's (scipy DOP853, the defaults of
+    ``halfpipe simulate``)."""
+    from halfpipe_cli.simulation import ride
+
+    kwargs = {"v0": problem.v0, "mass": problem.mass, "g": problem.g,
+              "integrator": ScipyIntegrator(), "contact": Contact.UNILATERAL,
+              "parameters": {"source": problem.source, "checked": what}}
+    try:
+        exact = ride(ramp, pumping, ExactModel(), **kwargs)
+    except InputError as exc:
+        raise SolverError(f"{what} cannot be ridden: {exc.message}") from None
+    try:
+        paper = ride(ramp, pumping, PaperModel(problem.origin), check=False, **kwargs)
+        error = None
+    except (SolverError, InputError) as exc:
+        paper, error = None, exc.message
+    return Check(ramp, pumping, exact, paper, error)
+
+
+# --- the direct method ----------------------------------------------------------------
+
+
+def direct_candidate(problem: Problem, options: DirectOptions,
+                     progress: Callable[[Progress], None] | None = None) -> Candidate:
+    """Run the direct optimiser and ride its optimum again.
+
+    Raises
+    ------
+    SolverError
+        No start converged to a feasible ramp that the compiled ride confirms.
+    """
+    started = time.perf_counter()
+    solver = DirectProblem(problem.pumping, v0=problem.v0, mass=problem.mass, g=problem.g,
+                           height=problem.height, options=options)
+    solution: DirectSolution = solver.solve(progress)
+    if not solution.converged or solution.design is None:
+        raise SolverError(f"the direct optimiser did not converge: {solution.message}")
+    design = solution.design
+    ramp = design.ramp()
+    pumping = design.pumping() or problem.pumping
+    check = check_ramp(ramp, pumping, problem, what="the direct optimum")
+    exact = check.exact
+    if not exact.reached_lip:
+        raise SolverError("the direct optimum does not reach the lip when ridden again "
+                          f"({exact.outcome.value}); no result")
+    if exact.max_normal_load_g > options.max_load * (1 + 1e-6):
+        raise SolverError(f"the direct optimum exceeds the load limit when ridden again "
+                          f"({exact.max_normal_load_g:.6g} g > {options.max_load:g} g)")
+    tr = exact.trajectory
+    best = next(s for s in solution.starts if s.accepted and tuple(s.z) == tuple(solution.z))
+    details = solution.to_dict()
+    details["inner_vs_exact_air_height"] = solution.air_height - exact.exit.air_height
+    return Candidate(
+        method=Method.DIRECT.value, converged=True, objective=solution.air_height,
+        objective_definition="air height p'_y^2/(2g) at the lip (m), maximised; the exact "
+                             "model integrated in arc length",
+        end_time=exact.time_to_lip, residual=solution.violation,
+        iterations=best.iterations, message=solution.message,
+        path={"t": tr.t, "x": tr.feet_x, "y": tr.feet_y}, check=check, details=details,
+        model="exact (frictionless point mass), re-simulated in time",
+        seconds=time.perf_counter() - started)
+
+
+# --- the Euler–Lagrange method (adapter) ----------------------------------------------
+
+
+def load_euler_lagrange() -> Callable[..., Any]:
+    """The solver function, or a :class:`SolverError` saying it is not in this build."""
+    try:
+        module = importlib.import_module(EL_MODULE)
+    except ModuleNotFoundError as exc:
+        if exc.name in (EL_MODULE, None) or EL_MODULE.startswith(str(exc.name)):
+            raise SolverError(EL_UNAVAILABLE) from None
+        raise
+    except ImportError:
+        raise SolverError(EL_UNAVAILABLE) from None
+    function = getattr(module, EL_FUNCTION, None)
+    if not callable(function):
+        raise SolverError(EL_UNAVAILABLE)
+    return function
+
+
+def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
+                                   end_time: float | None, free_end_time: bool,
+                                   expand_at: tuple[float, ...] | None) -> Candidate:
+    """Solve the paper's Euler–Lagrange problem and ride its candidate again.
+
+    The solver (``halfpipe_cli.variational.solve_euler_lagrange``) is called with
+    ``height, v0, mass, g, origin, pumping, integrand, end_time, free_end_time,
+    expand_at`` and returns an object with ``to_dict()``, ``converged``, ``iterations``,
+    ``max_residual``, ``end_time``, ``objective`` and the feet path samples ``t, x, y``
+    in its own frame, where the CoM starts at the origin. The path is translated so that
+    the feet start at (0, 0) (the frame of every ramp here) and fitted by a quintic
+    spline through the samples (:meth:`SplineRamp.from_points`) to be ridden.
+    """
+    solve = load_euler_lagrange()
+    if problem.pumping.depends_on_arc_length:
+        raise InputError("--method euler-lagrange: the torque functional takes h as a "
+                         "function of the feet height y only; this pumping law uses s")
+    started = time.perf_counter()
+    solution = solve(height=problem.height, v0=problem.v0, mass=problem.mass, g=problem.g,
+                     origin=problem.origin, pumping=problem.pumping,
+                     integrand=integrand.value, end_time=end_time,
+                     free_end_time=bool(free_end_time), expand_at=expand_at)
+    if not bool(getattr(solution, "converged", False)):
+        reason = getattr(solution, "message", None) or "no reason given"
+        raise SolverError(f"the Euler-Lagrange solver did not converge ({integrand.value} "
+                          f"integrand): {reason}")
+    t = np.asarray(solution.t, dtype=float)
+    x = np.asarray(solution.x, dtype=float)
+    y = np.asarray(solution.y, dtype=float)
+    if not (t.shape == x.shape == y.shape and t.ndim == 1 and len(t) >= 6
+            and np.all(np.isfinite(t)) and np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise SolverError("the Euler-Lagrange solver returned no usable feet path (t, x, y "
+                          "must be finite arrays of one length, at least 6 points)")
+    shift = (-float(x[0]), -float(y[0]))
+    x, y = x + shift[0], y + shift[1]
+    try:
+        ramp = SplineRamp.from_points(x, y, source="points")
+    except InputError as exc:
+        raise SolverError(f"the Euler-Lagrange candidate cannot be ridden: its feet path is "
+                          f"not a ramp ({exc.message})") from None
+    check = check_ramp(ramp, problem.pumping, problem, what="the Euler-Lagrange candidate")
+    details = solution.to_dict()
+    return Candidate(
+        method=Method.EULER_LAGRANGE.value, converged=True,
+        objective=float(solution.objective),
+        objective_definition="J = integral of the paper's torque tau dt (N m s): the gain of "
+                             "angular momentum about O (physics.md section 4), "
+                             f"{integrand.value} integrand",
+        end_time=float(solution.end_time), residual=float(solution.max_residual),
+        iterations=int(solution.iterations),
+        message=str(getattr(solution, "message", "converged")),
+        path={"t": t, "x": x, "y": y}, check=check, details=details,
+        model=f"paper torque functional ({integrand.value}); re-simulated exactly",
+        seconds=time.perf_counter() - started, translation=shift)
+
+
+# --- options --------------------------------------------------------------------------
+
+
+def _check(section: str, key: str, value: Any, flag: str) -> Any:
+    return validate_value(flag, SCHEMA[section][key], value)
+
+
+def _floats(value: Any, count: int, what: str) -> tuple[float, ...]:
+    from halfpipe_cli.simulation import _parse_numbers
+
+    return _parse_numbers(value, count, what)
+
+
+_EL_ONLY = ("integrand", "end_time", "free_end_time", "expand_at")
+_DIRECT_ONLY = ("radius_margin", "starts", "max_iterations", "basis", "optimise_pumping",
+                "h_min", "h_max", "rate_limit", "pump_degree", "width")
+
+
+def build_problem(merged: Scenario) -> Problem:
+    """The :class:`Problem` of a merged scenario."""
+    from halfpipe_cli.simulation import DEFAULT_G, DEFAULT_MASS
+
+    v0 = merged.get("rider", "v0")
+    if v0 is None:
+        raise InputError("the CoM speed at the start is needed: give --v0")
+    mass = merged.get("rider", "mass", DEFAULT_MASS)
+    g = merged.get("model", "g", DEFAULT_G)
+    section = merged.section("pumping")
+    pumping = Pumping.from_scenario(section) if section else Pumping.named(Strategy.NONE.value)
+    scenario_ramp = None
+    ramp_section = {k: v for k, v in merged.section("ramp").items() if k != "width"}
+    if ramp_section.get("kind", "quarter-pipe") in ("quarter-pipe", "superpipe") and (
+            "radius" in ramp_section or ramp_section.get("kind") == "superpipe"):
+        scenario_ramp = ramp_from_section(ramp_section, f"{merged.source}: [ramp]")
+    height = merged.get("variational", "height")
+    if height is None:
+        if scenario_ramp is None:
+            raise InputError("the lip height is needed: give --height H (the scenario has no "
+                             "quarter pipe to take it from)")
+        height = float(scenario_ramp.lip().y[0])
+    if scenario_ramp is not None and abs(float(scenario_ramp.lip().y[0]) - height) <= \
+            1e-9 * height:
+        baseline = scenario_ramp
+    else:
+        baseline = QuarterPipe(height)
+    origin = merged.get("model", "origin") or baseline.default_origin()
+    return Problem(height=float(height), v0=float(v0), mass=float(mass), g=float(g),
+                   origin=(float(origin[0]), float(origin[1])), pumping=pumping,
+                   max_load=float(merged.get("variational", "max_load", DEFAULT_MAX_LOAD)),
+                   width=merged.get("ramp", "width"), baseline=baseline,
+                   source=merged.source, overridden=tuple(merged.overridden))
+
+
+def direct_options(merged: Scenario, problem: Problem) -> DirectOptions:
+    """The :class:`DirectOptions` of a merged scenario."""
+    v = merged.section("variational")
+    pump = None
+    if v.get("optimise_pumping", False):
+        p = merged.section("pumping")
+        h_min, h_max = p.get("h_min"), p.get("h_max")
+        if h_min is None or h_max is None:
+            y = np.linspace(0.0, problem.height, 401)
+            h = problem.pumping.evaluate(y, 0.0)[:, 0]
+            h_min = float(np.min(h)) if h_min is None else h_min
+            h_max = float(np.max(h)) if h_max is None else h_max
+        if not h_max > h_min:
+            raise InputError(f"--optimise-pumping: h must be allowed to change: h_min = "
+                             f"{h_min:g} m, h_max = {h_max:g} m (give --h-min/--h-max)")
+        pump = PumpBounds(float(h_min), float(h_max),
+                          float(p.get("rate_limit", DEFAULT_RATE_LIMIT)))
+    return DirectOptions(
+        max_load=problem.max_load,
+        radius_margin=float(v.get("radius_margin", DEFAULT_RADIUS_MARGIN)),
+        width=problem.width, starts=int(v.get("starts", DEFAULT_STARTS)),
+        seed=int(v.get("seed", 0)), max_iterations=int(v.get("max_iterations",
+                                                               DEFAULT_MAX_ITERATIONS)),
+        basis=int(v.get("basis", DEFAULT_BASIS)), pump=pump,
+        pump_degree=int(v.get("pump_degree", DEFAULT_PUMP_DEGREE)))
+
+
+def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
+    """Apply :func:`optimise`'s keyword options over a scenario (validated)."""
+    from halfpipe_cli.simulation import build_scenario
+
+    forward = {k: options.get(k) for k in ("v0", "mass", "g", "h", "pump", "pump_params",
+                                           "origin")}
+    merged = build_scenario(base, forward)
+    overrides: dict[str, dict[str, Any]] = {"variational": {}, "ramp": {}, "pumping": {}}
+    v = overrides["variational"]
+    for key in ("method", "height", "integrand", "end_time", "max_load", "seed",
+                "radius_margin", "starts", "max_iterations", "basis", "pump_degree"):
+        value = options.get(key)
+        if value is not None:
+            v[key] = _check("variational", key, value, "--" + key.replace("_", "-"))
+    for key in ("free_end_time", "optimise_pumping"):
+        if options.get(key):
+            v[key] = _check("variational", key, bool(options[key]), "--" + key.replace("_", "-"))
+    if options.get("expand_at") is not None:
+        v["expand_at"] = _check("variational", "expand_at",
+                                _floats(options["expand_at"], 6, "--expand-at"), "--expand-at")
+    if options.get("width") is not None:
+        overrides["ramp"]["width"] = _check("ramp", "width", options["width"], "--width")
+    for key in ("h_min", "h_max", "rate_limit"):
+        if options.get(key) is not None:
+            overrides["pumping"][key] = _check("pumping", key, options[key],
+                                               "--" + key.replace("_", "-"))
+    return merged.with_overrides(overrides)
+
+
+def optimise(*, method: str | Method | None = None, preset: str | None = None,
+             scenario: str | Path | None = None, height: float | None = None,
+             v0: float | None = None, mass: float | None = None, g: float | None = None,
+             h: str | None = None, pump: str | None = None,
+             pump_params: Mapping[str, float] | Sequence[str] | None = None,
+             origin: str | Sequence[float] | None = None,
+             integrand: str | None = None, end_time: float | None = None,
+             free_end_time: bool | None = None,
+             expand_at: str | Sequence[float] | None = None,
+             max_load: float | None = None, width: float | None = None,
+             radius_margin: float | None = None, seed: int | None = None,
+             starts: int | None = None, max_iterations: int | None = None,
+             basis: int | None = None, optimise_pumping: bool | None = None,
+             h_min: float | None = None, h_max: float | None = None,
+             rate_limit: float | None = None, pump_degree: int | None = None,
+             progress: Callable[[Progress], None] | None = None) -> Optimisation:
+    """Design a ramp, like ``halfpipe optimise``; every option overrides the scenario.
+
+    Parameters
+    ----------
+    method
+        ``direct`` (default), ``euler-lagrange`` or ``both``.
+    preset, scenario
+        Where the parameters come from (default: the ``default`` preset).
+    height
+        Lip height H of the feet path (m; default: the scenario quarter pipe's lip).
+    v0, mass, g
+        CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
+    h, pump, pump_params
+        The pumping law: a formula in ``y`` (and ``s``, direct only), or a strategy
+        ``none|paper|stand-up`` with parameters.
+    origin
+        The paper model's torque origin O ``"X,Y"`` (m; default: the baseline circle's
+        centre).
+    integrand, end_time, free_end_time, expand_at
+        Euler–Lagrange only: ``taylor|full``, a fixed t_α (s), a free t_α, the Taylor
+        expansion point x1..x6.
+    max_load
+        Normal-load limit (g), default 5.
+    width, radius_margin, seed, starts, max_iterations, basis
+        Direct only: largest width x(L) (m), κh ≤ 1 − margin, the random starts' seed,
+        the number of starts, SLSQP iterations per start, curvature coefficients.
+    optimise_pumping, h_min, h_max, rate_limit, pump_degree
+        Direct only: optimise h(σ) too, within [h_min, h_max] (default: the given law's
+        range over 0 ≤ y ≤ H), |dh/dσ| ≤ rate_limit (default 0.25), as a polynomial of
+        this degree (default 8).
+    progress
+        Called with a :class:`~halfpipe_cli.direct.Progress` after every SLSQP iteration.
+
+    Raises
+    ------
+    InputError
+        Bad options (exit 2).
+    SolverError
+        A method did not converge, is not available, or gave a ramp that cannot be
+        ridden (exit 1; nothing is returned).
+    """
+    base = resolve(preset, scenario)
+    options = {"method": method.value if isinstance(method, Method) else method,
+               "height": height, "v0": v0, "mass": mass, "g": g, "h": h, "pump": pump,
+               "pump_params": pump_params, "origin": origin, "integrand": integrand,
+               "end_time": end_time, "free_end_time": free_end_time, "expand_at": expand_at,
+               "max_load": max_load, "width": width, "radius_margin": radius_margin,
+               "seed": seed, "starts": starts, "max_iterations": max_iterations,
+               "basis": basis, "optimise_pumping": optimise_pumping, "h_min": h_min,
+               "h_max": h_max, "rate_limit": rate_limit, "pump_degree": pump_degree}
+    merged = merge(base, options)
+    chosen = Method(merged.get("variational", "method", Method.DIRECT.value))
+    given = {k for k, v in options.items() if v not in (None, False)}
+    if chosen is Method.DIRECT and given & set(_EL_ONLY):
+        flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_EL_ONLY)))
+        raise InputError(f"{flags}: only for --method euler-lagrange (or both)")
+    if chosen is Method.EULER_LAGRANGE and given & set(_DIRECT_ONLY):
+        flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_DIRECT_ONLY)))
+        raise InputError(f"{flags}: only for --method direct (or both)")
+    problem = build_problem(merged)
+    v = merged.section("variational")
+    integrand_value = Integrand(v.get("integrand", Integrand.TAYLOR.value))
+    el_settings = {"integrand": integrand_value, "end_time": v.get("end_time"),
+                   "free_end_time": bool(v.get("free_end_time", False)),
+                   "expand_at": v.get("expand_at")}
+    settings = direct_options(merged, problem) if chosen is not Method.EULER_LAGRANGE else None
+    # The baseline first: bad pumping laws are input errors before any optimisation.
+    baseline = _baseline(problem)
+    candidates: list[Candidate] = []
+    if chosen in (Method.EULER_LAGRANGE, Method.BOTH):
+        candidates.append(solve_euler_lagrange_candidate(problem, **el_settings))
+    if chosen in (Method.DIRECT, Method.BOTH):
+        candidates.append(direct_candidate(problem, settings, progress))
+    parameters = {"method": chosen.value, **problem.to_dict(),
+                  "euler_lagrange": {"integrand": integrand_value.value,
+                                     "end_time": el_settings["end_time"],
+                                     "free_end_time": el_settings["free_end_time"],
+                                     "expand_at": list(el_settings["expand_at"])
+                                     if el_settings["expand_at"] else None}
+                  if chosen is not Method.DIRECT else None,
+                  "direct": settings.to_dict() if settings is not None else None}
+    return Optimisation(chosen, problem, baseline, tuple(candidates), parameters)
+
+
+def _baseline(problem: Problem) -> Check:
+    try:
+        return check_ramp(problem.baseline, problem.pumping, problem,
+                          what="the baseline quarter pipe")
+    except SolverError as exc:
+        # A pumping law that breaks 0 < h < 1/kappa on the baseline is the user's input.
+        raise InputError(exc.message) from None
+
+
+__all__ = ["Candidate", "Check", "Integrand", "Method", "Optimisation", "Problem",
+           "build_problem", "check_ramp", "compare", "direct_candidate", "load_euler_lagrange",
+           "optimise", "ramp_samples", "solve_euler_lagrange_candidate"]
