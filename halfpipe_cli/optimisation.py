@@ -534,8 +534,9 @@ _DIRECT_ONLY = ("radius_margin", "starts", "max_iterations", "basis", "optimise_
                 "h_min", "h_max", "rate_limit", "pump_degree", "width")
 
 
-def build_problem(merged: Scenario) -> Problem:
-    """The :class:`Problem` of a merged scenario."""
+def build_problem(merged: Scenario, h: str | None = None) -> Problem:
+    """The :class:`Problem` of a merged scenario (``h``: the ``--h`` formula, if given, so
+    that errors name the flag)."""
     from halfpipe_cli.simulation import DEFAULT_G, DEFAULT_MASS
 
     v0 = merged.get("rider", "v0")
@@ -544,7 +545,12 @@ def build_problem(merged: Scenario) -> Problem:
     mass = merged.get("rider", "mass", DEFAULT_MASS)
     g = merged.get("model", "g", DEFAULT_G)
     section = merged.section("pumping")
-    pumping = Pumping.from_scenario(section) if section else Pumping.named(Strategy.NONE.value)
+    if h is not None:
+        pumping = Pumping.from_expression(h, "--h")
+    elif section:
+        pumping = Pumping.from_scenario(section)
+    else:
+        pumping = Pumping.named(Strategy.NONE.value)
     scenario_ramp = None
     ramp_section = {k: v for k, v in merged.section("ramp").items() if k != "width"}
     if ramp_section.get("kind", "quarter-pipe") in ("quarter-pipe", "superpipe") and (
@@ -700,7 +706,7 @@ def optimise(*, method: str | Method | None = None, preset: str | None = None,
     if chosen is Method.EULER_LAGRANGE and given & set(_DIRECT_ONLY):
         flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_DIRECT_ONLY)))
         raise InputError(f"{flags}: only for --method direct (or both)")
-    problem = build_problem(merged)
+    problem = build_problem(merged, h)
     v = merged.section("variational")
     integrand_value = Integrand(v.get("integrand", Integrand.TAYLOR.value))
     el_settings = {"integrand": integrand_value, "end_time": v.get("end_time"),
