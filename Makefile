@@ -31,6 +31,8 @@ demo: $(STAMP)
 	$(BIN)/halfpipe derive --json $(OUT)/derive.json
 	$(BIN)/halfpipe simulate --model both --json $(OUT)/simulate.json \
 		--csv $(OUT)/simulate.csv --plot $(OUT)/simulate.png
+	$(BIN)/halfpipe optimise --json $(OUT)/optimise.json --csv $(OUT)/optimise.csv \
+		--plot $(OUT)/optimise.png
 
 ## generated: re-derive the emitted C in generated/
 generated: $(STAMP)
@@ -42,6 +44,10 @@ check-generated: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test,bench]'
 	$(BIN)/python bench/run.py
+
+## paper: regenerate docs/reproduction.md (the paper's results beside ours) and its figure
+paper: $(STAMP) native
+	$(BIN)/python -m halfpipe_cli.reproduction --out docs/reproduction.md --figures docs/figures
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -418,6 +418,13 @@ class DirectOptions:
         if not (isinstance(self.seed, int) and not isinstance(self.seed, bool)
                 and self.seed >= 0):
             raise InputError(f"--seed: expected a whole number >= 0, got {self.seed!r}")
+        if self.pump is not None and not (isinstance(self.pump_degree, int)
+                                          and 1 <= self.pump_degree <= 12):
+            raise InputError(f"--pump-degree: expected a whole number from 1 to 12, got "
+                             f"{self.pump_degree!r}")
+        if not (isinstance(self.basis, int) and 6 <= self.basis <= 40):
+            raise InputError(f"--basis: expected a whole number from 6 to 40, got "
+                             f"{self.basis!r}")
         Layout(self.basis, self.pump_degree if self.pump else 0)
 
     @property
@@ -887,9 +894,10 @@ class DirectProblem:
                 least = min(finite, key=lambda r: r.violation)
                 tau, _, text = self.least_violation(np.array(least.z))
                 if tau > FEASIBILITY_TOLERANCE:
-                    message += (f". Minimising the violation from there (every inequality "
-                                f"relaxed alike) leaves {tau:.3g} (scaled): {text}; no "
-                                "feasible ramp of this family was found")
+                    message += (f". Relaxing every inequality by one amount t (in its "
+                                f"scaled units) and minimising t from there ends at t = "
+                                f"{tau:.3g}, still breaking {text}: no feasible ramp of "
+                                "this family was found")
                 else:
                     message += (". A feasible point exists (the least-violation search "
                                 "reached it) but no start converged from it: try more "
@@ -967,13 +975,13 @@ def _failure(results: list[StartResult]) -> str:
     least = min(finite, key=lambda r: r.violation) if finite else None
     lines = [f"no start of {len(results)} converged to a feasible ramp"]
     if least is not None:
-        lines.append(f"the least infeasible (start {least.index}, {least.kind}) breaks "
-                     f"{least.worst} after {least.iterations} iterations (SLSQP: "
-                     f"{least.message})")
+        lines.append(f"The least infeasible (start {least.index}, {least.kind}) ends after "
+                     f"{least.iterations} iterations (SLSQP: {least.message}) still breaking "
+                     f"{least.worst}")
     reasons = sorted({r.reason for r in results if r.reason and least is not None
                       and r.index != least.index})
     if reasons:
-        lines.append("other starts: " + "; ".join(reasons[:3]))
+        lines.append("Other starts: " + "; ".join(reasons[:3]))
     return ". ".join(lines)
 
 

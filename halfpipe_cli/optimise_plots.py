@@ -73,6 +73,8 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                           alpha=0.8, zorder=2)
             geometry.plot(x[-1], y[-1], marker="o", color=color, markersize=6, zorder=4)
             label = style["label"]
+            if check.pumping is not problem.pumping:
+                label += " (pumping optimised)"
             if ride.reached_lip:
                 fx, fy = _flight(ride, g)
                 geometry.plot(fx, fy, color=color, linestyle=(0, (1, 2)), linewidth=1.6,
@@ -123,7 +125,8 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                            label="CoM paths"),
                     Line2D([], [], color="#777777", linestyle=(0, (1, 2)), marker="^",
                            label="flight after the lip (exact, no drag)")]
-        geometry.legend(handles=handles, loc="upper left", fontsize=8.8)
+        geometry.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07),
+                        ncol=1, fontsize=9, frameon=False)
         geometry.set_title(
             f"Ramps of lip height {problem.height:g} m for v0 = {problem.v0:g} m/s, m = "
             f"{mass:g} kg\nh = {_short(problem.pumping.formula())}; load limit "
@@ -138,6 +141,20 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                          xycoords=("axes fraction", "data"), textcoords="offset points",
                          xytext=(4, 3), fontsize=8.5)
         load_ax.axhline(0.0, color="black", linewidth=0.6)
+        # Keep the limit readable: a ride far above it (a baseline that needs 45 g) is
+        # clipped, and its peak is written on the axes instead.
+        peaks = {name: check.exact.max_normal_load_g for name, check, _ in entries}
+        top = max([1.6 * problem.max_load, 1.0] + [1.1 * v for n, v in peaks.items()
+                                                   if n != "baseline"])
+        if peaks["baseline"] > top:
+            load_ax.annotate(f"baseline peaks at {peaks['baseline']:.3g} g (off scale)",
+                             (0.99, 0.95), xycoords="axes fraction", ha="right", va="top",
+                             fontsize=8.5, color=STYLE["baseline"]["color"])
+        else:
+            top = max(top, 1.1 * peaks["baseline"])
+        lows = [float(np.min(check.exact.trajectory.normal_force)) / (mass * g)
+                for _, check, _ in entries]
+        load_ax.set_ylim(min(-0.5, 1.1 * min(lows)) if min(lows) > -top else -top, top)
         load_ax.set_ylabel("normal load (g)")
         load_ax.set_xlabel("time t (s)")
         for ax in (alpha_ax, speed_ax):
@@ -145,6 +162,9 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         kappa_ax.set_xlabel("feet arc length s (m)")
         kappa_ax.set_ylabel("curvature (1/m)")
         kappa_ax.set_title("curvature of each ramp")
+        low, high = kappa_ax.get_ylim()
+        kappa_ax.set_ylim(min(low, 0.0), max(high, 1.5 * max(
+            float(np.max(ramp_samples(check.ramp)["kappa"])) for _, check, _ in entries)))
         with atomic_output(path, "wb", what="--plot") as handle:
             fig.savefig(handle, format=fmt, dpi=120)
         plt.close(fig)
