@@ -357,8 +357,10 @@ class _ProgressLine:
             if not self.tty:
                 click.echo(f"optimising: {self._line(self.last)}", err=True)
             self.bar.update(p.start - self.last.start, current_item=text)
-        else:
-            self.bar.update(0, current_item=text)
+        elif self.tty:
+            # click renders only on whole steps; show the iteration as it goes.
+            self.bar.current_item = text
+            self.bar.render_progress()
         self.last = p
 
     @staticmethod
