@@ -58,6 +58,7 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         speed_ax = fig.add_subplot(grid[1, 1], sharex=alpha_ax)
         load_ax = fig.add_subplot(grid[2, 1], sharex=alpha_ax)
         kappa_ax = fig.add_subplot(grid[3, 1])
+        h_ax = kappa_ax.twinx()
 
         handles = []
         for name, check, candidate in entries:
@@ -108,6 +109,7 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                          linewidth=1.8)
             kappa_ax.plot(samples["s"], samples["kappa"], color=color, linestyle=ls,
                           linewidth=1.8)
+            h_ax.plot(tr.s, tr.h, color=color, linestyle=":", linewidth=1.5)
             end = ride.time_to_lip if ride.reached_lip else tr.t[-1]
             for ax in (alpha_ax, speed_ax, load_ax):
                 ax.axvline(end, color=color, alpha=0.3, linewidth=1)
@@ -129,8 +131,8 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                         ncol=1, fontsize=9, frameon=False)
         geometry.set_title(
             f"Ramps of lip height {problem.height:g} m for v0 = {problem.v0:g} m/s, m = "
-            f"{mass:g} kg\nh = {_short(problem.pumping.formula())}; load limit "
-            f"{problem.max_load:g} g; exact model")
+            f"{mass:g} kg, load limit {problem.max_load:g} g\nh = "
+            f"{_short(problem.pumping.formula(), 58)}; exact model")
 
         alpha_ax.set_ylabel("feet position (m)")
         alpha_ax.set_title("feet path against time: alpha_x (solid/dashed), alpha_y (dash-dot)")
@@ -161,7 +163,9 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
             ax.tick_params(labelbottom=False)
         kappa_ax.set_xlabel("feet arc length s (m)")
         kappa_ax.set_ylabel("curvature (1/m)")
-        kappa_ax.set_title("curvature of each ramp")
+        kappa_ax.set_title("curvature (lines) and CoM height h (dotted) along each ramp")
+        h_ax.set_ylabel("h (m), dotted")
+        h_ax.grid(False)
         low, high = kappa_ax.get_ylim()
         kappa_ax.set_ylim(min(low, 0.0), max(high, 1.5 * max(
             float(np.max(ramp_samples(check.ramp)["kappa"])) for _, check, _ in entries)))

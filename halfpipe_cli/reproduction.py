@@ -285,8 +285,9 @@ def build(out: Path, figures: Path) -> str:
             f"rider reaches the lip with {c.check.exact.exit.air_height:.3f} m of air at "
             f"{c.check.exact.max_normal_load_g:.3g} g; its pumping work "
             f"{c.check.exact.pumping_work:.0f} J is {100 * comp['work_efficiency']:.1f} % of "
-            f"the bound {p.max_load:g} mg × (rise of h) = {comp['work_bound']:.0f} J, which "
-            "no ramp can beat with this rise of h and this load limit.")
+            f"the bound W = ∫λ dh ≤ {p.max_load:g} mg × (the rises of its h) = "
+            f"{comp['work_bound']:.0f} J, which no ramp can beat with that h(s) under this "
+            "load limit.")
     if el_available:
         for row in el_rows:
             if row.result is not None:
