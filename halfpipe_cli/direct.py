@@ -73,6 +73,8 @@ FD_STEP = 1e-6
 #: Bounds on ℓ = L/H and on the curvature coefficients.
 LENGTH_BOUNDS = (1.05, 6.0)
 COEFFICIENT_MAX = 30.0
+#: Contact: λ/(mg) ≥ CONTACT_MARGIN (cos θ + |dh/dσ|) at the nodes.
+CONTACT_MARGIN = 1e-3
 #: The speed constraint w ≥ SPEED_FLOOR v0² keeps iterates away from stalling.
 SPEED_FLOOR = 1e-3
 #: Quadrature: Gauss–Lobatto nodes per panel and panels per B-spline interval.
@@ -616,6 +618,11 @@ class DirectProblem:
         self._cache: dict[bytes, tuple] = {}
         self._order: list[bytes] = []
         self.evaluations = 0
+        # Tightening used when the compiled ride finds a peak or a loss of contact
+        # between the quadrature nodes (see _judge).
+        self._load_scale = 1.0
+        self._contact_margin = CONTACT_MARGIN
+        self._fine: ArcLengthRide | None = None
 
     # -- objective and constraints, batched ------------------------------------------
 
@@ -626,8 +633,13 @@ class DirectProblem:
         o, unique = self.options, self.model.unique
         k = len(Z)
         load = r["load"].reshape(k, -1)[:, unique]
-        parts = [1 - load / o.max_load,          # normal load below the limit
-                 load,                           # contact: lambda >= 0
+        parts = [1 - load / (o.max_load * self._load_scale),  # normal load below the limit
+                 # contact: lambda >= 0, with a small margin wherever lambda need not
+                 # vanish (it is exactly 0 on a vertical wall with h constant), so that
+                 # the ride does not lose contact between the nodes.
+                 load - self._contact_margin * (
+                     np.cos(r["theta"]).reshape(k, -1)[:, unique]
+                     + np.abs(r["h_sigma"]).reshape(k, -1)[:, unique]),
                  (1 - o.radius_margin) - r["kh"].reshape(k, -1)[:, unique],
                  r["w"].reshape(k, -1)[:, unique] / self.v0**2 - SPEED_FLOOR]
         if o.width is not None:
@@ -681,7 +693,9 @@ class DirectProblem:
             return (f"load limit: the normal load reaches {(1 - value) * o.max_load:.4g} g > "
                     f"{o.max_load:g} g{at}")
         if family == "contact":
-            return (f"contact: the normal load falls to {value:.4g} g{at} (the ramp would have "
+            load = float(self.model.evaluate(z)["load"].reshape(-1)[self.model.unique][
+                index - start])
+            return (f"contact: the normal load falls to {load:.4g} g{at} (the ramp would have "
                     "to pull the rider)")
         if family == "radius":
             return (f"radius: h kappa reaches {(1 - o.radius_margin) - value:.4g} > "
@@ -807,15 +821,16 @@ class DirectProblem:
 
     def solve_start(self, index: int, kind: str, z0: np.ndarray,
                     progress: Callable[[Progress], None] | None = None,
-                    max_load_scale: float = 1.0) -> StartResult:
-        """Run SLSQP from z0."""
+                    load_scale: float = 1.0,
+                    contact_margin: float = CONTACT_MARGIN) -> StartResult:
+        """Run SLSQP from z0 (``load_scale`` < 1 and a larger ``contact_margin`` tighten
+        the load limit and the contact constraint at the nodes)."""
         from scipy.optimize import minimize
 
         o = self.options
-        saved = o
-        if max_load_scale != 1.0:
-            self.options = DirectOptions(**{**_fields(o), "max_load": o.max_load
-                                            * max_load_scale})
+        tightened = (load_scale, contact_margin) != (1.0, CONTACT_MARGIN)
+        if tightened:
+            self._load_scale, self._contact_margin = load_scale, contact_margin
             self._cache.clear()
             self._order.clear()
         evaluations_before = self.evaluations
@@ -854,8 +869,8 @@ class DirectProblem:
                               worst if finite else math.inf, which,
                               time.perf_counter() - started, tuple(float(v) for v in z))
         finally:
-            self.options = saved
-            if max_load_scale != 1.0:
+            if tightened:
+                self._load_scale, self._contact_margin = 1.0, CONTACT_MARGIN
                 self._cache.clear()
                 self._order.clear()
         return out
@@ -915,38 +930,61 @@ class DirectProblem:
                               total_iterations, total_evaluations, seconds, tuple(results), o,
                               self.layout, best.z)
 
+    def fine_model(self) -> ArcLengthRide:
+        """The inner model on 8 times as many panels (to look between the nodes)."""
+        if self._fine is None:
+            m = self.model
+            self._fine = ArcLengthRide(self.layout, m.pumping, self.h_start, v0=self.v0,
+                                       g=self.g, height=self.height, panels=8 * PANELS)
+        return self._fine
+
     def _judge(self, result: StartResult, progress) -> StartResult:
-        """Accept a start if SLSQP converged, it is feasible, and the compiled ride agrees;
-        tighten the internal load limit if the located peak is above the limit."""
+        """Accept a start if SLSQP converged, it is feasible, and the compiled ride agrees.
+
+        The constraints hold at the quadrature nodes; the compiled ride locates the peak
+        load and any loss of contact between them. If it finds either, the load limit
+        (by the overshoot) or the contact margin (to cover the dip found on a finer grid)
+        is tightened and the start polished again, up to 4 times.
+        """
         o = self.options
         if not result.success:
             return _replace(result, reason=f"SLSQP: {result.message}")
         if result.violation > FEASIBILITY_TOLERANCE:
             return _replace(result, reason=f"infeasible: {result.worst} "
                                            f"(violation {result.violation:.3g})")
-        scale = 1.0
-        for _ in range(4):
+        load_scale, contact = 1.0, CONTACT_MARGIN
+        for attempt in range(5):
             try:
                 summary = self.check(self.design(result.z))
             except (InputError, SolverError) as exc:
                 return _replace(result, reason=f"compiled ride failed: {exc}")
-            if summary.outcome != "lip":
-                return _replace(result, check_outcome=summary.outcome,
-                                reason=f"the compiled ride ended with {summary.outcome}")
-            if summary.max_normal_load_g <= o.max_load * (1 + 1e-9):
+            load_ok = summary.max_normal_load_g <= o.max_load * (1 + 1e-9)
+            if summary.outcome == "lip" and load_ok:
                 break
-            # The located peak lies between quadrature nodes: tighten and polish.
-            scale *= o.max_load / summary.max_normal_load_g * (1 - 1e-7)
+            if summary.outcome not in ("lip", "left-ramp") or attempt == 4:
+                return _replace(result, check_outcome=summary.outcome,
+                                reason=f"the compiled ride ended with {summary.outcome}, "
+                                       f"peak {summary.max_normal_load_g:.6g} g")
+            if summary.outcome == "left-ramp":
+                fine = self.fine_model().evaluate(np.asarray(result.z)[None, :])
+                load = fine["load"].ravel()
+                weight = np.cos(fine["theta"]).ravel() + np.abs(fine["h_sigma"]).ravel()
+                i = int(np.argmin(load))
+                if load[i] >= 0 or weight[i] <= 0:
+                    return _replace(result, check_outcome=summary.outcome,
+                                    reason="the compiled ride leaves the ramp where the inner "
+                                           "model keeps contact")
+                contact = max(2 * contact, contact + 1.5 * float(-load[i]) / weight[i])
+            if not load_ok:
+                load_scale *= o.max_load / summary.max_normal_load_g * (1 - 1e-7)
             polished = self.solve_start(result.index, result.kind, np.array(result.z), None,
-                                        max_load_scale=scale)
-            if not polished.success:
-                return _replace(result, reason="polishing under the located peak failed: "
-                                               f"{polished.message}")
+                                        load_scale=load_scale, contact_margin=contact)
+            if not polished.success or polished.violation > FEASIBILITY_TOLERANCE:
+                return _replace(result, reason="polishing under the located peak or loss of "
+                                               f"contact failed: {polished.message}")
             result = _replace(polished, iterations=result.iterations + polished.iterations,
                               evaluations=result.evaluations + polished.evaluations,
                               seconds=result.seconds + polished.seconds)
-        else:
-            return _replace(result, reason="the located peak stays above the load limit")
         agree = abs(summary.air_height - result.air_height) <= 1e-6 * max(1.0,
                                                                           result.air_height)
         if not agree:
@@ -958,10 +996,6 @@ class DirectProblem:
         return _replace(result, check_outcome=summary.outcome,
                         check_air_height=summary.air_height,
                         check_load=summary.max_normal_load_g, accepted=True)
-
-
-def _fields(options: DirectOptions) -> dict[str, Any]:
-    return {name: getattr(options, name) for name in DirectOptions.__dataclass_fields__}
 
 
 def _replace(result: StartResult, **changes: Any) -> StartResult:

@@ -449,11 +449,11 @@ def load_euler_lagrange() -> Callable[..., Any]:
     try:
         module = importlib.import_module(EL_MODULE)
     except ModuleNotFoundError as exc:
-        if exc.name in (EL_MODULE, None) or EL_MODULE.startswith(str(exc.name)):
+        # Only the module itself missing (or a parent package); an import that fails
+        # inside it is a bug to show, not an absent feature.
+        if exc.name is not None and EL_MODULE.startswith(exc.name):
             raise SolverError(EL_UNAVAILABLE) from None
         raise
-    except ImportError:
-        raise SolverError(EL_UNAVAILABLE) from None
     function = getattr(module, EL_FUNCTION, None)
     if not callable(function):
         raise SolverError(EL_UNAVAILABLE)

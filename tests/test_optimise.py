@@ -168,6 +168,30 @@ def test_width_limit_is_honoured():
     assert result["direct"].check.exact.max_normal_load_g <= 5.0 * (1 + 1e-9)
 
 
+def test_loss_of_contact_between_nodes_is_polished_away():
+    """At 20 g the optimum presses the contact constraint; the compiled ride finds lambda < 0
+    between the quadrature nodes, and the start is polished with a larger contact margin
+    until the ride stays on the ramp."""
+    pumping = Pumping.named("stand-up", STAND_UP)
+    problem = DirectProblem(pumping, v0=9.0, mass=70.0, g=G, height=4.0,
+                            options=DirectOptions(starts=1, basis=12, max_load=20.0))
+    margins = []
+    solve_start = problem.solve_start
+
+    def spy(*args, **kwargs):
+        margins.append(kwargs.get("contact_margin"))
+        return solve_start(*args, **kwargs)
+
+    problem.solve_start = spy
+    solution = problem.solve()
+    assert solution.converged
+    assert len(margins) >= 2 and margins[-1] > 1e-3       # it was polished
+    summary = problem.check(solution.design)
+    assert summary.outcome == "lip" and not summary.left_ramp
+    assert summary.max_normal_load_g <= 20.0 * (1 + 1e-9)
+    assert summary.air_height > 2.8                        # vs 2.09 m at 5 g
+
+
 def test_co_optimised_pumping_stays_in_its_bounds():
     bounds = PumpBounds(0.7, 1.0, 0.25)
     options = DirectOptions(starts=1, basis=8, pump=bounds, pump_degree=5)
