@@ -109,3 +109,50 @@ def test_iteration_limit_exits_1(tmp_path):
     assert result.returncode == 1
     assert "Iteration limit" in result.stderr.decode()
     assert not (tmp_path / "x.json").exists()
+
+
+def test_scenario_file_drives_the_verb(tmp_path):
+    """The same schema as simulate: [variational] and [ramp].width set the problem, and
+    [outputs] says where the result goes when no flag does."""
+    target = tmp_path / "from-scenario.json"
+    scenario = tmp_path / "design.toml"
+    scenario.write_text(f"""
+[ramp]
+kind = "quarter-pipe"
+radius = 3.5
+vert = 0.5
+width = 5.0
+
+[rider]
+mass = 80.0
+v0 = 9.5
+
+[pumping]
+strategy = "stand-up"
+h1 = 0.7
+h2 = 1.0
+y1 = 0.0
+y2 = 3.0
+
+[variational]
+method = "direct"
+max_load = 4.5
+seed = 2
+starts = 2
+basis = 8
+
+[outputs]
+json = "{target}"
+""")
+    result = run_cli("optimise", "--scenario", str(scenario), "--quiet")
+    assert result.returncode == 0, result.stderr.decode()
+    data = json.loads(target.read_text())
+    p = data["parameters"]
+    assert p["mass"] == 80.0 and p["v0"] == 9.5 and p["max_load_g"] == 4.5
+    assert p["width"] == 5.0 and p["height"] == 4.0
+    assert p["direct"]["seed"] == 2 and p["direct"]["basis"] == 8
+    assert data["ramp"]["lip"]["x"] <= 5.0 + 1e-6
+    assert data["exact_check"]["max_normal_load_g"] <= 4.5 * (1 + 1e-9)
+    scenario.write_text("[variational]\nmax_lod = 4\n")
+    bad = run_cli("optimise", "--scenario", str(scenario))
+    assert bad.returncode == 2 and "max_load" in bad.stderr.decode()
