@@ -218,9 +218,12 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--contact", type=click.Choice(["unilateral", "bilateral"]),
               help="unilateral (default): lambda < 0 ends the ride; bilateral: the ramp "
                    "may pull.")
-@click.option("--rtol", type=float, help="Relative tolerance (default 1e-10).")
-@click.option("--atol", type=float, help="Absolute tolerance (default 1e-12).")
-@click.option("--t-max", type=float, help="Time limit per ride (s; default 60).")
+@click.option("--rtol", type=scenario_number("solver", "rtol"),
+              help="Relative tolerance (default 1e-10).")
+@click.option("--atol", type=scenario_number("solver", "atol"),
+              help="Absolute tolerance (default 1e-12).")
+@click.option("--t-max", type=scenario_number("solver", "t_max"),
+              help="Time limit per ride (s; default 60).")
 @click.option("--workers", type=int, help="Processes (default: all cores).")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run on a Dask cluster (e.g. tcp://host:8786; needs the dask extra).")
@@ -274,11 +277,12 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--preset", help="Preset to start from (default: default).")
 @click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
               help="Scenario TOML file to start from.")
-@click.option("--height", type=float,
+@click.option("--height", type=scenario_number("variational", "height"),
               help="Lip height H of the feet path (m; default: the scenario's quarter pipe).")
-@click.option("--v0", type=float, help="CoM speed at the start (m/s).")
-@click.option("--mass", type=float, help="Rider mass (kg).")
-@click.option("--g", "g", type=float, help="Gravitational acceleration (m/s^2).")
+@click.option("--v0", type=scenario_number("rider", "v0"), help="CoM speed at the start (m/s).")
+@click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass (kg).")
+@click.option("--g", "g", type=scenario_number("model", "g"),
+              help="Gravitational acceleration (m/s^2).")
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length (s: direct only).")
 @click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
@@ -292,14 +296,17 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--integrand", type=click.Choice(["taylor", "full"]),
               help="Euler-Lagrange: the paper's Taylor polynomial (default) or the full "
                    "torque functional.")
-@click.option("--end-time", type=float, help="Euler-Lagrange: fixed end time t_alpha (s).")
+@click.option("--end-time", type=scenario_number("variational", "end_time"),
+              help="Euler-Lagrange: fixed end time t_alpha (s).")
 @click.option("--free-end-time", is_flag=True,
               help="Euler-Lagrange: t_alpha unknown (transversality condition).")
 @click.option("--expand-at", metavar="X1,...,X6",
               help="Euler-Lagrange: Taylor expansion point (SI units).")
-@click.option("--max-load", type=float, help="Normal-load limit (g; default 5).")
-@click.option("--width", type=float, help="Direct: largest horizontal extent of the ramp (m).")
-@click.option("--radius-margin", type=float,
+@click.option("--max-load", type=scenario_number("variational", "max_load"),
+              help="Normal-load limit (g; default 5).")
+@click.option("--width", type=scenario_number("ramp", "width"),
+              help="Direct: largest horizontal extent of the ramp (m).")
+@click.option("--radius-margin", type=scenario_number("variational", "radius_margin"),
               help="Direct: keep kappa*h <= 1 - margin (default 0.2).")
 @click.option("--seed", type=int, help="Direct: seed of the random starts (default 0).")
 @click.option("--starts", type=int, help="Direct: number of starts (default 6).")
@@ -308,9 +315,11 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--basis", type=int, help="Direct: curvature coefficients (default 12).")
 @click.option("--optimise-pumping", is_flag=True,
               help="Direct: optimise h(s) too, within --h-min/--h-max and --rate-limit.")
-@click.option("--h-min", type=float, help="Direct, optimised pumping: lowest h (m).")
-@click.option("--h-max", type=float, help="Direct, optimised pumping: highest h (m).")
-@click.option("--rate-limit", type=float,
+@click.option("--h-min", type=scenario_number("pumping", "h_min"),
+              help="Direct, optimised pumping: lowest h (m).")
+@click.option("--h-max", type=scenario_number("pumping", "h_max"),
+              help="Direct, optimised pumping: highest h (m).")
+@click.option("--rate-limit", type=scenario_number("pumping", "rate_limit"),
               help="Direct, optimised pumping: largest |dh/ds| (default 0.25).")
 @click.option("--pump-degree", type=int,
               help="Direct, optimised pumping: degree of the polynomial h(s) (default 8).")

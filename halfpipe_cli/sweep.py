@@ -534,15 +534,16 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
         if progress is not None:
             progress(len(rows), n)
 
+    if scheduler is None:
+        workers = default_workers() if workers is None else workers
+        if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+            raise InputError(f"--workers: expected a whole number >= 1, got {workers!r}")
     if progress is not None:
         progress(0, n)
 
     if scheduler is not None:
         how = _run_dask(plan, parts, scheduler, done)
     else:
-        workers = default_workers() if workers is None else workers
-        if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-            raise InputError(f"--workers: expected a whole number >= 1, got {workers!r}")
         workers = min(workers, max(1, len(parts)))
         if workers == 1:
             for first, count in parts:

@@ -27,7 +27,9 @@ from tests.conftest import ROOT, run_cli
 #: verb -> the function that does its work; patched to fail in rows that must be refused
 #: before any work is done.
 VERB_ENTRY = {"derive": "halfpipe_cli.derivation.derive",
-              "simulate": "halfpipe_cli.simulation.simulate"}
+              "simulate": "halfpipe_cli.simulation.simulate",
+              "optimise": "halfpipe_cli.optimisation.optimise",
+              "sweep": "halfpipe_cli.sweep.sweep"}
 
 QUARTER = '[ramp]\nkind = "quarter-pipe"\nradius = 3.5\n[rider]\nv0 = 9.0\n'
 SURVEY = "x,y\n" + "".join(f"{3 * math.sin(a):.9f},{3 * (1 - math.cos(a)):.9f}\n"
@@ -176,12 +178,49 @@ HOSTILE: list[Hostile] = [
       needles=("[outputs].csv", "a string")),
 ]
 
+# --- optimise and sweep --------------------------------------------------------------
+GRID = ("sweep", "--grid", "v0=8:9:2")
+HOSTILE += [
+    h("optimise", "--h", INJECTIONS[0], needles=("--h:", "attribute access ('.system')")),
+    h("optimise", "--h", "y**y**y**999", needles=("--h:", "exponent 999 is too large")),
+    h("optimise", "--height", "nan", needles=("--height", "finite number > 0")),
+    h("optimise", "--height", "1e309", needles=("--height", "overflows a double")),
+    h("optimise", "--v0", "-3", needles=("--v0", "finite number > 0")),
+    h("optimise", "--max-load", "0", needles=("--max-load", "finite number > 0")),
+    h("optimise", "--seed", "-1", needles=("--seed", "whole number >= 0")),
+    h("optimise", "--starts", "0", needles=("--starts", "whole number >= 1")),
+    h("optimise", "--basis", "2", needles=("--basis", "from 6 to 40")),
+    h("optimise", "--method", "shooting", needles=("--method", "'shooting' is not one of")),
+    h("optimise", "--expand-at", "1,2", needles=("--expand-at", "6 finite numbers")),
+    h("optimise", "--end-time", "inf", needles=("--end-time", "finite number > 0")),
+    h("optimise", "--origin", "1,nan", needles=("--origin", "2 finite numbers")),
+    h("optimise", "--optimise-pumping", "--h-min", "2", "--h-max", "1",
+      needles=("--optimise-pumping", "h_min = 2 m, h_max = 1 m")),
+    h("optimise", "--json", "/proc/halfpipe.json", needles=("--json", "cannot write")),
+    h("optimise", "--plot", "ramps.gif", needles=("--plot", "unknown figure format 'gif'")),
+    h("optimise", "--scenario", "s.toml", files={"s.toml": "[variational]\nmax_lod = 5\n"},
+      needles=("s.toml", "unknown key [variational].max_lod", "did you mean 'max_load'")),
+    h(*GRID[:2], "v0=nan:1:3", needles=("--grid v0", "must be finite")),
+    h(*GRID[:2], "v0=__import__('os')", needles=("--grid v0", "is not a number")),
+    h(*GRID[:2], "v0=1e309", needles=("--grid v0", "finite number > 0")),
+    h(*GRID[:2], "foo=1:2:3", needles=("--grid", "'foo' is not a sweep parameter")),
+    h(*GRID[:2], "radius=3:5:1e9", needles=("--grid radius", "a whole COUNT")),
+    h(*GRID, "--workers", "0", needles=("--workers", "whole number >= 1")),
+    h(*GRID, "--rtol", "5", needles=("--rtol", "strictly between 0 and 1")),
+    h(*GRID, "--csv", "/proc/rides.csv", needles=("--csv", "cannot write")),
+    h("sweep", "--rides", "missing.csv", needles=("cannot read rides file", "missing.csv")),
+    h("sweep", "--rides", "r.csv", files={"r.csv": "v0,radius\n9,nan\n"},
+      needles=("r.csv", "radius")),
+    h("sweep", needles=("nothing to sweep",)),
+]
+
 #: The rows that must fail before the verb's work starts (outputs and option types).
 BEFORE_WORK = {row.id for row in HOSTILE if any(flag in row.args for flag in
                                                 ("--json", "--csv", "--plot"))}
-BEFORE_WORK |= {row.id for row in HOSTILE if any(n.startswith(("--mass", "--v0", "--g",
-                                                               "--rtol", "--atol", "--t-max"))
-                                                 for n in row.needles)}
+NUMERIC_FLAGS = {"--mass", "--v0", "--g", "--rtol", "--atol", "--t-max", "--height",
+                 "--max-load", "--end-time"}
+BEFORE_WORK |= {row.id for row in HOSTILE
+                if any(n.split(":")[0] in NUMERIC_FLAGS for n in row.needles)}
 
 if Path("/dev/full").exists():
     HOSTILE.append(h("simulate", "--csv", "/dev/full", needles=("--csv", "No space left"),
@@ -373,8 +412,9 @@ def test_the_readme_quotes_these_counts():
     formulas = len(properties.PATHS) * properties.FORMULA_EXAMPLES
     scenarios = 2 * properties.SCENARIO_EXAMPLES
     for quoted in (f"**{len(base)} hostile or broken inputs**",
-                   f"{verbs.count('simulate')} for `simulate` and {verbs.count('derive')} for "
-                   "`derive`", f"**{len(FAULTS)} numerical faults**",
+                   f"{verbs.count('simulate')} for `simulate`, {verbs.count('derive')} for "
+                   f"`derive`, {verbs.count('optimise')} for `optimise` and "
+                   f"{verbs.count('sweep')} for `sweep`", f"**{len(FAULTS)} numerical faults**",
                    f"**{formulas + scenarios} random inputs per run**",
                    f"{formulas} formulas ({properties.FORMULA_EXAMPLES} on each",
                    f"{scenarios} scenario files", f"{properties.SCENARIO_EXAMPLES} each"):
