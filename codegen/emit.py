@@ -55,6 +55,10 @@ class CFunction:
     params: tuple[Port, ...]
     outputs: tuple[Port, ...]
     program: Program = field(repr=False)
+    #: ``(callee, symbols)``: the function first calls ``callee`` (same inputs and
+    #: parameters) and binds its outputs to ``symbols``, so that shared work is emitted once.
+    precomputed: tuple[CFunction, tuple[sp.Symbol, ...]] | None = field(default=None,
+                                                                          repr=False)
 
     @property
     def c_name(self) -> str:
@@ -66,6 +70,9 @@ class CFunction:
         parts += [f"in:{p.name}:{sp.srepr(p.symbol)}" for p in self.inputs]
         parts += [f"par:{p.name}:{sp.srepr(p.symbol)}" for p in self.params]
         parts += [f"out:{p.name}" for p in self.outputs]
+        if self.precomputed is not None:
+            callee, symbols = self.precomputed
+            parts.append(f"calls:{callee.name}:" + ",".join(sp.srepr(x) for x in symbols))
         parts += [f"{sp.srepr(w)}={sp.srepr(e)}" for w, e in self.program.assignments]
         parts += [sp.srepr(o) for o in self.program.outputs]
         return "\n".join(parts)
@@ -79,8 +86,13 @@ def make_function(
     outputs: Sequence[tuple[str, sp.Expr, str]] | None = None,
     program: Program | None = None,
     output_ports: Sequence[tuple[str, str]] | None = None,
+    precomputed: tuple[CFunction, Sequence[sp.Symbol]] | None = None,
 ) -> CFunction:
-    """Build a :class:`CFunction` from plain output expressions or a ready program."""
+    """Build a :class:`CFunction` from plain output expressions or a ready program.
+
+    ``precomputed = (callee, symbols)`` makes the function call ``callee`` first (it must
+    take the same inputs and parameters) and use its outputs as ``symbols``.
+    """
     if program is None:
         assert outputs is not None
         program = Program.from_cse([sp.sympify(e) for _, e, _ in outputs])
@@ -95,13 +107,22 @@ def make_function(
         params=tuple(Port(str(s), s, d) for s, d in params),
         outputs=ports,
         program=program.pruned(),
+        precomputed=None if precomputed is None else (precomputed[0], tuple(precomputed[1])),
     )
+    if precomputed is not None:
+        callee, symbols = precomputed
+        if (callee.inputs, callee.params) != (function.inputs, function.params):
+            raise ValueError(f"{name}: {callee.name} takes other inputs or parameters")
+        if len(symbols) != len(callee.outputs):
+            raise ValueError(f"{name}: {callee.name} has {len(callee.outputs)} outputs")
     _check_closed(function)
     return function
 
 
 def _check_closed(function: CFunction) -> None:
     known = {p.symbol for p in function.inputs + function.params}
+    if function.precomputed is not None:
+        known |= set(function.precomputed[1])
     for symbol, expr in function.program.assignments:
         missing = expr.free_symbols - known
         if missing:
@@ -221,8 +242,15 @@ def function_source(function: CFunction) -> str:
         declared = [(i, p) for i, p in enumerate(ports) if p.symbol in used]
         for i, port in declared:
             lines.append(f"    const double {ccode(port.symbol)} = {array}[{i}];")
-        if not declared:
+        if not declared and function.precomputed is None:
             lines.append(f"    (void){array};")
+    if function.precomputed is not None:
+        callee, symbols = function.precomputed
+        lines.append(f"    double pre[{len(symbols)}];")
+        lines.append(f"    {callee.c_name}(in, par, pre);")
+        for i, symbol in enumerate(symbols):
+            if symbol in used:
+                lines.append(f"    const double {ccode(symbol)} = pre[{i}];")
     for symbol, expr in function.program.assignments:
         lines.append(f"    const double {ccode(symbol)} = {ccode(expr)};")
     for i, out in enumerate(function.program.outputs):

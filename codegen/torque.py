@@ -207,33 +207,34 @@ def functions() -> list[CFunction]:
     h_syms = [[sp.Symbol(f"T{7 + 6 * i + j}", real=True) for j in range(6)] for i in range(6)]
     coefficients = polynomial_coefficients(v_sym, g_syms, h_syms, n.a_paper)
     matrices, constant = taylor_el_coefficients(g_syms, h_syms, n.a_paper)
-    stand_in = dict(zip([v_sym, *g_syms, *[s for row in h_syms for s in row]],
-                        taylor_program.outputs))
-    poly_program = taylor_program.with_outputs(
-        [c.xreplace(stand_in) for _, c in coefficients])
+    data_symbols = [v_sym, *g_syms, *[s for row in h_syms for s in row]]
+    poly_program = Program.from_cse([c for _, c in coefficients])
     el_outputs = [m[r][c] for m in matrices for r in range(2) for c in range(2)] + constant
-    el_program = taylor_program.with_outputs([e.xreplace(stand_in) for e in el_outputs])
+    el_program = Program.from_cse(el_outputs)
     el_names = [(f"A{k}_{'xy'[r]}{'xy'[c]}", f"coefficient of alpha^({k}) in EL row {'xy'[r]}")
                 for k in range(5) for r in range(2) for c in range(2)]
     el_names += [("b_x", "constant of EL row x"), ("b_y", "constant of EL row y")]
+    data = make_function(
+        "taylor_data",
+        "value, gradient (6) and Hessian (6x6, row-major) of tau at a",
+        a_inputs + h_at_a, PARAMS, program=taylor_program,
+        output_ports=[(nm, "Taylor datum of tau at a") for nm in names],
+    )
     return [
         make_function("torque", "the paper's torque tau(x1..x6) and the CoM kinematics",
                       inputs_x + h_inputs, PARAMS, torque_outputs),
-        make_function(
-            "taylor_data",
-            "value, gradient (6) and Hessian (6x6, row-major) of tau at a",
-            a_inputs + h_at_a, PARAMS, program=taylor_program,
-            output_ports=[(nm, "Taylor datum of tau at a") for nm in names],
-        ),
+        data,
         make_function(
             "taylor_polynomial",
             "the 28 coefficients of the expanded Taylor polynomial in x1..x6",
             a_inputs + h_at_a, PARAMS, program=poly_program,
             output_ports=[(monomial_name(e), "coefficient") for e, _ in coefficients],
+            precomputed=(data, data_symbols),
         ),
         make_function(
             "taylor_el_coefficients",
             "Euler-Lagrange equations of the Taylor polynomial: sum_k A_k alpha^(k) + b = 0",
             a_inputs + h_at_a, PARAMS, program=el_program, output_ports=el_names,
+            precomputed=(data, data_symbols),
         ),
     ]

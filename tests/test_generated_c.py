@@ -56,11 +56,16 @@ def reference(name: str):
     function = all_functions()[name]
     printer = MpmathPrinter({"fully_qualified_modules": True})
     symbols = [p.symbol for p in function.inputs + function.params]
-    lines = [f"def f({', '.join(printer.doprint(s) for s in symbols)}):"]
+    arguments = ", ".join(printer.doprint(s) for s in symbols)
+    lines = [f"def f({arguments}):"]
+    namespace = {"mpmath": mpmath}
+    if function.precomputed is not None:  # the callee's outputs, by its own reference
+        callee, bound = function.precomputed
+        namespace["callee"] = reference(callee.name)[0]
+        lines.append(f"    [{', '.join(printer.doprint(b) for b in bound)}] = callee({arguments})")
     for symbol, expr in function.program.assignments:
         lines.append(f"    {printer.doprint(symbol)} = {printer.doprint(expr)}")
     lines.append(f"    return [{', '.join(printer.doprint(o) for o in function.program.outputs)}]")
-    namespace = {"mpmath": mpmath}
     exec(compile("\n".join(lines), f"<reference {name}>", "exec"), namespace)  # noqa: S102
     return namespace["f"], [str(s) for s in symbols]
 
@@ -112,6 +117,7 @@ SMALL = ["forward_exact", "normal_force", "forward_paper_approx_full",
 def test_cse_preserves_expressions(model, rng, name):
     """For small functions: the unreduced expressions (no CSE) give the same values."""
     function = all_functions()[name]
+    assert function.precomputed is None
     expanded = function.program.expand()
     symbols = [p.symbol for p in function.inputs + function.params]
     native = model.function(name)
