@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from codegen import euler_lagrange, forward, pumping, source_stamp, torque
+from codegen import euler_lagrange, forward, pumping, source_stamp, torque, variational
 from codegen.emit import CFunction, header_file, manifest_file, source_file
 
 HEADER = "halfpipe_model.h"
@@ -19,6 +19,7 @@ GROUPS: dict[str, Callable[[], list[CFunction]]] = {
     "pumping": pumping.functions,
     "torque": torque.functions,
     "euler_lagrange": euler_lagrange.functions,
+    "variational": variational.functions,
 }
 
 

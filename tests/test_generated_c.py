@@ -33,6 +33,7 @@ RANGES = {
     "a5": (-3.0, 3.0), "a6": (2.0, 8.0),
     "h_const": (0.5, 1.2), "offset": (0.8, 1.2), "amplitude": (0.5, 1.0),
     "steepness": (1.0, 6.0), "y_mid": (2.0, 5.0), "y1": (0.0, 1.0), "y2": (1.5, 3.0),
+    "mu": (-1500.0, 1500.0),
 }
 PUMP_PARAMETER_RANGES = {"h1": (0.5, 0.7), "h2": (0.9, 1.1)}  # clash with h-derivative names
 
