@@ -49,6 +49,7 @@ BRANCHES = ("up", "down")
 STATE_NAMES = ("alpha_x", "alpha_y", "theta", "v", "kappa", "mu")
 #: The state of the Taylor integrand's first-order form, in order.
 TAYLOR_STATE_NAMES = ("u", "du", "w", "dw", "d2w", "d3w")
+TAYLOR_STATE_NAMES_C = ("u", "du", "d2u", "w", "dw", "d2w")
 HALF_PI = 0.5 * math.pi
 
 
@@ -837,10 +838,13 @@ class TaylorSystem:
     """The Euler–Lagrange equations of the Taylor polynomial τ_T as ``Y' = A Y + c``.
 
     ``Σ A_n α^(n) + b = 0`` (``hp_taylor_el_coefficients``) projected on
-    ``e_t = a'/|a'|`` and ``n = M e_t``: with ``u = α·e_t``, ``w = α·n``, the t-row is
-    solved for u'' (needs ``a_tt = e_tᵀA2 e_t ≠ 0``) and the n-row, after substituting
-    u''' from the derivative of the t-row, for w'''' (needs ``k a_tt + c² ≠ 0``, with
-    ``A4 = k nnᵀ`` and ``A3 = c M``): state ``Y = (u, u', w, w', w'', w''')``.
+    ``e_t = a'/|a'|`` and ``n = M e_t``: with ``u = α·e_t``, ``w = α·n``, ``A4 = k nnᵀ``
+    and ``A3 = c M``, the t-row holds ``a_tt u'' − c w'''`` and lower terms, the n-row
+    ``k w'''' + c u'''`` and lower. The t-row, its derivative and the n-row are solved
+    either for (u'', u''', w'''') with the state ``Y = (u, u', w, w', w'', w''')`` (pivot
+    ``a_tt = e_tᵀA2 e_t``), or for (w''', u''', w'''') with ``Y = (u, u', u'', w, w', w'')``
+    (pivot c); both need ``k a_tt + c² ≠ 0`` (det P(s) of degree 6). The better
+    conditioned choice is kept (:attr:`pivot`, :attr:`state_names`).
 
     ``jet`` maps ``(Y, 1)`` to ``(α, α', α'', α''')``: ``jet @ [Y; 1]`` has shape (8,).
     """
@@ -858,6 +862,12 @@ class TaylorSystem:
     k: float
     c: float
     a_tt: float
+    pivot: str = "a_tt"
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """(u, u', w, w', w'', w''') for the pivot a_tt, (u, u', u'', w, w', w'') for c."""
+        return TAYLOR_STATE_NAMES if self.pivot == "a_tt" else TAYLOR_STATE_NAMES_C
 
     @property
     def order(self) -> int:
@@ -943,39 +953,61 @@ def taylor_system(problem: VariationalProblem, point: Sequence[float] | None = N
     c_value = 0.5 * (hat[3, 1, 0] - hat[3, 0, 1])
     a_tt = hat[2, 0, 0]
     leading = k_value * a_tt + c_value**2
-    if abs(a_tt) <= 1e-10 * scale or abs(leading) <= 1e-12 * scale**2 \
-            or abs(denominator) < 1e-9:
+    if abs(leading) <= 1e-12 * scale**2 or abs(denominator) < 1e-9:
         raise SolverError(
             "the Taylor integrand is degenerate at this expansion point: "
-            f"a_tt = {a_tt:.3g}, k a_tt + c^2 = {leading:.3g} (|A2| = {scale:.3g}), "
-            f"1 - h kappa - h_sigma^2/2 = {denominator:.3g}; its Euler-Lagrange system has "
-            "order < 6 there and cannot take the problem's conditions (a start state below "
-            "O is such a point: the lever of the centripetal force vanishes there)")
-    # Linear forms over (u, u', w, w', w'', w''', 1, w'''').
-    e = np.eye(8)
-    u = [e[0], e[1]]
-    w = [e[2], e[3], e[4], e[5], e[7]]
-    one = e[6]
+            f"a_tt = {a_tt:.3g}, c = {c_value:.3g}, k a_tt + c^2 = {leading:.3g} "
+            f"(|A2| = {scale:.3g}), 1 - h kappa - h_sigma^2/2 = {denominator:.3g}; its "
+            "Euler-Lagrange system has order < 6 there and cannot take the problem's "
+            "conditions (a start state below O is such a point: the lever of the "
+            "centripetal force vanishes there)")
+    # Linear forms over the symbols u, u', ..., u'''', w, ..., w'''', 1 (index 10).
+    # Structure of A_n in the (e_t, n) basis: A4 = diag(0, k), A3 = c M, A1 antisymmetric.
+    hat[4] = [[0.0, 0.0], [0.0, k_value]]
+    hat[3] = [[0.0, -c_value], [c_value, 0.0]]
+    one = 10
 
-    t_row = hat[0, 0, 0] * u[0] + hat[1, 0, 0] * u[1] + sum(
-        hat[j, 0, 1] * w[j] for j in range(4)) + b_hat[0] * one
-    u2 = -t_row / a_tt
-    # u''' = d/dt u2, which brings in w'''' through the w''' term of the t-row.
-    u3 = -(hat[0, 0, 0] * u[1] + hat[1, 0, 0] * u2 + sum(hat[j, 0, 1] * w[j + 1]
-                                                          for j in range(4))) / a_tt
-    n_row = (hat[0, 1, 0] * u[0] + hat[1, 1, 0] * u[1] + hat[2, 1, 0] * u2 + c_value * u3
-             + sum(hat[j, 1, 1] * w[j] for j in range(4)) + k_value * w[4] + b_hat[1] * one)
-    w4 = -(n_row - n_row[7] * e[7]) / n_row[7]
-    u3 = u3 - u3[7] * e[7] + u3[7] * w4
-    rows = [u[1], u2, w[1], w[2], w[3], w4]
-    forms = np.array([r[:7] for r in rows])
-    matrix, constant = forms[:, :6], forms[:, 6]
-    jet = np.zeros((8, 7))
-    for order, (uf, wf) in enumerate(((u[0], w[0]), (u[1], w[1]), (u2, w[2]), (u3, w[3]))):
-        jet[2 * order:2 * order + 2] = np.outer(e_t, uf[:7]) + np.outer(e_n, wf[:7])
+    def row(r: int) -> np.ndarray:
+        form = np.zeros(11)
+        form[0:5] = hat[:, r, 0]
+        form[5:10] = hat[:, r, 1]
+        form[one] = b_hat[r]
+        return form
+
+    def derivative(form: np.ndarray) -> np.ndarray:
+        out = np.zeros(11)
+        out[1:5], out[6:10] = form[0:4], form[5:9]
+        return out
+
+    t_row, n_row = row(0), row(1)
+    equations = np.array([t_row, derivative(t_row), n_row])
+    # Two choices of state: solve the t-row for u'' (pivot a_tt) or for w''' (pivot c);
+    # the better conditioned one is kept (a_tt is tiny where the lever is small).
+    choices = {"a_tt": ((0, 1, 5, 6, 7, 8), (2, 3, 9)), "c": ((0, 1, 2, 5, 6, 7), (8, 3, 9))}
+    best = None
+    for pivot, (state, unknown) in choices.items():
+        block = equations[:, unknown]
+        if np.linalg.cond(block) > 1e12:
+            continue
+        solved = -np.linalg.solve(block, equations[:, list(state) + [one]])  # (3, 7)
+        forms = {symbol: np.eye(7)[i] for i, symbol in enumerate(state)}
+        forms.update({symbol: solved[i] for i, symbol in enumerate(unknown)})
+        matrix_and_constant = np.array([forms[symbol + 1] for symbol in state])
+        jet = np.zeros((8, 7))
+        for order in range(4):
+            jet[2 * order:2 * order + 2] = (np.outer(e_t, forms[order])
+                                            + np.outer(e_n, forms[5 + order]))
+        eigenvectors = np.linalg.eig(matrix_and_constant[:, :6])[1]
+        conditioning = np.linalg.cond(eigenvectors)
+        if best is None or conditioning < best[0]:
+            best = (conditioning, pivot, matrix_and_constant, jet)
+    if best is None:  # pragma: no cover - excluded by the degeneracy check above
+        raise SolverError("the Taylor system cannot be put in first-order form")
+    _, pivot, matrix_and_constant, jet = best
     return TaylorSystem(a, float(data[0]), data[1:7].copy(), data[7:].reshape(6, 6).copy(),
-                        coefficients, el[20:22].copy(), basis, matrix, constant, jet,
-                        float(k_value), float(c_value), float(a_tt))
+                        coefficients, el[20:22].copy(), basis, matrix_and_constant[:, :6],
+                        matrix_and_constant[:, 6], jet, float(k_value), float(c_value),
+                        float(a_tt), pivot)
 
 
 def _taylor_guess(problem: VariationalProblem, system: TaylorSystem, ride: BaselineRide,
@@ -993,7 +1025,9 @@ def _taylor_guess(problem: VariationalProblem, system: TaylorSystem, ride: Basel
     d2 = radius * omega_dot * np.vstack([cos, sin]) + radius * omega**2 * np.vstack([-sin, cos])
     d3 = np.gradient(d2, s * end_time, axis=1)
     e_t, e_n = system.basis[:, 0], system.basis[:, 1]
-    return np.vstack([e_t @ alpha, e_t @ d1, e_n @ alpha, e_n @ d1, e_n @ d2, e_n @ d3])
+    if system.pivot == "a_tt":
+        return np.vstack([e_t @ alpha, e_t @ d1, e_n @ alpha, e_n @ d1, e_n @ d2, e_n @ d3])
+    return np.vstack([e_t @ alpha, e_t @ d1, e_t @ d2, e_n @ alpha, e_n @ d1, e_n @ d2])
 
 
 def _taylor_bvp(problem: VariationalProblem, system: TaylorSystem, free: bool,
