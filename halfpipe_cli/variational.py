@@ -327,7 +327,7 @@ class BaselineRide:
                 "v0": self.v0, "time_to_lip": self.time_to_lip}
 
 
-def baseline_ride(problem: VariationalProblem) -> BaselineRide:
+def baseline_ride(problem: VariationalProblem, speed: float | None = None) -> BaselineRide:
     """The baseline ride of ``problem``: a circular quarter pipe from the start feet
     position to the lip height H, radius ``H − α_y(0)``, ``h = h(α_y(0))`` constant."""
     x0, y0 = problem.start_feet()
@@ -337,16 +337,30 @@ def baseline_ride(problem: VariationalProblem) -> BaselineRide:
         raise InputError(f"the baseline quarter pipe needs 0 < h < R: h = {h:g} m, "
                          f"R = {radius:g} m")
     arm = radius - h
-    if problem.v0**2 <= 2 * problem.g * arm:
+    v0 = problem.v0 if speed is None else speed
+    if v0**2 <= 2 * problem.g * arm:
         raise InputError(
             f"v0 = {problem.v0:g} m/s does not carry the rider to the lip of the baseline "
             f"quarter pipe (needs v0 > {math.sqrt(2 * problem.g * arm):.4g} m/s): no default "
             "end time; give one")
     nodes, weights = np.polynomial.legendre.leggauss(64)
     th = 0.25 * math.pi * (nodes + 1)
-    integrand = arm / np.sqrt(problem.v0**2 - 2 * problem.g * arm * (1 - np.cos(th)))
+    integrand = arm / np.sqrt(v0**2 - 2 * problem.g * arm * (1 - np.cos(th)))
     time_to_lip = float(0.25 * math.pi * weights @ integrand)
-    return BaselineRide(radius, (x0, y0 + radius), h, problem.v0, problem.g, time_to_lip)
+    return BaselineRide(radius, (x0, y0 + radius), h, v0, problem.g, time_to_lip)
+
+
+def guess_ride(problem: VariationalProblem) -> BaselineRide:
+    """The baseline ride, or (when v0 does not reach the lip) the same circle ridden with
+    1.25 times the least speed that does: a first guess, not a default end time."""
+    try:
+        return baseline_ride(problem)
+    except InputError:
+        x0, y0 = problem.start_feet()
+        arm = problem.height - y0 - float(problem.heights(y0)[0, 0])
+        if arm <= 0:
+            raise
+        return baseline_ride(problem, speed=1.25 * math.sqrt(2 * problem.g * arm))
 
 
 # --- compiled functions and state layout ----------------------------------------------
@@ -805,7 +819,7 @@ def default_expansion_point(problem: VariationalProblem, fraction: float = 0.5
     Euler–Lagrange system drops to order 4 (docs/variational.md §4). Half-way through the
     baseline ride the system has order 6 with moderate exponents.
     """
-    ride = baseline_ride(problem)
+    ride = guess_ride(problem)
     state = ride.state(np.array([fraction * ride.time_to_lip]))
     theta, speed, kappa = state["theta"][0], state["v"][0], state["kappa"][0]
     tangent = np.array([math.cos(theta), math.sin(theta)])
@@ -1138,11 +1152,11 @@ def _shooting_scan(problem: VariationalProblem, local: SingularStart, t_max: flo
                    ) -> tuple[_Shot | None, list[_Shot]]:
     """Scan the free mode's amplitude; return the shot whose first vertical tangent is
     nearest to H (refined by bisection where H is bracketed or at the family's edge)."""
-    amplitudes = np.concatenate([-np.logspace(4, -2, 19), [0.0], np.logspace(-2, 4, 19)])
-    shots = [_shoot(problem, local, a, t_max) for a in amplitudes]
+    side = np.logspace(-6, 4, 21)
+    amplitudes = np.concatenate([-side[::-1], [0.0], side])
     if local.free_modes.shape[1] == 0:
-        shots = shots[19:20]
-        amplitudes = amplitudes[19:20]
+        amplitudes = np.zeros(1)
+    shots = [_shoot(problem, local, a, t_max) for a in amplitudes]
     reached = [s for s in shots if s.end_height is not None]
     if not reached:
         return None, shots
@@ -1278,11 +1292,14 @@ def _exact_torque(problem: VariationalProblem, x: np.ndarray) -> dict[str, np.nd
     return dict(zip(fn.outputs, out.T))
 
 
-def _jet_from_reduced(problem: VariationalProblem, y: np.ndarray) -> np.ndarray:
-    """x = (α, α', α'') (6, n) from reduced states (α'' = v' T + v² κ N)."""
-    f, _ = reduced_rhs(problem, y)
+def _jet_from_reduced(problem: VariationalProblem, y: np.ndarray,
+                      dv: np.ndarray | None = None) -> np.ndarray:
+    """x = (α, α', α'') (6, n) from reduced states (α'' = v' T + v² κ N); v' from the
+    system unless given."""
+    if dv is None:
+        dv = reduced_rhs(problem, y)[0][3]
     cos, sin = np.cos(y[2]), np.sin(y[2])
-    v, kappa, dv = y[3], y[4], f[3]
+    v, kappa = y[3], y[4]
     return np.vstack([y[0], y[1], v * cos, v * sin, dv * cos - v**2 * kappa * sin,
                       dv * sin + v**2 * kappa * cos])
 
@@ -1323,11 +1340,12 @@ def _end_time(problem: VariationalProblem, options: SolverOptions
     """(fixed T or None, a guess of T, the rule that gave it)."""
     if problem.end_time is not None:
         return problem.end_time, problem.end_time, "given"
-    ride = baseline_ride(problem)
     if problem.free_end_time:
+        ride = guess_ride(problem)
         return None, options.end_time_fraction * ride.time_to_lip, (
             "free (transversality); first guess "
             f"{options.end_time_fraction:g} x the baseline time to the lip")
+    ride = baseline_ride(problem)
     value = options.end_time_fraction * ride.time_to_lip
     return value, value, (
         f"default: {options.end_time_fraction:g} x the baseline ride's time to the lip "
@@ -1345,12 +1363,13 @@ def _solve_full_once(problem: VariationalProblem, options: SolverOptions,
     if guess is not None:
         s, y, p = guess
     elif plan.singular is not None:
-        ride = baseline_ride(problem)
+        ride = guess_ride(problem)
         best, shots = _shooting_scan(problem, plan.singular, 4 * ride.time_to_lip)
         heights = [sh.end_height for sh in shots if sh.end_height is not None]
         shooting = {
             "shots": len(shots), "reached_vertical": len(heights),
-            "highest_vertical": max(heights) if heights else None,
+            "highest_vertical": max(heights + ([best.end_height] if best else []))
+            if heights else None,
             "best": None if best is None else {"amplitude": best.amplitude,
                                                "time": best.end_time,
                                                "height": best.end_height}}
@@ -1379,7 +1398,7 @@ def _solve_full_once(problem: VariationalProblem, options: SolverOptions,
             y[3] *= t_shot / fixed
             y[5] *= t_shot / fixed
     else:
-        ride = baseline_ride(problem)
+        ride = guess_ride(problem)
         s = np.linspace(0.0, 1.0, options.nodes)
         y = _guess_full(problem, ride, t_guess, s)
         p = [t_guess] if plan.free_time else []
@@ -1398,7 +1417,7 @@ def _solve_taylor_once(problem: VariationalProblem, options: SolverOptions,
     if guess is not None:
         s, y, p = guess
     else:
-        ride = baseline_ride(problem)
+        ride = guess_ride(problem)
         s = np.linspace(0.0, 1.0, options.nodes)
         y = _taylor_guess(problem, system, ride, t_guess, s)
         p = [t_guess] if problem.free_end_time else []
@@ -1448,7 +1467,12 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
     if local is not None:
         t = np.concatenate([[0.0], np.linspace(t0, big_t, options.samples - 1)])
     y = state(t)
-    x = _jet_from_reduced(problem, y)
+    dv = np.full(y.shape[1], np.nan)
+    late = t >= t0 if local is not None else np.ones(len(t), bool)
+    dv[late] = reduced_rhs(problem, y[:, late])[0][3]
+    if local is not None:  # at the singular start f is 0/0: its local solution's rate
+        dv[~late] = [local.predict_rate(ti)[3] for ti in t[~late]]
+    x = _jet_from_reduced(problem, y, dv)
     torque = _exact_torque(problem, x)
     quantities = reduced_quantities(problem, y)
     breaks = res.x * big_t
@@ -1527,7 +1551,7 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
     heights_ok = np.all(torque["curvature_denominator"] > 0)
     details = {
         "formulation": "reduced first-order system in (alpha_x, alpha_y, theta, v, kappa, mu)",
-        "baseline": baseline_ride(problem).to_dict(),
+        "baseline": guess_ride(problem).to_dict(),
         "singular_start": None if local is None else local.to_dict(),
         "start_offset": t0,
         "shooting": attempt.shooting,
@@ -1612,7 +1636,7 @@ def _taylor_result(problem: VariationalProblem, options: SolverOptions, attempt:
     difference = torque["tau"] - tau_taylor if regular else None
     details = {
         "formulation": "Taylor polynomial about a: Y' = A Y + c, Y = (u, u', w, w', w'', w''')",
-        "baseline": baseline_ride(problem).to_dict(),
+        "baseline": guess_ride(problem).to_dict(),
         "expansion_point": [float(v) for v in system.point],
         "expansion_rule": "given" if problem.expansion_point is not None else
         "default: the baseline ride's state at half its time to the lip",
@@ -1671,7 +1695,8 @@ def solve_euler_lagrange(problem: VariationalProblem, options: SolverOptions | N
             f"{'free' if problem.free_end_time else 'fixed'} end time) did not converge: "
             f"{attempt.res.message} (solve_bvp status {attempt.res.status}, "
             f"{attempt.res.niter} iterations, {len(attempt.res.x)} nodes"
-            + (f"; continuation: {'; '.join(continuation)}" if continuation else "") + ")")
+            + (f"; continuation: {'; '.join(continuation)}" if continuation else "") + ")"
+            + _failure_hint(problem))
     seconds = time.perf_counter() - start
     build = _full_result if problem.integrand == "full" else _taylor_result
     return build(problem, options, attempt, seconds, continuation)
@@ -1732,3 +1757,12 @@ def path_derivatives(problem: VariationalProblem, y: np.ndarray) -> np.ndarray:
     out[0] = y[:2]
     out[1:, 0], out[1:, 1] = derivs.real, derivs.imag
     return out
+
+
+def _failure_hint(problem: VariationalProblem) -> str:
+    if problem.integrand == "full" and problem.free_end_time and not start_is_singular(problem):
+        return ("; note: a free end time makes the first integral vanish, "
+                "m v^2 G + m g R_x = 0, so an extremal needs v^2 = -g R_x / G > 0 all along "
+                "(R_x and G of opposite signs), which a start off O's vertical rarely allows "
+                "(docs/variational.md, section 3)")
+    return ""
