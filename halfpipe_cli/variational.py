@@ -1548,7 +1548,7 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
         conditions.append(Condition(
             f"no local mode t^lambda with lambda <= 0 ({local.suppressed_count})", "added",
             "such modes are unbounded at t = 0", None))
-    heights_ok = np.all(torque["curvature_denominator"] > 0)
+    torque_regular = bool(np.all(torque["curvature_denominator"] > 0))
     details = {
         "formulation": "reduced first-order system in (alpha_x, alpha_y, theta, v, kappa, mu)",
         "baseline": guess_ride(problem).to_dict(),
@@ -1559,9 +1559,21 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
         "parameters": dict(zip(plan.parameter_names,
                                [float(v) for v in (res.p if res.p is not None else [])])),
         "curvature_denominator_min": float(torque["curvature_denominator"].min()),
-        "torque_regular": bool(heights_ok),
+        "torque_regular": torque_regular,
         "exact_torque_check": float(np.max(np.abs(torque["tau"] - quantities["Lambda"]))),
     }
+    try:  # how well the default Taylor polynomial approximates τ along this extremal
+        system = taylor_system(replace(problem, integrand="taylor", expansion_point=None))
+        tau_taylor = system.integrand(x)
+        details["taylor_vs_full"] = {
+            "expansion_point": [float(v) for v in system.point],
+            "max_abs_difference": float(np.max(np.abs(tau_taylor - torque["tau"]))),
+            "max_abs_full": float(np.max(np.abs(torque["tau"]))),
+            "objective_taylor": _quadrature(t0, big_t, lambda tt: system.integrand(
+                _jet_from_reduced(problem, state(tt))), breaks),
+            "objective_full": objective}
+    except (SolverError, InputError) as exc:
+        details["taylor_vs_full"] = {"note": exc.message}
     feet = y[:2]
     return EulerLagrangeResult(
         problem=problem, message=res.message, iterations=int(res.niter), nodes=len(res.x),
