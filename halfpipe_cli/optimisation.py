@@ -444,8 +444,9 @@ def direct_candidate(problem: Problem, options: DirectOptions,
 # --- the Euler–Lagrange method (adapter) ----------------------------------------------
 
 
-def load_euler_lagrange() -> Callable[..., Any]:
-    """The solver function, or a :class:`SolverError` saying it is not in this build."""
+def load_euler_lagrange() -> Any:
+    """The solver's module (``solve_euler_lagrange``, ``VariationalProblem``), or a
+    :class:`SolverError` saying it is not in this build."""
     try:
         module = importlib.import_module(EL_MODULE)
     except ModuleNotFoundError as exc:
@@ -454,10 +455,10 @@ def load_euler_lagrange() -> Callable[..., Any]:
         if exc.name is not None and EL_MODULE.startswith(exc.name):
             raise SolverError(EL_UNAVAILABLE) from None
         raise
-    function = getattr(module, EL_FUNCTION, None)
-    if not callable(function):
+    if not (callable(getattr(module, EL_FUNCTION, None))
+            and callable(getattr(module, "VariationalProblem", None))):
         raise SolverError(EL_UNAVAILABLE)
-    return function
+    return module
 
 
 def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
@@ -465,23 +466,26 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
                                    expand_at: tuple[float, ...] | None) -> Candidate:
     """Solve the paper's Euler–Lagrange problem and ride its candidate again.
 
-    The solver (``halfpipe_cli.variational.solve_euler_lagrange``) is called with
-    ``height, v0, mass, g, origin, pumping, integrand, end_time, free_end_time,
-    expand_at`` and returns an object with ``to_dict()``, ``converged``, ``iterations``,
-    ``max_residual``, ``end_time``, ``objective`` and the feet path samples ``t, x, y``
-    in its own frame, where the CoM starts at the origin. The path is translated so that
-    the feet start at (0, 0) (the frame of every ramp here) and fitted by a quintic
-    spline through the samples (:meth:`SplineRamp.from_points`) to be ridden.
+    The solver (``halfpipe_cli.variational.solve_euler_lagrange``) is given a
+    ``VariationalProblem`` (height, v0, mass, g, origin, pumping, integrand, end time or
+    free end time, expansion point) and returns an object with ``to_dict()``,
+    ``converged``, ``iterations``, ``max_residual``, ``end_time``, ``objective`` and the
+    feet path samples ``t, x, y``. Its frame puts the feet start at (0, 0), like every
+    ramp here; the path is nevertheless translated so that it starts there (a no-op for
+    that solver) and fitted by a quintic spline through the samples
+    (:meth:`SplineRamp.from_points`) to be ridden.
     """
-    solve = load_euler_lagrange()
+    solver = load_euler_lagrange()
     if problem.pumping.depends_on_arc_length:
         raise InputError("--method euler-lagrange: the torque functional takes h as a "
                          "function of the feet height y only; this pumping law uses s")
     started = time.perf_counter()
-    solution = solve(height=problem.height, v0=problem.v0, mass=problem.mass, g=problem.g,
-                     origin=problem.origin, pumping=problem.pumping,
-                     integrand=integrand.value, end_time=end_time,
-                     free_end_time=bool(free_end_time), expand_at=expand_at)
+    variational = solver.VariationalProblem(
+        height=problem.height, v0=problem.v0, mass=problem.mass, g=problem.g,
+        origin=tuple(problem.origin), pumping=problem.pumping, integrand=integrand.value,
+        end_time=end_time, free_end_time=bool(free_end_time),
+        expansion_point=None if expand_at is None else tuple(expand_at))
+    solution = solver.solve_euler_lagrange(variational)
     if not bool(getattr(solution, "converged", False)):
         reason = getattr(solution, "message", None) or "no reason given"
         raise SolverError(f"the Euler-Lagrange solver did not converge ({integrand.value} "

@@ -1232,6 +1232,16 @@ class EulerLagrangeResult:
     def integrand(self) -> str:
         return self.problem.integrand
 
+    @property
+    def x(self) -> np.ndarray:
+        """Feet x at the times :attr:`t` (m)."""
+        return self.feet[0]
+
+    @property
+    def y(self) -> np.ndarray:
+        """Feet y at the times :attr:`t` (m)."""
+        return self.feet[1]
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (plain lists and numbers)."""
         def floats(a):

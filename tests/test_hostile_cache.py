@@ -61,9 +61,13 @@ def test_eight_processes_released_together_on_a_cold_cache_build_each_module_onc
 
 
 def _text_cache(expression) -> Path:
+    import codegen
     from halfpipe_cli.native import cache_dir
 
-    (path,) = (cache_dir() / "sources").glob(f"hp_user_pump_{expression.key[:16]}-*.json")
+    # This codegen's text: caches of other codegen versions may sit beside it.
+    path = (cache_dir() / "sources"
+            / f"hp_user_pump_{expression.key[:16]}-{codegen.source_stamp()[:16]}.json")
+    assert path.is_file()
     return path
 
 

@@ -19,6 +19,7 @@ from halfpipe_cli.optimisation import EL_MODULE, EL_UNAVAILABLE, optimise
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import QuarterPipe
 from halfpipe_cli.simulation import ride
+from halfpipe_cli.variational import VariationalProblem
 
 
 @dataclass
@@ -58,15 +59,16 @@ def fake_solver(monkeypatch):
     calls: list[dict] = []
     behaviour = {"converged": True, "doubles_back": False}
 
-    def solve_euler_lagrange(**kwargs):
-        calls.append(kwargs)
-        t, x, y = circle_path(kwargs["height"], kwargs["pumping"],
+    def solve_euler_lagrange(problem, options=None):
+        calls.append(problem)
+        t, x, y = circle_path(problem.height, problem.pumping,
                               doubles_back=behaviour["doubles_back"])
         message = "converged (fake)" if behaviour["converged"] else "singular Jacobian (fake)"
         return FakeSolution(behaviour["converged"], t, x, y, message=message)
 
     module = types.ModuleType(EL_MODULE)
     module.solve_euler_lagrange = solve_euler_lagrange
+    module.VariationalProblem = VariationalProblem
     monkeypatch.setitem(sys.modules, EL_MODULE, module)
     calls_and_behaviour = (calls, behaviour)
     return calls_and_behaviour
@@ -75,14 +77,14 @@ def fake_solver(monkeypatch):
 def test_adapter_calls_the_solver_through_the_narrow_interface(fake_solver):
     calls, _ = fake_solver
     result = optimise(method="euler-lagrange")
-    (kwargs,) = calls
-    assert set(kwargs) == {"height", "v0", "mass", "g", "origin", "pumping", "integrand",
-                           "end_time", "free_end_time", "expand_at"}
-    assert kwargs["height"] == 4.0 and kwargs["v0"] == 9.0 and kwargs["mass"] == 70.0
-    assert kwargs["g"] == 9.81 and kwargs["origin"] == (0.0, 3.5)
-    assert isinstance(kwargs["pumping"], Pumping)
-    assert kwargs["integrand"] == "taylor" and kwargs["end_time"] is None
-    assert kwargs["free_end_time"] is False and kwargs["expand_at"] is None
+    (problem,) = calls
+    assert type(problem).__name__ == "VariationalProblem"
+    assert problem.height == 4.0 and problem.v0 == 9.0 and problem.mass == 70.0
+    assert problem.g == 9.81 and problem.origin == (0.0, 3.5)
+    assert isinstance(problem.pumping, Pumping)
+    assert problem.integrand == "taylor" and problem.end_time is None
+    assert problem.free_end_time is False and problem.expansion_point is None
+    assert problem.start_com is None  # the feet start at (0, 0), as every ramp here
     candidate = result["euler-lagrange"]
     assert candidate.objective == 1234.5 and candidate.iterations == 7
     assert candidate.residual == 3e-9 and candidate.end_time == 0.61
@@ -93,12 +95,13 @@ def test_adapter_calls_the_solver_through_the_narrow_interface(fake_solver):
 
 def test_adapter_passes_the_options_through(fake_solver):
     calls, _ = fake_solver
-    optimise(method="euler-lagrange", integrand="full", free_end_time=True,
-             expand_at="0,0,10,0,0,25", end_time=0.5)
-    kwargs = calls[-1]
-    assert kwargs["integrand"] == "full" and kwargs["free_end_time"] is True
-    assert kwargs["expand_at"] == (0.0, 0.0, 10.0, 0.0, 0.0, 25.0)
-    assert kwargs["end_time"] == 0.5
+    optimise(method="euler-lagrange", expand_at="0,0,10,0,0,25", end_time=0.5)
+    problem = calls[-1]
+    assert problem.integrand == "taylor" and problem.end_time == 0.5
+    assert problem.expansion_point == (0.0, 0.0, 10.0, 0.0, 0.0, 25.0)
+    optimise(method="euler-lagrange", integrand="full", free_end_time=True)
+    problem = calls[-1]
+    assert problem.integrand == "full" and problem.free_end_time is True
 
 
 def test_candidate_is_ridden_again_exactly(fake_solver):

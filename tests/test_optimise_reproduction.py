@@ -11,6 +11,7 @@ import pytest
 
 from halfpipe_cli import reproduction
 from halfpipe_cli.optimisation import EL_MODULE, EL_UNAVAILABLE
+from halfpipe_cli.variational import VariationalProblem
 from tests.test_optimise_el import FakeSolution, circle_path
 
 
@@ -54,12 +55,13 @@ def test_page_without_the_euler_lagrange_solver(monkeypatch, no_direct, tmp_path
 
 def test_page_reports_the_euler_lagrange_rows_when_the_solver_exists(monkeypatch, no_direct,
                                                                      tmp_path):
-    def solve(**kwargs):
-        t, x, y = circle_path(kwargs["height"], kwargs["pumping"])
+    def solve(problem, options=None):
+        t, x, y = circle_path(problem.height, problem.pumping)
         return FakeSolution(True, t, x, y)
 
     module = types.ModuleType(EL_MODULE)
     module.solve_euler_lagrange = solve
+    module.VariationalProblem = VariationalProblem
     monkeypatch.setitem(sys.modules, EL_MODULE, module)
     page = reproduction.build(tmp_path / "reproduction.md", tmp_path / "figures")
     row = _rows(page)["(b) Euler–Lagrange, Taylor integrand, fixed T (the paper's way)"]

@@ -293,8 +293,7 @@ def test_taylor_first_order_form_solves_the_el_coefficients(rng):
 def test_taylor_at_the_start_state_is_degenerate():
     """O above the start: the lever vanishes there, so the expansion about the start
     state (halfpipe derive's default) has no α'' terms and order 4 < 6."""
-    from halfpipe_cli.derive import baseline_expansion_point
-
+    from halfpipe_cli.derivation import baseline_expansion_point
     from halfpipe_cli.scenario import load_preset
 
     scenario = load_preset("paper")
