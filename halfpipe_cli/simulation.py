@@ -299,8 +299,31 @@ def describe_ramp(ramp: Mapping[str, Any]) -> str:
 # --- checks before integrating --------------------------------------------------------
 
 
-def check_pumping(ramp: Ramp, pumping: Pumping) -> None:
-    """Require 0 < h < 1/κ (and finite h, h_σ) along the whole ramp, before integrating."""
+@dataclass(frozen=True)
+class PumpingViolation:
+    """Where a pumping law breaks 0 < h < 1/κ (or is not finite) on a ramp.
+
+    ``condition``: ``h-finite``, ``h-positive`` or ``h-below-radius``; ``s`` the feet arc
+    length, ``x``, ``y`` the feet, ``h`` the CoM height and ``radius`` 1/κ there (None
+    where κ ≤ 0 or h is not finite); ``message`` the text :func:`check_pumping` raises.
+    """
+
+    condition: str
+    message: str
+    s: float
+    x: float
+    y: float
+    h: float
+    radius: float | None
+
+    def where(self) -> dict[str, Any]:
+        return {"s": self.s, "x": self.x, "y": self.y, "h": self.h, "radius": self.radius}
+
+
+def pumping_violations(ramp: Ramp, pumping: Pumping) -> list[PumpingViolation]:
+    """Every kind of violation of 0 < h < 1/κ on each segment, the first of each kind
+    (in :func:`check_pumping`'s order: not finite, not positive, not below 1/κ)."""
+    found: list[PumpingViolation] = []
     for segment in range(ramp.segments):
         u = ramp.check_grid(segment)
         points = ramp.evaluate(u, segment)
@@ -311,23 +334,39 @@ def check_pumping(ramp: Ramp, pumping: Pumping) -> None:
         def where(i: int, s=s, points=points) -> str:
             return f"at s = {s[i]:.4g} m (feet at ({points.x[i]:.4g}, {points.y[i]:.4g}) m)"
 
+        def record(condition: str, i: int, message: str, s=s, points=points,
+                   h=h) -> PumpingViolation:
+            kappa = float(points.kappa[i])
+            radius = 1 / kappa if kappa > 0 and math.isfinite(kappa) else None
+            return PumpingViolation(condition, message, float(s[i]), float(points.x[i]),
+                                    float(points.y[i]), float(h[i]), radius)
+
         bad = np.flatnonzero(~np.all(np.isfinite(values[:, [0, 1, 2, 5, 6, 7]]), axis=1))
         if bad.size:
-            raise InputError(f"pumping: h = {pumping.formula()} or its derivatives are not "
-                             f"finite {where(bad[0])}")
+            found.append(record("h-finite", bad[0], f"pumping: h = {pumping.formula()} or "
+                                f"its derivatives are not finite {where(bad[0])}"))
         low = np.flatnonzero(h <= 0)
         if low.size:
             i = low[0]
-            raise InputError(f"pumping: the CoM height h = {h[i]:.4g} m {where(i)} is not "
-                             "positive; h must satisfy 0 < h < 1/kappa along the whole ramp")
+            found.append(record("h-positive", i, f"pumping: the CoM height h = {h[i]:.4g} m "
+                                f"{where(i)} is not positive; h must satisfy 0 < h < 1/kappa "
+                                "along the whole ramp"))
         margin = 1 - h * points.kappa
         high = np.flatnonzero(margin < CENTRE_MARGIN)
         if high.size:
             i = high[0]
-            raise InputError(f"pumping: the CoM height h = {h[i]:.4g} m {where(i)} is not "
-                             f"below the radius of curvature 1/kappa = "
-                             f"{1 / points.kappa[i]:.4g} m there; h must satisfy "
-                             "0 < h < 1/kappa along the whole ramp")
+            found.append(record("h-below-radius", i, f"pumping: the CoM height h = "
+                                f"{h[i]:.4g} m {where(i)} is not below the radius of "
+                                f"curvature 1/kappa = {1 / points.kappa[i]:.4g} m there; h "
+                                "must satisfy 0 < h < 1/kappa along the whole ramp"))
+    return found
+
+
+def check_pumping(ramp: Ramp, pumping: Pumping) -> None:
+    """Require 0 < h < 1/κ (and finite h, h_σ) along the whole ramp, before integrating."""
+    found = pumping_violations(ramp, pumping)
+    if found:
+        raise InputError(found[0].message)
 
 
 # --- one ride -------------------------------------------------------------------------
@@ -745,4 +784,5 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
 
 
 __all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "Simulation",
-           "Trajectory", "check_pumping", "ride", "simulate"]
+           "PumpingViolation", "Trajectory", "check_pumping", "pumping_violations", "ride",
+           "simulate"]
