@@ -366,7 +366,10 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     if plot_target:
         result.plot(plot_target)
     if not quiet and json_target != "-":
-        click.echo(result.table())
+        click.echo(result.table())  # ends with a WARNING line per unrideable candidate
+    elif not quiet:
+        for warning in result.warnings():
+            click.echo(f"halfpipe: warning: {warning}", err=True)
 
 
 class _ProgressLine:

@@ -21,9 +21,10 @@ import csv
 import enum
 import importlib
 import math
+import re
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -111,23 +112,93 @@ class Problem:
 
 
 @dataclass(frozen=True)
+class Unrideable:
+    """Why a model cannot ride a designed ramp: the JSON of ``exact_check`` /
+    ``paper_check`` when there is no ride (a ride, whatever its outcome, is the
+    ``halfpipe simulate`` JSON instead).
+
+    Attributes
+    ----------
+    model
+        ``exact`` or ``paper``.
+    condition
+        Which requirement fails: ``path-is-a-ramp`` (the feet path cannot be fitted as a
+        ramp: it doubles back, repeats a point or has a cusp), ``h-below-radius`` (the
+        CoM would be at or beyond the ramp's centre of curvature, h ≥ 1/κ),
+        ``h-positive`` (h ≤ 0), ``h-finite`` (h or its derivatives not finite) or
+        ``ride`` (the model's integrator stops at a singular point, e.g. the paper
+        model's eq. 3).
+    reason
+        A plain sentence: what fails, and where.
+    where
+        The first place it fails: feet arc length ``s``, feet ``x``, ``y`` (m), and for
+        the pumping conditions ``h`` and ``radius`` = 1/κ (m); ``t`` (s) for a ride that
+        stops; the path sample ``point`` for a path that is not a ramp. ``None`` when
+        unknown.
+    message
+        The ride code's own message (what ``halfpipe simulate`` would print).
+    before
+        Exact model, pumping conditions only: the ride up to that place.
+        ``{"reaches_it": false, "outcome", "s", "time", "feet", "speed",
+        "max_normal_load_g", "pumping_work"}`` when the rider stalls or leaves the ramp
+        before it gets there (the real outcome for this rider), ``{"reaches_it": true,
+        "message"}`` when the ride gets there.
+    """
+
+    model: str
+    condition: str
+    reason: str
+    where: Mapping[str, Any] | None = None
+    message: str = ""
+    before: Mapping[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"model": self.model, "rideable": False, "condition": self.condition,
+                "reason": self.reason,
+                "where": dict(self.where) if self.where is not None else None,
+                "message": self.message,
+                "before": dict(self.before) if self.before is not None else None}
+
+
+@dataclass(frozen=True)
 class Check:
     """A ramp ridden again under the exact model and the paper's.
 
-    ``paper`` is ``None`` when the paper model could not ride it (``paper_error`` says
-    why: its eq. 3 is singular where the CoM moves along the line to O).
+    ``exact`` / ``paper`` are the rides (:class:`~halfpipe_cli.simulation.RideResult`),
+    or ``None`` when that model cannot ride the ramp; ``exact_failure`` /
+    ``paper_failure`` (:class:`Unrideable`) then say why. ``ramp`` is ``None`` when the
+    feet path could not even be made a ramp. ``partial``: the exact ride up to the place
+    where the ramp stops being rideable, when the rider stalls or leaves it before.
+    Only Euler–Lagrange candidates can be unrideable under the exact model; the
+    baseline and the direct optimum are ridden or are errors.
     """
 
-    ramp: Ramp = field(repr=False)
+    ramp: Ramp | None = field(repr=False)
     pumping: Pumping = field(repr=False)
-    exact: Any = field(repr=False)  # RideResult
+    exact: Any = field(repr=False)  # RideResult | None
     paper: Any = field(repr=False)  # RideResult | None
-    paper_error: str | None = None
+    paper_failure: Unrideable | None = None
+    exact_failure: Unrideable | None = None
+    partial: Any = field(default=None, repr=False)  # RideResult | None
+
+    @property
+    def rideable(self) -> bool:
+        """Whether the exact model rides the ramp (to whatever outcome)."""
+        return self.exact is not None
+
+    @property
+    def paper_error(self) -> str | None:
+        return None if self.paper_failure is None else self.paper_failure.message
+
+    def exact_dict(self) -> dict[str, Any]:
+        if self.exact is not None:
+            return self.exact.to_dict()
+        return self.exact_failure.to_dict()
 
     def paper_dict(self) -> dict[str, Any]:
         if self.paper is not None:
             return self.paper.to_dict()
-        return {"model": "paper", "error": self.paper_error}
+        return self.paper_failure.to_dict()
 
 
 @dataclass(frozen=True)
@@ -147,8 +218,8 @@ class Candidate:
         ``euler-lagrange``: its t_α; ``direct``: the exact ride's time to the lip (s).
     path
         The feet path against time α(t): ``t``, ``x``, ``y`` (the solver's samples for
-        ``euler-lagrange``, translated so the feet start at (0, 0); the exact ride's for
-        ``direct``).
+        ``euler-lagrange``, translated so the feet start at (0, 0), with its ``theta``
+        and ``kappa``; the exact ride's for ``direct``).
     check
         The re-simulation (:class:`Check`).
     details
@@ -171,22 +242,52 @@ class Candidate:
     translation: tuple[float, float] | None = None
 
     @property
-    def ramp(self) -> Ramp:
+    def ramp(self) -> Ramp | None:
         return self.check.ramp
 
+    @property
+    def rideable(self) -> bool:
+        return self.check.rideable
+
     def samples(self) -> dict[str, list[float]]:
-        return ramp_samples(self.ramp)
+        """The feet path at :data:`RAMP_SAMPLES` points (``s, x, y, theta, kappa``): the
+        ramp's, or the solver's path where it is no ramp."""
+        if self.ramp is not None:
+            return ramp_samples(self.ramp)
+        return path_samples(self.path)
+
+    def lip(self) -> dict[str, float]:
+        if self.ramp is not None:
+            return lip_report(self.ramp)
+        theta = float(np.asarray(self.path["theta"])[-1])
+        return {"x": float(np.asarray(self.path["x"])[-1]),
+                "y": float(np.asarray(self.path["y"])[-1]), "theta": theta,
+                "from_vertical": theta - math.pi / 2}
+
+    def warning(self) -> str | None:
+        """The warning for a converged candidate that the exact model cannot ride."""
+        if self.rideable:
+            return None
+        failure = self.check.exact_failure
+        text = (f"{self.method}: the solver converged, but its candidate cannot be ridden "
+                f"under exact physics: {failure.reason}")
+        before = failure.before
+        if before is not None and not before.get("reaches_it", True):
+            text += f"; {before['summary']}"
+        return text
 
     def to_dict(self) -> dict[str, Any]:
         out = {"method": self.method, "model": self.model, "converged": self.converged,
+               "rideable": self.rideable,
                "objective": self.objective, "objective_definition": self.objective_definition,
                "end_time": self.end_time, "residual": self.residual,
                "iterations": self.iterations, "message": self.message,
                "seconds": self.seconds,
-               "ramp": {**self.samples(), "definition": self.ramp.to_dict(),
-                        "lip": lip_report(self.ramp)},
+               "ramp": {**self.samples(),
+                        "definition": self.ramp.to_dict() if self.ramp is not None else None,
+                        "lip": self.lip()},
                "pumping": self.check.pumping.to_dict(),
-               "exact_check": self.check.exact.to_dict(),
+               "exact_check": self.check.exact_dict(),
                "paper_check": self.check.paper_dict()}
         if self.translation is not None:
             out["translation"] = list(self.translation)
@@ -248,8 +349,9 @@ class Optimisation:
             lines.append(f"{c.method}: {c.message}")
             if c.check.pumping is not p.pumping:
                 lines.append(f"{c.method} pumping: h(s) = {c.check.pumping.formula()}")
-        columns = [("baseline", self.baseline)] + [(c.method, c.check) for c in self.candidates]
-        lines += ["", "  exact model" + " " * 14 + "".join(f"{n:>16}" for n, _ in columns)]
+        columns = [("baseline", self.baseline, None)] + [(c.method, c.check, c)
+                                                         for c in self.candidates]
+        lines += ["", "  exact model" + " " * 14 + "".join(f"{n:>16}" for n, _, _ in columns)]
 
         def row(label: str, values: Sequence[Any]) -> str:
             cells = []
@@ -262,17 +364,29 @@ class Optimisation:
                     cells.append(f"{v:>16.6g}")
             return f"  {label:<25}" + "".join(cells)
 
-        rides = [check.exact for _, check in columns]
-        lines.append(row("outcome", [r.outcome.value for r in rides]))
-        lines.append(row("air height (m)", [r.exit.air_height for r in rides]))
-        lines.append(row("exit speed (m/s)", [r.exit.speed for r in rides]))
-        lines.append(row("pumping work (J)", [r.pumping_work for r in rides]))
-        lines.append(row("max normal load (g)", [r.max_normal_load_g for r in rides]))
-        lines.append(row("time to lip (s)", [r.time_to_lip for r in rides]))
-        lines.append(row("width x(lip) (m)", [lip_report(check.ramp)["x"]
-                                              for _, check in columns]))
-        lines.append(row("length (m)", [check.ramp.length for _, check in columns]))
-        papers = [check.paper for _, check in columns]
+        def exact(attribute: Callable[[Any], Any]) -> list[Any]:
+            return [attribute(check.exact) if check.exact is not None else None
+                    for _, check, _ in columns]
+
+        def lip_x(check: Check, candidate: Candidate | None) -> float:
+            return (candidate.lip() if candidate is not None else lip_report(check.ramp))["x"]
+
+        def length(check: Check, candidate: Candidate | None) -> float:
+            if check.ramp is not None:
+                return check.ramp.length
+            return candidate.samples()["s"][-1]
+
+        lines.append(row("outcome", [check.exact.outcome.value if check.exact is not None
+                                     else "not ridden" for _, check, _ in columns]))
+        lines.append(row("air height (m)", exact(
+            lambda r: r.exit.air_height if r.reached_lip else None)))
+        lines.append(row("exit speed (m/s)", exact(lambda r: r.exit.speed)))
+        lines.append(row("pumping work (J)", exact(lambda r: r.pumping_work)))
+        lines.append(row("max normal load (g)", exact(lambda r: r.max_normal_load_g)))
+        lines.append(row("time to lip (s)", exact(lambda r: r.time_to_lip)))
+        lines.append(row("width x(lip) (m)", [lip_x(check, c) for _, check, c in columns]))
+        lines.append(row("length (m)", [length(check, c) for _, check, c in columns]))
+        papers = [check.paper for _, check, _ in columns]
         lines.append(row("paper model: air (m)", [r.exit.air_height if r is not None and
                                                   r.reached_lip else None for r in papers]))
         for c in self.candidates:
@@ -288,19 +402,26 @@ class Optimisation:
                     lines.append(f"  bound on the work at {p.max_load:g} g: "
                                  f"{comp['work_bound']:.4g} J (this ramp uses "
                                  f"{100 * comp['work_efficiency']:.1f} %)")
+        warnings = self.warnings()
+        if warnings:
+            lines.append("")
+            lines += [f"WARNING: {w}" for w in warnings]
         return "\n".join(lines)
+
+    def warnings(self) -> list[str]:
+        """One line per converged candidate that the exact model cannot ride."""
+        return [w for w in (c.warning() for c in self.candidates) if w is not None]
 
     def write_csv(self, path: str | Path) -> None:
         """The ramps' points (atomically): ``ramp, s, x, y, theta, kappa``."""
         from halfpipe_cli.io import atomic_output
 
-        ramps = [("baseline", self.baseline.ramp)] + [(c.method, c.ramp) for c in
-                                                      self.candidates]
+        ramps = [("baseline", ramp_samples(self.baseline.ramp))] + [
+            (c.method, c.samples()) for c in self.candidates]
         with atomic_output(path, "w", newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(["ramp", "s", "x", "y", "theta", "kappa"])
-            for name, ramp in ramps:
-                samples = ramp_samples(ramp)
+            for name, samples in ramps:
                 for values in zip(*(samples[k] for k in ("s", "x", "y", "theta", "kappa"))):
                     writer.writerow([name, *(repr(float(v)) for v in values)])
 
@@ -318,6 +439,16 @@ def ramp_samples(ramp: Ramp, count: int = RAMP_SAMPLES) -> dict[str, list[float]
     s = ramp.arc_length(u)
     return {"s": s.tolist(), "x": points.x.tolist(), "y": points.y.tolist(),
             "theta": points.theta.tolist(), "kappa": points.kappa.tolist()}
+
+
+def path_samples(path: Mapping[str, Any], count: int = RAMP_SAMPLES) -> dict[str, list[float]]:
+    """A solver's feet path (``x, y, theta, kappa`` at its own samples) at ``count``
+    points equally spaced in its chord length (for a path that is not a ramp)."""
+    x, y = np.asarray(path["x"], float), np.asarray(path["y"], float)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    grid = np.linspace(0.0, s[-1], count)
+    return {"s": grid.tolist(), **{k: np.interp(grid, s, np.asarray(path[k], float)).tolist()
+                                   for k in ("x", "y", "theta", "kappa")}}
 
 
 def lip_report(ramp: Ramp) -> dict[str, float]:
@@ -344,6 +475,17 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
     ride, base = check.exact, baseline.exact
     g, mass = problem.g, problem.mass
     out: dict[str, Any] = {"model": "exact"}
+    if ride is None:
+        out.update({key: None for key in (
+            "air_height", "pumping_work", "air_height_from_energy", "work_bound",
+            "work_efficiency", "air_height_gain", "pumping_work_gain", "gain_from_work",
+            "gain_not_from_work")})
+        out.update({"reached_lip": False,
+                    "baseline_air_height": base.exit.air_height if base.reached_lip else None,
+                    "baseline_pumping_work": base.pumping_work if base.reached_lip else None,
+                    "note": "the candidate cannot be ridden under the exact model (see "
+                            "exact_check.reason): no gain is defined"})
+        return out
     exit_x = ride.exit.velocity[0]
     com_start = float(ride.trajectory.com_y[0])
     predicted = (problem.v0**2 / (2 * g) + com_start - ride.exit.position[1]
@@ -377,24 +519,155 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
 # --- re-simulation --------------------------------------------------------------------
 
 
-def check_ramp(ramp: Ramp, pumping: Pumping, problem: Problem, *, what: str) -> Check:
-    """Ride ``ramp`` under the exact model and the paper's (scipy DOP853, the defaults of
-    ``halfpipe simulate``)."""
+def _ride_kwargs(problem: Problem, what: str) -> dict[str, Any]:
+    return {"v0": problem.v0, "mass": problem.mass, "g": problem.g,
+            "integrator": ScipyIntegrator(), "contact": Contact.UNILATERAL,
+            "parameters": {"source": problem.source, "checked": what}}
+
+
+#: How the ride code says where it stopped (``NativeRide.where``).
+_RIDE_WHERE = re.compile(r"at t = (?P<t>\S+) s, s = (?P<s>\S+) m, feet at "
+                         r"\((?P<x>[^,]+), (?P<y>[^)]+)\) m")
+
+
+def _ride_where(message: str) -> dict[str, float] | None:
+    """``{t, s, x, y}`` from a ride failure's message, if it says where."""
+    found = _RIDE_WHERE.search(message)
+    if found is None:
+        return None
+    try:
+        return {k: float(found.group(k)) for k in ("t", "s", "x", "y")}
+    except ValueError:
+        return None
+
+
+def _ride_failure(model: str, message: str) -> Unrideable:
+    return Unrideable(model, "ride", f"the {model} model's ride stops: {message}",
+                      _ride_where(message), message)
+
+
+def _paper_ride(ramp: Ramp, pumping: Pumping, problem: Problem,
+                kwargs: Mapping[str, Any]) -> tuple[Any, Unrideable | None]:
     from halfpipe_cli.simulation import ride
 
-    kwargs = {"v0": problem.v0, "mass": problem.mass, "g": problem.g,
-              "integrator": ScipyIntegrator(), "contact": Contact.UNILATERAL,
-              "parameters": {"source": problem.source, "checked": what}}
+    try:
+        return ride(ramp, pumping, PaperModel(problem.origin), check=False, **kwargs), None
+    except (SolverError, InputError) as exc:
+        return None, _ride_failure("paper", exc.message)
+
+
+def check_ramp(ramp: Ramp, pumping: Pumping, problem: Problem, *, what: str) -> Check:
+    """Ride ``ramp`` under the exact model and the paper's (scipy DOP853, the defaults of
+    ``halfpipe simulate``). A ramp the exact model cannot ride is a :class:`SolverError`
+    here (the baseline, the direct optimum); :func:`check_path` reports it instead."""
+    from halfpipe_cli.simulation import ride
+
+    kwargs = _ride_kwargs(problem, what)
     try:
         exact = ride(ramp, pumping, ExactModel(), **kwargs)
     except InputError as exc:
         raise SolverError(f"{what} cannot be ridden: {exc.message}") from None
+    paper, failure = _paper_ride(ramp, pumping, problem, kwargs)
+    return Check(ramp, pumping, exact, paper, failure)
+
+
+_PUMPING_REASONS = {
+    "h-below-radius": "the CoM height h = {h:.4g} m is not below the radius of curvature "
+                      "1/kappa = {radius:.4g} m at s = {s:.4g} m (feet at ({x:.4g}, {y:.4g}) "
+                      "m): the CoM would be at or beyond the ramp's centre of curvature",
+    "h-positive": "the CoM height h = {h:.4g} m is not positive at s = {s:.4g} m (feet at "
+                  "({x:.4g}, {y:.4g}) m)",
+    "h-finite": "the pumping law h or its derivatives are not finite at s = {s:.4g} m "
+                "(feet at ({x:.4g}, {y:.4g}) m)",
+}
+
+
+def _path_defect(x: np.ndarray, y: np.ndarray, t: np.ndarray | None) -> dict[str, Any] | None:
+    """The first sample where a path repeats a point or turns back (the tests of
+    :meth:`SplineRamp.from_points`), as ``{point, t, s, x, y}``; ``None`` if neither."""
+    chords = np.hypot(np.diff(x), np.diff(y))
+    scale = max(float(np.ptp(x)), float(np.ptp(y)), 1e-300)
+    duplicate = np.flatnonzero(chords <= 1e-9 * scale)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dx, dy = np.diff(x) / chords, np.diff(y) / chords
+        back = np.flatnonzero(dx[:-1] * dx[1:] + dy[:-1] * dy[1:] <= 0) + 1
+    found = [int(i) for i in (duplicate[:1].tolist() + back[:1].tolist())]
+    if not found:
+        return None
+    i = min(found)
+    s = float(np.sum(chords[:i]))
+    return {"point": i, "t": None if t is None else float(t[i]), "s": s, "x": float(x[i]),
+            "y": float(y[i])}
+
+
+def check_path(x: np.ndarray, y: np.ndarray, pumping: Pumping, problem: Problem, *,
+               what: str, t: np.ndarray | None = None) -> Check:
+    """Make the feet path ``(x, y)`` a ramp (a quintic spline through the points) and ride
+    it under the exact model and the paper's; where that is impossible, say why.
+
+    Unlike :func:`check_ramp` this never raises for the ramp itself: a path that is no
+    ramp, a pumping law that breaks 0 < h < 1/κ on it, or a ride that stops at a
+    singular point become :class:`Unrideable` reports. For the pumping conditions the
+    exact rider is also sent along the ramp without that check, to see whether they get
+    to the first such place at all (``before``).
+    """
+    from halfpipe_cli.simulation import pumping_violations, ride
+
     try:
-        paper = ride(ramp, pumping, PaperModel(problem.origin), check=False, **kwargs)
-        error = None
+        ramp = SplineRamp.from_points(x, y, source="points")
+    except InputError as exc:
+        defect = _path_defect(np.asarray(x, float), np.asarray(y, float), t)
+        reason = f"{what}'s feet path is not a ramp: {exc.message}"
+        failure = Unrideable("exact", "path-is-a-ramp", reason, defect, exc.message)
+        return Check(None, pumping, None, None, replace(failure, model="paper"), failure)
+    kwargs = _ride_kwargs(problem, what)
+    paper, paper_failure = _paper_ride(ramp, pumping, problem, kwargs)
+    violations = pumping_violations(ramp, pumping)
+    if not violations:
+        try:
+            exact = ride(ramp, pumping, ExactModel(), check=False, **kwargs)
+        except SolverError as exc:
+            return Check(ramp, pumping, None, paper, paper_failure,
+                         _ride_failure("exact", exc.message))
+        return Check(ramp, pumping, exact, paper, paper_failure)
+    first = min(violations, key=lambda v: v.s)
+    reason = _PUMPING_REASONS[first.condition].format(
+        **{**first.where(), "radius": first.radius if first.radius is not None else math.inf})
+    before, partial = _ride_before(ramp, pumping, kwargs, first.s)
+    return Check(ramp, pumping, None, paper, paper_failure,
+                 Unrideable("exact", first.condition, reason, first.where(), first.message,
+                            before), partial)
+
+
+def _ride_before(ramp: Ramp, pumping: Pumping, kwargs: Mapping[str, Any],
+                 s_bad: float) -> tuple[dict[str, Any], Any]:
+    """Does the exact rider get to feet arc length ``s_bad`` (where the ramp stops being
+    rideable)? Ride without the 0 < h < 1/κ check: a ride that stalls or leaves the ramp
+    before ``s_bad`` is physics up to there; any other ending means they get there."""
+    from halfpipe_cli.simulation import ride
+
+    try:
+        result = ride(ramp, pumping, ExactModel(), check=False, **kwargs)
     except (SolverError, InputError) as exc:
-        paper, error = None, exc.message
-    return Check(ramp, pumping, exact, paper, error)
+        return {"reaches_it": True, "message": exc.message}, None
+    s_end = float(np.max(result.trajectory.s))
+    if result.reached_lip or s_end >= s_bad:
+        return {"reaches_it": True, "message": f"the ride passes s = {s_bad:.4g} m"}, None
+    tr = result.trajectory
+    how = {"left-ramp": "leaves the ramp (the normal load would turn negative)",
+           "stalled": "stalls (the speed along the ramp falls to zero)"}.get(
+        result.outcome.value, f"stops ({result.outcome.value})")
+    summary = (f"the exact rider never gets there: the ride {how} at s = {s_end:.4g} m (feet "
+               f"at ({float(tr.feet_x[-1]):.4g}, {float(tr.feet_y[-1]):.4g}) m, t = "
+               f"{float(tr.t[-1]):.4g} s) after a peak load of {result.max_normal_load_g:.3g} g")
+    return {"reaches_it": False, "outcome": result.outcome.value, "s": s_end,
+            "time": float(tr.t[-1]),
+            "feet": [float(tr.feet_x[-1]), float(tr.feet_y[-1])],
+            "speed": float(result.exit.speed),
+            "max_normal_load_g": float(result.max_normal_load_g),
+            "pumping_work": float(result.pumping_work),
+            "left_ramp": result.left_ramp.to_dict() if result.left_ramp is not None else None,
+            "summary": summary}, result
 
 
 # --- the direct method ----------------------------------------------------------------
@@ -461,6 +734,13 @@ def load_euler_lagrange() -> Any:
     return module
 
 
+#: Path samples asked of the Euler–Lagrange solver. The ramp ridden is a quintic spline
+#: through them; the candidates' speeds reach 100-260 m/s, and with 201 samples the
+#: spline's peak load is off by a third (default preset, fixed T: 28.5 g against 42.0 g
+#: with 801 and 42.3 g with 3201 samples).
+EL_SAMPLES = 801
+
+
 def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
                                    end_time: float | None, free_end_time: bool,
                                    expand_at: tuple[float, ...] | None) -> Candidate:
@@ -468,12 +748,23 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
 
     The solver (``halfpipe_cli.variational.solve_euler_lagrange``) is given a
     ``VariationalProblem`` (height, v0, mass, g, origin, pumping, integrand, end time or
-    free end time, expansion point) and returns an object with ``to_dict()``,
-    ``converged``, ``iterations``, ``max_residual``, ``end_time``, ``objective`` and the
-    feet path samples ``t, x, y``. Its frame puts the feet start at (0, 0), like every
-    ramp here; the path is nevertheless translated so that it starts there (a no-op for
-    that solver) and fitted by a quintic spline through the samples
-    (:meth:`SplineRamp.from_points`) to be ridden.
+    free end time, expansion point) and ``SolverOptions(samples=EL_SAMPLES)``, and
+    returns an object with ``to_dict()``, ``converged``, ``iterations``,
+    ``max_residual``, ``end_time``, ``objective`` and the feet path samples ``t, x, y``
+    (and ``theta``, ``kappa``). Its frame puts the feet start at (0, 0), like every ramp
+    here; the path is nevertheless translated so that it starts there (a no-op for that
+    solver), fitted by a quintic spline through the samples
+    (:meth:`SplineRamp.from_points`) and ridden by :func:`check_path`.
+
+    A converged extremal is a result even when exact physics cannot ride it: the
+    candidate then has ``check.exact is None`` and ``check.exact_failure`` says why and
+    where (:class:`Unrideable`).
+
+    Raises
+    ------
+    SolverError
+        The solver did not converge or found no extremal (its reason), or returned no
+        usable path.
     """
     solver = load_euler_lagrange()
     if problem.pumping.depends_on_arc_length:
@@ -485,7 +776,11 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
         origin=tuple(problem.origin), pumping=problem.pumping, integrand=integrand.value,
         end_time=end_time, free_end_time=bool(free_end_time),
         expansion_point=None if expand_at is None else tuple(expand_at))
-    solution = solver.solve_euler_lagrange(variational)
+    options = getattr(solver, "SolverOptions", None)
+    if callable(options):
+        solution = solver.solve_euler_lagrange(variational, options(samples=EL_SAMPLES))
+    else:
+        solution = solver.solve_euler_lagrange(variational)
     if not bool(getattr(solution, "converged", False)):
         reason = getattr(solution, "message", None) or "no reason given"
         raise SolverError(f"the Euler-Lagrange solver did not converge ({integrand.value} "
@@ -499,12 +794,19 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
                           "must be finite arrays of one length, at least 6 points)")
     shift = (-float(x[0]), -float(y[0]))
     x, y = x + shift[0], y + shift[1]
-    try:
-        ramp = SplineRamp.from_points(x, y, source="points")
-    except InputError as exc:
-        raise SolverError(f"the Euler-Lagrange candidate cannot be ridden: its feet path is "
-                          f"not a ramp ({exc.message})") from None
-    check = check_ramp(ramp, problem.pumping, problem, what="the Euler-Lagrange candidate")
+    path = {"t": t, "x": x, "y": y}
+    for key in ("theta", "kappa"):
+        value = getattr(solution, key, None)
+        if value is not None and np.shape(value) == t.shape:
+            path[key] = np.asarray(value, dtype=float)
+    if "theta" not in path:  # chord directions, for a path that is no ramp
+        theta = np.unwrap(np.arctan2(np.diff(y), np.diff(x)))
+        path["theta"] = np.append(theta, theta[-1])
+    if "kappa" not in path:
+        path["kappa"] = np.gradient(path["theta"], np.concatenate(
+            [[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))]))
+    check = check_path(x, y, problem.pumping, problem, what="the Euler-Lagrange candidate",
+                       t=t)
     details = solution.to_dict()
     return Candidate(
         method=Method.EULER_LAGRANGE.value, converged=True,
@@ -515,7 +817,7 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
         end_time=float(solution.end_time), residual=float(solution.max_residual),
         iterations=int(solution.iterations),
         message=str(getattr(solution, "message", "converged")),
-        path={"t": t, "x": x, "y": y}, check=check, details=details,
+        path=path, check=check, details=details,
         model=f"paper torque functional ({integrand.value}); re-simulated exactly",
         seconds=time.perf_counter() - started, translation=shift)
 
@@ -689,8 +991,10 @@ def optimise(*, method: str | Method | None = None, preset: str | None = None,
     InputError
         Bad options (exit 2).
     SolverError
-        A method did not converge, is not available, or gave a ramp that cannot be
-        ridden (exit 1; nothing is returned).
+        A method did not converge or is not available, or the direct optimum fails its
+        re-simulation (exit 1; nothing is returned). A converged Euler–Lagrange
+        candidate that exact physics cannot ride is returned, not raised: its
+        ``check.exact_failure`` says why (:meth:`Optimisation.warnings`).
     """
     base = resolve(preset, scenario)
     options = {"method": method.value if isinstance(method, Method) else method,
@@ -745,5 +1049,6 @@ def _baseline(problem: Problem) -> Check:
 
 
 __all__ = ["Candidate", "Check", "Integrand", "Method", "Optimisation", "Problem",
-           "build_problem", "check_ramp", "compare", "direct_candidate", "load_euler_lagrange",
-           "optimise", "ramp_samples", "solve_euler_lagrange_candidate"]
+           "Unrideable", "build_problem", "check_path", "check_ramp", "compare",
+           "direct_candidate", "load_euler_lagrange", "optimise", "path_samples",
+           "ramp_samples", "solve_euler_lagrange_candidate"]

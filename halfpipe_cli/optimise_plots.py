@@ -3,7 +3,10 @@
 Left, in true proportions: the feet path of the baseline quarter pipe, the
 Euler–Lagrange candidate (when computed) and the direct optimum, each with its CoM
 path and the flight after the lip (exact model, no drag), apex marked with the air
-height. Right: the feet path against time α(t) = (α_x, α_y); the CoM speed and the
+height. An Euler–Lagrange candidate that exact physics cannot ride is drawn all the same,
+fainter, with a cross where it stops being rideable ("NOT RIDDEN" in the legend) and,
+if the rider stalls or leaves it before that place, the part they ride. Right: the feet
+path against time α(t) = (α_x, α_y); the CoM speed and the
 normal load (g, with the limit) along each ramp under the exact model, against time; and
 the curvature κ against arc length.
 """
@@ -61,58 +64,103 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         h_ax = kappa_ax.twinx()
 
         handles = []
+        kappa_tops = []
         for name, check, candidate in entries:
             style = STYLE[name]
             color, ls = style["color"], style["linestyle"]
-            samples = ramp_samples(check.ramp, 401)
+            if check.ramp is not None:
+                samples = ramp_samples(check.ramp, 1601)
+            else:
+                samples = candidate.samples()
             x, y = np.array(samples["x"]), np.array(samples["y"])
-            ride = check.exact
-            tr = ride.trajectory
+            # What the exact model rode: the whole ramp, or (unrideable) the part before
+            # the place where it stops being rideable, if the rider stops before it.
+            ride = check.exact if check.exact is not None else check.partial
             geometry.plot(x, y, color=color, linestyle=ls, linewidth=3.0, zorder=3,
-                          solid_capstyle="round")
-            geometry.plot(tr.com_x, tr.com_y, color=color, linestyle=":", linewidth=1.4,
-                          alpha=0.8, zorder=2)
+                          solid_capstyle="round", alpha=1.0 if check.rideable else 0.75)
             geometry.plot(x[-1], y[-1], marker="o", color=color, markersize=6, zorder=4)
             label = style["label"]
             if check.pumping is not problem.pumping:
                 label += " (pumping optimised)"
-            if ride.reached_lip:
+            if ride is not None:
+                tr = ride.trajectory
+                geometry.plot(tr.com_x, tr.com_y, color=color, linestyle=":", linewidth=1.4,
+                              alpha=0.8, zorder=2)
+            if not check.rideable:
+                failure = check.exact_failure
+                label += f": NOT RIDDEN (exact model): {_failure_text(failure)}"
+                if failure.where is not None and failure.where.get("x") is not None:
+                    geometry.plot(failure.where["x"], failure.where["y"], marker="X",
+                                  color=color, markersize=12, markeredgecolor="black",
+                                  zorder=6)
+                    geometry.annotate("not rideable", (failure.where["x"], failure.where["y"]),
+                                      textcoords="offset points", xytext=(8, -14),
+                                      color=color, fontsize=9, fontweight="bold")
+                if ride is not None:
+                    label += (f"; the rider {ride.outcome.value} first, at s = "
+                              f"{float(ride.trajectory.s[-1]):.3g} m (peak "
+                              f"{ride.max_normal_load_g:.3g} g)")
+                    if ride.left_ramp is None:
+                        end_x, end_y = float(tr.feet_x[-1]), float(tr.feet_y[-1])
+                        geometry.plot(end_x, end_y, marker="s", color=color, markersize=8,
+                                      markeredgecolor="black", zorder=6)
+                        geometry.annotate(ride.outcome.value, (end_x, end_y),
+                                          textcoords="offset points", xytext=(8, 4),
+                                          color=color, fontsize=9)
+            elif ride.reached_lip:
                 fx, fy = _flight(ride, g)
                 geometry.plot(fx, fy, color=color, linestyle=(0, (1, 2)), linewidth=1.6,
                               zorder=2)
                 apex = int(np.argmax(fy))
                 geometry.plot(fx[apex], fy[apex], marker="^", color=color, markersize=8,
                               zorder=4)
+                left = name == "baseline"  # the baseline's label to the left of its apex
                 geometry.annotate(f"{ride.exit.air_height:.2f} m", (fx[apex], fy[apex]),
-                                  textcoords="offset points", xytext=(7, 4), color=color,
+                                  textcoords="offset points", xytext=(-7 if left else 7, 4),
+                                  ha="right" if left else "left", color=color,
                                   fontsize=10, fontweight="bold")
                 label += (f": air {ride.exit.air_height:.3f} m, peak "
                           f"{ride.max_normal_load_g:.2f} g, W {ride.pumping_work:.0f} J")
             else:
                 outcome = "left the ramp" if ride.left_ramp else ride.outcome.value
                 label += f": {outcome} (exact model), peak {ride.max_normal_load_g:.2f} g"
-                if ride.left_ramp is not None:
-                    geometry.plot(*ride.left_ramp.position, marker="X", color=color,
-                                  markersize=10, zorder=5)
-            handles.append(Line2D([], [], color=color, linestyle=ls, linewidth=3, label=label))
+            if ride is not None and ride.left_ramp is not None:
+                geometry.plot(*ride.left_ramp.position, marker="X", color=color,
+                              markersize=10, zorder=5)
+            handles.append(Line2D([], [], color=color, linestyle=ls, linewidth=3,
+                                  label=_wrap(label, 95)))
 
             # alpha(t): the solver's path for Euler-Lagrange, the exact ride's otherwise.
             if candidate is not None and candidate.method == "euler-lagrange":
                 t_path, x_path, y_path = (np.asarray(candidate.path[k]) for k in "txy")
                 alpha_ax.plot(t_path, x_path, color=color, linestyle="--", linewidth=1.8)
                 alpha_ax.plot(t_path, y_path, color=color, linestyle="-.", linewidth=1.8)
-            else:
+            elif ride is not None:
                 alpha_ax.plot(tr.t, tr.feet_x, color=color, linestyle="-", linewidth=1.8)
                 alpha_ax.plot(tr.t, tr.feet_y, color=color, linestyle="-.", linewidth=1.8)
-            speed_ax.plot(tr.t, tr.speed, color=color, linestyle=ls, linewidth=1.8)
-            load_ax.plot(tr.t, tr.normal_force / (mass * g), color=color, linestyle=ls,
-                         linewidth=1.8)
-            kappa_ax.plot(samples["s"], samples["kappa"], color=color, linestyle=ls,
-                          linewidth=1.8)
-            h_ax.plot(tr.s, tr.h, color=color, linestyle=":", linewidth=1.5)
-            end = ride.time_to_lip if ride.reached_lip else tr.t[-1]
-            for ax in (alpha_ax, speed_ax, load_ax):
-                ax.axvline(end, color=color, alpha=0.3, linewidth=1)
+            if candidate is not None and candidate.method == "euler-lagrange":
+                # The extremal's own curvature at its samples (a narrow peak of the
+                # spline between plot points would be missed).
+                px, py = (np.asarray(candidate.path[k], float) for k in "xy")
+                kappa_s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(px),
+                                                                    np.diff(py)))])
+                kappa = np.asarray(candidate.path["kappa"], float)
+            else:
+                kappa_s, kappa = np.asarray(samples["s"]), np.asarray(samples["kappa"])
+            kappa_ax.plot(kappa_s, kappa, color=color, linestyle=ls, linewidth=1.8)
+            kappa_tops.append((name, check.rideable, float(np.max(np.abs(kappa)))))
+            if ride is not None:
+                speed_ax.plot(tr.t, tr.speed, color=color, linestyle=ls, linewidth=1.8)
+                load_ax.plot(tr.t, tr.normal_force / (mass * g), color=color, linestyle=ls,
+                             linewidth=1.8)
+                h_ax.plot(tr.s, tr.h, color=color, linestyle=":", linewidth=1.5)
+                end = ride.time_to_lip if ride.reached_lip else tr.t[-1]
+                for ax in (alpha_ax, speed_ax, load_ax):
+                    ax.axvline(end, color=color, alpha=0.3, linewidth=1)
+            else:  # h along the path, as the pumping law gives it
+                h = check.pumping.evaluate(np.asarray(samples["y"]),
+                                           np.asarray(samples["s"]))[:, 0]
+                h_ax.plot(samples["s"], h, color=color, linestyle=":", linewidth=1.5)
 
         geometry.axhline(problem.height, color="#999999", linewidth=0.8, linestyle="--")
         geometry.annotate(f"lip height H = {problem.height:g} m", (0.0, problem.height),
@@ -135,7 +183,10 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
             f"{_short(problem.pumping.formula(), 58)}; exact model")
 
         alpha_ax.set_ylabel("feet position (m)")
-        alpha_ax.set_title("feet path against time: alpha_x (solid/dashed), alpha_y (dash-dot)")
+        alpha_ax.set_title("feet path against time: alpha_x (solid/dashed), alpha_y (dash-dot)"
+                           + ("\n(Euler-Lagrange: the solver's alpha(t); others: the exact ride)"
+                              if any(c.method == "euler-lagrange" for c in result.candidates)
+                              else ""))
         speed_ax.set_ylabel("CoM speed (m/s)")
         speed_ax.set_title("exact model along each ramp")
         load_ax.axhline(problem.max_load, color="black", linewidth=0.9, linestyle="--")
@@ -145,17 +196,18 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         load_ax.axhline(0.0, color="black", linewidth=0.6)
         # Keep the limit readable: a ride far above it (a baseline that needs 45 g) is
         # clipped, and its peak is written on the axes instead.
-        peaks = {name: check.exact.max_normal_load_g for name, check, _ in entries}
+        rides = [(name, check.exact if check.exact is not None else check.partial)
+                 for name, check, _ in entries]
+        rides = [(name, r) for name, r in rides if r is not None]
+        peaks = {name: r.max_normal_load_g for name, r in rides}
         top = max([1.6 * problem.max_load, 1.0] + [1.1 * v for n, v in peaks.items()
-                                                   if n != "baseline"])
-        if peaks["baseline"] > top:
-            load_ax.annotate(f"baseline peaks at {peaks['baseline']:.3g} g (off scale)",
-                             (0.99, 0.95), xycoords="axes fraction", ha="right", va="top",
-                             fontsize=8.5, color=STYLE["baseline"]["color"])
-        else:
-            top = max(top, 1.1 * peaks["baseline"])
-        lows = [float(np.min(check.exact.trajectory.normal_force)) / (mass * g)
-                for _, check, _ in entries]
+                                                   if n == "direct"])
+        off = [f"{n} peaks at {v:.3g} g" for n, v in peaks.items() if 1.1 * v > top]
+        if off:
+            load_ax.annotate("; ".join(off) + " (off scale)", (0.99, 0.95),
+                             xycoords="axes fraction", ha="right", va="top", fontsize=8.5,
+                             color="#444444")
+        lows = [float(np.min(r.trajectory.normal_force)) / (mass * g) for _, r in rides]
         load_ax.set_ylim(min(-0.5, 1.1 * min(lows)) if min(lows) > -top else -top, top)
         load_ax.set_ylabel("normal load (g)")
         load_ax.set_xlabel("time t (s)")
@@ -166,12 +218,41 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         kappa_ax.set_title("curvature (lines) and CoM height h (dotted) along each ramp")
         h_ax.set_ylabel("h (m), dotted")
         h_ax.grid(False)
+        # A candidate that cannot be ridden may bend far harder than any ramp (the
+        # paper's reach hundreds of 1/m): keep the rideable ones readable.
         low, high = kappa_ax.get_ylim()
-        kappa_ax.set_ylim(min(low, 0.0), max(high, 1.5 * max(
-            float(np.max(ramp_samples(check.ramp)["kappa"])) for _, check, _ in entries)))
+        readable = [v for _, rideable, v in kappa_tops if rideable]
+        limit = 1.5 * max(readable) if readable else max(v for _, _, v in kappa_tops)
+        clipped = [(n, v) for n, rideable, v in kappa_tops if v > limit]
+        if clipped:
+            kappa_ax.set_ylim(max(low, -limit), limit)
+            kappa_ax.annotate("; ".join(f"{n} |kappa| up to {v:.3g} 1/m" for n, v in clipped)
+                              + " (off scale)", (0.99, 0.95), xycoords="axes fraction",
+                              ha="right", va="top", fontsize=8.5, color="#444444")
+        else:
+            kappa_ax.set_ylim(min(low, 0.0), max(high, limit))
         with atomic_output(path, "wb", what="--plot") as handle:
             fig.savefig(handle, format=fmt, dpi=120)
         plt.close(fig)
+
+
+def _failure_text(failure) -> str:
+    """A short form of an :class:`~halfpipe_cli.optimisation.Unrideable` for a legend."""
+    where = failure.where or {}
+    if failure.condition == "h-below-radius":
+        return (f"h = {where['h']:.3g} m > 1/kappa = {where['radius']:.3g} m at s = "
+                f"{where['s']:.3g} m")
+    if failure.condition == "path-is-a-ramp":
+        return "the path is not a ramp" + (f" (sample {where['point']})" if where else "")
+    if "s" in where:
+        return f"{failure.condition} at s = {where['s']:.3g} m"
+    return failure.condition
+
+
+def _wrap(text: str, width: int) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width, subsequent_indent="    "))
 
 
 def _short(text: str, limit: int = 70) -> str:

@@ -1,6 +1,8 @@
-"""The Euler–Lagrange adapter of ``halfpipe optimise`` against a fake solver: the narrow
-interface, the translation of the path, the re-simulation, and the exits when the solver
-is missing or does not converge."""
+"""The Euler–Lagrange adapter of ``halfpipe optimise``: against a fake solver, the narrow
+interface, the translation of the path, the re-simulation, a path that is no ramp, and the
+exits when the solver is missing or does not converge; with the real solver, the paper's
+candidate reported as converged but not rideable, a ridden candidate whose checks are the
+simulate JSON, and real failures (exit 1, nothing written)."""
 
 from __future__ import annotations
 
@@ -147,11 +149,34 @@ def test_non_convergence_is_a_solver_error_with_the_reason(fake_solver):
         optimise(method="euler-lagrange")
 
 
-def test_a_path_that_is_no_ramp_is_a_solver_error(fake_solver):
+def test_a_path_that_is_no_ramp_is_reported_not_raised(fake_solver, tmp_path):
+    """A converged extremal that cannot be made a ramp is a result whose checks say why
+    and where; the figure and the CSV still show its path."""
     _, behaviour = fake_solver
     behaviour["doubles_back"] = True
-    with pytest.raises(SolverError, match="cannot be ridden"):
-        optimise(method="euler-lagrange")
+    result = optimise(method="euler-lagrange")
+    candidate = result["euler-lagrange"]
+    assert candidate.converged and not candidate.rideable and candidate.ramp is None
+    data = result.to_dict()
+    assert data["converged"] is True and data["rideable"] is False
+    for key, model in (("exact_check", "exact"), ("paper_check", "paper")):
+        check = data[key]
+        assert check["model"] == model and check["rideable"] is False
+        assert check["condition"] == "path-is-a-ramp"
+        assert "doubles back" in check["reason"] and "doubles back" in check["message"]
+        assert check["where"]["point"] == 30  # the fake turns back at its middle sample
+    assert data["ramp"]["definition"] is None and len(data["ramp"]["x"]) == 201
+    assert data["comparison"]["air_height_gain"] is None
+    assert "cannot be ridden" in data["comparison"]["note"]
+    (warning,) = result.warnings()
+    assert "converged" in warning and "cannot be ridden" in warning
+    assert "WARNING: " + warning in result.table()
+    result.plot(tmp_path / "el.png")
+    result.write_csv(tmp_path / "el.csv")
+    assert (tmp_path / "el.png").stat().st_size > 10_000
+    rows = [line.split(",")[0] for line in (tmp_path / "el.csv").read_text().splitlines()]
+    assert rows.count("euler-lagrange") == 201
+    json.dumps(data)
 
 
 def test_direct_options_are_refused_for_euler_lagrange(fake_solver):
@@ -180,3 +205,108 @@ def test_cli_exits_1_when_the_solver_is_missing(monkeypatch, tmp_path, capsys):
     assert info.value.code == 1
     assert EL_UNAVAILABLE in capsys.readouterr().err
     assert not target.exists()
+
+
+# --- with the real solver (halfpipe_cli.variational) ------------------------------------
+
+
+def _cli(args: list[str], capsys) -> tuple[int, str, str]:
+    from halfpipe_cli.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(args)
+    captured = capsys.readouterr()
+    return info.value.code, captured.out, captured.err
+
+
+UNRIDEABLE_KEYS = {"model", "rideable", "condition", "reason", "where", "message", "before"}
+
+
+def test_real_paper_taylor_fixed_t_is_a_result_that_cannot_be_ridden(tmp_path, capsys):
+    """The paper's way (Taylor, fixed T) converges; exact physics cannot ride the
+    extremal (h > 1/kappa 0.4 m into it): exit 0, the candidate, why and where."""
+    files = {name: tmp_path / f"el.{name}" for name in ("json", "png", "csv")}
+    code, out, _ = _cli(["optimise", "--method", "euler-lagrange", "--preset", "paper",
+                         "--json", str(files["json"]), "--plot", str(files["png"]),
+                         "--csv", str(files["csv"])], capsys)
+    assert code == 0
+    data = json.loads(files["json"].read_text())
+    assert data["method"] == "euler-lagrange" and data["converged"] is True
+    assert data["rideable"] is False
+    el = data["euler_lagrange"]
+    assert el["converged"] is True and el["integrand"] == "taylor"
+    assert el["free_end_time"] is False and el["end_time_rule"].startswith("default: 0.95 x")
+    names = {status: {c["condition"] for c in el["conditions"][status]}
+             for status in ("kept", "implied", "dropped", "added")}
+    assert {"p(0) = p_start", "p_y'(0) = 0", "|p'(0)| = v0", "alpha_y(T) = H",
+            "alpha_x'(T) = 0"} == names["kept"]
+    assert {"p1_x(T) = 0", "p2_y(T) = 0"} <= names["dropped"]
+    assert all(abs(c["value"]) < 1e-8 for c in el["conditions"]["kept"])
+    exact = data["exact_check"]
+    assert set(exact) == UNRIDEABLE_KEYS and exact["model"] == "exact"
+    assert exact["rideable"] is False and exact["condition"] == "h-below-radius"
+    where = exact["where"]
+    assert 0.3 < where["s"] < 0.5 and where["h"] >= where["radius"] > 0
+    assert "centre of curvature" in exact["reason"] and "1/kappa" in exact["message"]
+    assert exact["before"]["reaches_it"] is True
+    paper = data["paper_check"]
+    assert paper["model"] == "paper" and (paper.get("rideable") is False or "outcome" in paper)
+    assert data["ramp"]["lip"]["y"] == pytest.approx(6.7, abs=1e-6)
+    assert data["ramp"]["lip"]["x"] < -40          # the lip 48 m behind the start
+    assert data["comparison"]["air_height_gain"] is None
+    assert ("WARNING: euler-lagrange: the solver converged, but its candidate cannot be "
+            "ridden under exact physics") in out
+    assert "not ridden" in out
+    assert files["png"].stat().st_size > 10_000
+    assert "euler-lagrange" in files["csv"].read_text()
+
+
+def test_real_default_taylor_candidates(capsys):
+    """Default preset: fixed T, h > 1/kappa only at the end of its 109 m, and the exact
+    rider stalls long before (reported in ``before``, a warning on stderr with ``--json
+    -``); free T is ridden, and its checks are exactly the simulate JSON."""
+    from halfpipe_cli.ride import ExactModel, ScipyIntegrator
+
+    code, out, err = _cli(["optimise", "--method", "euler-lagrange", "--json", "-"], capsys)
+    assert code == 0
+    data = json.loads(out)
+    exact = data["exact_check"]
+    assert exact["rideable"] is False and exact["condition"] == "h-below-radius"
+    assert exact["where"]["s"] > 100
+    before = exact["before"]
+    assert before["reaches_it"] is False and before["outcome"] == "stalled"
+    assert 5 < before["s"] < exact["where"]["s"] and before["max_normal_load_g"] > 5
+    assert "halfpipe: warning: euler-lagrange: the solver converged" in err
+    assert "never gets there" in err
+
+    result = optimise(method="euler-lagrange", free_end_time=True)
+    candidate = result["euler-lagrange"]
+    assert candidate.rideable and candidate.check.exact.outcome.value == "left-ramp"
+    assert result.warnings() == []
+    problem = result.problem
+    again = ride(candidate.ramp, problem.pumping, ExactModel(), v0=problem.v0,
+                 mass=problem.mass, g=problem.g, integrator=ScipyIntegrator(),
+                 parameters={"source": problem.source,
+                             "checked": "the Euler-Lagrange candidate"})
+    data = result.to_dict()
+    assert data["rideable"] is True and "rideable" not in data["exact_check"]
+    assert json.dumps(data["exact_check"]) == json.dumps(again.to_dict())
+    conditions = data["euler_lagrange"]["conditions"]
+    assert "tau - p1.alpha' - p2.alpha'' = 0 at T" in {c["condition"]
+                                                         for c in conditions["kept"]}
+
+
+def test_real_solver_failures_exit_1_and_write_nothing(tmp_path, capsys):
+    """No extremal (the full integrand on the default problem) and a degenerate
+    expansion point: the solver's reason, exit 1, no output file."""
+    for args, reason in (
+            (["--integrand", "full", "--free-end-time"], "none of the extremals"),
+            (["--preset", "paper", "--expand-at", "0,0,12.9944,0,0,25.2022"], "degenerate")):
+        files = [tmp_path / "el.json", tmp_path / "el.png", tmp_path / "el.csv"]
+        code, out, err = _cli(["optimise", "--method", "euler-lagrange", *args, "--json",
+                               str(files[0]), "--plot", str(files[1]), "--csv",
+                               str(files[2])], capsys)
+        assert code == 1, err
+        assert reason in err and err.startswith("halfpipe: error:")
+        assert out == ""
+        assert not any(f.exists() for f in files)
