@@ -4,12 +4,20 @@ For the ``paper`` preset (H = 6.7 m, v0 = 12 m/s, the paper's arctan pumping law
 in ``presets/paper.toml``) the page sets
 
 1. the paper's legible Taylor coefficients beside ours (:func:`halfpipe_cli.derivation.derive`);
-2. our counterpart of its Figure 3 (the Euler–Lagrange candidate, when the solver is in
-   the build), overlaid with the baseline circle and the direct optimum;
-3. a table of air height and peak load under the exact model for (a) the circular
-   quarter pipe, (b)–(d) the Euler–Lagrange candidates (fixed T, free T, full
-   integrand) and (e) the direct optimum -- each row from a run of
-   :func:`halfpipe_cli.optimisation.optimise`, or the reason there is none.
+2. the paper's Euler–Lagrange problem as our solver
+   (:func:`halfpipe_cli.variational.solve_euler_lagrange`) solves it: the end-time rule,
+   the expansion point, the conditions kept / implied / dropped / added, or the solver's
+   reason where there is no extremal;
+3. our counterpart of its Figure 3: the parametrisation α(t) of the Euler–Lagrange
+   candidate (Taylor integrand, fixed T -- the paper's way -- and free T), whether or
+   not it can be ridden;
+4. a table of what each ramp achieves under the exact model: (a) the circular quarter
+   pipe, (b)–(d) the Euler–Lagrange candidates (fixed T, free T, full integrand) and (e)
+   the direct optimum -- each row from a run of :func:`halfpipe_cli.optimisation.optimise`:
+   the ride (air height, peak load, exit speed, pumping work), or why the ramp cannot be
+   ridden and where, or the solver's reason there is no ramp; then, labelled as a
+   different problem, the Euler–Lagrange method where it works (H = 4 m);
+5. what the paper's method achieves, in plain statements made from those runs.
 
 Nothing on the page is typed in by hand: every number comes from a run made here, and a
 method that is missing or fails says so in its row.
@@ -29,12 +37,24 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from halfpipe_cli.errors import HalfpipeError
 
 PRESET = "paper"
 #: What the text of the paper lets one read of its Taylor polynomial (README, physics.md).
 PAPER_TEXT = "τ(x1, ..., x6) ≈ .686x x x 2 x x 4 x x 1 x x 2 x x 2 6"
 PAPER_MONOMIALS = ("x2*x?", "x4*x?", "x1*x?", "x2*x?", "x6^2")
+#: The lip height of the different problem on which the full integrand has extremals
+#: (below the pole of the paper's torque at y ≈ 4.9 m, docs/variational.md §7).
+LOW_LIP = 4.0
+
+#: Reasons longer than this go below the table, in full.
+LONG = 400
+
+FIGURE3 = "reproduction-figure3.png"
+OVERLAY = "reproduction-paper.png"
+LOW_FIGURE = "reproduction-low-lip.png"
 
 
 @dataclass
@@ -46,6 +66,14 @@ class Row:
     method: str = ""
     error: str | None = None
     seconds: float = 0.0
+
+    @property
+    def key(self) -> str:
+        return self.label.split(" ", 1)[0]
+
+    @property
+    def candidate(self) -> Any:
+        return None if self.result is None else self.result.candidates[0]
 
 
 def _run(label: str, method: str, **options: Any) -> Row:
@@ -76,6 +104,35 @@ def _ride_cells(ride) -> list[str]:
     air = _fmt(ride.exit.air_height) if ride.reached_lip else "none (no lip exit)"
     return [outcome, air, _fmt(ride.max_normal_load_g), _fmt(ride.exit.speed),
             _fmt(ride.pumping_work)]
+
+
+def _unrideable_text(failure) -> str:
+    """Why (and where) a model cannot ride a ramp, and how far the rider gets."""
+    from halfpipe_cli.optimisation import _ride_where
+
+    text = f"**cannot be ridden**: {failure.reason}"
+    before = failure.before
+    if before is not None:
+        if before.get("reaches_it"):
+            stop = _ride_where(before.get("message", ""))
+            text += ("; the exact rider gets there" + (
+                f" (t = {stop['t']:.3g} s, where the ride stops: the CoM reaches the centre "
+                "of curvature)" if stop is not None and "centre of curvature" in
+                before["message"] else ""))
+        else:
+            text += f"; {before['summary']}"
+    return text
+
+
+def _first_clause(message: str) -> str:
+    return message.split("; no result")[0]
+
+
+def _check_cells(check) -> list[str]:
+    """The exact model's cells for a checked ramp: the ride, or why there is none."""
+    if check.exact is not None:
+        return _ride_cells(check.exact)
+    return [_unrideable_text(check.exact_failure), "–", "–", "–", "–"]
 
 
 def coefficient_table() -> tuple[list[str], list[str], Any]:
@@ -115,24 +172,208 @@ def _leading_686(result) -> list[str]:
     return hits
 
 
+# --- the Euler-Lagrange section --------------------------------------------------------
+
+
+def _el_summary(row: Row) -> str:
+    """One line on what the solver did for a row."""
+    if row.result is None:
+        return f"{row.key}: **no extremal** — the solver's reason: {row.error}"
+    c = row.candidate
+    d = c.details
+    shape = d.get("shape", {})
+    residual = d.get("residual", {})
+    text = (f"{row.key}: converged in {d.get('iterations')} Newton iterations on "
+            f"{d.get('nodes')} nodes (largest collocation residual "
+            f"{_fmt(residual.get('collocation_max'), 2)}, boundary "
+            f"{_fmt(residual.get('boundary_max'), 2)}); T = {c.end_time:.5g} s "
+            f"({d.get('end_time_rule')}); J = {c.objective:.4g} N m s")
+    if shape:
+        text += (f"; feet x in [{shape['x_range'][0]:.3g}, {shape['x_range'][1]:.3g}] m, "
+                 f"y in [{shape['y_range'][0]:.3g}, {shape['y_range'][1]:.3g}] m, feet speed "
+                 f"{shape['speed_range'][0]:.3g}–{shape['speed_range'][1]:.3g} m/s, height "
+                 f"{'monotone' if shape['height_monotone'] else 'not monotone'}, heading "
+                 f"{'monotone' if shape['theta_monotone'] else 'not monotone'}")
+    return text + "."
+
+
+def _conditions_table(rows: list[Row]) -> list[str]:
+    """Each condition of the paper's problem and what became of it, per converged row."""
+    done = [r for r in rows if r.result is not None
+            and r.candidate.details.get("conditions")]
+    if not done:
+        return []
+    names: list[str] = []
+    for r in done:
+        for status in ("kept", "implied", "dropped", "added"):
+            for c in r.candidate.details.get("conditions", {}).get(status, []):
+                if c["condition"] not in names:
+                    names.append(c["condition"])
+    head = "| condition | " + " | ".join(f"{r.key} status | {r.key} value" for r in done) + " |"
+    lines = [head, "|---|" + "---|---|" * len(done)]
+    for name in names:
+        cells = []
+        for r in done:
+            found = [c for status in ("kept", "implied", "dropped", "added")
+                     for c in r.candidate.details.get("conditions", {}).get(status, [])
+                     if c["condition"] == name]
+            if found:
+                c = found[0]
+                cells += [c["status"], _fmt(c["value"], 3)]
+            else:
+                cells += ["–", "–"]
+        lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _condition_reasons(rows: list[Row]) -> list[str]:
+    """Why each condition was dropped, implied or added (the solver's own words)."""
+    seen: dict[tuple[str, str], str] = {}
+    for r in rows:
+        if r.result is None:
+            continue
+        for status in ("implied", "dropped", "added"):
+            for c in r.candidate.details.get("conditions", {}).get(status, []):
+                seen.setdefault((c["condition"], status), c["reason"])
+    return [f"- `{name}` {status} ({reason})" for (name, status), reason in seen.items()]
+
+
+# --- figures ----------------------------------------------------------------------------
+
+
+def _condition_short(failure) -> str:
+    return {"h-below-radius": "h ≥ 1/κ", "h-positive": "h ≤ 0", "h-finite": "h not finite",
+            "path-is-a-ramp": "not a ramp", "ride": "the ride stops"}.get(
+        failure.condition, failure.condition)
+
+
+def _unrideable_time(candidate) -> float | None:
+    """The solver time at which the candidate's path reaches the first place the exact
+    model cannot ride (from the feet arc length of that place)."""
+    failure = candidate.check.exact_failure
+    if failure is None or not failure.where or failure.where.get("s") is None:
+        return None
+    x, y, t = (np.asarray(candidate.path[k], float) for k in "xyt")
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    return float(np.interp(failure.where["s"], s, t))
+
+
+def figure3(rows: list[Row], baseline, problem, path: Path) -> None:
+    """Our Figure 3: α(t) of the Taylor candidates (fixed T, free T), their feet paths
+    and speeds, ridden or not."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    styles = [("#d62728", "fixed T (the paper's way)"), ("#9467bd", "free T")]
+    shown = [(row, color, name) for row, (color, name) in zip(rows, styles)
+             if row.result is not None]
+    with plt.rc_context({"font.size": 10.5, "axes.titlesize": 11.5, "legend.fontsize": 9,
+                         "axes.grid": True, "grid.alpha": 0.3}):
+        fig = plt.figure(figsize=(14.0, 9.5), layout="constrained")
+        grid = fig.add_gridspec(2, 2)
+        axes = [fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])]
+        plane = fig.add_subplot(grid[1, 0])
+        speed = fig.add_subplot(grid[1, 1])
+        base = baseline.exact.trajectory
+        for ax, (row, color, name) in zip(axes, shown):
+            c = row.candidate
+            t, x, y = (np.asarray(c.path[k]) for k in "txy")
+            ax.plot(t, x, color=color, linewidth=2.2, label="alpha_x(t)")
+            ax.plot(t, y, color=color, linewidth=2.2, linestyle="-.", label="alpha_y(t)")
+            ax.plot(base.t, base.feet_x, color="#555555", linewidth=1.3, label="circle "
+                    "(exact ride): alpha_x")
+            ax.plot(base.t, base.feet_y, color="#555555", linewidth=1.3, linestyle="-.",
+                    label="circle: alpha_y")
+            ax.axhline(problem.height, color="#999999", linewidth=0.8, linestyle="--")
+            bad = _unrideable_time(c)
+            if bad is not None:
+                failure = c.check.exact_failure
+                ax.axvline(bad, color="black", linewidth=1.0, linestyle=":")
+                ax.annotate(f"exact physics cannot ride it from s = {failure.where['s']:.3g} m"
+                            f"\n({_condition_short(failure)}; the solver's t = {bad:.3g} s)",
+                            (bad, 0.03), xycoords=("data", "axes fraction"),
+                            textcoords="offset points", xytext=(5, 0), fontsize=9)
+            ax.set_xlabel("t (s)")
+            ax.set_ylabel("feet position (m)")
+            ax.set_title(f"{row.key} Taylor integrand, {name}: T = {c.end_time:.4g} s")
+            ax.legend(loc="lower left", bbox_to_anchor=(0.0, 0.12), frameon=True,
+                      framealpha=0.85)
+        for row, color, name in shown:
+            c = row.candidate
+            x, y = np.asarray(c.path["x"]), np.asarray(c.path["y"])
+            plane.plot(x, y, color=color, linewidth=2.2, label=f"{row.key} {name}")
+            failure = c.check.exact_failure
+            if failure is not None and failure.where and "x" in failure.where:
+                plane.plot(failure.where["x"], failure.where["y"], marker="X", color=color,
+                           markersize=11, markeredgecolor="black", zorder=5)
+                plane.annotate(f"{row.key}: {_condition_short(failure)} at s = "
+                               f"{failure.where['s']:.2f} m", (failure.where["x"],
+                                                               failure.where["y"]),
+                               textcoords="offset points",
+                               xytext=(-10, -18 - 14 * shown.index((row, color, name))),
+                               ha="right", fontsize=9, color=color)
+            t = np.asarray(c.path["t"])
+            speed.semilogy(t / c.end_time, np.hypot(np.gradient(x, t), np.gradient(y, t)),
+                           color=color, linewidth=2.0, label=f"{row.key} {name}")
+        plane.plot(base.feet_x, base.feet_y, color="#555555", linewidth=2.0,
+                   label="circle R = H (exact ride until it leaves the ramp)")
+        plane.axhline(problem.height, color="#999999", linewidth=0.8, linestyle="--")
+        plane.plot([], [], marker="X", color="#777777", linestyle="none",
+                   markeredgecolor="black", label="first place exact physics cannot ride")
+        plane.set_aspect("equal", adjustable="datalim")
+        plane.set_xlabel("x (m)")
+        plane.set_ylabel("y (m)")
+        plane.set_title(f"the feet paths; lip height H = {problem.height:g} m (dashed)")
+        plane.legend(loc="lower left", fontsize=8.5)
+        speed.semilogy(base.t / base.t[-1], base.ds_dt, color="#555555", linewidth=1.3,
+                       label="circle (exact ride, t / its end)")
+        speed.set_xlabel("t / T")
+        speed.set_ylabel("feet speed |alpha'(t)| (m/s)")
+        speed.set_title("how fast the feet must move along each candidate")
+        speed.legend(loc="upper left")
+        fig.suptitle("Figure 3, ours: the Euler-Lagrange candidate alpha(t) of the paper's "
+                     f"problem (H = {problem.height:g} m, v0 = {problem.v0:g} m/s, "
+                     f"h = {problem.pumping.formula()})")
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+
+# --- the page ----------------------------------------------------------------------------
+
+
 def build(out: Path, figures: Path) -> str:
-    """Run everything and write the page (and its figure); return the page's text."""
+    """Run everything and write the page (and its figures); return the page's text."""
     from halfpipe_cli.optimisation import Method, Optimisation
 
     started = time.perf_counter()
     figures.mkdir(parents=True, exist_ok=True)
     legible, coefficients, derived = coefficient_table()
-    rows = [
+    el_rows = [
         _run("(b) Euler–Lagrange, Taylor integrand, fixed T (the paper's way)",
              "euler-lagrange", integrand="taylor"),
         _run("(c) Euler–Lagrange, Taylor integrand, free T", "euler-lagrange",
              integrand="taylor", free_end_time=True),
         _run("(d) Euler–Lagrange, full integrand, fixed T", "euler-lagrange",
              integrand="full"),
+        _run("(d′) Euler–Lagrange, full integrand, free T", "euler-lagrange",
+             integrand="full", free_end_time=True),
+    ]
+    direct_rows = [
         _run("(e) direct optimum, the paper's pumping law", "direct"),
         _run("(e′) direct optimum, pumping optimised within the law's range", "direct",
              optimise_pumping=True),
     ]
+    low_rows = [
+        _run(f"(f) Euler–Lagrange, full integrand, free T, H = {LOW_LIP:g} m",
+             "euler-lagrange", integrand="full", free_end_time=True, height=LOW_LIP),
+        _run(f"(f′) Euler–Lagrange, full integrand, fixed T, H = {LOW_LIP:g} m",
+             "euler-lagrange", integrand="full", height=LOW_LIP),
+        _run(f"(f″) Euler–Lagrange, Taylor integrand, fixed T, H = {LOW_LIP:g} m",
+             "euler-lagrange", integrand="taylor", height=LOW_LIP),
+    ]
+    rows = el_rows + direct_rows
     # The baseline (a) is part of every run; take it from the first that has one, or
     # ride it alone.
     reference = next((r.result for r in rows if r.result is not None), None)
@@ -145,17 +386,24 @@ def build(out: Path, figures: Path) -> str:
     else:
         baseline, problem_used = reference.baseline, reference.problem
     p = problem_used
+    taylor = el_rows[:2]
+    el_missing = [r for r in el_rows if r.result is None]
+    solver_absent = bool(el_missing) and all(
+        "not available in this build" in (r.error or "") for r in el_rows)
 
-    # Figure: the baseline, every Euler-Lagrange candidate that exists, the direct optima.
-    candidates = []
-    for row in rows:
-        if row.result is not None:
-            candidates.extend(row.result.candidates[:1])
-    el = [c for c in candidates if c.method == "euler-lagrange"][:1]
-    direct = [c for c in candidates if c.method == "direct"][-1:]
-    figure_name = "reproduction-paper.png"
-    overlay = Optimisation(Method.BOTH, p, baseline, tuple(el + direct), {})
-    overlay.plot(figures / figure_name)
+    # Figures: Figure 3 (the Taylor candidates' alpha(t)); the ramps under the exact
+    # model (the circle, the paper's candidate, the direct optima); the low-lip problem.
+    if any(r.result is not None for r in taylor):
+        figure3(taylor, baseline, p, figures / FIGURE3)
+    el_first = [r.candidate for r in el_rows[:1] if r.result is not None]
+    direct = [r.candidate for r in direct_rows if r.result is not None][-1:]
+    overlay = Optimisation(Method.BOTH, p, baseline, tuple(el_first + direct), {})
+    overlay.plot(figures / OVERLAY)
+    low_done = [r for r in low_rows if r.result is not None]
+    if low_done:
+        low = low_done[0].result
+        Optimisation(Method.EULER_LAGRANGE, low.problem, low.baseline,
+                     tuple(low.candidates), {}).plot(figures / LOW_FIGURE)
 
     table = ["| ramp | exact model: outcome | air height (m) | peak load (g) | exit speed "
              "(m/s) | pumping work (J) |", "|---|---|---|---|---|---|"]
@@ -163,28 +411,36 @@ def build(out: Path, figures: Path) -> str:
         baseline.exact)) + " |")
     for row in rows:
         if row.result is None:
-            reason = row.error if len(row.error) <= 90 else "see the notes below the tables"
+            reason = row.error if len(row.error) <= LONG else (
+                row.error[:LONG].rsplit(" ", 1)[0] + " … (in full below)")
             table.append(f"| {row.label} | **no result**: {reason} | – | – | – | – |")
             continue
-        candidate = row.result.candidates[0]
-        table.append(f"| {row.label} | " + " | ".join(_ride_cells(candidate.check.exact))
+        table.append(f"| {row.label} | " + " | ".join(_check_cells(row.candidate.check))
                      + " |")
 
     paper_rows = ["| ramp | paper model: outcome | air height (m) |", "|---|---|---|"]
     for label, check in [("(a) circle", baseline)] + [
-            (row.label.split(" ", 1)[0], row.result.candidates[0].check)
-            for row in rows if row.result is not None]:
+            (row.key, row.candidate.check) for row in rows if row.result is not None]:
         if check.paper is None:
-            paper_rows.append(f"| {label} | cannot ride it: {check.paper_error} | – |")
+            paper_rows.append(f"| {label} | cannot ride it: "
+                              f"{_first_clause(check.paper_failure.message)} | – |")
         else:
             ride = check.paper
             paper_rows.append(f"| {label} | {_ride_cells(ride)[0]} | "
                               f"{_fmt(ride.exit.air_height) if ride.reached_lip else '–'} |")
 
-    el_rows = rows[:3]
-    el_available = any(r.result is not None for r in el_rows)
-    missing = [r for r in el_rows if r.result is None]
-    fixed, optimised = rows[3], rows[4]
+    low_table = ["| ramp (H = 4 m) | exact model: outcome | air height (m) | peak load (g) "
+                 "| exit speed (m/s) | pumping work (J) |", "|---|---|---|---|---|---|"]
+    if low_done:
+        low_table.append(f"| (f₀) circular quarter pipe, R = {LOW_LIP:g} m | "
+                         + " | ".join(_ride_cells(low_done[0].result.baseline.exact)) + " |")
+    for row in low_rows:
+        if row.result is None:
+            low_table.append(f"| {row.label} | **no result**: {row.error} | – | – | – | – |")
+        else:
+            low_table.append(f"| {row.label} | " + " | ".join(
+                _check_cells(row.candidate.check)) + " |")
+
     text = [
         "# Reproduction: the paper's results beside ours",
         "",
@@ -224,39 +480,172 @@ def build(out: Path, figures: Path) -> str:
         "most second-order terms vanish; the paper's lost expansion point need not have "
         "been this one, and its x6² term has no nonzero counterpart here.",
         "",
-        "## 2. Figure 3",
+        "## 2. The paper's Euler–Lagrange problem, solved",
         "",
     ]
-    if el:
-        text += [
-            "The paper's Figure 3 shows the parametrisation of its approximate solution "
-            "α(t). Ours is the Euler–Lagrange candidate of row (b) below, drawn with the "
-            "baseline circle and the direct optimum (left: the feet paths in true "
-            "proportions, each with its CoM path and the flight after the lip under the "
-            "exact model; right: α(t), the exact CoM speed and normal load, the "
-            "curvature):",
-        ]
+    if solver_absent:
+        text += ["The Euler–Lagrange solver is not in this build "
+                 f"({el_missing[0].error}); rows (b)–(d) below have no result.", ""]
     else:
+        expansion = next((r.candidate.details["details"] for r in taylor
+                          if r.result is not None
+                          and "expansion_point" in r.candidate.details.get("details", {})),
+                         None)
         text += [
-            "The paper's Figure 3 shows the parametrisation of its approximate solution "
-            "α(t). **Our counterpart needs the Euler–Lagrange solver, which is not in "
-            "this build** (" + (missing[0].error if missing else "") + "). The figure "
-            "shows what this build computes: the baseline circle and the direct optimum "
-            "with optimised pumping (left: feet paths in true proportions, CoM paths and "
-            "the flight after the lip under the exact model; right: α(t), the exact CoM "
-            "speed and normal load, the curvature):",
+            "`halfpipe optimise --method euler-lagrange` solves the paper's problem — "
+            "maximise J = ∫₀ᵀ τ dt over the feet path α(t), with p(0) = p_start, p'(0) = "
+            "(v0, 0), α_y(T) = H, α_x'(T) = 0 and the paper's natural conditions — by its "
+            "Euler–Lagrange equations (`halfpipe_cli/variational.py`, "
+            "`docs/variational.md`: the printed system is singular; the solver uses a "
+            "regular reformulation and says what becomes of each condition). Each "
+            "converged extremal is then made a ramp (a quintic spline through 801 samples "
+            "of α) and ridden under exact physics (section 4).",
+            "",
         ]
-    text += ["", f"![Figure 3, ours](figures/{figure_name})", "",
-             "## 3. What each ramp achieves under exact physics", "",
+        if expansion is not None:
+            text += [
+                "Taylor integrand: the paper's expansion point is lost; ours is "
+                f"{_rule(expansion['expansion_rule'])}, a = ("
+                + ", ".join(f"{v:.4g}" for v in expansion["expansion_point"])
+                + ") in SI units (x1..x6 = α_x, α_y, α_x', α_y', α_x'', α_y''; the start "
+                "state, `halfpipe derive`'s point, is degenerate for this problem: the lever "
+                "of the centripetal force vanishes there, `docs/variational.md` §4). The "
+                "order of its Euler–Lagrange system there is "
+                f"{expansion['taylor_system']['order']}.",
+                "",
+            ]
+        text += [f"- {_el_summary(r)}" for r in el_rows]
+        text += ["", "What became of the paper's conditions (value: the residual of a "
+                 "kept condition, the value at the solution of a dropped one):", "",
+                 *_conditions_table(el_rows), "", *_condition_reasons(el_rows), ""]
+    text += ["## 3. Figure 3", ""]
+    if any(r.result is not None for r in taylor):
+        b = taylor[0].candidate if taylor[0].result is not None else None
+        text += [
+            "The paper's Figure 3 plots the parametrisation α(t) of its approximate "
+            "solution: the extremal of its Taylor polynomial with a fixed end time. Ours "
+            "is the same object — row (b), and (c) with a free end time — from the solver, "
+            "drawn whether or not exact physics can ride it (top: α_x(t), α_y(t) beside "
+            "the feet of the exact ride on the circle; bottom left: the feet paths in true "
+            "proportions, a cross where exact physics can no longer ride them; bottom "
+            "right: the feet speed |α'(t)| the extremal prescribes):",
+            "",
+            f"![Figure 3, ours](figures/{FIGURE3})",
+            "",
+        ]
+        if b is not None and "shape" in b.details:
+            shape = b.details["shape"]
+            text += [
+                f"The paper's way ends at T = {b.end_time:.4g} s with its feet at x = "
+                f"{shape['end']['x']:.3g} m: the lip is "
+                + ("behind" if shape["end"]["x"] < 0 else "ahead of")
+                + f" the start, the feet dip to y = {shape['y_range'][0]:.3g} m and reach "
+                f"{shape['speed_range'][1]:.3g} m/s. "
+                + ("Exact physics cannot ride it: " + b.check.exact_failure.reason + "."
+                   if not b.check.rideable else "Exact physics rides it (section 4)."),
+                "",
+            ]
+    else:
+        text += ["The paper's Figure 3 plots the parametrisation α(t) of its approximate "
+                 "solution. We have no counterpart: " + (el_missing[0].error if el_missing
+                                                          else "") + ".", ""]
+    text += ["## 4. What each ramp achieves under exact physics", "",
              f"Same H = {p.height:g} m, v0 = {p.v0:g} m/s and pumping law for every row "
              "(except (e′), which optimises the law within its range); every ramp is "
              "ridden again with the exact frictionless point-mass model "
              "(`halfpipe simulate`'s, scipy DOP853, rtol 1e-10). The air height is the "
              "CoM's rise above its lip position, p'_y²/(2g); a rider who loses contact "
-             "(λ < 0) has no lip exit.", "", *table, "",
+             "(λ < 0) has no lip exit. A ramp on which the CoM would have to pass its "
+             "centre of curvature (h ≥ 1/κ) cannot be ridden at all: its row says where, "
+             "and whether the rider gets that far.", "", *table, ""]
+    long_errors = [r for r in rows if r.result is None and len(r.error) > LONG]
+    for r in long_errors:
+        text += [f"{r.key} in full: {r.error}", ""]
+    text += ["The circle, the paper's candidate (b) and the direct optimum under the "
+             "exact model (left: the feet paths in true proportions with the CoM paths "
+             "and flights; right: α(t), the CoM speed and normal load, the curvature and "
+             "h):", "", f"![the ramps under exact physics](figures/{OVERLAY})", "",
              "The same ramps under the paper's model (its eq. 3 about O, for comparison "
              "only — it is not a force balance):", "", *paper_rows, ""]
+    text += ["### A different problem, where the Euler–Lagrange method works", "",
+             f"**Not the paper's problem**: the same preset with the lip lowered to H = "
+             f"{LOW_LIP:g} m, below the pole of the paper's torque at y ≈ 4.9 m "
+             "(`docs/variational.md` §7); the pumping law then barely acts (h rises "
+             f"{_rise(p, LOW_LIP):.3f} m), O stays at ({p.origin[0]:g}, {p.origin[1]:g}) m. "
+             "Its own circle is row (f₀).", "", *low_table, ""]
+    text += [f"- {_el_summary(r)}" for r in low_rows]
+    if low_done:
+        text += ["", "Their conditions (the full integrand's singular start adds two and "
+                 "implies two, `docs/variational.md` §5):", "", *_conditions_table(low_rows),
+                 "", *_condition_reasons(low_rows)]
+        text += ["", f"![the H = {LOW_LIP:g} m problem](figures/{LOW_FIGURE})"]
+    text += [""]
+
     # Plain statements, each made only from the runs above.
+    findings = _findings(p, baseline, el_rows, direct_rows, low_rows, solver_absent)
+    text += ["## 5. What the paper's method achieves", "",
+             _in_short(el_rows, direct_rows, low_rows, solver_absent), "",
+             "The paper's candidate is a stationary point of a second-order Taylor "
+             "polynomial of a torque functional built on its own force model (eq. 3, which "
+             "adds the whole gravity torque to a centripetal torque and is not a force "
+             "balance once h varies), solved with a fixed end time; it is not shown to be a "
+             "maximum of anything physical. Measured here:", ""]
+    text += [f"- {f}" for f in findings]
+    text += ["", "Row timings (s): " + ", ".join(
+        f"{row.key} {row.seconds:.1f}" for row in rows + low_rows) + ".", ""]
+    page = "\n".join(text)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(page, encoding="utf-8")
+    return page
+
+
+def _in_short(el_rows: list[Row], direct_rows: list[Row], low_rows: list[Row],
+              solver_absent: bool) -> str:
+    """One paragraph: what the paper's method achieves, from the runs."""
+    if solver_absent:
+        return ("**In short:** this build has no Euler–Lagrange solver, so the page cannot "
+                "say what the paper's method achieves.")
+    parts = []
+    b = el_rows[0]
+    if b.result is None:
+        parts.append(f"as the paper ran it (Taylor integrand, fixed T) the method finds no "
+                     f"extremal ({b.error})")
+    elif not b.candidate.check.rideable:
+        failure = b.candidate.check.exact_failure
+        where = failure.where or {}
+        at = f" {where['s']:.2f} m into the ramp" if "s" in where else ""
+        parts.append("as the paper ran it (Taylor integrand, fixed T) the method converges, "
+                     "to a stationary point of a polynomial, but exact physics cannot ride "
+                     f"the result: {_condition_short(failure)}{at}")
+    else:
+        ride = b.candidate.check.exact
+        parts.append("as the paper ran it (Taylor integrand, fixed T) the method converges "
+                     "and exact physics rides the result: " + (
+                         f"{ride.exit.air_height:.3g} m of air" if ride.reached_lip
+                         else _ride_cells(ride)[0]))
+    full = [r for r in el_rows if "full integrand" in r.label]
+    if full and all(r.result is None for r in full):
+        parts.append("the full functional, which the paper could not solve, has no extremal "
+                     "that reaches the lip of this problem (fixed or free T)")
+    optimised = direct_rows[-1]
+    if optimised.result is not None:
+        parts.append("the exact optimiser, choosing the pumping too, reaches the lip with "
+                     f"{optimised.candidate.check.exact.exit.air_height:.3f} m of air")
+    low = [r for r in low_rows if r.result is not None and r.candidate.check.rideable
+           and r.candidate.check.exact.reached_lip]
+    gains = [r.result.comparison(r.candidate).get("air_height_gain") for r in low]
+    gains = [g for g in gains if g is not None]
+    if gains:
+        parts.append(f"where the functional has extremals (H = {LOW_LIP:g} m) they are "
+                     "ramps that exact physics rides, with between "
+                     f"{min(gains):+.3f} and {max(gains):+.3f} m of air against the circle "
+                     "of that problem — the functional measures the paper's torque, not "
+                     "the air")
+    return "**In short:** " + "; ".join(parts) + "."
+
+
+def _findings(p, baseline, el_rows: list[Row], direct_rows: list[Row], low_rows: list[Row],
+              solver_absent: bool) -> list[str]:
     findings = []
     base = baseline.exact
     if not base.reached_lip and base.left_ramp is not None:
@@ -267,17 +656,38 @@ def build(out: Path, figures: Path) -> str:
             "stopping that fast would need the ramp to pull (λ < 0), after a peak of "
             f"{base.max_normal_load_g:.3g} g. The paper's own model hides this, because "
             "its eq. 3 has no normal force of its own.")
+    if solver_absent:
+        findings.append("Rows (b)–(d) need the Euler–Lagrange solver, which is not in this "
+                        "build, so this page cannot say what the paper's candidate achieves "
+                        "under exact physics; it reports no number for it.")
+    else:
+        for row in el_rows:
+            if row.result is None:
+                findings.append(f"{row.label}: the solver finds no extremal — {row.error}.")
+                continue
+            c = row.candidate
+            if c.check.rideable:
+                ride = c.check.exact
+                state = (f"{ride.exit.air_height:.3g} m of air" if ride.reached_lip else
+                         _ride_cells(ride)[0])
+                findings.append(f"{row.label}: converged, and exact physics rides it: "
+                                f"{state}, peak {ride.max_normal_load_g:.3g} g.")
+            else:
+                why = _unrideable_text(c.check.exact_failure).split(": ", 1)[1]
+                findings.append(f"{row.label}: converged, but exact physics cannot ride it: "
+                                f"{why}.")
+    fixed, optimised = direct_rows
     if fixed.result is None:
         what = ("keeps the exact rider in contact (λ ≥ 0) within the load limit"
                 if "contact" in fixed.error else "meets its constraints")
         findings.append(f"With that pumping law the direct optimiser finds **no** ramp in "
                         f"its family that {what}. Its report: {fixed.error}")
     else:
-        ride = fixed.result.candidates[0].check.exact
+        ride = fixed.candidate.check.exact
         findings.append(f"With the paper's law the direct optimum gives {ride.exit.air_height:.3g}"
                         f" m of air at a peak of {ride.max_normal_load_g:.3g} g.")
     if optimised.result is not None:
-        c = optimised.result.candidates[0]
+        c = optimised.candidate
         comp = optimised.result.comparison(c)
         findings.append(
             f"Letting the optimiser choose h(s) within the same range [{_hrange(c)}] m and "
@@ -288,35 +698,49 @@ def build(out: Path, figures: Path) -> str:
             f"the bound W = ∫λ dh ≤ {p.max_load:g} mg × (the rises of its h) = "
             f"{comp['work_bound']:.0f} J, which no ramp can beat with that h(s) under this "
             "load limit.")
-    if el_available:
-        for row in el_rows:
-            if row.result is not None:
-                ride = row.result.candidates[0].check.exact
-                state = (f"{ride.exit.air_height:.3g} m of air" if ride.reached_lip else
-                         _ride_cells(ride)[0])
-                findings.append(f"{row.label}: under exact physics, {state}, peak "
-                                f"{ride.max_normal_load_g:.3g} g.")
-    else:
-        findings.append("Rows (b)–(d) need the Euler–Lagrange solver, which is not in this "
-                        "build, so this page cannot say what the paper's candidate achieves "
-                        "under exact physics; it reports no number for it.")
-    text += ["## What the paper's method achieves", "",
-             "The paper's candidate is a stationary point of a second-order Taylor "
-             "polynomial of a torque functional built on its own force model (eq. 3, which "
-             "adds the whole gravity torque to a centripetal torque and is not a force "
-             "balance once h varies), solved with a fixed end time; it is not shown to be a "
-             "maximum of anything physical. Measured here:", ""]
-    text += [f"- {f}" for f in findings]
-    text += ["", "Row timings (s): " + ", ".join(
-        f"{row.label.split(' ', 1)[0]} {row.seconds:.1f}" for row in rows) + ".", ""]
-    page = "\n".join(text)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(page, encoding="utf-8")
-    return page
+    low = [r for r in low_rows if r.result is not None]
+    if low:
+        parts = []
+        for r in low:
+            c = r.candidate
+            comp = r.result.comparison(c)
+            if c.check.rideable and c.check.exact.reached_lip:
+                gain = comp.get("air_height_gain")
+                parts.append(f"{r.key} {c.check.exact.exit.air_height:.3f} m of air at "
+                             f"{c.check.exact.max_normal_load_g:.3g} g"
+                             + (f" ({gain:+.3f} m against its circle's "
+                                f"{comp['baseline_air_height']:.3f} m)" if gain is not None
+                                else ""))
+            elif c.check.rideable:
+                parts.append(f"{r.key} {_ride_cells(c.check.exact)[0]}")
+            else:
+                parts.append(f"{r.key} cannot be ridden ({c.check.exact_failure.condition})")
+        full = [r for r in low if r.candidate.details.get("integrand") == "full"]
+        saddle = ""
+        if full:
+            fractions = [r.candidate.details.get("legendre", {}).get("fraction_indefinite")
+                         for r in full]
+            fractions = [f for f in fractions if f is not None]
+            if fractions:
+                saddle = (f" The Hessian of τ in (v, θ') is indefinite at "
+                          f"{100 * min(fractions):.1f} % or more of their samples "
+                          "(a saddle, never a maximum: the Legendre condition fails).")
+        findings.append(
+            f"On a different problem, H = {LOW_LIP:g} m, the method works as intended: "
+            "the extremals converge and exact physics rides them — " + "; ".join(parts)
+            + "." + saddle + " Under exact physics a ramp's shape changes the air only "
+            "through the pumping work (`docs/optimise.md`), and the paper's functional "
+            "does not measure that work.")
+    return findings
 
 
-def _rise(problem) -> float:
-    h = problem.pumping.evaluate([0.0, problem.height], 0.0)[:, 0]
+def _rule(text: str) -> str:
+    """``default: X`` as ``the default, X``."""
+    return "the default, " + text[len("default: "):] if text.startswith("default: ") else text
+
+
+def _rise(problem, top: float | None = None) -> float:
+    h = problem.pumping.evaluate([0.0, problem.height if top is None else top], 0.0)[:, 0]
     return float(h[1] - h[0])
 
 

@@ -70,3 +70,40 @@ def test_page_reports_the_euler_lagrange_rows_when_the_solver_exists(monkeypatch
     assert re.sub(r"\d+\.\d+", "#", row.split("|", 2)[2]).startswith(" leaves the ramp")
     assert row.split("|")[2].split(":")[0] == circle.split("|")[2].split(":")[0]
     assert "Our counterpart needs" not in page
+
+
+def test_page_with_the_real_solver(monkeypatch, tmp_path):
+    """The real solver's Taylor rows (the full-integrand and direct rows stubbed: they
+    take seconds, and the CLI tests run a real full-integrand failure): the paper's
+    candidate reported as converged but not rideable, its conditions, Figure 3."""
+    real = reproduction._run
+
+    def run(label, method, **options):
+        if method == "direct" or options.get("integrand") == "full":
+            return reproduction.Row(label, None, method, "stubbed out by the test")
+        return real(label, method, **options)
+
+    monkeypatch.setattr(reproduction, "_run", run)
+    page = reproduction.build(tmp_path / "reproduction.md", tmp_path / "figures")
+    assert "not in this build" not in page and "not available" not in page
+    rows = _rows(page)
+    for key in ("(b) Euler–Lagrange, Taylor integrand, fixed T (the paper's way)",
+                "(c) Euler–Lagrange, Taylor integrand, free T"):
+        cells = [c.strip() for c in rows[key].split("|")[2:-1]]
+        assert cells[0].startswith("**cannot be ridden**: the CoM height h = ")
+        assert "radius of curvature" in cells[0]
+        assert re.search(r" at s = 0\.[345]\d* m \(feet at", cells[0])
+        assert cells[1:] == ["–"] * 4      # no number for a ramp nobody can ride
+    assert "stubbed out by the test" in rows["(d) Euler–Lagrange, full integrand, fixed T"]
+    assert "(f″) Euler–Lagrange, Taylor integrand, fixed T, H = 4 m" in rows
+    assert "Not the paper's problem" in page
+    # The conditions, the end-time rule and the expansion point, from the solver.
+    assert "| `p1_x(T) = 0` | dropped |" in page
+    assert "| `alpha_y(T) = H` | kept |" in page
+    assert "0.95 x the baseline ride's time to the lip" in page
+    assert "half its time to the lip, a = (5.456, 2.811" in page
+    assert "**In short:** as the paper ran it (Taylor integrand, fixed T) the method " \
+           "converges" in page
+    for name in (reproduction.FIGURE3, reproduction.OVERLAY, reproduction.LOW_FIGURE):
+        assert (tmp_path / "figures" / name).stat().st_size > 10_000
+    assert f"figures/{reproduction.FIGURE3}" in page
