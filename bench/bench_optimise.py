@@ -4,9 +4,10 @@
   coefficients, the baseline, the compiled check of every start's optimum and the
   re-simulation of the best with both models) -- target <= 30 s; the whole CLI process;
   what one SLSQP iteration and one inner-model ride cost, against one compiled ride.
-* euler-lagrange, through the adapter: the solver alone and the whole call, Taylor
-  (target <= 2 s) and full (target <= 20 s) integrands -- skipped with a note when the
-  solver is not in this build.
+* euler-lagrange, the real solver on the default problem: the solver alone and the whole
+  ``optimise()`` call, Taylor (target <= 2 s) and full (target <= 20 s) integrands, fixed
+  and free T -- a case without an extremal is reported with the solver's reason instead
+  of a time; skipped with a note when the solver is not in this build.
 """
 
 from __future__ import annotations
@@ -86,9 +87,13 @@ def inner_versus_compiled() -> list[Row]:
 
 
 def euler_lagrange_rows() -> list[Row]:
+    """The paper's method on the default problem through the real solver: the solver
+    alone (``solve_euler_lagrange``, as the adapter calls it) and ``optimise()`` with the
+    spline ramp and the exact and paper rides. A case without an extremal is reported
+    with the solver's reason instead of a time."""
     from halfpipe_cli.errors import HalfpipeError
     from halfpipe_cli.optimisation import (
-        Integrand,
+        EL_SAMPLES,
         build_problem,
         load_euler_lagrange,
         merge,
@@ -96,35 +101,64 @@ def euler_lagrange_rows() -> list[Row]:
     )
     from halfpipe_cli.scenario import resolve
 
+    cases = [("taylor", False, "<= 2 s"), ("taylor", True, ""), ("full", False, "<= 20 s"),
+             ("full", True, "")]
     try:
-        solve = load_euler_lagrange()
+        solver = load_euler_lagrange()
     except HalfpipeError as exc:
-        note = f"skipped: {exc.message}"
         return [Row(GROUP, f"euler-lagrange, {name} integrand (default problem)", math.nan,
-                    "s", target, note) for name, target in (("taylor", "<= 2 s"),
-                                                            ("full", "<= 20 s"))]
+                    "s", target, f"skipped: {exc.message}")
+                for name, free, target in cases if not free]
     problem = build_problem(merge(resolve(None), {}))
+    options = solver.SolverOptions(samples=EL_SAMPLES)
     rows = []
-    for integrand, target in ((Integrand.TAYLOR, "<= 2 s"), (Integrand.FULL, "<= 20 s")):
+    for integrand, free, target in cases:
+        label = f"euler-lagrange, {integrand}, {'free' if free else 'fixed'} T"
+        variational = solver.VariationalProblem(
+            height=problem.height, v0=problem.v0, mass=problem.mass, g=problem.g,
+            origin=tuple(problem.origin), pumping=problem.pumping, integrand=integrand,
+            free_end_time=free)
+        started = time.perf_counter()
         try:
-            started = time.perf_counter()
-            solution = solve(height=problem.height, v0=problem.v0, mass=problem.mass,
-                             g=problem.g, origin=problem.origin, pumping=problem.pumping,
-                             integrand=integrand.value, end_time=None, free_end_time=False,
-                             expand_at=None)
-            solver = time.perf_counter() - started
-            started = time.perf_counter()
-            optimise(method="euler-lagrange", integrand=integrand.value)
-            whole = time.perf_counter() - started
+            solution = solver.solve_euler_lagrange(variational, options)
         except HalfpipeError as exc:
-            rows.append(Row(GROUP, f"euler-lagrange, {integrand.value} integrand", math.nan,
-                            "s", target, f"failed: {exc.message}"))
+            seconds = time.perf_counter() - started
+            rows.append(Row(GROUP, f"{label}: the solver", math.nan, "s", target,
+                            f"failed after {seconds:.2f} s: {exc.message}"))
             continue
-        rows.append(Row(GROUP, f"euler-lagrange, {integrand.value} integrand: the solver",
-                        solver, "s", target, f"converged {solution.converged}, "
-                        f"{solution.iterations} iterations"))
-        rows.append(Row(GROUP, f"euler-lagrange, {integrand.value}: optimise() with checks",
-                        whole, "s", "", "solver + spline ramp + exact and paper rides"))
+        seconds = time.perf_counter() - started
+        if integrand == "taylor":  # fast: the best of a few
+            seconds = min(seconds, best_of(
+                lambda v=variational: solver.solve_euler_lagrange(v, options), repeats=3))
+        started = time.perf_counter()
+        result = optimise(method="euler-lagrange", integrand=integrand,
+                          free_end_time=free or None)
+        whole = time.perf_counter() - started
+        candidate = result["euler-lagrange"]
+        check = candidate.check
+        outcome = (f"exact: {check.exact.outcome.value}, peak "
+                   f"{check.exact.max_normal_load_g:.3g} g" if check.rideable else
+                   f"exact: cannot be ridden ({check.exact_failure.condition} at s = "
+                   f"{check.exact_failure.where['s']:.3g} m)")
+        rows.append(Row(GROUP, f"{label}: the solver", seconds, "s", target,
+                        f"converged, {solution.iterations} iterations, {solution.nodes} "
+                        f"nodes, T = {solution.end_time:.4g} s"))
+        rows.append(Row(GROUP, f"{label}: optimise() with the checks", whole, "s", "",
+                        f"solver + spline ramp + exact and paper rides; {outcome}"))
+    # Where the full integrand has extremals: the paper preset with the lip below the
+    # pole of its torque (docs/variational.md section 7) -- not the default problem.
+    started = time.perf_counter()
+    try:
+        result = optimise(method="euler-lagrange", preset="paper", height=4.0,
+                          integrand="full", free_end_time=True)
+        candidate = result["euler-lagrange"]
+        rows.append(Row(GROUP, "euler-lagrange, full, free T, paper preset with H = 4 m: "
+                        "optimise()", time.perf_counter() - started, "s", "",
+                        f"not the default problem; solver {candidate.details['seconds']:.2f} s"
+                        f", {candidate.iterations} iterations"))
+    except HalfpipeError as exc:
+        rows.append(Row(GROUP, "euler-lagrange, full, free T, paper preset with H = 4 m",
+                        math.nan, "s", "", f"no result: {exc.message}"))
     return rows
 
 

@@ -27,7 +27,8 @@ class Row:
     note: str = ""
 
     def cells(self) -> list[str]:
-        return [self.group, self.name, f"{self.value:.4g} {self.unit}", self.target, self.note]
+        value = f"{self.value:.4g} {self.unit}" if self.value == self.value else "no result"
+        return [self.group, self.name, value, self.target, self.note]
 
 
 def best_of(function: Callable[[], object], repeats: int = 5, number: int = 1) -> float:
