@@ -132,7 +132,7 @@ def _check_cells(check) -> list[str]:
     """The exact model's cells for a checked ramp: the ride, or why there is none."""
     if check.exact is not None:
         return _ride_cells(check.exact)
-    return [_unrideable_text(check.exact_failure), "–", "–", "–", "–"]
+    return [_cell(_unrideable_text(check.exact_failure)), "–", "–", "–", "–"]
 
 
 def coefficient_table() -> tuple[list[str], list[str], Any]:
@@ -188,13 +188,24 @@ def _el_summary(row: Row) -> str:
             f"{_fmt(residual.get('collocation_max'), 2)}, boundary "
             f"{_fmt(residual.get('boundary_max'), 2)}); T = {c.end_time:.5g} s "
             f"({d.get('end_time_rule')}); J = {c.objective:.4g} N m s")
+    speed = [c for c in d.get("conditions", {}).get("dropped", [])
+             if c["condition"] == "|p'(0)| = v0"]
+    if speed and speed[0]["value"] is not None:
+        text += (f"; the start speed is dropped (the extremal starts with |p'(0)| − v0 = "
+                 f"{speed[0]['value']:+.3g} m/s; the exact ride starts at v0)")
     if shape:
-        text += (f"; feet x in [{shape['x_range'][0]:.3g}, {shape['x_range'][1]:.3g}] m, "
-                 f"y in [{shape['y_range'][0]:.3g}, {shape['y_range'][1]:.3g}] m, feet speed "
+        x, y = shape["x_range"], shape["y_range"]
+        text += (f"; feet x in [{_m(x[0])}, {_m(x[1])}] m, y in [{_m(y[0])}, {_m(y[1])}] m, "
+                 "feet speed "
                  f"{shape['speed_range'][0]:.3g}–{shape['speed_range'][1]:.3g} m/s, height "
                  f"{'monotone' if shape['height_monotone'] else 'not monotone'}, heading "
                  f"{'monotone' if shape['theta_monotone'] else 'not monotone'}")
     return text + "."
+
+
+def _m(value: float) -> str:
+    """A length to 3 digits, rounding-level values (|v| < 1e-9 m) shown as 0."""
+    return "0" if abs(value) < 1e-9 else f"{value:.3g}"
 
 
 def _conditions_table(rows: list[Row]) -> list[str]:
@@ -222,8 +233,13 @@ def _conditions_table(rows: list[Row]) -> list[str]:
                 cells += [c["status"], _fmt(c["value"], 3)]
             else:
                 cells += ["–", "–"]
-        lines.append(f"| `{name}` | " + " | ".join(cells) + " |")
+        lines.append(f"| `{_cell(name)}` | " + " | ".join(cells) + " |")
     return lines
+
+
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell: a pipe (even inside code) must be escaped."""
+    return text.replace("|", "\\|")
 
 
 def _condition_reasons(rows: list[Row]) -> list[str]:
@@ -413,7 +429,7 @@ def build(out: Path, figures: Path) -> str:
         if row.result is None:
             reason = row.error if len(row.error) <= LONG else (
                 row.error[:LONG].rsplit(" ", 1)[0] + " … (in full below)")
-            table.append(f"| {row.label} | **no result**: {reason} | – | – | – | – |")
+            table.append(f"| {row.label} | **no result**: {_cell(reason)} | – | – | – | – |")
             continue
         table.append(f"| {row.label} | " + " | ".join(_check_cells(row.candidate.check))
                      + " |")
@@ -423,7 +439,7 @@ def build(out: Path, figures: Path) -> str:
             (row.key, row.candidate.check) for row in rows if row.result is not None]:
         if check.paper is None:
             paper_rows.append(f"| {label} | cannot ride it: "
-                              f"{_first_clause(check.paper_failure.message)} | – |")
+                              f"{_cell(_first_clause(check.paper_failure.message))} | – |")
         else:
             ride = check.paper
             paper_rows.append(f"| {label} | {_ride_cells(ride)[0]} | "
@@ -436,7 +452,8 @@ def build(out: Path, figures: Path) -> str:
                          + " | ".join(_ride_cells(low_done[0].result.baseline.exact)) + " |")
     for row in low_rows:
         if row.result is None:
-            low_table.append(f"| {row.label} | **no result**: {row.error} | – | – | – | – |")
+            low_table.append(f"| {row.label} | **no result**: {_cell(row.error)} | – | – | "
+                             "– | – |")
         else:
             low_table.append(f"| {row.label} | " + " | ".join(
                 _check_cells(row.candidate.check)) + " |")
@@ -663,7 +680,8 @@ def _findings(p, baseline, el_rows: list[Row], direct_rows: list[Row], low_rows:
     else:
         for row in el_rows:
             if row.result is None:
-                findings.append(f"{row.label}: the solver finds no extremal — {row.error}.")
+                findings.append(f"{row.label}: the solver finds no extremal — "
+                                f"{row.error.split(':')[0]} (its reason in full: section 2).")
                 continue
             c = row.candidate
             if c.check.rideable:
