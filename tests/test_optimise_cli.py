@@ -11,8 +11,8 @@ import pytest
 from tests.conftest import run_cli
 
 KEYS = {"method", "model", "converged", "rideable", "objective", "objective_definition",
-        "end_time", "residual", "iterations", "message", "seconds", "ramp", "pumping", "exact_check",
-        "paper_check", "direct", "comparison", "baseline", "parameters"}
+        "end_time", "residual", "iterations", "message", "seconds", "ramp", "pumping",
+        "exact_check", "paper_check", "direct", "comparison", "baseline", "parameters"}
 RIDE_KEYS = {"model", "reached_lip", "time_to_lip", "left_ramp", "stalled", "exit",
              "pumping_work", "max_normal_load_g", "energy_drift", "warnings", "parameters"}
 FAST = ("--starts", "2", "--basis", "8")
