@@ -54,6 +54,40 @@ def check_outputs(inputs: dict[str, Any] | None = None, **targets: str | None) -
         seen[real] = flag
 
 
+def _options(*decorators: Callable[[Callable], Callable]) -> Callable[[Callable], Callable]:
+    """Several click options as one decorator (for options that verbs share)."""
+    def apply(function: Callable) -> Callable:
+        for decorator in reversed(decorators):
+            function = decorator(function)
+        return function
+
+    return apply
+
+
+#: Where a verb's scenario comes from (simulate, optimise).
+SOURCE_OPTIONS = _options(
+    click.option("--preset", help="Preset to start from (default: default)."),
+    click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
+                 help="Scenario TOML file to start from."),
+)
+#: The rider and gravity (simulate, optimise).
+RIDER_OPTIONS = _options(
+    click.option("--v0", type=scenario_number("rider", "v0"),
+                 help="CoM speed at the start (m/s)."),
+    click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass (kg)."),
+    click.option("--g", "g", type=scenario_number("model", "g"),
+                 help="Gravitational acceleration (m/s^2)."),
+)
+#: A named pumping strategy and its parameters (simulate, optimise).
+PUMP_OPTIONS = _options(
+    click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
+                 help="Named pumping strategy."),
+    click.option("--pump-param", "pump_params", multiple=True, metavar="NAME=VALUE",
+                 help="A parameter of the strategy (h_const; offset, amplitude, steepness, "
+                      "y_mid; h1, h2, y1, y2). Repeatable."),
+)
+
+
 @click.group(context_settings={"max_content_width": 100})
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 @click.version_option(__version__, prog_name="halfpipe")
@@ -105,9 +139,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 
 
 @cli.command()
-@click.option("--preset", help="Preset to start from (default: default).")
-@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
-              help="Scenario TOML file to start from.")
+@SOURCE_OPTIONS
 @click.option("--ramp", type=click.Choice(["quarter-pipe", "superpipe", "curve", "csv"]),
               help="Ramp kind.")
 @click.option("--radius", type=scenario_number("ramp", "radius"), help="Transition radius (m).")
@@ -124,18 +156,11 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--path", "csv_path", metavar="FILE", help="CSV ramp: surveyed x,y points (m).")
 @click.option("--smoothing", type=scenario_number("ramp", "smoothing"),
               help="CSV ramp: spline smoothing s (m^2; 0 interpolates).")
-@click.option("--v0", type=scenario_number("rider", "v0"), help="CoM speed at the start (m/s).")
-@click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass (kg).")
-@click.option("--g", "g", type=scenario_number("model", "g"),
-              help="Gravitational acceleration (m/s^2).")
+@RIDER_OPTIONS
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
                    "'0.8 + 0.2*tanh(y - 1)'.")
-@click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
-              help="Named pumping strategy.")
-@click.option("--pump-param", "pump_params", multiple=True, metavar="NAME=VALUE",
-              help="A parameter of the strategy (h_const; offset, amplitude, steepness, "
-                   "y_mid; h1, h2, y1, y2). Repeatable.")
+@PUMP_OPTIONS
 @click.option("--model", type=click.Choice(["exact", "paper", "both"]),
               help="Force model (default exact).")
 @click.option("--origin", metavar="X,Y",
@@ -274,22 +299,13 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--method", type=click.Choice(["direct", "euler-lagrange", "both"]),
               help="direct (default): the exact model's air height, maximised over the "
                    "ramp's curvature; euler-lagrange: the paper's variational problem; both.")
-@click.option("--preset", help="Preset to start from (default: default).")
-@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
-              help="Scenario TOML file to start from.")
+@SOURCE_OPTIONS
 @click.option("--height", type=scenario_number("variational", "height"),
               help="Lip height H of the feet path (m; default: the scenario's quarter pipe).")
-@click.option("--v0", type=scenario_number("rider", "v0"), help="CoM speed at the start (m/s).")
-@click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass (kg).")
-@click.option("--g", "g", type=scenario_number("model", "g"),
-              help="Gravitational acceleration (m/s^2).")
+@RIDER_OPTIONS
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length (s: direct only).")
-@click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
-              help="Named pumping strategy.")
-@click.option("--pump-param", "pump_params", multiple=True, metavar="NAME=VALUE",
-              help="A parameter of the strategy (h_const; offset, amplitude, steepness, "
-                   "y_mid; h1, h2, y1, y2). Repeatable.")
+@PUMP_OPTIONS
 @click.option("--origin", metavar="X,Y",
               help="Torque origin O of the paper model (m; default: the baseline circle's "
                    "centre).")
