@@ -49,6 +49,7 @@ from halfpipe_cli.pumping import Pumping, Strategy
 from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
 from halfpipe_cli.ride import Contact, ExactModel, PaperModel, ScipyIntegrator
 from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+from halfpipe_cli.text import table_row
 
 #: Points of the feet path in results (``ramp.x``, ``ramp.y``) and the CSV.
 RAMP_SAMPLES = 201
@@ -354,15 +355,7 @@ class Optimisation:
         lines += ["", "  exact model" + " " * 14 + "".join(f"{n:>16}" for n, _, _ in columns)]
 
         def row(label: str, values: Sequence[Any]) -> str:
-            cells = []
-            for v in values:
-                if v is None:
-                    cells.append(f"{'-':>16}")
-                elif isinstance(v, str):
-                    cells.append(f"{v:>16}")
-                else:
-                    cells.append(f"{v:>16.6g}")
-            return f"  {label:<25}" + "".join(cells)
+            return table_row(label, values, 25, 16)
 
         def exact(attribute: Callable[[Any], Any]) -> list[Any]:
             return [attribute(check.exact) if check.exact is not None else None

@@ -39,6 +39,7 @@ from halfpipe_cli.ride import (
     ScipyIntegrator,
 )
 from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+from halfpipe_cli.text import table_row
 
 DEFAULT_MASS = 70.0
 DEFAULT_G = 9.81
@@ -238,15 +239,7 @@ class Simulation:
         lines += ["", header]
 
         def row(label: str, values: Sequence[Any]) -> str:
-            cells = []
-            for v in values:
-                if v is None:
-                    cells.append(f"{'-':>14}")
-                elif isinstance(v, str):
-                    cells.append(f"{v:>14}")
-                else:
-                    cells.append(f"{v:>14.6g}")
-            return f"  {label:<24}" + "".join(cells)
+            return table_row(label, values, 24, 14)
 
         lines.append(row("outcome", [r.outcome.value for r in self.rides]))
         lines.append(row("time to lip (s)", [r.time_to_lip for r in self.rides]))
