@@ -12,6 +12,19 @@ from bench.common import ROOT, Row, best_of, run_command
 
 GROUP = "derive"
 
+NOTES = """
+**derive, batched C against `sympy.lambdify`.** The issue's target, batched C ≥ 50×
+lambdify, is met against lambdify called one point per call (as an ODE right-hand side
+calls it) for the torque, its Taylor data and the Euler-Lagrange residual (130-240×),
+not for the small `forward_exact` (about 45×: its cost is two libm calls, `sin` and
+`cos`). Against lambdify vectorised over 100,000 points with NumPy it is not met: 3-11×
+with lambdify's `cse=True`, 4-220× with its default (no CSE; 220× for the 400-term Taylor
+data). NumPy's vectorised loops are C loops too; the gap left is what the emitted code
+saves by sharing subexpressions and keeping intermediates in registers. Closing it further
+would need SIMD across points (vector `libm` needs `-ffast-math`, which the project
+forbids).
+"""
+
 
 def cold_derivation() -> list[Row]:
     """The whole symbolic pipeline and the compile, in fresh processes and a cold cache."""
@@ -79,6 +92,17 @@ def c_versus_lambdify() -> list[Row]:
                         "ns/point"))
         rows.append(Row(GROUP, f"ratio lambdify/C, {name}", lam_seconds / c_seconds, "x",
                         ">= 50x", "lambdify vectorised over all points"))
+        if name != "el_residual":  # expanded, el_residual has ~430,000 operations
+            import sympy as sp
+
+            function = functions[name]
+            plain = sp.lambdify([p.symbol for p in function.inputs + function.params],
+                                function.program.expand(), modules="numpy")
+            few = [c[:10_000] if isinstance(c, np.ndarray) else c for c in columns]
+            plain_seconds = best_of(lambda f=plain, c=few: f(*c), repeats=2) / 10_000
+            rows.append(Row(GROUP, f"ratio lambdify/C, {name}, lambdify's default (no CSE)",
+                            plain_seconds / (c_seconds / count), "x", ">= 50x",
+                            "the expanded expressions, vectorised"))
         scalars = [[float(v) for v in row] + [float(v) for v in params] for row in inputs[:200]]
         per_call = best_of(lambda f=lam, rows_=scalars: [f(*r) for r in rows_], repeats=3)
         per_call /= len(scalars)

@@ -21,6 +21,7 @@ MODULES = ["bench.bench_derive", "bench.bench_forward", "bench.bench_optimise"]
 def main() -> int:
     only = sys.argv[1:]
     rows = []
+    notes: list[str] = []
     skipped = []
     for name in MODULES:
         if only and not any(o in name for o in only):
@@ -33,6 +34,7 @@ def main() -> int:
                 continue
             raise
         rows += module.run()
+        notes += [getattr(module, "NOTES", "").strip()]
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     text = "\n".join([
         "# Benchmarks",
@@ -45,6 +47,8 @@ def main() -> int:
         table(rows),
         "",
     ])
+    if any(notes):
+        text += "\n## Notes\n\n" + "\n\n".join(n for n in notes if n) + "\n"
     if skipped:
         text += "\nNot run (module missing): " + ", ".join(skipped) + "\n"
     print(text)
