@@ -34,12 +34,17 @@ def emit_json(target: str, payload: dict[str, Any]) -> None:
 
 def check_outputs(inputs: dict[str, Any] | None = None, **targets: str | None) -> None:
     """Fail early (exit 2) if an output target cannot be written, if two outputs name the
-    same file, or if an output would overwrite one of the ``inputs`` ({option: path})."""
+    same file (or both standard output, ``-``), or if an output would overwrite one of the
+    ``inputs`` ({option: path})."""
     import os
 
     from halfpipe_cli.errors import InputError
     from halfpipe_cli.io import check_writable
 
+    to_stdout = [option for option, path in targets.items() if str(path) == "-"]
+    if len(to_stdout) > 1:
+        flags = " and ".join(f"--{option.replace('_', '-')} -" for option in to_stdout)
+        raise InputError(f"{flags} cannot both write to standard output")
     seen: dict[str, str] = {}
     for option, path in {**(inputs or {}), **targets}.items():
         if path is None or str(path) == "-":
@@ -188,7 +193,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--t-max", type=scenario_number("solver", "t_max"),
               help="Time limit (s; default 60).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
-@click.option("--csv", "csv_target", metavar="FILE", help="Write the trajectory as CSV.")
+@click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
@@ -224,7 +229,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
         result.write_csv(csv_target)
     if plot_target:
         result.plot(plot_target)
-    if not quiet and json_target != "-":
+    if not quiet and "-" not in (json_target, csv_target):
         click.echo(result.table())
 
 
@@ -267,10 +272,7 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
     json_target = json_target or outputs.get("json")
     if csv_target is None and json_target is None:
         csv_target = "-"
-    if csv_target == "-" and json_target == "-":
-        raise click.UsageError("--csv - and --json - cannot both write to stdout")
-    check_outputs(csv=csv_target if csv_target != "-" else None,
-                  json=json_target if json_target != "-" else None)
+    check_outputs(csv=csv_target, json=json_target)
     state: dict[str, Any] = {}
 
     def progress(count: int, total: int) -> None:
@@ -340,7 +342,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--pump-degree", type=int,
               help="Direct, optimised pumping: degree of the polynomial h(s) (default 8).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
-@click.option("--csv", "csv_target", metavar="FILE", help="Write the ramps' points as CSV.")
+@click.option("--csv", "csv_target", metavar="FILE|-",
+              help="Write the ramps' points as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
@@ -357,8 +360,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     json_target = json_target or outputs.get("json")
     csv_target = csv_target or outputs.get("csv")
     plot_target = plot_target or outputs.get("plot")
-    check_outputs(json=json_target if json_target != "-" else None, csv=csv_target,
-                  plot=plot_target)
+    check_outputs(json=json_target, csv=csv_target, plot=plot_target)
     if plot_target is not None:
         plot_format(plot_target)
     progress = None if quiet else _ProgressLine()
@@ -381,9 +383,9 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
         result.write_csv(csv_target)
     if plot_target:
         result.plot(plot_target)
-    if not quiet and json_target != "-":
+    if not quiet and "-" not in (json_target, csv_target):
         click.echo(result.table())  # ends with a WARNING line per unrideable candidate
-    elif not quiet:
+    elif not quiet:  # the table would corrupt what goes to stdout; warnings go to stderr
         for warning in result.warnings():
             click.echo(f"halfpipe: warning: {warning}", err=True)
 

@@ -341,6 +341,19 @@ def _json_key(key: object) -> object:
     return key
 
 
+@contextlib.contextmanager
+def output_text(path_or_dash: PathLike, *, newline: str | None = None,
+                what: str | None = None) -> Iterator[IO[str]]:
+    """A text stream to ``path_or_dash``: standard output for ``"-"``, otherwise
+    :func:`atomic_output` (the file appears only when the ``with`` block succeeds)."""
+    if str(path_or_dash) == "-":
+        yield sys.stdout
+        sys.stdout.flush()
+        return
+    with atomic_output(path_or_dash, "w", newline=newline, what=what) as stream:
+        yield stream
+
+
 def write_json(path_or_dash: PathLike, obj: object, *, what: str = "--json") -> None:
     """Write ``obj`` as JSON to a file (atomically) or, for ``"-"``, to standard output.
 
@@ -357,8 +370,5 @@ def write_json(path_or_dash: PathLike, obj: object, *, what: str = "--json") -> 
         The option the path came from, used in messages.
     """
     text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
-    if str(path_or_dash) == "-":
-        sys.stdout.write(text)
-        sys.stdout.flush()
-        return
-    atomic_write_text(path_or_dash, text, what=what)
+    with output_text(path_or_dash, what=what) as stream:
+        stream.write(text)

@@ -406,12 +406,13 @@ class Optimisation:
         return [w for w in (c.warning() for c in self.candidates) if w is not None]
 
     def write_csv(self, path: str | Path) -> None:
-        """The ramps' points (atomically): ``ramp, s, x, y, theta, kappa``."""
-        from halfpipe_cli.io import atomic_output
+        """The ramps' points (``-`` for stdout; files atomically): ``ramp, s, x, y, theta,
+        kappa``."""
+        from halfpipe_cli.io import output_text
 
         ramps = [("baseline", ramp_samples(self.baseline.ramp))] + [
             (c.method, c.samples()) for c in self.candidates]
-        with atomic_output(path, "w", newline="", what="--csv") as handle:
+        with output_text(path, newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(["ramp", "s", "x", "y", "theta", "kappa"])
             for name, samples in ramps:

@@ -257,11 +257,11 @@ class Simulation:
         return "\n".join(lines)
 
     def write_csv(self, path: str | Path) -> None:
-        """The trajectories as CSV (atomically): a ``model`` column, then
-        :data:`CSV_COLUMNS`."""
-        from halfpipe_cli.io import atomic_output
+        """The trajectories as CSV (``-`` for stdout; files atomically): a ``model``
+        column, then :data:`CSV_COLUMNS`."""
+        from halfpipe_cli.io import output_text
 
-        with atomic_output(path, "w", newline="", what="--csv") as handle:
+        with output_text(path, newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(["model", *(name for name, _ in CSV_COLUMNS)])
             for r in self.rides:

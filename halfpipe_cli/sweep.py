@@ -451,22 +451,14 @@ class SweepResult:
 
     def write_csv(self, target: str | Path) -> None:
         """The table as CSV (``-`` for stdout; files atomically)."""
-        from halfpipe_cli.io import atomic_output
+        from halfpipe_cli.io import output_text
 
-        def write(handle) -> None:
+        with output_text(target, newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(self.columns)
             for row in self.rows:
                 writer.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
                                  for v in row])
-
-        if str(target) == "-":
-            import sys
-
-            write(sys.stdout)
-            return
-        with atomic_output(target, "w", newline="", what="--csv") as handle:
-            write(handle)
 
     def write_json(self, target: str | Path) -> None:
         from halfpipe_cli.io import write_json

@@ -153,6 +153,7 @@ def test_superpipe_and_csv_ramps(tmp_path):
     (["--plot", "ride.gif"], "unknown figure format 'gif'"),
     (["--json", "/proc/halfpipe.json"], "--json"),
     (["--ramp", "csv", "--path", "missing.csv"], "missing.csv"),
+    (["--csv", "-", "--json", "-"], "cannot both write to standard output"),
 ])
 def test_input_errors_exit_2_with_a_message(args, message, tmp_path):
     result = run_cli("simulate", *args, cwd=tmp_path, env={"PYTHONPATH": str(ROOT)})
@@ -160,6 +161,15 @@ def test_input_errors_exit_2_with_a_message(args, message, tmp_path):
     assert result.returncode == 2, stderr
     assert message in stderr and "Traceback" not in stderr
     assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_csv_to_stdout_is_only_the_trajectory(tmp_path):
+    result = run_cli("simulate", "--csv", "-", cwd=tmp_path, env={"PYTHONPATH": str(ROOT)})
+    assert result.returncode == 0, result.stderr.decode()
+    rows = list(csv.reader(result.stdout.decode().splitlines()))
+    assert rows[0][:3] == ["model", "t", "s"] and len(rows) > 100
+    assert all(len(row) == len(rows[0]) and row[0] == "exact" for row in rows[1:])
+    assert not list(tmp_path.iterdir())  # no file named '-'
 
 
 def test_scenario_outputs_are_written_unless_a_flag_overrides_them(tmp_path):

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from tests.conftest import run_cli
+from tests.conftest import ROOT, run_cli
 
 KEYS = {"method", "model", "converged", "rideable", "objective", "objective_definition",
         "end_time", "residual", "iterations", "message", "seconds", "ramp", "pumping",
@@ -68,6 +68,18 @@ def test_json_to_stdout_is_only_json():
     result = run_cli("optimise", *FAST, "--json", "-", "--quiet")
     assert result.returncode == 0, result.stderr.decode()
     assert json.loads(result.stdout)["method"] == "direct"
+
+
+def test_csv_to_stdout_is_only_the_ramps(tmp_path):
+    result = run_cli("optimise", *FAST, "--csv", "-", cwd=tmp_path,
+                     env={"PYTHONPATH": str(ROOT)})
+    assert result.returncode == 0, result.stderr.decode()
+    rows = list(csv.reader(result.stdout.decode().splitlines()))
+    assert rows[0] == ["ramp", "s", "x", "y", "theta", "kappa"]
+    assert {row[0] for row in rows[1:]} == {"baseline", "direct"}
+    assert not list(tmp_path.iterdir())  # no file named '-'
+    both = run_cli("optimise", *FAST, "--csv", "-", "--json", "-")
+    assert both.returncode == 2 and b"cannot both write to standard output" in both.stderr
 
 
 @pytest.mark.parametrize(("args", "message"), [
