@@ -571,7 +571,9 @@ def _run_dask(plan: SweepPlan, parts: list[tuple[int, int]], scheduler: Any, don
     own = not isinstance(scheduler, Client)
     if own:
         try:
-            client = Client(str(scheduler), timeout=20)
+            # Dask's connect timeout (config distributed.comm.timeouts.connect, 30 s by
+            # default; DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s to shorten it).
+            client = Client(str(scheduler))
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler "
                              f"({exc})") from None

@@ -69,6 +69,16 @@ def test_same_table_with_two_processes_and_dask(one_process):
     assert by_client.rows == one_process.rows
 
 
+def test_an_unreachable_scheduler_exits_2_and_says_so():
+    pytest.importorskip("distributed")
+    result = run_cli("sweep", "--grid", "v0=8:9:2", "--scheduler", "tcp://127.0.0.1:1",
+                     env={"DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "1s"}, timeout=60)
+    stderr = result.stderr.decode()
+    assert result.returncode == 2, stderr
+    assert "cannot connect to the Dask scheduler" in stderr and "Traceback" not in stderr
+    assert result.stdout == b""
+
+
 def test_list_of_rides_and_sweep_section(tmp_path, one_process):
     records = one_process.records()
     picks = [records[i] for i in (5, 77, 250)]
