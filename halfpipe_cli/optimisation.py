@@ -837,13 +837,9 @@ _DIRECT_ONLY = ("radius_margin", "starts", "max_iterations", "basis", "optimise_
 def build_problem(merged: Scenario, h: str | None = None) -> Problem:
     """The :class:`Problem` of a merged scenario (``h``: the ``--h`` formula, if given, so
     that errors name the flag)."""
-    from halfpipe_cli.simulation import DEFAULT_G, DEFAULT_MASS
+    from halfpipe_cli.simulation import rider_values
 
-    v0 = merged.get("rider", "v0")
-    if v0 is None:
-        raise InputError("the CoM speed at the start is needed: give --v0")
-    mass = merged.get("rider", "mass", DEFAULT_MASS)
-    g = merged.get("model", "g", DEFAULT_G)
+    v0, mass, g = rider_values(merged)
     section = merged.section("pumping")
     if h is not None:
         pumping = Pumping.from_expression(h, "--h")

@@ -27,16 +27,9 @@ STYLE = {"baseline": {"color": "#555555", "linestyle": "-", "label": "baseline q
          "direct": {"color": "#1f77b4", "linestyle": "-", "label": "direct optimum"}}
 
 
-def _flight(ride, g: float) -> tuple[np.ndarray, np.ndarray]:
-    (x0, y0), (vx, vy) = ride.exit.position, ride.exit.velocity
-    duration = max(2 * vy / g, 0.0)
-    t = np.linspace(0.0, duration, 120)
-    return x0 + vx * t, y0 + vy * t - 0.5 * g * t**2
-
-
 def plot_optimisation(result: Optimisation, path: str | Path) -> None:
     """Draw ``result`` and save it to ``path`` (png, svg or pdf), atomically."""
-    from halfpipe_cli.plots import plot_format
+    from halfpipe_cli.plots import flight_path, plot_format
 
     fmt = plot_format(path)
     import matplotlib
@@ -108,7 +101,7 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                                           textcoords="offset points", xytext=(8, 4),
                                           color=color, fontsize=9)
             elif ride.reached_lip:
-                fx, fy = _flight(ride, g)
+                fx, fy = flight_path(ride, g, samples=120)
                 geometry.plot(fx, fy, color=color, linestyle=(0, (1, 2)), linewidth=1.6,
                               zorder=2)
                 apex = int(np.argmax(fy))

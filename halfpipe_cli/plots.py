@@ -32,10 +32,12 @@ def plot_format(path: str | Path) -> str:
     return suffix
 
 
-def _flight(ride: RideResult, g: float) -> tuple[np.ndarray, np.ndarray]:
+def flight_path(ride: RideResult, g: float, samples: int = 100
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The CoM's ballistic flight from the lip, up to its apex and back to lip height."""
     (x0, y0), (vx, vy) = ride.exit.position, ride.exit.velocity
     duration = max(2 * vy / g, 0.0)
-    t = np.linspace(0.0, duration, 100)
+    t = np.linspace(0.0, duration, samples)
     return x0 + vx * t, y0 + vy * t - 0.5 * g * t**2
 
 
@@ -91,7 +93,7 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
                                   zorder=3 if r.model == "exact" else 4)
             line.set_array((tr.speed[:-1] + tr.speed[1:]) / 2)
             geometry.add_collection(line)
-            fx, fy = _flight(r, g)
+            fx, fy = flight_path(r, g)
             geometry.plot(fx, fy, color=style["color"], linestyle=":", linewidth=2, zorder=3)
             apex = int(np.argmax(fy))
             geometry.plot(fx[apex], fy[apex], marker="^", color=style["color"], markersize=8,

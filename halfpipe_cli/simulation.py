@@ -680,6 +680,14 @@ def _integrator_from(solver: Mapping[str, Any], value: Any) -> Integrator:
     return ScipyIntegrator(method=solver.get("method", "DOP853"), **kwargs)
 
 
+def rider_values(merged: Scenario) -> tuple[float, float, float]:
+    """The start speed v0 (required), the mass and g of a merged scenario, with defaults."""
+    v0 = merged.get("rider", "v0")
+    if v0 is None:
+        raise InputError("the CoM speed at the start is needed: give --v0")
+    return v0, merged.get("rider", "mass", DEFAULT_MASS), merged.get("model", "g", DEFAULT_G)
+
+
 def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
              ramp: str | Ramp | None = None, radius: float | None = None,
              flat: float | None = None, vert: float | None = None, blend: float | None = None,
@@ -745,11 +753,7 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
     ramp_object = ramp if isinstance(ramp, Ramp) else ramp_from_section(
         merged.section("ramp"), f"{merged.source}: [ramp]", merged.overridden)
     pumping = _pumping_from(merged, h)
-    v0_value = merged.get("rider", "v0")
-    if v0_value is None:
-        raise InputError("the CoM speed at the start is needed: give --v0")
-    mass_value = merged.get("rider", "mass", DEFAULT_MASS)
-    g_value = merged.get("model", "g", DEFAULT_G)
+    v0_value, mass_value, g_value = rider_values(merged)
     solver = merged.section("solver")
     integrator_object = _integrator_from(solver, integrator)
     t_max_value = solver.get("t_max", DEFAULT_T_MAX)
