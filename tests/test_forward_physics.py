@@ -229,6 +229,24 @@ def test_stalling_rider_stops_at_the_energy_height():
     assert result.exit.position[1] == pytest.approx(0.9 + 25.0 / (2 * G), rel=1e-9)
 
 
+@pytest.mark.parametrize("integrator", ["scipy", "native"])
+@pytest.mark.parametrize(("vert", "v0", "rtol"), [(1.5, 9.0, 1e-10), (1.0, 9.0, 1e-11),
+                                                  (1.2, 9.0, 1e-10), (3.0, 10.6, 1e-10)])
+def test_a_slow_lip_at_the_top_of_a_long_vertical_is_not_stepped_over(vert, v0, rtol,
+                                                                       integrator):
+    # Constant h on the vertical is free fall: the integrator takes one long step up past
+    # the lip and back. The rider must still reach the lip, at the energy speed.
+    options = {"scipy": ScipyIntegrator, "native": NativeIntegrator}[integrator]
+    result = ride(QuarterPipe(3.5, 0.0, vert), CONSTANT, "exact", v0=v0,
+                  integrator=options(rtol=rtol, atol=1e-12))
+    assert result.reached_lip and not result.stalled
+    lip_height = 3.5 + vert
+    assert result.exit.position[1] == pytest.approx(lip_height, abs=1e-9)
+    assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * (lip_height - 0.9)),
+                                              rel=1e-8)
+    assert result.trajectory.s[-1] <= result.parameters["ramp"]["length"] + 1e-9
+
+
 def test_time_limit_is_a_warning_not_a_result_past_it():
     result = ride(QuarterPipe(3.5, 0.0, 0.5), CONSTANT, "exact", v0=9.0, t_max=0.1)
     assert result.outcome is Outcome.TIME_LIMIT and not result.reached_lip

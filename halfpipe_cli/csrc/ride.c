@@ -18,6 +18,20 @@
  * absorbs roundoff on vertical sections, where lambda = 0 exactly. */
 #define RIDE_LEAVE_TOLERANCE 1e-9
 
+/* The segment-end event: u - u_end while the rider moves forward (sigma' >= 0), so its
+ * root is the crossing; plus RIDE_TURN_WEIGHT * |sigma'| once the rider moves back.  A step
+ * that passes the end, turns (a stall above the end: free fall on a vertical) and comes
+ * back below it within the step would show u - u_end < 0 at both of its ends and the
+ * crossing would be missed; with the term the value stays > 0 after the turn (for any
+ * fall back of less than 2 g RIDE_TURN_WEIGHT^2 = 20 m within one step), and the crossing
+ * comes before the stall.  Continuous, so Brent's method finds the root as before. */
+#define RIDE_TURN_WEIGHT 1.0 /* s */
+
+static double segment_end_value(const double *y, double u_end)
+{
+    return y[0] - u_end + RIDE_TURN_WEIGHT * fmax(0.0, -y[2]);
+}
+
 /* ------------------------------------------------------------------------ */
 /* Ramps                                                                     */
 
@@ -487,7 +501,7 @@ static void event_values(const hp_ride *ride, int segment, const double *y, doub
 {
     ride_local L;
     ride_local_eval(ride, segment, y, &L);
-    values[HP_EVENT_SEGMENT_END] = y[0] - u_end;
+    values[HP_EVENT_SEGMENT_END] = segment_end_value(y, u_end);
     values[HP_EVENT_LEAVE] = L.lambda / ride->g + RIDE_LEAVE_TOLERANCE;
     values[HP_EVENT_STALL] = y[2];
     values[HP_EVENT_SINGULAR] = ride_singular_margin(ride, &L, NULL);
@@ -619,7 +633,7 @@ static int ctx_rhs(void *ctx, double t, const double *y, double *dydt)
 static double ev_segment_end(void *ctx, double t, const double *y)
 {
     (void)t;
-    return y[0] - ((const ride_ctx *)ctx)->u_end;
+    return segment_end_value(y, ((const ride_ctx *)ctx)->u_end);
 }
 
 static double ev_leave(void *ctx, double t, const double *y)

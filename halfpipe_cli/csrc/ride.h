@@ -129,7 +129,7 @@ typedef struct {
 
 /* Events, in the order of hp_ride_event_values. */
 #define HP_RIDE_NEVENTS 4
-#define HP_EVENT_SEGMENT_END 0  /* u - (end of the segment); the lip on the last one */
+#define HP_EVENT_SEGMENT_END 0  /* u - (end of the segment) (see ride.c); the lip on the last one */
 #define HP_EVENT_LEAVE 1        /* lambda/(m g) + 1e-9: the rider leaves the ramp */
 #define HP_EVENT_STALL 2        /* sigma': the rider stops and would slide back */
 #define HP_EVENT_SINGULAR 3     /* min of the singularity margins (see ride.c) */
