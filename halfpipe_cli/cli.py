@@ -2,12 +2,13 @@
 
 Exit codes: 0 success; 1 a solver or physics outcome that is not a result (or a native
 build failure); 2 a usage or input error. User errors never print a traceback;
-``halfpipe --debug VERB …`` shows them.
+``halfpipe --debug VERB …`` shows them (the exit code stays the same).
 """
 
 from __future__ import annotations
 
 import sys
+import traceback
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -435,7 +436,7 @@ def _run(entry: Callable[[], Any]) -> int:
         entry()
     except HalfpipeError as exc:
         if _state["debug"]:
-            raise
+            traceback.print_exc()  # and the same exit code as without --debug
         click.echo(f"halfpipe: error: {exc.message}", err=True)
         return exc.exit_code
     except click.exceptions.Exit as exc:

@@ -94,8 +94,9 @@ def _watch_code_execution() -> Iterator[list[str]]:
 def run(*args: str, cwd: str | Path | None = None, debug_raises: bool = False) -> Run:
     """``halfpipe ARGS`` in this process: its exit code, stdout and stderr.
 
-    With ``--debug`` the CLI re-raises errors (to show the traceback); ``debug_raises``
-    lets such an exception through to the caller instead of failing the run.
+    With ``--debug`` the CLI re-raises internal errors (to show the traceback);
+    ``debug_raises`` lets such an exception through to the caller instead of failing the
+    run. The project's own errors print their traceback and keep their exit code.
     """
     from halfpipe_cli.cli import main
 

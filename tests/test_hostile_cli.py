@@ -310,13 +310,13 @@ def test_a_runaway_scipy_ride_stops_at_the_step_limit(tmp_path, monkeypatch):
 def test_debug_shows_the_traceback_and_without_it_there_is_none():
     plain = run("simulate", "--h", "().__class__")
     assert plain.code == 2 and "Traceback" not in plain.err
-    from halfpipe_cli.errors import InputError
-
-    with pytest.raises(InputError, match="attribute access"):
-        run("--debug", "simulate", "--h", "().__class__")
+    debug = run("--debug", "simulate", "--h", "().__class__")
+    assert debug.code == 2  # the same exit code, with the traceback
+    assert "Traceback (most recent call last)" in debug.err and "InputError" in debug.err
+    assert "attribute access" in debug.err
     process = run_cli("--debug", "simulate", "--h", "().__class__")
     stderr = process.stderr.decode()
-    assert process.returncode != 0
+    assert process.returncode == 2
     assert "Traceback (most recent call last)" in stderr and "InputError" in stderr
 
 
