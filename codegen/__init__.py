@@ -15,6 +15,11 @@ Stages, each importable and inspectable on its own:
 
 CODEGEN_VERSION = "1"
 
+#: The files that ``codegen.model.build`` writes into ``generated/`` (listed here so that
+#: the up-to-date check imports nothing; ``build`` asserts it writes exactly these).
+GENERATED_FILES = ("forward.c", "pumping.c", "torque.c", "euler_lagrange.c", "variational.c",
+                   "halfpipe_model.h", "manifest.c")
+
 
 def source_stamp() -> str:
     """sha256 of the codegen sources (cheap, imports nothing; changes when they change)."""

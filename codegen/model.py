@@ -8,10 +8,19 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from codegen import euler_lagrange, forward, pumping, source_stamp, torque, variational
+from codegen import (
+    GENERATED_FILES,
+    euler_lagrange,
+    forward,
+    pumping,
+    source_stamp,
+    torque,
+    variational,
+)
 from codegen.emit import CFunction, header_file, manifest_file, source_file
 
 HEADER = "halfpipe_model.h"
+MANIFEST = "manifest.c"
 
 #: group name -> builder of its functions; each group becomes ``generated/GROUP.c``.
 GROUPS: dict[str, Callable[[], list[CFunction]]] = {
@@ -29,7 +38,9 @@ def build(groups: dict[str, Callable[[], list[CFunction]]] | None = None) -> dic
     built = {name: builder() for name, builder in (groups or GROUPS).items()}
     files = {f"{name}.c": source_file(name, members, stamp) for name, members in built.items()}
     files[HEADER] = header_file(built, stamp)
-    files["manifest.c"] = manifest_file(built, stamp)
+    files[MANIFEST] = manifest_file(built, stamp)
+    if groups is None and sorted(files) != sorted(GENERATED_FILES):
+        raise RuntimeError(f"codegen writes {sorted(files)}; update GENERATED_FILES")
     return files
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import Ramp
-from halfpipe_cli.ride import Contact, Model, NativeIntegrator, NativeRide
+from halfpipe_cli.ride import SINGULAR_REASONS, Contact, Model, NativeIntegrator, NativeRide
 
 #: Outcomes by ``HP_RIDE_*`` status; negative ones are faults (no result for that ride).
 OUTCOMES = {1: "lip", 2: "left-ramp", 3: "stalled", 4: "time-limit", -1: "singular",
@@ -34,6 +34,23 @@ OUTCOMES = {1: "lip", 2: "left-ramp", 3: "stalled", 4: "time-limit", -1: "singul
 SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "vertical_speed",
                    "air_height", "max_normal_load_g", "left_ramp", "left_time", "left_s",
                    "pumping_work", "energy_drift", "nfev", "nsteps")
+
+
+def fault_message(row: Sequence[float], lib, ffi) -> str:
+    """What went wrong in a faulted ride, from its summary row (``HP_SUM_*`` columns)."""
+    status = int(row[int(lib.HP_SUM_STATUS)])
+    t_end = row[int(lib.HP_SUM_T_END)]
+    if status == int(lib.HP_RIDE_SINGULAR):
+        what = SINGULAR_REASONS.get(int(row[int(lib.HP_SUM_SINGULAR_REASON)]),
+                                    "the model became singular")
+    elif status == int(lib.HP_RIDE_NONFINITE):
+        what = "the right-hand side became non-finite"
+    elif status == int(lib.HP_RIDE_INTEGRATOR):
+        code = int(row[int(lib.HP_SUM_ODE_STATUS)])
+        what = f"the native DOP853 failed ({ffi.string(lib.hp_ode_status_message(code)).decode()})"
+    else:
+        what = f"the native ride driver rejected its input ({OUTCOMES.get(status, status)})"
+    return f"{what}; last good time t = {t_end:.6g} s"
 
 
 @dataclass(frozen=True)
@@ -62,7 +79,7 @@ class RideSummary:
 class SummaryTable:
     """The summaries of many rides as columns (numpy arrays), rows in ride order."""
 
-    def __init__(self, raw: np.ndarray, lib, *, mass: np.ndarray, g: np.ndarray,
+    def __init__(self, raw: np.ndarray, lib, ffi, *, mass: np.ndarray, g: np.ndarray,
                  v0: np.ndarray) -> None:
         self.raw = raw
         c = {name: int(getattr(lib, f"HP_SUM_{name}")) for name in (
@@ -72,6 +89,9 @@ class SummaryTable:
         self.status = status
         self.outcome = [OUTCOMES.get(int(s), "unknown") for s in status]
         fault = status < 0
+        #: What went wrong, for each faulted ride ("" for the others).
+        self.error = [fault_message(row, lib, ffi) if bad else ""
+                      for row, bad in zip(raw, fault)]
         self.reached_lip = status == 1
         self.time_to_lip = np.where(self.reached_lip, raw[:, c["T_END"]], np.nan)
         vx, vy = raw[:, c["COM_VX"]], raw[:, c["COM_VY"]]
@@ -228,7 +248,7 @@ class RideBatch:
             mass = np.array([t.mass for t in self.templates])[index]
         if v0 is None:
             v0 = np.array([t.v0 for t in self.templates])[index]
-        return SummaryTable(raw, self.lib, mass=np.asarray(mass, float), g=g,
+        return SummaryTable(raw, self.lib, self.ffi, mass=np.asarray(mass, float), g=g,
                             v0=np.asarray(v0, float))
 
 
@@ -288,8 +308,8 @@ class RideProblem:
         c = self._index
         status = int(r[c["STATUS"]])
         if status < 0:
-            raise SolverError(f"the ride ended in a fault ({OUTCOMES.get(status, status)}) "
-                              f"at t = {r[c['T_END']]:.6g} s; no result was produced")
+            raise SolverError(f"{fault_message(r, self.batch.lib, self.batch.ffi)}; no result "
+                              "was produced")
         vx, vy, work = r[c["COM_VX"]], r[c["COM_VY"]], r[c["WORK"]]
         v0_used = float(self._v0[0])
         left = r[c["LEFT"]] == 1

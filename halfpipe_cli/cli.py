@@ -129,9 +129,16 @@ def cli(debug: bool) -> None:
 def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_target, force,
            quiet) -> None:
     """Derive the model, emit and compile its C, and print the torque's Taylor polynomial."""
-    from halfpipe_cli.derivation import derive as run
+    from pathlib import Path
 
-    check_outputs({"--scenario": scenario_file}, json=json_target)
+    from codegen import GENERATED_FILES
+    from halfpipe_cli.derivation import derive as run
+    from halfpipe_cli.native import generated_dir
+
+    emitted = Path(out) if out is not None else generated_dir()
+    check_outputs({"--scenario": scenario_file,
+                   **{f"--out ({name})": emitted / name for name in GENERATED_FILES}},
+                  json=json_target)
     result = run(preset=preset, scenario=scenario_file, mass=mass, g=g, origin=origin, h=h,
                  expand_at=expand_at, out=out, force=force)
     if json_target:
@@ -273,7 +280,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
     json_target = json_target or outputs.get("json")
     if csv_target is None and json_target is None:
         csv_target = "-"
-    check_outputs(csv=csv_target, json=json_target)
+    check_outputs({"--scenario": scenario_file, "--rides": rides_file}, csv=csv_target,
+                  json=json_target)
     state: dict[str, Any] = {}
 
     def progress(count: int, total: int) -> None:

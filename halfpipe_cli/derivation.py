@@ -1,10 +1,11 @@
 """``halfpipe derive``: (re)derive the symbolic model, compile it, and print the Taylor data.
 
 The symbolic pipeline (:mod:`codegen`) is run only when its sources changed since the C
-in the output directory was emitted (the ``source-stamp`` in ``halfpipe_model.h``) or
-when ``force`` is set; the compiled module is found in the cache by the hash of those C
-sources. The torque functional's second-order Taylor data about the expansion point is
-then evaluated in compiled code, for the pumping law, mass, g and origin given.
+in the output directory was emitted (the ``source-stamp`` in the header of every file; a
+missing or overwritten file counts as changed) or when ``force`` is set; the compiled
+module is found in the cache by the hash of those C sources. The torque functional's
+second-order Taylor data about the expansion point is then evaluated in compiled code,
+for the pumping law, mass, g and origin given.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.native import MODEL_HEADER, generated_dir, load_model
+from halfpipe_cli.native import generated_dir, load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.scenario import Scenario, resolve
 
@@ -96,13 +97,21 @@ class DeriveResult:
 _STAMP = re.compile(r"source-stamp: sha256:([0-9a-f]{64})")
 
 
-def _stamp_of(directory: Path) -> str | None:
-    header = directory / MODEL_HEADER
-    try:
-        match = _STAMP.search(header.read_text())
-    except OSError:
-        return None
-    return match.group(1) if match else None
+def _is_current(directory: Path, stamp: str) -> bool:
+    """Whether every file the codegen writes is in ``directory`` with ``stamp`` in its
+    header (a missing, truncated or overwritten file makes the directory stale)."""
+    from codegen import GENERATED_FILES
+
+    for name in GENERATED_FILES:
+        try:
+            with open(directory / name, encoding="utf-8", errors="replace") as handle:
+                head = handle.read(1024)
+        except OSError:
+            return False
+        match = _STAMP.search(head)
+        if match is None or match.group(1) != stamp:
+            return False
+    return True
 
 
 def ensure_generated(out: str | Path | None = None, force: bool = False) -> Generation:
@@ -112,7 +121,7 @@ def ensure_generated(out: str | Path | None = None, force: bool = False) -> Gene
     directory = Path(out) if out is not None else generated_dir()
     stamp = codegen.source_stamp()
     start = time.perf_counter()
-    if not force and _stamp_of(directory) == stamp:
+    if not force and _is_current(directory, stamp):
         return Generation(str(directory), False, (), time.perf_counter() - start, stamp)
     try:
         directory.mkdir(parents=True, exist_ok=True)

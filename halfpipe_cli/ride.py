@@ -266,14 +266,18 @@ class NativeRide:
                 f"({obs['feet_x'][0]:.4g}, {obs['feet_y'][0]:.4g}) m")
 
     def singular_message(self, reason: int, t: float, y: np.ndarray, segment: int) -> str:
-        what = {
-            1: "the CoM reached the centre of curvature of the ramp (1 - h*kappa -> 0)",
-            2: "the paper model became singular: R x P_sigma -> 0 (the CoM moves along the "
-               "line through the torque origin O; choose another --origin)",
-            3: "the paper model became singular: its approximate rho_p = "
-               "rho*(1 - h*kappa - h_sigma^2/2) reached 0",
-        }.get(reason, "the model became singular")
+        what = SINGULAR_REASONS.get(reason, "the model became singular")
         return f"{what} {self.where(t, y, segment)}; no result was produced"
+
+
+#: What each ``HP_SINGULAR_*`` reason means.
+SINGULAR_REASONS = {
+    1: "the CoM reached the centre of curvature of the ramp (1 - h*kappa -> 0)",
+    2: "the paper model became singular: R x P_sigma -> 0 (the CoM moves along the line "
+       "through the torque origin O; choose another --origin)",
+    3: "the paper model became singular: its approximate rho_p = "
+       "rho*(1 - h*kappa - h_sigma^2/2) reached 0",
+}
 
 
 class _NonFiniteError(Exception):

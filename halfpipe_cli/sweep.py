@@ -19,7 +19,8 @@ distinct ramp, and the rides run in chunks of :data:`CHUNK` through
 all cores) or to a Dask cluster (``scheduler``: an address or a ``distributed.Client``);
 rows come back in input order and do not depend on how the work was split. One row per
 ride: the inputs, then :data:`halfpipe_cli.batch.SUMMARY_COLUMNS` and ``error`` (a ride
-whose pumping law breaks 0 < h < 1/κ is a row with that message, not a failed sweep).
+whose pumping law breaks 0 < h < 1/κ, or that ends in a fault, is a row with that
+message, not a failed sweep).
 Each row equals ``simulate(..., integrator="native")`` of the same scenario.
 """
 
@@ -478,7 +479,8 @@ class SweepResult:
             lines.append(f"exit speed: {min(speeds):.6g} .. {max(speeds):.6g} m/s")
         errors = sum(1 for v in self.column("error") if v)
         if errors:
-            lines.append(f"{errors} rides not ridden (input errors; see the error column)")
+            lines.append(f"{errors} rides without a result (input errors or faults; see the "
+                         "error column)")
         return "\n".join(lines)
 
 
@@ -493,7 +495,7 @@ def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
         if error:
             result = ["input-error"] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
         else:
-            result = [columns[name][i] for name in SUMMARY_COLUMNS] + [""]
+            result = [columns[name][i] for name in SUMMARY_COLUMNS] + [table.error[i]]
         rows.append(tuple(values[i]) + tuple(result))
     settings = {"source": plan.source, "grid_or_list": plan.rides.source, "model": plan.model,
                 "contact": plan.contact, "integrator": "native", "method": "DOP853",

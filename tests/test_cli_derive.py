@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from tests.conftest import run_cli
+from tests.conftest import ROOT, run_cli
 
 
 def test_derive_prints_the_taylor_table_with_its_parameters():
@@ -58,6 +58,17 @@ def test_derive_into_another_directory_rederives_once(tmp_path):
     second = run_cli("derive", "--out", str(out))
     assert second.returncode == 0
     assert "up to date" in second.stdout.decode()
+    # An output may not overwrite one of the emitted files ...
+    clash = run_cli("derive", "--out", str(out), "--json", str(out / "torque.c"))
+    assert clash.returncode == 2 and b"--out (torque.c)" in clash.stderr
+    # ... and a damaged directory is stale: re-derived, byte-identical to generated/.
+    (out / "torque.c").unlink()
+    (out / "forward.c").write_text("{}\n")
+    third = run_cli("derive", "--out", str(out))
+    assert third.returncode == 0, third.stderr.decode()
+    assert "re-derived" in third.stdout.decode()
+    for name in ("torque.c", "forward.c"):
+        assert (out / name).read_bytes() == (ROOT / "generated" / name).read_bytes()
 
 
 @pytest.mark.parametrize(

@@ -106,6 +106,8 @@ def test_ride_problem_pump_parameters_and_faults():
     # run_many() reports the row.
     singular = RideProblem(QuarterPipe(3.5), PUMPS["constant"](), PaperModel((0.0, 0.9)),
                            v0=9.0)
-    with pytest.raises(SolverError, match="fault"):
+    with pytest.raises(SolverError, match="(singular|non-finite).*no result was produced"):
         singular.run()
-    assert singular.run_many(v0=[9.0]).outcome[0] in ("singular", "non-finite")
+    table = singular.run_many(v0=[9.0])
+    assert table.outcome[0] in ("singular", "non-finite")
+    assert table.error[0].startswith(("the right-hand side became non-finite", "the paper"))

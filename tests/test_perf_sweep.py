@@ -108,6 +108,21 @@ def test_a_ride_breaking_the_pumping_bounds_is_a_row_with_its_error():
     assert normal["outcome"] == "lip" and normal["error"] == ""
 
 
+def test_a_ride_ending_in_a_fault_is_a_row_that_says_why():
+    failed = sweep(grid_axes=["v0=8,9"], rtol=1e-300, atol=1e-300, workers=1).records()
+    for row in failed:
+        assert row["outcome"] == "integrator-failure" and row["exit_speed"] is None
+        assert "spacing between numbers" in row["error"] and "t = " in row["error"]
+
+
+def test_an_output_may_not_overwrite_an_input(tmp_path):
+    rides = tmp_path / "rides.csv"
+    rides.write_text("v0\n8\n9\n")
+    done = run_cli("sweep", "--quiet", "--rides", str(rides), "--csv", str(rides))
+    assert done.returncode == 2 and b"is the file of --rides too" in done.stderr
+    assert rides.read_text() == "v0\n8\n9\n"
+
+
 @pytest.mark.parametrize("axes, message", [
     (["radius"], "expected NAME=START:STOP:COUNT"),
     (["radiuss=3:5:2"], "did you mean 'radius'"),
