@@ -30,6 +30,7 @@ from halfpipe_cli.ride import SINGULAR_REASONS, Contact, Model, NativeIntegrator
 #: Outcomes by ``HP_RIDE_*`` status; negative ones are faults (no result for that ride).
 OUTCOMES = {1: "lip", 2: "left-ramp", 3: "stalled", 4: "time-limit", -1: "singular",
             -2: "non-finite", -3: "integrator-failure", -4: "bad-input"}
+TIME_LIMIT = 4  # HP_RIDE_TIME_LIMIT
 #: Columns of a summary table (and of ``halfpipe sweep`` after its inputs).
 SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "vertical_speed",
                    "air_height", "max_normal_load_g", "left_ramp", "left_time", "left_s",
@@ -62,7 +63,7 @@ class RideSummary:
     time_to_lip: float | None
     exit_speed: float
     vertical_speed: float
-    air_height: float
+    air_height: float | None
     max_normal_load_g: float
     left_ramp: bool
     left_time: float | None
@@ -99,6 +100,7 @@ class SummaryTable:
         self.exit_speed = np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())])
         self.vertical_speed = vy.copy()
         self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)
+        self.air_height[status == TIME_LIMIT] = np.nan  # still on the ramp: no flight
         self.max_normal_load_g = raw[:, c["PEAK"]] / g
         self.left_ramp = raw[:, c["LEFT"]] == 1
         self.left_time = np.where(self.left_ramp, raw[:, c["T_LEFT"]], np.nan)
@@ -318,7 +320,7 @@ class RideProblem:
             outcome=OUTCOMES[status], reached_lip=status == 1,
             time_to_lip=r[c["T_END"]] if status == 1 else None,
             exit_speed=math.hypot(vx, vy), vertical_speed=vy,
-            air_height=max(vy, 0.0) ** 2 / (2 * self.g),
+            air_height=None if status == TIME_LIMIT else max(vy, 0.0) ** 2 / (2 * self.g),
             max_normal_load_g=peak / self.g, left_ramp=left,
             left_time=r[c["T_LEFT"]] if left else None,
             left_s=r[c["S_LEFT"]] if left else None,

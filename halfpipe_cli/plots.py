@@ -83,7 +83,7 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         # both colourings (speed) show.
         widths = {"exact": 6.0, "paper": 2.4} if len(rides) > 1 else {r.model: 4.0
                                                                        for r in rides}
-        for r in rides:
+        for index, r in enumerate(rides):
             style = _STYLE[r.model]
             tr = r.trajectory
             points = np.column_stack([tr.com_x, tr.com_y]).reshape(-1, 1, 2)
@@ -93,24 +93,36 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
                                   zorder=3 if r.model == "exact" else 4)
             line.set_array((tr.speed[:-1] + tr.speed[1:]) / 2)
             geometry.add_collection(line)
-            fx, fy = flight_path(r, g)
-            geometry.plot(fx, fy, color=style["color"], linestyle=":", linewidth=2, zorder=3)
-            apex = int(np.argmax(fy))
-            geometry.plot(fx[apex], fy[apex], marker="^", color=style["color"], markersize=8,
-                          zorder=4)
-            geometry.annotate(f"{r.model}: air {r.exit.air_height:.2f} m",
-                              (fx[apex], fy[apex]), textcoords="offset points",
-                              xytext=(10, -4), ha="left", va="center",
-                              color=style["color"], fontsize=10)
+            # One label per model, stacked so that two models' labels do not overlap.
+            label_offset = (8, 6 + 15 * index)  # above and right of the apex
+            if r.exit.air_height is not None and (r.reached_lip or r.left_ramp is not None):
+                fx, fy = flight_path(r, g)
+                geometry.plot(fx, fy, color=style["color"], linestyle=":", linewidth=2,
+                              zorder=3)
+                apex = int(np.argmax(fy))
+                geometry.plot(fx[apex], fy[apex], marker="^", color=style["color"],
+                              markersize=8, zorder=4)
+                geometry.annotate(f"{r.model}: air {r.exit.air_height:.2f} m",
+                                  (fx[apex], fy[apex]), textcoords="offset points",
+                                  xytext=label_offset, ha="left", va="bottom",
+                                  color=style["color"], fontsize=10)
+            else:  # stalled or out of time: no flight; say where the ride ended
+                ending = "stalled" if r.stalled else "time limit"
+                geometry.plot(*r.exit.position, marker="o", color=style["color"],
+                              markersize=8, zorder=5)
+                geometry.annotate(f"{r.model}: {ending}", r.exit.position,
+                                  textcoords="offset points", xytext=label_offset,
+                                  ha="left", va="center", color=style["color"], fontsize=10)
             if r.left_ramp is not None:
                 geometry.plot(*r.left_ramp.position, marker="X", color=style["color"],
                               markersize=10, zorder=5)
             handles.append(Line2D([], [], color="#777777", linewidth=widths[r.model],
                                   label=f"CoM path, {r.model} model (colour: speed)"))
         for r in rides:
-            handles.append(Line2D([], [], color=_STYLE[r.model]["color"], linestyle=":",
-                                  linewidth=2, marker="^",
-                                  label=f"flight after the ramp, {r.model} (no drag)"))
+            if r.reached_lip or r.left_ramp is not None:
+                handles.append(Line2D([], [], color=_STYLE[r.model]["color"], linestyle=":",
+                                      linewidth=2, marker="^",
+                                      label=f"flight after the ramp, {r.model} (no drag)"))
         if any(r.left_ramp for r in rides):
             handles.append(Line2D([], [], color="#555555", marker="X", linestyle="none",
                                   markersize=9, label="left the ramp (lambda < 0)"))
@@ -135,19 +147,34 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
             speed_ax.plot(tr.t, tr.speed, label=label, **style)
             load_ax.plot(tr.t, tr.normal_force / (r.parameters["rider"]["mass"] * g),
                          label=label, **style)
-            energy_ax.plot(tr.t, tr.energy / 1000, label=f"E, {label}", **style)
-            energy_ax.plot(tr.t, (tr.energy - tr.pumping_work) / 1000,
-                           label=f"E - W, {label}", color=style["color"], linestyle=":",
+            # Energy changes since the start, in J: E - E0 grows by the pumping work W;
+            # E - W - E0 is the drift (zero in exact physics).
+            start = tr.energy[0]
+            energy_ax.plot(tr.t, tr.energy - start, label=f"E - E0, {label}", **style)
+            energy_ax.plot(tr.t, tr.energy - tr.pumping_work - start,
+                           label=f"E - W - E0, {label}", color=style["color"], linestyle=":",
                            linewidth=1.8)
             if r.reached_lip:
                 for ax in (speed_ax, load_ax, energy_ax):
                     ax.axvline(r.time_to_lip, color=style["color"], alpha=0.35, linewidth=1)
+            if r.left_ramp is not None:
+                for ax in (speed_ax, load_ax, energy_ax):
+                    ax.axvline(r.left_ramp.time, color=style["color"], alpha=0.5,
+                               linewidth=1, linestyle="--")
         load_ax.axhline(0.0, color="black", linewidth=0.8)
         speed_ax.set_ylabel("CoM speed (m/s)")
         load_ax.set_ylabel("normal load (g)")
-        energy_ax.set_ylabel("CoM energy (kJ)")
+        energy_ax.set_ylabel("CoM energy change (J)")
+        energy_ax.ticklabel_format(axis="y", useOffset=False)
+        low, high = energy_ax.get_ylim()
+        if high - low < 2.0:  # rounding noise only: show it at the scale of 1 J
+            middle = 0.5 * (low + high)
+            energy_ax.set_ylim(middle - 1.0, middle + 1.0)
         energy_ax.set_xlabel("time t (s)")
-        speed_ax.set_title("against time (thin vertical lines: lip reached)")
+        marks = [text for flag, text in (
+            (any(r.reached_lip for r in rides), "thin lines: lip reached"),
+            (any(r.left_ramp is not None for r in rides), "dashed: left the ramp")) if flag]
+        speed_ax.set_title("against time" + (f" ({'; '.join(marks)})" if marks else ""))
         speed_ax.legend(loc="best")
         load_ax.legend(loc="best")
         energy_ax.legend(loc="best", ncol=2)

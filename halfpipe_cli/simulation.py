@@ -82,7 +82,7 @@ class ExitState:
     velocity: tuple[float, float]
     speed: float
     vertical_speed: float
-    air_height: float
+    air_height: float | None  # None while the rider is still on the ramp (time limit)
 
     def to_dict(self) -> dict[str, Any]:
         return {"position": list(self.position), "velocity": list(self.velocity),
@@ -454,7 +454,8 @@ def _result(native: NativeRide, raw: RawRide, model: Model, contact: Contact,
     exit_state = ExitState(
         position=(float(obs["com_x"][end]), float(obs["com_y"][end])), velocity=velocity,
         speed=math.hypot(*velocity), vertical_speed=vertical,
-        air_height=max(vertical, 0.0) ** 2 / (2 * g))
+        air_height=None if raw.outcome is Outcome.TIME_LIMIT
+        else max(vertical, 0.0) ** 2 / (2 * g))
     left = None
     if raw.left is not None:
         t_left, y_left, segment_left = raw.left

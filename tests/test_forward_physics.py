@@ -252,6 +252,13 @@ def test_time_limit_is_a_warning_not_a_result_past_it():
     assert result.outcome is Outcome.TIME_LIMIT and not result.reached_lip
     assert result.trajectory.t[-1] == pytest.approx(0.1)
     assert [w.code for w in result.warnings] == ["time-limit"]
+    # Still on the ramp: no air height (the speed is still the state at t_max).
+    assert result.exit.air_height is None and result.exit.vertical_speed > 0
+    from halfpipe_cli.batch import RideProblem
+
+    summary = RideProblem(QuarterPipe(3.5, 0.0, 0.5), CONSTANT, ExactModel(), v0=9.0,
+                          t_max=0.1).run()
+    assert summary.outcome == "time-limit" and summary.air_height is None
 
 
 @pytest.mark.parametrize("integrator", [ScipyIntegrator(), NativeIntegrator()])
