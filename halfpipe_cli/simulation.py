@@ -51,6 +51,7 @@ PAPER_DENOMINATOR_WARNING = 0.1   # 1 − hκ − ½h_σ² below this: approxima
 PAPER_H_SIGMA_WARNING = 0.3       # |h_σ| above this is not small (½h_σ² > 0.045)
 PAPER_LEVER_WARNING = 0.05        # |R × P_σ|/(|R||P_σ|) below this: eq. 3 nearly singular
 JUNCTION_CORNER_TOLERANCE = 1e-9  # |h_σ| at a junction above this: the CoM path has a corner
+KAPPA_JUMP_TOLERANCE = 1e-9  # 1/m: a smaller change of κ across a junction is no jump
 EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
 
 
@@ -537,7 +538,10 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
         before = native.observe(y_minus[None, :], np.array([segment]))
         after = native.observe(y_plus[None, :], np.array([segment + 1]))
         h_sigma = float(before["h_s"][0])
-        if abs(h_sigma) > JUNCTION_CORNER_TOLERANCE:
+        kappa_jump = float(after["kappa"][0]) - float(before["kappa"][0])
+        # A corner needs both: a curvature jump (not at the ends of a blend, where kappa is
+        # continuous) and h changing along the ramp there.
+        if abs(h_sigma) > JUNCTION_CORNER_TOLERANCE and abs(kappa_jump) > KAPPA_JUMP_TOLERANCE:
             speed_before = math.hypot(before["com_vx"][0], before["com_vy"][0])
             speed_after = math.hypot(after["com_vx"][0], after["com_vy"][0])
             jump = (float(after["energy_per_mass"][0]) - float(before["energy_per_mass"][0]))

@@ -194,6 +194,8 @@ def test_blended_junctions_converge_to_the_junction_rule():
                        integrator=TIGHT["native"])
         errors.append((abs(blended.exit.speed - sharp.exit.speed),
                        abs(blended.time_to_lip - sharp.time_to_lip)))
+        # kappa is continuous at the ends of a blend: no corner to warn of
+        assert "junction-corner" not in {w.code for w in blended.warnings}
     for (speed_a, time_a), (speed_b, time_b) in zip(errors, errors[1:]):
         assert speed_a / speed_b > 3.0 and time_a / time_b > 3.0  # O(blend^2)
     assert errors[-1][0] < 1e-4 and errors[-1][1] < 1e-4
