@@ -813,8 +813,12 @@ def ramp_from_section(section: dict[str, Any], source: str = "[ramp]",
     allowed = _KIND_KEYS[kind] | {"width"}
     extra = sorted(set(section) - allowed)
     if extra:
-        raise InputError(f"{source}: key(s) {', '.join(extra)} do not apply to ramp kind "
-                         f"{kind!r} (it takes {', '.join(sorted(allowed - {'kind', 'width'}))})")
+        takes = ", ".join(sorted(allowed - {"kind", "width"}))
+        flags = [f"--{key.replace('_', '-')}" for key in extra if f"ramp.{key}" in overridden]
+        keys = [key for key in extra if f"ramp.{key}" not in overridden]
+        what = ", ".join(flags + ([f"{source}: {', '.join(keys)}"] if keys else []))
+        verb = "does" if len(extra) == 1 else "do"
+        raise InputError(f"{what} {verb} not apply to ramp kind {kind!r} (it takes {takes})")
     if kind in ("quarter-pipe", "superpipe"):
         values = superpipe_dimensions() if kind == "superpipe" else {}
         values.update({k: v for k, v in section.items() if k in ("radius", "flat", "vert")})

@@ -154,6 +154,8 @@ def test_superpipe_and_csv_ramps(tmp_path):
     (["--json", "/proc/halfpipe.json"], "--json"),
     (["--ramp", "csv", "--path", "missing.csv"], "missing.csv"),
     (["--csv", "-", "--json", "-"], "cannot both write to standard output"),
+    (["--ramp", "curve", "--x", "u", "--y", "u", "--u-range", "0,1", "--origin", "0,3",
+      "--flat", "1"], "--flat does not apply to ramp kind 'curve'"),
 ])
 def test_input_errors_exit_2_with_a_message(args, message, tmp_path):
     result = run_cli("simulate", *args, cwd=tmp_path, env={"PYTHONPATH": str(ROOT)})
