@@ -205,6 +205,15 @@ class Simulation:
     def models(self) -> tuple[str, ...]:
         return tuple(r.model for r in self.rides)
 
+    @property
+    def ride(self) -> RideResult:
+        """The ride, when one model was asked for (else index by model: ``result["exact"]``)."""
+        if len(self.rides) != 1:
+            raise AttributeError(f"this simulation has {len(self.rides)} rides "
+                                 f"({', '.join(self.models)}): use result['exact'] or "
+                                 "result['paper']")
+        return self.rides[0]
+
     def differences(self) -> dict[str, Any]:
         """Paper minus exact, for ``--model both``."""
         exact, paper = self["exact"], self["paper"]

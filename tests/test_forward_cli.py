@@ -93,6 +93,7 @@ def test_json_to_stdout_equals_the_python_api():
     api = simulate(ramp="curve", x="u", y="u**2/4", u_range=(0, 3), v0=8.0,
                    h="0.8 + 0.05*y", model="paper", origin=(0, 4), gravity="tangential")
     assert printed == json.loads(json.dumps(api.to_dict()))
+    assert api.ride is api["paper"] and printed["exit"]["speed"] == api.ride.exit.speed
     assert printed["model"] == "paper" and printed["parameters"]["model"]["gravity"] == \
         "tangential"
     assert printed["parameters"]["ramp"] == {"kind": "curve", "x": "u", "y": "u**2/4",
