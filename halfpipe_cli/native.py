@@ -18,6 +18,7 @@ Nothing is compiled at import time: :func:`load_model` builds on first use.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import fcntl
 import functools
@@ -70,15 +71,20 @@ def csrc_dir() -> Path:
 # --- cache location -------------------------------------------------------------------
 
 
-@functools.cache
-def cache_dir() -> Path:
-    """The writable cache directory (created on demand; may fall back to a private one)."""
+def configured_cache_dir() -> Path:
+    """The cache directory the environment names (it may not exist or be writable)."""
     configured = os.environ.get("HALFPIPE_CACHE_DIR")
     if configured:
-        root = Path(configured)
-    else:
-        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-        root = Path(base) / "halfpipe"
+        return Path(configured)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "halfpipe"
+
+
+@functools.cache
+def cache_dir() -> Path:
+    """The writable cache directory (created on demand; may fall back to a private one,
+    removed when the process exits)."""
+    root = configured_cache_dir()
     try:
         root.mkdir(parents=True, exist_ok=True)
         probe = tempfile.NamedTemporaryFile(dir=root, prefix=".probe-", delete=True)
@@ -86,6 +92,7 @@ def cache_dir() -> Path:
         return root
     except OSError as exc:
         private = Path(tempfile.mkdtemp(prefix="halfpipe-cache-"))
+        atexit.register(shutil.rmtree, private, ignore_errors=True)
         warnings.warn(
             f"cache directory {root} is not writable ({exc.strerror or exc}); "
             f"using a private temporary cache {private} for this run",
@@ -102,7 +109,14 @@ def cache_dir() -> Path:
 def compiler_command() -> list[str]:
     """The C compiler command that cffi/setuptools will use."""
     configured = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
-    return shlex.split(configured)
+    try:
+        command = shlex.split(configured)
+    except ValueError as exc:  # e.g. an unbalanced quote
+        raise NativeError(f"the compiler command CC={configured!r} cannot be read: {exc}"
+                          ) from None
+    if not command:
+        raise NativeError("the compiler command CC is empty: unset it or name a compiler")
+    return command
 
 
 @functools.cache
@@ -289,8 +303,16 @@ def _compile(spec: ModuleSpec, build_root: Path) -> Path:
     return Path(built)
 
 
-def build(spec: ModuleSpec) -> Path:
-    """Return the directory of a valid built module for ``spec``, building it if needed."""
+def build(spec: ModuleSpec, use_shared: bool = True) -> Path:
+    """Return the directory of a valid built module for ``spec``, building it if needed.
+
+    A valid module already in the configured cache is used even if that directory is
+    read-only (unless ``use_shared`` is false); only a build needs a writable one (see
+    :func:`cache_dir`).
+    """
+    shared = configured_cache_dir() / spec.key[:32]
+    if use_shared and _is_valid(shared, spec):
+        return shared
     root = cache_dir()
     target = root / spec.key[:32]
     if _is_valid(target, spec):
@@ -325,21 +347,51 @@ _LOADED: dict[str, ModuleType] = {}
 
 
 def load(spec: ModuleSpec) -> ModuleType:
-    """Build (if needed) and import the module of ``spec``; return it (``.ffi``, ``.lib``)."""
+    """Build (if needed) and import the module of ``spec``; return it (``.ffi``, ``.lib``).
+
+    A cached module that passes its hash check but does not load (replaced together with
+    its hash record) is discarded and built again, once.
+    """
     if spec.key in _LOADED:
         return _LOADED[spec.key]
-    directory = build(spec)
+    try:
+        module = _import(spec, build(spec))
+    except ImportError as first:
+        _discard(spec, first)
+        directory = build(spec, use_shared=False)
+        try:
+            module = _import(spec, directory)
+        except ImportError as exc:
+            raise NativeError(f"loading the native module {_module_file(directory, spec)} "
+                              f"failed, also after rebuilding it: {exc}") from exc
+    _LOADED[spec.key] = module
+    return module
+
+
+def _import(spec: ModuleSpec, directory: Path) -> ModuleType:
     module_file = _module_file(directory, spec)
     import_spec = importlib.util.spec_from_file_location(spec.module_name, module_file)
     if import_spec is None or import_spec.loader is None:  # pragma: no cover
         raise NativeError(f"cannot load {module_file}")
-    module = importlib.util.module_from_spec(import_spec)
-    try:
-        import_spec.loader.exec_module(module)
-    except ImportError as exc:
-        raise NativeError(f"loading the native module {module_file} failed: {exc}") from exc
-    _LOADED[spec.key] = module
+    module = importlib.util.module_from_spec(import_spec)  # dlopen: may raise ImportError
+    import_spec.loader.exec_module(module)
     return module
+
+
+def _discard(spec: ModuleSpec, reason: Exception) -> None:
+    """Move a cached module that would not load out of the way (under the build lock)."""
+    import warnings
+
+    root = cache_dir()
+    target = root / spec.key[:32]
+    warnings.warn(f"the cached native module {target} does not load ({reason}); "
+                  "rebuilding it", stacklevel=3)
+    with _file_lock(root / f"{spec.key[:32]}.lock"):
+        if target.exists():
+            trash = root / f".trash-{spec.key[:12]}-{os.getpid()}"
+            os.replace(target, trash)
+            shutil.rmtree(trash, ignore_errors=True)
+    # (a read-only shared cache keeps its copy; build(use_shared=False) then skips it)
 
 
 # --- calling emitted functions --------------------------------------------------------

@@ -23,7 +23,7 @@ from typing import Any
 import click
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.scenario import SCHEMA, Field, validate_value
+from halfpipe_cli.scenario import SCHEMA, Field, OutOfRangeError, validate_value
 
 __all__ = ["FiniteNumber", "parse_number", "scenario_number"]
 
@@ -55,6 +55,8 @@ def parse_number(value: Any, spec: Field, what: str) -> float:
         raise fail(" (infinite)" if typed.startswith("inf") else " (overflows a double)")
     try:
         return float(validate_value(what, spec, number))
+    except OutOfRangeError:
+        raise
     except InputError:
         raise fail() from None
 

@@ -680,9 +680,13 @@ def read_points_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(f"{source}: not UTF-8 text") from None
     xs: list[float] = []
     ys: list[float] = []
-    rows = csv.reader(line for line in _stdio.StringIO(text)
-                      if line.strip() and not line.lstrip().startswith("#"))
-    for number, row in enumerate(rows, start=1):
+    lines = [line for line in _stdio.StringIO(text.removeprefix("\ufeff"))
+             if line.strip() and not line.lstrip().startswith("#")]
+    try:
+        table = list(csv.reader(lines))
+    except csv.Error as exc:
+        raise InputError(f"{source}: not a readable CSV file ({exc})") from None
+    for number, row in enumerate(table, start=1):
         cells = [c.strip() for c in row if c.strip()]
         if len(cells) != 2:
             raise InputError(f"{source}: row {number} has {len(cells)} values; expected "

@@ -159,6 +159,26 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+#: Every number of a scenario is at most this in magnitude (SI units: 1000 km, 1000 t,
+#: 100,000 g), and a positive one at least MIN_POSITIVE: far beyond any halfpipe, and far
+#: enough from overflow and underflow that energies, squares and products stay finite.
+MAX_MAGNITUDE = 1e6
+MIN_POSITIVE = 1e-6
+
+
+class OutOfRangeError(InputError):
+    """A well-formed number outside [MIN_POSITIVE, MAX_MAGNITUDE] (its message says so)."""
+
+
+def _out_of_range(where: str, value: float, positive: bool = False) -> InputError | None:
+    if abs(value) > MAX_MAGNITUDE or (positive and value < MIN_POSITIVE):
+        bounds = (f"between {MIN_POSITIVE:g} and {MAX_MAGNITUDE:g}" if positive
+                  else f"at most {MAX_MAGNITUDE:g} in magnitude")
+        return OutOfRangeError(f"{where}: {value!r} is outside the range halfpipe handles "
+                          f"(SI units; a value {bounds})")
+    return None
+
+
 def validate_value(where: str, spec: Field, value: Any) -> Any:
     """Check one value against its field; return it normalised (floats, tuples)."""
     def fail() -> InputError:
@@ -173,6 +193,8 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
         if ((kind == "positive" and value <= 0) or (kind == "nonnegative" and value < 0)
                 or (kind == "fraction" and not 0 < value < 1)):
             raise fail()
+        if kind != "fraction" and (error := _out_of_range(where, value, kind == "positive")):
+            raise error
         return value
     if kind == "integer":
         if not isinstance(value, int) or isinstance(value, bool):
@@ -196,6 +218,9 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
         if (not isinstance(value, list | tuple) or (length and len(value) != length)
                 or not all(_is_number(v) and math.isfinite(v) for v in value)):
             raise fail()
+        for v in value:
+            if error := _out_of_range(where, float(v)):
+                raise error
         return tuple(float(v) for v in value)
     if kind == "table":
         ok = isinstance(value, Mapping) and all(
@@ -273,11 +298,14 @@ def preset_names() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-def _parse_toml(text: str, source: str) -> dict[str, Any]:
+def parse_toml(text: str, source: str) -> dict[str, Any]:
+    """Parse TOML text (a leading byte-order mark is allowed); errors name ``source``."""
     try:
-        return tomllib.loads(text)
+        return tomllib.loads(text.removeprefix("\ufeff"))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{source}: not valid TOML: nested too deeply") from None
 
 
 def load_preset(name: str) -> Scenario:
@@ -288,7 +316,7 @@ def load_preset(name: str) -> Scenario:
                          f"{', '.join(names)}")
     text = (resources.files("halfpipe_cli") / "presets" / f"{name}.toml").read_text("utf-8")
     source = f"preset {name!r}"
-    return Scenario(validate(_parse_toml(text, source), source), source)
+    return Scenario(validate(parse_toml(text, source), source), source)
 
 
 def load_file(path: str | Path) -> Scenario:
@@ -303,7 +331,7 @@ def load_file(path: str | Path) -> Scenario:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"{source}: not UTF-8 text (byte {exc.start})") from None
-    return Scenario(validate(_parse_toml(text, source), source), source)
+    return Scenario(validate(parse_toml(text, source), source), source)
 
 
 def resolve(preset: str | None = None, scenario_file: str | Path | None = None) -> Scenario:

@@ -33,7 +33,6 @@ import math
 import os
 import pickle
 import threading
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,7 +43,7 @@ import numpy as np
 from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
-from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+from halfpipe_cli.scenario import SCHEMA, Scenario, parse_toml, resolve, validate_value
 
 #: Rides per chunk (one C call each); fixed, so that chunks never depend on the workers.
 CHUNK = 250
@@ -115,6 +114,8 @@ def axis_values(name: str, spec: Any, where: str) -> list[float]:
                              f"COUNT, got {spec!r}") from None
         if count < 1:
             raise InputError(f"{where}: COUNT must be at least 1, got {count}")
+        if count > MAX_RIDES:
+            raise InputError(f"{where}: COUNT {count} is more than {MAX_RIDES} rides")
         if not (math.isfinite(start) and math.isfinite(stop)):
             raise InputError(f"{where}: START and STOP must be finite, got {spec!r}")
         if count == 1 and start != stop:
@@ -122,7 +123,9 @@ def axis_values(name: str, spec: Any, where: str) -> list[float]:
                              "give COUNT >= 2 or START = STOP")
         raw: list[Any] = np.linspace(start, stop, count).tolist()
     elif isinstance(spec, str):
-        raw = [p.strip() for p in spec.split(",")]
+        raw = [p.strip() for p in spec.split(",", MAX_RIDES)]
+        if len(raw) > MAX_RIDES:
+            raise InputError(f"{where}: more than {MAX_RIDES} values")
         if not all(raw):
             raise InputError(f"{where}: an empty value in {spec!r}")
     elif isinstance(spec, list | tuple):
@@ -193,10 +196,7 @@ def read_rides(path: str | Path) -> Rides:
     except UnicodeDecodeError as exc:
         raise InputError(f"{source}: not UTF-8 text (byte {exc.start})") from None
     if path.suffix.lower() == ".toml":
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"{source}: not valid TOML: {exc}") from None
+        data = parse_toml(text, source)
         extra = sorted(set(data) - {"ride"})
         if extra or not isinstance(data.get("ride"), list):
             raise InputError(f"{source}: expected only [[ride]] tables"
@@ -212,7 +212,11 @@ def read_rides(path: str | Path) -> Rides:
         return rides_from_table(names, [[t[n] for n in names] for t in tables], source)
     if path.suffix.lower() != ".csv":
         raise InputError(f"{source}: a rides file must be .csv or .toml")
-    lines = [row for row in csv.reader(text.splitlines()) if row and any(c.strip() for c in row)]
+    try:
+        lines = [row for row in csv.reader(text.removeprefix("\ufeff").splitlines())
+                 if row and any(c.strip() for c in row)]
+    except csv.Error as exc:
+        raise InputError(f"{source}: not a readable CSV file ({exc})") from None
     if not lines:
         raise InputError(f"{source}: empty file")
     names = [n.strip() for n in lines[0]]

@@ -7,7 +7,6 @@ Each test names the input that used to fail; the CLI-level rows are in
 from __future__ import annotations
 
 import errno
-import math
 import shutil
 
 import numpy as np
@@ -161,4 +160,9 @@ def test_finite_numbers_in_range_pass():
     assert parse_number(0, SCHEMA["ramp"]["flat"], "--flat") == 0.0
     with pytest.raises(InputError, match="strictly between 0 and 1"):
         parse_number("1", SCHEMA["solver"]["rtol"], "--rtol")
-    assert math.isfinite(parse_number("1.7976931348623157e308", SCHEMA["rider"]["mass"], "m"))
+    assert parse_number("1e6", SCHEMA["rider"]["mass"], "--mass") == 1e6
+    # Finite but far outside any halfpipe (and near overflow once squared): refused.
+    for text, field in (("1.7976931348623157e308", SCHEMA["rider"]["mass"]),
+                        ("1e-300", SCHEMA["rider"]["v0"]), ("-2e6", SCHEMA["pumping"]["y1"])):
+        with pytest.raises(InputError, match="outside the range halfpipe handles"):
+            parse_number(text, field, "--value")

@@ -70,6 +70,19 @@ def test_truncated_or_tampered_module_is_rebuilt(tmp_path):
     assert third.returncode == 0, err3.decode()
     assert out3 == out
     assert len(_builds(cache)) == 3
+    # Damaged together with its hash record: the hash check passes, the import fails, and
+    # the module is discarded and built again (with a warning), not an internal error.
+    (module_file,) = _module_files(cache)
+    module_file.write_bytes(b"not an ELF file")
+    import hashlib
+
+    (module_file.parent / "module.sha256").write_text(
+        hashlib.sha256(b"not an ELF file").hexdigest() + "\n")
+    fourth = _start(cache)
+    out4, err4 = fourth.communicate(timeout=300)
+    assert fourth.returncode == 0, err4.decode()
+    assert out4 == out and "does not load" in err4.decode()
+    assert len(_builds(cache)) == 4
 
 
 def test_unwritable_cache_falls_back_to_a_private_one_with_a_warning(tmp_path, model):
@@ -91,3 +104,26 @@ def test_no_compiler_gives_a_clear_message(tmp_path):
     message = result.stderr.decode()
     assert "no C compiler found" in message and "apt-get install gcc" in message
     assert "Traceback" not in message
+    unreadable = run_cli("derive", "--quiet", env={"HALFPIPE_CACHE_DIR": str(tmp_path / "d"),
+                                                   "CC": 'gcc -DX"'})
+    assert unreadable.returncode == 1
+    assert b"cannot be read" in unreadable.stderr and b"Traceback" not in unreadable.stderr
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root ignores permission bits")
+def test_a_read_only_cache_with_a_valid_module_is_used_as_it_is(tmp_path):
+    cache = tmp_path / "cache"
+    first = _start(cache)
+    out, err = first.communicate(timeout=300)
+    assert first.returncode == 0, err.decode()
+    for path in [cache, *cache.rglob("*")]:
+        path.chmod(path.stat().st_mode & ~0o222)
+    try:
+        second = _start(cache)
+        out2, err2 = second.communicate(timeout=300)
+    finally:
+        for path in [cache, *cache.rglob("*")]:
+            path.chmod(path.stat().st_mode | 0o200)
+    assert second.returncode == 0, err2.decode()
+    assert out2 == out and b"not writable" not in err2  # loaded, no fallback, no rebuild
+    assert len(_builds(cache)) == 1
