@@ -369,7 +369,8 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     json_target = json_target or outputs.get("json")
     csv_target = csv_target or outputs.get("csv")
     plot_target = plot_target or outputs.get("plot")
-    check_outputs(json=json_target, csv=csv_target, plot=plot_target)
+    check_outputs({"--scenario": scenario_file}, json=json_target, csv=csv_target,
+                  plot=plot_target)
     if plot_target is not None:
         plot_format(plot_target)
     progress = None if quiet else _ProgressLine()

@@ -32,6 +32,7 @@ import hashlib
 import keyword
 import math
 import re
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -590,7 +591,9 @@ class _Validator:
     def run(self) -> Expression:
         text = self.source.text
         try:
-            tree = ast.parse(text, mode="eval")
+            with warnings.catch_warnings():  # e.g. "invalid decimal literal" for "1if"
+                warnings.simplefilter("ignore")
+                tree = ast.parse(text, mode="eval")
         except SyntaxError as error:
             message = error.msg or "invalid syntax"
             if error.offset is not None:

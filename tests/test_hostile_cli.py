@@ -212,6 +212,25 @@ HOSTILE += [
     h("sweep", "--rides", "r.csv", files={"r.csv": "v0,radius\n9,nan\n"},
       needles=("r.csv", "radius")),
     h("sweep", needles=("nothing to sweep",)),
+    # --- found in review: values that overflowed or crashed, inputs overwritten ---------
+    h("simulate", "--g", "1e300", needles=("--g", "outside the range halfpipe handles")),
+    h("simulate", "--v0", "1e-300", needles=("--v0", "between 1e-06 and 1e+06")),
+    h("simulate", "--model", "paper", "--origin", "1e300,0",
+      needles=("--origin", "outside the range halfpipe handles")),
+    h("derive", "--mass", "1e308", needles=("--mass", "outside the range halfpipe handles")),
+    h(*GRID[:2], "v0=1:2:1000000000000", needles=("--grid v0", "more than 10000000 rides")),
+    h(*CSV, files={"s.csv": "x,y\n" + "1" * 200_000 + ",1\n"},
+      needles=("s.csv", "not a readable CSV file", "field larger than field limit")),
+    h("simulate", "--scenario", "s.toml",
+      files={"s.toml": "[ramp]\nradius = " + "[" * 50_000 + "]" * 50_000 + "\n"},
+      needles=("s.toml", "nested too deeply")),
+    h("simulate", "--h", "0.7+0*1if 1 else 2", needles=("--h:", "conditional")),
+    h("optimise", "--scenario", "s.toml", "--json", "s.toml", files={"s.toml": QUARTER},
+      needles=("--json", "file of --scenario")),
+    h("sweep", "--rides", "r.csv", "--csv", "r.csv", files={"r.csv": "v0\n9\n"},
+      needles=("--csv", "file of --rides")),
+    h("simulate", "--csv", "-", "--json", "-",
+      needles=("cannot both write to standard output",)),
 ]
 
 #: The rows that must fail before the verb's work starts (outputs and option types).
