@@ -355,7 +355,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="Write the ramps' points as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
               help="Write a figure (.png, .svg or .pdf).")
-@click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
+@click.option("--quiet", is_flag=True,
+              help="No progress bar and no summary (warnings still go to stderr).")
 def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
              integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
              seed, starts, max_iterations, basis, optimise_pumping, h_min, h_max, rate_limit,
@@ -395,7 +396,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
         result.plot(plot_target)
     if not quiet and "-" not in (json_target, csv_target):
         click.echo(result.table())  # ends with a WARNING line per unrideable candidate
-    elif not quiet:  # the table would corrupt what goes to stdout; warnings go to stderr
+    else:  # no table (quiet, or it would corrupt stdout): the warnings go to stderr
         for warning in result.warnings():
             click.echo(f"halfpipe: warning: {warning}", err=True)
 
@@ -428,8 +429,9 @@ class _ProgressLine:
 
     @staticmethod
     def _line(p) -> str:
-        return (f"start {p.start + 1}/{p.starts} ended after {p.iteration} iterations: air "
-                f"{p.air_height:.6g} m, violation {p.violation:.2e}")
+        return (f"start {p.start + 1}/{p.starts}: SLSQP stopped after {p.iteration} "
+                f"iterations at air {p.air_height:.6g} m, violation {p.violation:.2e} "
+                "(before the compiled-ride check and any polishing)")
 
     def close(self) -> None:
         if self.bar is not None:

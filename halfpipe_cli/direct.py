@@ -925,7 +925,8 @@ class DirectProblem:
         best = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
         design = self.design(best.z)
         message = (f"{len(accepted)} of {len(results)} starts converged to a feasible "
-                   f"optimum; best from start {best.index} ({best.kind}): {best.message}")
+                   f"optimum; best from start {best.index + 1}/{len(results)} ({best.kind}): "
+                   f"{best.message}")
         return DirectSolution(True, message, design, best.air_height, best.violation,
                               total_iterations, total_evaluations, seconds, tuple(results), o,
                               self.layout, best.z)

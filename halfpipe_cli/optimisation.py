@@ -347,7 +347,11 @@ class Optimisation:
                  f"baseline: circular quarter pipe R = {p.baseline.radius:g} m, vert "
                  f"{p.baseline.vert:g} m, flat {p.baseline.flat:g} m"]
         for c in self.candidates:
-            lines.append(f"{c.method}: {c.message}")
+            what = ("largest ODE/boundary residual" if c.method == "euler-lagrange"
+                    else "constraint violation")
+            end = f", T = {c.end_time:.4g} s" if c.end_time is not None else ""
+            lines.append(f"{c.method}: {c.iterations} iterations, {what} {c.residual:.2g}"
+                         f"{end}: {c.message}")
             if c.check.pumping is not p.pumping:
                 lines.append(f"{c.method} pumping: h(s) = {c.check.pumping.formula()}")
         columns = [("baseline", self.baseline, None)] + [(c.method, c.check, c)
@@ -357,9 +361,20 @@ class Optimisation:
         def row(label: str, values: Sequence[Any]) -> str:
             return table_row(label, values, 25, 16)
 
+        def ridden(check: Check) -> Any:
+            # An unrideable ramp: the exact ride up to where it stops being rideable
+            # (marked * in the outcome row), if the rider stalled or left it before.
+            return check.exact if check.exact is not None else check.partial
+
         def exact(attribute: Callable[[Any], Any]) -> list[Any]:
-            return [attribute(check.exact) if check.exact is not None else None
+            return [attribute(ridden(check)) if ridden(check) is not None else None
                     for _, check, _ in columns]
+
+        def outcome(check: Check) -> str:
+            if check.exact is not None:
+                return check.exact.outcome.value
+            return f"{check.partial.outcome.value}*" if check.partial is not None \
+                else "not ridden"
 
         def lip_x(check: Check, candidate: Candidate | None) -> float:
             return (candidate.lip() if candidate is not None else lip_report(check.ramp))["x"]
@@ -369,8 +384,7 @@ class Optimisation:
                 return check.ramp.length
             return candidate.samples()["s"][-1]
 
-        lines.append(row("outcome", [check.exact.outcome.value if check.exact is not None
-                                     else "not ridden" for _, check, _ in columns]))
+        lines.append(row("outcome", [outcome(check) for _, check, _ in columns]))
         lines.append(row("air height (m)", exact(
             lambda r: r.exit.air_height if r.reached_lip else None)))
         lines.append(row("exit speed (m/s)", exact(lambda r: r.exit.speed)))
@@ -395,6 +409,9 @@ class Optimisation:
                     lines.append(f"  bound on the work at {p.max_load:g} g: "
                                  f"{comp['work_bound']:.4g} J (this ramp uses "
                                  f"{100 * comp['work_efficiency']:.1f} %)")
+        if any(check.exact is None and check.partial is not None for _, check, _ in columns):
+            lines.append("  * unrideable ramp: the exact ride until the rider stalls or leaves "
+                         "it,\n    before the place where it stops being rideable")
         warnings = self.warnings()
         if warnings:
             lines.append("")
@@ -830,7 +847,7 @@ def _floats(value: Any, count: int, what: str) -> tuple[float, ...]:
 
 
 _EL_ONLY = ("integrand", "end_time", "free_end_time", "expand_at")
-_DIRECT_ONLY = ("radius_margin", "starts", "max_iterations", "basis", "optimise_pumping",
+_DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "optimise_pumping",
                 "h_min", "h_max", "rate_limit", "pump_degree", "width")
 
 

@@ -82,8 +82,20 @@ def test_csv_to_stdout_is_only_the_ramps(tmp_path):
     assert both.returncode == 2 and b"cannot both write to standard output" in both.stderr
 
 
+def test_an_unrideable_candidate_is_reported_even_with_quiet():
+    result = run_cli("optimise", "--method", "euler-lagrange", "--quiet")
+    assert result.returncode == 0, result.stderr.decode()
+    assert result.stdout == b""
+    stderr = result.stderr.decode()
+    assert "warning: euler-lagrange: the solver converged, but its candidate cannot be " \
+        "ridden under exact physics" in stderr
+    table = run_cli("optimise", "--method", "euler-lagrange").stdout.decode()
+    assert "stalled*" in table and "iterations, largest ODE/boundary residual" in table
+
+
 @pytest.mark.parametrize(("args", "message"), [
     (("--max-load", "-2"), "max-load"),
+    (("--method", "euler-lagrange", "--seed", "3"), "only for --method direct"),
     (("--method", "newton"), "newton"),
     (("--integrand", "full"), "only for --method euler-lagrange"),
     (("--method", "euler-lagrange", "--starts", "3"), "only for --method direct"),
