@@ -344,7 +344,7 @@ class Optimisation:
         lines = [f"optimise ({self.method.value}): lip height H = {p.height:g} m, rider m = "
                  f"{p.mass:g} kg, v0 = {p.v0:g} m/s (CoM), load limit {p.max_load:g} g",
                  f"pumping h = {p.pumping.formula()}",
-                 f"baseline: circular quarter pipe R = {p.baseline.radius:g} m, vert "
+                 f"baseline: quarter pipe R = {p.baseline.radius:g} m, vert "
                  f"{p.baseline.vert:g} m, flat {p.baseline.flat:g} m"]
         for c in self.candidates:
             what = ("largest ODE/boundary residual" if c.method == "euler-lagrange"
