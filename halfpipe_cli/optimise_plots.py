@@ -211,10 +211,13 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         kappa_ax.set_title("curvature (lines) and CoM height h (dotted) along each ramp")
         h_ax.set_ylabel("h (m), dotted")
         h_ax.grid(False)
-        # A candidate that cannot be ridden may bend far harder than any ramp (the
-        # paper's reach hundreds of 1/m): keep the rideable ones readable.
+        # An Euler-Lagrange extremal may bend far harder than any ramp (the paper's reach
+        # hundreds of 1/m, often in a narrow spike at the lip): keep the baseline and the
+        # direct optimum readable, and the extremal too when it is of their size.
         low, high = kappa_ax.get_ylim()
-        readable = [v for _, rideable, v in kappa_tops if rideable]
+        readable = [v for name, rideable, v in kappa_tops
+                    if rideable and name != "euler-lagrange"] or [
+                        v for _, rideable, v in kappa_tops if rideable]
         limit = 1.5 * max(readable) if readable else max(v for _, _, v in kappa_tops)
         clipped = [(n, v) for n, rideable, v in kappa_tops if v > limit]
         if clipped:
