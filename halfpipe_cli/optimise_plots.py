@@ -58,7 +58,9 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
 
         handles = []
         kappa_tops = []
+        drawn: dict[str, list] = {}  # the geometry lines of each entry, for the zoom
         for name, check, candidate in entries:
+            first_line = len(geometry.lines)
             style = STYLE[name]
             color, ls = style["color"], style["linestyle"]
             if check.ramp is not None:
@@ -122,6 +124,7 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                               markersize=10, zorder=5)
             handles.append(Line2D([], [], color=color, linestyle=ls, linewidth=3,
                                   label=_wrap(label, 95)))
+            drawn[name] = list(geometry.lines[first_line:])
 
             # alpha(t): the solver's path for Euler-Lagrange, the exact ride's otherwise.
             if candidate is not None and candidate.method == "euler-lagrange":
@@ -170,6 +173,7 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                            label="flight after the lip (exact, no drag)")]
         geometry.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07),
                         ncol=1, fontsize=9, frameon=False)
+        _zoom_inset(geometry, drawn)
         geometry.set_title(
             f"Ramps of lip height {problem.height:g} m for v0 = {problem.v0:g} m/s, m = "
             f"{mass:g} kg, load limit {problem.max_load:g} g\nh = "
@@ -249,6 +253,53 @@ def _wrap(text: str, width: int) -> str:
     import textwrap
 
     return "\n".join(textwrap.wrap(text, width, subsequent_indent="    "))
+
+
+def _zoom_inset(ax, drawn: dict[str, list]) -> None:
+    """When an Euler-Lagrange path dwarfs the other ramps (tens of metres against a few),
+    redraw the others, zoomed, in an inset in the corner the long path leaves free."""
+    near = [line for name, lines in drawn.items() if name != "euler-lagrange"
+            for line in lines]
+    far = drawn.get("euler-lagrange", [])
+    if not near or not far:
+        return
+
+    def points(lines: list) -> np.ndarray:
+        return np.column_stack([np.concatenate([np.atleast_1d(line.get_xdata())
+                                                for line in lines]).astype(float),
+                                np.concatenate([np.atleast_1d(line.get_ydata())
+                                                for line in lines]).astype(float)])
+
+    inner, outer = points(near), points(far)
+    size = float(np.max(np.ptp(inner, axis=0)))
+    if float(np.max(np.ptp(np.vstack([inner, outer]), axis=0))) < 3.0 * size:
+        return
+    ax.figure.canvas.draw()  # the final limits: the layout and the equal aspect settle them
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    # The corner whose box hides the fewest drawn points (of any ramp or path).
+    fractions = (np.vstack([inner, outer]) - [x0, y0]) / [x1 - x0, y1 - y0]
+    side = 0.34  # axes fraction; the corners leave room for the inset's own tick labels
+
+    def hidden(place: tuple[float, float]) -> int:
+        inside = (fractions >= np.subtract(place, 0.01)) & (
+            fractions <= np.add(place, side + 0.01))
+        return int(np.sum(np.all(inside, axis=1)))
+
+    places = [(0.09, 0.07), (0.63, 0.07), (0.09, 0.58), (0.63, 0.58)]
+    inset = ax.inset_axes([*min(places, key=hidden), side, side])
+    for line in near + far:
+        inset.plot(line.get_xdata(), line.get_ydata(), color=line.get_color(),
+                   linestyle=line.get_linestyle(), linewidth=line.get_linewidth(),
+                   marker=line.get_marker(), markersize=line.get_markersize(),
+                   alpha=line.get_alpha(), zorder=line.get_zorder())
+    margin = 0.08 * size
+    low, high = inner.min(axis=0) - margin, inner.max(axis=0) + margin
+    inset.set_xlim(low[0], high[0])
+    inset.set_ylim(low[1], high[1])
+    inset.set_aspect("equal", adjustable="datalim")
+    inset.tick_params(labelsize=8)
+    inset.set_title("zoom: the baseline and the direct optimum", fontsize=8.5)
+    ax.indicate_inset_zoom(inset, edgecolor="#777777")
 
 
 def _short(text: str, limit: int = 70) -> str:

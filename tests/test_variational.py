@@ -60,6 +60,17 @@ def taylor_free():
                                                        free_end_time=True))
 
 
+#: A problem that solve_bvp does not solve from its first guess (the mesh grows past its
+#: limit) but does by continuation in H from H/2 (found by a search over presets).
+RESCUED = dict(height=6.7, v0=15.0, origin=(0.0, 6.7), pumping=GENTLE, integrand="taylor",
+               free_end_time=True)
+
+
+@pytest.fixture(scope="module")
+def taylor_free_by_continuation():
+    return var.solve_euler_lagrange(var.VariationalProblem(**RESCUED), var.SolverOptions(nodes=11))
+
+
 def com_numpy(problem, x):
     """p and p' from x = (α, α', α'') by physics.md §1 (NumPy, no generated code)."""
     alpha, velocity, acceleration = x[0:2], x[2:4], x[4:6]
@@ -94,7 +105,7 @@ def start_and_end_jets(result):
 
 
 @pytest.mark.parametrize("name", ["regular_fixed", "singular_free", "taylor_fixed",
-                                  "taylor_free"])
+                                  "taylor_free", "taylor_free_by_continuation"])
 def test_every_kept_boundary_condition_holds(request, name):
     result = request.getfixturevalue(name)
     problem = result.problem
@@ -139,7 +150,8 @@ def test_what_becomes_of_the_papers_conditions(regular_fixed, singular_free, tay
 # --- (d) transversality ---------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["singular_free", "taylor_free"])
+@pytest.mark.parametrize("name", ["singular_free", "taylor_free",
+                                  "taylor_free_by_continuation"])
 def test_free_end_time_meets_transversality_and_the_quantity_is_conserved(request, name):
     result = request.getfixturevalue(name)
     size = result.problem.mass * result.problem.g * result.problem.height
@@ -319,6 +331,20 @@ def test_free_end_time_off_the_singular_start_is_impossible():
     problem = var.VariationalProblem(**REGULAR, free_end_time=True)
     with pytest.raises(SolverError, match="did not converge"):
         var.solve_euler_lagrange(problem, var.SolverOptions(continuation_steps=2))
+
+
+def test_continuation_in_h_solves_what_the_direct_solve_does_not(
+        taylor_free_by_continuation):
+    problem = var.VariationalProblem(**RESCUED)
+    with pytest.raises(SolverError, match="maximum number of mesh nodes"):
+        var.solve_euler_lagrange(problem, var.SolverOptions(nodes=11, continuation=False))
+    result = taylor_free_by_continuation
+    log = result.to_dict()["details"]["continuation"]
+    assert log[0].startswith("direct solve failed") and log[-1] == "H = 6.7: converged"
+    heights = [float(line.split()[2].rstrip(":")) for line in log[1:]]
+    assert heights[0] == pytest.approx(0.5 * 6.7 + 0.5 * 6.7 / 8, abs=1e-3)  # "H = 3.769"
+    assert np.all(np.diff(heights) > 0)
+    assert result.converged and result.problem.height == 6.7
 
 
 def test_non_convergence_reports_the_solvers_reason():
