@@ -33,31 +33,41 @@ def emit_json(target: str, payload: dict[str, Any]) -> None:
     write_json(target, payload)
 
 
-def check_outputs(inputs: dict[str, Any] | None = None, **targets: str | None) -> None:
+def output_targets(scenario: Any, **flags: str | None) -> dict[str, tuple[str, str | None]]:
+    """{option: (name, path)}: each output from its flag, else from the scenario's
+    ``[outputs]`` (then named by the file and key, for messages)."""
+    outputs = scenario.section("outputs")
+    return {option: (f"--{option}", path) if path is not None else
+            (f"{scenario.source}: [outputs].{option}", outputs.get(option))
+            for option, path in flags.items()}
+
+
+def check_outputs(inputs: dict[str, Any] | None = None,
+                  targets: dict[str, tuple[str, str | None]] | None = None) -> None:
     """Fail early (exit 2) if an output target cannot be written, if two outputs name the
     same file (or both standard output, ``-``), or if an output would overwrite one of the
-    ``inputs`` ({option: path})."""
+    ``inputs`` ({option: path}); ``targets`` as :func:`output_targets` gives them."""
     import os
 
     from halfpipe_cli.errors import InputError
     from halfpipe_cli.io import check_writable
 
-    to_stdout = [option for option, path in targets.items() if str(path) == "-"]
+    named = dict((targets or {}).values())
+    to_stdout = [name for name, path in named.items() if str(path) == "-"]
     if len(to_stdout) > 1:
-        flags = " and ".join(f"--{option.replace('_', '-')} -" for option in to_stdout)
+        flags = " and ".join(f"{name} -" for name in to_stdout)
         raise InputError(f"{flags} cannot both write to standard output")
     seen: dict[str, str] = {}
-    for option, path in {**(inputs or {}), **targets}.items():
+    for name, path in {**(inputs or {}), **named}.items():
         if path is None or str(path) == "-":
             continue
-        flag = option if option.startswith("-") else "--" + option.replace("_", "-")
-        if option in targets:
-            check_writable(path, flag)
+        if name in named:
+            check_writable(path, name)
         real = os.path.realpath(path)
         if real in seen:
-            raise InputError(f"{flag}: '{path}' is the file of {seen[real]} too; an output "
+            raise InputError(f"{name}: '{path}' is the file of {seen[real]} too; an output "
                              "must not overwrite an input or another output")
-        seen[real] = flag
+        seen[real] = name
 
 
 def _options(*decorators: Callable[[Callable], Callable]) -> Callable[[Callable], Callable]:
@@ -138,7 +148,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
     emitted = Path(out) if out is not None else generated_dir()
     check_outputs({"--scenario": scenario_file,
                    **{f"--out ({name})": emitted / name for name in GENERATED_FILES}},
-                  json=json_target)
+                  {"json": ("--json", json_target)})
     result = run(preset=preset, scenario=scenario_file, mass=mass, g=g, origin=origin, h=h,
                  expand_at=expand_at, out=out, force=force)
     if json_target:
@@ -216,12 +226,10 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 
     # [outputs] of the scenario, unless a flag says otherwise.
     base = resolve(preset, scenario_file)
-    outputs = base.section("outputs")
-    json_target = json_target if json_target is not None else outputs.get("json")
-    csv_target = csv_target if csv_target is not None else outputs.get("csv")
-    plot_target = plot_target if plot_target is not None else outputs.get("plot")
+    targets = output_targets(base, json=json_target, csv=csv_target, plot=plot_target)
+    (_, json_target), (_, csv_target), (_, plot_target) = targets.values()
     check_outputs({"--scenario": scenario_file, "--path": csv_path or base.get("ramp", "path")},
-                  json=json_target, csv=csv_target, plot=plot_target)
+                  targets)
     if plot_target is not None:
         plot_format(plot_target)
     result = run(preset=preset, scenario=scenario_file, ramp=ramp, radius=radius, flat=flat,
@@ -275,13 +283,11 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
     from halfpipe_cli.scenario import resolve
     from halfpipe_cli.sweep import sweep as run
 
-    outputs = resolve(preset, scenario_file).section("outputs")
-    csv_target = csv_target or outputs.get("csv")
-    json_target = json_target or outputs.get("json")
-    if csv_target is None and json_target is None:
-        csv_target = "-"
-    check_outputs({"--scenario": scenario_file, "--rides": rides_file}, csv=csv_target,
-                  json=json_target)
+    targets = output_targets(resolve(preset, scenario_file), csv=csv_target, json=json_target)
+    if targets["csv"][1] is None and targets["json"][1] is None:
+        targets["csv"] = ("--csv", "-")  # the default: the table to stdout
+    (_, csv_target), (_, json_target) = targets.values()
+    check_outputs({"--scenario": scenario_file, "--rides": rides_file}, targets)
     state: dict[str, Any] = {}
 
     def progress(count: int, total: int) -> None:
@@ -366,12 +372,10 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     from halfpipe_cli.plots import plot_format
     from halfpipe_cli.scenario import resolve
 
-    outputs = resolve(preset, scenario_file).section("outputs")
-    json_target = json_target or outputs.get("json")
-    csv_target = csv_target or outputs.get("csv")
-    plot_target = plot_target or outputs.get("plot")
-    check_outputs({"--scenario": scenario_file}, json=json_target, csv=csv_target,
-                  plot=plot_target)
+    targets = output_targets(resolve(preset, scenario_file), json=json_target, csv=csv_target,
+                             plot=plot_target)
+    (_, json_target), (_, csv_target), (_, plot_target) = targets.values()
+    check_outputs({"--scenario": scenario_file}, targets)
     if plot_target is not None:
         plot_format(plot_target)
     progress = None if quiet else _ProgressLine()

@@ -626,9 +626,11 @@ class SplineRamp(Ramp):
         return ramp
 
     @classmethod
-    def from_csv(cls, path: str | Path, smoothing: float = 0.0) -> SplineRamp:
-        """Read surveyed points from a CSV file of ``x, y`` rows (m; optional header)."""
-        xs, ys = read_points_csv(path)
+    def from_csv(cls, path: str | Path, smoothing: float = 0.0,
+                 what: str = "--path") -> SplineRamp:
+        """Read surveyed points from a CSV file of ``x, y`` rows (m; optional header);
+        ``what`` names where the path came from in messages."""
+        xs, ys = read_points_csv(path, what)
         return cls.from_points(xs, ys, smoothing, source=str(path))
 
     def _check_regular(self, where: str) -> None:
@@ -668,14 +670,14 @@ class SplineRamp(Ramp):
                 "pieces": len(self.breaks) - 1, "length": self.length}
 
 
-def read_points_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+def read_points_csv(path: str | Path, what: str = "--path") -> tuple[np.ndarray, np.ndarray]:
     """Rows ``x, y`` of a CSV file (a first row that is not numeric is a header;
     lines starting with ``#`` are comments)."""
     source = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
-        raise InputError(f"--path: cannot read {source}: {exc.strerror or exc}") from None
+        raise InputError(f"{what}: cannot read {source}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise InputError(f"{source}: not UTF-8 text") from None
     xs: list[float] = []
@@ -697,6 +699,11 @@ def read_points_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             if number == 1 and not xs:
                 continue  # a header
             raise InputError(f"{source}: row {number} is not two numbers: {row}") from None
+        from halfpipe_cli.scenario import MAX_MAGNITUDE
+
+        if max(abs(xv), abs(yv)) > MAX_MAGNITUDE:
+            raise InputError(f"{source}: row {number}: ({cells[0]}, {cells[1]}) is outside "
+                             f"the range halfpipe handles (at most {MAX_MAGNITUDE:g} m)")
         xs.append(xv)
         ys.append(yv)
     return np.array(xs), np.array(ys)
@@ -840,7 +847,8 @@ def ramp_from_section(section: dict[str, Any], source: str = "[ramp]",
         return CurveRamp(section["x"], section["y"], tuple(section["u_range"]), what=what)
     if "path" not in section:
         raise InputError(f"{source}: a csv ramp needs path (--path FILE)")
-    return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0))
+    return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0),
+                               "--path" if "ramp.path" in overridden else f"{source}.path")
 
 
 __all__ = ["CurvatureRamp", "CurveRamp", "NativeRamp", "QuarterPipe", "Ramp", "RampPoints",

@@ -231,6 +231,14 @@ HOSTILE += [
       needles=("--csv", "file of --rides")),
     h("simulate", "--csv", "-", "--json", "-",
       needles=("cannot both write to standard output",)),
+    h("simulate", "--scenario", "s.toml",
+      files={"s.toml": QUARTER + '[outputs]\njson = "/proc/r.json"\n'},
+      needles=("s.toml: [outputs].json", "cannot write")),
+    h("simulate", "--scenario", "s.toml",
+      files={"s.toml": '[ramp]\nkind = "csv"\npath = "gone.csv"\n[rider]\nv0 = 9.0\n'},
+      needles=("s.toml: [ramp].path", "cannot read gone.csv")),
+    h(*CSV, files={"s.csv": "x,y\n0,0\n1,1e308\n2,3\n3,4\n"},
+      needles=("s.csv", "row 3", "outside the range halfpipe handles")),
 ]
 
 #: The rows that must fail before the verb's work starts (outputs and option types).
