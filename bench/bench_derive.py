@@ -15,14 +15,14 @@ GROUP = "derive"
 NOTES = """
 **derive, batched C against `sympy.lambdify`.** The issue's target, batched C ≥ 50×
 lambdify, is met against lambdify called one point per call (as an ODE right-hand side
-calls it) for the torque, its Taylor data and the Euler-Lagrange residual (130-250×);
-the small `forward_exact` sits at the target (44-54× from run to run: its cost is two
-libm calls, `sin` and `cos`). Against lambdify vectorised over 100,000 points with NumPy it is not met: 3-11×
-with lambdify's `cse=True`, 4-220× with its default (no CSE; 220× for the 400-term Taylor
-data). NumPy's vectorised loops are C loops too; the gap left is what the emitted code
-saves by sharing subexpressions and keeping intermediates in registers. Closing it further
-would need SIMD across points (vector `libm` needs `-ffast-math`, which the project
-forbids).
+calls it) for the torque, its Taylor data and the Euler-Lagrange residual (130-250×); the
+small `forward_exact` sits at the target (44-54× from run to run: its cost is two libm
+calls, `sin` and `cos`). Against lambdify vectorised over 100,000 points with NumPy it is
+not met: 3-11× with lambdify's `cse=True`, 4-220× with its default (no CSE; 220× for the
+400-term Taylor data). NumPy's vectorised loops are C loops too; the gap left is what the
+emitted code saves by sharing subexpressions and keeping intermediates in registers.
+Closing it further would need SIMD across points (vector `libm` needs `-ffast-math`,
+which the project forbids).
 """
 
 

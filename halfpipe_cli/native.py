@@ -9,9 +9,12 @@ keyed by a hash of the sources, the compiler, the flags, cffi and the Python ABI
   place atomically, so that processes starting together on a cold cache all succeed;
 * each built module records the sha256 of its shared object; a truncated or altered
   file fails that check and is rebuilt;
-* a cache directory that cannot be written falls back to a private temporary one, with
-  a warning;
-* with no C compiler, :class:`~halfpipe_cli.errors.NativeError` says what to install.
+* a module that passes that check but does not load is discarded and built once more;
+* a valid module in a read-only cache is used; a cache directory that cannot be written
+  falls back, for building, to a private temporary one (removed at exit), with a warning;
+* with no C compiler, a module built earlier (by any compiler) is still found, by a key
+  without the compiler; anything that needs compiling raises
+  :class:`~halfpipe_cli.errors.NativeError`, which says what to install.
 
 Nothing is compiled at import time: :func:`load_model` builds on first use.
 """
@@ -166,11 +169,20 @@ class ModuleSpec:
 
     @functools.cached_property
     def key(self) -> str:
+        """The cache key: sources, flags, compiler, cffi and the Python ABI."""
+        return self._digest(compiler_identity())
+
+    @functools.cached_property
+    def portable_key(self) -> str:
+        """The key without the compiler: finds a built module when no compiler is left."""
+        return self._digest("")
+
+    def _digest(self, compiler: str) -> str:
         import cffi
 
         digest = hashlib.sha256()
         for part in (self.name, self.cdef, self.prelude, " ".join(self.flags),
-                     compiler_identity(), cffi.__version__, sys.implementation.cache_tag,
+                     compiler, cffi.__version__, sys.implementation.cache_tag,
                      sysconfig.get_config_var("EXT_SUFFIX") or "", sys.platform):
             digest.update(part.encode() + b"\0")
         for file_name, text in sorted(self.files):
@@ -334,7 +346,9 @@ def build(spec: ModuleSpec, use_shared: bool = True) -> Path:
             (final / "module.sha256").write_text(_sha256_file(module_file) + "\n")
             (final / "sources.json").write_text(json.dumps(
                 {"name": spec.name, "files": [n for n, _ in spec.files],
-                 "flags": list(spec.flags), "compiler": compiler_identity()}, indent=1))
+                 "flags": list(spec.flags), "compiler": compiler_identity(),
+                 "module_name": spec.module_name, "portable_key": spec.portable_key},
+                indent=1))
             os.replace(final, target)
             with open(root / "builds.log", "a") as log:  # one line per compilation
                 log.write(f"{spec.key[:32]} {spec.name} pid={os.getpid()}\n")
@@ -352,8 +366,15 @@ def load(spec: ModuleSpec) -> ModuleType:
     A cached module that passes its hash check but does not load (replaced together with
     its hash record) is discarded and built again, once.
     """
-    if spec.key in _LOADED:
-        return _LOADED[spec.key]
+    try:
+        key = spec.key
+    except NativeError:  # no compiler: a module built earlier (by any compiler) will do
+        module = _load_without_compiler(spec)
+        if module is None:
+            raise
+        return module
+    if key in _LOADED:
+        return _LOADED[key]
     try:
         module = _import(spec, build(spec))
     except ImportError as first:
@@ -368,9 +389,41 @@ def load(spec: ModuleSpec) -> ModuleType:
     return module
 
 
-def _import(spec: ModuleSpec, directory: Path) -> ModuleType:
-    module_file = _module_file(directory, spec)
-    import_spec = importlib.util.spec_from_file_location(spec.module_name, module_file)
+def _load_without_compiler(spec: ModuleSpec) -> ModuleType | None:
+    """The module of ``spec`` from a cache entry built by some compiler, or None."""
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    for record in sorted(configured_cache_dir().glob("*/sources.json")):
+        try:
+            about = json.loads(record.read_text())
+        except (OSError, ValueError):
+            continue
+        if not isinstance(about, dict) or about.get("portable_key") != spec.portable_key:
+            continue
+        name = str(about.get("module_name", ""))
+        module_file = record.parent / f"{name}{suffix}"
+        try:
+            valid = (record.parent / "module.sha256").read_text().strip() == \
+                _sha256_file(module_file)
+        except OSError:
+            valid = False
+        if not valid:
+            continue
+        if name in _LOADED:
+            return _LOADED[name]
+        try:
+            module = _import(spec, record.parent, name)
+        except ImportError:
+            continue
+        _LOADED[name] = module
+        return module
+    return None
+
+
+def _import(spec: ModuleSpec, directory: Path, name: str | None = None) -> ModuleType:
+    name = name or spec.module_name
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    module_file = directory / f"{name}{suffix}"
+    import_spec = importlib.util.spec_from_file_location(name, module_file)
     if import_spec is None or import_spec.loader is None:  # pragma: no cover
         raise NativeError(f"cannot load {module_file}")
     module = importlib.util.module_from_spec(import_spec)  # dlopen: may raise ImportError

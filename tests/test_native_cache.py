@@ -97,6 +97,17 @@ def test_unwritable_cache_falls_back_to_a_private_one_with_a_warning(tmp_path, m
     assert float(out.decode()) == float(expected[0])
 
 
+def test_a_module_built_earlier_loads_when_the_compiler_is_gone(tmp_path):
+    cache = tmp_path / "cache"
+    first = _start(cache)
+    out, err = first.communicate(timeout=300)
+    assert first.returncode == 0, err.decode()
+    second = _start(cache, {"CC": "/nonexistent/bin/cc"})
+    out2, err2 = second.communicate(timeout=300)
+    assert second.returncode == 0, err2.decode()
+    assert out2 == out and len(_builds(cache)) == 1
+
+
 def test_no_compiler_gives_a_clear_message(tmp_path):
     result = run_cli("derive", "--quiet", env={"HALFPIPE_CACHE_DIR": str(tmp_path / "c"),
                                                "CC": "/nonexistent/bin/cc"})
