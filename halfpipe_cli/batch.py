@@ -25,7 +25,14 @@ import numpy as np
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import Ramp
-from halfpipe_cli.ride import SINGULAR_REASONS, Contact, Model, NativeIntegrator, NativeRide
+from halfpipe_cli.ride import (
+    SINGULAR_REASONS,
+    Contact,
+    Model,
+    NativeIntegrator,
+    NativeRide,
+    native_options,
+)
 
 #: Outcomes by ``HP_RIDE_*`` status; negative ones are faults (no result for that ride).
 OUTCOMES = {1: "lip", 2: "left-ramp", 3: "stalled", 4: "time-limit", -1: "singular",
@@ -171,15 +178,7 @@ class RideBatch:
         self._structs = self.ffi.new("hp_ride[]", len(self.templates))
         for i, template in enumerate(self.templates):
             self._structs[i] = template.struct[0]
-        opt = self.ffi.new("hp_ride_options *")
-        opt.ode.rtol, opt.ode.atol = integrator.rtol, integrator.atol
-        opt.ode.first_step = 0.0
-        opt.ode.max_step = 0.0 if math.isinf(integrator.max_step) else integrator.max_step
-        opt.ode.max_steps = integrator.max_steps
-        opt.t_max = float(t_max)
-        opt.stop_on_leave = 1 if Contact(contact) is Contact.UNILATERAL else 0
-        opt.track_peak = 1 if peak else 0
-        self._opt = opt
+        self._opt = native_options(self.ffi, integrator, t_max, Contact(contact), peak)
         self.integrator, self.contact, self.t_max = integrator, Contact(contact), float(t_max)
 
     def prepare(self, template_index: Sequence[int] | np.ndarray | None = None,

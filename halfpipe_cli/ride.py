@@ -270,6 +270,19 @@ class NativeRide:
         return f"{what} {self.where(t, y, segment)}; no result was produced"
 
 
+#: The longest integrator step (s), whatever --max-step says. The lip and junction events
+#: (ride.c: u - u_end + 1 s * max(0, -sigma')) see a step that passes the end, turns and
+#: slides back below it only if the slide within the step lasts less than 1 s (the slid
+#: distance is then below 1 s times the speed). Free fall on a vertical has no truncation
+#: error, so without a cap DOP853's steps grow to seconds there.
+EVENT_MAX_STEP = 1.0
+
+
+def event_safe_max_step(max_step: float) -> float:
+    """``max_step`` capped at :data:`EVENT_MAX_STEP`."""
+    return min(max_step, EVENT_MAX_STEP)
+
+
 #: What each ``HP_SINGULAR_*`` reason means.
 SINGULAR_REASONS = {
     1: "the CoM reached the centre of curvature of the ramp (1 - h*kappa -> 0)",
@@ -430,7 +443,8 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
 
         try:
             solution = solve_ivp(fun, (t0, t_max), y, method=options.method, rtol=options.rtol,
-                                 atol=options.atol, max_step=options.max_step, events=events,
+                                 atol=options.atol,
+                                 max_step=event_safe_max_step(options.max_step), events=events,
                                  dense_output=True)
         except _NonFiniteError as fault:
             raise SolverError(f"the right-hand side is not finite "
@@ -523,17 +537,24 @@ def _last_finite(candidate: np.ndarray, fallback: np.ndarray) -> np.ndarray:
 _FAULTS = {-1: "singular", -2: "nonfinite", -3: "integrator", -4: "bad input"}
 
 
-def _native_call(ride: NativeRide, options: NativeIntegrator, t_max: float, contact: Contact,
-                 grid: np.ndarray | None):
-    ffi, lib = ride.ffi, ride.lib
+def native_options(ffi, options: NativeIntegrator, t_max: float, contact: Contact,
+                   peak: bool = True):
+    """The ``hp_ride_options`` of a native ride (single or batched)."""
     opt = ffi.new("hp_ride_options *")
     opt.ode.rtol, opt.ode.atol = options.rtol, options.atol
     opt.ode.first_step = 0.0
-    opt.ode.max_step = 0.0 if math.isinf(options.max_step) else options.max_step
+    opt.ode.max_step = event_safe_max_step(options.max_step)
     opt.ode.max_steps = options.max_steps
-    opt.t_max = t_max
-    opt.stop_on_leave = 1 if contact is Contact.UNILATERAL else 0
-    opt.track_peak = 1
+    opt.t_max = float(t_max)
+    opt.stop_on_leave = 1 if Contact(contact) is Contact.UNILATERAL else 0
+    opt.track_peak = 1 if peak else 0
+    return opt
+
+
+def _native_call(ride: NativeRide, options: NativeIntegrator, t_max: float, contact: Contact,
+                 grid: np.ndarray | None):
+    ffi, lib = ride.ffi, ride.lib
+    opt = native_options(ffi, options, t_max, contact)
     result = ffi.new("hp_ride_result *")
     record_t = np.empty(RECORD_CAPACITY)
     record_y = np.empty((RECORD_CAPACITY, NSTATE))

@@ -232,20 +232,26 @@ def test_stalling_rider_stops_at_the_energy_height():
 
 
 @pytest.mark.parametrize("integrator", ["scipy", "native"])
-@pytest.mark.parametrize(("vert", "v0", "rtol"), [(1.5, 9.0, 1e-10), (1.0, 9.0, 1e-11),
-                                                  (1.2, 9.0, 1e-10), (3.0, 10.6, 1e-10)])
-def test_a_slow_lip_at_the_top_of_a_long_vertical_is_not_stepped_over(vert, v0, rtol,
+@pytest.mark.parametrize(("flat", "vert", "v0", "rtol"), [
+    (0.0, 1.5, 9.0, 1e-10), (0.0, 1.0, 9.0, 1e-11), (0.0, 1.2, 9.0, 1e-10),
+    (0.0, 3.0, 10.6, 1e-10), (0.0, 1.5, 9.32, 1e-10), (0.0, 1.5, 9.0, 1e-9),
+    (2.0, 1.5, 8.98, 1e-9)])
+def test_a_slow_lip_at_the_top_of_a_long_vertical_is_not_stepped_over(flat, vert, v0, rtol,
                                                                        integrator):
-    # Constant h on the vertical is free fall: the integrator takes one long step up past
-    # the lip and back. The rider must still reach the lip, at the energy speed.
+    # Constant h on the vertical is free fall: no truncation error, so the integrator's
+    # steps grow long and one can go up past the lip and back (the first fix, without
+    # the step cap, still missed the 9.32 m/s and the 1e-9 cases: a 3.5 s step). The
+    # rider must still reach the lip, at the energy speed.
     options = {"scipy": ScipyIntegrator, "native": NativeIntegrator}[integrator]
-    result = ride(QuarterPipe(3.5, 0.0, vert), CONSTANT, "exact", v0=v0,
+    result = ride(QuarterPipe(3.5, flat, vert), CONSTANT, "exact", v0=v0,
                   integrator=options(rtol=rtol, atol=1e-12))
     assert result.reached_lip and not result.stalled
     lip_height = 3.5 + vert
     assert result.exit.position[1] == pytest.approx(lip_height, abs=1e-9)
-    assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * (lip_height - 0.9)),
-                                              rel=1e-8)
+    # Energy: v_exit^2 = v0^2 - 2 g dy to 1e-8 of v0^2 (a slow exit amplifies the relative
+    # error of the speed itself by v0^2/v_exit^2, 400x at 0.45 m/s).
+    assert result.exit.speed**2 == pytest.approx(v0**2 - 2 * G * (lip_height - 0.9),
+                                                 abs=1e-8 * v0**2)
     assert result.trajectory.s[-1] <= result.parameters["ramp"]["length"] + 1e-9
 
 
