@@ -31,3 +31,28 @@ def source_stamp() -> str:
         digest.update(path.name.encode() + b"\0")
         digest.update(path.read_bytes().replace(b"\r\n", b"\n"))
     return digest.hexdigest()
+
+
+HEADER_END = " */\n"
+BODY_TAG = " * body-sha256: sha256:"
+
+
+def body_digest(text: str) -> str:
+    """sha256 of what follows a file's header comment (its first ``" */"`` line)."""
+    import hashlib
+
+    head, _, body = text.partition(HEADER_END)
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def seal(text: str) -> str:
+    """``text`` with a ``body-sha256`` line added to its header comment, so that a
+    truncated or edited file can be told from the one emitted (cheaply, no derivation)."""
+    head, end, body = text.partition(HEADER_END)
+    return f"{head}{BODY_TAG}{body_digest(text)}\n{end}{body}" if end else text
+
+
+def is_sealed(text: str) -> bool:
+    """Whether ``text`` carries a ``body-sha256`` line that matches its body."""
+    head, _, _ = text.partition(HEADER_END)
+    return f"{BODY_TAG}{body_digest(text)}" in head

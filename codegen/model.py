@@ -13,6 +13,7 @@ from codegen import (
     euler_lagrange,
     forward,
     pumping,
+    seal,
     source_stamp,
     torque,
     variational,
@@ -41,7 +42,7 @@ def build(groups: dict[str, Callable[[], list[CFunction]]] | None = None) -> dic
     files[MANIFEST] = manifest_file(built, stamp)
     if groups is None and sorted(files) != sorted(GENERATED_FILES):
         raise RuntimeError(f"codegen writes {sorted(files)}; update GENERATED_FILES")
-    return files
+    return {name: seal(text) for name, text in files.items()}
 
 
 def write(out: Path, files: dict[str, str]) -> list[str]:

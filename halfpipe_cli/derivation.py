@@ -99,17 +99,17 @@ _STAMP = re.compile(r"source-stamp: sha256:([0-9a-f]{64})")
 
 def _is_current(directory: Path, stamp: str) -> bool:
     """Whether every file the codegen writes is in ``directory`` with ``stamp`` in its
-    header (a missing, truncated or overwritten file makes the directory stale)."""
-    from codegen import GENERATED_FILES
+    header and a body that matches its ``body-sha256`` (a missing, truncated, edited or
+    overwritten file makes the directory stale)."""
+    from codegen import GENERATED_FILES, is_sealed
 
     for name in GENERATED_FILES:
         try:
-            with open(directory / name, encoding="utf-8", errors="replace") as handle:
-                head = handle.read(1024)
+            text = (directory / name).read_text(encoding="utf-8", errors="replace")
         except OSError:
             return False
-        match = _STAMP.search(head)
-        if match is None or match.group(1) != stamp:
+        match = _STAMP.search(text[:2048])
+        if match is None or match.group(1) != stamp or not is_sealed(text):
             return False
     return True
 

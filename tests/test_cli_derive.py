@@ -64,10 +64,12 @@ def test_derive_into_another_directory_rederives_once(tmp_path):
     # ... and a damaged directory is stale: re-derived, byte-identical to generated/.
     (out / "torque.c").unlink()
     (out / "forward.c").write_text("{}\n")
+    truncated = (out / "pumping.c").read_bytes()[:3000]  # header and stamp intact
+    (out / "pumping.c").write_bytes(truncated)
     third = run_cli("derive", "--out", str(out))
     assert third.returncode == 0, third.stderr.decode()
     assert "re-derived" in third.stdout.decode()
-    for name in ("torque.c", "forward.c"):
+    for name in ("torque.c", "forward.c", "pumping.c"):
         assert (out / name).read_bytes() == (ROOT / "generated" / name).read_bytes()
 
 
