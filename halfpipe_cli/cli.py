@@ -42,6 +42,16 @@ def output_targets(scenario: Any, **flags: str | None) -> dict[str, tuple[str, s
             for option, path in flags.items()}
 
 
+def scenario_input(scenario: Any, flag: str, value: Any, section: str, key: str
+                   ) -> dict[str, Any]:
+    """{name: path} of an input file: from its flag, else from the scenario (then named by
+    file and key); empty if neither gives one."""
+    if value is not None:
+        return {flag: value}
+    given = scenario.get(section, key)
+    return {f"{scenario.source}: [{section}].{key}": given} if given is not None else {}
+
+
 def check_outputs(inputs: dict[str, Any] | None = None,
                   targets: dict[str, tuple[str, str | None]] | None = None) -> None:
     """Fail early (exit 2) if an output target cannot be written, if two outputs name the
@@ -228,10 +238,10 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
     base = resolve(preset, scenario_file)
     targets = output_targets(base, json=json_target, csv=csv_target, plot=plot_target)
     (_, json_target), (_, csv_target), (_, plot_target) = targets.values()
-    check_outputs({"--scenario": scenario_file, "--path": csv_path or base.get("ramp", "path")},
-                  targets)
+    check_outputs({"--scenario": scenario_file,
+                   **scenario_input(base, "--path", csv_path, "ramp", "path")}, targets)
     if plot_target is not None:
-        plot_format(plot_target)
+        plot_format(plot_target, targets["plot"][0])
     result = run(preset=preset, scenario=scenario_file, ramp=ramp, radius=radius, flat=flat,
                  vert=vert, blend=blend, x=x_formula, y=y_formula, u_range=u_range,
                  path=csv_path, smoothing=smoothing, v0=v0, mass=mass, g=g, h=h, pump=pump,
@@ -283,11 +293,13 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
     from halfpipe_cli.scenario import resolve
     from halfpipe_cli.sweep import sweep as run
 
-    targets = output_targets(resolve(preset, scenario_file), csv=csv_target, json=json_target)
+    base = resolve(preset, scenario_file)
+    targets = output_targets(base, csv=csv_target, json=json_target)
     if targets["csv"][1] is None and targets["json"][1] is None:
         targets["csv"] = ("--csv", "-")  # the default: the table to stdout
     (_, csv_target), (_, json_target) = targets.values()
-    check_outputs({"--scenario": scenario_file, "--rides": rides_file}, targets)
+    check_outputs({"--scenario": scenario_file,
+                   **scenario_input(base, "--rides", rides_file, "sweep", "rides")}, targets)
     state: dict[str, Any] = {}
 
     def progress(count: int, total: int) -> None:
@@ -377,7 +389,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     (_, json_target), (_, csv_target), (_, plot_target) = targets.values()
     check_outputs({"--scenario": scenario_file}, targets)
     if plot_target is not None:
-        plot_format(plot_target)
+        plot_format(plot_target, targets["plot"][0])
     progress = None if quiet else _ProgressLine()
     try:
         result = run(method=method, preset=preset, scenario=scenario_file, height=height,

@@ -23,7 +23,7 @@ import numpy as np
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.native import generated_dir, load_model
 from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.scenario import Scenario, resolve
+from halfpipe_cli.scenario import Scenario, parse_numbers, resolve
 
 X_NAMES = ("x1", "x2", "x3", "x4", "x5", "x6")
 X_MEANING = ("alpha_x", "alpha_y", "alpha_x'", "alpha_y'", "alpha_x''", "alpha_y''")
@@ -137,25 +137,6 @@ def ensure_generated(out: str | Path | None = None, force: bool = False) -> Gene
     return Generation(str(directory), True, tuple(changed), time.perf_counter() - start, stamp)
 
 
-def _parse_floats(text: str | Sequence[float] | None, count: int, what: str) -> tuple | None:
-    if text is None:
-        return None
-    if isinstance(text, str):
-        parts = [p.strip() for p in text.split(",")]
-        try:
-            values = [float(p) for p in parts]
-        except ValueError:
-            raise InputError(f"{what}: expected {count} comma-separated numbers, got "
-                             f"{text!r}") from None
-    else:
-        values = [float(v) for v in text]
-    if len(values) != count:
-        raise InputError(f"{what}: expected {count} numbers, got {len(values)}")
-    if not all(math.isfinite(v) for v in values):
-        raise InputError(f"{what}: values must be finite, got {values}")
-    return tuple(values)
-
-
 def default_origin(scenario: Scenario) -> tuple[float, float]:
     """The torque origin: ``[model].origin``, else the transition circle's centre."""
     origin = scenario.get("model", "origin")
@@ -222,8 +203,8 @@ def derive(
     for name, value in (("--mass", mass), ("--g", g)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
-    origin_point = _parse_floats(origin, 2, "--origin")
-    point = _parse_floats(expand_at, 6, "--expand-at")
+    origin_point = None if origin is None else parse_numbers(origin, 2, "--origin")
+    point = None if expand_at is None else parse_numbers(expand_at, 6, "--expand-at")
     pumping = (Pumping.from_expression(h, "--h") if h is not None
                else Pumping.from_scenario(base.section("pumping")))
     if pumping.depends_on_arc_length:

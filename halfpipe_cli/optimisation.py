@@ -48,7 +48,7 @@ from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.pumping import Pumping, Strategy
 from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
 from halfpipe_cli.ride import Contact, ExactModel, PaperModel, ScipyIntegrator
-from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.text import table_row
 
 #: Points of the feet path in results (``ramp.x``, ``ramp.y``) and the CSV.
@@ -840,12 +840,6 @@ def _check(section: str, key: str, value: Any, flag: str) -> Any:
     return validate_value(flag, SCHEMA[section][key], value)
 
 
-def _floats(value: Any, count: int, what: str) -> tuple[float, ...]:
-    from halfpipe_cli.simulation import _parse_numbers
-
-    return _parse_numbers(value, count, what)
-
-
 _EL_ONLY = ("integrand", "end_time", "free_end_time", "expand_at")
 _DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "optimise_pumping",
                 "h_min", "h_max", "rate_limit", "pump_degree", "width")
@@ -933,8 +927,8 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
         if options.get(key):
             v[key] = _check("variational", key, bool(options[key]), "--" + key.replace("_", "-"))
     if options.get("expand_at") is not None:
-        v["expand_at"] = _check("variational", "expand_at",
-                                _floats(options["expand_at"], 6, "--expand-at"), "--expand-at")
+        point = parse_numbers(options["expand_at"], 6, "--expand-at")
+        v["expand_at"] = _check("variational", "expand_at", point, "--expand-at")
     if options.get("width") is not None:
         overrides["ramp"]["width"] = _check("ramp", "width", options["width"], "--width")
     for key in ("h_min", "h_max", "rate_limit"):

@@ -23,11 +23,12 @@ _STYLE = {"exact": {"color": "#1f77b4", "linestyle": "-"},
           "paper": {"color": "#d62728", "linestyle": "--"}}
 
 
-def plot_format(path: str | Path) -> str:
-    """The figure format of ``path`` from its extension; InputError if unsupported."""
+def plot_format(path: str | Path, what: str = "--plot") -> str:
+    """The figure format of ``path`` from its extension; InputError if unsupported
+    (``what`` names where the path came from)."""
     suffix = Path(path).suffix.lower().lstrip(".")
     if suffix not in FORMATS:
-        raise InputError(f"--plot {path}: unknown figure format {suffix or '(none)'!r}; use a "
+        raise InputError(f"{what} {path}: unknown figure format {suffix or '(none)'!r}; use a "
                          f"file name ending in {', '.join('.' + f for f in FORMATS)}")
     return suffix
 

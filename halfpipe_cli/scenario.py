@@ -179,6 +179,29 @@ def _out_of_range(where: str, value: float, positive: bool = False) -> InputErro
     return None
 
 
+def parse_numbers(value: Any, count: int, what: str) -> tuple[float, ...]:
+    """``count`` finite numbers in range from ``"X,Y,..."`` or a sequence (flags such as
+    ``--origin``, ``--u-range``, ``--expand-at``); InputError naming ``what`` otherwise."""
+    if isinstance(value, str):
+        try:
+            numbers = [float(p) for p in value.split(",")]
+        except ValueError:
+            raise InputError(f"{what}: expected {count} comma-separated numbers, got "
+                             f"{value!r}") from None
+    else:
+        try:
+            numbers = [float(v) for v in value]
+        except (TypeError, ValueError):
+            raise InputError(f"{what}: expected {count} finite numbers, got {value!r}"
+                             ) from None
+    if len(numbers) != count or not all(math.isfinite(v) for v in numbers):
+        raise InputError(f"{what}: expected {count} finite numbers, got {value!r}")
+    for number in numbers:
+        if error := _out_of_range(what, number):
+            raise error
+    return tuple(numbers)
+
+
 def validate_value(where: str, spec: Field, value: Any) -> Any:
     """Check one value against its field; return it normalised (floats, tuples)."""
     def fail() -> InputError:

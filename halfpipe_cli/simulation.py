@@ -38,7 +38,7 @@ from halfpipe_cli.ride import (
     RawRide,
     ScipyIntegrator,
 )
-from halfpipe_cli.scenario import SCHEMA, Scenario, resolve, validate_value
+from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.text import table_row
 
 DEFAULT_MASS = 70.0
@@ -577,20 +577,6 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
 # --- the verb -------------------------------------------------------------------------
 
 
-def _parse_numbers(value: Any, count: int, what: str) -> tuple[float, ...]:
-    if isinstance(value, str):
-        try:
-            numbers = [float(p) for p in value.split(",")]
-        except ValueError:
-            raise InputError(f"{what}: expected {count} comma-separated numbers, got "
-                             f"{value!r}") from None
-    else:
-        numbers = [float(v) for v in value]
-    if len(numbers) != count or not all(math.isfinite(v) for v in numbers):
-        raise InputError(f"{what}: expected {count} finite numbers, got {value!r}")
-    return tuple(numbers)
-
-
 def _pump_parameters(values: Mapping[str, Any] | Sequence[str] | None) -> dict[str, float]:
     if values is None:
         return {}
@@ -626,7 +612,7 @@ def build_scenario(base: Scenario, options: Mapping[str, Any]) -> Scenario:
         if value is None:
             continue
         if key == "u_range":
-            value = _parse_numbers(value, 2, "--u-range")
+            value = parse_numbers(value, 2, "--u-range")
         if key == "path":
             value = str(value)
         overrides["ramp"][key] = _check("ramp", key, value, f"--{option.replace('_', '-')}")
@@ -658,7 +644,7 @@ def build_scenario(base: Scenario, options: Mapping[str, Any]) -> Scenario:
         overrides["model"]["name"] = _check("model", "name", options["model"], "--model")
     if options.get("origin") is not None:
         overrides["model"]["origin"] = _check("model", "origin",
-                                              _parse_numbers(options["origin"], 2, "--origin"),
+                                              parse_numbers(options["origin"], 2, "--origin"),
                                               "--origin")
     for option in ("g", "curvature", "gravity", "contact"):
         if options.get(option) is not None:

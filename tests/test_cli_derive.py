@@ -80,7 +80,7 @@ def test_derive_into_another_directory_rederives_once(tmp_path):
         (["--h", "y +"], "--h"),
         (["--h", "0.8 + z"], "unknown name 'z'"),
         (["--h", "0.5 + s"], "feet height y only"),
-        (["--expand-at", "1,2,3"], "--expand-at: expected 6 numbers"),
+        (["--expand-at", "1,2,3"], "--expand-at: expected 6 finite numbers"),
         (["--expand-at", "1,2,3,4,5,six"], "--expand-at"),
         (["--expand-at", "0,0,nan,0,0,1"], "finite"),
         (["--expand-at", "0,0,0,0,0,1"], "|alpha'| = 0"),
@@ -89,6 +89,8 @@ def test_derive_into_another_directory_rederives_once(tmp_path):
         (["--origin", "1"], "--origin"),
         (["--preset", "nope"], "unknown preset"),
         (["--mass", "abc"], "mass"),
+        (["--origin", "0,1e300"], "--origin: 1e+300 is outside the range halfpipe handles"),
+        (["--expand-at", "0,0,1e7,0,0,0"], "--expand-at: 10000000.0 is outside the range"),
     ],
 )
 def test_derive_bad_input_exits_2_with_a_message(args, needle):

@@ -99,7 +99,7 @@ HOSTILE: list[Hostile] = [
     h("derive", "--g", "-inf", needles=("--g", "infinite")),
     h("derive", "--origin", "nan,1", needles=("--origin", "finite")),
     h("derive", "--expand-at", "0,0,1e309,0,0,1", needles=("--expand-at", "finite")),
-    h("derive", "--expand-at", "1,2,3", needles=("--expand-at", "expected 6 numbers")),
+    h("derive", "--expand-at", "1,2,3", needles=("--expand-at", "expected 6 finite numbers")),
     h("derive", "--expand-at", "0,0,0,0,0,1", needles=("|alpha'| = 0",)),
     h("simulate", "--model", "paper", "--origin", "1e309,0", needles=("--origin", "finite")),
     h(*CURVE, "--x", "u", "--y", "u", "--u-range", "0,1e309", needles=("--u-range", "finite")),
