@@ -296,7 +296,7 @@ def _zoom_inset(ax, drawn: dict[str, list]) -> None:
     low, high = inner.min(axis=0) - margin, inner.max(axis=0) + margin
     inset.set_xlim(low[0], high[0])
     inset.set_ylim(low[1], high[1])
-    inset.set_aspect("equal", adjustable="datalim")
+    inset.set_aspect("equal", adjustable="box")  # the limits stay; the box takes the shape
     inset.tick_params(labelsize=8)
     inset.set_title("zoom: the baseline and the direct optimum", fontsize=8.5)
     ax.indicate_inset_zoom(inset, edgecolor="#777777")
