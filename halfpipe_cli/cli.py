@@ -33,6 +33,19 @@ def emit_json(target: str, payload: dict[str, Any]) -> None:
     write_json(target, payload)
 
 
+def write_outputs(result: Any, json_target: str | None, csv_target: str | None,
+                  plot_target: str | None = None) -> bool:
+    """Write the outputs asked for (``-``: stdout); return whether stdout is still free
+    for the summary table."""
+    if json_target:
+        emit_json(json_target, result.to_dict())
+    if csv_target:
+        result.write_csv(csv_target)
+    if plot_target:
+        result.plot(plot_target)
+    return "-" not in (json_target, csv_target)
+
+
 def output_targets(scenario: Any, **flags: str | None) -> dict[str, tuple[str, str | None]]:
     """{option: (name, path)}: each output from its flag, else from the scenario's
     ``[outputs]`` (then named by the file and key, for messages)."""
@@ -249,13 +262,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
                  curvature=curvature, gravity=gravity, contact=contact,
                  integrator=integrator, method=method, rtol=rtol, atol=atol,
                  max_step=max_step, t_max=t_max)
-    if json_target:
-        emit_json(json_target, result.to_dict())
-    if csv_target:
-        result.write_csv(csv_target)
-    if plot_target:
-        result.plot(plot_target)
-    if not quiet and "-" not in (json_target, csv_target):
+    if write_outputs(result, json_target, csv_target, plot_target) and not quiet:
         click.echo(result.table())
 
 
@@ -316,11 +323,7 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
     finally:
         if "bar" in state:
             state["bar"].__exit__(None, None, None)
-    if csv_target:
-        result.write_csv(csv_target)
-    if json_target:
-        result.write_json(json_target)
-    if not quiet and "-" not in (csv_target, json_target):
+    if write_outputs(result, json_target, csv_target) and not quiet:
         click.echo(result.table())
 
 
@@ -404,13 +407,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     finally:
         if progress is not None:
             progress.close()
-    if json_target:
-        emit_json(json_target, result.to_dict())
-    if csv_target:
-        result.write_csv(csv_target)
-    if plot_target:
-        result.plot(plot_target)
-    if not quiet and "-" not in (json_target, csv_target):
+    if write_outputs(result, json_target, csv_target, plot_target) and not quiet:
         click.echo(result.table())  # ends with a WARNING line per unrideable candidate
     else:  # no table (quiet, or it would corrupt stdout): the warnings go to stderr
         for warning in result.warnings():

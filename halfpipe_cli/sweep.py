@@ -465,11 +465,6 @@ class SweepResult:
                 writer.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
                                  for v in row])
 
-    def write_json(self, target: str | Path) -> None:
-        from halfpipe_cli.io import write_json
-
-        write_json(target, self.to_dict())
-
     def table(self) -> str:
         """A short summary for the terminal."""
         outcomes: dict[str, int] = {}
