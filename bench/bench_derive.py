@@ -14,15 +14,18 @@ GROUP = "derive"
 
 NOTES = """
 **derive, batched C against `sympy.lambdify`.** The issue's target, batched C ≥ 50×
-lambdify, is met against lambdify called one point per call (as an ODE right-hand side
-calls it) for the torque, its Taylor data and the Euler-Lagrange residual (130-250×); the
-small `forward_exact` sits at the target (44-54× from run to run: its cost is two libm
-calls, `sin` and `cos`). Against lambdify vectorised over 100,000 points with NumPy it is
-not met: 3-11× with lambdify's `cse=True`, 4-220× with its default (no CSE; 220× for the
-400-term Taylor data). NumPy's vectorised loops are C loops too; the gap left is what the
-emitted code saves by sharing subexpressions and keeping intermediates in registers.
-Closing it further would need SIMD across points (vector `libm` needs `-ffast-math`,
-which the project forbids).
+lambdify, depends on how lambdify is called. Called one point per call, as an ODE
+right-hand side calls it, it is met: against lambdify as written
+(`sympy.lambdify(args, exprs, "numpy")`, no CSE) by about 100× for the small
+`forward_exact` and 400× or more for the torque and its Taylor data; against lambdify
+with `cse=True` by 100-250× for the torque, its Taylor data and the Euler-Lagrange
+residual, while `forward_exact` sits at the target (42-54× from run to run: its cost is
+two libm calls, `sin` and `cos`). Against lambdify vectorised over 100,000 points with
+NumPy it is not met: 3-11× with `cse=True`, 4-220× without (220× for the 400-term Taylor
+data). NumPy's vectorised loops are C loops too; the gap left is what the emitted code
+saves by sharing subexpressions and keeping intermediates in registers. Closing it
+further would need SIMD across points (vector `libm` needs `-ffast-math`, which the
+project forbids).
 """
 
 
@@ -104,6 +107,12 @@ def c_versus_lambdify() -> list[Row]:
                             plain_seconds / (c_seconds / count), "x", ">= 50x",
                             "the expanded expressions, vectorised"))
         scalars = [[float(v) for v in row] + [float(v) for v in params] for row in inputs[:200]]
+        if name != "el_residual":
+            plain_call = best_of(lambda f=plain, rows_=scalars: [f(*r) for r in rows_],
+                                 repeats=3) / len(scalars)
+            rows.append(Row(GROUP, f"ratio lambdify/C, {name}, one point per call, "
+                            "lambdify's default (no CSE)", plain_call / (c_seconds / count),
+                            "x", ">= 50x", "sympy.lambdify(args, exprs, 'numpy') as written"))
         per_call = best_of(lambda f=lam, rows_=scalars: [f(*r) for r in rows_], repeats=3)
         per_call /= len(scalars)
         rows.append(Row(GROUP, f"ratio lambdify/C, {name}, one point per call",
