@@ -421,6 +421,8 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     if check:
         check_pumping(ramp, pumping)
     native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
+    if isinstance(model, PaperModel):
+        _check_origin_off_the_start(native, model)
     raw = integrator.run(native, t_max, contact)
     used = {
         "ramp": ramp.to_dict(),
@@ -678,6 +680,17 @@ def _integrator_from(solver: Mapping[str, Any], value: Any) -> Integrator:
                              "only (use --integrator scipy for other methods)")
         return NativeIntegrator(**kwargs)
     return ScipyIntegrator(method=solver.get("method", "DOP853"), **kwargs)
+
+
+def _check_origin_off_the_start(native: NativeRide, model: PaperModel) -> None:
+    """The paper's torque about O has no lever where the CoM is at O: refuse a start there
+    (it would only show up as a non-finite value at t = 0)."""
+    start = native.observe(native.initial_state()[None, :], np.zeros(1, dtype=np.int32))
+    com = (float(start["com_x"][0]), float(start["com_y"][0]))
+    if math.dist(com, model.origin) <= 1e-9 * max(1.0, math.hypot(*com)):
+        raise InputError(f"--origin {model.origin[0]:g},{model.origin[1]:g}: the torque "
+                         "origin O is the CoM's start point, where the paper's lever "
+                         "R = P - O vanishes; choose another origin")
 
 
 def rider_values(merged: Scenario) -> tuple[float, float, float]:

@@ -239,6 +239,8 @@ HOSTILE += [
       needles=("s.toml: [ramp].path", "cannot read gone.csv")),
     h(*CSV, files={"s.csv": "x,y\n0,0\n1,1e308\n2,3\n3,4\n"},
       needles=("s.csv", "row 3", "outside the range halfpipe handles")),
+    h("simulate", "--model", "paper", "--origin", "0,0.7",
+      needles=("--origin 0,0.7", "the CoM's start point")),
 ]
 
 #: The rows that must fail before the verb's work starts (outputs and option types).
