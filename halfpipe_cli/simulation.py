@@ -505,8 +505,9 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
 
     def add(code: str, mask: np.ndarray, text: str) -> None:
         s, t, position = _extent(mask, raw, obs)
-        out.append(RideWarning(code, f"{text} for s in [{s[0]:.4g}, {s[1]:.4g}] m "
-                                     f"(t in [{t[0]:.4g}, {t[1]:.4g}] s)", s, t, position))
+        where = (f"at s = {s[0]:.4g} m (t = {t[0]:.4g} s, one sample)" if s[0] == s[1]
+                 else f"for s in [{s[0]:.4g}, {s[1]:.4g}] m (t in [{t[0]:.4g}, {t[1]:.4g}] s)")
+        out.append(RideWarning(code, f"{text} {where}", s, t, position))
 
     if isinstance(model, PaperModel):
         if model.curvature is Curvature.APPROX:
