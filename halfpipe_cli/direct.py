@@ -413,13 +413,14 @@ class DirectOptions:
                              f"{self.radius_margin!r}")
         if self.width is not None and not (math.isfinite(self.width) and self.width > 0):
             raise InputError(f"width: expected a finite number > 0, got {self.width!r}")
-        for name, value, low in (("--starts", self.starts, 1), ("--max-iterations",
-                                                                self.max_iterations, 1)):
-            if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
-                raise InputError(f"{name}: expected a whole number >= {low}, got {value!r}")
-        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool)
-                and self.seed >= 0):
-            raise InputError(f"--seed: expected a whole number >= 0, got {self.seed!r}")
+        # Upper bounds far above any use, so that a typo cannot start a week-long run.
+        for name, value, low, high in (("--starts", self.starts, 1, 1000),
+                                       ("--max-iterations", self.max_iterations, 1, 100_000),
+                                       ("--seed", self.seed, 0, 2**32 - 1)):
+            if not (isinstance(value, int) and not isinstance(value, bool)
+                    and low <= value <= high):
+                raise InputError(f"{name}: expected a whole number >= {low} (at most "
+                                 f"{high}), got {value!r}")
         if self.pump is not None and not (isinstance(self.pump_degree, int)
                                           and 1 <= self.pump_degree <= 12):
             raise InputError(f"--pump-degree: expected a whole number from 1 to 12, got "

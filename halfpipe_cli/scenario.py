@@ -150,8 +150,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
 }
 
 
-def _suggest(name: str, candidates) -> str:
-    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
+def suggest(name: str, candidates, cutoff: float = 0.6) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``candidates``, or ``""``."""
+    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=cutoff)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
@@ -234,7 +235,7 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
     if kind == "choice":
         if not isinstance(value, str) or value not in spec.choices:
             raise InputError(f"{where}: expected {spec.describe()}, got {value!r}"
-                             + (_suggest(value, spec.choices) if isinstance(value, str) else ""))
+                             + (suggest(value, spec.choices) if isinstance(value, str) else ""))
         return value
     if kind in ("point", "numbers"):
         length = 2 if kind == "point" else spec.length
@@ -261,7 +262,7 @@ def validate(data: Mapping[str, Any], source: str) -> dict[str, dict[str, Any]]:
     result: dict[str, dict[str, Any]] = {}
     for section, content in data.items():
         if section not in SCHEMA:
-            raise InputError(f"{source}: unknown section [{section}]{_suggest(section, SCHEMA)}; "
+            raise InputError(f"{source}: unknown section [{section}]{suggest(section, SCHEMA)}; "
                              f"sections are {', '.join(SCHEMA)}")
         if not isinstance(content, Mapping):
             raise InputError(f"{source}: [{section}] must be a table of keys, got {content!r}")
@@ -270,7 +271,7 @@ def validate(data: Mapping[str, Any], source: str) -> dict[str, dict[str, Any]]:
         for key, value in content.items():
             if key not in fields:
                 raise InputError(f"{source}: unknown key [{section}].{key}"
-                                 f"{_suggest(key, fields)}; known keys: {', '.join(fields)}")
+                                 f"{suggest(key, fields)}; known keys: {', '.join(fields)}")
             out[key] = validate_value(f"{source}: [{section}].{key}", fields[key], value)
         result[section] = out
     return result
@@ -335,7 +336,7 @@ def load_preset(name: str) -> Scenario:
     """Load the preset ``name``."""
     names = preset_names()
     if name not in names:
-        raise InputError(f"unknown preset {name!r}{_suggest(name, names)}; presets: "
+        raise InputError(f"unknown preset {name!r}{suggest(name, names)}; presets: "
                          f"{', '.join(names)}")
     text = (resources.files("halfpipe_cli") / "presets" / f"{name}.toml").read_text("utf-8")
     source = f"preset {name!r}"

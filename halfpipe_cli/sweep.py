@@ -43,7 +43,14 @@ import numpy as np
 from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
-from halfpipe_cli.scenario import SCHEMA, Scenario, parse_toml, resolve, validate_value
+from halfpipe_cli.scenario import (
+    SCHEMA,
+    Scenario,
+    parse_toml,
+    resolve,
+    suggest,
+    validate_value,
+)
 
 #: Rides per chunk (one C call each); fixed, so that chunks never depend on the workers.
 CHUNK = 250
@@ -64,23 +71,22 @@ MAX_RIDES = 10_000_000
 # --- what to ride ---------------------------------------------------------------------
 
 
-def _suggest(name: str) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(name, list(PARAMETER_SECTIONS), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
 def check_parameter(name: str, where: str) -> str:
     """``name`` if it can be swept, else an InputError naming the known ones."""
     if name not in PARAMETER_SECTIONS:
-        raise InputError(f"{where}: {name!r} is not a sweep parameter{_suggest(name)}; "
+        raise InputError(f"{where}: {name!r} is not a sweep parameter"
+                         f"{suggest(name, PARAMETER_SECTIONS, cutoff=0.5)}; "
                          f"parameters: {', '.join(PARAMETER_SECTIONS)}")
     return name
 
 
-def _value(name: str, value: Any, where: str) -> float:
+def _value(name: str, value: Any, where: str, text: bool = True) -> float:
+    """One ride parameter, validated; ``text``: a string holding a number is accepted
+    (CSV cells, grid specs), else only numbers are (TOML)."""
     section, key = PARAMETER_SECTIONS[name]
+    if isinstance(value, str) and not text:
+        raise InputError(f"{where}: {name} = {value!r} is a string; write the number "
+                         "without quotes")
     if isinstance(value, str):
         try:
             value = float(value)
@@ -165,8 +171,10 @@ def grid(axes: Sequence[tuple[str, Sequence[float]]], source: str = "--grid") ->
     return Rides(tuple(names), values.reshape(total, len(names)), source)
 
 
-def rides_from_table(names: Sequence[str], rows: Sequence[Sequence[Any]], source: str) -> Rides:
-    """A list of rides (validated; every row must give every name)."""
+def rides_from_table(names: Sequence[str], rows: Sequence[Sequence[Any]], source: str,
+                     text: bool = True) -> Rides:
+    """A list of rides (validated; every row must give every name; ``text``: cells may be
+    numbers written as text, as in CSV)."""
     if not names:
         raise InputError(f"{source}: no parameters")
     for name in names:
@@ -181,7 +189,7 @@ def rides_from_table(names: Sequence[str], rows: Sequence[Sequence[Any]], source
             raise InputError(f"{source}: ride {i + 1} has {len(row)} values, expected "
                              f"{len(names)} ({', '.join(names)})")
         for j, (name, value) in enumerate(zip(names, row)):
-            values[i, j] = _value(name, value, f"{source}: ride {i + 1}")
+            values[i, j] = _value(name, value, f"{source}: ride {i + 1}", text)
     return Rides(tuple(names), values, source)
 
 
@@ -209,7 +217,8 @@ def read_rides(path: str | Path) -> Rides:
             if set(table) != set(names):
                 raise InputError(f"{source}: ride {i + 1} sets {sorted(table)}, the first "
                                  f"sets {sorted(names)}; every ride must set the same keys")
-        return rides_from_table(names, [[t[n] for n in names] for t in tables], source)
+        return rides_from_table(names, [[t[n] for n in names] for t in tables], source,
+                                text=False)
     if path.suffix.lower() != ".csv":
         raise InputError(f"{source}: a rides file must be .csv or .toml")
     try:
@@ -529,8 +538,9 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
 
     if scheduler is None:
         workers = default_workers() if workers is None else workers
-        if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
-            raise InputError(f"--workers: expected a whole number >= 1, got {workers!r}")
+        if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= 1024:
+            raise InputError(f"--workers: expected a whole number >= 1 (at most 1024), got "
+                             f"{workers!r}")
     if progress is not None:
         progress(0, n)
 

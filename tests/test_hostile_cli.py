@@ -241,6 +241,12 @@ HOSTILE += [
       needles=("s.csv", "row 3", "outside the range halfpipe handles")),
     h("simulate", "--model", "paper", "--origin", "0,0.7",
       needles=("--origin 0,0.7", "the CoM's start point")),
+    h("optimise", "--starts", "10000000", needles=("--starts", "at most 1000")),
+    h(*GRID, "--workers", "5000", needles=("--workers", "at most 1024")),
+    h("sweep", "--rides", "r.toml", files={"r.toml": '[[ride]]\nv0 = "9"\n'},
+      needles=("r.toml", "is a string")),
+    h("sweep", "--rides", "r.toml", files={"r.toml": "[[ride]]\nvo = 9\n"},
+      needles=("r.toml", "did you mean 'v0'")),
 ]
 
 #: The rows that must fail before the verb's work starts (outputs and option types).
