@@ -94,6 +94,8 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
                                   zorder=3 if r.model == "exact" else 4)
             line.set_array((tr.speed[:-1] + tr.speed[1:]) / 2)
             geometry.add_collection(line)
+            # An invisible copy, so that the legend's "best" place avoids the path too.
+            geometry.plot(tr.com_x, tr.com_y, alpha=0.0)
             # One label per model, stacked so that two models' labels do not overlap.
             label_offset = (8, 6 + 15 * index)  # above and right of the apex
             if r.exit.air_height is not None and (r.reached_lip or r.left_ramp is not None):
@@ -131,10 +133,11 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
                                 ax=geometry, location="bottom", shrink=0.7, pad=0.02)
         colorbar.set_label("CoM speed (m/s)")
         geometry.set_aspect("equal", adjustable="datalim")
+        geometry.margins(x=0.05, y=0.1)  # room for the labels above the flight apexes
         geometry.autoscale_view()
         geometry.set_xlabel("x (m)")
         geometry.set_ylabel("y (m)")
-        geometry.legend(handles=handles, loc="upper left")
+        geometry.legend(handles=handles, loc="best")
         models = " vs ".join(r.model for r in rides)
         geometry.set_title(f"{models} model: {describe_ramp(first.parameters['ramp'])}\n"
                            f"v0 = {first.parameters['rider']['v0']:g} m/s, m = "

@@ -571,6 +571,15 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
         if mask.any():
             add("bilateral", mask, "the ramp had to pull on the rider (lambda < 0); with "
                 "contact = bilateral the ride went on as if the rider were held to it")
+    theta0 = float(obs["theta"][0])
+    if math.cos(theta0) < 0:  # the normal N = (-sin, cos) points down: under the ramp
+        out.append(RideWarning(
+            "under-the-ramp", f"the ramp starts heading {math.degrees(theta0):.0f} degrees "
+            "from +x, so its normal (to the left of the direction of travel) points down "
+            "and the rider starts under it, as on a ceiling (the rider is always on the "
+            "left of the direction of travel); for a ramp that rises to the left, mirror "
+            "it (x -> -x)", (0.0, 0.0),
+            (0.0, 0.0), (float(obs["feet_x"][0]), float(obs["feet_y"][0]))))
     if raw.outcome is Outcome.TIME_LIMIT:
         out.append(RideWarning("time-limit", f"the time limit t_max = {raw.t_end:g} s was "
                                "reached before the lip"))

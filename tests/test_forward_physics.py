@@ -255,6 +255,16 @@ def test_a_slow_lip_at_the_top_of_a_long_vertical_is_not_stepped_over(flat, vert
     assert result.trajectory.s[-1] <= result.parameters["ramp"]["length"] + 1e-9
 
 
+def test_a_ramp_heading_left_puts_the_rider_under_it_and_says_so():
+    result = ride(CurveRamp("-u", "u**2/4", (0.0, 3.0)), CONSTANT, "exact", v0=8.0)
+    warning = {w.code: w for w in result.warnings}["under-the-ramp"]
+    assert "mirror it" in warning.message
+    # Physically the ramp would have to pull: the rider leaves it at once.
+    assert result.left_ramp is not None and result.left_ramp.s == pytest.approx(0.0)
+    mirrored = ride(CurveRamp("u", "u**2/4", (0.0, 3.0)), CONSTANT, "exact", v0=8.0)
+    assert "under-the-ramp" not in {w.code for w in mirrored.warnings}
+
+
 def test_time_limit_is_a_warning_not_a_result_past_it():
     result = ride(QuarterPipe(3.5, 0.0, 0.5), CONSTANT, "exact", v0=9.0, t_max=0.1)
     assert result.outcome is Outcome.TIME_LIMIT and not result.reached_lip
