@@ -413,14 +413,17 @@ class DirectOptions:
                              f"{self.radius_margin!r}")
         if self.width is not None and not (math.isfinite(self.width) and self.width > 0):
             raise InputError(f"width: expected a finite number > 0, got {self.width!r}")
-        # Upper bounds far above any use, so that a typo cannot start a week-long run.
-        for name, value, low, high in (("--starts", self.starts, 1, 1000),
-                                       ("--max-iterations", self.max_iterations, 1, 100_000),
-                                       ("--seed", self.seed, 0, 2**32 - 1)):
+        # The scenario schema's ranges; the upper bounds are far above any use, so that a
+        # typo cannot start a week-long run.
+        from halfpipe_cli.scenario import SCHEMA
+
+        for key, value in (("starts", self.starts), ("max_iterations", self.max_iterations),
+                           ("seed", self.seed)):
+            low, high = SCHEMA["variational"][key].bounds
             if not (isinstance(value, int) and not isinstance(value, bool)
                     and low <= value <= high):
-                raise InputError(f"{name}: expected a whole number >= {low} (at most "
-                                 f"{high}), got {value!r}")
+                raise InputError(f"--{key.replace('_', '-')}: expected a whole number >= "
+                                 f"{low} (at most {high}), got {value!r}")
         if self.pump is not None and not (isinstance(self.pump_degree, int)
                                           and 1 <= self.pump_degree <= 12):
             raise InputError(f"--pump-degree: expected a whole number from 1 to 12, got "

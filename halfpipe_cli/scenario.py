@@ -38,6 +38,7 @@ class Field:
     doc: str = ""
     choices: tuple[str, ...] = ()
     length: int = 0
+    bounds: tuple[int, int] | None = None  # integers: the inclusive range
 
     def describe(self) -> str:
         names = {
@@ -45,7 +46,8 @@ class Field:
             "positive": "a finite number > 0",
             "nonnegative": "a finite number >= 0",
             "fraction": "a number strictly between 0 and 1",
-            "integer": "a whole number",
+            "integer": ("a whole number" if self.bounds is None
+                        else f"a whole number from {self.bounds[0]} to {self.bounds[1]}"),
             "boolean": "true or false",
             "text": "a string",
             "choice": "one of " + ", ".join(repr(c) for c in self.choices),
@@ -123,15 +125,19 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "free_end_time": Field("boolean"),
         "expand_at": Field("numbers", "expansion point x1..x6", length=6),
         "max_load": _p("normal-load limit, g"),
-        "seed": Field("integer"),
+        "seed": Field("integer", bounds=(0, 2**32 - 1)),
         # The direct method (halfpipe_cli.direct, docs/optimise.md).
         "radius_margin": _nn("direct: kappa h <= 1 - radius_margin"),
-        "starts": Field("integer", "direct: number of starts of the multi-start"),
-        "max_iterations": Field("integer", "direct: SLSQP iterations per start"),
-        "basis": Field("integer", "direct: curvature coefficients (quintic B-splines)"),
+        "starts": Field("integer", "direct: number of starts of the multi-start",
+                        bounds=(1, 1000)),
+        "max_iterations": Field("integer", "direct: SLSQP iterations per start",
+                                bounds=(1, 100_000)),
+        "basis": Field("integer", "direct: curvature coefficients (quintic B-splines)",
+                       bounds=(6, 40)),
         "optimise_pumping": Field("boolean", "direct: optimise h(s) within [pumping] "
                                   "h_min, h_max, rate_limit"),
-        "pump_degree": Field("integer", "direct: degree of the optimised h(s)"),
+        "pump_degree": Field("integer", "direct: degree of the optimised h(s)",
+                             bounds=(1, 12)),
     },
     "solver": {
         "integrator": _c("scipy", "native"),
@@ -145,7 +151,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "sweep": {
         "grid": Field("table", "per parameter: \"START:STOP:COUNT\", \"V1,V2\" or a list"),
         "rides": Field("text", "CSV or TOML file of rides"),
-        "workers": Field("integer", "processes (default: all cores)"),
+        "workers": Field("integer", "processes (default: all cores)", bounds=(1, 1024)),
     },
 }
 
@@ -222,6 +228,8 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
         return value
     if kind == "integer":
         if not isinstance(value, int) or isinstance(value, bool):
+            raise fail()
+        if spec.bounds is not None and not spec.bounds[0] <= value <= spec.bounds[1]:
             raise fail()
         return value
     if kind == "boolean":

@@ -538,9 +538,10 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
 
     if scheduler is None:
         workers = default_workers() if workers is None else workers
-        if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= 1024:
-            raise InputError(f"--workers: expected a whole number >= 1 (at most 1024), got "
-                             f"{workers!r}")
+        low, high = SCHEMA["sweep"]["workers"].bounds
+        if not isinstance(workers, int) or isinstance(workers, bool) or not low <= workers <= high:
+            raise InputError(f"--workers: expected a whole number >= {low} (at most {high}), "
+                             f"got {workers!r}")
     if progress is not None:
         progress(0, n)
 

@@ -210,7 +210,7 @@ def schema_value(section: str, key: str) -> st.SearchStrategy[Any]:
         "positive": st.floats(0.01, 10.0),
         "nonnegative": st.floats(0.0, 10.0),
         "fraction": st.floats(0.01, 0.99),
-        "integer": st.integers(-10**6, 10**6),
+        "integer": st.integers(*(spec.bounds or (-10**6, 10**6))),
         "boolean": st.booleans(),
         "text": st.text(max_size=20),
         "choice": st.sampled_from(spec.choices),
@@ -231,7 +231,8 @@ def invalid_value(spec: Field) -> st.SearchStrategy[Any]:
         return st.one_of(wrong_type, st.sampled_from([math.nan, math.inf, -math.inf,
                                                       *out_of_range]))
     if kind == "integer":
-        return st.sampled_from([1.5, "1", True, math.nan])
+        beyond = [spec.bounds[0] - 1, spec.bounds[1] + 1] if spec.bounds else []
+        return st.sampled_from([1.5, "1", True, math.nan, *beyond])
     if kind == "boolean":
         return st.sampled_from([1, "true", 0.0])
     if kind in ("text", "expression"):
