@@ -206,7 +206,7 @@ def derive(
     origin_point = None if origin is None else parse_numbers(origin, 2, "--origin")
     point = None if expand_at is None else parse_numbers(expand_at, 6, "--expand-at")
     pumping = (Pumping.from_expression(h, "--h") if h is not None
-               else Pumping.from_scenario(base.section("pumping")))
+               else Pumping.from_scenario(base.section("pumping"), base.source))
     if pumping.depends_on_arc_length:
         raise InputError("--h: the torque functional takes h as a function of the feet "
                          "height y only; this expression uses s")

@@ -855,7 +855,7 @@ def build_problem(merged: Scenario, h: str | None = None) -> Problem:
     if h is not None:
         pumping = Pumping.from_expression(h, "--h")
     elif section:
-        pumping = Pumping.from_scenario(section)
+        pumping = Pumping.from_scenario(section, merged.source)
     else:
         pumping = Pumping.named(Strategy.NONE.value)
     scenario_ramp = None

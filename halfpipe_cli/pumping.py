@@ -91,17 +91,19 @@ class Pumping:
         return cls(Strategy.EXPRESSION, (), parse_expression(text, ("y", "s"), what=what))
 
     @classmethod
-    def from_scenario(cls, section: Mapping[str, Any]) -> Pumping:
-        """Build from a validated ``[pumping]`` section."""
+    def from_scenario(cls, section: Mapping[str, Any], source: str = "") -> Pumping:
+        """Build from a validated ``[pumping]`` section (of the scenario ``source``, for
+        messages)."""
+        where = f"{source}: [pumping]" if source else "[pumping]"
         if "h" in section:
             if section.get("strategy", "expression") != "expression":
-                raise InputError("[pumping]: give either strategy or h, not both")
-            return cls.from_expression(section["h"], what="[pumping].h")
+                raise InputError(f"{where}: give either strategy or h, not both")
+            return cls.from_expression(section["h"], what=f"{where}.h")
         strategy = section.get("strategy", Strategy.NONE.value)
         allowed = {k for k, _ in PARAMETERS.get(Strategy(strategy), ())} | {"strategy"}
         extra = sorted(set(section) - allowed - {"h_min", "h_max", "rate_limit"})
         if extra:
-            raise InputError(f"[pumping]: key(s) {', '.join(extra)} do not apply to strategy "
+            raise InputError(f"{where}: key(s) {', '.join(extra)} do not apply to strategy "
                              f"{strategy!r} (it takes {', '.join(sorted(allowed - {'strategy'}))})")
         return cls.named(strategy, section)
 

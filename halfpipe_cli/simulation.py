@@ -676,7 +676,7 @@ def _pumping_from(scenario: Scenario, value: Any) -> Pumping:
     section = scenario.section("pumping")
     if not section:
         return Pumping.named(Strategy.NONE.value)
-    return Pumping.from_scenario(section)
+    return Pumping.from_scenario(section, scenario.source)
 
 
 def _integrator_from(solver: Mapping[str, Any], value: Any) -> Integrator:

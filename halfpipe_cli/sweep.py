@@ -318,11 +318,11 @@ class _Prepared:
         template_names = ramp_names + (["g"] if "g" in names else [])
         pumping_section = scenario.section("pumping")
         if "h" in pumping_section or not pumping_section:
-            pumping = (Pumping.from_scenario(pumping_section) if pumping_section
+            pumping = (Pumping.from_scenario(pumping_section, plan.source) if pumping_section
                        else Pumping.named(Strategy.NONE.value))
             pump_names: list[str] = []
         else:
-            pumping = Pumping.from_scenario(pumping_section)
+            pumping = Pumping.from_scenario(pumping_section, plan.source)
             pump_names = [k for k, _ in pumping.parameters]
         base_pump = dict(pumping.parameters)
         swept_pump = [nm for nm in names if nm in base_pump]

@@ -147,7 +147,7 @@ class VariationalProblem:
             "mass": scenario.get("rider", "mass", 70.0),
             "g": scenario.get("model", "g", 9.81),
             "origin": tuple(default_origin(scenario)),
-            "pumping": Pumping.from_scenario(scenario.section("pumping")),
+            "pumping": Pumping.from_scenario(scenario.section("pumping"), scenario.source),
             "integrand": scenario.get("variational", "integrand", "full"),
             "end_time": scenario.get("variational", "end_time"),
             "free_end_time": scenario.get("variational", "free_end_time", False),
