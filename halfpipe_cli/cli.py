@@ -46,6 +46,16 @@ def write_outputs(result: Any, json_target: str | None, csv_target: str | None,
     return "-" not in (json_target, csv_target)
 
 
+def report(result: Any, quiet: bool, stdout_free: bool) -> None:
+    """The summary table on stdout (it ends with the warnings); without it (``--quiet``,
+    or stdout taken by an output) the warnings alone, on stderr."""
+    if stdout_free and not quiet:
+        click.echo(result.table())
+        return
+    for warning in result.warnings():
+        click.echo(f"halfpipe: warning: {warning}", err=True)
+
+
 def output_targets(scenario: Any, **flags: str | None) -> dict[str, tuple[str, str | None]]:
     """{option: (name, path)}: each output from its flag, else from the scenario's
     ``[outputs]`` (then named by the file and key, for messages)."""
@@ -262,8 +272,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
                  curvature=curvature, gravity=gravity, contact=contact,
                  integrator=integrator, method=method, rtol=rtol, atol=atol,
                  max_step=max_step, t_max=t_max)
-    if write_outputs(result, json_target, csv_target, plot_target) and not quiet:
-        click.echo(result.table())
+    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target))
 
 
 @cli.command()
@@ -407,11 +416,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     finally:
         if progress is not None:
             progress.close()
-    if write_outputs(result, json_target, csv_target, plot_target) and not quiet:
-        click.echo(result.table())  # ends with a WARNING line per unrideable candidate
-    else:  # no table (quiet, or it would corrupt stdout): the warnings go to stderr
-        for warning in result.warnings():
-            click.echo(f"halfpipe: warning: {warning}", err=True)
+    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target))
 
 
 class _ProgressLine:

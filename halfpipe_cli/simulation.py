@@ -261,10 +261,13 @@ class Simulation:
         lines.append(row("pumping work (J)", [r.pumping_work for r in self.rides]))
         lines.append(row("max normal load (g)", [r.max_normal_load_g for r in self.rides]))
         lines.append(row("energy drift", [r.energy_drift for r in self.rides]))
-        for r in self.rides:
-            for w in r.warnings:
-                lines.append(f"  warning ({r.model}): {w.message}")
+        lines += [f"  warning ({r.model}): {w.message}" for r in self.rides
+                  for w in r.warnings]
         return "\n".join(lines)
+
+    def warnings(self) -> list[str]:
+        """Every ride's warnings, one line each: ``MODEL model: message``."""
+        return [f"{r.model} model: {w.message}" for r in self.rides for w in r.warnings]
 
     def write_csv(self, path: str | Path) -> None:
         """The trajectories as CSV (``-`` for stdout; files atomically): a ``model``
@@ -421,8 +424,9 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     if check:
         check_pumping(ramp, pumping)
     native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
-    if isinstance(model, PaperModel):
-        _check_origin_off_the_start(native, model)
+    if isinstance(model, PaperModel) and (
+            problem := origin_at_the_start(ramp, pumping, model.origin)):
+        raise InputError(problem)
     raw = integrator.run(native, t_max, contact)
     used = {
         "ramp": ramp.to_dict(),
@@ -692,15 +696,18 @@ def _integrator_from(solver: Mapping[str, Any], value: Any) -> Integrator:
     return ScipyIntegrator(method=solver.get("method", "DOP853"), **kwargs)
 
 
-def _check_origin_off_the_start(native: NativeRide, model: PaperModel) -> None:
-    """The paper's torque about O has no lever where the CoM is at O: refuse a start there
-    (it would only show up as a non-finite value at t = 0)."""
-    start = native.observe(native.initial_state()[None, :], np.zeros(1, dtype=np.int32))
-    com = (float(start["com_x"][0]), float(start["com_y"][0]))
-    if math.dist(com, model.origin) <= 1e-9 * max(1.0, math.hypot(*com)):
-        raise InputError(f"--origin {model.origin[0]:g},{model.origin[1]:g}: the torque "
-                         "origin O is the CoM's start point, where the paper's lever "
-                         "R = P - O vanishes; choose another origin")
+def origin_at_the_start(ramp: Ramp, pumping: Pumping, origin: Sequence[float]) -> str | None:
+    """A message if the paper model's torque origin O is the CoM's start point (where its
+    lever R = P - O vanishes, so that eq. 3 is 0/0 at t = 0), else None."""
+    start = ramp.evaluate(ramp.u_start)
+    x, y, theta = float(start.x[0]), float(start.y[0]), float(start.theta[0])
+    h = float(pumping.evaluate(y, 0.0)[0, 0])
+    com = (x - h * math.sin(theta), y + h * math.cos(theta))  # feet + h N
+    if math.dist(com, origin) <= 1e-9 * max(1.0, math.hypot(*com)):
+        return (f"the torque origin O = ({origin[0]:g}, {origin[1]:g}) m is the CoM's start "
+                "point, where the paper's lever R = P - O vanishes; choose another origin "
+                "(--origin or [model].origin)")
+    return None
 
 
 def rider_values(merged: Scenario) -> tuple[float, float, float]:

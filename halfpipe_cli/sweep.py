@@ -307,7 +307,12 @@ class _Prepared:
     def __init__(self, plan: SweepPlan) -> None:
         from halfpipe_cli.ramps import ramp_from_section
         from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, PaperModel
-        from halfpipe_cli.simulation import DEFAULT_G, DEFAULT_MASS, check_pumping
+        from halfpipe_cli.simulation import (
+            DEFAULT_G,
+            DEFAULT_MASS,
+            check_pumping,
+            origin_at_the_start,
+        )
 
         scenario = Scenario(plan.scenario, plan.source)
         names = plan.rides.names
@@ -387,8 +392,11 @@ class _Prepared:
                         self.errors[i] = exc.message
                         continue
                 try:
-                    check_pumping(self.ramps[int(self.index[i])], law)
-                    seen[key] = None
+                    ramp_i = self.ramps[int(self.index[i])]
+                    check_pumping(ramp_i, law)
+                    model_i = self.templates[int(self.index[i])].model
+                    seen[key] = (origin_at_the_start(ramp_i, law, model_i.origin)
+                                 if isinstance(model_i, PaperModel) else None)
                 except InputError as exc:
                     seen[key] = exc.message
             if seen[key] is not None:

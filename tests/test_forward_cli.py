@@ -188,6 +188,15 @@ def test_scenario_outputs_are_written_unless_a_flag_overrides_them(tmp_path):
     assert (tmp_path / "b.csv").exists() and not (tmp_path / "a.csv").exists()
 
 
+def test_quiet_and_stdout_outputs_keep_the_warnings_on_stderr():
+    for extra in (["--quiet"], ["--json", "-"]):
+        result = run_cli("simulate", "--model", "both", *extra)
+        assert result.returncode == 0, result.stderr.decode()
+        assert "halfpipe: warning: paper model: the paper model does not keep E - W" in \
+            result.stderr.decode()
+        assert b"exit speed" not in result.stdout  # no table
+
+
 def test_a_bad_scenario_key_names_the_key(tmp_path):
     scenario = tmp_path / "bad.toml"
     scenario.write_text("[ramp]\nradios = 3.0\n")

@@ -240,7 +240,7 @@ HOSTILE += [
     h(*CSV, files={"s.csv": "x,y\n0,0\n1,1e308\n2,3\n3,4\n"},
       needles=("s.csv", "row 3", "outside the range halfpipe handles")),
     h("simulate", "--model", "paper", "--origin", "0,0.7",
-      needles=("--origin 0,0.7", "the CoM's start point")),
+      needles=("origin O = (0, 0.7) m", "the CoM's start point")),
     h("optimise", "--starts", "10000000", needles=("--starts", "from 1 to 1000")),
     h("optimise", "--scenario", "s.toml", files={"s.toml": "[variational]\nstarts = -3\n"},
       needles=("s.toml: [variational].starts", "from 1 to 1000")),

@@ -115,6 +115,15 @@ def test_a_ride_ending_in_a_fault_is_a_row_that_says_why():
         assert "spacing between numbers" in row["error"] and "t = " in row["error"]
 
 
+def test_the_paper_origin_at_the_com_start_is_a_row_that_says_so(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text("[ramp]\nradius = 3.5\n[rider]\nv0 = 9.0\n[pumping]\n"
+                        "strategy = \"none\"\nh_const = 0.9\n[model]\norigin = [0.0, 0.9]\n")
+    rows = sweep(scenario=scenario, model="paper", grid_axes=["v0=8,9"], workers=1).records()
+    for row in rows:
+        assert row["outcome"] == "input-error" and "the CoM's start point" in row["error"]
+
+
 def test_an_output_may_not_overwrite_an_input(tmp_path):
     rides = tmp_path / "rides.csv"
     rides.write_text("v0\n8\n9\n")
