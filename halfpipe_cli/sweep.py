@@ -193,14 +193,16 @@ def rides_from_table(names: Sequence[str], rows: Sequence[Sequence[Any]], source
     return Rides(tuple(names), values, source)
 
 
-def read_rides(path: str | Path) -> Rides:
-    """A list of rides from CSV (header = parameter names) or TOML (``[[ride]]`` tables)."""
+def read_rides(path: str | Path, what: str = "--rides") -> Rides:
+    """A list of rides from CSV (header = parameter names) or TOML (``[[ride]]`` tables);
+    ``what`` names where the path came from."""
     path = Path(path)
     source = str(path)
     try:
         text = path.read_text("utf-8")
     except OSError as exc:
-        raise InputError(f"cannot read rides file {source}: {exc.strerror or exc}") from None
+        raise InputError(f"{what}: cannot read rides file {source}: "
+                         f"{exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise InputError(f"{source}: not UTF-8 text (byte {exc.start})") from None
     if path.suffix.lower() == ".toml":
@@ -658,7 +660,9 @@ def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
     if grid_axes is not None and rides is not None:
         raise InputError("give either --grid or --rides, not both")
     if rides is not None:
-        table = rides if isinstance(rides, Rides) else read_rides(rides)
+        what = (f"{base.source}: [sweep].rides" if rides is settings.get("rides")
+                else "--rides")
+        table = rides if isinstance(rides, Rides) else read_rides(rides, what)
     elif isinstance(grid_axes, Mapping):
         where = f"{base.source}: [sweep].grid" if grid_axes is settings.get("grid") else "grid"
         table = grid([(check_parameter(str(k), where),
