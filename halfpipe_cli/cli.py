@@ -240,7 +240,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--atol", type=scenario_number("solver", "atol"),
               help="Absolute tolerance (default 1e-12).")
 @click.option("--max-step", type=scenario_number("solver", "max_step"),
-              help="Largest time step (s).")
+              help="Largest time step (s; never more than 1 s, which the events need).")
 @click.option("--t-max", type=scenario_number("solver", "t_max"),
               help="Time limit (s; default 60).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
