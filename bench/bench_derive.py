@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -23,9 +24,16 @@ residual, while `forward_exact` sits at the target (42-54× from run to run: its
 two libm calls, `sin` and `cos`). Against lambdify vectorised over 100,000 points with
 NumPy it is not met: 3-11× with `cse=True`, 4-220× without (220× for the 400-term Taylor
 data). NumPy's vectorised loops are C loops too; the gap left is what the emitted code
-saves by sharing subexpressions and keeping intermediates in registers. Closing it
-further would need SIMD across points (vector `libm` needs `-ffast-math`, which the
-project forbids).
+saves by sharing subexpressions and keeping intermediates in registers.
+
+**Is the gap the compiler flags?** No. The rows "compiled with ..." build the same
+emitted `forward.c` and `torque.c` with faster flags: `-O3`, `-fno-math-errno`,
+`-march=native`, and even `-ffast-math` (forbidden in the product; timed only as a
+ceiling). All land within about 15 % of `-O2`. To be 50× NumPy's vectorised torque the
+C would need about 2 ns a point; the fastest build takes about 10. The kernels take one
+point's inputs as a contiguous record and call scalar libm, so GCC does not vectorise
+across points under any of these flags; doing so would need a structure-of-arrays batch
+layout and a vector libm, and glibc's (`libmvec`) is reached only through `-ffast-math`.
 """
 
 
@@ -121,5 +129,53 @@ def c_versus_lambdify() -> list[Row]:
     return rows
 
 
+FLAG_VARIANTS = {
+    "-O2 (the module's flags)": ["-O2"],
+    "-O3 -fno-math-errno": ["-O3", "-fno-math-errno"],
+    "-O3 -fno-math-errno -march=native": ["-O3", "-fno-math-errno", "-march=native"],
+    # Never used by the product; timed only to show that it does not close the gap either.
+    "-O3 -ffast-math -march=native (forbidden, ceiling only)":
+        ["-O3", "-ffast-math", "-march=native"],
+}
+
+
+def flag_variants() -> list[Row]:
+    """The same emitted kernels compiled with faster flags: is the gap to NumPy the flags?"""
+    import ctypes
+    import shutil
+    import sysconfig
+
+    from halfpipe_cli.native import load_model
+
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(compiler) is None:
+        return []
+    native_model = load_model()
+    generated = ROOT / "generated"
+    rng = np.random.default_rng(1)
+    count = 100_000
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, flags in FLAG_VARIANTS.items():
+            library = Path(tmp) / f"variant{len(rows)}.so"
+            subprocess.run([compiler, "-shared", "-fPIC", "-std=c99", *flags, "-I", str(generated),
+                            str(generated / "forward.c"), str(generated / "torque.c"),
+                            "-o", str(library), "-lm"], check=True, capture_output=True)
+            lib = ctypes.CDLL(str(library))
+            for name in ("forward_exact", "torque"):
+                native = native_model.function(name)
+                inputs = rng.uniform(0.5, 2.0, size=(count, len(native.inputs)))
+                params = rng.uniform(0.5, 2.0, size=len(native.params))
+                out = np.empty((count, len(native.outputs)))
+                kernel = getattr(lib, f"hp_{name}_batch")
+                kernel.argtypes = [ctypes.c_long] + [ctypes.c_void_p] * 3
+                pointers = (inputs.ctypes.data, params.ctypes.data, out.ctypes.data)
+                seconds = best_of(lambda k=kernel, a=pointers: k(count, *a), repeats=7)
+                rows.append(Row(GROUP, f"batched C, {name}, compiled {label}",
+                                seconds / count * 1e9, "ns/point", "",
+                                "plain shared library through ctypes"))
+    return rows
+
+
 def run() -> list[Row]:
-    return cold_derivation() + warm_derive() + c_versus_lambdify()
+    return cold_derivation() + warm_derive() + c_versus_lambdify() + flag_variants()
