@@ -109,8 +109,7 @@ class ScipyIntegrator:
 
     def to_dict(self) -> dict[str, Any]:
         return {"integrator": self.name, "method": self.method, "rtol": self.rtol,
-                "atol": self.atol, "max_step": None if math.isinf(self.max_step)
-                else self.max_step}
+                "atol": self.atol, **_step_bounds(self.max_step)}
 
     def run(self, ride: NativeRide, t_max: float, contact: Contact) -> RawRide:
         return _run_scipy(ride, self, t_max, contact)
@@ -129,8 +128,7 @@ class NativeIntegrator:
 
     def to_dict(self) -> dict[str, Any]:
         return {"integrator": self.name, "method": self.method, "rtol": self.rtol,
-                "atol": self.atol, "max_step": None if math.isinf(self.max_step)
-                else self.max_step}
+                "atol": self.atol, **_step_bounds(self.max_step)}
 
     def run(self, ride: NativeRide, t_max: float, contact: Contact) -> RawRide:
         limit = int(ride.lib.HP_RIDE_MAX_SEGMENTS)
@@ -281,6 +279,12 @@ EVENT_MAX_STEP = 1.0
 def event_safe_max_step(max_step: float) -> float:
     """``max_step`` capped at :data:`EVENT_MAX_STEP`."""
     return min(max_step, EVENT_MAX_STEP)
+
+
+def _step_bounds(max_step: float) -> dict[str, float | None]:
+    """``max_step`` as given (None: unbounded) and the bound the integrator applies."""
+    return {"max_step": None if math.isinf(max_step) else max_step,
+            "max_step_applied": event_safe_max_step(max_step)}
 
 
 #: What each ``HP_SINGULAR_*`` reason means.

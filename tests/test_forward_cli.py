@@ -214,3 +214,14 @@ def test_a_solver_fault_exits_1_and_saves_nothing(tmp_path):
     assert "singular" in stderr and "R x P_sigma" in stderr and "feet at" in stderr
     assert "Traceback" not in stderr and not target.exists()
     assert not (tmp_path / "r.csv").exists()
+
+
+@pytest.mark.parametrize("integrator", ["scipy", "native"])
+@pytest.mark.parametrize(("asked", "applied"), [(None, 1.0), (5.0, 1.0), (0.05, 0.05)])
+def test_json_states_the_step_bound_the_integrator_applied(integrator, asked, applied):
+    """--max-step is reported as asked, and beside it the bound used (capped at 1 s)."""
+    from halfpipe_cli import simulate
+
+    extra = {} if asked is None else {"max_step": asked}
+    solver = simulate(integrator=integrator, **extra).to_dict()["parameters"]["solver"]
+    assert solver["max_step"] == asked and solver["max_step_applied"] == applied
