@@ -393,9 +393,21 @@ class Optimisation:
         lines.append(row("time to lip (s)", exact(lambda r: r.time_to_lip)))
         lines.append(row("width x(lip) (m)", [lip_x(check, c) for _, check, c in columns]))
         lines.append(row("length (m)", [length(check, c) for _, check, c in columns]))
-        papers = [check.paper for _, check, _ in columns]
-        lines.append(row("paper model: air (m)", [r.exit.air_height if r is not None and
-                                                  r.reached_lip else None for r in papers]))
+        def paper_air(check: Check) -> Any:
+            # The air height when the paper's model reaches the lip, else its outcome.
+            if check.paper is None:
+                return "not ridden"
+            return (check.paper.exit.air_height if check.paper.reached_lip
+                    else check.paper.outcome.value)
+
+        lines.append(row("paper model: air (m)", [paper_air(check) for _, check, _ in columns]))
+        for name, check, _ in columns:
+            if check.paper is None and check.paper_failure is not None:
+                lines.append(f"  paper model, {name}: {check.paper_failure.message}")
+            elif check.paper is not None and not check.paper.reached_lip:
+                lines.append(f"  paper model, {name}: {check.paper.outcome.value}; its eq. 3 "
+                             f"changes E - W by {check.paper.energy_drift:+.3g} of the "
+                             "initial kinetic energy")
         for c in self.candidates:
             comp = self.comparison(c)
             if comp.get("air_height_gain") is not None:

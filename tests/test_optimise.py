@@ -234,3 +234,23 @@ def test_infeasible_problem_is_a_solver_error():
 def test_bad_options_are_input_errors(options, match):
     with pytest.raises(InputError, match=match):
         optimise(**options)
+
+
+def test_summary_says_how_each_paper_ride_ended(default_result):
+    """The paper-model row gives the air height at a lip and the outcome otherwise, with
+    the energy its eq. 3 gained or lost: a stall is explained, not shown as '-'."""
+    table = default_result.table()
+    row = next(line for line in table.splitlines() if line.startswith("  paper model: air"))
+    checks = [("baseline", default_result.baseline)] + [
+        (c.method, c.check) for c in default_result.candidates]
+    cells = row.split()[-len(checks):]
+    for (name, check), cell in zip(checks, cells):
+        ride = check.paper
+        if ride.reached_lip:
+            assert float(cell) == pytest.approx(ride.exit.air_height, rel=1e-5)
+        else:
+            assert cell == ride.outcome.value
+            assert f"paper model, {name}: {ride.outcome.value}; its eq. 3 changes E - W by " \
+                   f"{ride.energy_drift:+.3g}" in table
+            # E - W must have changed: the exact model reaches the lip on the same ramp.
+            assert check.exact.reached_lip and abs(ride.energy_drift) > 1e-3
