@@ -81,7 +81,7 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         handles.append(Line2D([], [], color="#333333", linewidth=3, label="ramp (feet path)"))
         # The CoM path is the same curve under both models (it depends only on the ramp
         # and h); the exact model's is drawn wide, the paper model's thin on top of it, so
-        # both colourings (speed) show.
+        # both colourings (speed) show, and time marks show where each rider is when.
         widths = {"exact": 6.0, "paper": 2.4} if len(rides) > 1 else {r.model: 4.0
                                                                        for r in rides}
         for index, r in enumerate(rides):
@@ -121,6 +121,20 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
                               markersize=10, zorder=5)
             handles.append(Line2D([], [], color="#777777", linewidth=widths[r.model],
                                   label=f"CoM path, {r.model} model (colour: speed)"))
+        if len(rides) > 1:
+            # The models share the CoM path and differ in how fast they ride it: mark where
+            # each rider is at the same times.
+            step = _time_step(max(float(r.trajectory.t[-1]) for r in rides))
+            for r in rides:
+                tr = r.trajectory
+                times = np.arange(step, float(tr.t[-1]), step)
+                marker = _TIME_MARKER[r.model]
+                geometry.plot(np.interp(times, tr.t, tr.com_x), np.interp(times, tr.t, tr.com_y),
+                              linestyle="none", color=_STYLE[r.model]["color"],
+                              markeredgecolor="white", zorder=6, **marker)
+                handles.append(Line2D([], [], linestyle="none", color=_STYLE[r.model]["color"],
+                                      markeredgecolor="white", **marker,
+                                      label=f"CoM every {step:g} s, {r.model}"))
         for r in rides:
             if r.reached_lip or r.left_ramp is not None:
                 handles.append(Line2D([], [], color=_STYLE[r.model]["color"], linestyle=":",
@@ -187,6 +201,18 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         with atomic_output(path, "wb", what="--plot") as handle:
             fig.savefig(handle, format=fmt, dpi=130)
         plt.close(fig)
+
+
+_TIME_MARKER = {"exact": {"marker": "o", "markersize": 10},
+                "paper": {"marker": "s", "markersize": 5}}
+
+
+def _time_step(duration: float) -> float:
+    """A round time step (1, 2 or 5 times a power of ten) giving about 4 to 10 marks."""
+    raw = duration / 6.0 if duration > 0 else 1.0
+    power = 10.0 ** np.floor(np.log10(raw))
+    return float(min((m * power for m in (1.0, 2.0, 5.0, 10.0)),
+                     key=lambda step: abs(np.log(step / raw))))
 
 
 def _short(text: str, limit: int = 60) -> str:

@@ -225,3 +225,12 @@ def test_json_states_the_step_bound_the_integrator_applied(integrator, asked, ap
     extra = {} if asked is None else {"max_step": asked}
     solver = simulate(integrator=integrator, **extra).to_dict()["parameters"]["solver"]
     assert solver["max_step"] == asked and solver["max_step_applied"] == applied
+
+
+@pytest.mark.parametrize(("duration", "step"), [(0.6, 0.1), (0.65, 0.1), (3.0, 0.5),
+                                                (12.0, 2.0), (60.0, 10.0), (0.004, 0.0005)])
+def test_time_marks_are_round_and_four_to_ten(duration, step):
+    from halfpipe_cli.plots import _time_step
+
+    assert _time_step(duration) == pytest.approx(step)
+    assert 3.5 <= duration / _time_step(duration) <= 10
