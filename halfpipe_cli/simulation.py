@@ -672,6 +672,26 @@ def build_scenario(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     return base.with_overrides(overrides, replace_sections=tuple(replace))
 
 
+def section_origin(scenario: Scenario, section: str) -> str:
+    """Where a scenario section's values came from, for messages: its file, the options
+    that override keys of it, or both."""
+    given = [name.split(".", 1)[1] for name in scenario.overridden
+             if name.startswith(section + ".")]
+    flags = ", ".join(_FLAG_OF.get((section, key), f"--pump-param {key}" if section ==
+                                   "pumping" else f"--{key.replace('_', '-')}")
+                      for key in given)
+    if not given:
+        return f"{scenario.source} [{section}]"
+    if not scenario.section(section).keys() - set(given):
+        return flags
+    return f"{scenario.source} [{section}], with {flags}"
+
+
+#: The options whose names differ from their scenario keys.
+_FLAG_OF = {("pumping", "h"): "--h", ("pumping", "strategy"): "--pump",
+            ("ramp", "kind"): "--ramp"}
+
+
 def _pumping_from(scenario: Scenario, value: Any) -> Pumping:
     if isinstance(value, Pumping):
         return value
@@ -802,7 +822,15 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
         models.append(PaperModel(tuple(origin_value),
                                  Curvature(merged.get("model", "curvature", "approx")),
                                  Gravity(merged.get("model", "gravity", "full"))))
-    check_pumping(ramp_object, pumping)
+    try:
+        check_pumping(ramp_object, pumping)
+    except InputError as error:
+        origins = "; ".join(f"{section}: {where}" for section, where in (
+            ("pumping", "a Pumping object" if isinstance(h, Pumping)
+             else section_origin(merged, "pumping")),
+            ("ramp", "a Ramp object" if isinstance(ramp, Ramp)
+             else section_origin(merged, "ramp"))))
+        raise InputError(f"{error} ({origins})") from None
     extra = {"source": merged.source, "overridden": list(merged.overridden)}
     rides = tuple(ride(ramp_object, pumping, m, v0=v0_value, mass=mass_value, g=g_value,
                        integrator=integrator_object, contact=contact_value, t_max=t_max_value,

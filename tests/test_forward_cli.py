@@ -234,3 +234,21 @@ def test_time_marks_are_round_and_four_to_ten(duration, step):
 
     assert _time_step(duration) == pytest.approx(step)
     assert 3.5 <= duration / _time_step(duration) <= 10
+
+
+def test_h_above_the_radius_names_where_the_pumping_and_the_ramp_came_from(tmp_path):
+    """0 < h < 1/kappa fails on the pair (ramp, pumping): the message says where each came
+    from, the scenario file or the flags."""
+    preset = (ROOT / "halfpipe_cli" / "presets" / "default.toml").read_text()
+    scenario = tmp_path / "tall.toml"
+    scenario.write_text(preset.replace("h2 = 1.0", "h2 = 4.0"))
+    result = run_cli("simulate", "--scenario", str(scenario), "--radius", "3.6")
+    assert result.returncode == 2 and not result.stdout
+    message = result.stderr.decode()
+    assert "is not below the radius of curvature 1/kappa = 3.6 m" in message
+    assert f"(pumping: {scenario} [pumping]; ramp: {scenario} [ramp], with --radius)" \
+        in message
+    result = run_cli("simulate", "--pump", "stand-up", "--pump-param", "h2=4")
+    assert result.returncode == 2
+    assert "(pumping: --pump, --pump-param h2; ramp: preset 'default' [ramp])" in \
+        result.stderr.decode()
