@@ -548,10 +548,7 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
 
     if scheduler is None:
         workers = default_workers() if workers is None else workers
-        low, high = SCHEMA["sweep"]["workers"].bounds
-        if not isinstance(workers, int) or isinstance(workers, bool) or not low <= workers <= high:
-            raise InputError(f"--workers: expected a whole number >= {low} (at most {high}), "
-                             f"got {workers!r}")
+        workers = validate_value("--workers", SCHEMA["sweep"]["workers"], workers)
     if progress is not None:
         progress(0, n)
 
