@@ -138,7 +138,7 @@ class VariationalProblem:
     def from_scenario(cls, scenario, **overrides: Any) -> VariationalProblem:
         """Build from a :class:`~halfpipe_cli.scenario.Scenario` (``[variational]``,
         ``[rider]``, ``[model]``, ``[pumping]``), with keyword overrides."""
-        from halfpipe_cli.derive import default_origin
+        from halfpipe_cli.derivation import default_origin
 
         values: dict[str, Any] = {
             "height": scenario.get("variational", "height")
