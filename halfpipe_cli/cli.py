@@ -113,6 +113,13 @@ def _options(*decorators: Callable[[Callable], Callable]) -> Callable[[Callable]
     return apply
 
 
+#: The named strategies' parameters and defaults (pumping.PARAMETERS; a test keeps them
+#: equal, so that the CLI's start-up does not import NumPy).
+PUMP_PARAM_HELP = ("A parameter of the strategy, NAME=VALUE; repeatable. none: h_const (0.9 m); "
+                   "paper: offset (1), amplitude (1), steepness (5), y_mid (5 m); stand-up: "
+                   "h1 (0.7 m), h2 (1 m), y1 (0 m), y2 (3 m). With --pump, a parameter not "
+                   "given takes this default, not the scenario's.")
+
 #: Where a verb's scenario comes from (simulate, optimise).
 SOURCE_OPTIONS = _options(
     click.option("--preset", help="Preset to start from (default: default)."),
@@ -132,8 +139,7 @@ PUMP_OPTIONS = _options(
     click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
                  help="Named pumping strategy."),
     click.option("--pump-param", "pump_params", multiple=True, metavar="NAME=VALUE",
-                 help="A parameter of the strategy (h_const; offset, amplitude, steepness, "
-                      "y_mid; h1, h2, y1, y2). Repeatable."),
+                 help=PUMP_PARAM_HELP),
 )
 
 

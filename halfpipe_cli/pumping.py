@@ -11,7 +11,7 @@ Strategies (``--pump``):
 * ``paper`` -- the paper's ``offset + amplitude·atan(steepness·(y − y_mid))/π``
   (preset ``paper``: offset 1, amplitude 1, steepness 5, y_mid 5; see its file).
 * ``stand-up`` -- a C³ smooth stand-up from ``h1`` to ``h2`` as the feet rise from
-  ``y1`` to ``y2``.
+  ``y1`` to ``y2`` (defaults 0.7, 1.0, 0 and 3 m: the default preset's).
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ class Strategy(enum.Enum):
 PARAMETERS: dict[Strategy, tuple[tuple[str, float], ...]] = {
     Strategy.NONE: (("h_const", 0.9),),
     Strategy.PAPER: (("offset", 1.0), ("amplitude", 1.0), ("steepness", 5.0), ("y_mid", 5.0)),
-    Strategy.STAND_UP: (("h1", 0.6), ("h2", 1.0), ("y1", 0.05), ("y2", 0.6)),
+    # The default preset's stand-up (crouched 0.7 m at the bottom, standing 1.0 m at 3 m).
+    Strategy.STAND_UP: (("h1", 0.7), ("h2", 1.0), ("y1", 0.0), ("y2", 3.0)),
 }
 _NATIVE = {Strategy.NONE: "pump_constant", Strategy.PAPER: "pump_arctan",
            Strategy.STAND_UP: "pump_standup"}
