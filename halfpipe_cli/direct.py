@@ -1014,7 +1014,8 @@ def _failure(results: list[StartResult]) -> str:
     least = min(finite, key=lambda r: r.violation) if finite else None
     lines = [f"no start of {len(results)} converged to a feasible ramp"]
     if least is not None:
-        lines.append(f"The least infeasible (start {least.index}, {least.kind}) ends after "
+        lines.append(f"The least infeasible (start {least.index + 1}/{len(results)}, "
+                     f"{least.kind}) ends after "
                      f"{least.iterations} iterations (SLSQP: {least.message}) still breaking "
                      f"{least.worst}")
     reasons = sorted({r.reason for r in results if r.reason and least is not None
