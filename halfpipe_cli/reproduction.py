@@ -588,7 +588,7 @@ def build(out: Path, figures: Path) -> str:
              f"**Not the paper's problem**: the same preset with the lip lowered to H = "
              f"{LOW_LIP:g} m, below the pole of the paper's torque at y ≈ 4.9 m "
              "(`docs/variational.md` §7); the pumping law then barely acts (h rises "
-             f"{_rise(p, LOW_LIP):.3f} m), O stays at ({p.origin[0]:g}, {p.origin[1]:g}) m. "
+             f"{_rise(p, top=LOW_LIP):.3f} m), O stays at ({p.origin[0]:g}, {p.origin[1]:g}) m. "
              "Its own circle is row (f₀).", "", *low_table, ""]
     text += [f"- {_el_summary(r)}" for r in low_rows]
     if low_done:
@@ -669,7 +669,8 @@ def _findings(p, baseline, el_rows: list[Row], direct_rows: list[Row], low_rows:
         findings.append(
             f"On the circle the exact rider loses contact at s = {base.left_ramp.s:.3g} m "
             f"(feet at y = {base.left_ramp.position[1]:.3g} m): the paper's law stands up by "
-            f"{_rise(p):.2f} m within about half a metre of feet height around y = 5 m; "
+            f"{_rise(p):.2f} m over the ramp, {_rise(p, 4.75, 5.25):.2f} m of it within the "
+            "half metre of feet height around y = 5 m; "
             "stopping that fast would need the ramp to pull (λ < 0), after a peak of "
             f"{base.max_normal_load_g:.3g} g. The paper's own model hides this, because "
             "its eq. 3 has no normal force of its own.")
@@ -757,8 +758,9 @@ def _rule(text: str) -> str:
     return "the default, " + text[len("default: "):] if text.startswith("default: ") else text
 
 
-def _rise(problem, top: float | None = None) -> float:
-    h = problem.pumping.evaluate([0.0, problem.height if top is None else top], 0.0)[:, 0]
+def _rise(problem, bottom: float = 0.0, top: float | None = None) -> float:
+    """How much h rises as the feet go from height ``bottom`` to ``top`` (default: the lip)."""
+    h = problem.pumping.evaluate([bottom, problem.height if top is None else top], 0.0)[:, 0]
     return float(h[1] - h[0])
 
 
