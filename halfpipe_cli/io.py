@@ -372,3 +372,18 @@ def write_json(path_or_dash: PathLike, obj: object, *, what: str = "--json") -> 
     text = json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n"
     with output_text(path_or_dash, what=what) as stream:
         stream.write(text)
+
+
+def csv_rows(text: str, source: str) -> list[list[str]]:
+    """The rows of a CSV input file's ``text``, cells stripped: a byte-order mark, blank
+    lines and lines starting with ``#`` (comments) are dropped; InputError if unreadable."""
+    import csv
+    import io
+
+    lines = [line for line in io.StringIO(text.removeprefix("\ufeff"))
+             if line.strip() and not line.lstrip().startswith("#")]
+    try:
+        rows = list(csv.reader(lines))
+    except csv.Error as exc:
+        raise InputError(f"{source}: not a readable CSV file ({exc})") from None
+    return [[cell.strip() for cell in row] for row in rows if any(c.strip() for c in row)]

@@ -28,9 +28,7 @@ Kinds
 from __future__ import annotations
 
 import abc
-import csv
 import hashlib
-import io as _stdio
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -40,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from halfpipe_cli.errors import InputError
+from halfpipe_cli.io import csv_rows
 from halfpipe_cli.native import load_model
 
 #: Degree of the θ, x, y polynomials of each arc-length piece. Pieces are split until
@@ -682,14 +681,8 @@ def read_points_csv(path: str | Path, what: str = "--path") -> tuple[np.ndarray,
         raise InputError(f"{source}: not UTF-8 text") from None
     xs: list[float] = []
     ys: list[float] = []
-    lines = [line for line in _stdio.StringIO(text.removeprefix("\ufeff"))
-             if line.strip() and not line.lstrip().startswith("#")]
-    try:
-        table = list(csv.reader(lines))
-    except csv.Error as exc:
-        raise InputError(f"{source}: not a readable CSV file ({exc})") from None
-    for number, row in enumerate(table, start=1):
-        cells = [c.strip() for c in row if c.strip()]
+    for number, row in enumerate(csv_rows(text, source), start=1):
+        cells = [c for c in row if c]
         if len(cells) != 2:
             raise InputError(f"{source}: row {number} has {len(cells)} values; expected "
                              "two (x, y)")

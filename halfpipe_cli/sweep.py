@@ -42,6 +42,7 @@ import numpy as np
 
 from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
 from halfpipe_cli.errors import InputError
+from halfpipe_cli.io import csv_rows
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
 from halfpipe_cli.scenario import (
     SCHEMA,
@@ -127,7 +128,9 @@ def axis_values(name: str, spec: Any, where: str) -> list[float]:
         if count == 1 and start != stop:
             raise InputError(f"{where}: one value from {start:g} to {stop:g} is ambiguous; "
                              "give COUNT >= 2 or START = STOP")
-        raw: list[Any] = np.linspace(start, stop, count).tolist()
+        # Rounded to 15 significant digits, so that 0.9:1.1:5 gives 0.95, not
+        # 0.9500000000000001 (a change of at most one unit in the last place).
+        raw: list[Any] = [float(f"{v:.15g}") for v in np.linspace(start, stop, count)]
     elif isinstance(spec, str):
         raw = [p.strip() for p in spec.split(",", MAX_RIDES)]
         if len(raw) > MAX_RIDES:
@@ -223,15 +226,10 @@ def read_rides(path: str | Path, what: str = "--rides") -> Rides:
                                 text=False)
     if path.suffix.lower() != ".csv":
         raise InputError(f"{source}: a rides file must be .csv or .toml")
-    try:
-        lines = [row for row in csv.reader(text.removeprefix("\ufeff").splitlines())
-                 if row and any(c.strip() for c in row)]
-    except csv.Error as exc:
-        raise InputError(f"{source}: not a readable CSV file ({exc})") from None
+    lines = csv_rows(text, source)
     if not lines:
         raise InputError(f"{source}: empty file")
-    names = [n.strip() for n in lines[0]]
-    return rides_from_table(names, [[c.strip() for c in row] for row in lines[1:]], source)
+    return rides_from_table(lines[0], lines[1:], source)
 
 
 # --- the plan: what every worker needs ------------------------------------------------

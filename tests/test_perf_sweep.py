@@ -185,3 +185,22 @@ def test_cli_usage_errors_exit_2_with_a_message(tmp_path, args, message):
     assert done.returncode == 2, (done.stdout, done.stderr)
     err = done.stderr.decode()
     assert message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("spec", "expected"), [
+    ("0.9:1.1:5", [0.9, 0.95, 1.0, 1.05, 1.1]),
+    ("8:12:9", [8.0, 8.5, 9.0, 9.5, 10.0, 10.5, 11.0, 11.5, 12.0]),
+    ("0.1:0.3:3", [0.1, 0.2, 0.3]),
+])
+def test_grid_values_are_the_round_numbers_within_an_ulp_of_linspace(spec, expected):
+    import math
+
+    import numpy as np
+
+    from halfpipe_cli.sweep import axis_values
+
+    values = axis_values("h2", spec, "--grid h2")
+    assert values == expected
+    start, stop, count = (float(v) for v in spec.split(":"))
+    exact = np.linspace(start, stop, int(count))
+    assert all(abs(v - e) <= math.ulp(e) for v, e in zip(values, exact))
