@@ -252,3 +252,18 @@ def test_h_above_the_radius_names_where_the_pumping_and_the_ramp_came_from(tmp_p
     assert result.returncode == 2
     assert "(pumping: --pump, --pump-param h2; ramp: preset 'default' [ramp])" in \
         result.stderr.decode()
+
+
+def test_pump_param_help_gives_the_strategies_defaults():
+    """The --pump-param help (kept free of NumPy for start-up) lists every strategy's
+    parameters with the defaults pumping.PARAMETERS really uses, in order."""
+    import re
+
+    from halfpipe_cli.cli import PUMP_PARAM_HELP
+    from halfpipe_cli.pumping import PARAMETERS
+
+    for strategy, parameters in PARAMETERS.items():
+        part = PUMP_PARAM_HELP.split(f"{strategy.value}: ", 1)[1].split(";")[0]
+        listed = re.findall(r"(\w+) \(([-\d.e]+)(?: m)?\)", part)
+        assert [(name, float(value)) for name, value in listed] == list(parameters)
+
