@@ -49,11 +49,34 @@ def direct_rows() -> list[Row]:
             comparison["air_height_gain"], "m", "",
             f"ΔW/mg = {comparison['gain_from_work']:.6f} m"),
     ]
+    rows += blas_threads_rows(seconds)
     rows += inner_versus_compiled()
     seconds_cli = run_command([sys.executable, "-m", "halfpipe_cli", "optimise", "--quiet"])
     rows.append(Row(GROUP, "direct: halfpipe optimise (whole process)", seconds_cli, "s",
                     "<= 30 s", "Python start-up included"))
     return rows
+
+
+def blas_threads_rows(one_thread_seconds: float) -> list[Row]:
+    """optimise() as shipped (BLAS on one thread) against BLAS on every core."""
+    import os
+
+    from halfpipe_cli import blas, optimise
+
+    cores = os.cpu_count() or 1
+    blas.BLAS_THREADS = cores
+    try:
+        started = time.perf_counter()
+        optimise()
+        seconds = time.perf_counter() - started
+    finally:
+        blas.BLAS_THREADS = 1
+    return [
+        Row(GROUP, f"direct: optimise() with BLAS on {cores} threads", seconds, "s", "",
+            "NumPy's and SciPy's default; halfpipe limits BLAS to one thread"),
+        Row(GROUP, "direct: ratio BLAS on all cores / one thread", seconds / one_thread_seconds,
+            "x", "", "small dense problems: threads cost more than they save"),
+    ]
 
 
 def inner_versus_compiled() -> list[Row]:

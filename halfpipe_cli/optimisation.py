@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from halfpipe_cli.blas import one_blas_thread
 from halfpipe_cli.direct import (
     DEFAULT_BASIS,
     DEFAULT_MAX_ITERATIONS,
@@ -950,6 +951,7 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     return merged.with_overrides(overrides)
 
 
+@one_blas_thread
 def optimise(*, method: str | Method | None = None, preset: str | None = None,
              scenario: str | Path | None = None, height: float | None = None,
              v0: float | None = None, mass: float | None = None, g: float | None = None,

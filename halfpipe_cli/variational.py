@@ -37,6 +37,7 @@ import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 from scipy.linalg import expm
 
+from halfpipe_cli.blas import one_blas_thread
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.native import NativeFunction, load_model
 from halfpipe_cli.pumping import Pumping
@@ -1694,6 +1695,7 @@ def _taylor_result(problem: VariationalProblem, options: SolverOptions, attempt:
         seconds=seconds, state=state)
 
 
+@one_blas_thread
 def solve_euler_lagrange(problem: VariationalProblem, options: SolverOptions | None = None
                          ) -> EulerLagrangeResult:
     """Solve the paper's variational problem by its (reformulated) Euler–Lagrange equations.

@@ -254,3 +254,23 @@ def test_summary_says_how_each_paper_ride_ended(default_result):
                    f"{ride.energy_drift:+.3g}" in table
             # E - W must have changed: the exact model reaches the lip on the same ramp.
             assert check.exact.reached_lip and abs(ride.energy_drift) > 1e-3
+
+
+def test_optimisers_run_blas_on_one_thread():
+    """optimise() and solve_euler_lagrange() limit the BLAS pools to one thread (so the API
+    and the CLI agree to the last bit whatever the core count), and restore them after."""
+    import scipy.linalg  # noqa: F401 - load SciPy's BLAS as the optimisers do
+    from threadpoolctl import threadpool_info
+
+    from halfpipe_cli.blas import one_blas_thread
+    from halfpipe_cli.optimisation import optimise as decorated
+    from halfpipe_cli.variational import solve_euler_lagrange
+
+    def blas_threads() -> set[int]:
+        return {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}
+
+    before = blas_threads()
+    assert one_blas_thread(blas_threads)() == {1}
+    assert blas_threads() == before
+    for function in (decorated, solve_euler_lagrange):
+        assert function.__wrapped__.__name__ == function.__name__
