@@ -25,6 +25,10 @@ def one_blas_thread(function: Callable[P, R]) -> Callable[P, R]:
     """Run ``function`` with the BLAS thread pools limited to :data:`BLAS_THREADS`."""
     @functools.wraps(function)
     def limited(*args: P.args, **kwargs: P.kwargs) -> R:
+        # threadpoolctl limits the libraries loaded when the block starts: load NumPy's
+        # and SciPy's BLAS first, or a first call that imports SciPy runs unlimited.
+        import numpy  # noqa: F401
+        import scipy.linalg  # noqa: F401
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
