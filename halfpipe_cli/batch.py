@@ -277,7 +277,7 @@ class RideProblem:
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
         if check:
-            check_pumping(ramp, pumping)
+            check_pumping(ramp, pumping, contact)
         self.ramp, self.pumping = ramp, pumping
         self.model = _model_object(model, ramp)
         self.native = NativeRide(ramp, pumping, self.model, g=g, mass=mass, v0=v0)

@@ -603,6 +603,11 @@ _PUMPING_REASONS = {
                   "({x:.4g}, {y:.4g}) m)",
     "h-finite": "the pumping law h or its derivatives are not finite at s = {s:.4g} m "
                 "(feet at ({x:.4g}, {y:.4g}) m)",
+    "h-continuous": "the pumping law h jumps at s = {s:.4g} m (feet at ({x:.4g}, {y:.4g}) "
+                    "m): the CoM cannot jump",
+    "h-kink-pull": "the pumping law h has a kink at s = {s:.4g} m (feet at ({x:.4g}, "
+                   "{y:.4g}) m) where its slope drops at once, which takes a pull from the "
+                   "ramp: the rider would be thrown off there",
 }
 
 

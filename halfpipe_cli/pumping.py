@@ -120,7 +120,11 @@ class Pumping:
         return self.strategy is Strategy.EXPRESSION and "s" in self.expression.used
 
     def native(self) -> NativeFunction:
-        """The compiled law (a built-in one, or the user expression's own module)."""
+        """The compiled law (a built-in one, or the user expression's own module), looked
+        up once per object."""
+        cached = self.__dict__.get("_native_cache")
+        if cached is not None:
+            return cached
         if self.strategy is Strategy.EXPRESSION:
             expression = self.expression
 
@@ -130,8 +134,15 @@ class Pumping:
                 return [pumping_function(name, f"user pumping law h = {expression.text}",
                                          expression.to_sympy(), [])]
 
-            return user_function("pump", expression.key, build)
-        return load_model().function(_NATIVE[self.strategy])
+            cached = user_function("pump", expression.key, build)
+        else:
+            cached = load_model().function(_NATIVE[self.strategy])
+        object.__setattr__(self, "_native_cache", cached)
+        return cached
+
+    def __getstate__(self) -> dict[str, Any]:
+        # A copy for another process leaves the loaded module behind (it reloads it).
+        return {k: v for k, v in self.__dict__.items() if k != "_native_cache"}
 
     @property
     def native_parameters(self) -> np.ndarray:
@@ -143,6 +154,17 @@ class Pumping:
                                                  np.atleast_1d(np.asarray(s, float)))
         points = np.column_stack([y_values.ravel(), s_values.ravel()])
         return self.native()(points, self.native_parameters)
+
+    def along(self, points: Any, s: np.ndarray) -> np.ndarray:
+        """h and its derivatives along a ramp, ``(h, h_σ, h_σσ)`` at the ramp ``points``
+        (:class:`~halfpipe_cli.ramps.RampPoints`) and arc lengths ``s``: shape (n, 3), by
+        the chain rule the forward model uses (``pumping_chain``)."""
+        values = self.evaluate(points.y, s)
+        h, h_y, h_yy, h_s, h_ss, h_ys = (values[:, i] for i in (0, 1, 2, 5, 6, 7))
+        chain = load_model().function("pumping_chain")
+        slopes = chain(np.column_stack([points.theta, points.kappa, h_y, h_yy, h_ys, h_s,
+                                        h_ss]))
+        return np.column_stack([h, slopes])
 
     def height_derivatives(self, y: float) -> np.ndarray:
         """``h, h', h'', h''', h''''`` at feet height ``y`` (for h = h(y))."""

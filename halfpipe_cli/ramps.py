@@ -30,7 +30,7 @@ from __future__ import annotations
 import abc
 import hashlib
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,6 +52,8 @@ CHECK_POINTS_FUNCTION = 4001
 #: A quarter pipe's flat, vert and blend, if not 0, are at least this fraction of its radius
 #: (shorter ones are lost in the rounding of the arc-length breaks).
 MIN_RELATIVE_LENGTH = 1e-9
+#: rad: a curve's tangent turning by more than this at a point is a corner.
+CORNER_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -208,6 +210,113 @@ def _arc_length_by_quadrature(ramp: Ramp, u: np.ndarray) -> np.ndarray:
     pieces = half * (metric @ weights)
     cumulative = np.concatenate([[0.0], np.cumsum(pieces)])
     return cumulative[np.searchsorted(knots, u)]
+
+
+@dataclass(frozen=True)
+class Jump:
+    """A point of a ramp segment where a quantity q jumps instead of changing smoothly.
+
+    ``u`` and ``s``: where (curve parameter, feet arc length); ``x``, ``y``: the feet;
+    ``before``, ``after``: q on either side; ``size``: the jump (for an angle, wrapped to
+    (-π, π]).
+    """
+
+    u: float
+    s: float
+    x: float
+    y: float
+    before: float
+    after: float
+    size: float
+
+
+#: Each suspect interval is cut into this many pieces per refinement level.
+_JUMP_SPLIT = 8
+#: Refinement levels: 8^18 shrinks any interval to rounding, where only jumps remain.
+_JUMP_LEVELS = 18
+#: Suspect intervals kept per level (the largest mismatches).
+_JUMP_KEEP = 256
+_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(8)
+
+
+def find_jumps(ramp: Ramp, segment: int,
+               quantity: Callable[[RampPoints, np.ndarray], tuple[np.ndarray, np.ndarray]],
+               tolerance: float, *, angle: bool = False, limit: int = 8) -> list[Jump]:
+    """Where ``quantity(points, s) -> (q, dq/dσ)`` jumps on a segment.
+
+    On each interval of the segment's check grid the change of q is compared with the
+    trapezoid integral of dq/dσ. Intervals where they differ by more than ``tolerance``
+    are cut into pieces and compared again, level by level: a smooth but sharp feature
+    is resolved on the way (the trapezoid error falls 512-fold a level), a jump keeps its
+    size down to rounding (abs, min, max, an atan2 branch cut). At most ``limit`` jumps,
+    the first along the ramp.
+    """
+    def difference(after: np.ndarray, before: np.ndarray) -> np.ndarray:
+        change = after - before
+        return (change + np.pi) % (2 * np.pi) - np.pi if angle else change
+
+    def sample(u: np.ndarray, s: np.ndarray) -> tuple[RampPoints, np.ndarray, np.ndarray]:
+        points = ramp.evaluate(u, segment)
+        value, derivative = quantity(points, s)
+        return points, value, derivative * points.metric  # dq/du
+
+    def arcs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """σ(b) − σ(a) for arrays of parameter intervals, by 8-point Gauss–Legendre."""
+        nodes = 0.5 * (a + b)[..., None] + 0.5 * (b - a)[..., None] * _GAUSS_NODES
+        metric = ramp.evaluate(nodes.ravel(), segment).metric.reshape(nodes.shape)
+        return 0.5 * (b - a) * (metric @ _GAUSS_WEIGHTS)
+
+    def mismatch(u: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per interval of each row of (u, s): the change of q minus its trapezoid."""
+        _, value, rate = sample(u.ravel(), s.ravel())
+        value, rate = value.reshape(u.shape), rate.reshape(u.shape)
+        change = difference(value[..., 1:], value[..., :-1])
+        return change - 0.5 * (rate[..., 1:] + rate[..., :-1]) * np.diff(u, axis=-1), value
+
+    u = ramp.check_grid(segment)
+    s = ramp.arc_length(u)
+    error, _ = mismatch(u, s)
+    suspect = np.abs(error) > tolerance  # NaN: left to the other checks
+    a, b, s_a = u[:-1][suspect], u[1:][suspect], s[:-1][suspect]
+    found: list[tuple[float, float]] = []  # (u, σ) of each jump
+    fractions = np.linspace(0.0, 1.0, _JUMP_SPLIT + 1)
+    for _ in range(_JUMP_LEVELS):
+        if not a.size:
+            break
+        cuts = a[:, None] + (b - a)[:, None] * fractions
+        cuts[:, -1] = b
+        pieces = arcs(cuts[:, :-1], cuts[:, 1:])
+        s_cuts = s_a[:, None] + np.concatenate([np.zeros((len(a), 1)),
+                                                np.cumsum(pieces, axis=1)], axis=1)
+        error, _ = mismatch(cuts, s_cuts)
+        rows, columns = np.nonzero(np.abs(error) > tolerance)
+        width = cuts[rows, columns + 1] - cuts[rows, columns]
+        scale = np.maximum(np.abs(cuts[rows, columns]), np.abs(cuts[rows, columns + 1]))
+        done = width <= 64 * np.spacing(np.maximum(scale, 1.0))
+        found += [(0.5 * (cuts[r, c] + cuts[r, c + 1]), 0.5 * (s_cuts[r, c] + s_cuts[r, c + 1]))
+                  for r, c in zip(rows[done], columns[done])]
+        rows, columns = rows[~done], columns[~done]
+        if rows.size > _JUMP_KEEP:
+            keep = np.sort(np.argsort(-np.abs(error[rows, columns]))[:_JUMP_KEEP])
+            rows, columns = rows[keep], columns[keep]
+        a, b = cuts[rows, columns], cuts[rows, columns + 1]
+        s_a = s_cuts[rows, columns]
+    merged: list[tuple[float, float]] = []
+    for c, s_c in sorted(found):  # a jump on a cut is approached from both sides
+        if not merged or c - merged[-1][0] > 1e-9 * max(abs(c), 1.0):
+            merged.append((c, s_c))
+    jumps: list[Jump] = []
+    for c, s_c in merged[:limit]:
+        # q a little way off the jump: at the jump itself a formula may give the mean of
+        # its two sides (SymPy's Heaviside(0) = 1/2 in the derivative of min and max).
+        offset = 1e-9 * max(abs(c), float(u[-1] - u[0]), 1.0)
+        sides = np.array([c - offset, c + offset])
+        _, value, _ = sample(sides, s_c + arcs(np.array([c, c]), sides))
+        at = ramp.evaluate(np.array([c]), segment)
+        jumps.append(Jump(float(c), float(s_c), float(at.x[0]), float(at.y[0]),
+                          float(value[0]), float(value[1]),
+                          float(difference(value[1:], value[:1])[0])))
+    return jumps
 
 
 # --- arc-length ramps -----------------------------------------------------------------
@@ -781,6 +890,24 @@ class CurveRamp(Ramp):
         if bad.size:
             raise InputError(f"{both}: the curve or its derivatives are not finite at "
                              f"u = {grid[bad[0]]:.6g}")
+        scale = max(1.0, float(np.max(np.abs(points.x))), float(np.max(np.abs(points.y))))
+        for name, quantity in (("x", lambda p, s: (p.x, np.cos(p.theta))),
+                               ("y", lambda p, s: (p.y, np.sin(p.theta)))):
+            for gap in find_jumps(self, 0, quantity, 1e-9 * scale, limit=1):
+                raise InputError(f"{both}: the curve is not continuous at u = {gap.u:.6g}: "
+                                 f"{name} jumps from {gap.before:.6g} to {gap.after:.6g} m")
+        for corner in find_jumps(self, 0, lambda p, s: (p.theta, p.kappa), CORNER_TOLERANCE,
+                                 angle=True, limit=1):
+            turn = math.degrees(corner.size)
+            why = ("a concave corner is a bend of radius 0, which puts the CoM beyond its "
+                   "centre of curvature (h < 1/kappa fails)" if corner.size > 0 else
+                   "a convex corner would throw the rider off (the ramp would have to pull)")
+            raise InputError(
+                f"{both}: the curve has a corner at u = {corner.u:.6g} (feet at "
+                f"({corner.x:.4g}, {corner.y:.4g}) m): its tangent turns by {turn:+.4g} "
+                f"degrees at a point; {why}. A ramp's tangent must turn continuously: round "
+                "the corner off with a bend of radius above the CoM height (e.g. "
+                "sqrt((u - 1)**2 + 1) for abs(u - 1): radius 1 m)")
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "x": self.x_expression.text, "y": self.y_expression.text,

@@ -23,7 +23,7 @@ import numpy as np
 
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
-from halfpipe_cli.ramps import Ramp, ramp_from_section
+from halfpipe_cli.ramps import Jump, Ramp, find_jumps, ramp_from_section
 from halfpipe_cli.ride import (
     Contact,
     Curvature,
@@ -53,6 +53,8 @@ PAPER_LEVER_WARNING = 0.05        # |R × P_σ|/(|R||P_σ|) below this: eq. 3 ne
 JUNCTION_CORNER_TOLERANCE = 1e-9  # |h_σ| at a junction above this: the CoM path has a corner
 KAPPA_JUMP_TOLERANCE = 1e-9  # 1/m: a smaller change of κ across a junction is no jump
 EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
+H_JUMP_TOLERANCE = 1e-9           # m: h jumping by more than this is not continuous
+KINK_TOLERANCE = 1e-6             # a jump of h_σ above this is a kink of h (abs, min, max)
 
 
 # --- results --------------------------------------------------------------------------
@@ -309,7 +311,8 @@ def describe_ramp(ramp: Mapping[str, Any]) -> str:
 class PumpingViolation:
     """Where a pumping law breaks 0 < h < 1/κ (or is not finite) on a ramp.
 
-    ``condition``: ``h-finite``, ``h-positive`` or ``h-below-radius``; ``s`` the feet arc
+    ``condition``: ``h-finite``, ``h-positive``, ``h-below-radius``, ``h-continuous`` or
+    ``h-kink-pull`` (see :func:`pumping_violations`); ``s`` the feet arc
     length, ``x``, ``y`` the feet, ``h`` the CoM height and ``radius`` 1/κ there (None
     where κ ≤ 0 or h is not finite); ``message`` the text :func:`check_pumping` raises.
     """
@@ -326,9 +329,12 @@ class PumpingViolation:
         return {"s": self.s, "x": self.x, "y": self.y, "h": self.h, "radius": self.radius}
 
 
-def pumping_violations(ramp: Ramp, pumping: Pumping) -> list[PumpingViolation]:
+def pumping_violations(ramp: Ramp, pumping: Pumping,
+                       contact: Contact = Contact.UNILATERAL) -> list[PumpingViolation]:
     """Every kind of violation of 0 < h < 1/κ on each segment, the first of each kind
-    (in :func:`check_pumping`'s order: not finite, not positive, not below 1/κ)."""
+    (in :func:`check_pumping`'s order: not finite, not positive, not below 1/κ), then
+    h jumping (``h-continuous``) and, with unilateral ``contact``, a kink of h that takes
+    a pull from the ramp (``h-kink-pull``)."""
     found: list[PumpingViolation] = []
     for segment in range(ramp.segments):
         u = ramp.check_grid(segment)
@@ -365,12 +371,51 @@ def pumping_violations(ramp: Ramp, pumping: Pumping) -> list[PumpingViolation]:
                                 f"{h[i]:.4g} m {where(i)} is not below the radius of "
                                 f"curvature 1/kappa = {1 / points.kappa[i]:.4g} m there; h "
                                 "must satisfy 0 < h < 1/kappa along the whole ramp"))
+        if bad.size:
+            continue  # the jumps below need finite values
+        steps = find_jumps(ramp, segment, lambda p, s_: pumping.along(p, s_)[:, :2].T,
+                           H_JUMP_TOLERANCE, limit=1)
+        for step in steps:
+            found.append(_jump_violation(
+                "h-continuous", step, pumping.evaluate(step.y, step.s)[0, 0],
+                f"pumping: h = {pumping.formula()} jumps from {step.before:.4g} to "
+                f"{step.after:.4g} m at s = {step.s:.4g} m (feet at ({step.x:.4g}, "
+                f"{step.y:.4g}) m): the CoM cannot jump; h must be continuous along the "
+                "ramp"))
+        if contact is Contact.UNILATERAL and not steps:
+            pulls = [k for k in pumping_kinks(ramp, pumping, segment) if k.size < 0]
+            if pulls:
+                kink = pulls[0]
+                found.append(_jump_violation(
+                    "h-kink-pull", kink, pumping.evaluate(kink.y, kink.s)[0, 0],
+                    f"pumping: h = {pumping.formula()} has a kink at s = {kink.s:.4g} m "
+                    f"(feet at ({kink.x:.4g}, {kink.y:.4g}) m) where its slope along the "
+                    f"ramp drops at once from {kink.before:.4g} to {kink.after:.4g}: "
+                    "stopping the CoM's motion along the normal at once takes a pull from "
+                    "the ramp (an impulse m*ds/dt*(jump) < 0), which a unilateral contact "
+                    "cannot give, so a real rider is thrown off there; smooth h (the "
+                    "stand-up strategy is C3) or use --contact bilateral"))
     return found
 
 
-def check_pumping(ramp: Ramp, pumping: Pumping) -> None:
-    """Require 0 < h < 1/κ (and finite h, h_σ) along the whole ramp, before integrating."""
-    found = pumping_violations(ramp, pumping)
+def pumping_kinks(ramp: Ramp, pumping: Pumping, segment: int | None = None) -> list[Jump]:
+    """Where h has a kink along the ramp (``abs``, ``min``, ``max`` in a formula): points
+    of a segment (or of all) where h_σ jumps; ``before``/``after`` are h_σ either side."""
+    segments = range(ramp.segments) if segment is None else (segment,)
+    return [kink for k in segments for kink in find_jumps(
+        ramp, k, lambda p, s: pumping.along(p, s)[:, 1:].T, KINK_TOLERANCE)]
+
+
+def _jump_violation(condition: str, jump: Jump, h: float, message: str) -> PumpingViolation:
+    return PumpingViolation(condition, message, jump.s, jump.x, jump.y, float(h), None)
+
+
+def check_pumping(ramp: Ramp, pumping: Pumping,
+                  contact: Contact | str = Contact.UNILATERAL) -> None:
+    """Require 0 < h < 1/κ (and finite h, h_σ) along the whole ramp, h continuous and,
+    with unilateral ``contact``, no kink of h that would need the ramp to pull; before
+    integrating."""
+    found = pumping_violations(ramp, pumping, Contact(contact))
     if found:
         raise InputError(found[0].message)
 
@@ -422,7 +467,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     integrator = integrator or ScipyIntegrator()
     contact = Contact(contact)
     if check:
-        check_pumping(ramp, pumping)
+        check_pumping(ramp, pumping, contact)
     native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
     if isinstance(model, PaperModel) and (
             problem := origin_at_the_start(ramp, pumping, model.origin)):
@@ -494,6 +539,43 @@ def _result(native: NativeRide, raw: RawRide, model: Model, contact: Contact,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics)
 
 
+@dataclass(frozen=True)
+class KinkWarning(RideWarning):
+    """A ``pumping-kink`` warning, with the energy the kink's impulse put in (J)."""
+
+    energy: float = 0.0
+
+
+def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[KinkWarning]:
+    """One warning per kink of h the ride passed: h_σ jumps there, so the CoM velocity
+    jumps, which takes an impulse along the ramp normal. The tangential momentum, hence
+    σ', is unchanged (the integration is right); the impulse m σ' Δh_σ and its work
+    ½ m σ'² (h_σ+² − h_σ−²) are outside the normal load and W."""
+    out = []
+    s_path, rate = raw.y[:, 1], raw.y[:, 2]
+    for kink in pumping_kinks(native.ramp, native.pumping):
+        after = np.flatnonzero(s_path >= kink.s)
+        if not after.size or after[0] == 0:
+            continue  # not reached
+        i = after[0]
+        weight = (kink.s - s_path[i - 1]) / (s_path[i] - s_path[i - 1])
+        speed = float(rate[i - 1] + weight * (rate[i] - rate[i - 1]))
+        time = float(raw.t[i - 1] + weight * (raw.t[i] - raw.t[i - 1]))
+        impulse = native.mass * speed * kink.size
+        energy = 0.5 * native.mass * speed**2 * (kink.after**2 - kink.before**2)
+        pull = (" (a pull: contact = bilateral lets the ramp give it)"
+                if impulse < 0 and contact is Contact.BILATERAL else "")
+        out.append(KinkWarning(
+            "pumping-kink", f"h has a kink at s = {kink.s:.4g} m (t = {time:.4g} s): its "
+            f"slope along the ramp jumps from {kink.before:.4g} to {kink.after:.4g}, so the "
+            f"CoM velocity jumps; that takes an impulse of {impulse:.4g} N s along the ramp "
+            f"normal{pull} (an unbounded load for an instant, not in the max normal load) "
+            f"and changes the energy by {energy:.4g} J (not in the pumping work); smooth h "
+            "to ride it with finite forces", (kink.s, kink.s), (time, time),
+            (kink.x, kink.y), energy))
+    return out
+
+
 def _extent(mask: np.ndarray, raw: RawRide, obs: Mapping[str, np.ndarray]):
     where = np.flatnonzero(mask)
     first = where[0]
@@ -543,13 +625,17 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
                 f"({drift:.3g} of the initial kinetic energy): eq. 3 is not a force balance "
                 "(it adds the whole gravity torque to the centripetal one, and its "
                 "centripetal torque is not a real torque once h varies)"))
-    elif abs(drift) > EXACT_DRIFT_WARNING:
+    kinks = _kink_warnings(native, raw, contact)
+    out += kinks
+    if not isinstance(model, PaperModel) and abs(drift) > EXACT_DRIFT_WARNING:
+        change = drift * 0.5 * native.v0**2 * native.mass
+        from_kinks = sum(k.energy for k in kinks)
+        cause = (f"{from_kinks:.4g} J of it is the work of the impulses at the kinks of h "
+                 "(pumping-kink), which W leaves out" if kinks else
+                 "the tolerances are too loose, or the integration is not resolved")
         out.append(RideWarning(
             "exact-energy", f"the exact model conserves E - W, but it changed by "
-            f"{drift * 0.5 * native.v0**2 * native.mass:.4g} J ({drift:.3g} of the initial "
-            "kinetic energy): h or the ramp has a kink (abs, min or max) where the CoM "
-            "velocity jumps without the impulse that would take, or the tolerances are too "
-            "loose; the result is not exact physics"))
+            f"{change:.4g} J ({drift:.3g} of the initial kinetic energy): {cause}"))
     for t_junction, segment, y_minus, y_plus in raw.junctions:
         before = native.observe(y_minus[None, :], np.array([segment]))
         after = native.observe(y_plus[None, :], np.array([segment + 1]))
@@ -823,7 +909,7 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
                                  Curvature(merged.get("model", "curvature", "approx")),
                                  Gravity(merged.get("model", "gravity", "full"))))
     try:
-        check_pumping(ramp_object, pumping)
+        check_pumping(ramp_object, pumping, contact_value)
     except InputError as error:
         origins = "; ".join(f"{section}: {where}" for section, where in (
             ("pumping", "a Pumping object" if isinstance(h, Pumping)

@@ -393,7 +393,7 @@ class _Prepared:
                         continue
                 try:
                     ramp_i = self.ramps[int(self.index[i])]
-                    check_pumping(ramp_i, law)
+                    check_pumping(ramp_i, law, plan.contact)
                     model_i = self.templates[int(self.index[i])].model
                     seen[key] = (origin_at_the_start(ramp_i, law, model_i.origin)
                                  if isinstance(model_i, PaperModel) else None)

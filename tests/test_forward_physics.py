@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -334,3 +335,91 @@ def test_many_junctions_ride_with_scipy_and_are_refused_clearly_by_native():
     assert result.exit.speed == pytest.approx(math.sqrt(81 - 2 * G * rise), rel=1e-9)
     with pytest.raises(InputError, match="at most 64 segments"):
         ride(ramp, CONSTANT, "exact", v0=9.0, integrator=NativeIntegrator())
+
+
+# --- corners and kinks: where a formula (abs, min, max, atan2) is not smooth ------------
+
+R_KINK, H_SLOPE = 3.5, 0.1
+# On the default quarter pipe (R 3.5 m, no flat) the feet reach y on the arc where
+# sin(theta) = sqrt(1 - (1 - y/R)^2); h = c + H_SLOPE*f(y) has h_sigma = H_SLOPE*f'(y)*sin.
+
+
+def _sin_at(y: float) -> float:
+    return math.sqrt(1 - (1 - y / R_KINK) ** 2)
+
+
+@pytest.mark.parametrize(("h", "y_kink", "slopes"), [
+    ("max(0.7, 0.7 + 0.1*(y - 1))", 1.0, (0.0, 1.0)),     # starts standing at once: a push
+    ("0.9 + 0.1*abs(y - 1)", 1.0, (-1.0, 1.0)),           # crouch then stand: a push
+])
+def test_a_kink_of_h_is_ridden_with_its_impulse_and_energy_stated(h, y_kink, slopes):
+    """At a kink h_sigma jumps; only the normal CoM velocity can jump (an impulse along N),
+    so sigma' is continuous, the impulse is m sigma' dh_sigma and its work is
+    m/2 sigma'^2 (h_sigma+^2 - h_sigma-^2): exactly the E - W the ride's energy books show."""
+    result = simulate(h=h, integrator="native", rtol=1e-11, atol=1e-12, vert=0.0)
+    ride_ = result.ride
+    kinks = [w for w in ride_.warnings if w.code == "pumping-kink"]
+    assert len(kinks) == 1
+    kink = kinks[0]
+    before, after = (H_SLOPE * k * _sin_at(y_kink) for k in slopes)
+    assert kink.position[1] == pytest.approx(y_kink, abs=1e-9)
+    assert f"jumps from {before:.4g} to {after:.4g}" in kink.message
+    tr = ride_.trajectory
+    speed = float(np.interp(kink.s[0], tr.s, tr.ds_dt))
+    impulse = 70.0 * speed * (after - before)
+    stated = float(re.search(r"impulse of ([-+.e\d]+) N s", kink.message).group(1))
+    assert stated == pytest.approx(impulse, rel=1e-3) and impulse > 0
+    energy = 0.5 * 70.0 * speed**2 * (after**2 - before**2)
+    drift_joules = ride_.energy_drift * 0.5 * 70.0 * 9.0**2
+    assert kink.energy == pytest.approx(energy, rel=1e-6, abs=1e-6)
+    assert drift_joules == pytest.approx(energy, rel=1e-4, abs=1e-6)
+
+
+def test_a_kink_that_needs_a_pull_is_refused_with_unilateral_contact():
+    h = "min(0.9, 0.7 + 0.1*y)"  # stops standing at once at y = 2
+    with pytest.raises(InputError) as error:
+        simulate(h=h, vert=0.0)
+    message = str(error.value)
+    before = H_SLOPE * _sin_at(2.0)
+    assert f"drops at once from {before:.4g} to 0" in message and "thrown off" in message
+    bilateral = simulate(h=h, vert=0.0, contact="bilateral").ride
+    kink = next(w for w in bilateral.warnings if w.code == "pumping-kink")
+    assert "a pull" in kink.message and kink.energy < 0
+
+
+@pytest.mark.parametrize("h", [
+    "0.5 + 0.5*(atan(400*(y - 0.02))/pi + 0.5)",   # sharp but smooth (the bench's law)
+    "0.8 + 0.1*tanh(50*(y - 1))",
+    "0.7 + 0.1*sqrt((y - 1)**2 + 1e-4)",           # a kink rounded over 1 cm
+])
+def test_sharp_smooth_laws_are_not_kinks(h):
+    from halfpipe_cli.simulation import pumping_kinks
+
+    ramp = QuarterPipe(3.5, 0.0, 0.5)
+    assert pumping_kinks(ramp, Pumping.from_expression(h)) == []
+
+
+def test_h_that_jumps_is_refused():
+    with pytest.raises(InputError, match="jumps from 0.7686 to 0.8314 m.*h must be continuous"):
+        simulate(h="0.8 + 0.01*atan2(y - 1, -1)")  # the branch cut at y = 1: a 2 pi jump
+
+
+@pytest.mark.parametrize(("y", "turn", "why"), [
+    ("abs(u - 1)", "+90", "concave corner"),
+    ("-abs(u - 1)", "-90", "convex corner"),
+    ("max(0, u - 1)", "+45", "concave corner"),
+])
+def test_a_curve_with_a_corner_is_refused(y, turn, why):
+    with pytest.raises(InputError, match=f"corner at u = 1 .*turns by {re.escape(turn)} "
+                                         f"degrees.*{why}"):
+        CurveRamp("u", y, (0.0, 3.0))
+
+
+@pytest.mark.parametrize("y", ["sqrt((u - 1)**2 + 1)", "u**2/4 + 0.2*tanh(40*(u - 1))"])
+def test_a_rounded_or_sharp_but_smooth_curve_is_a_ramp(y):
+    CurveRamp("u", y, (0.0, 3.0))
+
+
+def test_a_curve_that_jumps_is_refused():
+    with pytest.raises(InputError, match="not continuous at u = 1: y jumps"):
+        CurveRamp("u", "u**2/4 + 0.01*atan2(u - 1, -1)", (0.0, 3.0))

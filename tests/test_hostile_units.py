@@ -65,11 +65,14 @@ def test_a_curve_with_a_huge_constant_is_not_ridden_flat():
 def test_formulas_with_kinks_and_macro_constants_compile_and_ride():
     from halfpipe_cli.simulation import simulate
 
-    result = simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native")["exact"]
-    assert "exact-energy" in {w.code for w in result.warnings}  # the kink is no impulse
+    # min() has a kink where the slope of h drops: that takes a pull from the ramp.
+    with pytest.raises(InputError, match="has a kink at s = 3.948 m.*unilateral contact"):
+        simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native")
+    result = simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native", contact="bilateral")
+    assert {"pumping-kink", "exact-energy"} <= {w.code for w in result.ride.warnings}
     smooth = simulate(h="0.7 + 0.1*atan2(1, 0)*tanh(y)", integrator="native")["exact"]
     assert abs(smooth.energy_drift) < 1e-9
-    assert "exact-energy" not in {w.code for w in smooth.warnings}
+    assert not {"exact-energy", "pumping-kink"} & {w.code for w in smooth.warnings}
 
 
 # --- outputs --------------------------------------------------------------------------

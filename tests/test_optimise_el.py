@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 import types
 from dataclasses import dataclass, field
@@ -310,3 +311,15 @@ def test_real_solver_failures_exit_1_and_write_nothing(tmp_path, capsys):
         assert reason in err and err.startswith("halfpipe: error:")
         assert out == ""
         assert not any(f.exists() for f in files)
+
+
+def test_every_pumping_violation_has_an_unrideable_reason():
+    """check_path turns each condition pumping_violations can report into a reason."""
+    import inspect
+
+    from halfpipe_cli import optimisation, simulation
+
+    conditions = set(re.findall(r'"(h-[a-z-]+)"', inspect.getsource(simulation)))
+    assert {"h-finite", "h-positive", "h-below-radius", "h-continuous", "h-kink-pull"} <= \
+        conditions
+    assert conditions <= set(optimisation._PUMPING_REASONS)
