@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +13,27 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+class HungError(Exception):
+    """Raised by :func:`watchdog` when the guarded block has not finished in time."""
+
+
+@contextlib.contextmanager
+def watchdog(seconds: float, what: str):
+    """Fail a block that hangs. Not a speed test: the limit is a generous multiple of
+    the normal time, for work that would otherwise run for hours (a huge power, a ride
+    of 10^11 steps); speed is measured in bench/, never asserted."""
+    def hung(signum, frame):
+        raise HungError(f"{what}: still running after {seconds:g} s")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.fixture(scope="session")

@@ -15,7 +15,6 @@ import random
 import subprocess
 import sys
 import tempfile
-import time
 import tokenize
 import warnings
 import zlib
@@ -40,6 +39,7 @@ from halfpipe_cli.expr import (
     parse_expression,
     symbol,
 )
+from tests.conftest import watchdog
 
 LAMBDIFY_MODULE = importlib.import_module("sympy.utilities.lambdify")  # the attribute of
 # sympy.utilities with that name is the function, which shadows the module
@@ -318,10 +318,9 @@ def test_hostile_input_is_rejected_with_a_clear_message(
     text: object, pattern: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     monkeypatch.chdir(tmp_path)  # the relative 'CANARY' of the injection attempts goes here
-    started = time.perf_counter()
-    with forbid_code_execution() as calls, pytest.raises(InputError) as raised:
+    with watchdog(30, f"parsing {text!r:.40}"), forbid_code_execution() as calls, \
+            pytest.raises(InputError) as raised:
         parse(text)
-    assert time.perf_counter() - started < 1.0
     message = str(raised.value)
     assert message.startswith("--h: ")
     assert raised.value.message == message
@@ -487,15 +486,14 @@ def test_to_sympy_rejects_what_is_undefined_exactly() -> None:
         parse("y / (0.3 - 0.1*3)").to_sympy()
 
 
-def test_pathological_constants_are_refused_quickly() -> None:
+def test_pathological_constants_are_refused_without_being_computed() -> None:
+    # Computed exactly, each of these would run for hours or exhaust memory.
     for text in ("9**9**9**9", "(1 + 1e-9)**(10**9)", "2**2**2**2**2**2", "10**10**10"):
-        started = time.perf_counter()
-        with pytest.raises(InputError):
+        with watchdog(30, f"parsing {text}"), pytest.raises(InputError):
             parse(text)
-        assert time.perf_counter() - started < 0.5
-    started = time.perf_counter()
-    parse("1.0001**600 + 2**1000").to_sympy()  # within budget: exact and fast
-    assert time.perf_counter() - started < 1.0
+    with watchdog(30, "a constant within the budget"):
+        assert float(parse("1.0001**600 + 2**1000").to_sympy()) == pytest.approx(
+            1.0001**600 + 2.0**1000, rel=1e-12)
 
 
 def test_parsing_imports_neither_sympy_nor_numpy() -> None:

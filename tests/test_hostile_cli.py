@@ -371,15 +371,23 @@ def test_non_utf8_bytes_in_real_arguments_and_paths():
     assert b"--h: is not valid UTF-8 (byte 0xff at column 4)" in result.stderr
 
 
-def test_outputs_are_checked_before_any_work_in_a_real_process(tmp_path):
+def test_outputs_are_checked_before_any_work(tmp_path, monkeypatch, capsys):
+    """An output that cannot be written is refused (exit 2) before the ride runs: the
+    integrators are replaced by ones that fail the test if they are called."""
+    from halfpipe_cli import cli, ride
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the ride ran before the outputs were checked")
+
+    monkeypatch.setattr(ride.ScipyIntegrator, "run", no_work)
+    monkeypatch.setattr(ride.NativeIntegrator, "run", no_work)
     (tmp_path / "f").write_text("a file")
-    start = time.perf_counter()
-    # This ride would take half a minute (scipy, 2e5 steps of 3e-6 s) before its output.
-    result = run_cli("simulate", "--max-step", "3e-6", "--csv", str(tmp_path / "f" / "r.csv"))
-    elapsed = time.perf_counter() - start
-    assert result.returncode == 2, result.stderr
-    assert f"--csv: cannot create '{tmp_path / 'f' / 'r.csv'}'".encode() in result.stderr
-    assert elapsed < 10
+    target = tmp_path / "f" / "r.csv"
+    for integrator in ("scipy", "native"):
+        with pytest.raises(SystemExit) as exit_:
+            cli.main(["simulate", "--integrator", integrator, "--csv", str(target)])
+        assert exit_.value.code == 2
+        assert f"--csv: cannot create '{target}'" in capsys.readouterr().err
 
 
 # --- SIGKILL during an output write ---------------------------------------------------
