@@ -48,7 +48,13 @@ def test_page_without_the_euler_lagrange_solver(monkeypatch, no_direct, tmp_path
         assert cells == ["–"] * 4          # no number where there is no result
     # The circle under exact physics: the paper's law throws the rider off.
     assert "leaves the ramp" in rows["(a) circular quarter pipe, R = H"]
-    assert ".686" in page and "x6^2" in page
+    # The page's table of our 28 coefficients is derive()'s, digit for digit.
+    from halfpipe_cli import derive
+
+    derived = derive(preset="paper")
+    for monomial, coefficient in derived.polynomial:
+        assert f"| `{monomial}` | {coefficient:.10g} |" in page
+    assert len(derived.polynomial) == 28
     assert "not in this build" in page
     assert "reports no number for it" in page
 
