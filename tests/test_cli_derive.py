@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
+from tests import test_torque
 from tests.conftest import ROOT, run_cli
 
 
@@ -34,6 +36,57 @@ def test_derive_json_to_stdout_has_the_documented_keys():
     assert all(len(row) == 6 for row in taylor["hessian"])
     assert len(payload["polynomial"]) == 28
     assert payload["polynomial"][0]["monomial"] == "1"
+
+
+def test_derive_json_taylor_data_match_an_independent_transcription(monkeypatch):
+    """taylor.value, .gradient and .hessian of ``derive --json -`` are τ and its central
+    finite differences from test_torque's NumPy transcription of physics.md §2/§4, with
+    the mass, g, origin and h(y) given on the command line (O_x ≠ O_y, so that swapping
+    them, or mass and g, changes τ)."""
+    mass, g, origin = 80.0, 9.7, (0.4, 5.2)
+    point = np.array([0.3, 1.2, 6.0, 4.0, -3.0, 5.0])
+
+    def h_derivatives(y):
+        """h = 0.9 + 0.2 atan(2(y - 1)) and h' = 0.4/(1 + 4(y - 1)^2), analytically."""
+        y = np.atleast_1d(np.asarray(y, float))
+        return np.column_stack([0.9 + 0.2 * np.arctan(2 * (y - 1)),
+                                0.4 / (1 + 4 * (y - 1) ** 2)])
+
+    monkeypatch.setattr(test_torque, "MASS", mass)
+    monkeypatch.setattr(test_torque, "G", g)
+    monkeypatch.setattr(test_torque, "ORIGIN", np.array(origin))
+    monkeypatch.setattr(test_torque, "h_derivatives", h_derivatives)
+    tau = test_torque.tau_numpy
+    result = run_cli("derive", "--json", "-", "--mass", str(mass), "--g", str(g),
+                     "--origin", f"{origin[0]},{origin[1]}", "--h", "0.9 + 0.2*atan(2*(y - 1))",
+                     "--expand-at", ",".join(str(v) for v in point))
+    assert result.returncode == 0, result.stderr.decode()
+    payload = json.loads(result.stdout)
+    assert payload["expansion_point"] == point.tolist()
+    taylor = payload["taylor"]
+    assert taylor["value"] == pytest.approx(tau(point), rel=1e-12)
+    gradient = np.array(taylor["gradient"])
+    hessian = np.array(taylor["hessian"])
+    scale = np.maximum(np.abs(point), 1.0)
+    for i in range(6):
+        step = np.zeros(6)
+        step[i] = 1e-5 * scale[i]
+        fd = (tau(point + step) - tau(point - step)) / (2 * step[i])
+        assert gradient[i] == pytest.approx(fd, rel=1e-6, abs=1e-7 * np.abs(gradient).max())
+        for j in range(6):
+            other = np.zeros(6)
+            other[j] = 1e-4 * scale[j]
+            fd2 = (tau(point + step + other) - tau(point + step - other)
+                   - tau(point - step + other) + tau(point - step - other)) / (
+                       4 * step[i] * other[j])
+            assert hessian[i, j] == pytest.approx(fd2, rel=2e-4,
+                                                  abs=2e-4 * np.abs(hessian).max())
+    # The constant of the expanded polynomial is the value minus the linear and quadratic
+    # terms at the point: tau(a) - g.a + a.H.a/2.
+    constant = {c["monomial"]: c["coefficient"] for c in payload["polynomial"]}["1"]
+    assert constant == pytest.approx(taylor["value"] - gradient @ point
+                                     + 0.5 * point @ hessian @ point, rel=1e-9,
+                                     abs=1e-9 * abs(taylor["value"]))
 
 
 def test_derive_matches_the_python_api(tmp_path):

@@ -79,8 +79,13 @@ def test_direct_optimum_beats_the_circle_and_honours_the_constraints(default_res
     problem = result.problem
     assert problem.height == 4.0 and problem.max_load == 5.0
     assert exact.reached_lip and base.reached_lip
-    # More air than the baseline quarter pipe (R 3.5 m + 0.5 m vert, 1.754 m of air).
-    assert base.exit.air_height == pytest.approx(1.7542, abs=1e-4)
+    # More air than the baseline quarter pipe (R 3.5 m + 0.5 m vert, 1.754 m of air): the
+    # same ride solved independently (the arc in polar coordinates about its centre, then
+    # free fall up the vert; measured agreement 3e-12 m).
+    from tests.test_oracles_more import baseline_air_height, stand_up
+
+    independent = baseline_air_height(3.5, 0.5, stand_up(**STAND_UP), 9.0, G)
+    assert base.exit.air_height == pytest.approx(independent, rel=1e-9)
     assert exact.exit.air_height > base.exit.air_height + 0.25
     # The load limit, the lip height and a vertical lip, re-simulated.
     assert exact.max_normal_load_g <= 5.0 * (1 + 1e-9)
@@ -138,8 +143,11 @@ def test_result_json_has_the_issue_keys(default_result):
     assert data["residual"] < 1e-7
     assert data["parameters"]["v0"] == 9.0 and data["parameters"]["max_load_g"] == 5.0
     assert data["parameters"]["direct"]["seed"] == 0
-    assert data["baseline"]["exact_check"]["exit"]["air_height"] == pytest.approx(1.7542,
-                                                                                 abs=1e-4)
+    from tests.test_oracles_more import baseline_air_height, stand_up
+
+    independent = baseline_air_height(3.5, 0.5, stand_up(**STAND_UP), 9.0, G)
+    assert data["baseline"]["exact_check"]["exit"]["air_height"] == pytest.approx(
+        independent, rel=1e-9)
     assert len(data["direct"]["starts"]) == 3
 
 
@@ -189,7 +197,16 @@ def test_loss_of_contact_between_nodes_is_polished_away():
     summary = problem.check(solution.design)
     assert summary.outcome == "lip" and not summary.left_ramp
     assert summary.max_normal_load_g <= 20.0 * (1 + 1e-9)
-    assert summary.air_height > 2.8                        # vs 2.09 m at 5 g
+    # Energy: a vertical lip at H = 4 m, h = 0.7 m at the start and constant above y = 3 m,
+    # so air = v0^2/2g + h1 - H + W/mg. W = integral of lambda dh with 0 <= dh (h rises
+    # 0.3 m) is at most (load limit) mg 0.3 m: no ramp held to 5 g gets more than
+    # 0.828 + 1.5 m of air, and the 20 g optimum must use loads beyond that.
+    mg, rise = 70.0 * G, 0.3
+    without_pumping = 81 / (2 * G) + 0.7 - 4.0
+    assert summary.air_height == pytest.approx(without_pumping + summary.pumping_work / mg,
+                                               abs=1e-6)
+    assert summary.pumping_work <= 20.0 * mg * rise
+    assert summary.air_height > without_pumping + 5.0 * rise + 0.45  # measured: +0.58 m
 
 
 def test_co_optimised_pumping_stays_in_its_bounds():

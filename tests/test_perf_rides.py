@@ -67,9 +67,20 @@ def test_peak_load_is_located_not_sampled(integrator):
     sampled = np.max(tr.normal_force) / (70.0 * 9.81)
     assert result.max_normal_load_g >= sampled
     assert result.max_normal_load_g == pytest.approx(sampled, rel=1e-4)
-    # The located maximum is a maximum of the interpolant: a fine grid of the dense
-    # output around it never exceeds it.
-    assert result.max_normal_load_g == pytest.approx(4.858951102158, rel=1e-9)
+    # The located maximum is the true peak, not a sample: an independent solution of the
+    # exact model on the arc (polar coordinates about its centre, rtol 1e-13; the peak is
+    # mid-transition, and lambda = 0 on the vert with h constant there), evaluated on a
+    # grid of 200001 times (2.6 us apart: the grid's own error is ~1e-10), peaks at the
+    # same load (measured: 1.1e-11 relative, both integrators; the steps' samples miss it
+    # by up to 1e-4).
+    from tests.test_oracles_more import circle_ride, stand_up
+
+    arc = circle_ride(3.5, stand_up(0.7, 1.0, 0.0, 3.0), 9.0)
+    fine = arc.at(np.linspace(0.0, arc.t_top, 200001))["load"] / 9.81
+    peak = int(np.argmax(fine))
+    assert 0 < peak < fine.size - 1                    # an interior maximum
+    assert result.max_normal_load_g == pytest.approx(fine[peak], rel=1e-9)
+    assert fine[peak] > sampled * (1 + 1e-9)           # the samples did miss it
 
 
 def test_ride_problem_equals_ride_bit_for_bit():
