@@ -59,6 +59,10 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         handles = []
         kappa_tops = []
         drawn: dict[str, list] = {}  # the geometry lines of each entry, for the zoom
+        airs = [check.exact.exit.air_height for _, check, _ in entries
+                if check.exact is not None and check.exact.reached_lip]
+        # Two decimals on the apex labels, three where two would read the same.
+        digits = 2 if len({f"{a:.2f}" for a in airs}) == len(airs) else 3
         for name, check, candidate in entries:
             first_line = len(geometry.lines)
             style = STYLE[name]
@@ -110,7 +114,7 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                 geometry.plot(fx[apex], fy[apex], marker="^", color=color, markersize=8,
                               zorder=4)
                 left = name == "baseline"  # the baseline's label to the left of its apex
-                geometry.annotate(f"{ride.exit.air_height:.2f} m", (fx[apex], fy[apex]),
+                geometry.annotate(f"{ride.exit.air_height:.{digits}f} m", (fx[apex], fy[apex]),
                                   textcoords="offset points", xytext=(-7 if left else 7, 4),
                                   ha="right" if left else "left", color=color,
                                   fontsize=10, fontweight="bold")
@@ -159,25 +163,38 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
                 h_ax.plot(samples["s"], h, color=color, linestyle=":", linewidth=1.5)
 
         geometry.axhline(problem.height, color="#999999", linewidth=0.8, linestyle="--")
-        geometry.annotate(f"lip height H = {problem.height:g} m", (0.0, problem.height),
-                          textcoords="offset points", xytext=(2, 4), color="#666666",
-                          fontsize=9)
         if problem.width is not None:
             geometry.axvline(problem.width, color="#999999", linewidth=0.8, linestyle="--")
         geometry.set_aspect("equal", adjustable="datalim")
         geometry.set_xlabel("x (m)")
         geometry.set_ylabel("y (m)")
-        handles += [Line2D([], [], color="#777777", linestyle=":", linewidth=1.4,
-                           label="CoM paths"),
-                    Line2D([], [], color="#777777", linestyle=(0, (1, 2)), marker="^",
-                           label="flight after the lip (exact, no drag)")]
+        handles.append(Line2D([], [], color="#777777", linestyle=":", linewidth=1.4,
+                              label="CoM paths"))
+        if any(check.exact is not None and check.exact.reached_lip
+               for _, check, _ in entries):
+            handles.append(Line2D([], [], color="#777777", linestyle=(0, (1, 2)), marker="^",
+                                  label="flight after the lip (exact, no drag)"))
         geometry.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07),
                         ncol=1, fontsize=9, frameon=False)
-        _zoom_inset(geometry, drawn)
+        boxes = _zoom_inset(geometry, drawn)
+        # The lip height's label at the left, or at the right if the inset or the zoomed
+        # region it marks crosses the lip line on the left.
+        (_, y0), (_, y1) = geometry.get_xlim(), geometry.get_ylim()
+        level = (problem.height - y0) / (y1 - y0)
+        right = any(x_low < 0.4 and y_low - 0.03 <= level <= y_high + 0.03
+                    for x_low, y_low, _, y_high in boxes)
+        geometry.annotate(f"lip height H = {problem.height:g} m",
+                          (0.99 if right else 0.01, problem.height),
+                          xycoords=("axes fraction", "data"), textcoords="offset points",
+                          xytext=(0, 4), ha="right" if right else "left",
+                          color="#666666", fontsize=9, bbox=_NOTE_BOX, zorder=10)
+        own = [c.method for c in result.candidates if c.check.pumping is not problem.pumping]
+        pumping_title = (f"h = {_short(problem.pumping.formula(), 58)}" if not own else
+                         f"h: {_short(problem.pumping.formula(), 40)} (baseline); "
+                         f"optimised h(s) ({', '.join(own)})")
         geometry.set_title(
             f"Ramps of lip height {problem.height:g} m for v0 = {problem.v0:g} m/s, m = "
-            f"{mass:g} kg, load limit {problem.max_load:g} g\nh = "
-            f"{_short(problem.pumping.formula(), 58)}; exact model")
+            f"{mass:g} kg, load limit {problem.max_load:g} g\n{pumping_title}; exact model")
 
         alpha_ax.set_ylabel("feet position (m)")
         alpha_ax.set_title("feet path against time: alpha_x (solid/dashed), alpha_y (dash-dot)"
@@ -187,9 +204,10 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         speed_ax.set_ylabel("CoM speed (m/s)")
         speed_ax.set_title("exact model along each ramp")
         load_ax.axhline(problem.max_load, color="black", linewidth=0.9, linestyle="--")
-        load_ax.annotate(f"limit {problem.max_load:g} g", (0, problem.max_load),
+        # At the right end, where the rides are over or past their peak load.
+        load_ax.annotate(f"limit {problem.max_load:g} g", (1.0, problem.max_load),
                          xycoords=("axes fraction", "data"), textcoords="offset points",
-                         xytext=(4, 3), fontsize=8.5)
+                         xytext=(-4, 3), ha="right", fontsize=8.5)
         load_ax.axhline(0.0, color="black", linewidth=0.6)
         # Keep the limit readable: a ride far above it (a baseline that needs 45 g) is
         # clipped, and its peak is written on the axes instead.
@@ -203,7 +221,7 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         if off:
             load_ax.annotate("; ".join(off) + " (off scale)", (0.99, 0.95),
                              xycoords="axes fraction", ha="right", va="top", fontsize=8.5,
-                             color="#444444")
+                             color="#444444", bbox=_NOTE_BOX, zorder=10)
         lows = [float(np.min(r.trajectory.normal_force)) / (mass * g) for _, r in rides]
         load_ax.set_ylim(min(-0.5, 1.1 * min(lows)) if min(lows) > -top else -top, top)
         load_ax.set_ylabel("normal load (g)")
@@ -226,9 +244,11 @@ def plot_optimisation(result: Optimisation, path: str | Path) -> None:
         clipped = [(n, v) for n, rideable, v in kappa_tops if v > limit]
         if clipped:
             kappa_ax.set_ylim(max(low, -limit), limit)
-            kappa_ax.annotate("; ".join(f"{n} |kappa| up to {v:.3g} 1/m" for n, v in clipped)
+            # On the twin axes of h, which are drawn over the curvature's.
+            h_ax.annotate("; ".join(f"{n} |kappa| up to {v:.3g} 1/m" for n, v in clipped)
                               + " (off scale)", (0.99, 0.95), xycoords="axes fraction",
-                              ha="right", va="top", fontsize=8.5, color="#444444")
+                              ha="right", va="top", fontsize=8.5, color="#444444",
+                              bbox=_NOTE_BOX, zorder=10)
         else:
             kappa_ax.set_ylim(min(low, 0.0), max(high, limit))
         with atomic_output(path, "wb", what="--plot") as handle:
@@ -249,20 +269,27 @@ def _failure_text(failure) -> str:
     return failure.condition
 
 
+#: Behind notes written over curves: keeps them readable.
+_NOTE_BOX = {"boxstyle": "round,pad=0.2", "facecolor": "white", "edgecolor": "none",
+             "alpha": 0.85}
+
+
 def _wrap(text: str, width: int) -> str:
     import textwrap
 
     return "\n".join(textwrap.wrap(text, width, subsequent_indent="    "))
 
 
-def _zoom_inset(ax, drawn: dict[str, list]) -> None:
+def _zoom_inset(ax, drawn: dict[str, list]) -> list[tuple[float, float, float, float]]:
     """When an Euler-Lagrange path dwarfs the other ramps (tens of metres against a few),
-    redraw the others, zoomed, in an inset in the corner the long path leaves free."""
-    near = [line for name, lines in drawn.items() if name != "euler-lagrange"
-            for line in lines]
+    redraw the others, zoomed, in an inset in the corner the long path leaves free.
+    Returns the inset and the zoomed region as (x0, y0, x1, y1) in axes fractions (none
+    without an inset)."""
+    names = [name for name in drawn if name != "euler-lagrange"]
+    near = [line for name in names for line in drawn[name]]
     far = drawn.get("euler-lagrange", [])
     if not near or not far:
-        return
+        return []
 
     def points(lines: list) -> np.ndarray:
         return np.column_stack([np.concatenate([np.atleast_1d(line.get_xdata())
@@ -273,7 +300,7 @@ def _zoom_inset(ax, drawn: dict[str, list]) -> None:
     inner, outer = points(near), points(far)
     size = float(np.max(np.ptp(inner, axis=0)))
     if float(np.max(np.ptp(np.vstack([inner, outer]), axis=0))) < 3.0 * size:
-        return
+        return []
     ax.figure.canvas.draw()  # the final limits: the layout and the equal aspect settle them
     (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
     # The corner whose box hides the fewest drawn points (of any ramp or path).
@@ -286,7 +313,8 @@ def _zoom_inset(ax, drawn: dict[str, list]) -> None:
         return int(np.sum(np.all(inside, axis=1)))
 
     places = [(0.09, 0.07), (0.63, 0.07), (0.09, 0.58), (0.63, 0.58)]
-    inset = ax.inset_axes([*min(places, key=hidden), side, side])
+    place = min(places, key=hidden)
+    inset = ax.inset_axes([*place, side, side])
     for line in near + far:
         inset.plot(line.get_xdata(), line.get_ydata(), color=line.get_color(),
                    linestyle=line.get_linestyle(), linewidth=line.get_linewidth(),
@@ -298,8 +326,12 @@ def _zoom_inset(ax, drawn: dict[str, list]) -> None:
     inset.set_ylim(low[1], high[1])
     inset.set_aspect("equal", adjustable="box")  # the limits stay; the box takes the shape
     inset.tick_params(labelsize=8)
-    inset.set_title("zoom: the baseline and the direct optimum", fontsize=8.5)
+    labels = {"baseline": "the baseline", "direct": "the direct optimum"}
+    inset.set_title("zoom: " + " and ".join(labels.get(n, n) for n in names), fontsize=8.5)
     ax.indicate_inset_zoom(inset, edgecolor="#777777")
+    region = (np.array([low, high]) - [x0, y0]) / [x1 - x0, y1 - y0]
+    return [(place[0], place[1], place[0] + side, place[1] + side),
+            (region[0, 0], region[0, 1], region[1, 0], region[1, 1])]
 
 
 def _short(text: str, limit: int = 70) -> str:
