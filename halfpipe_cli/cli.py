@@ -325,6 +325,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
     state: dict[str, Any] = {}
 
     def progress(count: int, total: int) -> None:
+        if not sys.stderr.isatty():
+            return  # off a terminal click prints only the label, with no newline
         if "bar" not in state:
             state["bar"] = click.progressbar(length=total, label="riding", file=sys.stderr)
             state["bar"].__enter__()

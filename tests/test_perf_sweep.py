@@ -204,3 +204,11 @@ def test_grid_values_are_the_round_numbers_within_an_ulp_of_linspace(spec, expec
     start, stop, count = (float(v) for v in spec.split(":"))
     exact = np.linspace(start, stop, int(count))
     assert all(abs(v - e) <= math.ulp(e) for v, e in zip(values, exact))
+
+
+def test_no_progress_bar_off_a_terminal():
+    """Off a terminal (a pipe, a log file) the bar is not drawn: click would print its
+    label alone, with no newline, into the log."""
+    result = run_cli("sweep", "--grid", "v0=8,9", "--workers", "1")
+    assert result.returncode == 0, result.stderr.decode()
+    assert result.stderr == b""
