@@ -217,6 +217,25 @@ class _Call:
 _Node = Union[_Number, _Variable, _Constant, _Unary, _Binary, _Call]  # noqa: UP007
 
 
+#: Functions smooth wherever they are finite (tan and log have poles, no kinks).
+SMOOTH_FUNCTIONS = frozenset({"sin", "cos", "tan", "sinh", "cosh", "tanh", "exp", "log",
+                              "atan"})
+
+
+def _smooth(node: _Node) -> bool:
+    if isinstance(node, _Number | _Variable | _Constant):
+        return True
+    if isinstance(node, _Unary):
+        return _smooth(node.operand)
+    if isinstance(node, _Binary):
+        if node.op == "**":
+            exponent = node.right.operand if isinstance(node.right, _Unary) else node.right
+            if not (isinstance(exponent, _Number) and isinstance(exponent.value, int)):
+                return False
+        return _smooth(node.left) and _smooth(node.right)
+    return node.function in SMOOTH_FUNCTIONS and all(_smooth(arg) for arg in node.args)
+
+
 def _canonical(node: _Node) -> str:
     """Serialise a validated tree as an unambiguous S-expression (stable across Pythons)."""
     if isinstance(node, _Number):
@@ -289,6 +308,15 @@ class Expression:
 
     def __str__(self) -> str:
         return self.text
+
+    @property
+    def smooth(self) -> bool:
+        """Whether the formula is smooth wherever it is finite, from its form alone: only
+        +, −, ×, /, integer powers and smooth functions. False means only *maybe* not:
+        ``abs``, ``min``, ``max``, ``atan2``, ``sqrt``, ``asin``, ``acos`` or a fractional
+        power may have a kink, a jump or an infinite slope (``sqrt((y - 1)**2)``), which
+        the ramp and pumping checks then look for."""
+        return _smooth(self._root)
 
     def symbols(self) -> dict[str, sympy.Symbol]:
         """Return the symbols of *all* context variables, in context order.

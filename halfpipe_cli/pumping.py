@@ -140,6 +140,12 @@ class Pumping:
         object.__setattr__(self, "_native_cache", cached)
         return cached
 
+    @property
+    def smooth(self) -> bool:
+        """Whether h is known to be smooth: a named strategy (C³ at least) or a formula
+        of smooth form (:attr:`halfpipe_cli.expr.Expression.smooth`)."""
+        return self.strategy is not Strategy.EXPRESSION or self.expression.smooth
+
     def __getstate__(self) -> dict[str, Any]:
         # A copy for another process leaves the loaded module behind (it reloads it).
         return {k: v for k, v in self.__dict__.items() if k != "_native_cache"}

@@ -890,6 +890,8 @@ class CurveRamp(Ramp):
         if bad.size:
             raise InputError(f"{both}: the curve or its derivatives are not finite at "
                              f"u = {grid[bad[0]]:.6g}")
+        if self.x_expression.smooth and self.y_expression.smooth:
+            return  # no corner or gap can hide in a formula of smooth form
         scale = max(1.0, float(np.max(np.abs(points.x))), float(np.max(np.abs(points.y))))
         for name, quantity in (("x", lambda p, s: (p.x, np.cos(p.theta))),
                                ("y", lambda p, s: (p.y, np.sin(p.theta)))):

@@ -371,8 +371,8 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
                                 f"{h[i]:.4g} m {where(i)} is not below the radius of "
                                 f"curvature 1/kappa = {1 / points.kappa[i]:.4g} m there; h "
                                 "must satisfy 0 < h < 1/kappa along the whole ramp"))
-        if bad.size:
-            continue  # the jumps below need finite values
+        if bad.size or pumping.smooth:
+            continue  # jumps and kinks: only in a formula that may have them, if finite
         steps = find_jumps(ramp, segment, lambda p, s_: pumping.along(p, s_)[:, :2].T,
                            H_JUMP_TOLERANCE, limit=1)
         for step in steps:
@@ -401,6 +401,8 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
 def pumping_kinks(ramp: Ramp, pumping: Pumping, segment: int | None = None) -> list[Jump]:
     """Where h has a kink along the ramp (``abs``, ``min``, ``max`` in a formula): points
     of a segment (or of all) where h_σ jumps; ``before``/``after`` are h_σ either side."""
+    if pumping.smooth:
+        return []
     segments = range(ramp.segments) if segment is None else (segment,)
     return [kink for k in segments for kink in find_jumps(
         ramp, k, lambda p, s: pumping.along(p, s)[:, 1:].T, KINK_TOLERANCE)]

@@ -423,3 +423,22 @@ def test_a_rounded_or_sharp_but_smooth_curve_is_a_ramp(y):
 def test_a_curve_that_jumps_is_refused():
     with pytest.raises(InputError, match="not continuous at u = 1: y jumps"):
         CurveRamp("u", "u**2/4 + 0.01*atan2(u - 1, -1)", (0.0, 3.0))
+
+
+@pytest.mark.parametrize(("h", "smooth"), [
+    ("0.8 + 0.2*tanh(y - 1)", True), ("0.8 + 0.1*y**2 - 0.01*y**-1", True),
+    ("0.9 + 0.1*abs(y - 1)", False), ("0.9 + 0.1*sqrt((y - 1)**2)", False),
+    ("0.9 + 0.1*(y + 1)**0.5", False), ("min(0.9, 0.7 + y)", False),
+])
+def test_only_formulas_that_may_have_kinks_are_searched(h, smooth):
+    """The kink search runs unless the formula's form rules kinks out; a kink hidden in a
+    smooth-looking function (sqrt of a square) is still found."""
+    pumping = Pumping.from_expression(h)
+    assert pumping.smooth is smooth
+    if h == "0.9 + 0.1*sqrt((y - 1)**2)":
+        from halfpipe_cli.simulation import pumping_kinks
+
+        (kink,) = pumping_kinks(QuarterPipe(3.5, 0.0, 0.5), pumping)
+        assert kink.y == pytest.approx(1.0, abs=1e-9)
+        assert kink.size == pytest.approx(0.2 * math.sqrt(1 - (1 - 1 / 3.5) ** 2), rel=1e-6)
+    assert Pumping.named("stand-up").smooth and Pumping.named("paper").smooth
