@@ -469,6 +469,17 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         if not np.all(np.isfinite(solution.y)):
             raise SolverError(f"the solution became non-finite "
                               f"{ride.where(t0, y, segment)}; no result was produced")
+        inside = _leave_inside(ride, segment, solution)
+        if inside is not None:
+            t_cross, y_cross = inside
+            left = left or (t_cross, y_cross.copy(), segment)
+            if stop_on_leave:
+                keep = solution.t < t_cross
+                pieces.append((solution.sol, t0, t_cross, segment,
+                               np.append(solution.t[keep], t_cross),
+                               np.vstack([solution.y.T[keep], y_cross])))
+                outcome, t_end, y_end = Outcome.LEFT, t_cross, y_cross.copy()
+                break
         leave_times = solution.t_events[EVENT_LEAVE]
         if len(leave_times) and left is None:
             left = (float(leave_times[0]), solution.y_events[EVENT_LEAVE][0].copy(), segment)
@@ -529,6 +540,40 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
     t, states, segments = _sorted_points(ts, ys, ss)
     return RawRide(outcome, t_end, y_end, segment, left, junctions, t, states, segments,
                    statistics, peak if math.isfinite(peak[0]) else None)
+
+
+#: Interior points per step where the loss-of-contact event is also looked at, as the
+#: native driver's RIDE_LEAVE_SAMPLES (ride.c): lambda can dip below zero and recover
+#: within one step, which no sign change at the step ends shows.
+LEAVE_SAMPLES = 8
+
+
+def _leave_inside(ride: NativeRide, segment: int, solution: Any
+                  ) -> tuple[float, np.ndarray] | None:
+    """The first loss of contact inside a step of ``solution`` whose ends show none, up
+    to the first step whose ends do (solve_ivp's own event); ``(t, y)`` or None."""
+    from scipy.optimize import brentq
+
+    def value(t: float) -> float:
+        return float(ride.event_values(segment, t, solution.sol(t))[EVENT_LEAVE])
+
+    ends = solution.t
+    g_start = value(float(ends[0]))
+    for a, b in zip(ends[:-1], ends[1:]):
+        g_end = value(float(b))
+        if g_start < 0 or (g_start >= 0 and g_end <= 0):
+            return None  # already off, or the step's ends show it: solve_ivp's event
+        t_a, g_a = float(a), g_start
+        for j in range(1, LEAVE_SAMPLES + 2):
+            t_b = float(a + (b - a) * j / (LEAVE_SAMPLES + 1)) if j <= LEAVE_SAMPLES \
+                else float(b)
+            g_b = value(t_b) if j <= LEAVE_SAMPLES else g_end
+            if g_a >= 0 and g_b <= 0:
+                t_cross = brentq(value, t_a, t_b, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+                return t_cross, np.asarray(solution.sol(t_cross), dtype=float)
+            t_a, g_a = t_b, g_b
+        g_start = g_end
+    return None
 
 
 def _last_finite(candidate: np.ndarray, fallback: np.ndarray) -> np.ndarray:

@@ -442,3 +442,35 @@ def test_only_formulas_that_may_have_kinks_are_searched(h, smooth):
         assert kink.y == pytest.approx(1.0, abs=1e-9)
         assert kink.size == pytest.approx(0.2 * math.sqrt(1 - (1 - 1 / 3.5) ** 2), rel=1e-6)
     assert Pumping.named("stand-up").smooth and Pumping.named("paper").smooth
+
+
+# A stand-up that ends on the arc: lambda dips just below zero and recovers within one
+# integrator step, so neither step end shows the loss of contact. Found in review: this
+# ride and its neighbour one unit in the last place away went opposite ways.
+DIP = {"radius": 3.3157894736842106, "v0": 9.833333333333334, "h2": 1.0263157894736843}
+
+
+@pytest.mark.parametrize("integrator", ["scipy", "native"])
+@pytest.mark.parametrize("nudge", [0, 1])
+def test_a_brief_loss_of_contact_inside_one_step_is_found(integrator, nudge):
+    values = {k: float(np.nextafter(v, 0.0)) if nudge else v for k, v in DIP.items()}
+    result = simulate(radius=values["radius"], v0=values["v0"],
+                      pump_params={"h2": values["h2"]}, integrator=integrator).ride
+    assert result.outcome is Outcome.LEFT
+    assert result.left_ramp.s == pytest.approx(4.0962555898, abs=1e-8)
+    # Up to there the ramp pushes: lambda >= -tolerance at every sample.
+    tr = result.trajectory
+    assert np.min(tr.normal_force / (70.0 * G)) >= -1e-9 - 1e-12  # the root, to rounding
+
+
+@pytest.mark.parametrize("integrator", ["scipy", "native"])
+def test_no_ride_reaches_the_lip_through_a_loss_of_contact(integrator):
+    """The invariant behind the event: with unilateral contact a ride that ends at the lip
+    never had lambda < 0 (checked on its samples and the dense peak-free grid)."""
+    for radius in (3.2, 3.3158, 3.45):
+        for h2 in np.linspace(1.0, 1.05, 11):
+            result = simulate(radius=radius, v0=9.8, pump_params={"h2": float(h2)},
+                              integrator=integrator).ride
+            if result.reached_lip:
+                lam = result.trajectory.normal_force / (70.0 * G)
+                assert np.min(lam) >= -1e-9 - 1e-12, (radius, h2)

@@ -752,7 +752,7 @@ static int dp_check_inputs(hp_rhs_fn rhs, int n, double t0, const double *y0, do
     if (nevents < 0 || nevents > HP_ODE_MAX_EVENTS || (nevents > 0 && events == NULL))
         return 0;
     for (i = 0; i < nevents; i++)
-        if (events[i].fn == NULL || events[i].terminal < 0)
+        if (events[i].fn == NULL || events[i].terminal < 0 || events[i].inside < 0)
             return 0;
     if (opt != NULL) {
         if (!isfinite(opt->rtol) || opt->rtol < 0.0)
@@ -941,27 +941,68 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
 
         if (nevents > 0) {
             int active[HP_ODE_MAX_EVENTS];
-            double roots[HP_ODE_MAX_EVENTS];
+            double roots[HP_ODE_MAX_EVENTS], lo[HP_ODE_MAX_EVENTS], hi[HP_ODE_MAX_EVENTS];
             int nact = 0, nkeep, k;
-            for (i = 0; i < nevents; i++) {
+            rc = 0;
+            for (i = 0; i < nevents && rc == 0; i++) {
                 g_new[i] = events[i].fn(ctx, s.t, s.y);
-                if (dp_event_active(g[i], g_new[i], events[i].direction))
+                lo[i] = s.t_old;
+                hi[i] = s.t;
+                if (dp_event_active(g[i], g_new[i], events[i].direction)) {
                     active[nact++] = i;
+                } else if (events[i].inside > 0 && isfinite(g[i]) && isfinite(g_new[i])
+                           && (events[i].inside_below <= 0.0
+                               || fmin(g[i], g_new[i]) < events[i].inside_below)) {
+                    /* A zero pair inside the step: look at interior points. */
+                    double a = s.t_old, g_a = g[i], ys[HP_ODE_MAX_DIM];
+                    int j, m = events[i].inside;
+                    if (!dense_ok) {
+                        rc = dp_build_dense(&s, &dense);
+                        if (rc != 0)
+                            break;
+                        dense_ok = 1;
+                    }
+                    for (j = 1; j <= m + 1; j++) {
+                        double b = j <= m ? s.t_old + (s.t - s.t_old) * j / (m + 1) : s.t;
+                        double g_b;
+                        if (j <= m) {
+                            hp_dop853_dense_eval(&dense, b, ys);
+                            g_b = events[i].fn(ctx, b, ys);
+                        } else {
+                            g_b = g_new[i];
+                        }
+                        if (dp_event_active(g_a, g_b, events[i].direction)) {
+                            lo[i] = a;
+                            hi[i] = b;
+                            active[nact++] = i;
+                            break;
+                        }
+                        a = b;
+                        g_a = g_b;
+                    }
+                }
+            }
+            if (rc != 0) {
+                status = rc;
+                break;
             }
             if (nact > 0) {
                 dp_root_fn rf;
-                rc = dp_build_dense(&s, &dense);
-                if (rc != 0) {
-                    status = rc;
-                    break;
+                if (!dense_ok) {
+                    rc = dp_build_dense(&s, &dense);
+                    if (rc != 0) {
+                        status = rc;
+                        break;
+                    }
+                    dense_ok = 1;
                 }
-                dense_ok = 1;
                 rf.ctx = ctx;
                 rf.d = &dense;
                 for (k = 0; k < nact; k++) {
                     ev_count[active[k]]++;
                     rf.ev = &events[active[k]];
-                    roots[k] = dp_brent(&rf, s.t_old, s.t, 4.0 * DBL_EPSILON, 4.0 * DBL_EPSILON);
+                    roots[k] = dp_brent(&rf, lo[active[k]], hi[active[k]], 4.0 * DBL_EPSILON,
+                                        4.0 * DBL_EPSILON);
                 }
                 /* Chronological order along the integration; a stable
                  * insertion sort keeps ties in index order (like numpy's

@@ -97,6 +97,18 @@ typedef struct {
      * the integration stops at the k-th occurrence of this event (1 is
      * scipy's terminal=True).  Negative values are HP_ODE_BAD_INPUT. */
     int terminal;
+    /* Interior samples per step: 0 (scipy's behaviour) looks for sign changes
+     * between step ends only.  k > 0 also evaluates g at k equally spaced
+     * interior points of each step's dense output, where the ends show no
+     * sign change, so that a pair of zeros inside one step (g dips below 0
+     * and comes back) is found: the first sign change in the event's
+     * direction is located.  Costs a dense output per step.  Negative values
+     * are HP_ODE_BAD_INPUT. */
+    int inside;
+    /* With inside > 0: look inside only steps where g is below this at one of
+     * the ends (a dip to zero from far above at both ends within one step is
+     * not looked for); 0 means always. */
+    double inside_below;
 } hp_event;
 
 typedef struct {

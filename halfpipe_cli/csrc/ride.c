@@ -17,6 +17,14 @@
 /* lambda/(m g) below -RIDE_LEAVE_TOLERANCE is a loss of contact; the tolerance
  * absorbs roundoff on vertical sections, where lambda = 0 exactly. */
 #define RIDE_LEAVE_TOLERANCE 1e-9
+/* Interior points per step where the loss-of-contact event is also evaluated: lambda
+ * can dip below zero and recover within one step (a stand-up that ends quickly), with
+ * no sign change at the step ends (found in review: 23 of 10,000 sweep rides flipped
+ * between lip and left-ramp on inputs one unit in the last place apart). */
+#define RIDE_LEAVE_SAMPLES 8
+/* ... in steps where lambda/(m g) is below this at one end (bench/README.md: the sweep
+ * keeps its speed; the outcomes of its 10,000 rides are those of looking in every step). */
+#define RIDE_LEAVE_SAMPLES_BELOW 2.0
 
 /* The segment-end event: u - u_end while the rider moves forward (sigma' >= 0), so its
  * root is the crossing; plus RIDE_TURN_WEIGHT * |sigma'| once the rider moves back.  A step
@@ -779,6 +787,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     int record_overflow = 0;
     hp_event events[HP_RIDE_NEVENTS];
 
+    memset(events, 0, sizeof events);
     if (res == NULL)
         return HP_RIDE_BAD_INPUT;
     memset(res, 0, sizeof *res);
@@ -811,6 +820,8 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     events[HP_EVENT_LEAVE].fn = ev_leave;
     events[HP_EVENT_LEAVE].direction = -1;
     events[HP_EVENT_LEAVE].terminal = opt->stop_on_leave ? 1 : 0;
+    events[HP_EVENT_LEAVE].inside = RIDE_LEAVE_SAMPLES;
+    events[HP_EVENT_LEAVE].inside_below = RIDE_LEAVE_SAMPLES_BELOW;
     events[HP_EVENT_STALL].fn = ev_stall;
     events[HP_EVENT_STALL].direction = -1;
     events[HP_EVENT_STALL].terminal = 1;
