@@ -469,7 +469,7 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         if not np.all(np.isfinite(solution.y)):
             raise SolverError(f"the solution became non-finite "
                               f"{ride.where(t0, y, segment)}; no result was produced")
-        inside = _leave_inside(ride, segment, solution)
+        inside = _leave_inside(ride, segment, solution) if stop_on_leave else None
         if inside is not None:
             t_cross, y_cross = inside
             left = left or (t_cross, y_cross.copy(), segment)
@@ -546,6 +546,8 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
 #: native driver's RIDE_LEAVE_SAMPLES (ride.c): lambda can dip below zero and recover
 #: within one step, which no sign change at the step ends shows.
 LEAVE_SAMPLES = 8
+#: ... in steps where λ/(mg) is below this at one end (RIDE_LEAVE_SAMPLES_BELOW).
+LEAVE_SAMPLES_BELOW = 2.0
 
 
 def _leave_inside(ride: NativeRide, segment: int, solution: Any
@@ -563,6 +565,9 @@ def _leave_inside(ride: NativeRide, segment: int, solution: Any
         g_end = value(float(b))
         if g_start < 0 or (g_start >= 0 and g_end <= 0):
             return None  # already off, or the step's ends show it: solve_ivp's event
+        if min(g_start, g_end) >= LEAVE_SAMPLES_BELOW:
+            g_start = g_end
+            continue  # far from leaving at both ends: not looked into (as ride.c)
         t_a, g_a = float(a), g_start
         for j in range(1, LEAVE_SAMPLES + 2):
             t_b = float(a + (b - a) * j / (LEAVE_SAMPLES + 1)) if j <= LEAVE_SAMPLES \

@@ -820,7 +820,9 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     events[HP_EVENT_LEAVE].fn = ev_leave;
     events[HP_EVENT_LEAVE].direction = -1;
     events[HP_EVENT_LEAVE].terminal = opt->stop_on_leave ? 1 : 0;
-    events[HP_EVENT_LEAVE].inside = RIDE_LEAVE_SAMPLES;
+    /* Only where leaving ends the ride: with bilateral contact the event marks the first
+     * pull alone, and the ride's samples show every pull. */
+    events[HP_EVENT_LEAVE].inside = opt->stop_on_leave ? RIDE_LEAVE_SAMPLES : 0;
     events[HP_EVENT_LEAVE].inside_below = RIDE_LEAVE_SAMPLES_BELOW;
     events[HP_EVENT_STALL].fn = ev_stall;
     events[HP_EVENT_STALL].direction = -1;
