@@ -553,6 +553,18 @@ static int dp_build_dense(dp_solver *s, hp_dop853_dense *d)
     return 0;
 }
 
+/* The last step's dense output in d, built once per step (*built says whether it is). */
+static int dp_ensure_dense(dp_solver *s, hp_dop853_dense *d, int *built)
+{
+    int rc;
+    if (*built)
+        return 0;
+    rc = dp_build_dense(s, d);
+    if (rc == 0)
+        *built = 1;
+    return rc;
+}
+
 void hp_dop853_dense_eval(const hp_dop853_dense *d, double s, double *y)
 {
     /* scipy Dop853DenseOutput._call_impl: alternate factors x and 1 - x. */
@@ -956,12 +968,9 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
                     /* A zero pair inside the step: look at interior points. */
                     double a = s.t_old, g_a = g[i], ys[HP_ODE_MAX_DIM];
                     int j, m = events[i].inside;
-                    if (!dense_ok) {
-                        rc = dp_build_dense(&s, &dense);
-                        if (rc != 0)
-                            break;
-                        dense_ok = 1;
-                    }
+                    rc = dp_ensure_dense(&s, &dense, &dense_ok);
+                    if (rc != 0)
+                        break;
                     for (j = 1; j <= m + 1; j++) {
                         double b = j <= m ? s.t_old + (s.t - s.t_old) * j / (m + 1) : s.t;
                         double g_b;
@@ -988,13 +997,10 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
             }
             if (nact > 0) {
                 dp_root_fn rf;
-                if (!dense_ok) {
-                    rc = dp_build_dense(&s, &dense);
-                    if (rc != 0) {
-                        status = rc;
-                        break;
-                    }
-                    dense_ok = 1;
+                rc = dp_ensure_dense(&s, &dense, &dense_ok);
+                if (rc != 0) {
+                    status = rc;
+                    break;
                 }
                 rf.ctx = ctx;
                 rf.d = &dense;
@@ -1045,13 +1051,10 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
         }
 
         if (dp_samples_due(smp, s.dir, t_out)) {
-            if (!dense_ok) {
-                rc = dp_build_dense(&s, &dense);
-                if (rc != 0) {
-                    status = rc;
-                    break;
-                }
-                dense_ok = 1;
+            rc = dp_ensure_dense(&s, &dense, &dense_ok);
+            if (rc != 0) {
+                status = rc;
+                break;
             }
             dp_fill_samples(smp, n, s.dir, t_out, &dense);
         }
