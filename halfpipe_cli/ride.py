@@ -546,37 +546,47 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
 #: native driver's RIDE_LEAVE_SAMPLES (ride.c): lambda can dip below zero and recover
 #: within one step, which no sign change at the step ends shows.
 LEAVE_SAMPLES = 8
-#: ... in steps where λ/(mg) is below this at one end (RIDE_LEAVE_SAMPLES_BELOW).
+#: ... in steps where λ/(mg) is below this at one end (RIDE_LEAVE_SAMPLES_BELOW) ...
 LEAVE_SAMPLES_BELOW = 2.0
+#: ... and at least every this many seconds (RIDE_LEAVE_SAMPLE_DT; at most 4096 points,
+#: HP_ODE_MAX_INSIDE): on flats and verts the steps do not follow the pumping.
+LEAVE_SAMPLE_DT = 2e-3
+_MAX_INSIDE = 4096
 
 
 def _leave_inside(ride: NativeRide, segment: int, solution: Any
                   ) -> tuple[float, np.ndarray] | None:
-    """The first loss of contact inside a step of ``solution`` whose ends show none, up
-    to the first step whose ends do (solve_ivp's own event); ``(t, y)`` or None."""
+    """The first loss of contact of ``solution`` that solve_ivp's own event did not see:
+    inside a step whose ends show none, or at the end of a last step that another event
+    cut short (solve_ivp judged the whole step); ``(t, y)`` or None."""
     from scipy.optimize import brentq
 
     def value(t: float) -> float:
         return float(ride.event_values(segment, t, solution.sol(t))[EVENT_LEAVE])
 
+    def root(a: float, b: float) -> tuple[float, np.ndarray]:
+        t_cross = brentq(value, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        return t_cross, np.asarray(solution.sol(t_cross), dtype=float)
+
+    seen = solution.t_events[EVENT_LEAVE]
     ends = solution.t
     g_start = value(float(ends[0]))
+    if g_start < 0:
+        return None  # off at the start: the caller's check
     for a, b in zip(ends[:-1], ends[1:]):
-        g_end = value(float(b))
-        if g_start < 0 or (g_start >= 0 and g_end <= 0):
-            return None  # already off, or the step's ends show it: solve_ivp's event
-        if min(g_start, g_end) >= LEAVE_SAMPLES_BELOW:
-            g_start = g_end
-            continue  # far from leaving at both ends: not looked into (as ride.c)
-        t_a, g_a = float(a), g_start
-        for j in range(1, LEAVE_SAMPLES + 2):
-            t_b = float(a + (b - a) * j / (LEAVE_SAMPLES + 1)) if j <= LEAVE_SAMPLES \
-                else float(b)
-            g_b = value(t_b) if j <= LEAVE_SAMPLES else g_end
-            if g_a >= 0 and g_b <= 0:
-                t_cross = brentq(value, t_a, t_b, xtol=1e-15, rtol=4 * np.finfo(float).eps)
-                return t_cross, np.asarray(solution.sol(t_cross), dtype=float)
-            t_a, g_a = t_b, g_b
+        a, b = float(a), float(b)
+        g_end = value(b)
+        if g_end <= 0:  # the step's ends show it
+            return None if len(seen) and a <= seen[0] <= b else root(a, b)
+        if min(g_start, g_end) < LEAVE_SAMPLES_BELOW:
+            count = max(LEAVE_SAMPLES, min(_MAX_INSIDE,
+                                           math.ceil((b - a) / LEAVE_SAMPLE_DT) - 1))
+            t_a = a
+            for j in range(1, count + 1):
+                t_b = a + (b - a) * j / (count + 1)
+                if value(t_b) <= 0:
+                    return root(t_a, t_b)
+                t_a = t_b
         g_start = g_end
     return None
 

@@ -55,6 +55,7 @@ KAPPA_JUMP_TOLERANCE = 1e-9  # 1/m: a smaller change of κ across a junction is 
 EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
 H_JUMP_TOLERANCE = 1e-9           # m: h jumping by more than this is not continuous
 KINK_TOLERANCE = 1e-6             # a jump of h_σ above this is a kink of h (abs, min, max)
+LEAVE_TOLERANCE_G = 1e-9          # λ/(mg) below −this is a loss of contact (ride.c)
 
 
 # --- results --------------------------------------------------------------------------
@@ -475,6 +476,15 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
             problem := origin_at_the_start(ramp, pumping, model.origin)):
         raise InputError(problem)
     raw = integrator.run(native, t_max, contact)
+    missed = _missed_loss_of_contact(native, raw, contact)
+    if missed is not None:
+        # The leave event's search inside steps missed it (a dip from above 2 g at both
+        # ends of one step): the samples show it, so ride again with short steps.
+        import dataclasses
+
+        integrator = dataclasses.replace(
+            integrator, max_step=min(integrator.max_step, RESOLVE_MAX_STEP))
+        raw = integrator.run(native, t_max, contact)
     used = {
         "ramp": ramp.to_dict(),
         "rider": {"mass": float(mass), "v0": float(v0)},
@@ -484,7 +494,37 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         "solver": {**integrator.to_dict(), "t_max": float(t_max)},
     }
     used.update(parameters or {})
-    return _result(native, raw, model, contact, used)
+    result = _result(native, raw, model, contact, used)
+    if missed is None:
+        return result
+    t_missed, lowest = missed
+    again = _missed_loss_of_contact(native, raw, contact)
+    text = (f"the first integration stepped over a loss of contact (lambda down to "
+            f"{lowest:.3g} g at t = {t_missed:.4g} s between its event checks) and was "
+            f"repeated with steps of at most {RESOLVE_MAX_STEP:g} s")
+    if again is not None:
+        text += (f"; lambda still reaches {again[1]:.3g} g at t = {again[0]:.4g} s unseen: "
+                 "the outcome is not reliable, lower --max-step")
+    import dataclasses
+
+    return dataclasses.replace(result, warnings=result.warnings + (
+        RideWarning("contact-resolved", text, None, (t_missed, t_missed)),))
+
+
+#: The step bound of a ride integrated again because its samples show a loss of contact
+#: that the leave event did not see (s).
+RESOLVE_MAX_STEP = 1e-3
+
+
+def _missed_loss_of_contact(native: NativeRide, raw: RawRide, contact: Contact
+                            ) -> tuple[float, float] | None:
+    """With unilateral contact, the first sample of a ride that did not end by leaving
+    the ramp where lambda/(mg) is below the leave tolerance: ``(t, lambda/(mg))``."""
+    if contact is not Contact.UNILATERAL or raw.outcome is Outcome.LEFT or not len(raw.t):
+        return None
+    load = native.observe(raw.y, raw.segment)["normal_force_per_mass"] / native.g
+    below = np.flatnonzero(load < -LEAVE_TOLERANCE_G * (1 + 1e-3))
+    return None if not below.size else (float(raw.t[below[0]]), float(load[below].min()))
 
 
 def _model_object(model: Model | str, ramp: Ramp) -> Model:

@@ -474,3 +474,28 @@ def test_no_ride_reaches_the_lip_through_a_loss_of_contact(integrator):
             if result.reached_lip:
                 lam = result.trajectory.normal_force / (70.0 * G)
                 assert np.min(lam) >= -1e-9 - 1e-12, (radius, h2)
+
+
+# Found by a randomised review of the above: a quick crouch on the vert (the steps there
+# do not follow the pumping: kappa = 0), a loss of contact in a last step that a stall
+# cut short (scipy), and a dip from far above 2 g within one loose-tolerance step.
+@pytest.mark.parametrize("integrator", ["scipy", "native"])
+@pytest.mark.parametrize(("case", "t_left"), [
+    ({"radius": 2.412, "flat": 1.707, "vert": 1.952, "pump": "stand-up",
+      "pump_params": {"h1": 0.515, "h2": 0.344, "y1": 2.637, "y2": 2.966}, "v0": 9.635},
+     0.545429),
+    ({"radius": 3.428, "flat": 0.0, "vert": 0.0, "h": "0.9 + 0.2*atan(1.5*(y - 1.4))/pi",
+      "v0": 6.76}, 0.939092),
+    ({"radius": 3.464, "flat": 0.0, "vert": 0.0, "pump": "stand-up",
+      "pump_params": {"h1": 1.193, "h2": 1.203, "y1": 0.388, "y2": 0.415}, "v0": 13.743,
+      "rtol": 1e-6, "atol": 1e-8}, 0.0807325),
+])
+def test_losses_of_contact_the_step_ends_do_not_show(integrator, case, t_left):
+    result = simulate(integrator=integrator, **case).ride
+    assert result.outcome is Outcome.LEFT
+    assert result.left_ramp.time == pytest.approx(t_left, abs=2e-6)
+    # The same ride with 1 ms steps, where every event is seen at a step end.
+    fine = simulate(integrator="native", max_step=1e-3, **case).ride
+    assert fine.left_ramp.time == pytest.approx(result.left_ramp.time, abs=1e-9)
+    if "rtol" in case:  # the dip from above 2 g: found from the samples, ridden again
+        assert "contact-resolved" in {w.code for w in result.warnings}

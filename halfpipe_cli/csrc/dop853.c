@@ -764,7 +764,8 @@ static int dp_check_inputs(hp_rhs_fn rhs, int n, double t0, const double *y0, do
     if (nevents < 0 || nevents > HP_ODE_MAX_EVENTS || (nevents > 0 && events == NULL))
         return 0;
     for (i = 0; i < nevents; i++)
-        if (events[i].fn == NULL || events[i].terminal < 0 || events[i].inside < 0)
+        if (events[i].fn == NULL || events[i].terminal < 0 || events[i].inside < 0
+            || !(events[i].inside_dt >= 0.0))
             return 0;
     if (opt != NULL) {
         if (!isfinite(opt->rtol) || opt->rtol < 0.0)
@@ -967,7 +968,12 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
                                || fmin(g[i], g_new[i]) < events[i].inside_below)) {
                     /* A zero pair inside the step: look at interior points. */
                     double a = s.t_old, g_a = g[i], ys[HP_ODE_MAX_DIM];
+                    double span = fabs(s.t - s.t_old);
                     int j, m = events[i].inside;
+                    if (events[i].inside_dt > 0.0 && span > (m + 1) * events[i].inside_dt)
+                        m = span >= HP_ODE_MAX_INSIDE * events[i].inside_dt
+                                ? HP_ODE_MAX_INSIDE
+                                : (int)ceil(span / events[i].inside_dt) - 1;
                     rc = dp_ensure_dense(&s, &dense, &dense_ok);
                     if (rc != 0)
                         break;

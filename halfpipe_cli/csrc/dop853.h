@@ -109,7 +109,14 @@ typedef struct {
      * the ends (a dip to zero from far above at both ends within one step is
      * not looked for); 0 means always. */
     double inside_below;
+    /* With inside > 0: also at least one interior point every inside_dt of the
+     * step (0: none), at most HP_ODE_MAX_INSIDE points in all, for g that
+     * varies on a time scale the step size does not follow. */
+    double inside_dt;
 } hp_event;
+
+/* Most interior points of one step for an event with inside > 0. */
+#define HP_ODE_MAX_INSIDE 4096
 
 typedef struct {
     /* Scalar tolerances as scipy: error scale = atol + rtol*max(|y_old|,|y_new|).

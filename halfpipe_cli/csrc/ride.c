@@ -25,6 +25,10 @@
 /* ... in steps where lambda/(m g) is below this at one end (bench/README.md: the sweep
  * keeps its speed; the outcomes of its 10,000 rides are those of looking in every step). */
 #define RIDE_LEAVE_SAMPLES_BELOW 2.0
+/* ... and at least every RIDE_LEAVE_SAMPLE_DT seconds: on a flat or a vert the motion
+ * does not feel the pumping (kappa = 0), so the steps grow to tenths of a second while
+ * lambda follows h'' (a quick crouch there needs a pull for a few milliseconds). */
+#define RIDE_LEAVE_SAMPLE_DT 2e-3
 
 /* The segment-end event: u - u_end while the rider moves forward (sigma' >= 0), so its
  * root is the crossing; plus RIDE_TURN_WEIGHT * |sigma'| once the rider moves back.  A step
@@ -824,6 +828,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
      * pull alone, and the ride's samples show every pull. */
     events[HP_EVENT_LEAVE].inside = opt->stop_on_leave ? RIDE_LEAVE_SAMPLES : 0;
     events[HP_EVENT_LEAVE].inside_below = RIDE_LEAVE_SAMPLES_BELOW;
+    events[HP_EVENT_LEAVE].inside_dt = RIDE_LEAVE_SAMPLE_DT;
     events[HP_EVENT_STALL].fn = ev_stall;
     events[HP_EVENT_STALL].direction = -1;
     events[HP_EVENT_STALL].terminal = 1;
