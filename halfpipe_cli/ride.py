@@ -469,17 +469,17 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         if not np.all(np.isfinite(solution.y)):
             raise SolverError(f"the solution became non-finite "
                               f"{ride.where(t0, y, segment)}; no result was produced")
+        # Only where leaving ends the ride, as the native driver does.
         inside = _leave_inside(ride, segment, solution) if stop_on_leave else None
         if inside is not None:
             t_cross, y_cross = inside
             left = left or (t_cross, y_cross.copy(), segment)
-            if stop_on_leave:
-                keep = solution.t < t_cross
-                pieces.append((solution.sol, t0, t_cross, segment,
-                               np.append(solution.t[keep], t_cross),
-                               np.vstack([solution.y.T[keep], y_cross])))
-                outcome, t_end, y_end = Outcome.LEFT, t_cross, y_cross.copy()
-                break
+            keep = solution.t < t_cross
+            pieces.append((solution.sol, t0, t_cross, segment,
+                           np.append(solution.t[keep], t_cross),
+                           np.vstack([solution.y.T[keep], y_cross])))
+            outcome, t_end, y_end = Outcome.LEFT, t_cross, y_cross.copy()
+            break
         leave_times = solution.t_events[EVENT_LEAVE]
         if len(leave_times) and left is None:
             left = (float(leave_times[0]), solution.y_events[EVENT_LEAVE][0].copy(), segment)

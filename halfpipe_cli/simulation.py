@@ -13,6 +13,7 @@ departures from exact physics: ``docs/forward.md``.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -476,15 +477,17 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
             problem := origin_at_the_start(ramp, pumping, model.origin)):
         raise InputError(problem)
     raw = integrator.run(native, t_max, contact)
-    missed = _missed_loss_of_contact(native, raw, contact)
+    obs = native.observe(raw.y, raw.segment)
+    missed = _missed_loss_of_contact(native, raw, obs, contact)
+    again = None
     if missed is not None:
         # The leave event's search inside steps missed it (a dip from above 2 g at both
         # ends of one step): the samples show it, so ride again with short steps.
-        import dataclasses
-
         integrator = dataclasses.replace(
             integrator, max_step=min(integrator.max_step, RESOLVE_MAX_STEP))
         raw = integrator.run(native, t_max, contact)
+        obs = native.observe(raw.y, raw.segment)
+        again = _missed_loss_of_contact(native, raw, obs, contact)
     used = {
         "ramp": ramp.to_dict(),
         "rider": {"mass": float(mass), "v0": float(v0)},
@@ -494,19 +497,16 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         "solver": {**integrator.to_dict(), "t_max": float(t_max)},
     }
     used.update(parameters or {})
-    result = _result(native, raw, model, contact, used)
+    result = _result(native, raw, obs, model, contact, used)
     if missed is None:
         return result
     t_missed, lowest = missed
-    again = _missed_loss_of_contact(native, raw, contact)
     text = (f"the first integration stepped over a loss of contact (lambda down to "
             f"{lowest:.3g} g at t = {t_missed:.4g} s between its event checks) and was "
             f"repeated with steps of at most {RESOLVE_MAX_STEP:g} s")
     if again is not None:
         text += (f"; lambda still reaches {again[1]:.3g} g at t = {again[0]:.4g} s unseen: "
                  "the outcome is not reliable, lower --max-step")
-    import dataclasses
-
     return dataclasses.replace(result, warnings=result.warnings + (
         RideWarning("contact-resolved", text, None, (t_missed, t_missed)),))
 
@@ -516,13 +516,15 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
 RESOLVE_MAX_STEP = 1e-3
 
 
-def _missed_loss_of_contact(native: NativeRide, raw: RawRide, contact: Contact
+def _missed_loss_of_contact(native: NativeRide, raw: RawRide,
+                            obs: Mapping[str, np.ndarray], contact: Contact
                             ) -> tuple[float, float] | None:
     """With unilateral contact, the first sample of a ride that did not end by leaving
-    the ramp where lambda/(mg) is below the leave tolerance: ``(t, lambda/(mg))``."""
+    the ramp where lambda/(mg) is below the leave tolerance: ``(t, lambda/(mg))``
+    (``obs``: the ride's observed samples)."""
     if contact is not Contact.UNILATERAL or raw.outcome is Outcome.LEFT or not len(raw.t):
         return None
-    load = native.observe(raw.y, raw.segment)["normal_force_per_mass"] / native.g
+    load = obs["normal_force_per_mass"] / native.g
     below = np.flatnonzero(load < -LEAVE_TOLERANCE_G * (1 + 1e-3))
     return None if not below.size else (float(raw.t[below[0]]), float(load[below].min()))
 
@@ -541,9 +543,8 @@ def _model_object(model: Model | str, ramp: Ramp) -> Model:
     raise InputError(f"--model: expected 'exact' or 'paper', got {model!r}")
 
 
-def _result(native: NativeRide, raw: RawRide, model: Model, contact: Contact,
-            parameters: dict[str, Any]) -> RideResult:
-    obs = native.observe(raw.y, raw.segment)
+def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], model: Model,
+            contact: Contact, parameters: dict[str, Any]) -> RideResult:
     mass, g, v0 = native.mass, native.g, native.v0
     trajectory = Trajectory(
         t=raw.t, s=raw.y[:, 1], ds_dt=raw.y[:, 2], feet_x=obs["feet_x"], feet_y=obs["feet_y"],
