@@ -32,8 +32,18 @@ emitted `forward.c` and `torque.c` with faster flags: `-O3`, `-fno-math-errno`,
 ceiling). All land within about 15 % of `-O2`. To be 50× NumPy's vectorised torque the
 C would need about 2 ns a point; the fastest build takes about 10. The kernels take one
 point's inputs as a contiguous record and call scalar libm, so GCC does not vectorise
-across points under any of these flags; doing so would need a structure-of-arrays batch
-layout and a vector libm, and glibc's (`libmvec`) is reached only through `-ffast-math`.
+across points under any of these flags.
+
+**Could any C reach 50× vectorised NumPy? Not for `forward_exact`, on this machine.**
+That kernel is a few arithmetic operations around `sin θ` and `cos θ`. The rows "floor:
+..." time those two calls alone with the fastest double-precision sin and cos glibc has,
+its vector libm (libmvec, called directly; AVX2 where the CPU has it, four points a call):
+about 2.4 ns a point. lambdify's whole vectorised `forward_exact` takes about 46 ns, so
+even a structure-of-arrays kernel whose arithmetic cost nothing would be at most about
+20× faster on one core (the row "bound: ..."), about 40× on both. The target read that
+way cannot be met with glibc's sin and cos; it would take a faster vector libm than
+glibc's, or more cores. Called one point per call it is met against lambdify as
+written, and sits around it (42-54× from run to run) against lambdify with `cse=True`.
 """
 
 
@@ -177,5 +187,82 @@ def flag_variants() -> list[Row]:
     return rows
 
 
+LIBM_FLOOR_SOURCE = r"""
+#include <math.h>
+#include <immintrin.h>
+/* glibc's vector libm (libmvec): the x86-64 vector ABI names of sin and cos. */
+__m128d _ZGVbN2v_sin(__m128d); __m128d _ZGVbN2v_cos(__m128d);
+__m256d _ZGVdN4v_sin(__m256d); __m256d _ZGVdN4v_cos(__m256d);
+double sink;
+void sse2_sin_cos(long n, const double *x) {
+    __m128d acc = _mm_setzero_pd();
+    for (long i = 0; i + 2 <= n; i += 2) {
+        __m128d v = _mm_loadu_pd(x + i);
+        acc = _mm_add_pd(acc, _mm_add_pd(_ZGVbN2v_sin(v), _ZGVbN2v_cos(v)));
+    }
+    sink = _mm_cvtsd_f64(acc);
+}
+__attribute__((target("avx2,fma"))) void avx2_sin_cos(long n, const double *x) {
+    __m256d acc = _mm256_setzero_pd();
+    for (long i = 0; i + 4 <= n; i += 4) {
+        __m256d v = _mm256_loadu_pd(x + i);
+        acc = _mm256_add_pd(acc, _mm256_add_pd(_ZGVdN4v_sin(v), _ZGVdN4v_cos(v)));
+    }
+    sink = _mm256_cvtsd_f64(acc);
+}
+"""
+
+
+def vector_libm_floor(lambdify_ns: float | None) -> list[Row]:
+    """How fast can any C evaluate forward_exact's two libm calls, sin θ and cos θ?
+
+    forward_exact is a handful of arithmetic operations around ``sin(theta)`` and
+    ``cos(theta)``. The fastest double-precision sin and cos glibc offers are its vector
+    ones (libmvec, AVX2: four points a call). Their time alone bounds what any C kernel
+    could reach against lambdify's vectorised NumPy, even if all the arithmetic were free.
+    """
+    import ctypes
+    import platform
+    import shutil
+    import sysconfig
+
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(compiler) is None or platform.machine() != "x86_64":
+        return []
+    flags = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
+    variants = {"glibc libmvec, SSE2 (2 points a call)": "sse2_sin_cos"}
+    if " avx2" in flags:
+        variants["glibc libmvec, AVX2 (4 points a call)"] = "avx2_sin_cos"
+    theta = np.random.default_rng(0).uniform(0.5, 2.0, size=100_000)  # as c_versus_lambdify
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        source, library = Path(tmp) / "floor.c", Path(tmp) / "floor.so"
+        source.write_text(LIBM_FLOOR_SOURCE)
+        built = subprocess.run([compiler, "-shared", "-fPIC", "-O2", str(source), "-o",
+                                str(library), "-lmvec", "-lm"], capture_output=True)
+        if built.returncode != 0:  # no libmvec (not glibc, or glibc < 2.22)
+            return []
+        lib = ctypes.CDLL(str(library))
+        best = None
+        for label, symbol in variants.items():
+            kernel = getattr(lib, symbol)
+            kernel.argtypes = [ctypes.c_long, ctypes.c_void_p]
+            seconds = best_of(lambda k=kernel: k(theta.size, theta.ctypes.data), repeats=7)
+            ns = seconds / theta.size * 1e9
+            best = ns if best is None else min(best, ns)
+            rows.append(Row(GROUP, f"floor: sin(theta) + cos(theta) alone, {label}", ns,
+                            "ns/point", "", "forward_exact's two libm calls, nothing else"))
+    if lambdify_ns is not None and best is not None:
+        rows.append(Row(GROUP, "bound: lambdify (NumPy) forward_exact / the fastest floor",
+                        lambdify_ns / best, "x", ">= 50x",
+                        "the most any C calling glibc's sin and cos can reach on one core, "
+                        "the arithmetic free; twice that on both cores"))
+    return rows
+
+
 def run() -> list[Row]:
-    return cold_derivation() + warm_derive() + c_versus_lambdify() + flag_variants()
+    versus = c_versus_lambdify()
+    lambdify_ns = next((r.value for r in versus
+                        if r.name == "sympy.lambdify (NumPy), forward_exact"), None)
+    return (cold_derivation() + warm_derive() + versus + flag_variants()
+            + vector_libm_floor(lambdify_ns))
