@@ -46,9 +46,10 @@ from halfpipe_cli.direct import (
     PumpBounds,
 )
 from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping, Strategy
 from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
-from halfpipe_cli.ride import Contact, ExactModel, PaperModel, ScipyIntegrator
+from halfpipe_cli.ride import Contact, ExactModel, NativeIntegrator, PaperModel, ScipyIntegrator
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.text import table_row
 
@@ -543,10 +544,19 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
 # --- re-simulation --------------------------------------------------------------------
 
 
-def _ride_kwargs(problem: Problem, what: str) -> dict[str, Any]:
+def _ride_kwargs(problem: Problem, what: str, ramp: Ramp | None = None) -> dict[str, Any]:
+    """The check rides' settings: scipy's DOP853, or the compiled one for a ``ramp`` of
+    many segments (a spline through a path's nodes restarts at each of its knots, which
+    costs scipy a Python-level restart and peak search each) that it can take."""
+    native = ramp is not None and ramp.segments <= _native_segment_limit()
     return {"v0": problem.v0, "mass": problem.mass, "g": problem.g,
-            "integrator": ScipyIntegrator(), "contact": Contact.UNILATERAL,
+            "integrator": NativeIntegrator() if native else ScipyIntegrator(),
+            "contact": Contact.UNILATERAL,
             "parameters": {"source": problem.source, "checked": what}}
+
+
+def _native_segment_limit() -> int:
+    return int(load_model().lib.HP_RIDE_MAX_SEGMENTS)
 
 
 #: How the ride code says where it stopped (``NativeRide.where``).
@@ -649,7 +659,7 @@ def check_path(x: np.ndarray, y: np.ndarray, pumping: Pumping, problem: Problem,
         reason = f"{what}'s feet path is not a ramp: {exc.message}"
         failure = Unrideable("exact", "path-is-a-ramp", reason, defect, exc.message)
         return Check(None, pumping, None, None, replace(failure, model="paper"), failure)
-    kwargs = _ride_kwargs(problem, what)
+    kwargs = _ride_kwargs(problem, what, ramp)
     paper, paper_failure = _paper_ride(ramp, pumping, problem, kwargs)
     violations = pumping_violations(ramp, pumping)
     if not violations:

@@ -664,6 +664,12 @@ class SplineRamp(Ramp):
 
     Build it with :meth:`from_points` or :meth:`from_csv`. The parameter u is the
     cumulative chord length of the points (m), so u is close to arc length.
+
+    Every knot is a junction, as in :class:`CurvatureRamp`: the position is C⁴ there but
+    the curvature only C², so dκ/dσ, which the equation of motion contains, is only C¹,
+    and an explicit Runge–Kutta step across a knot is not error-controlled (a ride
+    through 30 points missed its tolerance 100-fold). The ride restarts at each knot
+    with its state unchanged (nothing jumps there).
     """
 
     kind = "spline"
@@ -742,7 +748,7 @@ class SplineRamp(Ramp):
         return cls.from_points(xs, ys, smoothing, source=str(path))
 
     def _check_regular(self, where: str) -> None:
-        grid = self.check_grid(0)
+        grid = self.check_grid_all()
         points = self.evaluate(grid)
         if not np.all(np.isfinite(points.kappa)):
             raise InputError(f"{where}the fitted spline is not finite")
@@ -761,13 +767,30 @@ class SplineRamp(Ramp):
     def u_end(self) -> float:
         return float(self.breaks[-1])
 
+    @property
+    def junctions(self) -> tuple[float, ...]:
+        """The interior knots (see the class docstring)."""
+        return tuple(float(b) for b in self.breaks[1:-1])
+
+    @property
+    def segments(self) -> int:
+        return len(self.breaks) - 1
+
+    def segment_bounds(self, segment: int) -> tuple[float, float]:
+        return float(self.breaks[segment]), float(self.breaks[segment + 1])
+
     def _build_native(self) -> NativeRamp:
         model = load_model()
         return NativeRamp(model.lib.HP_RAMP_PARAMETRIC, breaks=self.breaks,
                           coef=self.coefficients, degree=self.degree,
+                          junction_piece=range(1, len(self.breaks) - 1),
                           u_start=self.u_start, u_end=self.u_end)
 
     def check_grid(self, segment: int) -> np.ndarray:
+        """16 points a piece (a segment is one piece), its ends included."""
+        return np.linspace(*self.segment_bounds(segment), 17)
+
+    def check_grid_all(self) -> np.ndarray:
         edges = self.breaks
         grid = [np.linspace(a, b, 16, endpoint=False) for a, b in zip(edges[:-1], edges[1:])]
         return np.concatenate([*grid, [edges[-1]]])

@@ -311,17 +311,14 @@ class _StepLimitError(Exception):
         self.t, self.y = t, y
 
 
-#: Golden-section iterations when locating a maximum of λ within one step (ride.c
-#: ``RIDE_PEAK_ITERATIONS``).
-PEAK_ITERATIONS = 30
 _GOLDEN = 0.61803398874989484820
 
 
-def _golden_maximum(function, a: float, b: float) -> tuple[float, float]:
+def _golden_maximum(function, a: float, b: float, iterations: int) -> tuple[float, float]:
     """The largest of the two last golden-section points on [a, b], as ride.c does."""
     x1, x2 = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
     f1, f2 = function(x1), function(x2)
-    for _ in range(PEAK_ITERATIONS):
+    for _ in range(iterations):
         if f1 >= f2:
             b, x2, f2 = x2, x1, f1
             x1 = b - _GOLDEN * (b - a)
@@ -333,10 +330,12 @@ def _golden_maximum(function, a: float, b: float) -> tuple[float, float]:
     return (f1, x1) if f1 >= f2 else (f2, x2)
 
 
-def locate_peak(t: np.ndarray, lam: np.ndarray, dense_lambda) -> tuple[float, float]:
+def locate_peak(t: np.ndarray, lam: np.ndarray, dense_lambda,
+                iterations: int) -> tuple[float, float]:
     """The largest λ of one segment: λ at its step ends ``t``, each local maximum of
     those refined on the steps on both sides by golden-section search of
-    ``dense_lambda(t)`` (the same rule as ``ride.c``, ``hp_ride_options.track_peak``)."""
+    ``dense_lambda(t)`` with ``iterations`` steps (the same rule as ``ride.c``,
+    ``hp_ride_options.track_peak``, and its ``hp_ride_peak_iterations``)."""
     best, when = -math.inf, math.nan
 
     def offer(value: float, at: float) -> None:
@@ -346,7 +345,7 @@ def locate_peak(t: np.ndarray, lam: np.ndarray, dense_lambda) -> tuple[float, fl
 
     def refine(j: int) -> None:
         if t[j] > t[j - 1]:
-            offer(*_golden_maximum(dense_lambda, float(t[j - 1]), float(t[j])))
+            offer(*_golden_maximum(dense_lambda, float(t[j - 1]), float(t[j]), iterations))
 
     offer(float(lam[0]), float(t[0]))
     rising = True
@@ -522,7 +521,7 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
             return float(ride.observe(state[None, :], np.array([_seg]))
                          ["normal_force_per_mass"][0])
 
-        found = locate_peak(step_t, lam, dense_lambda)
+        found = locate_peak(step_t, lam, dense_lambda, ride.lib.hp_ride_peak_iterations)
         if found[0] > peak[0]:
             peak = found
     grid = sample_times(t_end)
@@ -542,18 +541,6 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
                    statistics, peak if math.isfinite(peak[0]) else None)
 
 
-#: Interior points per step where the loss-of-contact event is also looked at, as the
-#: native driver's RIDE_LEAVE_SAMPLES (ride.c): lambda can dip below zero and recover
-#: within one step, which no sign change at the step ends shows.
-LEAVE_SAMPLES = 8
-#: ... in steps where λ/(mg) is below this at one end (RIDE_LEAVE_SAMPLES_BELOW) ...
-LEAVE_SAMPLES_BELOW = 2.0
-#: ... and at least every this many seconds (RIDE_LEAVE_SAMPLE_DT; at most 4096 points,
-#: HP_ODE_MAX_INSIDE): on flats and verts the steps do not follow the pumping.
-LEAVE_SAMPLE_DT = 2e-3
-_MAX_INSIDE = 4096
-
-
 def _leave_inside(ride: NativeRide, segment: int, solution: Any
                   ) -> tuple[float, np.ndarray] | None:
     """The first loss of contact of ``solution`` that solve_ivp's own event did not see:
@@ -568,6 +555,10 @@ def _leave_inside(ride: NativeRide, segment: int, solution: Any
         t_cross = brentq(value, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps)
         return t_cross, np.asarray(solution.sol(t_cross), dtype=float)
 
+    # The native driver's in-step search, with its constants (ride.h).
+    lib = ride.lib
+    samples, below, spacing = (lib.hp_ride_leave_samples, lib.hp_ride_leave_samples_below,
+                               lib.hp_ride_leave_sample_dt)
     seen = solution.t_events[EVENT_LEAVE]
     ends = solution.t
     g_start = value(float(ends[0]))
@@ -578,9 +569,8 @@ def _leave_inside(ride: NativeRide, segment: int, solution: Any
         g_end = value(b)
         if g_end <= 0:  # the step's ends show it
             return None if len(seen) and a <= seen[0] <= b else root(a, b)
-        if min(g_start, g_end) < LEAVE_SAMPLES_BELOW:
-            count = max(LEAVE_SAMPLES, min(_MAX_INSIDE,
-                                           math.ceil((b - a) / LEAVE_SAMPLE_DT) - 1))
+        if min(g_start, g_end) < below:
+            count = max(samples, min(lib.HP_ODE_MAX_INSIDE, math.ceil((b - a) / spacing) - 1))
             t_a = a
             for j in range(1, count + 1):
                 t_b = a + (b - a) * j / (count + 1)

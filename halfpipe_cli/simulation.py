@@ -56,7 +56,6 @@ KAPPA_JUMP_TOLERANCE = 1e-9  # 1/m: a smaller change of κ across a junction is 
 EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
 H_JUMP_TOLERANCE = 1e-9           # m: h jumping by more than this is not continuous
 KINK_TOLERANCE = 1e-6             # a jump of h_σ above this is a kink of h (abs, min, max)
-LEAVE_TOLERANCE_G = 1e-9          # λ/(mg) below −this is a loss of contact (ride.c)
 
 
 # --- results --------------------------------------------------------------------------
@@ -338,10 +337,11 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
     h jumping (``h-continuous``) and, with unilateral ``contact``, a kink of h that takes
     a pull from the ramp (``h-kink-pull``)."""
     found: list[PumpingViolation] = []
-    for segment in range(ramp.segments):
-        u = ramp.check_grid(segment)
+    grids = [ramp.check_grid(segment) for segment in range(ramp.segments)]
+    lengths = np.split(ramp.arc_length(np.concatenate(grids)),  # one quadrature for all
+                       np.cumsum([len(u) for u in grids])[:-1])
+    for segment, (u, s) in enumerate(zip(grids, lengths)):
         points = ramp.evaluate(u, segment)
-        s = ramp.arc_length(u)
         values = pumping.evaluate(points.y, s)
         h = values[:, 0]
 
@@ -525,7 +525,7 @@ def _missed_loss_of_contact(native: NativeRide, raw: RawRide,
     if contact is not Contact.UNILATERAL or raw.outcome is Outcome.LEFT or not len(raw.t):
         return None
     load = obs["normal_force_per_mass"] / native.g
-    below = np.flatnonzero(load < -LEAVE_TOLERANCE_G * (1 + 1e-3))
+    below = np.flatnonzero(load < -native.lib.hp_ride_leave_tolerance * (1 + 1e-3))
     return None if not below.size else (float(raw.t[below[0]]), float(load[below].min()))
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import CurvatureRamp, CurveRamp, QuarterPipe, SplineRamp
 from halfpipe_cli.ride import (
@@ -59,6 +60,24 @@ def test_constant_h_conserves_energy_and_exits_at_the_energy_speed(kind, integra
     rise = result.exit.position[1] - tr.com_y[0]
     assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * rise), rel=1e-9)
     assert result.exit.air_height == pytest.approx(result.exit.velocity[1] ** 2 / (2 * G))
+
+
+@pytest.mark.parametrize("integrator", [ScipyIntegrator, NativeIntegrator])
+def test_a_spline_ramp_is_ridden_to_its_tolerance_across_its_knots(integrator):
+    # The equation of motion holds dkappa/dsigma, only C1 at a quintic spline's knots: a
+    # step across one is not error-controlled (E drifted 70x the tolerance at rtol 1e-9),
+    # so every knot is a junction where the ride restarts and nothing jumps.
+    ramp = RAMPS["spline through points"]()
+    assert ramp.segments == len(ramp.breaks) - 1 == len(ramp.junctions) + 1
+    rtol = 1e-9
+    result = ride(ramp, CONSTANT, "exact", v0=9.0,
+                  integrator=integrator(rtol=rtol, atol=rtol / 10))
+    tr = result.trajectory
+    kinetic = 0.5 * result.parameters["rider"]["mass"] * 9.0**2
+    assert np.max(np.abs(tr.energy - tr.energy[0])) / kinetic < 10 * rtol
+    rise = result.exit.position[1] - tr.com_y[0]
+    assert result.exit.speed == pytest.approx(math.sqrt(81 - 2 * G * rise), rel=10 * rtol)
+    assert not result.warnings  # nothing jumps at a knot
 
 
 def test_normal_force_on_a_circle_is_g_cos_theta_plus_v2_over_r_minus_h():
@@ -324,17 +343,24 @@ def test_bilateral_contact_goes_on_and_says_so():
     assert "bilateral" in {w.code for w in go.warnings}
 
 
-def test_many_junctions_ride_with_scipy_and_are_refused_clearly_by_native():
-    # 80 curvature steps up a 90 degree turn: 79 junctions.
-    breaks = np.linspace(0.0, 80 * 0.07, 81)
-    kappa = [[(math.pi / 2) / (80 * 0.07) * (1 + 0.2 * (-1) ** i)] for i in range(80)]
-    ramp = CurvatureRamp(breaks, kappa)
+def _curvature_steps(pieces: int) -> CurvatureRamp:
+    """``pieces`` curvature steps up a 90 degree turn: pieces - 1 junctions."""
+    breaks = np.linspace(0.0, 5.6, pieces + 1)
+    kappa = [[(math.pi / 2) / 5.6 * (1 + 0.2 * (-1) ** i)] for i in range(pieces)]
+    return CurvatureRamp(breaks, kappa)
+
+
+def test_many_junctions_ride_with_both_integrators_and_too_many_are_refused_by_native():
+    ramp = _curvature_steps(80)
     assert len(ramp.junctions) == 79
-    result = ride(ramp, CONSTANT, "exact", v0=9.0, integrator=TIGHT["scipy"])
-    rise = result.exit.position[1] - 0.9
-    assert result.exit.speed == pytest.approx(math.sqrt(81 - 2 * G * rise), rel=1e-9)
-    with pytest.raises(InputError, match="at most 64 segments"):
-        ride(ramp, CONSTANT, "exact", v0=9.0, integrator=NativeIntegrator())
+    for integrator in TIGHT.values():
+        result = ride(ramp, CONSTANT, "exact", v0=9.0, integrator=integrator)
+        rise = result.exit.position[1] - 0.9
+        assert result.exit.speed == pytest.approx(math.sqrt(81 - 2 * G * rise), rel=1e-9)
+    limit = int(load_model().lib.HP_RIDE_MAX_SEGMENTS)
+    with pytest.raises(InputError, match=f"at most {limit} segments"):
+        ride(_curvature_steps(limit + 1), CONSTANT, "exact", v0=9.0,
+             integrator=NativeIntegrator())
 
 
 # --- corners and kinks: where a formula (abs, min, max, atan2) is not smooth ------------

@@ -123,7 +123,7 @@ def test_spline_ramp_through_points_has_the_circle_s_curvature():
     radius = 3.0
     x, y = _circle_points(radius, 40)
     ramp = SplineRamp.from_points(x, y)
-    u = ramp.check_grid(0)[50:-50]
+    u = ramp.check_grid_all()[50:-50]
     p = ramp.evaluate(u)
     assert np.allclose(np.hypot(p.x, p.y - radius), radius, atol=2e-6)
     assert np.allclose(p.kappa, 1 / radius, rtol=2e-4)

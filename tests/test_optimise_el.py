@@ -266,7 +266,7 @@ def test_real_default_taylor_candidates(capsys):
     """Default preset: fixed T, h > 1/kappa only at the end of its 109 m, and the exact
     rider stalls long before (reported in ``before``, a warning on stderr with ``--json
     -``); free T is ridden, and its checks are exactly the simulate JSON."""
-    from halfpipe_cli.ride import ExactModel, ScipyIntegrator
+    from halfpipe_cli.ride import ExactModel, NativeIntegrator
 
     code, out, err = _cli(["optimise", "--method", "euler-lagrange", "--json", "-"], capsys)
     assert code == 0
@@ -285,8 +285,9 @@ def test_real_default_taylor_candidates(capsys):
     assert candidate.rideable and candidate.check.exact.outcome.value == "left-ramp"
     assert result.warnings() == []
     problem = result.problem
+    # The candidate's spline restarts at each of its knots: checked by the compiled driver.
     again = ride(candidate.ramp, problem.pumping, ExactModel(), v0=problem.v0,
-                 mass=problem.mass, g=problem.g, integrator=ScipyIntegrator(),
+                 mass=problem.mass, g=problem.g, integrator=NativeIntegrator(),
                  parameters={"source": problem.source,
                              "checked": "the Euler-Lagrange candidate"})
     data = result.to_dict()

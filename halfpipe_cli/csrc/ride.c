@@ -4,6 +4,7 @@
  */
 #include <float.h>
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "halfpipe_model.h"
@@ -14,21 +15,11 @@
 #define RIDE_CENTRE_MARGIN 1e-6       /* 1 - h kappa */
 #define RIDE_LEVER_MARGIN 1e-4        /* |R x P_sigma| / (|R| |P_sigma|) */
 #define RIDE_DENOMINATOR_MARGIN 1e-4  /* 1 - h kappa - h_sigma^2/2 (paper, approx) */
-/* lambda/(m g) below -RIDE_LEAVE_TOLERANCE is a loss of contact; the tolerance
- * absorbs roundoff on vertical sections, where lambda = 0 exactly. */
-#define RIDE_LEAVE_TOLERANCE 1e-9
-/* Interior points per step where the loss-of-contact event is also evaluated: lambda
- * can dip below zero and recover within one step (a stand-up that ends quickly), with
- * no sign change at the step ends (found in review: 23 of 10,000 sweep rides flipped
- * between lip and left-ramp on inputs one unit in the last place apart). */
-#define RIDE_LEAVE_SAMPLES 8
-/* ... in steps where lambda/(m g) is below this at one end (bench/README.md: the sweep
- * keeps its speed; the outcomes of its 10,000 rides are those of looking in every step). */
-#define RIDE_LEAVE_SAMPLES_BELOW 2.0
-/* ... and at least every RIDE_LEAVE_SAMPLE_DT seconds: on a flat or a vert the motion
- * does not feel the pumping (kappa = 0), so the steps grow to tenths of a second while
- * lambda follows h'' (a quick crouch there needs a pull for a few milliseconds). */
-#define RIDE_LEAVE_SAMPLE_DT 2e-3
+/* The loss-of-contact test (what each is for: ride.h). */
+const double hp_ride_leave_tolerance = 1e-9;
+const int hp_ride_leave_samples = 8;
+const double hp_ride_leave_samples_below = 2.0;
+const double hp_ride_leave_sample_dt = 2e-3;
 
 /* The segment-end event: u - u_end while the rider moves forward (sigma' >= 0), so its
  * root is the crossing; plus RIDE_TURN_WEIGHT * |sigma'| once the rider moves back.  A step
@@ -514,7 +505,7 @@ static void event_values(const hp_ride *ride, int segment, const double *y, doub
     ride_local L;
     ride_local_eval(ride, segment, y, &L);
     values[HP_EVENT_SEGMENT_END] = segment_end_value(y, u_end);
-    values[HP_EVENT_LEAVE] = L.lambda / ride->g + RIDE_LEAVE_TOLERANCE;
+    values[HP_EVENT_LEAVE] = L.lambda / ride->g + hp_ride_leave_tolerance;
     values[HP_EVENT_STALL] = y[2];
     values[HP_EVENT_SINGULAR] = ride_singular_margin(ride, &L, NULL);
 }
@@ -597,10 +588,7 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
 /* ------------------------------------------------------------------------ */
 /* The driver                                                                */
 
-/* Golden-section iterations when locating a maximum of lambda in one step:
- * the bracket shrinks to 0.618^30 = 5e-7 of the step, so the value is within
- * ~1e-13 relative of the maximum of the interpolant. */
-#define RIDE_PEAK_ITERATIONS 30
+const int hp_ride_peak_iterations = 30; /* what it is for: ride.h */
 
 typedef struct {
     const hp_ride *ride;
@@ -651,7 +639,7 @@ static double ev_segment_end(void *ctx, double t, const double *y)
 static double ev_leave(void *ctx, double t, const double *y)
 {
     ride_ctx *c = (ride_ctx *)ctx;
-    return ctx_point(c, t, y)->lambda / c->ride->g + RIDE_LEAVE_TOLERANCE;
+    return ctx_point(c, t, y)->lambda / c->ride->g + hp_ride_leave_tolerance;
 }
 
 static double ev_stall(void *ctx, double t, const double *y)
@@ -697,7 +685,7 @@ static void peak_refine(ride_ctx *c, const hp_dop853_dense *d, double a, double 
     x2 = a + r * (b - a);
     f1 = dense_lambda(c, d, x1);
     f2 = dense_lambda(c, d, x2);
-    for (k = 0; k < RIDE_PEAK_ITERATIONS; k++) {
+    for (k = 0; k < hp_ride_peak_iterations; k++) {
         if (f1 >= f2) {
             b = x2;
             x2 = x1;
@@ -794,7 +782,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     memset(events, 0, sizeof events);
     if (res == NULL)
         return HP_RIDE_BAD_INPUT;
-    memset(res, 0, sizeof *res);
+    memset(res, 0, offsetof(hp_ride_result, t_segment)); /* the per-segment arrays: as filled */
     res->left_segment = -1;
     if (record != NULL) {
         record->count = 0;
@@ -826,9 +814,9 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     events[HP_EVENT_LEAVE].terminal = opt->stop_on_leave ? 1 : 0;
     /* Only where leaving ends the ride: with bilateral contact the event marks the first
      * pull alone, and the ride's samples show every pull. */
-    events[HP_EVENT_LEAVE].inside = opt->stop_on_leave ? RIDE_LEAVE_SAMPLES : 0;
-    events[HP_EVENT_LEAVE].inside_below = RIDE_LEAVE_SAMPLES_BELOW;
-    events[HP_EVENT_LEAVE].inside_dt = RIDE_LEAVE_SAMPLE_DT;
+    events[HP_EVENT_LEAVE].inside = opt->stop_on_leave ? hp_ride_leave_samples : 0;
+    events[HP_EVENT_LEAVE].inside_below = hp_ride_leave_samples_below;
+    events[HP_EVENT_LEAVE].inside_dt = hp_ride_leave_sample_dt;
     events[HP_EVENT_STALL].fn = ev_stall;
     events[HP_EVENT_STALL].direction = -1;
     events[HP_EVENT_STALL].terminal = 1;

@@ -130,9 +130,32 @@ typedef struct {
 /* Events, in the order of hp_ride_event_values. */
 #define HP_RIDE_NEVENTS 4
 #define HP_EVENT_SEGMENT_END 0  /* u - (end of the segment) (see ride.c); the lip on the last one */
-#define HP_EVENT_LEAVE 1        /* lambda/(m g) + 1e-9: the rider leaves the ramp */
+#define HP_EVENT_LEAVE 1        /* lambda/(m g) + hp_ride_leave_tolerance: the rider leaves the ramp */
 #define HP_EVENT_STALL 2        /* sigma': the rider stops and would slide back */
 #define HP_EVENT_SINGULAR 3     /* min of the singularity margins (see ride.c) */
+
+/* The loss-of-contact test, defined in ride.c and read from there by the Python side
+ * (halfpipe_cli/ride.py, simulation.py), so that both integrators apply the same one.
+ * lambda/(m g) below -hp_ride_leave_tolerance is a loss of contact; the tolerance
+ * absorbs roundoff on vertical sections, where lambda = 0 exactly. */
+extern const double hp_ride_leave_tolerance;
+/* Interior points per step where the loss-of-contact event is also evaluated: lambda
+ * can dip below zero and recover within one step (a stand-up that ends quickly), with
+ * no sign change at the step ends (found in review: 23 of 10,000 sweep rides flipped
+ * between lip and left-ramp on inputs one unit in the last place apart) ... */
+extern const int hp_ride_leave_samples;
+/* ... in steps where lambda/(m g) is below this at one end (bench/README.md: the sweep
+ * keeps its speed; the outcomes of its 10,000 rides are those of looking in every step) ... */
+extern const double hp_ride_leave_samples_below;
+/* ... and at least every hp_ride_leave_sample_dt seconds (at most HP_ODE_MAX_INSIDE
+ * points): on a flat or a vert the motion does not feel the pumping (kappa = 0), so the
+ * steps grow to tenths of a second while lambda follows h'' (a quick crouch there needs
+ * a pull for a few milliseconds). */
+extern const double hp_ride_leave_sample_dt;
+/* Golden-section iterations when locating a maximum of lambda in one step (track_peak;
+ * the scipy driver's search too): the bracket shrinks to 0.618^30 = 5e-7 of the step, so
+ * the value is within ~1e-13 relative of the maximum of the interpolant. */
+extern const int hp_ride_peak_iterations;
 
 /* Which singularity margin ran out (hp_ride_result.singular_reason). */
 #define HP_SINGULAR_NONE 0
@@ -150,7 +173,9 @@ typedef struct {
 #define HP_RIDE_INTEGRATOR -3
 #define HP_RIDE_BAD_INPUT -4
 
-#define HP_RIDE_MAX_SEGMENTS 64
+/* Most segments of a ramp (junctions + 1) the compiled driver takes: a spline ramp has
+ * one per piece (SplineRamp in ramps.py: the ride restarts at each knot). */
+#define HP_RIDE_MAX_SEGMENTS 1024
 
 typedef struct {
     hp_ode_options ode;   /* tolerances and step limits of hp_dop853 */
@@ -178,15 +203,7 @@ typedef struct {
     int left_segment;
     double t_left;
     double y_left[HP_RIDE_NSTATE];
-    /* Segments started (>= 1); the state at each segment start (after the
-     * junction rule) and just before its end (before the rule). */
-    int nsegments;
-    double t_segment[HP_RIDE_MAX_SEGMENTS];
-    double y_segment[HP_RIDE_MAX_SEGMENTS][HP_RIDE_NSTATE];
-    double y_before[HP_RIDE_MAX_SEGMENTS][HP_RIDE_NSTATE];
-    /* Index of the first record point and of the first sample of each segment. */
-    long record_start[HP_RIDE_MAX_SEGMENTS];
-    long sample_start[HP_RIDE_MAX_SEGMENTS];
+    int nsegments;        /* segments started (>= 1) */
     long nsamples;        /* samples filled */
     /* Integrator counters, summed over the segments. */
     long nsteps, naccepted, nrejected, nfev;
@@ -196,6 +213,15 @@ typedef struct {
     int peak_segment;
     double peak_lambda;
     double t_peak;
+    /* Per segment, the first nsegments entries only (hp_ride_run does not clear the
+     * rest: they come last, so that it clears the fields above alone): the state at
+     * each segment start (after the junction rule) and just before its end (before
+     * the rule); the index of its first record point and of its first sample. */
+    double t_segment[HP_RIDE_MAX_SEGMENTS];
+    double y_segment[HP_RIDE_MAX_SEGMENTS][HP_RIDE_NSTATE];
+    double y_before[HP_RIDE_MAX_SEGMENTS][HP_RIDE_NSTATE];
+    long record_start[HP_RIDE_MAX_SEGMENTS];
+    long sample_start[HP_RIDE_MAX_SEGMENTS];
 } hp_ride_result;
 
 /* The start state: u = u_start, sigma = 0, sigma' = v0/|P_sigma|, W = 0.
