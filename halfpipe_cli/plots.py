@@ -187,7 +187,11 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         low, high = energy_ax.get_ylim()
         if high - low < 2.0:  # rounding noise only: show it at the scale of 1 J
             middle = 0.5 * (low + high)
-            energy_ax.set_ylim(middle - 1.0, middle + 1.0)
+            low, high = middle - 1.0, middle + 1.0
+        # Headroom above the curves for the legend: with two models its four entries
+        # covered part of a curve wherever "best" put them.
+        rows = len(rides)  # two entries a ride, two columns
+        energy_ax.set_ylim(low, high + (0.2 + 0.12 * rows) * (high - low))
         energy_ax.set_xlabel("time t (s)")
         marks = [text for flag, text in (
             (any(r.reached_lip for r in rides), "thin lines: lip reached"),
@@ -195,7 +199,7 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         speed_ax.set_title("against time" + (f" ({'; '.join(marks)})" if marks else ""))
         speed_ax.legend(loc="best")
         load_ax.legend(loc="best")
-        energy_ax.legend(loc="best", ncol=2)
+        energy_ax.legend(loc="upper left", ncol=2)
         for ax in (speed_ax, load_ax):
             ax.tick_params(labelbottom=False)
         with atomic_output(path, "wb", what="--plot") as handle:
