@@ -545,9 +545,9 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
 
 
 def _ride_kwargs(problem: Problem, what: str, ramp: Ramp | None = None) -> dict[str, Any]:
-    """The check rides' settings: scipy's DOP853, or the compiled one for a ``ramp`` of
-    many segments (a spline through a path's nodes restarts at each of its knots, which
-    costs scipy a Python-level restart and peak search each) that it can take."""
+    """The check rides' settings: scipy's DOP853; for a path's spline (``ramp``) the
+    compiled one if it takes that many segments (the ride restarts at each knot, which
+    costs scipy a Python-level restart and peak search each)."""
     native = ramp is not None and ramp.segments <= _native_segment_limit()
     return {"v0": problem.v0, "mass": problem.mass, "g": problem.g,
             "integrator": NativeIntegrator() if native else ScipyIntegrator(),

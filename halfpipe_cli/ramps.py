@@ -668,7 +668,7 @@ class SplineRamp(Ramp):
     Every knot is a junction, as in :class:`CurvatureRamp`: the position is C⁴ there but
     the curvature only C², so dκ/dσ, which the equation of motion contains, is only C¹,
     and an explicit Runge–Kutta step across a knot is not error-controlled (a ride
-    through 30 points missed its tolerance 100-fold). The ride restarts at each knot
+    through 30 points missed its tolerance 70-fold). The ride restarts at each knot
     with its state unchanged (nothing jumps there).
     """
 
@@ -772,11 +772,8 @@ class SplineRamp(Ramp):
         """The interior knots (see the class docstring)."""
         return tuple(float(b) for b in self.breaks[1:-1])
 
-    @property
-    def segments(self) -> int:
-        return len(self.breaks) - 1
-
     def segment_bounds(self, segment: int) -> tuple[float, float]:
+        """One piece (the base class's lookup builds the list of all junctions)."""
         return float(self.breaks[segment]), float(self.breaks[segment + 1])
 
     def _build_native(self) -> NativeRamp:
