@@ -38,9 +38,9 @@ across points under any of these flags.
 That kernel is a few arithmetic operations around `sin θ` and `cos θ`. The rows "floor:
 ..." time those two calls alone with the fastest double-precision sin and cos glibc has,
 its vector libm (libmvec, called directly; AVX2 where the CPU has it, four points a call):
-about 2.4 ns a point. lambdify's whole vectorised `forward_exact` takes about 46 ns, so
-even a structure-of-arrays kernel whose arithmetic cost nothing would be at most about
-20× faster on one core (the row "bound: ..."), about 40× on both. The target read that
+about 2.4 ns a point. lambdify's whole vectorised `forward_exact` takes 44-46 ns, so
+even a structure-of-arrays kernel whose arithmetic cost nothing would be at most 18-20×
+faster on one core (the row "bound: ..."), 36-40× on both. The target read that
 way cannot be met with glibc's sin and cos; it would take a faster vector libm than
 glibc's, or more cores. Called one point per call it is met against lambdify as
 written, and sits around it (42-54× from run to run) against lambdify with `cse=True`.
