@@ -23,8 +23,9 @@ with `cse=True` by 100-250× for the torque, its Taylor data and the Euler-Lagra
 residual, while `forward_exact` sits at the target (42-54× from run to run: its cost is
 two libm calls, `sin` and `cos`). Against lambdify vectorised over 100,000 points with
 NumPy it is not met: 2-11× with `cse=True`, 4-300× without (220-300× for the 400-term
-Taylor data; the figures vary from run to run and machine to machine). NumPy's vectorised loops are C loops too; the gap left is what the emitted code
-saves by sharing subexpressions and keeping intermediates in registers.
+Taylor data; the figures vary from run to run and machine to machine). NumPy's
+vectorised loops are C loops too; the gap left is what the emitted code saves by sharing
+subexpressions and keeping intermediates in registers.
 
 **Is the gap the compiler flags?** No. The rows "compiled with ..." build the same
 emitted `forward.c` and `torque.c` with faster flags: `-O3`, `-fno-math-errno`,

@@ -153,7 +153,9 @@ def plot_simulation(simulation: Simulation, path: str | Path) -> None:
         geometry.set_ylabel("y (m)")
         geometry.legend(handles=handles, loc="best")
         models = " vs ".join(r.model for r in rides)
-        geometry.set_title(f"{models} model: {describe_ramp(first.parameters['ramp'])}\n"
+        # A long line (a CSV survey's full path) is cut in the middle: the figure clipped it.
+        ramp_line = _short_middle(f"{models} model: {describe_ramp(first.parameters['ramp'])}")
+        geometry.set_title(f"{ramp_line}\n"
                            f"v0 = {first.parameters['rider']['v0']:g} m/s, m = "
                            f"{first.parameters['rider']['mass']:g} kg, h = "
                            f"{_short(first.parameters['pumping']['h'])}")
@@ -221,6 +223,14 @@ def _time_step(duration: float) -> float:
 
 def _short(text: str, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _short_middle(text: str, limit: int = 87) -> str:
+    """``text`` of at most ``limit`` characters, its middle replaced by "..." if need be."""
+    if len(text) <= limit:
+        return text
+    head = (limit - 3) // 3
+    return text[:head] + "..." + text[len(text) - (limit - 3 - head):]
 
 
 def _ramp_outline(simulation: Simulation) -> tuple[np.ndarray, np.ndarray]:

@@ -73,6 +73,17 @@ def test_plot_is_a_real_png_with_content(both):
     assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 200  # colour map drawn
 
 
+def test_a_long_first_title_line_is_cut_in_the_middle():
+    # A CSV survey's full path made the title wider than the figure, clipped on the left.
+    from halfpipe_cli.plots import _short_middle
+
+    line = "exact model: csv /" + "long/" * 30 + "survey.csv (21 points, smoothing 0.01)"
+    short = _short_middle(line)
+    assert len(short) == 87 and short.startswith("exact model: csv /long/")
+    assert short.endswith("survey.csv (21 points, smoothing 0.01)") and "..." in short
+    assert _short_middle("exact model: quarter-pipe") == "exact model: quarter-pipe"
+
+
 @pytest.mark.parametrize("suffix, magic", [("svg", b"<svg"), ("pdf", b"%PDF")])
 def test_plot_formats_by_extension(tmp_path, suffix, magic):
     target = tmp_path / f"ride.{suffix}"
