@@ -200,16 +200,28 @@ class Ramp(abc.ABC):
 
 
 def _arc_length_by_quadrature(ramp: Ramp, u: np.ndarray) -> np.ndarray:
-    """σ(u) by composite Gauss–Legendre quadrature of the metric between sorted knots."""
-    knots = np.unique(np.concatenate([ramp.check_grid_all(), u]))
+    """σ(u) by composite Gauss–Legendre quadrature of the metric: σ at the knots of the
+    ramp's check grid (computed once per ramp), plus the quadrature from the knot below
+    each u (a per-call quadrature over the whole ramp made the checks of a spline, one
+    segment a piece, quadratic in its number of points)."""
+    table = ramp.__dict__.get("_arc_length_table")
+    if table is None:
+        knots = np.unique(ramp.check_grid_all())
+        table = (knots, np.concatenate([[0.0], np.cumsum(
+            _gauss_legendre(ramp, knots[:-1], knots[1:]))]))
+        object.__setattr__(ramp, "_arc_length_table", table)
+    knots, cumulative = table
+    below = np.clip(np.searchsorted(knots, u, side="right") - 1, 0, len(knots) - 1)
+    return cumulative[below] + _gauss_legendre(ramp, knots[below], u)
+
+
+def _gauss_legendre(ramp: Ramp, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """∫_a^b |dφ/du| du for each pair, by 12-point Gauss–Legendre (0 where a = b)."""
     nodes, weights = np.polynomial.legendre.leggauss(12)
-    a, b = knots[:-1], knots[1:]
     mid, half = (a + b) / 2, (b - a) / 2
     points = (mid[:, None] + half[:, None] * nodes[None, :]).ravel()
     metric = ramp.evaluate(points).metric.reshape(len(a), -1)
-    pieces = half * (metric @ weights)
-    cumulative = np.concatenate([[0.0], np.cumsum(pieces)])
-    return cumulative[np.searchsorted(knots, u)]
+    return half * (metric @ weights)
 
 
 @dataclass(frozen=True)

@@ -378,6 +378,8 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
         steps = find_jumps(ramp, segment, lambda p, s_: pumping.along(p, s_)[:, :2].T,
                            H_JUMP_TOLERANCE, limit=1)
         for step in steps:
+            if any(v.condition == "h-continuous" and _same_place(step.s, v.s) for v in found):
+                continue  # the previous segment's, at a junction
             found.append(_jump_violation(
                 "h-continuous", step, pumping.evaluate(step.y, step.s)[0, 0],
                 f"pumping: h = {pumping.formula()} jumps from {step.before:.4g} to "
@@ -385,7 +387,9 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
                 f"{step.y:.4g}) m): the CoM cannot jump; h must be continuous along the "
                 "ramp"))
         if contact is Contact.UNILATERAL and not steps:
-            pulls = [k for k in pumping_kinks(ramp, pumping, segment) if k.size < 0]
+            pulls = [k for k in pumping_kinks(ramp, pumping, segment) if k.size < 0
+                     and not any(v.condition == "h-kink-pull" and _same_place(k.s, v.s)
+                                 for v in found)]  # as above
             if pulls:
                 kink = pulls[0]
                 found.append(_jump_violation(
@@ -406,8 +410,22 @@ def pumping_kinks(ramp: Ramp, pumping: Pumping, segment: int | None = None) -> l
     if pumping.smooth:
         return []
     segments = range(ramp.segments) if segment is None else (segment,)
-    return [kink for k in segments for kink in find_jumps(
-        ramp, k, lambda p, s: pumping.along(p, s)[:, 1:].T, KINK_TOLERANCE)]
+    return _distinct([kink for k in segments for kink in find_jumps(
+        ramp, k, lambda p, s: pumping.along(p, s)[:, 1:].T, KINK_TOLERANCE)])
+
+
+def _same_place(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * max(1.0, abs(a))
+
+
+def _distinct(jumps: list[Jump]) -> list[Jump]:
+    """``jumps`` without repeats: one exactly at a junction is found by the segments on
+    both sides (a spline has one at each survey point)."""
+    kept: list[Jump] = []
+    for jump in jumps:
+        if not any(_same_place(jump.s, k.s) for k in kept):
+            kept.append(jump)
+    return kept
 
 
 def _jump_violation(condition: str, jump: Jump, h: float, message: str) -> PumpingViolation:

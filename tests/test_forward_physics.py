@@ -22,7 +22,7 @@ from halfpipe_cli.ride import (
     PaperModel,
     ScipyIntegrator,
 )
-from halfpipe_cli.simulation import ride, simulate
+from halfpipe_cli.simulation import pumping_violations, ride, simulate
 
 G = 9.81
 TIGHT = {"scipy": ScipyIntegrator(rtol=1e-11, atol=1e-12),
@@ -399,6 +399,23 @@ def test_a_kink_of_h_is_ridden_with_its_impulse_and_energy_stated(h, y_kink, slo
     drift_joules = ride_.energy_drift * 0.5 * 70.0 * 9.0**2
     assert kink.energy == pytest.approx(energy, rel=1e-6, abs=1e-6)
     assert drift_joules == pytest.approx(energy, rel=1e-4, abs=1e-6)
+
+
+def test_a_kink_exactly_at_a_junction_is_counted_once():
+    # Survey points every 0.25 m of height: a knot, hence a junction, exactly at y = 2,
+    # where both segments found the kink (energy counted twice in exact-energy).
+    heights = np.linspace(0.0, 4.0, 17)
+    angle = np.arccos(1 - heights / 4.0)
+    ramp = SplineRamp.from_points(4.0 * np.sin(angle), heights)
+    assert any(abs(y - 2.0) < 1e-12 for y in ramp.evaluate(np.array(ramp.junctions)).y)
+    push = ride(ramp, Pumping.from_expression("max(0.7, 0.7 + 0.1*(y - 2))"), "exact",
+                v0=10.0, integrator=NativeIntegrator(rtol=1e-11, atol=1e-12))
+    kinks = [w for w in push.warnings if w.code == "pumping-kink"]
+    assert len(kinks) == 1
+    drift_joules = push.energy_drift * 0.5 * 70.0 * 10.0**2
+    assert drift_joules == pytest.approx(kinks[0].energy, rel=1e-4)
+    pull = Pumping.from_expression("min(0.9, 0.7 + 0.1*y)")
+    assert [v.condition for v in pumping_violations(ramp, pull)] == ["h-kink-pull"]
 
 
 def test_a_kink_that_needs_a_pull_is_refused_with_unilateral_contact():
