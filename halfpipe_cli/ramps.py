@@ -79,7 +79,7 @@ class NativeRamp:
     def __init__(self, kind: int, *, breaks: np.ndarray | None = None,
                  coef: np.ndarray | None = None, degree: int = 0,
                  junction_piece: Sequence[int] = (), curve=None, curve_module=None,
-                 u_start: float = 0.0, u_end: float = 1.0) -> None:
+                 u_start: float = 0.0, u_end: float = 1.0, segment_steps: int = 0) -> None:
         model = load_model()
         ffi = model.ffi
         self.ffi, self.lib = ffi, model.lib
@@ -88,6 +88,7 @@ class NativeRamp:
         s = self.struct
         s.kind = kind
         s.u_start, s.u_end = float(u_start), float(u_end)
+        s.segment_steps = int(segment_steps)
         if breaks is not None:
             breaks = np.ascontiguousarray(breaks, dtype=float)
             coef = np.ascontiguousarray(coef, dtype=float).ravel()
@@ -671,6 +672,11 @@ class QuarterPipe(CurvatureRamp):
 # --- parametric ramps -----------------------------------------------------------------
 
 
+#: A spline ramp's pieces are crossed in at least about this many steps each
+#: (``hp_ramp.segment_steps``; docs/forward.md, junctions, gives the review behind it).
+SPLINE_SEGMENT_STEPS = 2
+
+
 class SplineRamp(Ramp):
     """A quintic parametric spline ``x(u), y(u)`` (C⁴), e.g. through surveyed points.
 
@@ -681,7 +687,10 @@ class SplineRamp(Ramp):
     the curvature only C², so dκ/dσ, which the equation of motion contains, is only C¹,
     and an explicit Runge–Kutta step across a knot is not error-controlled (a ride
     through 30 points missed its tolerance 70-fold). The ride restarts at each knot
-    with its state unchanged (nothing jumps there).
+    with its state unchanged (nothing jumps there), and crosses each piece in at least
+    about :data:`SPLINE_SEGMENT_STEPS` steps: a step longer than its piece was accepted
+    with an error up to 900 times the tolerance (the error estimate of DOP853 does not
+    hold for steps longer than the scale on which the ramp's curvature changes).
     """
 
     kind = "spline"
@@ -793,7 +802,8 @@ class SplineRamp(Ramp):
         return NativeRamp(model.lib.HP_RAMP_PARAMETRIC, breaks=self.breaks,
                           coef=self.coefficients, degree=self.degree,
                           junction_piece=range(1, len(self.breaks) - 1),
-                          u_start=self.u_start, u_end=self.u_end)
+                          u_start=self.u_start, u_end=self.u_end,
+                          segment_steps=SPLINE_SEGMENT_STEPS)
 
     def check_grid(self, segment: int) -> np.ndarray:
         """16 points a piece (a segment is one piece), its ends included."""

@@ -239,6 +239,12 @@ class NativeRide:
         state = np.ascontiguousarray(y, dtype=float)
         return int(self.lib.hp_ride_singular_reason(self.struct, segment, self._ptr(state)))
 
+    def segment_max_step(self, segment: int, y: np.ndarray) -> float:
+        """The step bound on ``segment`` from its start state ``y`` (inf: none; a spline's
+        pieces, ``hp_ride_segment_max_step``)."""
+        state = np.ascontiguousarray(y, dtype=float)
+        return float(self.lib.hp_ride_segment_max_step(self.struct, segment, self._ptr(state)))
+
     def junction(self, segment: int, y_minus: np.ndarray) -> tuple[int, np.ndarray]:
         state = np.ascontiguousarray(y_minus, dtype=float)
         out = np.empty(NSTATE)
@@ -447,7 +453,9 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         try:
             solution = solve_ivp(fun, (t0, t_max), y, method=options.method, rtol=options.rtol,
                                  atol=options.atol,
-                                 max_step=event_safe_max_step(options.max_step), events=events,
+                                 max_step=min(event_safe_max_step(options.max_step),
+                                              ride.segment_max_step(segment, y)),
+                                 events=events,
                                  dense_output=True)
         except _NonFiniteError as fault:
             raise SolverError(f"the right-hand side is not finite "

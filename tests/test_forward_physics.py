@@ -62,21 +62,33 @@ def test_constant_h_conserves_energy_and_exits_at_the_energy_speed(kind, integra
     assert result.exit.air_height == pytest.approx(result.exit.velocity[1] ** 2 / (2 * G))
 
 
+def _quarter_ellipse(a: float, b: float, points: int) -> SplineRamp:
+    angle = np.linspace(0.0, math.pi / 2, points)
+    return SplineRamp.from_points(a * np.sin(angle), b * (1 - np.cos(angle)))
+
+
 @pytest.mark.parametrize("integrator", [ScipyIntegrator, NativeIntegrator])
-def test_a_spline_ramp_is_ridden_to_its_tolerance_across_its_knots(integrator):
-    # The equation of motion holds dkappa/dsigma, only C1 at a quintic spline's knots: a
-    # step across one is not error-controlled (E drifted 70x the tolerance at rtol 1e-9),
-    # so every knot is a junction where the ride restarts and nothing jumps.
-    ramp = RAMPS["spline through points"]()
+@pytest.mark.parametrize(("ramp", "v0", "rtol"), [
+    # Steps across knots: E drifted 70x the tolerance.
+    (lambda: RAMPS["spline through points"](), 9.0, 1e-9),
+    # Steps longer than a piece (accepted, the error estimate does not hold there): the
+    # error was 900x and 70x the tolerance (found by a randomised review of 217 surveys).
+    (lambda: _quarter_ellipse(5.92, 2.97, 61), 9.61, 1e-10),
+    (lambda: _quarter_ellipse(4.5, 4.5, 30), 9.0, 1e-10),
+], ids=["circle-3m-30", "ellipse-61", "circle-4.5m-30"])
+def test_a_spline_ramp_is_ridden_to_its_tolerance(integrator, ramp, v0, rtol):
+    # The equation of motion holds dkappa/dsigma, only C1 at a quintic spline's knots, so
+    # every knot is a junction where the ride restarts and nothing jumps, and each piece
+    # is crossed in at least SPLINE_SEGMENT_STEPS steps.
+    ramp = ramp()
     assert ramp.segments == len(ramp.breaks) - 1 == len(ramp.junctions) + 1
-    rtol = 1e-9
-    result = ride(ramp, CONSTANT, "exact", v0=9.0,
+    result = ride(ramp, CONSTANT, "exact", v0=v0,
                   integrator=integrator(rtol=rtol, atol=rtol / 10))
     tr = result.trajectory
-    kinetic = 0.5 * result.parameters["rider"]["mass"] * 9.0**2
+    kinetic = 0.5 * result.parameters["rider"]["mass"] * v0**2
     assert np.max(np.abs(tr.energy - tr.energy[0])) / kinetic < 10 * rtol
     rise = result.exit.position[1] - tr.com_y[0]
-    assert result.exit.speed == pytest.approx(math.sqrt(81 - 2 * G * rise), rel=10 * rtol)
+    assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * rise), rel=10 * rtol)
     assert not result.warnings  # nothing jumps at a knot
 
 

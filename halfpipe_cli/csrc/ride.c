@@ -554,6 +554,16 @@ int hp_ride_junction(const hp_ride *ride, int segment, const double *y_minus, do
     return all_finite(y_plus, HP_RIDE_NSTATE) && factor > 0.0 ? 0 : HP_RIDE_NONFINITE;
 }
 
+double hp_ride_segment_max_step(const hp_ride *ride, int segment, const double *y)
+{
+    double lo, hi, dydt[HP_RIDE_NSTATE];
+    if (!ride_valid(ride) || ride->ramp.segment_steps <= 0
+        || hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi) != 0
+        || hp_ride_rhs(ride, segment, 0.0, y, dydt) != 0 || !(dydt[0] > 0.0))
+        return HUGE_VAL;
+    return (hi - lo) / (ride->ramp.segment_steps * dydt[0]);
+}
+
 void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const double *y,
                      double *out)
 {
@@ -837,6 +847,8 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         int log_index[8];
         double log_t[8], log_y[8 * HP_RIDE_NSTATE];
         hp_ode_extras extras;
+        hp_ode_options segment_ode;
+        double cap;
         long k;
 
         hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
@@ -907,7 +919,11 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         if (ctx.track_peak)
             extras.on_step = ctx_on_step;
 
-        rc = hp_dop853_ex(ctx_rhs, &ctx, HP_RIDE_NSTATE, t0, y, opt->t_max, &opt->ode, events,
+        segment_ode = opt->ode;
+        cap = hp_ride_segment_max_step(ride, segment, y);
+        if (cap < segment_ode.max_step || (segment_ode.max_step == 0.0 && cap < HUGE_VAL))
+            segment_ode.max_step = cap;
+        rc = hp_dop853_ex(ctx_rhs, &ctx, HP_RIDE_NSTATE, t0, y, opt->t_max, &segment_ode, events,
                           HP_RIDE_NEVENTS, &ode, sub_record_ptr, &extras);
         res->ode_status = rc;
         res->nsteps += ode.nsteps;

@@ -63,6 +63,9 @@ typedef struct {
     double u_start, u_end;      /* the ramp runs from u_start to u_end (the lip) */
     int njunctions;             /* pieces kinds only; segments = njunctions + 1 */
     const int *junction_piece;  /* index of the first piece after each junction */
+    /* > 0: cross each segment in at least about this many steps (hp_ride_segment_max_step;
+     * a spline's pieces, one a segment: longer steps missed the tolerance); 0: no bound. */
+    int segment_steps;
 } hp_ramp;
 
 typedef struct {
@@ -243,6 +246,10 @@ int hp_ride_singular_reason(const hp_ride *ride, int segment, const double *y);
  * the CoM velocity continuous wherever h_sigma = 0 there.  y_plus[3] gains the
  * energy change.  Returns 0, or HP_RIDE_SINGULAR / HP_RIDE_NONFINITE. */
 int hp_ride_junction(const hp_ride *ride, int segment, const double *y_minus, double *y_plus);
+/* The step bound on `segment` for a ride that starts it in state y: its u-span over
+ * (ramp.segment_steps * du/dt at y); +infinity without ramp.segment_steps, or where u does
+ * not increase at y.  Both drivers apply it from the segment start. */
+double hp_ride_segment_max_step(const hp_ride *ride, int segment, const double *y);
 /* HP_RIDE_NOBS observation columns for n states (segment[i] of each). */
 void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const double *y,
                      double *out);
