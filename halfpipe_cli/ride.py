@@ -133,9 +133,11 @@ class NativeIntegrator:
     def run(self, ride: NativeRide, t_max: float, contact: Contact) -> RawRide:
         limit = int(ride.lib.HP_RIDE_MAX_SEGMENTS)
         if ride.nsegments > limit:
+            pieces = (" (a spline ramp has one segment per piece, about one per surveyed point)"
+                      if getattr(ride.ramp, "kind", "") == "spline" else "")
             raise InputError(f"the native integrator handles ramps of at most {limit} "
-                             f"segments; this one has {ride.nsegments} (use --integrator "
-                             "scipy)")
+                             f"segments; this one has {ride.nsegments}{pieces} (use "
+                             "--integrator scipy)")
         return _run_native(ride, self, t_max, contact)
 
 
