@@ -547,6 +547,28 @@ def _missed_loss_of_contact(native: NativeRide, raw: RawRide,
     return None if not below.size else (float(raw.t[below[0]]), float(load[below].min()))
 
 
+#: An interpolating spline whose curvature changes sign this often is probably following
+#: survey noise (a kicker or an S-bend changes sign once or twice).
+SPLINE_WIGGLES = 3
+
+
+def _spline_wiggles(ramp: Ramp) -> RideWarning | None:
+    """A hint for a spline through the points (no smoothing) that turns left and right
+    :data:`SPLINE_WIGGLES` times or more along its check grid (None otherwise)."""
+    if getattr(ramp, "kind", "") != "spline" or getattr(ramp, "smoothing", 1.0) != 0.0:
+        return None
+    kappa = ramp.evaluate(ramp.check_grid_all()).kappa
+    signs = np.sign(kappa[np.abs(kappa) > 1e-9 * max(float(np.max(np.abs(kappa))), 1e-300)])
+    turns = int(np.count_nonzero(np.diff(signs)))
+    if turns < SPLINE_WIGGLES:
+        return None
+    return RideWarning(
+        "spline-wiggles", f"the spline through the points turns left and right {turns} times "
+        f"(curvature from {kappa.min():.3g} to {kappa.max():.3g} 1/m): if the points carry "
+        "survey noise, --smoothing S fits a spline within S m^2 (sum of squared residuals) "
+        "of them instead of through them")
+
+
 def _model_object(model: Model | str, ramp: Ramp) -> Model:
     if isinstance(model, ExactModel | PaperModel):
         return model
@@ -731,6 +753,9 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
             "left of the direction of travel); for a ramp that rises to the left, mirror "
             "it (x -> -x)", (0.0, 0.0),
             (0.0, 0.0), (float(obs["feet_x"][0]), float(obs["feet_y"][0]))))
+    wiggles = _spline_wiggles(native.ramp)
+    if wiggles is not None:
+        out.append(wiggles)
     if raw.outcome is Outcome.TIME_LIMIT:
         out.append(RideWarning("time-limit", f"the time limit t_max = {raw.t_end:g} s was "
                                "reached before the lip"))

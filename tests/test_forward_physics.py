@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -60,6 +61,18 @@ def test_constant_h_conserves_energy_and_exits_at_the_energy_speed(kind, integra
     rise = result.exit.position[1] - tr.com_y[0]
     assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * rise), rel=1e-9)
     assert result.exit.air_height == pytest.approx(result.exit.velocity[1] ** 2 / (2 * G))
+
+
+def test_a_spline_through_noisy_points_gets_a_hint_to_smooth():
+    # docs/examples/survey.csv: 1 cm of noise; through its points the spline wiggles
+    # (kappa -4.8 to 1.03 1/m) and the rider leaves the ramp at once; smoothed, it is a
+    # quarter pipe again.
+    survey = Path(__file__).resolve().parent.parent / "docs" / "examples" / "survey.csv"
+    through = ride(SplineRamp.from_csv(survey), STAND_UP, "exact", v0=9.0)
+    hint = {w.code: w for w in through.warnings}["spline-wiggles"]
+    assert "--smoothing" in hint.message and through.outcome is Outcome.LEFT
+    smoothed = ride(SplineRamp.from_csv(survey, smoothing=0.01), STAND_UP, "exact", v0=9.0)
+    assert smoothed.reached_lip and not smoothed.warnings
 
 
 def _quarter_ellipse(a: float, b: float, points: int) -> SplineRamp:
