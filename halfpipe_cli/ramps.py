@@ -817,7 +817,8 @@ class SplineRamp(Ramp):
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "csv" if self.source != "points" else self.kind,
                 "source": self.source, "points": self.points, "smoothing": self.smoothing,
-                "pieces": len(self.breaks) - 1, "length": self.length}
+                "pieces": len(self.breaks) - 1, "length": self.length,
+                "steps_per_piece": SPLINE_SEGMENT_STEPS}
 
 
 def read_points_csv(path: str | Path, what: str = "--path") -> tuple[np.ndarray, np.ndarray]:
