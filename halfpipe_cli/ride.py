@@ -134,7 +134,7 @@ class NativeIntegrator:
         limit = int(ride.lib.HP_RIDE_MAX_SEGMENTS)
         if ride.nsegments > limit:
             pieces = (" (a spline ramp has one segment per piece, about one per surveyed point)"
-                      if getattr(ride.ramp, "kind", "") == "spline" else "")
+                      if ride.ramp.kind == "spline" else "")
             raise InputError(f"the native integrator handles ramps of at most {limit} "
                              f"segments; this one has {ride.nsegments}{pieces} (use "
                              "--integrator scipy)")

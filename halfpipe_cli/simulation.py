@@ -24,7 +24,7 @@ import numpy as np
 
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
-from halfpipe_cli.ramps import Jump, Ramp, find_jumps, ramp_from_section
+from halfpipe_cli.ramps import Jump, Ramp, SplineRamp, find_jumps, ramp_from_section
 from halfpipe_cli.ride import (
     Contact,
     Curvature,
@@ -378,7 +378,7 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
         steps = find_jumps(ramp, segment, lambda p, s_: pumping.along(p, s_)[:, :2].T,
                            H_JUMP_TOLERANCE, limit=1)
         for step in steps:
-            if any(v.condition == "h-continuous" and _same_place(step.s, v.s) for v in found):
+            if _found_at(found, "h-continuous", step.s):
                 continue  # the previous segment's, at a junction
             found.append(_jump_violation(
                 "h-continuous", step, pumping.evaluate(step.y, step.s)[0, 0],
@@ -387,9 +387,8 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
                 f"{step.y:.4g}) m): the CoM cannot jump; h must be continuous along the "
                 "ramp"))
         if contact is Contact.UNILATERAL and not steps:
-            pulls = [k for k in pumping_kinks(ramp, pumping, segment) if k.size < 0
-                     and not any(v.condition == "h-kink-pull" and _same_place(k.s, v.s)
-                                 for v in found)]  # as above
+            pulls = [k for k in pumping_kinks(ramp, pumping, segment)
+                     if k.size < 0 and not _found_at(found, "h-kink-pull", k.s)]
             if pulls:
                 kink = pulls[0]
                 found.append(_jump_violation(
@@ -416,6 +415,10 @@ def pumping_kinks(ramp: Ramp, pumping: Pumping, segment: int | None = None) -> l
 
 def _same_place(a: float, b: float) -> bool:
     return abs(a - b) <= 1e-9 * max(1.0, abs(a))
+
+
+def _found_at(found: list[PumpingViolation], condition: str, s: float) -> bool:
+    return any(v.condition == condition and _same_place(s, v.s) for v in found)
 
 
 def _distinct(jumps: list[Jump]) -> list[Jump]:
@@ -555,7 +558,7 @@ SPLINE_WIGGLES = 3
 def _spline_wiggles(ramp: Ramp) -> RideWarning | None:
     """A hint for a spline through the points (no smoothing) that turns left and right
     :data:`SPLINE_WIGGLES` times or more along its check grid (None otherwise)."""
-    if getattr(ramp, "kind", "") != "spline" or getattr(ramp, "smoothing", 1.0) != 0.0:
+    if not isinstance(ramp, SplineRamp) or ramp.smoothing != 0.0:
         return None
     kappa = ramp.evaluate(ramp.check_grid_all()).kappa
     signs = np.sign(kappa[np.abs(kappa) > 1e-9 * max(float(np.max(np.abs(kappa))), 1e-300)])
