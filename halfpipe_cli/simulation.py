@@ -561,15 +561,18 @@ def _spline_wiggles(ramp: Ramp) -> RideWarning | None:
     if not isinstance(ramp, SplineRamp) or ramp.smoothing != 0.0:
         return None
     kappa = ramp.evaluate(ramp.check_grid_all()).kappa
-    signs = np.sign(kappa[np.abs(kappa) > 1e-9 * max(float(np.max(np.abs(kappa))), 1e-300)])
-    turns = int(np.count_nonzero(np.diff(signs)))
+    # Straight is below a radius of 1000 ramp lengths: on a straight survey kappa is
+    # rounding noise that changes sign at random.
+    floor = max(1e-9 * float(np.max(np.abs(kappa))), 1e-3 / ramp.length)
+    turns = int(np.count_nonzero(np.diff(np.sign(kappa[np.abs(kappa) > floor]))))
     if turns < SPLINE_WIGGLES:
         return None
     return RideWarning(
         "spline-wiggles", f"the spline through the points turns left and right {turns} times "
-        f"(curvature from {kappa.min():.3g} to {kappa.max():.3g} 1/m): if the points carry "
-        "survey noise, --smoothing S fits a spline within S m^2 (sum of squared residuals) "
-        "of them instead of through them")
+        f"(curvature from {kappa.min():.3g} to {kappa.max():.3g} 1/m); a spline through "
+        "points follows any noise in them and rings where the surveyed shape's curvature "
+        "jumps: if that is not the ramp, --smoothing S fits one within S m^2 (sum of squared "
+        "residuals) of them instead of through them")
 
 
 def _model_object(model: Model | str, ramp: Ramp) -> Model:

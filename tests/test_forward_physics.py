@@ -73,6 +73,11 @@ def test_a_spline_through_noisy_points_gets_a_hint_to_smooth():
     assert "--smoothing" in hint.message and through.outcome is Outcome.LEFT
     smoothed = ride(SplineRamp.from_csv(survey, smoothing=0.01), STAND_UP, "exact", v0=9.0)
     assert smoothed.reached_lip and not smoothed.warnings
+    # A straight survey: kappa is rounding noise of either sign, not wiggles.
+    x = np.linspace(0.0, 4.0, 21)
+    straight = ride(SplineRamp.from_points(x, 0.3 * x), CONSTANT, "exact", v0=6.0,
+                    contact="bilateral")
+    assert "spline-wiggles" not in {w.code for w in straight.warnings}
 
 
 def _quarter_ellipse(a: float, b: float, points: int) -> SplineRamp:
