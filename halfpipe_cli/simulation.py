@@ -264,8 +264,12 @@ class Simulation:
         lines.append(row("pumping work (J)", [r.pumping_work for r in self.rides]))
         lines.append(row("max normal load (g)", [r.max_normal_load_g for r in self.rides]))
         lines.append(row("energy drift", [r.energy_drift for r in self.rides]))
-        lines += [f"  warning ({r.model}): {w.message}" for r in self.rides
-                  for w in r.warnings]
+        # A warning both models give (one about the ramp) is printed once, for both.
+        models: dict[str, list[str]] = {}
+        for r in self.rides:
+            for w in r.warnings:
+                models.setdefault(w.message, []).append(r.model)
+        lines += [f"  warning ({', '.join(m)}): {message}" for message, m in models.items()]
         return "\n".join(lines)
 
     def warnings(self) -> list[str]:

@@ -73,6 +73,15 @@ def test_plot_is_a_real_png_with_content(both):
     assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 200  # colour map drawn
 
 
+def test_a_warning_both_models_give_is_printed_once_for_both():
+    survey = ROOT / "docs" / "examples" / "survey.csv"
+    result = run_cli("simulate", "--ramp", "csv", "--path", str(survey), "--model", "both",
+                     "--origin", "3.5,0", "--v0", "9")
+    assert result.returncode == 0, result.stderr.decode()
+    lines = [line for line in result.stdout.decode().splitlines() if "turns left and right" in line]
+    assert len(lines) == 1 and lines[0].startswith("  warning (exact, paper): ")
+
+
 def test_a_long_first_title_line_is_cut_in_the_middle():
     # A CSV survey's full path made the title wider than the figure, clipped on the left.
     from halfpipe_cli.plots import _short_middle
