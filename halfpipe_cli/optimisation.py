@@ -46,10 +46,16 @@ from halfpipe_cli.direct import (
     PumpBounds,
 )
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping, Strategy
 from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
-from halfpipe_cli.ride import Contact, ExactModel, NativeIntegrator, PaperModel, ScipyIntegrator
+from halfpipe_cli.ride import (
+    Contact,
+    ExactModel,
+    NativeIntegrator,
+    PaperModel,
+    ScipyIntegrator,
+    native_segment_limit,
+)
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.text import table_row
 
@@ -548,15 +554,11 @@ def _ride_kwargs(problem: Problem, what: str, ramp: Ramp | None = None) -> dict[
     """The check rides' settings: scipy's DOP853; for a path's spline (``ramp``) the
     compiled one if it takes that many segments (the ride restarts at each knot, which
     costs scipy a Python-level restart and peak search each)."""
-    native = ramp is not None and ramp.segments <= _native_segment_limit()
+    native = ramp is not None and ramp.segments <= native_segment_limit()
     return {"v0": problem.v0, "mass": problem.mass, "g": problem.g,
             "integrator": NativeIntegrator() if native else ScipyIntegrator(),
             "contact": Contact.UNILATERAL,
             "parameters": {"source": problem.source, "checked": what}}
-
-
-def _native_segment_limit() -> int:
-    return int(load_model().lib.HP_RIDE_MAX_SEGMENTS)
 
 
 #: How the ride code says where it stopped (``NativeRide.where``).

@@ -131,7 +131,7 @@ class NativeIntegrator:
                 "atol": self.atol, **_step_bounds(self.max_step)}
 
     def run(self, ride: NativeRide, t_max: float, contact: Contact) -> RawRide:
-        limit = int(ride.lib.HP_RIDE_MAX_SEGMENTS)
+        limit = native_segment_limit()
         if ride.nsegments > limit:
             pieces = (" (a spline ramp has one segment per piece, about one per surveyed point)"
                       if ride.ramp.kind == "spline" else "")
@@ -142,6 +142,11 @@ class NativeIntegrator:
 
 
 Integrator = ScipyIntegrator | NativeIntegrator
+
+
+def native_segment_limit() -> int:
+    """The most segments of a ramp that :class:`NativeIntegrator` takes."""
+    return int(load_model().lib.HP_RIDE_MAX_SEGMENTS)
 
 
 class Outcome(enum.Enum):
