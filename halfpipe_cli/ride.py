@@ -17,6 +17,7 @@ result is returned.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -176,7 +177,8 @@ class RawRide:
     y: np.ndarray
     segment: np.ndarray
     statistics: dict[str, int]
-    #: The largest normal force per mass λ/m of the ride and when (see :func:`locate_peak`).
+    #: The largest normal force per mass λ/m of the ride and when (``ride.c``'s rule of
+    #: ``hp_ride_options.track_peak``, for both integrators).
     peak: tuple[float, float] | None = None
 
 
@@ -187,6 +189,7 @@ class NativeRide:
                  v0: float) -> None:
         native_model = load_model()
         self.ffi, self.lib = native_model.ffi, native_model.lib
+        _define_python_state(native_model.module)
         self.ramp, self.pumping, self.model = ramp, pumping, model
         self.native_ramp = ramp.native()
         self.struct = self.ffi.new("hp_ride *")
@@ -268,6 +271,39 @@ class NativeRide:
                                  self._ptr(out))
         return {name: out[:, i] for i, name in enumerate(OBSERVATIONS)}
 
+    # -- the C event searches on another integrator's solution -------------------------
+
+    def segment_peak(self, segment: int, t: np.ndarray, y: np.ndarray,
+                     solution) -> tuple[float, float] | None:
+        """The largest λ/m along one segment of a solution and when, or None
+        (``hp_ride_segment_peak``): ``t``, ``y`` (n, 4) are its step ends and
+        ``solution(t)`` its interpolant."""
+        times, states = _step_ends(t, y)
+        state = _PythonState(self.ffi, solution)
+        out = self.ffi.new("double[2]")
+        found = self.lib.hp_ride_segment_peak(self.struct, segment, len(times),
+                                              self._ptr(times), self._ptr(states),
+                                              self.lib.hp_python_state, state.handle, out,
+                                              out + 1)
+        state.raise_error()
+        return (float(out[0]), float(out[1])) if found else None
+
+    def leave_inside(self, segment: int, t: np.ndarray, y: np.ndarray, t_seen: float,
+                     solution) -> tuple[float, np.ndarray] | None:
+        """The first loss of contact along one segment of a solution that its own leave
+        event (first at ``t_seen``; NaN: never) did not report, as ``(t, y)``, or None
+        (``hp_ride_leave_inside``; ``t``, ``y``, ``solution`` as :meth:`segment_peak`)."""
+        times, states = _step_ends(t, y)
+        state = _PythonState(self.ffi, solution)
+        t_cross = self.ffi.new("double *")
+        y_cross = np.empty(NSTATE)
+        found = self.lib.hp_ride_leave_inside(self.struct, segment, len(times),
+                                              self._ptr(times), self._ptr(states),
+                                              float(t_seen), self.lib.hp_python_state,
+                                              state.handle, t_cross, self._ptr(y_cross))
+        state.raise_error()
+        return (float(t_cross[0]), y_cross) if found else None
+
     # -- messages -----------------------------------------------------------------------
 
     def where(self, t: float, y: np.ndarray, segment: int) -> str:
@@ -279,6 +315,49 @@ class NativeRide:
     def singular_message(self, reason: int, t: float, y: np.ndarray, segment: int) -> str:
         what = SINGULAR_REASONS.get(reason, "the model became singular")
         return f"{what} {self.where(t, y, segment)}; no result was produced"
+
+
+def _step_ends(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    times = np.ascontiguousarray(t, dtype=float)
+    states = np.ascontiguousarray(y, dtype=float).reshape(-1, NSTATE)
+    if len(states) != len(times) or not len(times):
+        raise ValueError("expected as many states as times, at least one")
+    return times, states
+
+
+class _PythonState:
+    """A solution ``y(t)`` handed to the C searches as ``hp_python_state``'s context. What
+    it raises is kept (C sees a failed point) and raised again by :meth:`raise_error`."""
+
+    def __init__(self, ffi, solution) -> None:
+        self.solution = solution
+        self.error: BaseException | None = None
+        self.handle = ffi.new_handle(self)
+
+    def raise_error(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+
+@functools.cache
+def _define_python_state(module) -> None:
+    """Define ``hp_python_state`` (ride.h: ``extern "Python"``) in the loaded module."""
+    ffi = module.ffi
+
+    @ffi.def_extern(name="hp_python_state")
+    def python_state(handle, t, y):
+        state = ffi.from_handle(handle)
+        if state.error is not None:
+            return 1
+        try:
+            values = np.ascontiguousarray(state.solution(t), dtype=float)
+            if values.shape != (NSTATE,):
+                raise ValueError(f"a solution gave a state of shape {values.shape}")
+            ffi.memmove(y, values, values.nbytes)
+        except BaseException as exc:  # noqa: BLE001 - raised again after the C call
+            state.error = exc
+            return 1
+        return 0
 
 
 #: The longest integrator step (s), whatever --max-step says. The lip and junction events
@@ -324,60 +403,6 @@ class _StepLimitError(Exception):
         self.t, self.y = t, y
 
 
-_GOLDEN = 0.61803398874989484820
-
-
-def _golden_maximum(function, a: float, b: float, iterations: int) -> tuple[float, float]:
-    """The largest of the two last golden-section points on [a, b], as ride.c does."""
-    x1, x2 = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
-    f1, f2 = function(x1), function(x2)
-    for _ in range(iterations):
-        if f1 >= f2:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - _GOLDEN * (b - a)
-            f1 = function(x1)
-        else:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + _GOLDEN * (b - a)
-            f2 = function(x2)
-    return (f1, x1) if f1 >= f2 else (f2, x2)
-
-
-def locate_peak(t: np.ndarray, lam: np.ndarray, dense_lambda,
-                iterations: int) -> tuple[float, float]:
-    """The largest λ of one segment: λ at its step ends ``t``, each local maximum of
-    those refined on the steps on both sides by golden-section search of
-    ``dense_lambda(t)`` with ``iterations`` steps (the same rule as ``ride.c``,
-    ``hp_ride_options.track_peak``, and its ``hp_ride_peak_iterations``)."""
-    best, when = -math.inf, math.nan
-
-    def offer(value: float, at: float) -> None:
-        nonlocal best, when
-        if math.isfinite(value) and value > best:
-            best, when = value, at
-
-    def refine(j: int) -> None:
-        if t[j] > t[j - 1]:
-            offer(*_golden_maximum(dense_lambda, float(t[j - 1]), float(t[j]), iterations))
-
-    offer(float(lam[0]), float(t[0]))
-    rising = True
-    last = len(t) - 1
-    for j in range(1, last + 1):
-        offer(float(lam[j]), float(t[j]))
-        if lam[j] > lam[j - 1]:
-            if j == last:
-                refine(j)
-            rising = True
-        else:
-            if rising:
-                if j >= 2 and lam[j - 1] > lam[j - 2]:
-                    refine(j - 1)
-                refine(j)
-            rising = False
-    return best, when
-
-
 def sample_times(t_end: float) -> np.ndarray:
     """The uniform output grid over [0, t_end]."""
     return np.linspace(0.0, t_end, SAMPLES) if t_end > 0 else np.zeros(1)
@@ -397,22 +422,65 @@ def _sorted_points(t: list[np.ndarray], y: list[np.ndarray], segment: list[np.nd
 # --- scipy ----------------------------------------------------------------------------
 
 
-def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
-               contact: Contact) -> RawRide:
-    from scipy.integrate import solve_ivp
+@dataclass
+class _Piece:
+    """One segment of a scipy ride: its step ends ``t``, ``y`` (n, 4) over [start, stop]
+    and its interpolant ``solution(t)`` (None: the segment is its start point alone)."""
 
-    y = ride.initial_state()
-    t0 = 0.0
-    segment = 0
-    last = ride.nsegments - 1
-    stop_on_leave = contact is Contact.UNILATERAL
-    left = None
-    junctions: list[tuple[float, int, np.ndarray, np.ndarray]] = []
-    pieces: list[tuple[Any, float, float, int, np.ndarray, np.ndarray]] = []
-    statistics = {"nfev": 0, "nsteps": 0}
-    steps = [0]  # steps over all segments, counted by the first event (once per step)
-    outcome = None
-    while True:
+    solution: Any
+    start: float
+    stop: float
+    segment: int
+    t: np.ndarray
+    y: np.ndarray
+
+
+@dataclass
+class _End:
+    """How and where a scipy ride ended."""
+
+    outcome: Outcome
+    t: float
+    y: np.ndarray
+
+
+#: Which terminal event wins when several end one step at the same time.
+_EVENT_PRIORITY = (EVENT_SINGULAR, EVENT_STALL, EVENT_LEAVE, EVENT_SEGMENT_END)
+
+
+class _ScipyRide:
+    """One ride with :func:`scipy.integrate.solve_ivp`: one call per segment, the junction
+    rule between them, and the C searches of ``ride.c`` (a loss of contact inside a step,
+    the peak load) on its dense output."""
+
+    def __init__(self, ride: NativeRide, options: ScipyIntegrator, t_max: float,
+                 contact: Contact) -> None:
+        self.ride, self.options, self.t_max = ride, options, t_max
+        self.stop_on_leave = contact is Contact.UNILATERAL
+        self.left: tuple[float, np.ndarray, int] | None = None
+        self.junctions: list[tuple[float, int, np.ndarray, np.ndarray]] = []
+        self.pieces: list[_Piece] = []
+        self.statistics = {"nfev": 0, "nsteps": 0}
+        self.steps = 0  # over all segments, counted by the segment-end event (once a step)
+
+    def run(self) -> RawRide:
+        t0, y, segment = 0.0, self.ride.initial_state(), 0
+        while True:
+            end = self._start_segment(segment, t0, y)
+            if end is None:
+                end = self._finish_segment(segment, self._integrate(segment, t0, y))
+            if end is not None:
+                return self._result(end, segment)
+            t0, y = self._junction(segment)
+            segment += 1
+
+    def _mark_left(self, t: float, y: np.ndarray, segment: int) -> None:
+        self.left = self.left or (float(t), np.array(y, dtype=float), segment)
+
+    def _start_segment(self, segment: int, t0: float, y: np.ndarray) -> _End | None:
+        """Conditions at the segment start that no sign change would reveal: a fault
+        raises; a loss of contact ends the ride where leaving ends it."""
+        ride = self.ride
         values = ride.event_values(segment, t0, y)
         if not np.all(np.isfinite(values)):
             raise SolverError(f"a non-finite value {ride.where(t0, y, segment)}; no result "
@@ -421,27 +489,32 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
             reason = ride.singular_reason(segment, y)
             raise SolverError(ride.singular_message(reason, t0, y, segment))
         if values[EVENT_LEAVE] < 0:
-            left = left or (t0, y.copy(), segment)
-            if stop_on_leave:
-                pieces.append((None, t0, t0, segment, np.array([t0]), y[None, :].copy()))
-                outcome, t_end, y_end = Outcome.LEFT, t0, y.copy()
-                break
+            self._mark_left(t0, y, segment)
+            if self.stop_on_leave:
+                self.pieces.append(_Piece(None, t0, t0, segment, np.array([t0]),
+                                          y[None, :].copy()))
+                return _End(Outcome.LEFT, t0, y.copy())
+        return None
+
+    def _events(self, segment: int) -> list:
+        """solve_ivp's event functions, in the order of ``hp_ride_event_values``; the
+        four share one evaluation per point."""
         memo: dict[tuple[float, bytes], np.ndarray] = {}
 
-        def values_at(t, state, _segment=segment, _memo=memo):
+        def values_at(t, state):
             key = (t, np.asarray(state).tobytes())
-            found = _memo.get(key)
+            found = memo.get(key)
             if found is None:
-                if len(_memo) > 64:
-                    _memo.clear()
-                found = _memo[key] = ride.event_values(_segment, t, state)
+                if len(memo) > 64:
+                    memo.clear()
+                found = memo[key] = self.ride.event_values(segment, t, state)
             return found
 
         def make_event(index: int, terminal: bool, direction: float):
             def event(t, point):
                 if index == EVENT_SEGMENT_END:
-                    steps[0] += 1
-                    if steps[0] > RECORD_CAPACITY:  # the native driver's limit too
+                    self.steps += 1
+                    if self.steps > RECORD_CAPACITY:  # the native driver's limit too
                         raise _StepLimitError(t, np.array(point, dtype=float))
                 return values_at(t, point)[index]
 
@@ -449,21 +522,23 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
             event.direction = direction
             return event
 
-        events = [make_event(EVENT_SEGMENT_END, True, 1.0),
-                  make_event(EVENT_LEAVE, stop_on_leave, -1.0),
-                  make_event(EVENT_STALL, True, -1.0),
-                  make_event(EVENT_SINGULAR, True, -1.0)]
+        return [make_event(EVENT_SEGMENT_END, True, 1.0),
+                make_event(EVENT_LEAVE, self.stop_on_leave, -1.0),
+                make_event(EVENT_STALL, True, -1.0),
+                make_event(EVENT_SINGULAR, True, -1.0)]
 
-        def fun(t, state, _segment=segment):
-            return ride.rhs(_segment, t, state)
+    def _integrate(self, segment: int, t0: float, y: np.ndarray) -> Any:
+        """solve_ivp over one segment, from (t0, y) until an event or t_max; a fault
+        raises SolverError."""
+        from scipy.integrate import solve_ivp
 
+        ride, options = self.ride, self.options
+        max_step = min(event_safe_max_step(options.max_step), ride.segment_max_step(segment, y))
         try:
-            solution = solve_ivp(fun, (t0, t_max), y, method=options.method, rtol=options.rtol,
-                                 atol=options.atol,
-                                 max_step=min(event_safe_max_step(options.max_step),
-                                              ride.segment_max_step(segment, y)),
-                                 events=events,
-                                 dense_output=True)
+            solution = solve_ivp(lambda t, state: ride.rhs(segment, t, state), (t0, self.t_max),
+                                 y, method=options.method, rtol=options.rtol,
+                                 atol=options.atol, max_step=max_step,
+                                 events=self._events(segment), dense_output=True)
         except _NonFiniteError as fault:
             raise SolverError(f"the right-hand side is not finite "
                               f"{ride.where(fault.t, _last_finite(fault.y, y), segment)}; "
@@ -473,127 +548,100 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
                               f"(reached {ride.where(fault.t, fault.y, segment)}); no result "
                               "was produced: raise the tolerances or --max-step, or lower "
                               "--t-max") from None
-        statistics["nfev"] += int(solution.nfev)
-        statistics["nsteps"] += len(solution.t) - 1
+        self.statistics["nfev"] += int(solution.nfev)
+        self.statistics["nsteps"] += len(solution.t) - 1
         if solution.status < 0:
-            state = solution.y[:, -1]
             raise SolverError(f"scipy {options.method} failed ({solution.message}) "
-                              f"{ride.where(float(solution.t[-1]), state, segment)}; no "
-                              "result was produced")
+                              f"{ride.where(float(solution.t[-1]), solution.y[:, -1], segment)}"
+                              "; no result was produced")
         if not np.all(np.isfinite(solution.y)):
             raise SolverError(f"the solution became non-finite "
                               f"{ride.where(t0, y, segment)}; no result was produced")
-        # Only where leaving ends the ride, as the native driver does.
-        inside = _leave_inside(ride, segment, solution) if stop_on_leave else None
-        if inside is not None:
-            t_cross, y_cross = inside
-            left = left or (t_cross, y_cross.copy(), segment)
-            keep = solution.t < t_cross
-            pieces.append((solution.sol, t0, t_cross, segment,
-                           np.append(solution.t[keep], t_cross),
-                           np.vstack([solution.y.T[keep], y_cross])))
-            outcome, t_end, y_end = Outcome.LEFT, t_cross, y_cross.copy()
-            break
+        return solution
+
+    def _finish_segment(self, segment: int, solution: Any) -> _End | None:
+        """Record the segment's piece; how the ride ended on it, or None at a junction."""
         leave_times = solution.t_events[EVENT_LEAVE]
-        if len(leave_times) and left is None:
-            left = (float(leave_times[0]), solution.y_events[EVENT_LEAVE][0].copy(), segment)
-        t_seg_end = float(solution.t[-1])
-        y_seg_end = solution.y[:, -1].copy()
-        pieces.append((solution.sol, t0, t_seg_end, segment, solution.t.copy(),
-                       solution.y.T.copy()))
+        if self.stop_on_leave:  # only where leaving ends the ride, as the native driver
+            t_seen = float(leave_times[0]) if len(leave_times) else math.nan
+            inside = self.ride.leave_inside(segment, solution.t, solution.y.T, t_seen,
+                                            solution.sol)
+            if inside is not None:
+                t_cross, y_cross = inside
+                self._mark_left(t_cross, y_cross, segment)
+                keep = solution.t < t_cross
+                self.pieces.append(_Piece(solution.sol, float(solution.t[0]), t_cross, segment,
+                                          np.append(solution.t[keep], t_cross),
+                                          np.vstack([solution.y.T[keep], y_cross])))
+                return _End(Outcome.LEFT, t_cross, y_cross.copy())
+        if len(leave_times):
+            self._mark_left(leave_times[0], solution.y_events[EVENT_LEAVE][0], segment)
+        t_end, y_end = float(solution.t[-1]), solution.y[:, -1].copy()
+        self.pieces.append(_Piece(solution.sol, float(solution.t[0]), t_end, segment,
+                                  solution.t.copy(), solution.y.T.copy()))
         if solution.status == 0:
-            outcome, t_end, y_end = Outcome.TIME_LIMIT, t_seg_end, y_seg_end
-            break
-        fired = {i for i in range(4) if events[i].terminal and len(solution.t_events[i])
-                 and solution.t_events[i][-1] == t_seg_end}
-        priority = (EVENT_SINGULAR, EVENT_STALL, EVENT_LEAVE, EVENT_SEGMENT_END)
-        which = next((i for i in priority if i in fired), EVENT_SEGMENT_END)
+            return _End(Outcome.TIME_LIMIT, t_end, y_end)
+        return self._terminal_end(segment, solution, t_end, y_end)
+
+    def _terminal_end(self, segment: int, solution: Any, t_end: float,
+                      y_end: np.ndarray) -> _End | None:
+        """The end by the terminal event that stopped ``solution``; None at a junction."""
+        fired = {i for i in range(4) if (i != EVENT_LEAVE or self.stop_on_leave)
+                 and len(solution.t_events[i]) and solution.t_events[i][-1] == t_end}
+        which = next((i for i in _EVENT_PRIORITY if i in fired), EVENT_SEGMENT_END)
         if which == EVENT_SINGULAR:
-            reason = ride.singular_reason(segment, y_seg_end)
-            raise SolverError(ride.singular_message(reason, t_seg_end, y_seg_end, segment))
+            reason = self.ride.singular_reason(segment, y_end)
+            raise SolverError(self.ride.singular_message(reason, t_end, y_end, segment))
         if which == EVENT_STALL:
-            outcome, t_end, y_end = Outcome.STALLED, t_seg_end, y_seg_end
-            break
+            return _End(Outcome.STALLED, t_end, y_end)
         if which == EVENT_LEAVE:
-            outcome, t_end, y_end = Outcome.LEFT, t_seg_end, y_seg_end
-            break
-        if segment == last:
-            outcome, t_end, y_end = Outcome.LIP, t_seg_end, y_seg_end
-            break
-        status, y_plus = ride.junction(segment, y_seg_end)
+            return _End(Outcome.LEFT, t_end, y_end)
+        if segment == self.ride.nsegments - 1:
+            return _End(Outcome.LIP, t_end, y_end)
+        return None
+
+    def _junction(self, segment: int) -> tuple[float, np.ndarray]:
+        """The jump rule at the end of ``segment``: where and in what state the next
+        segment starts."""
+        ride, piece = self.ride, self.pieces[-1]
+        t_end, y_end = float(piece.t[-1]), piece.y[-1].copy()
+        status, y_plus = ride.junction(segment, y_end)
         if status != 0:
-            raise SolverError(ride.singular_message(2 if isinstance(ride.model, PaperModel)
-                                                    else 1, t_seg_end, y_seg_end, segment))
-        junctions.append((t_seg_end, segment, y_seg_end, y_plus))
-        t0, y = t_seg_end, y_plus
-        segment += 1
-    peak = (-math.inf, math.nan)
-    for sol, _, _, seg, step_t, step_y in pieces:
-        lam = ride.observe(step_y, np.full(len(step_t), seg))["normal_force_per_mass"]
+            reason = 2 if isinstance(ride.model, PaperModel) else 1
+            raise SolverError(ride.singular_message(reason, t_end, y_end, segment))
+        self.junctions.append((t_end, segment, y_end, y_plus))
+        return t_end, y_plus
 
-        def dense_lambda(time: float, _sol=sol, _seg=seg) -> float:
-            state = _sol(time)
-            return float(ride.observe(state[None, :], np.array([_seg]))
-                         ["normal_force_per_mass"][0])
+    def _peak(self) -> tuple[float, float] | None:
+        """The largest λ/m of the ride and when (``hp_ride_segment_peak`` per segment)."""
+        peak = None
+        for piece in self.pieces:
+            found = self.ride.segment_peak(piece.segment, piece.t, piece.y, piece.solution)
+            if found is not None and (peak is None or found[0] > peak[0]):
+                peak = found
+        return peak
 
-        found = locate_peak(step_t, lam, dense_lambda, ride.lib.hp_ride_peak_iterations)
-        if found[0] > peak[0]:
-            peak = found
-    grid = sample_times(t_end)
-    ts, ys, ss = [], [], []
-    for sol, start, stop, seg, step_t, step_y in pieces:
-        ts.append(step_t)
-        ys.append(step_y)
-        ss.append(np.full(len(step_t), seg))
-        if sol is not None:
-            inside = grid[(grid > start) & (grid < stop)]
-            if inside.size:
-                ts.append(inside)
-                ys.append(sol(inside).T)
-                ss.append(np.full(inside.size, seg))
-    t, states, segments = _sorted_points(ts, ys, ss)
-    return RawRide(outcome, t_end, y_end, segment, left, junctions, t, states, segments,
-                   statistics, peak if math.isfinite(peak[0]) else None)
+    def _result(self, end: _End, segment: int) -> RawRide:
+        grid = sample_times(end.t)
+        ts, ys, ss = [], [], []
+        for piece in self.pieces:
+            ts.append(piece.t)
+            ys.append(piece.y)
+            ss.append(np.full(len(piece.t), piece.segment))
+            if piece.solution is not None:
+                inside = grid[(grid > piece.start) & (grid < piece.stop)]
+                if inside.size:
+                    ts.append(inside)
+                    ys.append(piece.solution(inside).T)
+                    ss.append(np.full(inside.size, piece.segment))
+        t, states, segments = _sorted_points(ts, ys, ss)
+        return RawRide(end.outcome, end.t, end.y, segment, self.left, self.junctions, t,
+                       states, segments, self.statistics, self._peak())
 
 
-def _leave_inside(ride: NativeRide, segment: int, solution: Any
-                  ) -> tuple[float, np.ndarray] | None:
-    """The first loss of contact of ``solution`` that solve_ivp's own event did not see:
-    inside a step whose ends show none, or at the end of a last step that another event
-    cut short (solve_ivp judged the whole step); ``(t, y)`` or None."""
-    from scipy.optimize import brentq
-
-    def value(t: float) -> float:
-        return float(ride.event_values(segment, t, solution.sol(t))[EVENT_LEAVE])
-
-    def root(a: float, b: float) -> tuple[float, np.ndarray]:
-        t_cross = brentq(value, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps)
-        return t_cross, np.asarray(solution.sol(t_cross), dtype=float)
-
-    # The native driver's in-step search, with its constants (ride.h).
-    lib = ride.lib
-    samples, below, spacing = (lib.hp_ride_leave_samples, lib.hp_ride_leave_samples_below,
-                               lib.hp_ride_leave_sample_dt)
-    seen = solution.t_events[EVENT_LEAVE]
-    ends = solution.t
-    g_start = value(float(ends[0]))
-    if g_start < 0:
-        return None  # off at the start: the caller's check
-    for a, b in zip(ends[:-1], ends[1:]):
-        a, b = float(a), float(b)
-        g_end = value(b)
-        if g_end <= 0:  # the step's ends show it
-            return None if len(seen) and a <= seen[0] <= b else root(a, b)
-        if min(g_start, g_end) < below:
-            count = max(samples, min(lib.HP_ODE_MAX_INSIDE, math.ceil((b - a) / spacing) - 1))
-            t_a = a
-            for j in range(1, count + 1):
-                t_b = a + (b - a) * j / (count + 1)
-                if value(t_b) <= 0:
-                    return root(t_a, t_b)
-                t_a = t_b
-        g_start = g_end
-    return None
+def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
+               contact: Contact) -> RawRide:
+    return _ScipyRide(ride, options, t_max, contact).run()
 
 
 def _last_finite(candidate: np.ndarray, fallback: np.ndarray) -> np.ndarray:

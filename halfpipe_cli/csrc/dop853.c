@@ -593,8 +593,9 @@ typedef struct {
     double y[HP_ODE_MAX_DIM];
 } dp_root_fn;
 
-static double dp_root_fn_eval(dp_root_fn *r, double s)
+static double dp_root_fn_eval(void *arg, double s)
 {
+    dp_root_fn *r = (dp_root_fn *)arg;
     hp_dop853_dense_eval(r->d, s, r->y);
     return r->ev->fn(r->ctx, s, r->y);
 }
@@ -606,7 +607,7 @@ static double dp_root_fn_eval(dp_root_fn *r, double s)
  * scipy's.  Tolerance |step| < (xtol + rtol*|s|)/2 per side, as there.
  * Without a sign change of g between a and b, returns b (see dop853.h).
  */
-static double dp_brent(dp_root_fn *r, double a, double b, double xtol, double rtol)
+double hp_ode_brent(hp_scalar_fn g, void *arg, double a, double b, double xtol, double rtol)
 {
     double x_prev = a, x_cur = b, x_blk = 0.0;
     double g_prev, g_cur, g_blk = 0.0;
@@ -614,8 +615,8 @@ static double dp_brent(dp_root_fn *r, double a, double b, double xtol, double rt
     double lo = a < b ? a : b, hi = a < b ? b : a;
     int it;
 
-    g_prev = dp_root_fn_eval(r, x_prev);
-    g_cur = dp_root_fn_eval(r, x_cur);
+    g_prev = g(arg, x_prev);
+    g_cur = g(arg, x_cur);
     if (g_prev * g_cur > 0.0)
         return b;
     if (g_prev == 0.0)
@@ -676,7 +677,7 @@ static double dp_brent(dp_root_fn *r, double a, double b, double xtol, double rt
             x_cur += s_cur;
         else
             x_cur += half > 0.0 ? tol : -tol;
-        g_cur = dp_root_fn_eval(r, x_cur);
+        g_cur = g(arg, x_cur);
     }
     /* Only a misbehaving (NaN) event function could leave the bracket. */
     if (!(x_cur >= lo))
@@ -696,6 +697,35 @@ static int dp_event_active(double g, double g_new, int direction)
     if (direction < 0)
         return down;
     return up || down;
+}
+
+int hp_ode_inside_wanted(const hp_event *ev, double g_old, double g_new)
+{
+    return ev->inside > 0 && isfinite(g_old) && isfinite(g_new)
+           && (ev->inside_below <= 0.0 || fmin(g_old, g_new) < ev->inside_below);
+}
+
+int hp_ode_inside_bracket(const hp_event *ev, double t_old, double t, double g_old,
+                          double g_new, hp_scalar_fn g, void *arg, double *lo, double *hi)
+{
+    double a = t_old, g_a = g_old;
+    double span = fabs(t - t_old);
+    int j, m = ev->inside;
+    if (ev->inside_dt > 0.0 && span > (m + 1) * ev->inside_dt)
+        m = span >= HP_ODE_MAX_INSIDE * ev->inside_dt ? HP_ODE_MAX_INSIDE
+                                                      : (int)ceil(span / ev->inside_dt) - 1;
+    for (j = 1; j <= m + 1; j++) {
+        double b = j <= m ? t_old + (t - t_old) * j / (m + 1) : t;
+        double g_b = j <= m ? g(arg, b) : g_new;
+        if (dp_event_active(g_a, g_b, ev->direction)) {
+            *lo = a;
+            *hi = b;
+            return 1;
+        }
+        a = b;
+        g_a = g_b;
+    }
+    return 0;
 }
 
 /* ------------------------------------------------------------------------ */
@@ -963,38 +993,18 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
                 hi[i] = s.t;
                 if (dp_event_active(g[i], g_new[i], events[i].direction)) {
                     active[nact++] = i;
-                } else if (events[i].inside > 0 && isfinite(g[i]) && isfinite(g_new[i])
-                           && (events[i].inside_below <= 0.0
-                               || fmin(g[i], g_new[i]) < events[i].inside_below)) {
+                } else if (hp_ode_inside_wanted(&events[i], g[i], g_new[i])) {
                     /* A zero pair inside the step: look at interior points. */
-                    double a = s.t_old, g_a = g[i], ys[HP_ODE_MAX_DIM];
-                    double span = fabs(s.t - s.t_old);
-                    int j, m = events[i].inside;
-                    if (events[i].inside_dt > 0.0 && span > (m + 1) * events[i].inside_dt)
-                        m = span >= HP_ODE_MAX_INSIDE * events[i].inside_dt
-                                ? HP_ODE_MAX_INSIDE
-                                : (int)ceil(span / events[i].inside_dt) - 1;
+                    dp_root_fn rf;
                     rc = dp_ensure_dense(&s, &dense, &dense_ok);
                     if (rc != 0)
                         break;
-                    for (j = 1; j <= m + 1; j++) {
-                        double b = j <= m ? s.t_old + (s.t - s.t_old) * j / (m + 1) : s.t;
-                        double g_b;
-                        if (j <= m) {
-                            hp_dop853_dense_eval(&dense, b, ys);
-                            g_b = events[i].fn(ctx, b, ys);
-                        } else {
-                            g_b = g_new[i];
-                        }
-                        if (dp_event_active(g_a, g_b, events[i].direction)) {
-                            lo[i] = a;
-                            hi[i] = b;
-                            active[nact++] = i;
-                            break;
-                        }
-                        a = b;
-                        g_a = g_b;
-                    }
+                    rf.ev = &events[i];
+                    rf.ctx = ctx;
+                    rf.d = &dense;
+                    if (hp_ode_inside_bracket(&events[i], s.t_old, s.t, g[i], g_new[i],
+                                              dp_root_fn_eval, &rf, &lo[i], &hi[i]))
+                        active[nact++] = i;
                 }
             }
             if (rc != 0) {
@@ -1013,8 +1023,8 @@ int hp_dop853_ex(hp_rhs_fn rhs, void *ctx, int n, double t0, const double *y0, d
                 for (k = 0; k < nact; k++) {
                     ev_count[active[k]]++;
                     rf.ev = &events[active[k]];
-                    roots[k] = dp_brent(&rf, lo[active[k]], hi[active[k]], 4.0 * DBL_EPSILON,
-                                        4.0 * DBL_EPSILON);
+                    roots[k] = hp_ode_brent(dp_root_fn_eval, &rf, lo[active[k]], hi[active[k]],
+                                            4.0 * DBL_EPSILON, 4.0 * DBL_EPSILON);
                 }
                 /* Chronological order along the integration; a stable
                  * insertion sort keeps ties in index order (like numpy's

@@ -288,6 +288,29 @@ const char *hp_ode_status_message(int status);
 
 /* END CDEF */
 
+/* ---- The event searches, for callers that hold a step's interpolant themselves ----
+ * (ride.c applies them to solve_ivp's dense output; hp_dop853_ex uses them on its own).
+ * Not in the cdef: C callers only. */
+
+/* A scalar function of time along one step (an event function on its interpolant).
+ * NaN is never a sign change. */
+typedef double (*hp_scalar_fn)(void *arg, double t);
+
+/* Whether hp_event.inside asks to look inside a step whose end values g_old, g_new show
+ * no sign change: inside > 0, both finite, and (inside_below <= 0 or one below it). */
+int hp_ode_inside_wanted(const hp_event *ev, double g_old, double g_new);
+
+/* The interior points of hp_event.inside on the step from t_old (g = g_old) to t
+ * (g = g_new): ev->inside equally spaced points, more where inside_dt asks (at most
+ * HP_ODE_MAX_INSIDE).  Returns 1 with [*lo, *hi] the first sub-interval where g changes
+ * sign in ev->direction, else 0.  Call it only where hp_ode_inside_wanted says so. */
+int hp_ode_inside_bracket(const hp_event *ev, double t_old, double t, double g_old,
+                          double g_new, hp_scalar_fn g, void *arg, double *lo, double *hi);
+
+/* The root of g between a and b by scipy.optimize.brentq's iteration (see the top of
+ * this file); b if g has no sign change there. */
+double hp_ode_brent(hp_scalar_fn g, void *arg, double a, double b, double xtol, double rtol);
+
 #ifdef __cplusplus
 }
 #endif

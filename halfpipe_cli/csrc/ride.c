@@ -600,6 +600,140 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
 
 const int hp_ride_peak_iterations = 30; /* what it is for: ride.h */
 
+/* The interpolant of one step, searched over [a, b]: the step's DOP853 dense output
+ * (state == NULL) or a caller's state function. */
+typedef struct {
+    double a, b;
+    hp_dop853_dense dense;
+    hp_state_fn state;
+    void *state_ctx;
+} ride_interp;
+
+/* The largest lambda found so far, and what the rule of track_peak keeps between steps. */
+typedef struct {
+    int rising;            /* lambda rose over the last step */
+    int have_prev;         /* prev: the last step, kept while lambda rises */
+    double lambda_prev;    /* lambda at the last step end */
+    ride_interp prev;
+    double peak, t_peak;   /* largest lambda found so far */
+    int peak_segment;      /* its segment; -1: none yet */
+} peak_tracker;
+
+/* The step of a search, given to peak_step, that builds its interpolant on demand. */
+typedef int (*interp_builder)(const void *source, ride_interp *out);
+
+static void peak_offer(peak_tracker *p, int segment, double lambda, double t)
+{
+    if (isfinite(lambda) && (p->peak_segment < 0 || lambda > p->peak)) {
+        p->peak = lambda;
+        p->t_peak = t;
+        p->peak_segment = segment;
+    }
+}
+
+/* The state at t on an interpolant; 0, or nonzero (the state is then NaN). */
+static int interp_eval(const ride_interp *d, double t, double *y)
+{
+    int k;
+    if (d->state == NULL) {
+        hp_dop853_dense_eval(&d->dense, t, y);
+        return 0;
+    }
+    if (d->state(d->state_ctx, t, y) == 0)
+        return 0;
+    for (k = 0; k < HP_RIDE_NSTATE; k++)
+        y[k] = NAN;
+    return 1;
+}
+
+static double interp_lambda(const hp_ride *ride, int segment, const ride_interp *d, double t)
+{
+    double y[HP_ODE_MAX_DIM];
+    ride_fast F;
+    if (interp_eval(d, t, y) != 0)
+        return NAN;
+    ride_fast_eval(ride, segment, y, &F);
+    return F.lambda;
+}
+
+static double state_lambda(const hp_ride *ride, int segment, const double *y)
+{
+    ride_fast F;
+    ride_fast_eval(ride, segment, y, &F);
+    return F.lambda;
+}
+
+/* The largest lambda on [d->a, d->b] of one step's interpolant, by golden-section
+ * search (lambda is smooth within a step); offered to the peak. */
+static void peak_refine(peak_tracker *p, const hp_ride *ride, int segment, const ride_interp *d)
+{
+    const double r = 0.61803398874989484820;
+    double a = d->a, b = d->b, x1, x2, f1, f2;
+    int k;
+    if (!(b > a))
+        return;
+    x1 = b - r * (b - a);
+    x2 = a + r * (b - a);
+    f1 = interp_lambda(ride, segment, d, x1);
+    f2 = interp_lambda(ride, segment, d, x2);
+    for (k = 0; k < hp_ride_peak_iterations; k++) {
+        if (f1 >= f2) {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - r * (b - a);
+            f1 = interp_lambda(ride, segment, d, x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + r * (b - a);
+            f2 = interp_lambda(ride, segment, d, x2);
+        }
+    }
+    peak_offer(p, segment, f1, x1);
+    peak_offer(p, segment, f2, x2);
+}
+
+/* Start of a segment: lambda at its first point. */
+static void peak_segment_start(peak_tracker *p, int segment, double t, double lambda)
+{
+    p->rising = 1;   /* a fall over the first step makes the start a local maximum */
+    p->have_prev = 0;
+    p->lambda_prev = lambda;
+    peak_offer(p, segment, lambda, t);
+}
+
+/* After each step (lambda at its end t_end; last: the segment's last step): every local
+ * maximum of the step-end values is refined over the steps on both sides of it. */
+static void peak_step(peak_tracker *p, const hp_ride *ride, int segment, double t_end,
+                      double lambda, int last, interp_builder build, const void *source)
+{
+    ride_interp d;
+    peak_offer(p, segment, lambda, t_end);
+    if (lambda > p->lambda_prev) {
+        if (build(source, &d) == 0) {
+            if (last)
+                peak_refine(p, ride, segment, &d);  /* maximum at the end */
+            p->prev = d;
+            p->have_prev = 1;
+        } else {
+            p->have_prev = 0;
+        }
+        p->rising = 1;
+    } else {
+        if (p->rising) {  /* the previous step end (or the start) is a local maximum */
+            if (p->have_prev)
+                peak_refine(p, ride, segment, &p->prev);
+            if (build(source, &d) == 0)
+                peak_refine(p, ride, segment, &d);
+        }
+        p->rising = 0;
+        p->have_prev = 0;
+    }
+    p->lambda_prev = lambda;
+}
+
 typedef struct {
     const hp_ride *ride;
     int segment;
@@ -609,14 +743,8 @@ typedef struct {
     int cached;
     double cache_t, cache_y[HP_RIDE_NSTATE];
     ride_fast cache;
-    /* Peak tracking (hp_ride_options.track_peak). */
-    int track_peak;
-    int rising;                 /* lambda rose over the last step */
-    int have_prev_dense;        /* prev_dense: the last step, kept while lambda rises */
-    double lambda_prev;         /* lambda at the last step end */
-    hp_dop853_dense prev_dense;
-    double peak, t_peak;        /* largest lambda found so far */
-    int peak_segment;
+    int track_peak;             /* hp_ride_options.track_peak */
+    peak_tracker peak;
 } ride_ctx;
 
 static const ride_fast *ctx_point(ride_ctx *c, double t, const double *y)
@@ -646,10 +774,15 @@ static double ev_segment_end(void *ctx, double t, const double *y)
     return segment_end_value(y, ((const ride_ctx *)ctx)->u_end);
 }
 
+static double leave_value(const hp_ride *ride, double lambda)
+{
+    return lambda / ride->g + hp_ride_leave_tolerance;
+}
+
 static double ev_leave(void *ctx, double t, const double *y)
 {
     ride_ctx *c = (ride_ctx *)ctx;
-    return ctx_point(c, t, y)->lambda / c->ride->g + hp_ride_leave_tolerance;
+    return leave_value(c->ride, ctx_point(c, t, y)->lambda);
 }
 
 static double ev_stall(void *ctx, double t, const double *y)
@@ -664,98 +797,38 @@ static double ev_singular(void *ctx, double t, const double *y)
     return ctx_point((ride_ctx *)ctx, t, y)->margin;
 }
 
-static void peak_offer(ride_ctx *c, double lambda, double t)
+/* The loss-of-contact event and its search inside steps (stop_on_leave: it ends the
+ * ride; else it marks the first pull only, and the ride's samples show every pull). */
+static void leave_event(hp_event *ev, int stop_on_leave)
 {
-    if (isfinite(lambda) && (c->peak_segment < 0 || lambda > c->peak)) {
-        c->peak = lambda;
-        c->t_peak = t;
-        c->peak_segment = c->segment;
-    }
+    ev->fn = ev_leave;
+    ev->direction = -1;
+    ev->terminal = stop_on_leave ? 1 : 0;
+    ev->inside = stop_on_leave ? hp_ride_leave_samples : 0;
+    ev->inside_below = hp_ride_leave_samples_below;
+    ev->inside_dt = hp_ride_leave_sample_dt;
 }
 
-static double dense_lambda(ride_ctx *c, const hp_dop853_dense *d, double t)
+/* An accepted step of hp_dop853 as an interpolant: its dense output up to t_end. */
+static int dop853_step_interp(const void *source, ride_interp *out)
 {
-    double y[HP_ODE_MAX_DIM];
-    ride_fast F;
-    hp_dop853_dense_eval(d, t, y);
-    ride_fast_eval(c->ride, c->segment, y, &F);
-    return F.lambda;
+    const hp_ode_step *step = (const hp_ode_step *)source;
+    out->a = step->t_old;
+    out->b = step->t_end;
+    out->state = NULL;
+    out->state_ctx = NULL;
+    return hp_dop853_step_dense(step, &out->dense);
 }
 
-/* The largest lambda on [a, b] of one step's dense output, by golden-section
- * search (lambda is smooth within a step); offered to the peak. */
-static void peak_refine(ride_ctx *c, const hp_dop853_dense *d, double a, double b)
-{
-    const double r = 0.61803398874989484820;
-    double x1, x2, f1, f2;
-    int k;
-    if (!(b > a))
-        return;
-    x1 = b - r * (b - a);
-    x2 = a + r * (b - a);
-    f1 = dense_lambda(c, d, x1);
-    f2 = dense_lambda(c, d, x2);
-    for (k = 0; k < hp_ride_peak_iterations; k++) {
-        if (f1 >= f2) {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - r * (b - a);
-            f1 = dense_lambda(c, d, x1);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + r * (b - a);
-            f2 = dense_lambda(c, d, x2);
-        }
-    }
-    peak_offer(c, f1, x1);
-    peak_offer(c, f2, x2);
-}
-
-/* Start of a segment: lambda at its first point. */
-static void peak_segment_start(ride_ctx *c, double t, const double *y)
-{
-    double lambda = ctx_point(c, t, y)->lambda;
-    c->rising = 1;   /* a fall over the first step makes the start a local maximum */
-    c->have_prev_dense = 0;
-    c->lambda_prev = lambda;
-    peak_offer(c, lambda, t);
-}
-
-/* After each accepted step: lambda at its end; every local maximum of the
- * step-end values is refined over the steps on both sides of it. */
+/* After each accepted step: the peak rule at its end. */
 static void ctx_on_step(void *ctx, const hp_ode_step *step)
 {
     ride_ctx *c = (ride_ctx *)ctx;
-    double lambda;
-    hp_dop853_dense d;
     if (!c->track_peak)
         return;
-    lambda = ctx_point(c, step->t_end, step->y_end)->lambda;
-    peak_offer(c, lambda, step->t_end);
-    if (lambda > c->lambda_prev) {
-        if (hp_dop853_step_dense(step, &d) == 0) {
-            if (step->last)
-                peak_refine(c, &d, step->t_old, step->t_end);  /* maximum at the end */
-            c->prev_dense = d;
-            c->have_prev_dense = 1;
-        } else {
-            c->have_prev_dense = 0;
-        }
-        c->rising = 1;
-    } else {
-        if (c->rising) {  /* the previous step end (or the start) is a local maximum */
-            if (c->have_prev_dense)
-                peak_refine(c, &c->prev_dense, c->prev_dense.t_old, c->prev_dense.t);
-            if (hp_dop853_step_dense(step, &d) == 0)
-                peak_refine(c, &d, step->t_old, step->t_end);
-        }
-        c->rising = 0;
-        c->have_prev_dense = 0;
-    }
-    c->lambda_prev = lambda;
+    peak_step(&c->peak, c->ride, c->segment, step->t_end,
+              ctx_point(c, step->t_end, step->y_end)->lambda, step->last,
+              dop853_step_interp, step);
 }
 
 static void mark_left(hp_ride_result *res, int segment, double t, const double *y)
@@ -819,14 +892,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     events[HP_EVENT_SEGMENT_END].fn = ev_segment_end;
     events[HP_EVENT_SEGMENT_END].direction = 1;
     events[HP_EVENT_SEGMENT_END].terminal = 1;
-    events[HP_EVENT_LEAVE].fn = ev_leave;
-    events[HP_EVENT_LEAVE].direction = -1;
-    events[HP_EVENT_LEAVE].terminal = opt->stop_on_leave ? 1 : 0;
-    /* Only where leaving ends the ride: with bilateral contact the event marks the first
-     * pull alone, and the ride's samples show every pull. */
-    events[HP_EVENT_LEAVE].inside = opt->stop_on_leave ? hp_ride_leave_samples : 0;
-    events[HP_EVENT_LEAVE].inside_below = hp_ride_leave_samples_below;
-    events[HP_EVENT_LEAVE].inside_dt = hp_ride_leave_sample_dt;
+    leave_event(&events[HP_EVENT_LEAVE], opt->stop_on_leave);
     events[HP_EVENT_STALL].fn = ev_stall;
     events[HP_EVENT_STALL].direction = -1;
     events[HP_EVENT_STALL].terminal = 1;
@@ -836,7 +902,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     memset(&ctx, 0, sizeof ctx);
     ctx.ride = ride;
     ctx.track_peak = opt->track_peak != 0;
-    ctx.peak_segment = -1;
+    ctx.peak.peak_segment = -1;
 
     for (;;) {
         double lo, hi, values[HP_RIDE_NEVENTS];
@@ -873,7 +939,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
             break;
         }
         if (ctx.track_peak)
-            peak_segment_start(&ctx, t0, y);
+            peak_segment_start(&ctx.peak, segment, t0, ctx_point(&ctx, t0, y)->lambda);
         if (values[HP_EVENT_LEAVE] < 0.0) {
             mark_left(res, segment, t0, y);
             if (opt->stop_on_leave) {
@@ -1005,13 +1071,115 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     if (samples != NULL)
         samples->filled = sample_next;
     res->nsamples = sample_next;
-    if (ctx.track_peak && ctx.peak_segment >= 0) {
+    if (ctx.track_peak && ctx.peak.peak_segment >= 0) {
         res->have_peak = 1;
-        res->peak_lambda = ctx.peak;
-        res->t_peak = ctx.t_peak;
-        res->peak_segment = ctx.peak_segment;
+        res->peak_lambda = ctx.peak.peak;
+        res->t_peak = ctx.peak.t_peak;
+        res->peak_segment = ctx.peak.peak_segment;
     }
     return res->status;
+}
+
+/* ------------------------------------------------------------------------ */
+/* The event searches on another integrator's solution                      */
+
+/* One step of a caller's solution, from t_old to t_end, through its state function. */
+typedef struct {
+    double t_old, t_end;
+    hp_state_fn state;
+    void *ctx;
+} caller_step;
+
+static int caller_step_interp(const void *source, ride_interp *out)
+{
+    const caller_step *step = (const caller_step *)source;
+    out->a = step->t_old;
+    out->b = step->t_end;
+    out->state = step->state;
+    out->state_ctx = step->ctx;
+    return 0;
+}
+
+int hp_ride_segment_peak(const hp_ride *ride, int segment, long n, const double *t,
+                         const double *y, hp_state_fn state, void *ctx, double *peak,
+                         double *t_peak)
+{
+    peak_tracker p;
+    caller_step step;
+    long j;
+    if (!ride_valid(ride) || n < 1 || t == NULL || y == NULL || state == NULL)
+        return 0;
+    memset(&p, 0, sizeof p);
+    p.peak_segment = -1;
+    step.state = state;
+    step.ctx = ctx;
+    peak_segment_start(&p, segment, t[0], state_lambda(ride, segment, y));
+    for (j = 1; j < n; j++) {
+        step.t_old = t[j - 1];
+        step.t_end = t[j];
+        peak_step(&p, ride, segment, t[j], state_lambda(ride, segment, y + j * HP_RIDE_NSTATE),
+                  j == n - 1, caller_step_interp, &step);
+    }
+    if (p.peak_segment < 0)
+        return 0;
+    *peak = p.peak;
+    *t_peak = p.t_peak;
+    return 1;
+}
+
+/* The leave event's value along a caller's solution, for the searches of dop853.c. */
+typedef struct {
+    const hp_ride *ride;
+    int segment;
+    ride_interp interp;
+} leave_along;
+
+static double leave_along_value(void *arg, double t)
+{
+    const leave_along *l = (const leave_along *)arg;
+    return leave_value(l->ride, interp_lambda(l->ride, l->segment, &l->interp, t));
+}
+
+int hp_ride_leave_inside(const hp_ride *ride, int segment, long n, const double *t,
+                         const double *y, double t_seen, hp_state_fn state, void *ctx,
+                         double *t_cross, double *y_cross)
+{
+    hp_event ev;
+    leave_along along;
+    double g_a, lo = 0.0, hi = 0.0;
+    long j;
+    int found = 0;
+    if (!ride_valid(ride) || n < 1 || t == NULL || y == NULL || state == NULL)
+        return 0;
+    memset(&ev, 0, sizeof ev);
+    leave_event(&ev, 1);
+    along.ride = ride;
+    along.segment = segment;
+    along.interp.state = state;
+    along.interp.state_ctx = ctx;
+    g_a = leave_value(ride, state_lambda(ride, segment, y));
+    if (g_a < 0.0)
+        return 0;  /* off at the start */
+    for (j = 1; j < n && !found; j++) {
+        double a = t[j - 1], b = t[j];
+        double g_b = leave_value(ride, state_lambda(ride, segment, y + j * HP_RIDE_NSTATE));
+        if (g_b <= 0.0) {  /* the step's ends show it */
+            if (t_seen >= a && t_seen <= b)
+                return 0;  /* the integrator's event reported it */
+            lo = a;
+            hi = b;
+            found = 1;
+        } else if (hp_ode_inside_wanted(&ev, g_a, g_b)) {
+            found = hp_ode_inside_bracket(&ev, a, b, g_a, g_b, leave_along_value, &along, &lo,
+                                          &hi);
+        }
+        g_a = g_b;
+    }
+    if (!found)
+        return 0;
+    *t_cross = hp_ode_brent(leave_along_value, &along, lo, hi, 4.0 * DBL_EPSILON,
+                            4.0 * DBL_EPSILON);
+    return interp_eval(&along.interp, *t_cross, y_cross) == 0;
 }
 
 /* ------------------------------------------------------------------------ */

@@ -137,15 +137,14 @@ typedef struct {
 #define HP_EVENT_STALL 2        /* sigma': the rider stops and would slide back */
 #define HP_EVENT_SINGULAR 3     /* min of the singularity margins (see ride.c) */
 
-/* The loss-of-contact test, defined in ride.c and read from there by the Python side
- * (halfpipe_cli/ride.py, simulation.py), so that both integrators apply the same one.
+/* The loss-of-contact test, defined in ride.c (simulation.py reads the tolerance), and
+ * applied to both integrators' solutions by the C here (hp_ride_run, hp_ride_leave_inside).
  * lambda/(m g) below -hp_ride_leave_tolerance is a loss of contact; the tolerance
  * absorbs roundoff on vertical sections, where lambda = 0 exactly. */
 extern const double hp_ride_leave_tolerance;
 /* Interior points per step where the loss-of-contact event is also evaluated: lambda
  * can dip below zero and recover within one step (a stand-up that ends quickly), with
- * no sign change at the step ends (found in review: 23 of 10,000 sweep rides flipped
- * between lip and left-ramp on inputs one unit in the last place apart) ... */
+ * no sign change at the step ends (docs/forward.md) ... */
 extern const int hp_ride_leave_samples;
 /* ... in steps where lambda/(m g) is below this at one end (bench/README.md: the sweep
  * keeps its speed; the outcomes of its 10,000 rides are those of looking in every step) ... */
@@ -155,8 +154,8 @@ extern const double hp_ride_leave_samples_below;
  * steps grow to tenths of a second while lambda follows h'' (a quick crouch there needs
  * a pull for a few milliseconds). */
 extern const double hp_ride_leave_sample_dt;
-/* Golden-section iterations when locating a maximum of lambda in one step (track_peak;
- * the scipy driver's search too): the bracket shrinks to 0.618^30 = 5e-7 of the step, so
+/* Golden-section iterations when locating a maximum of lambda in one step (track_peak,
+ * hp_ride_segment_peak): the bracket shrinks to 0.618^30 = 5e-7 of the step, so
  * the value is within ~1e-13 relative of the maximum of the interpolant. */
 extern const int hp_ride_peak_iterations;
 
@@ -262,6 +261,31 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
 int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
                 hp_ode_record *record, hp_ode_samples *samples);
 
+/* ---- The event searches on another integrator's solution ---------------- */
+
+/* The state y(t) (HP_RIDE_NSTATE values) of a solution at t, from its interpolant
+ * (scipy: solve_ivp's dense output, through hp_python_state below).  Returns 0, or
+ * nonzero if it cannot (that point then counts as NaN: never a peak, never a root). */
+typedef int (*hp_state_fn)(void *ctx, double t, double *y);
+
+/* The largest lambda/m (m/s^2) along one segment's solution, by the rule of
+ * hp_ride_options.track_peak: t, y are its n step ends (increasing t; the last one the
+ * event that ended it, if any), state its interpolant.  Returns 1 with *peak and
+ * *t_peak, or 0 if no value was finite. */
+int hp_ride_segment_peak(const hp_ride *ride, int segment, long n, const double *t,
+                         const double *y, hp_state_fn state, void *ctx, double *peak,
+                         double *t_peak);
+
+/* The first loss of contact along one segment's solution (t, y: its n step ends; state:
+ * its interpolant) that its integrator's own leave event, first reported at t_seen (NaN:
+ * never), did not see: inside a step whose ends show none (the interior points of
+ * hp_ride_leave_samples...), or at the end of a step that another event cut short.
+ * Returns 1 with *t_cross and y_cross (HP_RIDE_NSTATE values), else 0 (also when the
+ * solution starts off the ramp: that is the segment start's check). */
+int hp_ride_leave_inside(const hp_ride *ride, int segment, long n, const double *t,
+                         const double *y, double t_seen, hp_state_fn state, void *ctx,
+                         double *t_cross, double *y_cross);
+
 /* ---- Many rides in one call (sweeps) ------------------------------------ */
 
 /* A batch of rides: each ride is a template (ramp, pumping law, model,
@@ -316,6 +340,12 @@ int hp_ride_batch_run(const hp_ride_batch *batch, long first, long count,
                       const hp_ride_options *opt, double *summary);
 
 /* END CDEF */
+
+/* What the cffi module declares for Python to define (halfpipe_cli/native.py reads it
+ * from between these markers; C never sees it): the hp_state_fn of a Python solution.
+BEGIN PYTHON CDEF
+extern "Python" int hp_python_state(void *ctx, double t, double *y);
+END PYTHON CDEF */
 
 #ifdef __cplusplus
 }
