@@ -572,3 +572,5 @@ def test_losses_of_contact_the_step_ends_do_not_show(integrator, case, t_left):
     assert fine.left_ramp.time == pytest.approx(result.left_ramp.time, abs=1e-9)
     if "rtol" in case:  # the dip from above 2 g: found from the samples, ridden again
         assert "contact-resolved" in {w.code for w in result.warnings}
+    else:  # found by the search inside steps, not by riding again
+        assert "contact-resolved" not in {w.code for w in result.warnings}
