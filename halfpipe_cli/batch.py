@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from halfpipe_cli import defaults
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import Ramp
@@ -160,7 +161,7 @@ class RideBatch:
 
     def __init__(self, templates: Sequence[NativeRide], *,
                  integrator: NativeIntegrator | None = None,
-                 contact: Contact | str = Contact.UNILATERAL, t_max: float = 60.0,
+                 contact: Contact | str = Contact.UNILATERAL, t_max: float = defaults.T_MAX,
                  peak: bool = True) -> None:
         if not templates:
             raise InputError("a ride batch needs at least one template")
@@ -267,9 +268,9 @@ class RideProblem:
     """
 
     def __init__(self, ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *,
-                 v0: float, mass: float = 70.0, g: float = 9.81,
+                 v0: float, mass: float = defaults.MASS, g: float = defaults.G,
                  integrator: NativeIntegrator | None = None,
-                 contact: Contact | str = Contact.UNILATERAL, t_max: float = 60.0,
+                 contact: Contact | str = Contact.UNILATERAL, t_max: float = defaults.T_MAX,
                  peak: bool = True, check: bool = True) -> None:
         from halfpipe_cli.simulation import _model_object, check_pumping
 

@@ -20,10 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from halfpipe_cli import defaults
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.native import generated_dir, load_model
 from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.scenario import Scenario, parse_numbers, resolve
+from halfpipe_cli.resolve import RideSpec, resolve_ride
+from halfpipe_cli.scenario import Scenario, parse_numbers
 
 X_NAMES = ("x1", "x2", "x3", "x4", "x5", "x6")
 X_MEANING = ("alpha_x", "alpha_y", "alpha_x'", "alpha_y'", "alpha_x''", "alpha_y''")
@@ -138,15 +140,9 @@ def ensure_generated(out: str | Path | None = None, force: bool = False) -> Gene
 
 
 def default_origin(scenario: Scenario) -> tuple[float, float]:
-    """The torque origin: ``[model].origin``, else the transition circle's centre."""
-    origin = scenario.get("model", "origin")
-    if origin is not None:
-        return tuple(origin)
-    radius = scenario.get("ramp", "radius")
-    if scenario.get("ramp", "kind", "quarter-pipe") in ("quarter-pipe", "superpipe") and radius:
-        return (scenario.get("ramp", "flat", 0.0), float(radius))
-    raise InputError("the torque origin O is needed: give --origin X,Y (no circular "
-                     "transition to take its centre from)")
+    """The paper model's torque origin of a scenario, as every verb resolves it
+    (:meth:`halfpipe_cli.resolve.RideSpec.paper_origin`)."""
+    return resolve_ride(scenario=scenario, partial=True).paper_origin()
 
 
 def baseline_expansion_point(scenario: Scenario, pumping: Pumping) -> tuple[float, ...]:
@@ -169,6 +165,7 @@ def baseline_expansion_point(scenario: Scenario, pumping: Pumping) -> tuple[floa
 
 
 def derive(
+    spec: RideSpec | None = None,
     *,
     preset: str | None = None,
     scenario: str | Path | None = None,
@@ -184,8 +181,11 @@ def derive(
 
     Parameters
     ----------
+    spec
+        A :class:`~halfpipe_cli.resolve.RideSpec` (its pumping law, mass, g and torque
+        origin are used); the keyword options below override it.
     preset, scenario
-        Where the parameters come from (default: the ``paper`` preset).
+        Where the parameters come from, without ``spec`` (default: the ``paper`` preset).
     mass, g
         Rider mass (kg) and gravity (m/s²), overriding the scenario.
     origin
@@ -199,22 +199,22 @@ def derive(
     force
         Re-derive even if the codegen sources did not change.
     """
-    base = resolve(preset if preset or scenario else "paper", scenario)
-    for name, value in (("--mass", mass), ("--g", g)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
-    origin_point = None if origin is None else parse_numbers(origin, 2, "--origin")
+    options = {"mass": mass, "g": g, "origin": origin, "h": h}
+    if spec is None:
+        spec = resolve_ride(preset if preset or scenario else defaults.DERIVE_PRESET,
+                            scenario, partial=True, **options)
+    elif preset is not None or scenario is not None:
+        raise InputError("give either a ride specification or --preset/--scenario, not both")
+    else:
+        spec = spec.replace(**options)
+    base, pumping = spec.scenario, spec.pumping
     point = None if expand_at is None else parse_numbers(expand_at, 6, "--expand-at")
-    pumping = (Pumping.from_expression(h, "--h") if h is not None
-               else Pumping.from_scenario(base.section("pumping"), base.source))
     if pumping.depends_on_arc_length:
         raise InputError("--h: the torque functional takes h as a function of the feet "
                          "height y only; this expression uses s")
+    mass_value, g_value, origin_value = spec.mass, spec.g, spec.paper_origin()
     generation = ensure_generated(out, force)
     model = load_model(Path(generation.directory) if out is not None else None)
-    mass_value = mass if mass is not None else base.get("rider", "mass", 70.0)
-    g_value = g if g is not None else base.get("model", "g", 9.81)
-    origin_value = origin_point or default_origin(base)
     if point is None:
         point = base.get("variational", "expand_at") or baseline_expansion_point(base, pumping)
     a = np.array(point, dtype=float)

@@ -46,8 +46,10 @@ from halfpipe_cli.direct import (
     PumpBounds,
 )
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.pumping import Pumping, Strategy
+from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
+from halfpipe_cli.resolve import RideSpec, resolve_ride
+from halfpipe_cli.resolve import merge as resolve_merge
 from halfpipe_cli.ride import (
     Contact,
     ExactModel,
@@ -875,19 +877,11 @@ _DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "o
                 "h_min", "h_max", "rate_limit", "pump_degree", "width")
 
 
-def build_problem(merged: Scenario, h: str | None = None) -> Problem:
-    """The :class:`Problem` of a merged scenario (``h``: the ``--h`` formula, if given, so
-    that errors name the flag)."""
-    from halfpipe_cli.simulation import rider_values
-
-    v0, mass, g = rider_values(merged)
-    section = merged.section("pumping")
-    if h is not None:
-        pumping = Pumping.from_expression(h, "--h")
-    elif section:
-        pumping = Pumping.from_scenario(section, merged.source)
-    else:
-        pumping = Pumping.named(Strategy.NONE.value)
+def build_problem(merged: Scenario) -> Problem:
+    """The :class:`Problem` of a merged scenario (:func:`merge`): rider, pumping and
+    origin as :func:`~halfpipe_cli.resolve.resolve_ride` resolves them."""
+    spec = resolve_ride(scenario=merged, partial=True)
+    v0, mass, g, pumping = spec.require_v0(), spec.mass, spec.g, spec.pumping
     scenario_ramp = None
     ramp_section = {k: v for k, v in merged.section("ramp").items() if k != "width"}
     if ramp_section.get("kind", "quarter-pipe") in ("quarter-pipe", "superpipe") and (
@@ -904,7 +898,7 @@ def build_problem(merged: Scenario, h: str | None = None) -> Problem:
         baseline = scenario_ramp
     else:
         baseline = QuarterPipe(height)
-    origin = merged.get("model", "origin") or baseline.default_origin()
+    origin = spec.paper_origin(baseline)
     return Problem(height=float(height), v0=float(v0), mass=float(mass), g=float(g),
                    origin=(float(origin[0]), float(origin[1])), pumping=pumping,
                    max_load=float(merged.get("variational", "max_load", DEFAULT_MAX_LOAD)),
@@ -941,11 +935,9 @@ def direct_options(merged: Scenario, problem: Problem) -> DirectOptions:
 
 def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     """Apply :func:`optimise`'s keyword options over a scenario (validated)."""
-    from halfpipe_cli.simulation import build_scenario
-
     forward = {k: options.get(k) for k in ("v0", "mass", "g", "h", "pump", "pump_params",
                                            "origin")}
-    merged = build_scenario(base, forward)
+    merged = resolve_merge(base, forward)
     overrides: dict[str, dict[str, Any]] = {"variational": {}, "ramp": {}, "pumping": {}}
     v = overrides["variational"]
     for key in ("method", "height", "integrand", "end_time", "max_load", "seed",
@@ -969,7 +961,8 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
 
 
 @one_blas_thread
-def optimise(*, method: str | Method | None = None, preset: str | None = None,
+def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None,
+             preset: str | None = None,
              scenario: str | Path | None = None, height: float | None = None,
              v0: float | None = None, mass: float | None = None, g: float | None = None,
              h: str | None = None, pump: str | None = None,
@@ -989,6 +982,9 @@ def optimise(*, method: str | Method | None = None, preset: str | None = None,
 
     Parameters
     ----------
+    spec
+        A :class:`~halfpipe_cli.resolve.RideSpec` to start from (its scenario: rider,
+        pumping, origin, ramp); the keyword options below override it.
     method
         ``direct`` (default), ``euler-lagrange`` or ``both``.
     preset, scenario
@@ -1028,7 +1024,9 @@ def optimise(*, method: str | Method | None = None, preset: str | None = None,
         candidate that exact physics cannot ride is returned, not raised: its
         ``check.exact_failure`` says why (:meth:`Optimisation.warnings`).
     """
-    base = resolve(preset, scenario)
+    if spec is not None and (preset is not None or scenario is not None):
+        raise InputError("give either a ride specification or --preset/--scenario, not both")
+    base = spec.scenario if spec is not None else resolve(preset, scenario)
     options = {"method": method.value if isinstance(method, Method) else method,
                "height": height, "v0": v0, "mass": mass, "g": g, "h": h, "pump": pump,
                "pump_params": pump_params, "origin": origin, "integrand": integrand,
@@ -1046,7 +1044,7 @@ def optimise(*, method: str | Method | None = None, preset: str | None = None,
     if chosen is Method.EULER_LAGRANGE and given & set(_DIRECT_ONLY):
         flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_DIRECT_ONLY)))
         raise InputError(f"{flags}: only for --method direct (or both)")
-    problem = build_problem(merged, h)
+    problem = build_problem(merged)
     v = merged.section("variational")
     integrand_value = Integrand(v.get("integrand", Integrand.TAYLOR.value))
     el_settings = {"integrand": integrand_value, "end_time": v.get("end_time"),

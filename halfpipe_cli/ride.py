@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from halfpipe_cli import defaults
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
@@ -101,10 +102,10 @@ Model = ExactModel | PaperModel
 class ScipyIntegrator:
     """:func:`scipy.integrate.solve_ivp` on the compiled right-hand side."""
 
-    method: str = "DOP853"
-    rtol: float = 1e-10
-    atol: float = 1e-12
-    max_step: float = math.inf
+    method: str = defaults.METHOD
+    rtol: float = defaults.RTOL
+    atol: float = defaults.ATOL
+    max_step: float = defaults.MAX_STEP
     name: str = field(default="scipy", init=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -119,9 +120,9 @@ class ScipyIntegrator:
 class NativeIntegrator:
     """The compiled DOP853 (``hp_dop853``) driven by ``hp_ride_run``, all in C."""
 
-    rtol: float = 1e-10
-    atol: float = 1e-12
-    max_step: float = math.inf
+    rtol: float = defaults.RTOL
+    atol: float = defaults.ATOL
+    max_step: float = defaults.MAX_STEP
     max_steps: int = 1_000_000
     name: str = field(default="native", init=False)
     method: str = field(default="DOP853", init=False)

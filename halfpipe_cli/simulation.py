@@ -22,29 +22,28 @@ from typing import Any
 
 import numpy as np
 
+from halfpipe_cli import defaults
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
-from halfpipe_cli.ramps import Jump, Ramp, SplineRamp, find_jumps, ramp_from_section
+from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.ramps import Jump, Ramp, SplineRamp, find_jumps
+from halfpipe_cli.resolve import RideSpec, paper_model, resolve_ride, section_origin
 from halfpipe_cli.ride import (
     Contact,
     Curvature,
     ExactModel,
-    Gravity,
     Integrator,
     Model,
-    NativeIntegrator,
     NativeRide,
     Outcome,
     PaperModel,
     RawRide,
     ScipyIntegrator,
 )
-from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.text import table_row
 
-DEFAULT_MASS = 70.0
-DEFAULT_G = 9.81
-DEFAULT_T_MAX = 60.0
+DEFAULT_MASS = defaults.MASS
+DEFAULT_G = defaults.G
+DEFAULT_T_MAX = defaults.T_MAX
 #: The CoM must stay this far (relative) from the centre of curvature: 1 − hκ ≥ this.
 CENTRE_MARGIN = 1e-6
 #: Validity thresholds of the paper model's approximation (warnings, docs/forward.md).
@@ -585,11 +584,7 @@ def _model_object(model: Model | str, ramp: Ramp) -> Model:
     if model == "exact":
         return ExactModel()
     if model == "paper":
-        origin = ramp.default_origin()
-        if origin is None:
-            raise InputError("the paper model needs a torque origin: give --origin X,Y (the "
-                             "ramp has no transition circle to take its centre from)")
-        return PaperModel(origin)
+        return paper_model(ramp)
     raise InputError(f"--model: expected 'exact' or 'paper', got {model!r}")
 
 
@@ -775,129 +770,6 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
 # --- the verb -------------------------------------------------------------------------
 
 
-def _pump_parameters(values: Mapping[str, Any] | Sequence[str] | None) -> dict[str, float]:
-    if values is None:
-        return {}
-    if isinstance(values, Mapping):
-        return {str(k): v for k, v in values.items()}
-    out: dict[str, Any] = {}
-    for item in values:
-        name, sep, text = str(item).partition("=")
-        if not sep:
-            raise InputError(f"--pump-param: expected NAME=VALUE, got {item!r}")
-        try:
-            out[name.strip()] = float(text)
-        except ValueError:
-            raise InputError(f"--pump-param {name.strip()}: expected a number, got "
-                             f"{text!r}") from None
-    return out
-
-
-def _check(section: str, key: str, value: Any, flag: str) -> Any:
-    return validate_value(flag, SCHEMA[section][key], value)
-
-
-def build_scenario(base: Scenario, options: Mapping[str, Any]) -> Scenario:
-    """Apply the keyword options of :func:`simulate` over a scenario (validated)."""
-    ramp_keys = {"ramp": "kind", "radius": "radius", "flat": "flat", "vert": "vert",
-                 "blend": "blend", "x": "x", "y": "y", "u_range": "u_range", "path": "path",
-                 "smoothing": "smoothing"}
-    overrides: dict[str, dict[str, Any]] = {s: {} for s in ("ramp", "rider", "pumping",
-                                                            "model", "solver")}
-    replace: list[str] = []
-    for option, key in ramp_keys.items():
-        value = options.get(option)
-        if value is None:
-            continue
-        if key == "u_range":
-            value = parse_numbers(value, 2, "--u-range")
-        if key == "path":
-            value = str(value)
-        overrides["ramp"][key] = _check("ramp", key, value, f"--{option.replace('_', '-')}")
-    new_kind = overrides["ramp"].get("kind")
-    if new_kind is not None and new_kind != base.get("ramp", "kind", "quarter-pipe"):
-        replace.append("ramp")
-    for option in ("mass", "v0"):
-        if options.get(option) is not None:
-            overrides["rider"][option] = _check("rider", option, options[option], f"--{option}")
-    h, pump = options.get("h"), options.get("pump")
-    params = _pump_parameters(options.get("pump_params"))
-    if h is not None and pump is not None:
-        raise InputError("give either --h or --pump, not both")
-    if h is not None:
-        if params:
-            raise InputError("--pump-param applies to --pump strategies, not to --h")
-        overrides["pumping"]["h"] = _check("pumping", "h", h, "--h")
-        replace.append("pumping")
-    if pump is not None:
-        overrides["pumping"]["strategy"] = _check("pumping", "strategy", pump, "--pump")
-        replace.append("pumping")
-    for key, value in params.items():
-        if key not in SCHEMA["pumping"]:
-            known = sorted({k for p in PARAMETERS.values() for k, _ in p})
-            raise InputError(f"--pump-param: unknown parameter {key!r}; known: "
-                             f"{', '.join(known)}")
-        overrides["pumping"][key] = _check("pumping", key, value, f"--pump-param {key}")
-    if options.get("model") is not None:
-        overrides["model"]["name"] = _check("model", "name", options["model"], "--model")
-    if options.get("origin") is not None:
-        overrides["model"]["origin"] = _check("model", "origin",
-                                              parse_numbers(options["origin"], 2, "--origin"),
-                                              "--origin")
-    for option in ("g", "curvature", "gravity", "contact"):
-        if options.get(option) is not None:
-            overrides["model"][option] = _check("model", option, options[option], f"--{option}")
-    for option in ("integrator", "method", "rtol", "atol", "max_step", "t_max"):
-        if options.get(option) is not None:
-            overrides["solver"][option] = _check("solver", option, options[option],
-                                                 f"--{option.replace('_', '-')}")
-    return base.with_overrides(overrides, replace_sections=tuple(replace))
-
-
-def section_origin(scenario: Scenario, section: str) -> str:
-    """Where a scenario section's values came from, for messages: its file, the options
-    that override keys of it, or both."""
-    given = [name.split(".", 1)[1] for name in scenario.overridden
-             if name.startswith(section + ".")]
-    flags = ", ".join(_FLAG_OF.get((section, key), f"--pump-param {key}" if section ==
-                                   "pumping" else f"--{key.replace('_', '-')}")
-                      for key in given)
-    if not given:
-        return f"{scenario.source} [{section}]"
-    if not scenario.section(section).keys() - set(given):
-        return flags
-    return f"{scenario.source} [{section}], with {flags}"
-
-
-#: The options whose names differ from their scenario keys.
-_FLAG_OF = {("pumping", "h"): "--h", ("pumping", "strategy"): "--pump",
-            ("ramp", "kind"): "--ramp"}
-
-
-def _pumping_from(scenario: Scenario, value: Any) -> Pumping:
-    if isinstance(value, Pumping):
-        return value
-    if isinstance(value, str):
-        return Pumping.from_expression(value, "--h")
-    section = scenario.section("pumping")
-    if not section:
-        return Pumping.named(Strategy.NONE.value)
-    return Pumping.from_scenario(section, scenario.source)
-
-
-def _integrator_from(solver: Mapping[str, Any], value: Any) -> Integrator:
-    if isinstance(value, ScipyIntegrator | NativeIntegrator):
-        return value
-    name = solver.get("integrator", "scipy")
-    kwargs = {k: solver[k] for k in ("rtol", "atol", "max_step") if k in solver}
-    if name == "native":
-        if solver.get("method", "DOP853") != "DOP853":
-            raise InputError(f"--method {solver['method']}: the native integrator is DOP853 "
-                             "only (use --integrator scipy for other methods)")
-        return NativeIntegrator(**kwargs)
-    return ScipyIntegrator(method=solver.get("method", "DOP853"), **kwargs)
-
-
 def origin_at_the_start(ramp: Ramp, pumping: Pumping, origin: Sequence[float]) -> str | None:
     """A message if the paper model's torque origin O is the CoM's start point (where its
     lever R = P - O vanishes, so that eq. 3 is 0/0 at t = 0), else None."""
@@ -912,15 +784,8 @@ def origin_at_the_start(ramp: Ramp, pumping: Pumping, origin: Sequence[float]) -
     return None
 
 
-def rider_values(merged: Scenario) -> tuple[float, float, float]:
-    """The start speed v0 (required), the mass and g of a merged scenario, with defaults."""
-    v0 = merged.get("rider", "v0")
-    if v0 is None:
-        raise InputError("the CoM speed at the start is needed: give --v0")
-    return v0, merged.get("rider", "mass", DEFAULT_MASS), merged.get("model", "g", DEFAULT_G)
-
-
-def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
+def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
+             scenario: str | Path | None = None,
              ramp: str | Ramp | None = None, radius: float | None = None,
              flat: float | None = None, vert: float | None = None, blend: float | None = None,
              x: str | None = None, y: str | None = None,
@@ -938,8 +803,11 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
 
     Parameters
     ----------
+    spec
+        A :class:`~halfpipe_cli.resolve.RideSpec` (:func:`~halfpipe_cli.resolve.resolve_ride`);
+        the keyword options below override it.
     preset, scenario
-        Where the parameters come from (default: the ``default`` preset).
+        Where the parameters come from (default: the ``default`` preset), without ``spec``.
     ramp
         ``quarter-pipe``, ``superpipe``, ``curve``, ``csv``, or a
         :class:`~halfpipe_cli.ramps.Ramp` object.
@@ -971,53 +839,40 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
     Simulation
         Its ``to_dict()`` is the JSON of ``halfpipe simulate --json``.
     """
-    base = resolve(preset, scenario)
-    options = {"ramp": ramp if isinstance(ramp, str) else None, "radius": radius,
-               "flat": flat, "vert": vert, "blend": blend, "x": x, "y": y,
-               "u_range": u_range, "path": path, "smoothing": smoothing, "v0": v0,
-               "mass": mass, "h": h if isinstance(h, str) else None, "pump": pump,
-               "pump_params": pump_params, "model": model, "origin": origin, "g": g,
-               "curvature": curvature, "gravity": gravity, "contact": contact,
-               "integrator": integrator if isinstance(integrator, str) else None,
+    options = {"ramp": ramp, "radius": radius, "flat": flat, "vert": vert, "blend": blend,
+               "x": x, "y": y, "u_range": u_range, "path": path, "smoothing": smoothing,
+               "v0": v0, "mass": mass, "h": h, "pump": pump, "pump_params": pump_params,
+               "model": model, "origin": origin, "g": g, "curvature": curvature,
+               "gravity": gravity, "contact": contact, "integrator": integrator,
                "method": method, "rtol": rtol, "atol": atol, "max_step": max_step,
                "t_max": t_max}
-    merged = build_scenario(base, options)
-    ramp_object = ramp if isinstance(ramp, Ramp) else ramp_from_section(
-        merged.section("ramp"), f"{merged.source}: [ramp]", merged.overridden)
-    pumping = _pumping_from(merged, h)
-    v0_value, mass_value, g_value = rider_values(merged)
-    solver = merged.section("solver")
-    integrator_object = _integrator_from(solver, integrator)
-    t_max_value = solver.get("t_max", DEFAULT_T_MAX)
-    contact_value = merged.get("model", "contact", Contact.UNILATERAL.value)
-    names = {"exact": ("exact",), "paper": ("paper",), "both": ("exact", "paper")}[
-        merged.get("model", "name", "exact")]
-    models: list[Model] = []
-    for name in names:
-        if name == "exact":
-            models.append(ExactModel())
-            continue
-        origin_value = merged.get("model", "origin") or ramp_object.default_origin()
-        if origin_value is None:
-            raise InputError("the paper model needs a torque origin: give --origin X,Y (the "
-                             "ramp has no transition circle to take its centre from)")
-        models.append(PaperModel(tuple(origin_value),
-                                 Curvature(merged.get("model", "curvature", "approx")),
-                                 Gravity(merged.get("model", "gravity", "full"))))
+    if spec is None:
+        spec = resolve_ride(preset, scenario, **options)
+    elif preset is not None or scenario is not None:
+        raise InputError("give either a ride specification or --preset/--scenario, not both")
+    else:
+        spec = spec.replace(partial=False, **options)
+    models = spec.models()
     try:
-        check_pumping(ramp_object, pumping, contact_value)
+        check_pumping(spec.ramp, spec.pumping, spec.contact)
     except InputError as error:
-        origins = "; ".join(f"{section}: {where}" for section, where in (
-            ("pumping", "a Pumping object" if isinstance(h, Pumping)
-             else section_origin(merged, "pumping")),
-            ("ramp", "a Ramp object" if isinstance(ramp, Ramp)
-             else section_origin(merged, "ramp"))))
-        raise InputError(f"{error} ({origins})") from None
-    extra = {"source": merged.source, "overridden": list(merged.overridden)}
-    rides = tuple(ride(ramp_object, pumping, m, v0=v0_value, mass=mass_value, g=g_value,
-                       integrator=integrator_object, contact=contact_value, t_max=t_max_value,
-                       parameters=extra, check=False) for m in models)
-    return Simulation(rides, ramp_object)
+        raise InputError(f"{error} ({_origins(spec)})") from None
+    extra = {"source": spec.scenario.source, "overridden": list(spec.scenario.overridden)}
+    integrator_object = spec.integrator()
+    rides = tuple(ride(spec.ramp, spec.pumping, m, v0=spec.v0, mass=spec.mass, g=spec.g,
+                       integrator=integrator_object, contact=spec.contact,
+                       t_max=spec.solver.t_max, parameters=extra, check=False)
+                  for m in models)
+    return Simulation(rides, spec.ramp)
+
+
+def _origins(spec: RideSpec) -> str:
+    """Where the pumping law and the ramp of a specification came from, for messages."""
+    return "; ".join(f"{section}: {where}" for section, where in (
+        ("pumping", "a Pumping object" if "h" in spec.given
+         else section_origin(spec.scenario, "pumping")),
+        ("ramp", "a Ramp object" if "ramp" in spec.given
+         else section_origin(spec.scenario, "ramp"))))
 
 
 __all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "Simulation",

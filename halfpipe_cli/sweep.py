@@ -44,6 +44,7 @@ from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.io import csv_rows
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
+from halfpipe_cli.resolve import resolve_ride
 from halfpipe_cli.scenario import (
     SCHEMA,
     Scenario,
@@ -256,18 +257,13 @@ def make_plan(base: Scenario, rides: Rides, *, model: str | None = None,
               contact: str | None = None, rtol: float | None = None,
               atol: float | None = None, t_max: float | None = None) -> SweepPlan:
     """Check the sweep against its scenario and fix everything the workers need."""
-    data = base.to_dict()
-    model_name = model or base.get("model", "name", "exact")
+    spec = resolve_ride(scenario=base, partial=True, model=model, contact=contact, rtol=rtol,
+                        atol=atol, t_max=t_max)
+    data = spec.scenario.to_dict()
+    model_name = spec.model
     if model_name not in ("exact", "paper"):
         raise InputError(f"--model {model_name}: a sweep rides one model, exact or paper")
-    contact_value = contact or base.get("model", "contact", "unilateral")
-    validate_value("--contact", SCHEMA["model"]["contact"], contact_value)
-    solver = base.section("solver")
-    values = {"rtol": rtol if rtol is not None else solver.get("rtol", 1e-10),
-              "atol": atol if atol is not None else solver.get("atol", 1e-12),
-              "t_max": t_max if t_max is not None else solver.get("t_max", 60.0)}
-    for name, value in values.items():
-        validate_value(f"--{name.replace('_', '-')}", SCHEMA["solver"][name], value)
+    contact_value = spec.contact
     # Sweeps always ride the native DOP853; [solver].integrator/method apply to simulate.
     kind = base.get("ramp", "kind", "quarter-pipe")
     swept_ramp = [n for n in rides.names if n in RAMP_PARAMETERS]
@@ -289,9 +285,10 @@ def make_plan(base: Scenario, rides: Rides, *, model: str | None = None,
                              f"{', '.join(sorted(own))})")
     if "v0" not in rides.names and base.get("rider", "v0") is None:
         raise InputError("the CoM speed at the start is needed: give [rider].v0 or sweep v0")
+    solver = spec.solver
     plan = SweepPlan(data, base.source, rides, model_name, contact_value,
-                     (float(values["rtol"]), float(values["atol"]),
-                      float(solver.get("max_step", math.inf))), float(values["t_max"]))
+                     (float(solver.rtol), float(solver.atol), float(solver.max_step)),
+                     float(solver.t_max))
     digest = hashlib.sha256(pickle.dumps((plan.scenario, plan.rides.names,
                                           plan.rides.values.tobytes(), plan.model,
                                           plan.contact, plan.tolerances, plan.t_max)))
@@ -307,14 +304,10 @@ class _Prepared:
     def __init__(self, plan: SweepPlan) -> None:
         from halfpipe_cli.ramps import ramp_from_section
         from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, PaperModel
-        from halfpipe_cli.simulation import (
-            DEFAULT_G,
-            DEFAULT_MASS,
-            check_pumping,
-            origin_at_the_start,
-        )
+        from halfpipe_cli.simulation import check_pumping, origin_at_the_start
 
-        scenario = Scenario(plan.scenario, plan.source)
+        spec = resolve_ride(scenario=Scenario(plan.scenario, plan.source), partial=True)
+        scenario, pumping = spec.scenario, spec.pumping
         names = plan.rides.names
         values = plan.rides.values
         n = len(values)
@@ -322,18 +315,12 @@ class _Prepared:
         ramp_names = [nm for nm in names if nm in RAMP_PARAMETERS]
         template_names = ramp_names + (["g"] if "g" in names else [])
         pumping_section = scenario.section("pumping")
-        if "h" in pumping_section or not pumping_section:
-            pumping = (Pumping.from_scenario(pumping_section, plan.source) if pumping_section
-                       else Pumping.named(Strategy.NONE.value))
-            pump_names: list[str] = []
-        else:
-            pumping = Pumping.from_scenario(pumping_section, plan.source)
-            pump_names = [k for k, _ in pumping.parameters]
+        named_law = pumping_section and "h" not in pumping_section
+        pump_names = [k for k, _ in pumping.parameters] if named_law else []
         base_pump = dict(pumping.parameters)
         swept_pump = [nm for nm in names if nm in base_pump]
-        g_base = scenario.get("model", "g", DEFAULT_G)
-        mass_base = scenario.get("rider", "mass", DEFAULT_MASS)
-        v0_base = scenario.get("rider", "v0", math.nan)
+        g_base, mass_base = spec.g, spec.mass
+        v0_base = spec.v0 if spec.v0 is not None else math.nan
         # Templates: one per distinct (ramp parameters, g).
         keys = (np.column_stack([column[nm] for nm in template_names]) if template_names
                 else np.zeros((n, 0)))
@@ -346,15 +333,8 @@ class _Prepared:
             ramp_section = scenario.section("ramp")
             ramp_section.update({k: overrides[k] for k in ramp_names})
             ramp = ramp_from_section(ramp_section, f"{plan.source}: [ramp]")
-            if plan.model == "paper":
-                origin = scenario.get("model", "origin") or ramp.default_origin()
-                if origin is None:
-                    raise InputError("the paper model needs a torque origin: give "
-                                     "[model].origin (the ramp has no transition circle)")
-                model = PaperModel(tuple(origin), scenario.get("model", "curvature", "approx"),
-                                   scenario.get("model", "gravity", "full"))
-            else:
-                model = ExactModel()
+            model = (spec.paper_model(ramp, how="[model].origin") if plan.model == "paper"
+                     else ExactModel())
             g = overrides.get("g", g_base)
             self.ramps.append(ramp)
             self.templates.append(NativeRide(ramp, pumping, model, g=g, mass=mass_base,

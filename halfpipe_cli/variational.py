@@ -37,6 +37,7 @@ import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 from scipy.linalg import expm
 
+from halfpipe_cli import defaults
 from halfpipe_cli.blas import one_blas_thread
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.native import NativeFunction, load_model
@@ -96,8 +97,8 @@ class VariationalProblem:
 
     height: float
     v0: float
-    mass: float = 70.0
-    g: float = 9.81
+    mass: float = defaults.MASS
+    g: float = defaults.G
     origin: tuple[float, float] = (0.0, 6.7)
     pumping: Pumping = field(default_factory=lambda: Pumping.named("paper"))
     integrand: str = "full"
@@ -139,16 +140,16 @@ class VariationalProblem:
     def from_scenario(cls, scenario, **overrides: Any) -> VariationalProblem:
         """Build from a :class:`~halfpipe_cli.scenario.Scenario` (``[variational]``,
         ``[rider]``, ``[model]``, ``[pumping]``), with keyword overrides."""
-        from halfpipe_cli.derivation import default_origin
+        from halfpipe_cli.resolve import resolve_ride
 
+        spec = resolve_ride(scenario=scenario, partial=True)
         values: dict[str, Any] = {
             "height": scenario.get("variational", "height")
             or scenario.get("ramp", "radius"),
-            "v0": scenario.get("rider", "v0"),
-            "mass": scenario.get("rider", "mass", 70.0),
-            "g": scenario.get("model", "g", 9.81),
-            "origin": tuple(default_origin(scenario)),
-            "pumping": Pumping.from_scenario(scenario.section("pumping"), scenario.source),
+            "v0": spec.v0, "mass": spec.mass, "g": spec.g,
+            "origin": (tuple(spec.paper_origin()) if overrides.get("origin") is None
+                       else None),
+            "pumping": spec.pumping,
             "integrand": scenario.get("variational", "integrand", "full"),
             "end_time": scenario.get("variational", "end_time"),
             "free_end_time": scenario.get("variational", "free_end_time", False),

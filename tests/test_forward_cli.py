@@ -268,9 +268,15 @@ def test_h_above_the_radius_names_where_the_pumping_and_the_ramp_came_from(tmp_p
     assert "is not below the radius of curvature 1/kappa = 3.6 m" in message
     assert f"(pumping: {scenario} [pumping]; ramp: {scenario} [ramp], with --radius)" \
         in message
+    # --pump naming the preset's own strategy keeps the preset's other parameters of it.
     result = run_cli("simulate", "--pump", "stand-up", "--pump-param", "h2=4")
     assert result.returncode == 2
-    assert "(pumping: --pump, --pump-param h2; ramp: preset 'default' [ramp])" in \
+    assert ("(pumping: preset 'default' [pumping], with --pump, --pump-param h2; ramp: "
+            "preset 'default' [ramp])") in result.stderr.decode()
+    # Another strategy takes nothing from the preset's law.
+    result = run_cli("simulate", "--pump", "none", "--pump-param", "h_const=4")
+    assert result.returncode == 2
+    assert "(pumping: --pump, --pump-param h_const; ramp: preset 'default' [ramp])" in \
         result.stderr.decode()
 
 

@@ -1,0 +1,39 @@
+"""Every default of a ride specification, written once (SI units).
+
+A value here applies when neither the scenario (preset or file) nor a flag gives one;
+:mod:`halfpipe_cli.resolve` reads them, and so do the keyword defaults of the Python API
+(:func:`halfpipe_cli.simulation.ride`, the integrators, ride batches). The defaults of
+the named pumping strategies' parameters are :data:`halfpipe_cli.pumping.PARAMETERS`.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: The scenario a verb starts from when no ``--preset`` or ``--scenario`` is given.
+PRESET = "default"
+#: ``halfpipe derive``'s: the paper's own parameters.
+DERIVE_PRESET = "paper"
+
+#: Rider mass with equipment (kg).
+MASS = 70.0
+#: Gravitational acceleration (m/s²).
+G = 9.81
+
+#: The force model (``exact``, ``paper`` or ``both``) and the paper model's options.
+MODEL = "exact"
+CURVATURE = "approx"
+GRAVITY = "full"
+#: ``unilateral``: leaving the ramp ends the ride.
+CONTACT = "unilateral"
+#: The pumping strategy of a scenario without a ``[pumping]`` section.
+PUMPING = "none"
+
+#: The integrator (``scipy`` or ``native``), scipy's method, the tolerances, the largest
+#: step (s; ``inf``: none beyond what the events need) and the time limit (s).
+INTEGRATOR = "scipy"
+METHOD = "DOP853"
+RTOL = 1e-10
+ATOL = 1e-12
+MAX_STEP = math.inf
+T_MAX = 60.0

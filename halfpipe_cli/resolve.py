@@ -1,0 +1,406 @@
+"""One resolver: a preset or scenario file, with flags or keyword overrides, becomes a
+validated :class:`RideSpec` -- the ramp, the pumping law, the model with its torque
+origin, the rider, the contact and the solver options -- that every verb takes.
+
+::
+
+    spec = resolve_ride(preset="superpipe", blend=1.0, model="paper")
+    simulate(spec)               # the verbs take the specification...
+    simulate(spec, v0=12.0)      # ...with keyword overrides as a convenience
+    derive(spec)                 # the same origin, pumping law, mass and g
+
+Precedence: a keyword (a flag) over the scenario file or preset over
+:mod:`halfpipe_cli.defaults`. A ``--pump NAME`` that names the scenario's own strategy
+keeps the scenario's parameters of it (``--pump-param`` overrides single ones); another
+strategy starts from its defaults. The paper model's torque origin is ``[model].origin``
+(or ``--origin``), else the ramp's default origin: the centre of the transition circle
+(of its constant-curvature part on a blended ramp).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from halfpipe_cli import defaults
+from halfpipe_cli.errors import InputError
+from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
+
+__all__ = ["RideSpec", "SolverOptions", "merge", "paper_model", "resolve_ride",
+           "section_origin"]
+
+#: Keyword options of the ramp -> their ``[ramp]`` keys.
+RAMP_OPTIONS = {"ramp": "kind", "radius": "radius", "flat": "flat", "vert": "vert",
+                "blend": "blend", "x": "x", "y": "y", "u_range": "u_range", "path": "path",
+                "smoothing": "smoothing"}
+MODEL_OPTIONS = ("g", "curvature", "gravity", "contact")
+SOLVER_OPTIONS = ("integrator", "method", "rtol", "atol", "max_step", "t_max")
+#: ``[pumping]`` keys that bound an optimised law rather than define one: a new law
+#: (``--h``, or ``--pump`` naming another strategy) keeps them.
+PUMPING_BOUNDS = ("h_min", "h_max", "rate_limit")
+#: Keyword options that may be objects instead of scenario values.
+OBJECT_OPTIONS = ("ramp", "h", "integrator")
+
+
+# --- scenario + keyword overrides -> a merged scenario --------------------------------
+
+
+def _check(section: str, key: str, value: Any, flag: str) -> Any:
+    return validate_value(flag, SCHEMA[section][key], value)
+
+
+def _flag(option: str) -> str:
+    return "--" + option.replace("_", "-")
+
+
+def pump_parameters(values: Mapping[str, Any] | Sequence[str] | None) -> dict[str, Any]:
+    """``{"h1": 0.6}`` or ``["h1=0.6"]`` (``--pump-param``) as a dict of numbers."""
+    if values is None:
+        return {}
+    if isinstance(values, Mapping):
+        return {str(k): v for k, v in values.items()}
+    out: dict[str, Any] = {}
+    for item in values:
+        name, sep, text = str(item).partition("=")
+        if not sep:
+            raise InputError(f"--pump-param: expected NAME=VALUE, got {item!r}")
+        try:
+            out[name.strip()] = float(text)
+        except ValueError:
+            raise InputError(f"--pump-param {name.strip()}: expected a number, got "
+                             f"{text!r}") from None
+    return out
+
+
+def scenario_strategy(scenario: Scenario) -> str:
+    """The pumping strategy a scenario states (``expression`` for a formula ``h``)."""
+    section = scenario.section("pumping")
+    if "h" in section:
+        return "expression"
+    return section.get("strategy", defaults.PUMPING)
+
+
+def _ramp_overrides(options: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for option, key in RAMP_OPTIONS.items():
+        value = options.get(option)
+        if value is None:
+            continue
+        if key == "u_range":
+            value = parse_numbers(value, 2, "--u-range")
+        if key == "path":
+            value = str(value)
+        out[key] = _check("ramp", key, value, _flag(option))
+    return out
+
+
+def _pumping_overrides(base: Scenario, options: Mapping[str, Any]) -> tuple[dict[str, Any],
+                                                                            bool]:
+    """The ``[pumping]`` keys the options set, and whether they start a new law (drop the
+    scenario's parameters of its own)."""
+    out: dict[str, Any] = {}
+    h, pump = options.get("h"), options.get("pump")
+    params = pump_parameters(options.get("pump_params"))
+    if h is not None and pump is not None:
+        raise InputError("give either --h or --pump, not both")
+    new_law = False
+    if h is not None:
+        if params:
+            raise InputError("--pump-param applies to --pump strategies, not to --h")
+        out["h"] = _check("pumping", "h", h, "--h")
+        new_law = True
+    if pump is not None:
+        out["strategy"] = _check("pumping", "strategy", pump, "--pump")
+        new_law = pump != scenario_strategy(base)
+    for key, value in params.items():
+        if key not in SCHEMA["pumping"]:
+            from halfpipe_cli.pumping import PARAMETERS
+
+            known = sorted({k for p in PARAMETERS.values() for k, _ in p})
+            raise InputError(f"--pump-param: unknown parameter {key!r}; known: "
+                             f"{', '.join(known)}")
+        out[key] = _check("pumping", key, value, f"--pump-param {key}")
+    return out, new_law
+
+
+def _model_overrides(options: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if options.get("model") is not None:
+        out["name"] = _check("model", "name", options["model"], "--model")
+    if options.get("origin") is not None:
+        out["origin"] = _check("model", "origin",
+                               parse_numbers(options["origin"], 2, "--origin"), "--origin")
+    for option in MODEL_OPTIONS:
+        if options.get(option) is not None:
+            out[option] = _check("model", option, options[option], _flag(option))
+    return out
+
+
+def _without_law(scenario: Scenario) -> Scenario:
+    """``scenario`` with only the bounds (:data:`PUMPING_BOUNDS`) left of ``[pumping]``."""
+    data = {s: dict(v) for s, v in scenario.data.items()}
+    if "pumping" in data:
+        data["pumping"] = {k: v for k, v in data["pumping"].items() if k in PUMPING_BOUNDS}
+    return Scenario(data, scenario.source, scenario.overridden)
+
+
+def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
+    """Apply keyword options (as :func:`resolve_ride` takes them) over a scenario; every
+    value is validated, and errors name the flag."""
+    ramp = _ramp_overrides(options)
+    pumping, new_law = _pumping_overrides(base, options)
+    rider = {o: _check("rider", o, options[o], _flag(o)) for o in ("mass", "v0")
+             if options.get(o) is not None}
+    solver = {o: _check("solver", o, options[o], _flag(o)) for o in SOLVER_OPTIONS
+              if options.get(o) is not None}
+    replace = ()
+    if "kind" in ramp and ramp["kind"] != base.get("ramp", "kind", "quarter-pipe"):
+        replace = ("ramp",)
+    if new_law:
+        base = _without_law(base)
+    return base.with_overrides({"ramp": ramp, "rider": rider, "pumping": pumping,
+                                "model": _model_overrides(options), "solver": solver},
+                               replace_sections=replace)
+
+
+#: The options whose names differ from their scenario keys.
+_FLAG_OF = {("pumping", "h"): "--h", ("pumping", "strategy"): "--pump",
+            ("ramp", "kind"): "--ramp"}
+
+
+def section_origin(scenario: Scenario, section: str) -> str:
+    """Where a scenario section's values came from, for messages: its file, the options
+    that override keys of it, or both."""
+    given = [name.split(".", 1)[1] for name in scenario.overridden
+             if name.startswith(section + ".")]
+    flags = ", ".join(_FLAG_OF.get((section, key), f"--pump-param {key}" if section ==
+                                   "pumping" else _flag(key))
+                      for key in given)
+    if not given:
+        return f"{scenario.source} [{section}]"
+    if not scenario.section(section).keys() - set(given):
+        return flags
+    return f"{scenario.source} [{section}], with {flags}"
+
+
+# --- the parts of a specification -----------------------------------------------------
+
+
+def pumping_of(scenario: Scenario, given: Any = None):
+    """The pumping law: ``given`` if it is a :class:`~halfpipe_cli.pumping.Pumping`, else
+    the scenario's (a formula set by ``--h`` is named so in messages)."""
+    from halfpipe_cli.pumping import Pumping
+
+    if isinstance(given, Pumping):
+        return given
+    section = scenario.section("pumping")
+    if "pumping.h" in scenario.overridden:
+        return Pumping.from_expression(section["h"], "--h")
+    if not section:
+        return Pumping.named(defaults.PUMPING)
+    return Pumping.from_scenario(section, scenario.source)
+
+
+def ramp_of(scenario: Scenario, given: Any = None):
+    """The ramp: ``given`` if it is a :class:`~halfpipe_cli.ramps.Ramp`, else the
+    scenario's ``[ramp]``."""
+    from halfpipe_cli.ramps import Ramp, ramp_from_section
+
+    if isinstance(given, Ramp):
+        return given
+    return ramp_from_section(scenario.section("ramp"), f"{scenario.source}: [ramp]",
+                             scenario.overridden)
+
+
+def paper_model(ramp: Any, origin: Sequence[float] | None = None,
+                curvature: str = defaults.CURVATURE, gravity: str = defaults.GRAVITY,
+                how: str = "--origin X,Y"):
+    """The paper model about ``origin``, else about the ramp's default origin (the
+    transition circle's centre); ``how`` says in the error how to give one."""
+    from halfpipe_cli.ride import Curvature, Gravity, PaperModel
+
+    if origin is None:
+        origin = ramp.default_origin() if ramp is not None else None
+    if origin is None:
+        raise InputError(f"the paper model needs a torque origin: give {how} (the ramp has "
+                         "no transition circle to take its centre from)")
+    return PaperModel(tuple(origin), Curvature(curvature), Gravity(gravity))
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """How a ride is integrated: the integrator, scipy's method, tolerances, the largest
+    step (s) and the time limit (s); ``given``: an integrator object passed in."""
+
+    integrator: str = defaults.INTEGRATOR
+    method: str = defaults.METHOD
+    rtol: float = defaults.RTOL
+    atol: float = defaults.ATOL
+    max_step: float = defaults.MAX_STEP
+    t_max: float = defaults.T_MAX
+    given: Any = field(default=None, compare=False, repr=False)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, given: Any = None) -> SolverOptions:
+        solver = scenario.section("solver")
+        t_max = solver.get("t_max", defaults.T_MAX)
+        if given is not None and not isinstance(given, str):
+            return cls(given.name, given.method, given.rtol, given.atol, given.max_step,
+                       t_max, given)
+        name = solver.get("integrator", defaults.INTEGRATOR)
+        method = solver.get("method", defaults.METHOD)
+        if name == "native" and method != defaults.METHOD:
+            raise InputError(f"--method {method}: the native integrator is DOP853 only (use "
+                             "--integrator scipy for other methods)")
+        return cls(name, method, solver.get("rtol", defaults.RTOL),
+                   solver.get("atol", defaults.ATOL),
+                   solver.get("max_step", defaults.MAX_STEP), t_max)
+
+    def build(self):
+        """The integrator object."""
+        from halfpipe_cli.ride import NativeIntegrator, ScipyIntegrator
+
+        if self.given is not None:
+            return self.given
+        steps = {"rtol": self.rtol, "atol": self.atol, "max_step": self.max_step}
+        if self.integrator == "native":
+            return NativeIntegrator(**steps)
+        return ScipyIntegrator(method=self.method, **steps)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"integrator": self.integrator, "method": self.method, "rtol": self.rtol,
+                "atol": self.atol, "max_step": self.max_step, "t_max": self.t_max}
+
+
+# --- the specification ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RideSpec:
+    """A validated ride specification (SI units), as :func:`resolve_ride` returns it.
+
+    ``scenario`` is the merged scenario (its ``source`` and what was ``overridden``);
+    ``ramp`` is None in a ``partial`` specification (built when needed), ``v0`` may be
+    None there; ``origin`` is the paper model's torque origin where it is known.
+    """
+
+    scenario: Scenario
+    ramp: Any
+    pumping: Any
+    model: str
+    origin: tuple[float, float] | None
+    curvature: str
+    gravity: str
+    v0: float | None
+    mass: float
+    g: float
+    contact: str
+    solver: SolverOptions
+    partial: bool = False
+    given: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def model_names(self) -> tuple[str, ...]:
+        return {"both": ("exact", "paper")}.get(self.model, (self.model,))
+
+    def the_ramp(self):
+        """The ramp, built from the scenario if this specification has none yet."""
+        return self.ramp if self.ramp is not None else ramp_of(self.scenario)
+
+    def paper_origin(self, ramp: Any = None, how: str = "--origin X,Y") -> tuple[float, float]:
+        """The torque origin O on ``ramp`` (default: this specification's ramp)."""
+        return self.paper_model(ramp, how).origin
+
+    def paper_model(self, ramp: Any = None, how: str = "--origin X,Y"):
+        """The paper model on ``ramp`` (default: this specification's ramp)."""
+        explicit = self.scenario.get("model", "origin")
+        if explicit is None and ramp is None:
+            ramp = self.the_ramp()
+        return paper_model(ramp, explicit, self.curvature, self.gravity, how)
+
+    def models(self) -> tuple[Any, ...]:
+        """The model objects of ``model`` (``both``: exact, then paper)."""
+        from halfpipe_cli.ride import ExactModel
+
+        return tuple(ExactModel() if name == "exact" else self.paper_model()
+                     for name in self.model_names)
+
+    def integrator(self):
+        return self.solver.build()
+
+    def require_v0(self) -> float:
+        if self.v0 is None:
+            raise InputError("the CoM speed at the start is needed: give --v0")
+        return self.v0
+
+    def replace(self, partial: bool | None = None, **overrides: Any) -> RideSpec:
+        """This specification with keyword overrides applied (as :func:`resolve_ride`)."""
+        given = {k: v for k, v in overrides.items() if v is not None}
+        partial = self.partial if partial is None else partial
+        if not given and partial == self.partial:
+            return self
+        return resolve_ride(scenario=self.scenario, partial=partial,
+                            **{**self.given, **given})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"source": self.scenario.source, "overridden": list(self.scenario.overridden),
+                "ramp": self.ramp.to_dict() if self.ramp is not None else None,
+                "pumping": self.pumping.to_dict(),
+                "model": {"name": self.model,
+                          "origin": list(self.origin) if self.origin else None,
+                          "curvature": self.curvature, "gravity": self.gravity,
+                          "g": self.g, "contact": self.contact},
+                "rider": {"mass": self.mass, "v0": self.v0},
+                "solver": self.solver.to_dict()}
+
+
+def _known_origin(scenario: Scenario, ramp: Any) -> tuple[float, float] | None:
+    explicit = scenario.get("model", "origin")
+    if explicit is not None:
+        return (float(explicit[0]), float(explicit[1]))
+    return ramp.default_origin() if ramp is not None else None
+
+
+def resolve_ride(preset: str | None = None, scenario: str | Path | Scenario | None = None,
+                 *, partial: bool = False, **overrides: Any) -> RideSpec:
+    """The ride specification of a preset or scenario file (default: the ``default``
+    preset) with keyword ``overrides`` (the options of ``halfpipe simulate``: ``radius``,
+    ``v0``, ``pump``, ``pump_params``, ``origin``, ``rtol``, ...; ``ramp``, ``h`` and
+    ``integrator`` may be objects).
+
+    ``partial``: the start speed may be missing and the ramp is not built until needed
+    (``derive`` needs no ride; a sweep varies the ramp).
+    """
+    unknown = sorted(set(overrides) - {*RAMP_OPTIONS, *MODEL_OPTIONS, *SOLVER_OPTIONS,
+                                       "mass", "v0", "h", "pump", "pump_params", "model",
+                                       "origin"})
+    if unknown:
+        raise InputError(f"unknown option(s) {', '.join(unknown)}")
+    base = scenario if isinstance(scenario, Scenario) else resolve(preset, scenario)
+    if isinstance(scenario, Scenario) and preset is not None:
+        raise InputError("give either --preset or --scenario, not both")
+    given = {k: overrides[k] for k in OBJECT_OPTIONS
+             if overrides.get(k) is not None and not isinstance(overrides[k], str)}
+    merged = merge(base, {k: v for k, v in overrides.items() if k not in given})
+    ramp = None if partial else ramp_of(merged, given.get("ramp"))
+    pumping = pumping_of(merged, given.get("h"))
+    v0 = merged.get("rider", "v0")
+    if v0 is None and not partial:
+        raise InputError("the CoM speed at the start is needed: give --v0")
+    solver = (SolverOptions.from_scenario(merged, given.get("integrator")) if not partial
+              else SolverOptions(t_max=merged.get("solver", "t_max", defaults.T_MAX),
+                                 **{k: merged.get("solver", k) for k in ("rtol", "atol",
+                                                                          "max_step")
+                                    if merged.get("solver", k) is not None}))
+    return RideSpec(
+        scenario=merged, ramp=ramp, pumping=pumping,
+        model=merged.get("model", "name", defaults.MODEL),
+        origin=_known_origin(merged, ramp),
+        curvature=merged.get("model", "curvature", defaults.CURVATURE),
+        gravity=merged.get("model", "gravity", defaults.GRAVITY),
+        v0=v0, mass=merged.get("rider", "mass", defaults.MASS),
+        g=merged.get("model", "g", defaults.G),
+        contact=merged.get("model", "contact", defaults.CONTACT),
+        solver=solver, partial=partial, given=given)
