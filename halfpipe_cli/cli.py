@@ -117,8 +117,9 @@ def _options(*decorators: Callable[[Callable], Callable]) -> Callable[[Callable]
 #: equal, so that the CLI's start-up does not import NumPy).
 PUMP_PARAM_HELP = ("A parameter of the strategy, NAME=VALUE; repeatable. none: h_const (0.9 m); "
                    "paper: offset (1), amplitude (1), steepness (5), y_mid (5 m); stand-up: "
-                   "h1 (0.7 m), h2 (1 m), y1 (0 m), y2 (3 m). With --pump, a parameter not "
-                   "given takes this default, not the scenario's.")
+                   "h1 (0.7 m), h2 (1 m), y1 (0 m), y2 (3 m). A parameter not given keeps the "
+                   "scenario's value if --pump names the scenario's strategy, else takes "
+                   "this default.")
 
 #: Where a verb's scenario comes from (simulate, optimise).
 SOURCE_OPTIONS = _options(
