@@ -243,7 +243,10 @@ class SolverOptions:
     given: Any = field(default=None, compare=False, repr=False)
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, given: Any = None) -> SolverOptions:
+    def from_scenario(cls, scenario: Scenario, given: Any = None,
+                      check: bool = True) -> SolverOptions:
+        """The ``[solver]`` section with defaults (``given``: an integrator object, whose
+        settings win); ``check``: refuse a scipy method for the native integrator."""
         solver = scenario.section("solver")
         t_max = solver.get("t_max", defaults.T_MAX)
         if given is not None and not isinstance(given, str):
@@ -251,7 +254,7 @@ class SolverOptions:
                        t_max, given)
         name = solver.get("integrator", defaults.INTEGRATOR)
         method = solver.get("method", defaults.METHOD)
-        if name == "native" and method != defaults.METHOD:
+        if check and name == "native" and method != defaults.METHOD:
             raise InputError(f"--method {method}: the native integrator is DOP853 only (use "
                              "--integrator scipy for other methods)")
         return cls(name, method, solver.get("rtol", defaults.RTOL),
@@ -389,11 +392,7 @@ def resolve_ride(preset: str | None = None, scenario: str | Path | Scenario | No
     v0 = merged.get("rider", "v0")
     if v0 is None and not partial:
         raise InputError("the CoM speed at the start is needed: give --v0")
-    solver = (SolverOptions.from_scenario(merged, given.get("integrator")) if not partial
-              else SolverOptions(t_max=merged.get("solver", "t_max", defaults.T_MAX),
-                                 **{k: merged.get("solver", k) for k in ("rtol", "atol",
-                                                                          "max_step")
-                                    if merged.get("solver", k) is not None}))
+    solver = SolverOptions.from_scenario(merged, given.get("integrator"), check=not partial)
     return RideSpec(
         scenario=merged, ramp=ramp, pumping=pumping,
         model=merged.get("model", "name", defaults.MODEL),

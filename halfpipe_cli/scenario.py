@@ -20,9 +20,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from halfpipe_cli import defaults
 from halfpipe_cli.errors import InputError
 
-DEFAULT_PRESET = "default"
+DEFAULT_PRESET = defaults.PRESET
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,8 @@
 """``halfpipe simulate``: the forward problem -- ride a ramp, report the exit and the air.
 
 :func:`simulate` mirrors the command (keyword arguments for its options, a scenario or
-preset underneath, flags overriding the file) and returns a :class:`Simulation`, whose
+preset underneath, flags overriding the file, or a ride specification of
+:mod:`halfpipe_cli.resolve`) and returns a :class:`Simulation`, whose
 :meth:`~Simulation.to_dict` is the JSON the command writes. :func:`ride` runs one model
 on a ramp object directly (for designed ramps: the variational problem re-simulates its
 candidates with it).
