@@ -44,7 +44,7 @@ from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.io import csv_rows
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
-from halfpipe_cli.resolve import resolve_ride
+from halfpipe_cli.resolve import RideSpec, resolve_ride
 from halfpipe_cli.scenario import (
     SCHEMA,
     Scenario,
@@ -591,7 +591,8 @@ def _run_dask(plan: SweepPlan, parts: list[tuple[int, int]], scheduler: Any, don
     return f"dask at {address}"
 
 
-def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
+def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
+          scenario: str | Path | None = None,
           grid_axes: Sequence[str] | Mapping[str, Any] | None = None,
           rides: str | Path | Rides | None = None, model: str | None = None,
           contact: str | None = None, rtol: float | None = None, atol: float | None = None,
@@ -601,6 +602,9 @@ def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
 
     Parameters
     ----------
+    spec
+        A :class:`~halfpipe_cli.resolve.RideSpec` whose scenario is the base (instead
+        of ``preset``/``scenario``).
     preset, scenario
         The base scenario (default: the ``default`` preset); its ``[sweep]`` section
         may give ``grid`` or ``rides`` (and ``workers``).
@@ -622,7 +626,9 @@ def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
     SweepResult
         One row per ride, in input order, whatever ran it.
     """
-    base = resolve(preset, scenario)
+    if spec is not None and (preset is not None or scenario is not None):
+        raise InputError("give either a ride specification or --preset/--scenario, not both")
+    base = spec.scenario if spec is not None else resolve(preset, scenario)
     settings = base.section("sweep")
     if grid_axes is None and rides is None:
         grid_axes = settings.get("grid")

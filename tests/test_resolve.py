@@ -176,3 +176,16 @@ def test_unknown_options_and_missing_speed_are_input_errors(tmp_path):
     with pytest.raises(InputError, match="give --v0"):
         resolve_ride(scenario=scenario)
     assert resolve_ride(scenario=scenario, partial=True).v0 is None
+
+
+@pytest.mark.parametrize("kind", ["quarter-pipe blended", "superpipe blended"])
+def test_a_sweep_rides_the_paper_model_about_the_same_origin(kind):
+    """A one-ride sweep of a specification is its native simulation: the same torque
+    origin on a blended ramp gives the same exit."""
+    from halfpipe_cli.sweep import sweep
+
+    spec = resolve_ride(model="paper", pump="none", **RAMPS[kind])
+    row = sweep(spec, grid_axes=[f"v0={spec.v0:g}"], workers=1).records()[0]
+    ride = simulate(spec, integrator="native").ride
+    assert row["error"] == "" and row["outcome"] == ride.outcome.value
+    assert row["exit_speed"] == pytest.approx(ride.exit.speed, rel=1e-12)
