@@ -21,6 +21,8 @@ _LAZY = {
     "Simulation": "halfpipe_cli.simulation",
     "optimise": "halfpipe_cli.optimisation",
     "Optimisation": "halfpipe_cli.optimisation",
+    "resolve_ride": "halfpipe_cli.resolve",
+    "RideSpec": "halfpipe_cli.resolve",
 }
 
 __all__ = ["HalfpipeError", "InputError", "NativeError", "SolverError", *_LAZY]
