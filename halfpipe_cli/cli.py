@@ -16,6 +16,7 @@ from typing import Any
 import click
 
 from halfpipe_cli import __version__
+from halfpipe_cli.clihelp import HalfpipeGroup
 from halfpipe_cli.errors import HalfpipeError
 from halfpipe_cli.options import scenario_number
 
@@ -143,7 +144,8 @@ PUMP_OPTIONS = _options(
 )
 
 
-@click.group(context_settings={"max_content_width": 100})
+@click.group(cls=HalfpipeGroup, context_settings={"max_content_width": 100,
+                                                  "help_option_names": ["-h", "--help"]})
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 @click.version_option(__version__, prog_name="halfpipe")
 def cli(debug: bool) -> None:
@@ -153,23 +155,26 @@ def cli(debug: bool) -> None:
     Euler-Lagrange equations and the forward equations; they are emitted as C and
     compiled with cffi.
     """
-    _state["debug"] = debug
+    # main() has already seen a --debug given after the verb; keep it.
+    _state["debug"] = _state["debug"] or debug
 
 
-@cli.command()
+@cli.command(default_preset="paper")
 @click.option("--preset", help="Preset to take parameters from (default: paper).")
 @click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
               help="Scenario TOML file to take parameters from.")
 @click.option("--mass", type=scenario_number("rider", "mass"), help="Rider mass m (kg).")
 @click.option("--g", "g", type=scenario_number("model", "g"),
               help="Gravitational acceleration (m/s^2).")
-@click.option("--origin", metavar="X,Y", help="Torque origin O (m).")
+@click.option("--origin", metavar="X,Y",
+              help="Torque origin O (m; default: the transition circle's centre).")
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h as an expression in the feet height y (m), "
                    "e.g. '1 + atan(5*(y - 5))/pi'.")
 @click.option("--expand-at", metavar="X1,...,X6",
               help="Taylor expansion point (alpha_x, alpha_y, alpha_x', alpha_y', "
-                   "alpha_x'', alpha_y'') in SI units.")
+                   "alpha_x'', alpha_y'') in SI units (default: the ride on the "
+                   "preset's quarter pipe).")
 @click.option("--out", type=click.Path(file_okay=False),
               help="Directory for the emitted C (default: generated/).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
@@ -210,14 +215,14 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--vert", type=scenario_number("ramp", "vert"),
               help="Vertical extension above the transition (m).")
 @click.option("--blend", type=scenario_number("ramp", "blend"),
-              help="Smooth each curvature jump over this length (m); 0: stop and restart "
-                   "at the junctions.")
+              help="Smooth each curvature jump over this length (m; default 0: stop and "
+                   "restart at the junctions).")
 @click.option("--x", "x_formula", metavar="EXPR", help="Curve ramp: x(u) (m).")
 @click.option("--y", "y_formula", metavar="EXPR", help="Curve ramp: y(u) (m).")
 @click.option("--u-range", metavar="A,B", help="Curve ramp: the interval of u.")
 @click.option("--path", "csv_path", metavar="FILE", help="CSV ramp: surveyed x,y points (m).")
 @click.option("--smoothing", type=scenario_number("ramp", "smoothing"),
-              help="CSV ramp: spline smoothing s (m^2; 0 interpolates).")
+              help="CSV ramp: spline smoothing s (m^2; default 0, which interpolates).")
 @RIDER_OPTIONS
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
@@ -292,7 +297,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--rides", "rides_file", metavar="FILE",
               help="A list of rides: CSV with a header of parameter names, or TOML with "
                    "[[ride]] tables.")
-@click.option("--model", type=click.Choice(["exact", "paper"]), help="Force model.")
+@click.option("--model", type=click.Choice(["exact", "paper"]),
+              help="Force model (default: the scenario's, else exact).")
 @click.option("--contact", type=click.Choice(["unilateral", "bilateral"]),
               help="unilateral (default): lambda < 0 ends the ride; bilateral: the ramp "
                    "may pull.")
@@ -302,7 +308,9 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
               help="Absolute tolerance (default 1e-12).")
 @click.option("--t-max", type=scenario_number("solver", "t_max"),
               help="Time limit per ride (s; default 60).")
-@click.option("--workers", type=int, help="Processes (default: all cores).")
+@click.option("--workers", type=int,
+              help="Processes (default: the scenario's [sweep].workers, else all cores).")
+@PUMP_OPTIONS
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run on a Dask cluster (e.g. tcp://host:8786; needs the dask extra).")
 @click.option("--csv", "csv_target", metavar="FILE|-",
@@ -310,7 +318,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the table as JSON.")
 @click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
 def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, atol, t_max,
-          workers, scheduler, csv_target, json_target, quiet) -> None:
+          workers, pump, pump_params, scheduler, csv_target, json_target, quiet) -> None:
     """Ride many scenarios: a grid or a list in, one row per ride out (CSV/JSON)."""
     from halfpipe_cli.scenario import resolve
     from halfpipe_cli.sweep import sweep as run
@@ -335,7 +343,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
     try:
         result = run(preset=preset, scenario=scenario_file,
                      grid_axes=list(grid_axes) or None, rides=rides_file, model=model,
-                     contact=contact, rtol=rtol, atol=atol, t_max=t_max, workers=workers,
+                     contact=contact, rtol=rtol, atol=atol, t_max=t_max, pump=pump,
+                     pump_params=list(pump_params) or None, workers=workers,
                      scheduler=scheduler, progress=None if quiet else progress)
     finally:
         if "bar" in state:

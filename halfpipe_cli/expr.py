@@ -626,7 +626,14 @@ class _Validator:
             message = error.msg or "invalid syntax"
             if error.offset is not None:
                 line = error.lineno or 1
-                raise self.fail(f"syntax error: {message}", column=error.offset - 1,
+                # Python puts an error at the end of the text (an operator with nothing
+                # after it: '0.5+') at offset 0 or past the line: name the column after
+                # the last character, and say the formula ended there.
+                end = len(text.split("\n")[line - 1]) if line <= text.count("\n") + 1 else 0
+                column = error.offset - 1
+                if not 0 <= column < end:
+                    column, message = end, f"{message} (the formula ends too early)"
+                raise self.fail(f"syntax error: {message}", column=column,
                                 line=line) from None
             raise self.fail(f"syntax error: {message}") from None
         except (ValueError, RecursionError, MemoryError, OverflowError) as error:

@@ -66,6 +66,8 @@ class FiniteNumber(click.ParamType):
     (``number``, ``positive``, ``nonnegative`` or ``fraction``)."""
 
     name = "number"
+    #: The scenario key ``(section, key)`` the flag sets, if any (see scenario_number).
+    scenario_key: tuple[str, str] | None = None
 
     def __init__(self, spec: Field) -> None:
         if spec.kind not in ("number", "positive", "nonnegative", "fraction"):
@@ -89,5 +91,8 @@ class FiniteNumber(click.ParamType):
 
 
 def scenario_number(section: str, key: str) -> FiniteNumber:
-    """The click type of the flag for the numeric scenario key ``[section].key``."""
-    return FiniteNumber(SCHEMA[section][key])
+    """The click type of the flag for the numeric scenario key ``[section].key`` (kept as
+    ``scenario_key``, for the help's defaults)."""
+    number = FiniteNumber(SCHEMA[section][key])
+    number.scenario_key = (section, key)
+    return number

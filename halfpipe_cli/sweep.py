@@ -615,7 +615,9 @@ def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
           grid_axes: Sequence[str] | Mapping[str, Any] | None = None,
           rides: str | Path | Rides | None = None, model: str | None = None,
           contact: str | None = None, rtol: float | None = None, atol: float | None = None,
-          t_max: float | None = None, workers: int | None = None, scheduler: Any = None,
+          t_max: float | None = None, pump: str | None = None,
+          pump_params: Mapping[str, float] | Sequence[str] | None = None,
+          workers: int | None = None, scheduler: Any = None,
           progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Ride a grid or a list of rides, like ``halfpipe sweep``.
 
@@ -630,6 +632,10 @@ def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
         A CSV or TOML file of rides, or a :class:`Rides`.
     model, contact, rtol, atol, t_max
         Override the scenario (one model: ``exact`` or ``paper``; always the native DOP853).
+    pump, pump_params
+        A named pumping strategy (``none|paper|stand-up``) and its parameters
+        (``{"h1": 0.6}`` or ``["h1=0.6"]``), as :func:`~halfpipe_cli.simulation.simulate`
+        takes them; a grid may then sweep that strategy's parameters.
     workers
         Processes (default: the scenario's ``[sweep].workers``, else all cores).
     scheduler
@@ -643,6 +649,10 @@ def sweep(*, preset: str | None = None, scenario: str | Path | None = None,
         One row per ride, in input order, whatever ran it.
     """
     base = resolve(preset, scenario)
+    if pump is not None or pump_params:
+        from halfpipe_cli.simulation import build_scenario
+
+        base = build_scenario(base, {"pump": pump, "pump_params": pump_params})
     settings = base.section("sweep")
     if grid_axes is None and rides is None:
         grid_axes = settings.get("grid")
