@@ -21,6 +21,8 @@ _LAZY = {
     "Simulation": "halfpipe_cli.simulation",
     "optimise": "halfpipe_cli.optimisation",
     "Optimisation": "halfpipe_cli.optimisation",
+    "plot_simulation": "halfpipe_cli.plots",
+    "plot_optimisation": "halfpipe_cli.optimise_plots",
 }
 
 __all__ = ["HalfpipeError", "InputError", "NativeError", "SolverError", *_LAZY]

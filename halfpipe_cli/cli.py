@@ -35,15 +35,16 @@ def emit_json(target: str, payload: dict[str, Any]) -> None:
 
 
 def write_outputs(result: Any, json_target: str | None, csv_target: str | None,
-                  plot_target: str | None = None) -> bool:
-    """Write the outputs asked for (``-``: stdout); return whether stdout is still free
-    for the summary table."""
+                  plot_target: str | None = None,
+                  draw: Callable[[Any, str], None] | None = None) -> bool:
+    """Write the outputs asked for (``-``: stdout), the figure by ``draw(result, path)``;
+    return whether stdout is still free for the summary table."""
     if json_target:
         emit_json(json_target, result.to_dict())
     if csv_target:
         result.write_csv(csv_target)
-    if plot_target:
-        result.plot(plot_target)
+    if plot_target and draw is not None:
+        draw(result, plot_target)
     return "-" not in (json_target, csv_target)
 
 
@@ -264,7 +265,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
              curvature, gravity, contact, integrator, method, rtol, atol, max_step, t_max,
              json_target, csv_target, plot_target, quiet) -> None:
     """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
-    from halfpipe_cli.plots import plot_format
+    from halfpipe_cli.plots import plot_format, plot_simulation
     from halfpipe_cli.scenario import resolve
     from halfpipe_cli.simulation import simulate as run
 
@@ -283,7 +284,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
                  curvature=curvature, gravity=gravity, contact=contact,
                  integrator=integrator, method=method, rtol=rtol, atol=atol,
                  max_step=max_step, t_max=t_max)
-    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target))
+    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
+                                        plot_simulation))
 
 
 @cli.command()
@@ -410,6 +412,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
              pump_degree, json_target, csv_target, plot_target, quiet) -> None:
     """Design a ramp for the most air, and ride every design again under exact physics."""
     from halfpipe_cli.optimisation import optimise as run
+    from halfpipe_cli.optimise_plots import plot_optimisation
     from halfpipe_cli.plots import plot_format
     from halfpipe_cli.scenario import resolve
 
@@ -433,7 +436,8 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     finally:
         if progress is not None:
             progress.close()
-    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target))
+    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
+                                        plot_optimisation))
 
 
 class _ProgressLine:

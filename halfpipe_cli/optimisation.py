@@ -47,7 +47,14 @@ from halfpipe_cli.direct import (
 )
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.pumping import Pumping, Strategy
-from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
+from halfpipe_cli.ramps import (
+    RAMP_SAMPLES,
+    QuarterPipe,
+    Ramp,
+    SplineRamp,
+    ramp_from_section,
+    ramp_samples,
+)
 from halfpipe_cli.ride import (
     Contact,
     ExactModel,
@@ -59,8 +66,6 @@ from halfpipe_cli.ride import (
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.text import table_row
 
-#: Points of the feet path in results (``ramp.x``, ``ramp.y``) and the CSV.
-RAMP_SAMPLES = 201
 #: The Euler–Lagrange solver, looked up when needed (another module of the project).
 EL_MODULE = "halfpipe_cli.variational"
 EL_FUNCTION = "solve_euler_lagrange"
@@ -455,21 +460,6 @@ class Optimisation:
             for name, samples in ramps:
                 for values in zip(*(samples[k] for k in ("s", "x", "y", "theta", "kappa"))):
                     writer.writerow([name, *(repr(float(v)) for v in values)])
-
-    def plot(self, path: str | Path) -> None:
-        """The figure (png, svg or pdf by extension)."""
-        from halfpipe_cli.optimise_plots import plot_optimisation
-
-        plot_optimisation(self, path)
-
-
-def ramp_samples(ramp: Ramp, count: int = RAMP_SAMPLES) -> dict[str, list[float]]:
-    """The feet path at ``count`` points: arc length s, x, y, θ and κ (lists)."""
-    u = np.linspace(ramp.u_start, ramp.u_end, count)
-    points = ramp.evaluate(u)
-    s = ramp.arc_length(u)
-    return {"s": s.tolist(), "x": points.x.tolist(), "y": points.y.tolist(),
-            "theta": points.theta.tolist(), "kappa": points.kappa.tolist()}
 
 
 def path_samples(path: Mapping[str, Any], count: int = RAMP_SAMPLES) -> dict[str, list[float]]:

@@ -1016,6 +1016,19 @@ def ramp_from_section(section: dict[str, Any], source: str = "[ramp]",
                                "--path" if "ramp.path" in overridden else f"{source}.path")
 
 
+#: Points of the feet path in results (``ramp.x``, ``ramp.y``) and the CSV.
+RAMP_SAMPLES = 201
+
+
+def ramp_samples(ramp: Ramp, count: int = RAMP_SAMPLES) -> dict[str, list[float]]:
+    """The feet path at ``count`` points: arc length s, x, y, θ and κ (lists)."""
+    u = np.linspace(ramp.u_start, ramp.u_end, count)
+    points = ramp.evaluate(u)
+    s = ramp.arc_length(u)
+    return {"s": s.tolist(), "x": points.x.tolist(), "y": points.y.tolist(),
+            "theta": points.theta.tolist(), "kappa": points.kappa.tolist()}
+
+
 __all__ = ["CurvatureRamp", "CurveRamp", "NativeRamp", "QuarterPipe", "Ramp", "RampPoints",
            "SplineRamp", "integrate_curvature", "ramp_from_section",
-           "read_points_csv", "smoothstep_coefficients"]
+           "ramp_samples", "read_points_csv", "smoothstep_coefficients", "RAMP_SAMPLES"]

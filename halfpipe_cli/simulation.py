@@ -40,7 +40,7 @@ from halfpipe_cli.ride import (
     ScipyIntegrator,
 )
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
-from halfpipe_cli.text import table_row
+from halfpipe_cli.text import describe_ramp, table_row
 
 DEFAULT_MASS = 70.0
 DEFAULT_G = 9.81
@@ -287,27 +287,6 @@ class Simulation:
             for r in self.rides:
                 for values in r.trajectory.rows():
                     writer.writerow([r.model, *(repr(float(v)) for v in values)])
-
-    def plot(self, path: str | Path) -> None:
-        """The figure of the ride(s), format by extension (png, svg, pdf)."""
-        from halfpipe_cli.plots import plot_simulation
-
-        plot_simulation(self, path)
-
-
-def describe_ramp(ramp: Mapping[str, Any]) -> str:
-    kind = ramp.get("kind")
-    if kind in ("quarter-pipe", "superpipe"):
-        text = (f"{kind}, R = {ramp['radius']:g} m, flat {ramp['flat']:g} m, vert "
-                f"{ramp['vert']:g} m, lip at {ramp['height']:.4g} m")
-        return text + (f", blend {ramp['blend']:g} m" if ramp.get("blend") else "")
-    if kind == "curve":
-        return f"curve x = {ramp['x']}, y = {ramp['y']}, u in {ramp['u_range']}"
-    if kind == "csv":
-        return (f"csv {ramp['source']} ({ramp['points']} points, smoothing "
-                f"{ramp['smoothing']:g})")
-    return f"{kind}, length {ramp.get('length', float('nan')):.4g} m"
-
 
 # --- checks before integrating --------------------------------------------------------
 

@@ -82,15 +82,15 @@ def test_a_warning_both_models_give_is_printed_once_for_both():
     assert len(lines) == 1 and lines[0].startswith("  warning (exact, paper): ")
 
 
-def test_a_long_first_title_line_is_cut_in_the_middle():
-    # A CSV survey's full path made the title wider than the figure, clipped on the left.
-    from halfpipe_cli.plots import _short_middle
+def test_a_long_first_title_line_wraps_and_keeps_every_word():
+    # A CSV survey's full path made the title wider than the figure: it wraps, whole.
+    from halfpipe_cli.plots import TITLE_WIDTH, wrap_title
 
     line = "exact model: csv /" + "long/" * 30 + "survey.csv (21 points, smoothing 0.01)"
-    short = _short_middle(line)
-    assert len(short) == 87 and short.startswith("exact model: csv /long/")
-    assert short.endswith("survey.csv (21 points, smoothing 0.01)") and "..." in short
-    assert _short_middle("exact model: quarter-pipe") == "exact model: quarter-pipe"
+    wrapped = wrap_title(line)
+    assert "\n" in wrapped and all(len(part) <= TITLE_WIDTH for part in wrapped.split("\n"))
+    assert "".join(wrapped.split("\n")).replace(" ", "") == line.replace(" ", "")
+    assert wrap_title("exact model: quarter-pipe") == "exact model: quarter-pipe"
 
 
 @pytest.mark.parametrize("suffix, magic", [("svg", b"<svg"), ("pdf", b"%PDF")])

@@ -19,6 +19,7 @@ import pytest
 from halfpipe_cli import optimisation
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.optimisation import EL_MODULE, EL_UNAVAILABLE, optimise
+from halfpipe_cli.optimise_plots import plot_optimisation
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import QuarterPipe
 from halfpipe_cli.simulation import ride
@@ -136,7 +137,7 @@ def test_both_methods_overlay(fake_solver, tmp_path):
     assert data["method"] == "both" and data["converged"] is True
     assert set(data["candidates"]) == {"euler-lagrange", "direct"}
     assert data["candidates"]["direct"]["comparison"]["air_height_gain"] > 0
-    result.plot(tmp_path / "both.png")
+    plot_optimisation(result, tmp_path / "both.png")
     result.write_csv(tmp_path / "both.csv")
     assert (tmp_path / "both.png").stat().st_size > 10_000
     names = {line.split(",")[0] for line in (tmp_path / "both.csv").read_text().splitlines()[1:]}
@@ -172,7 +173,7 @@ def test_a_path_that_is_no_ramp_is_reported_not_raised(fake_solver, tmp_path):
     (warning,) = result.warnings()
     assert "converged" in warning and "cannot be ridden" in warning
     assert "WARNING: " + warning in result.table()
-    result.plot(tmp_path / "el.png")
+    plot_optimisation(result, tmp_path / "el.png")
     result.write_csv(tmp_path / "el.csv")
     assert (tmp_path / "el.png").stat().st_size > 10_000
     rows = [line.split(",")[0] for line in (tmp_path / "el.csv").read_text().splitlines()]
