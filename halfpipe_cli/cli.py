@@ -392,9 +392,11 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--optimise-pumping", is_flag=True,
               help="Direct: optimise h(s) too, within --h-min/--h-max and --rate-limit.")
 @click.option("--h-min", type=scenario_number("pumping", "h_min"),
-              help="Direct, optimised pumping: lowest h (m).")
+              help="Direct, optimised pumping: lowest h (m; default: the given law's "
+                   "lowest over 0 <= y <= H).")
 @click.option("--h-max", type=scenario_number("pumping", "h_max"),
-              help="Direct, optimised pumping: highest h (m).")
+              help="Direct, optimised pumping: highest h (m; default: the given law's "
+                   "highest over 0 <= y <= H).")
 @click.option("--rate-limit", type=scenario_number("pumping", "rate_limit"),
               help="Direct, optimised pumping: largest |dh/ds| (default 0.25).")
 @click.option("--pump-degree", type=int,

@@ -51,7 +51,8 @@ VERB_GROUPS = {
 }
 
 #: Options whose default is a scenario key that is not numeric: (section, key).
-SCENARIO_KEYS = {"ramp": ("ramp", "kind"), "pump": ("pumping", "strategy"),
+SCENARIO_KEYS = {"ramp": ("ramp", "kind"), "h": ("pumping", "h"),
+                 "pump": ("pumping", "strategy"),
                  "model": ("model", "name"), "curvature": ("model", "curvature"),
                  "gravity": ("model", "gravity"), "contact": ("model", "contact")}
 
