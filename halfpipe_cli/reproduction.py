@@ -362,6 +362,7 @@ def figure3(rows: list[Row], baseline, problem, path: Path) -> None:
 def build(out: Path, figures: Path) -> str:
     """Run everything and write the page (and its figures); return the page's text."""
     from halfpipe_cli.optimisation import Method, Optimisation
+    from halfpipe_cli.optimise_plots import plot_optimisation
 
     started = time.perf_counter()
     figures.mkdir(parents=True, exist_ok=True)
@@ -414,12 +415,12 @@ def build(out: Path, figures: Path) -> str:
     el_first = [r.candidate for r in el_rows[:1] if r.result is not None]
     direct = [r.candidate for r in direct_rows if r.result is not None][-1:]
     overlay = Optimisation(Method.BOTH, p, baseline, tuple(el_first + direct), {})
-    overlay.plot(figures / OVERLAY)
+    plot_optimisation(overlay, figures / OVERLAY)
     low_done = [r for r in low_rows if r.result is not None]
     if low_done:
         low = low_done[0].result
-        Optimisation(Method.EULER_LAGRANGE, low.problem, low.baseline,
-                     tuple(low.candidates), {}).plot(figures / LOW_FIGURE)
+        plot_optimisation(Optimisation(Method.EULER_LAGRANGE, low.problem, low.baseline,
+                                       tuple(low.candidates), {}), figures / LOW_FIGURE)
 
     table = ["| ramp | exact model: outcome | air height (m) | peak load (g) | exit speed "
              "(m/s) | pumping work (J) |", "|---|---|---|---|---|---|"]
