@@ -23,6 +23,8 @@ _LAZY = {
     "Optimisation": "halfpipe_cli.optimisation",
     "resolve_ride": "halfpipe_cli.resolve",
     "RideSpec": "halfpipe_cli.resolve",
+    "plot_simulation": "halfpipe_cli.plots",
+    "plot_optimisation": "halfpipe_cli.optimise_plots",
 }
 
 __all__ = ["HalfpipeError", "InputError", "NativeError", "SolverError", *_LAZY]
