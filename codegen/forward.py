@@ -30,10 +30,14 @@ from codegen.geometry import (
     com_curvature_exact,
     com_curvature_paper,
     com_path_derivatives,
+    com_position,
+    com_speed_per_rate,
     cross,
     dot,
     frame,
+    height_along_path,
     paper_curvature_denominator,
+    torque_radius,
 )
 
 CURVATURES = ("approx", "exact")
@@ -65,13 +69,27 @@ def normal_force_per_mass(accel: sp.Expr) -> sp.Expr:
     return (n.h_ss + n.kappa * a) * n.speed**2 + n.h_s * accel + n.g * sp.cos(n.theta)
 
 
+def paper_lever_terms() -> dict[str, sp.Expr]:
+    """The paper's lever ``R × P_σ`` (eq. 3 is singular where it vanishes), its size
+    relative to ``|R| |P_σ|`` (the sine of the angle between R and the CoM path) and the
+    pieces of R and P_σ they are built from."""
+    tangent, normal = frame(n.theta)
+    p_s, p_ss = com_path_derivatives(n.theta, n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
+    feet = sp.Matrix([n.x, n.y])
+    radius = torque_radius(com_position(feet, normal, n.h), n.origin_x, n.origin_y)
+    lever = cross(radius, p_s)
+    speed_of_com_per_rate = com_speed_per_rate(n.kappa, n.h, n.h_s)
+    ratio = sp.Abs(lever) / (sp.sqrt(dot(radius, radius)) * speed_of_com_per_rate)
+    return {"radius": radius, "p_s": p_s, "p_ss": p_ss, "lever": lever,
+            "lever_ratio": ratio, "com_speed_per_rate": speed_of_com_per_rate}
+
+
 def paper_terms(curvature: str, gravity: str) -> dict[str, sp.Expr]:
     """The pieces of the paper's eq. 3 for one variant (see the module docstring)."""
     if curvature not in CURVATURES or gravity not in GRAVITIES:
         raise ValueError(f"unknown variant {curvature!r}, {gravity!r}")
-    _, normal = frame(n.theta)
-    p_s, p_ss = com_path_derivatives(n.theta, n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
-    radius = sp.Matrix([n.x, n.y]) + n.h * normal - sp.Matrix([n.origin_x, n.origin_y])
+    geometry = paper_lever_terms()
+    radius, p_s, p_ss = geometry["radius"], geometry["p_s"], geometry["p_ss"]
     gravity_vector = sp.Matrix([0, -n.g])
     if gravity == "full":
         gravity_torque = cross(radius, gravity_vector)
@@ -81,17 +99,23 @@ def paper_terms(curvature: str, gravity: str) -> dict[str, sp.Expr]:
         com_curvature = com_curvature_paper(n.kappa, n.h, n.h_s)
     else:
         com_curvature = com_curvature_exact(n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
-    lever = cross(radius, p_s)
-    speed_of_com_per_rate = sp.sqrt(dot(p_s, p_s))
-    centripetal_torque = n.speed**2 * speed_of_com_per_rate * com_curvature * dot(radius, p_s)
+    lever = geometry["lever"]
+    centripetal_torque = (n.speed**2 * geometry["com_speed_per_rate"] * com_curvature
+                          * dot(radius, p_s))
     accel = (gravity_torque + centripetal_torque - n.speed**2 * cross(radius, p_ss)) / lever
     return {
         "accel": accel,
         "lever": lever,
+        "lever_ratio": geometry["lever_ratio"],
         "com_curvature": com_curvature,
         "gravity_torque": gravity_torque,
         "centripetal_torque": centripetal_torque,
     }
+
+
+_LEVER_DOC = "R x P_sigma (m); eq. 3 is singular where it vanishes"
+_LEVER_RATIO_DOC = "|R x P_sigma| / (|R| |P_sigma|): the sine of the angle between R and P_sigma"
+_DENOMINATOR_DOC = "1 - h kappa - h_sigma^2/2: the approximation needs it > 0"
 
 
 def functions() -> list[CFunction]:
@@ -118,9 +142,12 @@ def functions() -> list[CFunction]:
             "normal force per mass for a given sigma'' (any model's trajectory)",
             _LOCAL + [(n.accel, "sigma'' (m/s^2)")],
             _G,
-            [("normal_force_per_mass", normal_force_per_mass(n.accel), "lambda/m (m/s^2)")],
+            [("normal_force_per_mass", normal_force_per_mass(n.accel), "lambda/m (m/s^2)"),
+             ("pumping_power_per_mass", normal_force_per_mass(n.accel) * n.h_s * n.speed,
+              "dE/dt / m = (lambda/m) h_sigma sigma' (W/kg)")],
         ),
     ]
+    denominator = paper_curvature_denominator(n.kappa, n.h, n.h_s)
     for curvature in CURVATURES:
         for gravity in GRAVITIES:
             terms = paper_terms(curvature, gravity)
@@ -132,23 +159,35 @@ def functions() -> list[CFunction]:
                     _G + _O,
                     [
                         ("d2s_dt2", terms["accel"], "sigma'' (m/s^2)"),
-                        ("lever", terms["lever"],
-                         "R x P_sigma (m); eq. 3 is singular where it vanishes"),
+                        ("lever", terms["lever"], _LEVER_DOC),
                         ("com_curvature", terms["com_curvature"], "kappa_p used (1/m)"),
-                        ("curvature_denominator",
-                         paper_curvature_denominator(n.kappa, n.h, n.h_s),
-                         "1 - h kappa - h_sigma^2/2: the approximation needs it > 0"),
+                        ("curvature_denominator", denominator, _DENOMINATOR_DOC),
+                        ("com_denominator", a, "1 - h kappa (must stay > 0)"),
+                        ("lever_ratio", terms["lever_ratio"], _LEVER_RATIO_DOC),
                     ],
                 )
             )
+    lever = paper_lever_terms()
+    result.append(
+        make_function(
+            "paper_lever",
+            "the paper's lever and curvature denominator at a state of any model's ride",
+            _POSITION + [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)"),
+                         (n.h, "CoM height (m)"), (n.h_s, "dh/dsigma")],
+            _O,
+            [("lever", lever["lever"], _LEVER_DOC),
+             ("lever_ratio", lever["lever_ratio"], _LEVER_RATIO_DOC),
+             ("curvature_denominator", denominator, _DENOMINATOR_DOC)],
+        )
+    )
     tangent, normal = frame(n.theta)
     p_s, _ = com_path_derivatives(n.theta, n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
-    com = sp.Matrix([n.x, n.y]) + n.h * normal
+    com = com_position(sp.Matrix([n.x, n.y]), normal, n.h)
     velocity = p_s * n.speed
     result.append(
         make_function(
             "com_state",
-            "CoM position, velocity and energy per mass E/m = |p'|^2/2 + g p_y",
+            "CoM position, velocity, energy per mass E/m = |p'|^2/2 + g p_y and speed",
             _POSITION + [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)"),
                          (n.h, "CoM height (m)"), (n.h_s, "dh/dsigma"),
                          (n.speed, "dsigma/dt (m/s)")],
@@ -159,16 +198,23 @@ def functions() -> list[CFunction]:
                 ("com_vx", velocity[0], "CoM vx (m/s)"),
                 ("com_vy", velocity[1], "CoM vy (m/s)"),
                 ("energy_per_mass", dot(velocity, velocity) / 2 + n.g * com[1], "E/m (J/kg)"),
+                ("com_speed", com_speed_per_rate(n.kappa, n.h, n.h_s) * n.speed,
+                 "|p'| = |P_sigma| sigma' (m/s)"),
             ],
         )
     )
-    h_sigma = n.h_y * sp.sin(n.theta) + n.h_s_partial
-    h_sigma_sigma = (
-        n.h_yy * sp.sin(n.theta) ** 2
-        + n.h_y * n.kappa * sp.cos(n.theta)
-        + 2 * n.h_ys * sp.sin(n.theta)
-        + n.h_ss_partial
+    result.append(
+        make_function(
+            "centre_of_curvature",
+            "centre of curvature of the feet path, phi + N/kappa (kappa != 0)",
+            _POSITION + [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)")],
+            [],
+            [("centre_x", (sp.Matrix([n.x, n.y]) + normal / n.kappa)[0], "x (m)"),
+             ("centre_y", (sp.Matrix([n.x, n.y]) + normal / n.kappa)[1], "y (m)")],
+        )
     )
+    h_sigma, h_sigma_sigma = height_along_path(tangent, n.kappa, n.h_y, n.h_yy, n.h_ys,
+                                               n.h_s_partial, n.h_ss_partial)
     result.append(
         make_function(
             "pumping_chain",

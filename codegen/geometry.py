@@ -1,11 +1,17 @@
 """Geometry of the feet path and of the centre-of-mass path (physics.md §1).
 
-The feet path is described locally by its tangent angle θ, signed curvature κ and
-dκ/dσ in arc length σ. With ``T = (cos θ, sin θ)``, ``N = M T = (−sin θ, cos θ)``,
-``dT/dσ = κN`` and ``dN/dσ = −κT``, the CoM path ``P(σ) = φ + hN`` has
+The feet path is described locally by its tangent angle θ (or its velocity α'),
+signed curvature κ and dκ/dσ in arc length σ. With ``T = (cos θ, sin θ)``,
+``N = M T = (−sin θ, cos θ)``, ``dT/dσ = κN`` and ``dN/dσ = −κT``, the CoM path
+``P(σ) = φ + hN`` has
 
-* ``P_σ  = (1 − hκ) T + h_σ N``
+* ``P_σ  = (1 − hκ) T + h_σ N``, so ``|P_σ| = √((1 − hκ)² + h_σ²)``;
 * ``P_σσ = −(2 h_σ κ + h κ_σ) T + (h_σσ + κ(1 − hκ)) N``.
+
+A pumping law h(y, s) of the feet height y and the arc length s gives ``h_σ`` and
+``h_σσ`` along the path by the chain rule (:func:`height_along_path`). Every model
+(the forward models, the torque functional, the variational problem) builds on these
+functions, so the frame, the CoM, its lever R = p − O and its curvature are written once.
 
 Curvature, never radius: flat sections have κ = 0.
 """
@@ -36,11 +42,62 @@ def frame(theta: sp.Expr) -> tuple[sp.Matrix, sp.Matrix]:
     return tangent, rotate(tangent)
 
 
+def frame_of_velocity(velocity: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix, sp.Expr]:
+    """``T = α'/|α'|``, ``N = M T`` and the speed ``|α'|`` of a feet velocity α'."""
+    speed = sp.sqrt(dot(velocity, velocity))
+    tangent = velocity / speed
+    return tangent, rotate(tangent), speed
+
+
+def curvature_of(velocity: sp.Matrix, acceleration: sp.Matrix) -> sp.Expr:
+    """Signed curvature ``κ = (α' × α'')/|α'|³`` of a path with velocity α' and α''."""
+    return cross(velocity, acceleration) / sp.sqrt(dot(velocity, velocity)) ** 3
+
+
+def height_along_path(tangent: sp.Matrix, kappa, h_y, h_yy=0, h_ys=0, h_s=0, h_ss=0):
+    """``(h_σ, h_σσ)`` of a pumping law h(y, s) along the path (chain rule).
+
+    ``h_y … h_ss`` are the partial derivatives in the feet height y and the arc length s;
+    with ``T = (cos θ, sin θ)``, dy/dσ = sin θ and d(sin θ)/dσ = κ cos θ.
+    """
+    cos, sin = tangent[0], tangent[1]
+    h_sigma = h_y * sin + h_s
+    h_sigma_sigma = h_yy * sin**2 + h_y * kappa * cos + 2 * h_ys * sin + h_ss
+    return h_sigma, h_sigma_sigma
+
+
+def com_position(feet: sp.Matrix, normal: sp.Matrix, h) -> sp.Matrix:
+    """The CoM ``p = φ + hN``, at height h above the feet φ along the ramp normal."""
+    return feet + h * normal
+
+
+def torque_radius(com: sp.Matrix, origin_x, origin_y) -> sp.Matrix:
+    """The paper's lever ``R = p − O`` from the torque origin O to the CoM."""
+    return com - sp.Matrix([origin_x, origin_y])
+
+
+def com_velocity_per_rate(tangent: sp.Matrix, normal: sp.Matrix, kappa, h,
+                          h_s) -> sp.Matrix:
+    """``P_σ = (1 − hκ) T + h_σ N``: the CoM velocity per unit feet arc-length rate."""
+    return (1 - h * kappa) * tangent + h_s * normal
+
+
+def com_speed_per_rate(kappa, h, h_s) -> sp.Expr:
+    """``|P_σ| = √((1 − hκ)² + h_σ²)``: the CoM speed per unit feet arc-length rate."""
+    return sp.sqrt((1 - h * kappa) ** 2 + h_s**2)
+
+
+def along_com_path(vector: sp.Matrix, tangent: sp.Matrix, normal: sp.Matrix, kappa, h,
+                   h_s) -> sp.Expr:
+    """``v · P_σ = (1 − hκ)(v · T) + h_σ (v · N)`` in the ramp's frame."""
+    return (1 - h * kappa) * vector.dot(tangent) + h_s * vector.dot(normal)
+
+
 def com_path_derivatives(theta, kappa, kappa_s, h, h_s, h_ss) -> tuple[sp.Matrix, sp.Matrix]:
     """Return ``P_σ`` and ``P_σσ`` of the CoM path in world coordinates."""
     tangent, normal = frame(theta)
     a = 1 - h * kappa
-    p_s = a * tangent + h_s * normal
+    p_s = com_velocity_per_rate(tangent, normal, kappa, h, h_s)
     p_ss = -(2 * h_s * kappa + h * kappa_s) * tangent + (h_ss + kappa * a) * normal
     return p_s, p_ss
 
@@ -53,7 +110,7 @@ def com_curvature_exact(kappa, kappa_s, h, h_s, h_ss) -> sp.Expr:
     """
     a = 1 - h * kappa
     numerator = kappa * a**2 + a * h_ss + kappa_s * h * h_s + 2 * kappa * h_s**2
-    return numerator / (a**2 + h_s**2) ** sp.Rational(3, 2)
+    return numerator / com_speed_per_rate(kappa, h, h_s) ** 3
 
 
 def com_curvature_paper(kappa, h, h_s) -> sp.Expr:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from codegen import (
     GENERATED_FILES,
+    arclength,
     euler_lagrange,
     forward,
     pumping,
@@ -26,6 +27,7 @@ MANIFEST = "manifest.c"
 #: group name -> builder of its functions; each group becomes ``generated/GROUP.c``.
 GROUPS: dict[str, Callable[[], list[CFunction]]] = {
     "forward": forward.functions,
+    "arclength": arclength.functions,
     "pumping": pumping.functions,
     "torque": torque.functions,
     "euler_lagrange": euler_lagrange.functions,

@@ -14,6 +14,9 @@ Named laws (their parameters are passed by pointer):
 * ``pump_standup`` -- a smooth stand-up from ``h1`` to ``h2`` as the feet rise from
   ``y1`` to ``y2``: ``h1 + (h2 − h1) S(z)``, ``z = (y − y1)/(y2 − y1)``, with the C³
   smoothstep ``S(z) = 35z⁴ − 84z⁵ + 70z⁶ − 20z⁷`` on [0, 1] (0 below, 1 above).
+
+``smoothstep7_coefficients`` (not a pumping law) gives the coefficients of S(t/L) in t,
+with which :class:`halfpipe_cli.ramps.QuarterPipe` blends its curvature jumps.
 """
 
 from __future__ import annotations
@@ -33,6 +36,25 @@ def smoothstep7(z: sp.Expr) -> sp.Expr:
     """The C³ smoothstep: 0 for z ≤ 0, 1 for z ≥ 1, ``35z⁴−84z⁵+70z⁶−20z⁷`` between."""
     polynomial = 35 * z**4 - 84 * z**5 + 70 * z**6 - 20 * z**7
     return sp.Piecewise((0, z <= 0), (1, z >= 1), (polynomial, True))
+
+
+def smoothstep7_polynomial(z: sp.Symbol) -> sp.Poly:
+    """The polynomial piece of :func:`smoothstep7` (its value for 0 < z < 1)."""
+    return sp.Poly(smoothstep7(z).args[-1][0], z)
+
+
+def smoothstep_coefficients_function() -> CFunction:
+    """Ascending coefficients in t of ``S(t/L)`` on [0, L]: a ramp's curvature blend."""
+    t, length = n.real("t"), n.real("length")
+    polynomial = smoothstep7_polynomial(t / length).as_expr()
+    scaled = sp.Poly(sp.expand(polynomial), t)
+    coefficients = [scaled.coeff_monomial(t**k) for k in range(8)]
+    return make_function(
+        "smoothstep7_coefficients",
+        "ascending coefficients c_k in t of the C3 smoothstep S(t/L), 0 <= t <= L",
+        [(length, "the length L over which S rises from 0 to 1 (m)")], [],
+        [(f"c{k}", c, f"coefficient of t^{k} (m^-{k})") for k, c in enumerate(coefficients)],
+    )
 
 
 def derivative_outputs(h: sp.Expr) -> list[tuple[str, sp.Expr, str]]:
@@ -58,7 +80,8 @@ def standup_expression(h1, h2, y1, y2) -> sp.Expr:
 
 
 def functions() -> list[CFunction]:
-    """The named pumping laws emitted to ``generated/pumping.c``."""
+    """The named pumping laws emitted to ``generated/pumping.c``, and the smoothstep's
+    coefficients (which a ramp's curvature blend uses too)."""
     h_const = n.real("h_const")
     offset, amplitude = n.real("offset"), n.real("amplitude")
     steepness, y_mid = n.real("steepness"), n.real("y_mid")
@@ -77,4 +100,5 @@ def functions() -> list[CFunction]:
             [(h1, "CoM height below y1 (m)"), (h2, "CoM height above y2 (m)"),
              (y1, "feet height where the stand-up starts (m)"),
              (y2, "feet height where it ends (m), > y1")]),
+        smoothstep_coefficients_function(),
     ]

@@ -47,12 +47,14 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre
 
 from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import CurvatureRamp
 
@@ -77,6 +79,9 @@ COEFFICIENT_MAX = 30.0
 CONTACT_MARGIN = 1e-3
 #: The speed constraint w ≥ SPEED_FLOOR v0² keeps iterates away from stalling.
 SPEED_FLOOR = 1e-3
+#: The floor of 1 − hκ in the inner model: iterates with hκ ≥ 1 are infeasible (the
+#: radius constraint rejects them) and the floor keeps their numbers finite.
+DENOMINATOR_FLOOR = 0.02
 #: Quadrature: Gauss–Lobatto nodes per panel and panels per B-spline interval.
 LOBATTO_NODES = 8
 PANELS = 30
@@ -325,41 +330,45 @@ class ArcLengthRide:
         kappa = (c @ self._B.T).reshape(shape) * scale[:, None, None]
         kappa_s = (c @ self._dB.T).reshape(shape) * (scale / length)[:, None, None]
         theta = (c @ self._IB.T).reshape(shape) * (math.pi / 2)
-        cos, sin = np.cos(theta), np.sin(theta)
-        x = self._cumulative(cos, length)
-        y = self._cumulative(sin, length)
+        x = self._cumulative(np.cos(theta), length)
+        y = self._cumulative(np.sin(theta), length)
         sigma = self.s[None, :, :] * length[:, None, None]
         if layout.pump_degree:
             b = self.pump_full(Z[:, layout.pump])
             h = (b @ self._P[0].T).reshape(shape)
-            h_s = (b @ self._P[1].T).reshape(shape) / length[:, None, None]
-            h_ss = (b @ self._P[2].T).reshape(shape) / (length**2)[:, None, None]
-            h_sigma, h_sigma2 = h_s, h_ss
+            h_sigma = (b @ self._P[1].T).reshape(shape) / length[:, None, None]
+            h_sigma2 = (b @ self._P[2].T).reshape(shape) / (length**2)[:, None, None]
         else:
-            values = self.pumping.evaluate(y.ravel(), sigma.ravel())
-            h, h_y, h_yy, h_s, h_ss, h_ys = (values[:, i].reshape(shape)
-                                              for i in (0, 1, 2, 5, 6, 7))
-            h_sigma = h_y * sin + h_s
-            h_sigma2 = h_yy * sin**2 + h_y * kappa * cos + 2 * h_ys * sin + h_ss
-        margin = 1 - h * kappa
-        d = np.maximum(margin, 0.02)  # iterates with h κ ≥ 1 are infeasible; keep finite
-        a = 2 * h_sigma * kappa / d
-        rhs = -2 * g * d * sin
-        A = self._cumulative(a, length)
-        d0, hs0 = d[:, 0, 0], h_sigma[:, 0, 0]
-        w0 = d0**2 * self.v0**2 / (d0**2 + hs0**2)
-        A = np.minimum(A, 50.0)
+            along = self.pumping.along(SimpleNamespace(y=y.ravel(), theta=theta.ravel(),
+                                                       kappa=kappa.ravel()), sigma.ravel())
+            h, h_sigma, h_sigma2 = (along[:, i].reshape(shape) for i in range(3))
+        a, rhs, d = self._emitted("arc_length_coefficients", (theta, kappa, h, h_sigma),
+                                  (g, DENOMINATOR_FLOOR))
+        A = np.minimum(self._cumulative(a, length), 50.0)
+        w0 = self._emitted("arc_length_start", (kappa[:, :1, :1], h[:, :1, :1],
+                                                h_sigma[:, :1, :1],
+                                                np.full((k, 1, 1), self.v0)),
+                           (DENOMINATOR_FLOOR,))[0]
         integral = self._cumulative(rhs * np.exp(-A), length)
-        w = np.exp(A) * (w0[:, None, None] + integral)
-        q = w / d**2
-        w_s = a * w + rhs
-        q_s = (w_s * d + 2 * w * (h_sigma * kappa + h * kappa_s)) / d**3
-        load = (h_sigma2 + kappa * d) * q + 0.5 * h_sigma * q_s + g * cos
+        w = np.exp(A) * (w0 + integral)
+        _, _, force, kh, air = self._emitted(
+            "arc_length_state", (theta, kappa, kappa_s, h, h_sigma, h_sigma2, w),
+            (g, DENOMINATOR_FLOOR))
         return {"sigma": sigma, "kappa": kappa, "theta": theta, "x": x, "y": y, "h": h,
-                "h_sigma": h_sigma, "kh": h * kappa, "w": w, "load": load / g,
-                "length": length, "air": w[:, -1, -1] / (2 * g),
+                "h_sigma": h_sigma, "kh": kh, "w": w, "load": force / g,
+                "length": length, "air": air[:, -1, -1],
                 "lip_x": x[:, -1, -1], "lip_y": y[:, -1, -1],
                 "lip_theta": theta[:, -1, -1]}
+
+    @staticmethod
+    def _emitted(name: str, inputs: tuple[np.ndarray, ...],
+                 params: tuple[float, ...]) -> list[np.ndarray]:
+        """The outputs of the emitted function ``hp_NAME`` at every point of ``inputs``
+        (arrays of one shape), each of that shape."""
+        shape = inputs[0].shape
+        points = np.stack([np.broadcast_to(v, shape).ravel() for v in inputs], axis=1)
+        out = load_model().function(name)(points, params)
+        return [out[:, j].reshape(shape) for j in range(out.shape[1])]
 
 
 # --- the optimisation problem ---------------------------------------------------------

@@ -568,10 +568,9 @@ class CurvatureRamp(Ramp):
 
 
 def smoothstep_coefficients(length: float) -> np.ndarray:
-    """Ascending coefficients in t of the C³ smoothstep ``S(t/length)`` (codegen.pumping)."""
-    s = np.zeros(8)
-    s[4], s[5], s[6], s[7] = 35.0, -84.0, 70.0, -20.0
-    return s / length ** np.arange(8)
+    """Ascending coefficients in t of the C³ smoothstep ``S(t/length)`` (the emitted
+    ``smoothstep7_coefficients``, derived in codegen.pumping)."""
+    return load_model().function("smoothstep7_coefficients")([float(length)])
 
 
 class QuarterPipe(CurvatureRamp):
@@ -660,8 +659,9 @@ class QuarterPipe(CurvatureRamp):
                      if len(np.trim_zeros(c, "b")) == 1 and c[0] > 0)
         middle = (self.breaks[index] + self.breaks[index + 1]) / 2
         point = self.evaluate(middle)
-        return (float(point.x[0] - math.sin(point.theta[0]) * self.radius),
-                float(point.y[0] + math.cos(point.theta[0]) * self.radius))
+        centre = load_model().function("centre_of_curvature")(
+            [point.x[0], point.y[0], point.theta[0], point.kappa[0]])
+        return (float(centre[0]), float(centre[1]))
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": self.kind, "radius": self.radius, "flat": self.flat,

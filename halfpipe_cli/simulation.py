@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from halfpipe_cli.errors import InputError
+from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
 from halfpipe_cli.ramps import Jump, Ramp, SplineRamp, find_jumps, ramp_from_section
 from halfpipe_cli.ride import (
@@ -904,7 +905,9 @@ def origin_at_the_start(ramp: Ramp, pumping: Pumping, origin: Sequence[float]) -
     start = ramp.evaluate(ramp.u_start)
     x, y, theta = float(start.x[0]), float(start.y[0]), float(start.theta[0])
     h = float(pumping.evaluate(y, 0.0)[0, 0])
-    com = (x - h * math.sin(theta), y + h * math.cos(theta))  # feet + h N
+    # com_state's position (feet + h N); curvature, h_sigma, speed and g do not enter it.
+    state = load_model().function("com_state")([x, y, theta, 0.0, h, 0.0, 0.0], [1.0])
+    com = (float(state[0]), float(state[1]))
     if math.dist(com, origin) <= 1e-9 * max(1.0, math.hypot(*com)):
         return (f"the torque origin O = ({origin[0]:g}, {origin[1]:g}) m is the CoM's start "
                 "point, where the paper's lever R = P - O vanishes; choose another origin "

@@ -252,11 +252,12 @@ typedef struct {
     double speed;          /* sigma' */
     double accel;          /* sigma'' */
     double lambda;         /* normal force per mass (m/s^2) */
+    double power;          /* pumping power per mass dE/dt / m (W/kg) */
     double one_minus_hk;
     double denominator;    /* 1 - h kappa - h_s^2/2 */
     double lever;          /* R x P_sigma */
     double lever_ratio;    /* |R x P_sigma| / (|R| |P_sigma|) */
-    double com[5];         /* x, y, vx, vy, E/m */
+    double com[6];         /* x, y, vx, vy, E/m, |p'| (hp_com_state) */
 } ride_local;
 
 static int ride_valid(const hp_ride *ride)
@@ -270,8 +271,7 @@ static int ride_valid(const hp_ride *ride)
 
 static void ride_local_eval(const hp_ride *ride, int segment, const double *y, ride_local *L)
 {
-    double pin[2], pout[8], cin[7], cout[2], min[9], mout[4], par[3];
-    double st, ct, a, ps_x, ps_y, ps_norm, r_x, r_y;
+    double pin[2], pout[8], cin[7], cout[2], min[9], mout[6], par[3];
     hp_ramp_eval(&ride->ramp, segment, y[0], &L->pt);
     pin[0] = L->pt.y;
     pin[1] = y[1];
@@ -303,8 +303,24 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
         hp_forward_exact(min, par, mout);
         L->accel = mout[0];
         L->lambda = mout[1];
+        L->power = mout[2];
+        L->one_minus_hk = mout[3];
+        {
+            /* The paper's lever about O, reported for the exact model's ride too. */
+            double lin[6], lout[3];
+            lin[0] = L->pt.x;
+            lin[1] = L->pt.y;
+            lin[2] = L->pt.theta;
+            lin[3] = L->pt.kappa;
+            lin[4] = L->h;
+            lin[5] = L->h_s;
+            hp_paper_lever(lin, par + 1, lout);
+            L->lever = lout[0];
+            L->lever_ratio = lout[1];
+            L->denominator = lout[2];
+        }
     } else {
-        double nin[8], nout[1];
+        double nin[8], nout[2];
         min[0] = L->pt.x;
         min[1] = L->pt.y;
         min[2] = L->pt.theta;
@@ -326,24 +342,16 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
                 hp_forward_paper_exact_tangential(min, par, mout);
         }
         L->accel = mout[0];
+        L->lever = mout[1];
+        L->denominator = mout[3];
+        L->one_minus_hk = mout[4];
+        L->lever_ratio = mout[5];
         memcpy(nin, min + 2, 7 * sizeof(double));
         nin[7] = L->accel;
         hp_normal_force(nin, par, nout);
         L->lambda = nout[0];
+        L->power = nout[1];
     }
-
-    st = sin(L->pt.theta);
-    ct = cos(L->pt.theta);
-    a = 1.0 - L->h * L->pt.kappa;
-    L->one_minus_hk = a;
-    L->denominator = a - 0.5 * L->h_s * L->h_s;
-    ps_x = a * ct - L->h_s * st;
-    ps_y = a * st + L->h_s * ct;
-    ps_norm = sqrt(ps_x * ps_x + ps_y * ps_y);
-    r_x = L->pt.x - L->h * st - ride->origin_x;
-    r_y = L->pt.y + L->h * ct - ride->origin_y;
-    L->lever = r_x * ps_y - r_y * ps_x;
-    L->lever_ratio = fabs(L->lever) / (sqrt(r_x * r_x + r_y * r_y) * ps_norm);
 
     {
         double sin_[7];
@@ -365,7 +373,7 @@ typedef struct {
     double metric;
     double accel;
     double lambda;
-    double h_s;
+    double power;
     double margin;     /* ride_singular_margin */
 } ride_fast;
 
@@ -382,7 +390,7 @@ static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ri
         F->metric = L.pt.metric;
         F->accel = L.accel;
         F->lambda = L.lambda;
-        F->h_s = L.h_s;
+        F->power = L.power;
         F->margin = ride_singular_margin(ride, &L, NULL);
         return;
     }
@@ -414,8 +422,8 @@ static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ri
     F->metric = pt.metric;
     F->accel = mout[0];
     F->lambda = mout[1];
-    F->h_s = cout[0];
-    F->margin = (1.0 - h * pt.kappa) - RIDE_CENTRE_MARGIN;
+    F->power = mout[2];
+    F->margin = mout[3] - RIDE_CENTRE_MARGIN;
 }
 
 static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason)
@@ -461,7 +469,7 @@ int hp_ride_initial_state(const hp_ride *ride, double *y0)
     y0[2] = 1.0;
     y0[3] = 0.0;
     ride_local_eval(ride, 0, y0, &L);
-    ps = sqrt(L.one_minus_hk * L.one_minus_hk + L.h_s * L.h_s);
+    ps = L.com[5]; /* |P_sigma|, the CoM speed at sigma' = 1 */
     y0[2] = ride->v0 / ps;
     return all_finite(y0, HP_RIDE_NSTATE) && ps > 0.0 ? 0 : HP_RIDE_NONFINITE;
 }
@@ -471,7 +479,7 @@ static void ride_derivatives(const ride_local *L, double *dydt)
     dydt[0] = L->speed / L->pt.metric;
     dydt[1] = L->speed;
     dydt[2] = L->accel;
-    dydt[3] = L->lambda * L->h_s * L->speed;
+    dydt[3] = L->power;
 }
 
 static void fast_derivatives(const ride_fast *F, const double *y, double *dydt)
@@ -479,7 +487,7 @@ static void fast_derivatives(const ride_fast *F, const double *y, double *dydt)
     dydt[0] = y[2] / F->metric;
     dydt[1] = y[2];
     dydt[2] = F->accel;
-    dydt[3] = F->lambda * F->h_s * y[2];
+    dydt[3] = F->power;
 }
 
 int hp_ride_rhs(const hp_ride *ride, int segment, double t, const double *y, double *dydt)
@@ -587,7 +595,7 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
         o[HP_OBS_ACCEL] = L.accel;
         o[HP_OBS_NORMAL_FORCE] = L.lambda;
         o[HP_OBS_ENERGY] = L.com[4];
-        o[HP_OBS_PUMPING_POWER] = L.lambda * L.h_s * L.speed;
+        o[HP_OBS_PUMPING_POWER] = L.power;
         o[HP_OBS_ONE_MINUS_HK] = L.one_minus_hk;
         o[HP_OBS_DENOMINATOR] = L.denominator;
         o[HP_OBS_LEVER] = L.lever;

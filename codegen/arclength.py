@@ -1,0 +1,146 @@
+"""The exact model with arc length σ as the independent variable (physics.md §3, §5).
+
+When the pumping law depends on position only, the feet's speed along the ramp is a
+function of σ, and with ``σ'' = ½ d(σ'²)/dσ`` the exact model's equation of motion
+(:func:`codegen.forward.exact_acceleration`) becomes *linear* in
+
+    w = ((1 − hκ) σ')² = D² σ'²,   D = 1 − hκ,
+
+the square of the CoM's speed along the ramp tangent (κ_σ drops out of the coefficient,
+and at a vertical lip the CoM's vertical speed is √w)::
+
+    dw/dσ = A w + B,   A = 2 h_σ κ / D,   B = −2 g D sin θ.
+
+A caller solves it by an integrating factor (quadrature) and then needs, at every node,
+σ'², σ'', the normal force λ/m (:func:`codegen.forward.normal_force_per_mass`) and the
+constraint quantities; all come from the same two forward-model expressions, so a force
+added there (friction, drag: physics.md §5, linear in w as well) reaches this form too.
+
+``D`` is floored at a parameter ``d_min`` (``D = max(1 − hκ, d_min)``): where hκ ≥ 1 the
+CoM is beyond the centre of curvature, an optimiser's iterate that its constraints
+reject, and the floor keeps its numbers finite. Everywhere hκ < 1 − d_min the model is
+exact.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import sympy as sp
+
+from codegen import notation as n
+from codegen.emit import CFunction, make_function
+from codegen.forward import exact_acceleration, normal_force_per_mass
+from codegen.geometry import com_speed_per_rate
+
+#: w = D² σ'², the state of the arc-length form.
+w = n.real("w")
+#: The floor of D = 1 − hκ (see the module docstring).
+d_min = n.real("d_min")
+#: The CoM speed at a point (m/s), an input of the start value of w.
+com_speed = n.real("com_speed")
+_D = n.real("D")  # stands for 1 − hκ while deriving
+_U = n.real("u")  # stands for σ'² while deriving
+_S = n.real("sigma")
+
+
+def _in_terms_of(expr: sp.Expr) -> sp.Expr:
+    """``expr`` with σ'² written ``u`` and 1 − hκ written ``D``."""
+    replaced = expr.xreplace({n.speed**2: _U}).xreplace({1 - n.h * n.kappa: _D})
+    if n.speed in replaced.free_symbols:
+        raise ValueError(f"not a function of sigma'^2: {expr}")
+    return replaced
+
+
+def _denominator_rate() -> sp.Expr:
+    """dD/dσ of D = 1 − h(σ)κ(σ), in h, h_σ, κ, κ_σ."""
+    h_of, kappa_of = sp.Function("h")(_S), sp.Function("kappa")(_S)
+    rate = sp.diff(1 - h_of * kappa_of, _S)
+    return rate.xreplace({sp.Derivative(h_of, _S): n.h_s, sp.Derivative(kappa_of, _S): n.kappa_s,
+                          h_of: n.h, kappa_of: n.kappa})
+
+
+@functools.cache
+def arc_length_equation() -> dict[str, sp.Expr]:
+    """The linear equation ``dw/dσ = A w + B`` and the local quantities at a given w.
+
+    Expressions in θ, κ, κ_σ, h, h_σ, h_σσ, w, g and the symbol ``D`` (for 1 − hκ):
+    ``A``, ``B``; ``speed_squared`` σ'², ``accel`` σ'', ``normal_force`` λ/m.
+    """
+    accel_of_u = _in_terms_of(exact_acceleration())
+    # d(D² u)/dσ = 2 D D_σ u + D² du/dσ, and du/dσ = 2σ''.
+    rate = 2 * _D * _denominator_rate() * _U + _D**2 * 2 * accel_of_u
+    rate = sp.expand(rate.xreplace({_U: w / _D**2}))
+    if sp.diff(rate, w, 2) != 0:
+        raise ValueError("the arc-length form is not linear in w")
+    slope = sp.factor(sp.diff(rate, w))
+    source = sp.factor(rate.xreplace({w: 0}))
+    speed_squared = w / _D**2
+    accel = accel_of_u.xreplace({_U: speed_squared})
+    force = _in_terms_of(normal_force_per_mass(n.accel)).xreplace({_U: speed_squared})
+    force = force.xreplace({n.accel: accel})
+    return {"A": slope, "B": source, "speed_squared": speed_squared, "accel": accel,
+            "normal_force": force}
+
+
+def start_value() -> sp.Expr:
+    """w at a point where the CoM moves at ``com_speed``: |P_σ|² σ'² = v², w = D² σ'²."""
+    per_rate = com_speed_per_rate(n.kappa, n.h, n.h_s).xreplace({1 - n.h * n.kappa: _D})
+    return _D**2 * com_speed**2 / per_rate**2
+
+
+def floored(expr: sp.Expr) -> sp.Expr:
+    """``expr`` with D = max(1 − hκ, d_min)."""
+    return expr.xreplace({_D: sp.Max(1 - n.h * n.kappa, d_min)})
+
+
+_GEOMETRY = [
+    (n.theta, "tangent angle of the feet path (rad)"),
+    (n.kappa, "signed curvature of the feet path (1/m)"),
+]
+_PUMPING = [
+    (n.h, "CoM height above the feet along the normal (m)"),
+    (n.h_s, "dh/dsigma"),
+]
+_PARAMS = [
+    (n.g, "gravitational acceleration (m/s^2)"),
+    (d_min, "floor of D = 1 - h kappa (keeps iterates with h kappa >= 1 finite)"),
+]
+
+
+def functions() -> list[CFunction]:
+    """The arc-length form emitted to ``generated/arclength.c``."""
+    eq = arc_length_equation()
+    state_inputs = (_GEOMETRY + [(n.kappa_s, "d kappa / d sigma (1/m^2)")] + _PUMPING
+                    + [(n.h_ss, "d2h/dsigma2 (1/m)"),
+                       (w, "w = ((1 - h kappa) sigma')^2 (m^2/s^2)")])
+    return [
+        make_function(
+            "arc_length_coefficients",
+            "exact model along sigma: dw/dsigma = A w + B for w = ((1 - h kappa) sigma')^2",
+            _GEOMETRY + _PUMPING, _PARAMS,
+            [("A", floored(eq["A"]), "coefficient of w in dw/dsigma (1/m)"),
+             ("B", floored(eq["B"]), "source of dw/dsigma (m/s^2)"),
+             ("com_denominator", floored(_D), "D = 1 - h kappa, floored at d_min")],
+        ),
+        make_function(
+            "arc_length_state",
+            "exact model along sigma at a known w: sigma'^2, sigma'', lambda/m, h kappa, air",
+            state_inputs, _PARAMS,
+            [("speed_squared", floored(eq["speed_squared"]), "sigma'^2 (m^2/s^2)"),
+             ("d2s_dt2", floored(eq["accel"]), "sigma'' (m/s^2)"),
+             ("normal_force_per_mass", floored(eq["normal_force"]),
+              "lambda/m along the ramp normal (m/s^2)"),
+             ("h_kappa", n.h * n.kappa,
+              "h kappa: the CoM is inside the centre of curvature while < 1"),
+             ("air_height_at_vertical_lip", w / (2 * n.g),
+              "w/(2g): the CoM's air height if the ramp ends here in a vertical lip (m)")],
+        ),
+        make_function(
+            "arc_length_start",
+            "w where the CoM moves at a given speed: w = D^2 v^2 / (D^2 + h_sigma^2)",
+            [(n.kappa, "curvature (1/m)"), *_PUMPING, (com_speed, "CoM speed |p'| (m/s)")],
+            [(d_min, _PARAMS[1][1])],
+            [("w", floored(start_value()), "w = ((1 - h kappa) sigma')^2 (m^2/s^2)")],
+        ),
+    ]
