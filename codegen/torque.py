@@ -24,7 +24,18 @@ import sympy as sp
 
 from codegen import notation as n
 from codegen.emit import CFunction, make_function
-from codegen.geometry import cross, dot, rotate
+from codegen.geometry import (
+    com_curvature_paper,
+    com_position,
+    com_speed_per_rate,
+    com_velocity_per_rate,
+    curvature_of,
+    dot,
+    frame_of_velocity,
+    height_along_path,
+    paper_curvature_denominator,
+    torque_radius,
+)
 from codegen.program import Program
 
 height_law = sp.Function("h", real=True)
@@ -43,17 +54,15 @@ def kinematics(xs=n.x_paper, h_of_y=None) -> dict[str, sp.Expr | sp.Matrix]:
     """Return the intermediate quantities of τ as expressions in ``xs``."""
     x1, x2, x3, x4, x5, x6 = xs
     h = height_law(x2) if h_of_y is None else h_of_y
-    speed = sp.sqrt(x3**2 + x4**2)
     velocity = sp.Matrix([x3, x4])
-    tangent = velocity / speed
-    normal = rotate(tangent)
-    curvature = cross(velocity, sp.Matrix([x5, x6])) / speed**3
-    h_sigma = sp.diff(h, x2) * x4 / speed
-    com = sp.Matrix([x1, x2]) + h * normal
-    com_velocity = speed * ((1 - h * curvature) * tangent + h_sigma * normal)
-    radius = com - sp.Matrix([n.origin_x, n.origin_y])
-    com_speed = speed * sp.sqrt((1 - h * curvature) ** 2 + h_sigma**2)
-    com_curvature = curvature / (1 - h * curvature - h_sigma**2 / 2)
+    tangent, normal, speed = frame_of_velocity(velocity)
+    curvature = curvature_of(velocity, sp.Matrix([x5, x6]))
+    h_sigma, _ = height_along_path(tangent, curvature, sp.diff(h, x2))
+    com = com_position(sp.Matrix([x1, x2]), normal, h)
+    com_velocity = speed * com_velocity_per_rate(tangent, normal, curvature, h, h_sigma)
+    radius = torque_radius(com, n.origin_x, n.origin_y)
+    com_speed = speed * com_speed_per_rate(curvature, h, h_sigma)
+    com_curvature = com_curvature_paper(curvature, h, h_sigma)
     tau = -n.mass * n.g * radius[0] + n.mass * com_speed * com_curvature * dot(radius, com_velocity)
     return {
         "speed": speed,
@@ -190,7 +199,8 @@ def functions() -> list[CFunction]:
         ("com_vx", kin["com_velocity"][0], "p_x' (m/s)"),
         ("com_vy", kin["com_velocity"][1], "p_y' (m/s)"),
         ("curvature", kin["curvature"], "kappa of the feet path (1/m)"),
-        ("curvature_denominator", 1 - kin["h"] * kin["curvature"] - kin["h_sigma"] ** 2 / 2,
+        ("curvature_denominator",
+         paper_curvature_denominator(kin["curvature"], kin["h"], kin["h_sigma"]),
          "1 - h kappa - h_sigma^2/2 (tau is singular where it vanishes)"),
     ]
     torque_outputs = [(name, replace_height_law(e, xs[1]), d) for name, e, d in torque_outputs]

@@ -38,6 +38,16 @@ import sympy as sp
 
 from codegen import notation as n
 from codegen.emit import CFunction, make_function
+from codegen.geometry import (
+    along_com_path,
+    com_curvature_paper,
+    com_position,
+    com_speed_per_rate,
+    com_velocity_per_rate,
+    frame,
+    height_along_path,
+    torque_radius,
+)
 from codegen.program import Program
 from codegen.torque import PARAMS
 
@@ -81,16 +91,15 @@ def lagrangian() -> dict[str, sp.Expr]:
     """Λ and its ingredients in the reduced variables (x, y, θ, v, κ) and h0, h1."""
     x, y, theta, v, kappa = STATE[:5]
     h, dh = H[0], H[1]
-    tangent = sp.Matrix([sp.cos(theta), sp.sin(theta)])
-    normal = sp.Matrix([-sp.sin(theta), sp.cos(theta)])
-    h_sigma = dh * sp.sin(theta)
-    radius = sp.Matrix([x, y]) + h * normal - sp.Matrix([n.origin_x, n.origin_y])
-    a = 1 - h * kappa
-    lever = a * radius.dot(tangent) + h_sigma * radius.dot(normal)
-    g_factor = sp.sqrt(a**2 + h_sigma**2) * kappa * lever / (1 - h * kappa - h_sigma**2 / 2)
+    tangent, normal = frame(theta)
+    h_sigma, _ = height_along_path(tangent, kappa, dh)
+    com = com_position(sp.Matrix([x, y]), normal, h)
+    radius = torque_radius(com, n.origin_x, n.origin_y)
+    lever = along_com_path(radius, tangent, normal, kappa, h, h_sigma)
+    g_factor = (com_speed_per_rate(kappa, h, h_sigma) * com_curvature_paper(kappa, h, h_sigma)
+                * lever)
     lam = -n.mass * n.g * radius[0] + n.mass * v**2 * g_factor
-    com = sp.Matrix([x, y]) + h * normal
-    com_velocity = v * (a * tangent + h_sigma * normal)
+    com_velocity = v * com_velocity_per_rate(tangent, normal, kappa, h, h_sigma)
     return {"Lambda": lam, "G": g_factor, "lever": lever, "com_x": com[0], "com_y": com[1],
             "com_vx": com_velocity[0], "com_vy": com_velocity[1],
             "cos": tangent[0], "sin": tangent[1]}
@@ -131,16 +140,11 @@ def reduced_equations() -> dict[str, object]:
         "A": m * v * g_k, "P": m * v * b_factor, "Lambda_kappa": lam_k,
         "p1": (m * v * b_factor * cos - mu * sin, m * v * b_factor * sin + mu * cos),
         "p2": (-m * g_k * sin, m * g_k * cos),
-        "free_end": -n.mass * n.g * (x - h_times_sin() - n.origin_x) - m * v**2 * g_factor,
+        "free_end": -n.mass * n.g * (parts["com_x"] - n.origin_x) - m * v**2 * g_factor,
         "hessian": (hess_vv, hess_vw, hess_ww),
         "legendre_det": m**2 * (2 * g_factor * g_kk - g_k**2),
         "pencil_det": m**2 * v * (g_k**2 - 2 * g_factor * g_kk),
     }
-
-
-def h_times_sin() -> sp.Expr:
-    """h sin θ (so that R_x = α_x − h sin θ − O_x)."""
-    return H[0] * sp.sin(n.theta)
 
 
 def with_jacobian(outputs: Sequence[sp.Expr], variables: Sequence[sp.Symbol],
@@ -173,16 +177,6 @@ def with_jacobian(outputs: Sequence[sp.Expr], variables: Sequence[sp.Symbol],
 
 def _jacobian_ports(names: Sequence[str], variables: Sequence[str]) -> list[tuple[str, str]]:
     return [(f"d_{o}_d_{v}", f"d {o} / d {v}") for o in names for v in variables]
-
-
-def rhs_expressions() -> list[sp.Expr]:
-    """f(y) = (α', θ', v', κ', μ') with (v', κ') = M⁻¹ r by Cramer's rule (for tests)."""
-    eq = reduced_equations()
-    (m11, m12), (m21, m22) = eq["pencil"]
-    r1, r2 = eq["r"]
-    det = m11 * m22 - m12 * m21
-    return [*eq["z_dot"], (m22 * r1 - m12 * r2) / det, (m11 * r2 - m21 * r1) / det,
-            eq["mu_dot"]]
 
 
 PENCIL_NAMES = ("M11", "M12", "M21", "M22", "r1", "r2", "dmu_dt")

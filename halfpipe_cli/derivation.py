@@ -26,7 +26,6 @@ from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.scenario import Scenario, parse_numbers, resolve
 
 X_NAMES = ("x1", "x2", "x3", "x4", "x5", "x6")
-X_MEANING = ("alpha_x", "alpha_y", "alpha_x'", "alpha_y'", "alpha_x''", "alpha_y''")
 SINGULAR_TOLERANCE = 1e-9
 
 

@@ -34,6 +34,7 @@ RANGES = {
     "h_const": (0.5, 1.2), "offset": (0.8, 1.2), "amplitude": (0.5, 1.0),
     "steepness": (1.0, 6.0), "y_mid": (2.0, 5.0), "y1": (0.0, 1.0), "y2": (1.5, 3.0),
     "mu": (-1500.0, 1500.0),
+    "w": (1.0, 100.0), "d_min": (0.01, 0.05), "com_speed": (1.0, 12.0), "length": (0.2, 2.0),
 }
 PUMP_PARAMETER_RANGES = {"h1": (0.5, 0.7), "h2": (0.9, 1.1)}  # clash with h-derivative names
 
@@ -111,7 +112,8 @@ def test_function_matches_sympy(model, rng, name):
 
 SMALL = ["forward_exact", "normal_force", "forward_paper_approx_full",
          "forward_paper_exact_tangential", "com_state", "pumping_chain", "pump_standup",
-         "pump_arctan", "torque"]
+         "pump_arctan", "torque", "arc_length_coefficients", "arc_length_state",
+         "arc_length_start", "paper_lever", "centre_of_curvature", "smoothstep7_coefficients"]
 
 
 @pytest.mark.parametrize("name", SMALL)
