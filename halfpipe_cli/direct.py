@@ -36,7 +36,10 @@ solved by an integrating factor with composite Gauss–Lobatto quadrature (w is
 continuous where κ jumps: the exact junction rule). The normal force
 ``λ/m = (h_σσ + κ(1 − hκ)) σ'² + h_σ σ'' + g cos θ`` follows at every node, and at the
 vertical lip the CoM's vertical speed is ``√w`` exactly, so the air height is
-``w(L)/(2g)``. Every optimum is ridden again in compiled code
+``w(L)/(2g)``. These formulas are derived in ``codegen/arclength.py`` and emitted
+(``arc_length_coefficients``, ``arc_length_state``, ``arc_length_start``; h_σ, h_σσ of a
+given law by ``pumping_chain``); this module holds the basis, the quadrature and the
+optimisation. Every optimum is ridden again in compiled code
 (:class:`~halfpipe_cli.batch.RideProblem`, the native DOP853 in time) and the two must
 agree; :mod:`halfpipe_cli.optimisation` then re-simulates it with both models.
 """
@@ -738,6 +741,12 @@ class DirectProblem:
         f, eq, ineq, _ = self._values(z[None, :])
         return self._remember(key, (f[0], eq[0], ineq[0]))
 
+    def air_height(self, z: np.ndarray) -> float:
+        """The inner model's air height at z (m): w/(2g) at the lip, which the equality
+        constraints make vertical."""
+        with np.errstate(all="ignore"):
+            return float(self.model.evaluate(np.asarray(z, dtype=float))["air"][0])
+
     def _jacobian(self, z: np.ndarray) -> tuple:
         """Central-difference Jacobians of the objective and the constraints at z (cached;
         one batched evaluation of 2 len(z) rides)."""
@@ -853,10 +862,9 @@ class DirectProblem:
         def callback(zk: np.ndarray) -> None:
             state["iteration"] += 1
             if progress is not None:
-                value = self._point(zk)
                 worst, _ = self.violation(zk)
                 progress(Progress(index, o.starts, state["iteration"], o.max_iterations,
-                                  -float(value[0]) * self.v0**2 / (2 * self.g), worst))
+                                  self.air_height(zk), worst))
 
         constraints = [
             {"type": "eq", "fun": lambda z: self._point(z)[1],
@@ -872,9 +880,8 @@ class DirectProblem:
                                   options={"maxiter": o.max_iterations, "ftol": FTOL})
             z = np.asarray(result.x, dtype=float)
             with np.errstate(all="ignore"):
-                value = self._point(z)
                 worst, which = self.violation(z)
-            air = -float(value[0]) * self.v0**2 / (2 * self.g)
+            air = self.air_height(z)
             finite = bool(np.isfinite(air) and np.isfinite(worst))
             out = StartResult(index, kind, bool(result.success) and finite,
                               str(result.message), int(result.nit),
