@@ -16,6 +16,11 @@ A caller solves it by an integrating factor (quadrature) and then needs, at ever
 constraint quantities; all come from the same two forward-model expressions, so a force
 added there (friction, drag: physics.md §5, linear in w as well) reaches this form too.
 
+:func:`arc_length_equation` returns the expressions by name, so that their derivatives
+with respect to the local inputs (for exact gradients with respect to a ramp's decision
+vector) can be taken after CSE with :meth:`codegen.program.Program.differentiate`, as the
+variational system does, and emitted beside them.
+
 ``D`` is floored at a parameter ``d_min`` (``D = max(1 − hκ, d_min)``): where hκ ≥ 1 the
 CoM is beyond the centre of curvature, an optimiser's iterate that its constraints
 reject, and the floor keeps its numbers finite. Everywhere hκ < 1 − d_min the model is
