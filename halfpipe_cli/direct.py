@@ -36,7 +36,10 @@ solved by an integrating factor with composite Gauss–Lobatto quadrature (w is
 continuous where κ jumps: the exact junction rule). The normal force
 ``λ/m = (h_σσ + κ(1 − hκ)) σ'² + h_σ σ'' + g cos θ`` follows at every node, and at the
 vertical lip the CoM's vertical speed is ``√w`` exactly, so the air height is
-``w(L)/(2g)``. Every optimum is ridden again in compiled code
+``w(L)/(2g)``. These formulas are derived in ``codegen/arclength.py`` and emitted
+(``arc_length_coefficients``, ``arc_length_state``, ``arc_length_start``; h_σ, h_σσ of a
+given law by ``pumping_chain``); this module holds the basis, the quadrature and the
+optimisation. Every optimum is ridden again in compiled code
 (:class:`~halfpipe_cli.batch.RideProblem`, the native DOP853 in time) and the two must
 agree; :mod:`halfpipe_cli.optimisation` then re-simulates it with both models.
 """
@@ -47,12 +50,14 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre
 
 from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import CurvatureRamp
 
@@ -77,6 +82,9 @@ COEFFICIENT_MAX = 30.0
 CONTACT_MARGIN = 1e-3
 #: The speed constraint w ≥ SPEED_FLOOR v0² keeps iterates away from stalling.
 SPEED_FLOOR = 1e-3
+#: The floor of 1 − hκ in the inner model: iterates with hκ ≥ 1 are infeasible (the
+#: radius constraint rejects them) and the floor keeps their numbers finite.
+DENOMINATOR_FLOOR = 0.02
 #: Quadrature: Gauss–Lobatto nodes per panel and panels per B-spline interval.
 LOBATTO_NODES = 8
 PANELS = 30
@@ -325,41 +333,45 @@ class ArcLengthRide:
         kappa = (c @ self._B.T).reshape(shape) * scale[:, None, None]
         kappa_s = (c @ self._dB.T).reshape(shape) * (scale / length)[:, None, None]
         theta = (c @ self._IB.T).reshape(shape) * (math.pi / 2)
-        cos, sin = np.cos(theta), np.sin(theta)
-        x = self._cumulative(cos, length)
-        y = self._cumulative(sin, length)
+        x = self._cumulative(np.cos(theta), length)
+        y = self._cumulative(np.sin(theta), length)
         sigma = self.s[None, :, :] * length[:, None, None]
         if layout.pump_degree:
             b = self.pump_full(Z[:, layout.pump])
             h = (b @ self._P[0].T).reshape(shape)
-            h_s = (b @ self._P[1].T).reshape(shape) / length[:, None, None]
-            h_ss = (b @ self._P[2].T).reshape(shape) / (length**2)[:, None, None]
-            h_sigma, h_sigma2 = h_s, h_ss
+            h_sigma = (b @ self._P[1].T).reshape(shape) / length[:, None, None]
+            h_sigma2 = (b @ self._P[2].T).reshape(shape) / (length**2)[:, None, None]
         else:
-            values = self.pumping.evaluate(y.ravel(), sigma.ravel())
-            h, h_y, h_yy, h_s, h_ss, h_ys = (values[:, i].reshape(shape)
-                                              for i in (0, 1, 2, 5, 6, 7))
-            h_sigma = h_y * sin + h_s
-            h_sigma2 = h_yy * sin**2 + h_y * kappa * cos + 2 * h_ys * sin + h_ss
-        margin = 1 - h * kappa
-        d = np.maximum(margin, 0.02)  # iterates with h κ ≥ 1 are infeasible; keep finite
-        a = 2 * h_sigma * kappa / d
-        rhs = -2 * g * d * sin
-        A = self._cumulative(a, length)
-        d0, hs0 = d[:, 0, 0], h_sigma[:, 0, 0]
-        w0 = d0**2 * self.v0**2 / (d0**2 + hs0**2)
-        A = np.minimum(A, 50.0)
+            along = self.pumping.along(SimpleNamespace(y=y.ravel(), theta=theta.ravel(),
+                                                       kappa=kappa.ravel()), sigma.ravel())
+            h, h_sigma, h_sigma2 = (along[:, i].reshape(shape) for i in range(3))
+        a, rhs, d = self._emitted("arc_length_coefficients", (theta, kappa, h, h_sigma),
+                                  (g, DENOMINATOR_FLOOR))
+        A = np.minimum(self._cumulative(a, length), 50.0)
+        w0 = self._emitted("arc_length_start", (kappa[:, :1, :1], h[:, :1, :1],
+                                                h_sigma[:, :1, :1],
+                                                np.full((k, 1, 1), self.v0)),
+                           (DENOMINATOR_FLOOR,))[0]
         integral = self._cumulative(rhs * np.exp(-A), length)
-        w = np.exp(A) * (w0[:, None, None] + integral)
-        q = w / d**2
-        w_s = a * w + rhs
-        q_s = (w_s * d + 2 * w * (h_sigma * kappa + h * kappa_s)) / d**3
-        load = (h_sigma2 + kappa * d) * q + 0.5 * h_sigma * q_s + g * cos
+        w = np.exp(A) * (w0 + integral)
+        _, _, force, kh, air = self._emitted(
+            "arc_length_state", (theta, kappa, kappa_s, h, h_sigma, h_sigma2, w),
+            (g, DENOMINATOR_FLOOR))
         return {"sigma": sigma, "kappa": kappa, "theta": theta, "x": x, "y": y, "h": h,
-                "h_sigma": h_sigma, "kh": h * kappa, "w": w, "load": load / g,
-                "length": length, "air": w[:, -1, -1] / (2 * g),
+                "h_sigma": h_sigma, "kh": kh, "w": w, "load": force / g,
+                "length": length, "air": air[:, -1, -1],
                 "lip_x": x[:, -1, -1], "lip_y": y[:, -1, -1],
                 "lip_theta": theta[:, -1, -1]}
+
+    @staticmethod
+    def _emitted(name: str, inputs: tuple[np.ndarray, ...],
+                 params: tuple[float, ...]) -> list[np.ndarray]:
+        """The outputs of the emitted function ``hp_NAME`` at every point of ``inputs``
+        (arrays of one shape), each of that shape."""
+        shape = inputs[0].shape
+        points = np.stack([np.broadcast_to(v, shape).ravel() for v in inputs], axis=1)
+        out = load_model().function(name)(points, params)
+        return [out[:, j].reshape(shape) for j in range(out.shape[1])]
 
 
 # --- the optimisation problem ---------------------------------------------------------
@@ -729,6 +741,12 @@ class DirectProblem:
         f, eq, ineq, _ = self._values(z[None, :])
         return self._remember(key, (f[0], eq[0], ineq[0]))
 
+    def air_height(self, z: np.ndarray) -> float:
+        """The inner model's air height at z (m): w/(2g) at the lip, which the equality
+        constraints make vertical."""
+        with np.errstate(all="ignore"):
+            return float(self.model.evaluate(np.asarray(z, dtype=float))["air"][0])
+
     def _jacobian(self, z: np.ndarray) -> tuple:
         """Central-difference Jacobians of the objective and the constraints at z (cached;
         one batched evaluation of 2 len(z) rides)."""
@@ -844,10 +862,9 @@ class DirectProblem:
         def callback(zk: np.ndarray) -> None:
             state["iteration"] += 1
             if progress is not None:
-                value = self._point(zk)
                 worst, _ = self.violation(zk)
                 progress(Progress(index, o.starts, state["iteration"], o.max_iterations,
-                                  -float(value[0]) * self.v0**2 / (2 * self.g), worst))
+                                  self.air_height(zk), worst))
 
         constraints = [
             {"type": "eq", "fun": lambda z: self._point(z)[1],
@@ -863,9 +880,8 @@ class DirectProblem:
                                   options={"maxiter": o.max_iterations, "ftol": FTOL})
             z = np.asarray(result.x, dtype=float)
             with np.errstate(all="ignore"):
-                value = self._point(z)
                 worst, which = self.violation(z)
-            air = -float(value[0]) * self.v0**2 / (2 * self.g)
+            air = self.air_height(z)
             finite = bool(np.isfinite(air) and np.isfinite(worst))
             out = StartResult(index, kind, bool(result.success) and finite,
                               str(result.message), int(result.nit),
