@@ -22,6 +22,8 @@ path (the text's reading); κ_p is the paper's approximation or the exact CoM cu
 
 from __future__ import annotations
 
+import functools
+
 import sympy as sp
 
 from codegen import notation as n
@@ -57,16 +59,99 @@ _G = [(n.g, "gravitational acceleration (m/s^2)")]
 _O = [(n.origin_x, "x of the torque origin O (m)"), (n.origin_y, "y of the torque origin O (m)")]
 
 
+#: The real-snow parameters set to zero: the grown model becomes the frictionless one.
+FRICTIONLESS = {n.mu: 0, n.drag: 0, n.incline: 0, n.axial_speed: 0}
+
+
+_V = n.real("v_com")        # |v| while solving the 2x2 system
+_DIRECTION = n.real("s_f")  # σ'/|v_f| while solving it
+
+
+def feet_speed() -> sp.Expr:
+    """``|v_f| = √(σ'² + z'²)``: the feet's speed on the snow."""
+    return sp.sqrt(n.speed**2 + n.axial_speed**2)
+
+
+def com_speed_3d(per_rate: sp.Expr | None = None) -> sp.Expr:
+    """``|v| = √(|P_σ|² σ'² + z'²)``: the CoM's speed in 3-D."""
+    per_rate = com_speed_per_rate(n.kappa, n.h, n.h_s) if per_rate is None else per_rate
+    return sp.sqrt(per_rate**2 * n.speed**2 + n.axial_speed**2)
+
+
+def friction_direction() -> sp.Expr:
+    """``σ'/|v_f|``, the tangential share of the feet's direction on the snow; 0 where the
+    feet are at rest (|v_f| = 0: the friction direction is undefined, the ride stalls)."""
+    speed = feet_speed()
+    return sp.Piecewise((n.speed / speed, n.speed**2 + n.axial_speed**2 > 0), (0, True))
+
+
+def _system_rows(com_speed: sp.Expr, direction: sp.Expr):
+    """The cross-section equation ``P_σ σ'' − λ(N − μ s T) = −P_σσ σ'² − c|v|P_σ σ' +
+    (0, −g cos β)`` (s = σ'/|v_f|) in the ramp's frame: for each of its T and N rows the
+    coefficients of σ'' and of λ/m and the right-hand side; and Q of λ/m = h_σ σ'' + Q."""
+    d = 1 - n.h * n.kappa
+    gravity_t = -n.g * sp.cos(n.incline) * sp.sin(n.theta)   # (0, −g cos β) · T
+    gravity_n = -n.g * sp.cos(n.incline) * sp.cos(n.theta)   # (0, −g cos β) · N
+    drag = n.drag * com_speed * n.speed
+    tangent_row = (d, n.mu * direction,
+                   (2 * n.h_s * n.kappa + n.h * n.kappa_s) * n.speed**2 - drag * d + gravity_t)
+    # The N row, h_σ σ'' − λ/m = −Q, solved for λ/m = h_σ σ'' + Q.
+    rest = (n.h_ss + n.kappa * d) * n.speed**2 + drag * n.h_s - gravity_n
+    return tangent_row, (n.h_s, -1, -rest), rest
+
+
+@functools.cache
+def grown_model(climb: bool = False) -> dict[str, sp.Expr]:
+    """The exact model with friction, drag and the incline (physics.md §5), solved.
+
+    The N row gives ``λ/m = h_σ σ'' + Q``; put into the T row it gives
+    ``σ'' = (r_T − μ s Q)/(D + μ s h_σ)``, D = 1 − hκ. ``climb``: no speed along the pipe
+    and σ' > 0 (|v| = |P_σ|σ', s = 1), the form of the arc-length equation. Returns
+    ``accel`` σ'', ``normal_force`` λ/m, ``axial_accel`` z'', ``determinant`` D + μ s h_σ
+    (the system is singular where it vanishes) and the energy rates per mass
+    ``pumping_power``, ``friction_power``, ``drag_power`` (physics.md §5).
+    """
+    per_rate = com_speed_per_rate(n.kappa, n.h, n.h_s)
+    if climb:
+        com_speed, direction = per_rate * n.speed, sp.S.One
+    else:
+        com_speed, direction = com_speed_3d(per_rate), friction_direction()
+    # Solved with |v| and s as plain symbols, then substituted.
+    (a_t, l_t, r_t), (a_n, l_n, r_n), rest = _system_rows(_V, _DIRECTION)
+    accel = (r_t - l_t * rest) / (a_t + l_t * a_n)  # the T row with λ/m = h_σ σ'' + Q
+    force = a_n * accel + rest
+    for a, l, r in ((a_t, l_t, r_t), (a_n, l_n, r_n)):
+        if sp.cancel(a * accel + l * force - r) != 0:
+            raise ArithmeticError("the solution does not satisfy the 2x2 system")
+    values = {_V: com_speed, _DIRECTION: direction}
+    accel, force = accel.xreplace(values), force.xreplace(values)
+    determinant = (a_t + l_t * a_n).xreplace(values)
+    if climb:
+        axial_accel, axial_share = sp.S.Zero, sp.S.Zero
+    else:
+        axial_share = sp.Piecewise((n.axial_speed / feet_speed(),
+                                    n.speed**2 + n.axial_speed**2 > 0), (0, True))
+        axial_accel = (n.g * sp.sin(n.incline) - n.mu * force * axial_share
+                       - n.drag * com_speed * n.axial_speed)
+    d = 1 - n.h * n.kappa
+    friction_power = (-n.mu * force * (d * n.speed * direction + n.axial_speed * axial_share))
+    return {"accel": accel, "normal_force": force, "axial_accel": axial_accel,
+            "determinant": determinant,
+            "pumping_power": force * n.h_s * n.speed,
+            "friction_power": friction_power,
+            "drag_power": -n.drag * com_speed**3}
+
+
 def exact_acceleration() -> sp.Expr:
-    """σ'' of the exact model."""
-    a = 1 - n.h * n.kappa
-    return (-n.g * sp.sin(n.theta) + (2 * n.h_s * n.kappa + n.h * n.kappa_s) * n.speed**2) / a
+    """σ'' of the exact model: the grown model's with μ = c = β = 0 and z' = 0."""
+    return grown_model()["accel"].xreplace(FRICTIONLESS)
 
 
 def normal_force_per_mass(accel: sp.Expr) -> sp.Expr:
-    """λ/m, the ramp's push along its normal per unit mass, for a given σ''."""
-    a = 1 - n.h * n.kappa
-    return (n.h_ss + n.kappa * a) * n.speed**2 + n.h_s * accel + n.g * sp.cos(n.theta)
+    """λ/m, the ramp's push along its normal per unit mass, for a given σ'' (the N row
+    of the frictionless system)."""
+    _, (a_n, _, _), rest = _system_rows(sp.S.Zero, sp.S.Zero)
+    return (a_n * accel + rest).xreplace(FRICTIONLESS)
 
 
 def paper_lever_terms() -> dict[str, sp.Expr]:
@@ -147,6 +232,7 @@ def functions() -> list[CFunction]:
               "dE/dt / m = (lambda/m) h_sigma sigma' (W/kg)")],
         ),
     ]
+    result += snow_functions()
     denominator = paper_curvature_denominator(n.kappa, n.h, n.h_s)
     for curvature in CURVATURES:
         for gravity in GRAVITIES:
@@ -227,3 +313,69 @@ def functions() -> list[CFunction]:
         )
     )
     return result
+
+
+_SNOW = [
+    (n.mu, "Coulomb friction coefficient of the board on the snow"),
+    (n.drag, "drag per mass c = rho C_dA / (2 m) (1/m)"),
+    (n.incline, "incline of the pipe's axis below the horizontal beta (rad)"),
+]
+
+
+def snow_functions() -> list[CFunction]:
+    """The grown model (physics.md §5): the ride, its energy and the flight."""
+    grown = grown_model()
+    tangent, normal = frame(n.theta)
+    p_s, _ = com_path_derivatives(n.theta, n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
+    com = com_position(sp.Matrix([n.x, n.y]), normal, n.h)
+    velocity = p_s * n.speed
+    speed = com_speed_3d()
+    energy = (speed**2 / 2
+              + n.g * (com[1] * sp.cos(n.incline) - n.axial * sp.sin(n.incline)))
+    flight_speed = sp.sqrt(n.velocity_x**2 + n.velocity_y**2 + n.velocity_z**2)
+    return [
+        make_function(
+            "forward_snow",
+            "exact model with friction, drag and the incline: the 2x2 system solved "
+            "(physics.md 5)",
+            _LOCAL + [(n.axial_speed, "speed along the pipe dz/dt (m/s)")],
+            _G + _SNOW,
+            [("d2s_dt2", grown["accel"], "sigma'' (m/s^2)"),
+             ("normal_force_per_mass", grown["normal_force"],
+              "lambda/m along the ramp normal (m/s^2); the rider leaves the ramp where < 0"),
+             ("d2z_dt2", grown["axial_accel"], "z'' (m/s^2)"),
+             ("pumping_power_per_mass", grown["pumping_power"],
+              "lambda/m h_sigma sigma' (W/kg)"),
+             ("friction_power_per_mass", grown["friction_power"],
+              "friction power on the CoM per mass (W/kg, <= 0)"),
+             ("drag_power_per_mass", grown["drag_power"], "-c |v|^3 (W/kg, <= 0)"),
+             ("com_denominator", 1 - n.h * n.kappa, "1 - h kappa (must stay > 0)"),
+             ("determinant", grown["determinant"],
+              "D + mu h_sigma sigma'/|v_f|: the 2x2 system is singular where it vanishes")],
+        ),
+        make_function(
+            "snow_state",
+            "CoM speed in 3-D and energy per mass e = |v|^2/2 + g (p_y cos beta - z sin beta)",
+            _POSITION + [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)"),
+                         (n.h, "CoM height (m)"), (n.h_s, "dh/dsigma"),
+                         (n.speed, "dsigma/dt (m/s)"), (n.axial, "z along the pipe (m)"),
+                         (n.axial_speed, "dz/dt (m/s)")],
+            _G + [_SNOW[2]],
+            [("com_speed", speed, "|v| (m/s)"),
+             ("energy_per_mass", energy, "e (J/kg)"),
+             ("com_vx", velocity[0], "CoM vx (m/s)"),
+             ("com_vy", velocity[1], "CoM vy (m/s)")],
+        ),
+        make_function(
+            "flight_rhs",
+            "flight with drag: p'' = (0, -g cos beta, g sin beta) - c |v| p' (physics.md 5)",
+            [(n.velocity_x, "CoM vx (m/s)"), (n.velocity_y, "CoM vy (m/s)"),
+             (n.velocity_z, "CoM vz, along the pipe (m/s)")],
+            _G + _SNOW[1:],
+            [("ax", -n.drag * flight_speed * n.velocity_x, "x'' (m/s^2)"),
+             ("ay", -n.g * sp.cos(n.incline) - n.drag * flight_speed * n.velocity_y,
+              "y'' (m/s^2)"),
+             ("az", n.g * sp.sin(n.incline) - n.drag * flight_speed * n.velocity_z,
+              "z'' (m/s^2)")],
+        ),
+    ]

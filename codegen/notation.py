@@ -44,3 +44,13 @@ x_paper = tuple(real(f"x{i}") for i in range(1, 7))
 a_paper = tuple(real(f"a{i}") for i in range(1, 7))
 
 pump_y, pump_s = real("y"), real("s")
+
+# Real snow (physics.md §5): Coulomb friction coefficient, drag per mass
+# c = ρ C_dA / (2m) (1/m), the pipe's incline β below the horizontal (rad), the distance
+# z along the pipe's axis (downhill) and its rate z', and the CoM velocity (flight)
+mu = real("mu")
+drag = real("c_drag")
+incline = real("beta")
+axial = real("z")
+axial_speed = real("dz_dt")
+velocity_x, velocity_y, velocity_z = real("vx"), real("vy"), real("vz")

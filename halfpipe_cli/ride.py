@@ -30,12 +30,16 @@ from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import Ramp
 
-NSTATE = 4
+#: State values (ride.h): u, σ, σ', W/m, z, z', W_friction/m, W_drag/m. A frictionless
+#: ride integrates the first :data:`FRICTIONLESS_NSTATE` only (the rest stay 0).
+NSTATE = 8
+FRICTIONLESS_NSTATE = 4
 #: Observation columns of ``hp_ride_observe`` (ride.h ``HP_OBS_*``), in order.
 OBSERVATIONS = ("feet_x", "feet_y", "theta", "kappa", "kappa_s", "h", "h_s", "h_ss",
                 "com_x", "com_y", "com_vx", "com_vy", "accel", "normal_force_per_mass",
                 "energy_per_mass", "pumping_power_per_mass", "one_minus_hk",
-                "curvature_denominator", "lever", "lever_ratio")
+                "curvature_denominator", "lever", "lever_ratio", "z", "axial_speed",
+                "friction_power_per_mass", "drag_power_per_mass", "com_speed")
 EVENT_SEGMENT_END, EVENT_LEAVE, EVENT_STALL, EVENT_SINGULAR = range(4)
 #: Points of the uniform time grid added to the step ends for outputs.
 SAMPLES = 801
@@ -64,14 +68,66 @@ class Contact(enum.Enum):
 
 
 @dataclass(frozen=True)
-class ExactModel:
-    """The exact frictionless point-mass model (physics.md §3)."""
+class Snow:
+    """Real snow (physics.md §5): friction, drag, the pipe's incline, speed along it.
 
+    ``friction`` μ (0..1), ``drag_area`` C_dA (m²), ``air_density`` ρ (kg/m³),
+    ``incline`` β (degrees, 0 ≤ β < 90), ``axial_speed`` the speed along the pipe at the
+    start (m/s). All zero (the default): the frictionless exact model.
+    """
+
+    friction: float = 0.0
+    drag_area: float = 0.0
+    air_density: float = 1.0
+    incline: float = 0.0
+    axial_speed: float = 0.0
+
+    def __post_init__(self) -> None:
+        checks = (("friction", lambda v: 0 <= v <= 1, "a number in [0, 1]"),
+                  ("drag_area", lambda v: v >= 0, "a number >= 0 (m^2)"),
+                  ("air_density", lambda v: v > 0, "a number > 0 (kg/m^3)"),
+                  ("incline", lambda v: 0 <= v < 90, "an angle in [0, 90) degrees"),
+                  ("axial_speed", lambda v: True, "a finite speed (m/s)"))
+        for name, ok, what in checks:
+            value = getattr(self, name)
+            if (isinstance(value, bool) or not isinstance(value, int | float)
+                    or not math.isfinite(value) or not ok(value)):
+                raise InputError(f"--{name.replace('_', '-')}: expected {what}, got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+    @property
+    def is_frictionless(self) -> bool:
+        return (self.friction == 0 and self.drag_area == 0 and self.incline == 0
+                and self.axial_speed == 0)
+
+    def drag_per_mass(self, mass: float) -> float:
+        """c = ρ C_dA / (2m) (1/m)."""
+        return self.air_density * self.drag_area / (2 * mass)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"friction": self.friction, "drag_area": self.drag_area,
+                "air_density": self.air_density, "incline": self.incline,
+                "axial_speed": self.axial_speed}
+
+
+FRICTIONLESS = Snow()
+
+
+@dataclass(frozen=True)
+class ExactModel:
+    """The exact point-mass model (physics.md §3), with real snow (§5) if ``snow`` says."""
+
+    snow: Snow = FRICTIONLESS
     name: str = field(default="exact", init=False)
 
     def to_dict(self) -> dict[str, Any]:
+        if self.snow.is_frictionless:
+            return {"name": self.name,
+                    "description": "frictionless point mass pushed only along the ramp normal"}
         return {"name": self.name,
-                "description": "frictionless point mass pushed only along the ramp normal"}
+                "description": "point mass on an inclined pipe with Coulomb friction against "
+                               "the feet's motion and quadratic air drag (physics.md 5)",
+                "snow": self.snow.to_dict()}
 
 
 @dataclass(frozen=True)
@@ -216,8 +272,13 @@ class NativeRide:
             s.model = self.lib.HP_MODEL_EXACT
             origin = ramp.default_origin() or (0.0, 0.0)
             s.origin_x, s.origin_y = origin
+            snow = model.snow
+            s.mu, s.drag = snow.friction, snow.drag_per_mass(mass)
+            s.incline, s.axial_speed = math.radians(snow.incline), snow.axial_speed
         self.g, self.mass, self.v0 = float(g), float(mass), float(v0)
         self.nsegments = ramp.segments
+        #: State values the integrators integrate (hp_ride_dimension: 4 frictionless).
+        self.dimension = int(self.lib.hp_ride_dimension(self.struct))
 
     # -- single calls (the scipy path and checks) --------------------------------------
 
@@ -233,31 +294,46 @@ class NativeRide:
         return y0
 
     def rhs(self, segment: int, t: float, y: np.ndarray) -> np.ndarray:
-        state = np.ascontiguousarray(y, dtype=float)
+        """dy/dt at a state of :attr:`dimension` (or :data:`NSTATE`) values, as many."""
+        given = len(y)
+        state = pad_state(y)
         out = np.empty(NSTATE)
         status = self.lib.hp_ride_rhs(self.struct, segment, t, self._ptr(state), self._ptr(out))
         if status != 0:
             raise _NonFiniteError(t, state)
-        return out
+        return out[:given]
+
+    def flight(self, segment: int, y: np.ndarray) -> dict[str, float]:
+        """The flight from the end state ``y`` of a ride at the lip (``hp_ride_flight``):
+        apex above the lip (m), air time (s), landing speed (m/s), distance along the
+        pipe (m)."""
+        state = pad_state(y)
+        out = np.empty(4)
+        status = self.lib.hp_ride_flight(self.struct, segment, self._ptr(state), self._ptr(out))
+        if status != 0:
+            raise SolverError(f"the flight after the lip failed (integrator status {status})")
+        return {"apex": float(out[0]), "time": float(out[1]), "landing_speed": float(out[2]),
+                "distance_along_pipe": float(out[3])}
 
     def event_values(self, segment: int, t: float, y: np.ndarray) -> np.ndarray:
         state = np.ascontiguousarray(y, dtype=float)
+        state = pad_state(state)
         out = np.empty(4)
         self.lib.hp_ride_event_values(self.struct, segment, t, self._ptr(state), self._ptr(out))
         return out
 
     def singular_reason(self, segment: int, y: np.ndarray) -> int:
-        state = np.ascontiguousarray(y, dtype=float)
+        state = pad_state(y)
         return int(self.lib.hp_ride_singular_reason(self.struct, segment, self._ptr(state)))
 
     def segment_max_step(self, segment: int, y: np.ndarray) -> float:
         """The step bound on ``segment`` from its start state ``y`` (inf: none; a spline's
         pieces, ``hp_ride_segment_max_step``)."""
-        state = np.ascontiguousarray(y, dtype=float)
+        state = pad_state(y)
         return float(self.lib.hp_ride_segment_max_step(self.struct, segment, self._ptr(state)))
 
     def junction(self, segment: int, y_minus: np.ndarray) -> tuple[int, np.ndarray]:
-        state = np.ascontiguousarray(y_minus, dtype=float)
+        state = pad_state(y_minus)
         out = np.empty(NSTATE)
         status = self.lib.hp_ride_junction(self.struct, segment, self._ptr(state), self._ptr(out))
         return int(status), out
@@ -318,9 +394,19 @@ class NativeRide:
         return f"{what} {self.where(t, y, segment)}; no result was produced"
 
 
+def pad_state(y: np.ndarray) -> np.ndarray:
+    """States of fewer than :data:`NSTATE` values (a frictionless ride's 4) padded with
+    zeros to :data:`NSTATE` (one state, or one per row)."""
+    y = np.asarray(y, dtype=float)
+    if y.shape[-1] == NSTATE:
+        return np.ascontiguousarray(y)
+    pad = [(0, 0)] * (y.ndim - 1) + [(0, NSTATE - y.shape[-1])]
+    return np.ascontiguousarray(np.pad(y, pad))
+
+
 def _step_ends(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     times = np.ascontiguousarray(t, dtype=float)
-    states = np.ascontiguousarray(y, dtype=float).reshape(-1, NSTATE)
+    states = pad_state(np.asarray(y, dtype=float)).reshape(-1, NSTATE)
     if len(states) != len(times) or not len(times):
         raise ValueError("expected as many states as times, at least one")
     return times, states
@@ -351,7 +437,7 @@ def _define_python_state(module) -> None:
         if state.error is not None:
             return 1
         try:
-            values = np.ascontiguousarray(state.solution(t), dtype=float)
+            values = pad_state(np.asarray(state.solution(t), dtype=float))
             if values.shape != (NSTATE,):
                 raise ValueError(f"a solution gave a state of shape {values.shape}")
             ffi.memmove(y, values, values.nbytes)
@@ -411,7 +497,9 @@ def sample_times(t_end: float) -> np.ndarray:
 
 def _sorted_points(t: list[np.ndarray], y: list[np.ndarray], segment: list[np.ndarray]):
     times = np.concatenate(t)
-    states = np.concatenate(y).reshape(-1, NSTATE)
+    states = np.concatenate([pad_state(np.asarray(v, dtype=float).reshape(len(tv), -1))
+                             if len(tv) else np.empty((0, NSTATE))
+                             for tv, v in zip(t, y)]).reshape(-1, NSTATE)
     segments = np.concatenate(segment).astype(np.int32)
     order = np.lexsort((segments, times))
     times, states, segments = times[order], states[order], segments[order]
@@ -537,7 +625,7 @@ class _ScipyRide:
         max_step = min(event_safe_max_step(options.max_step), ride.segment_max_step(segment, y))
         try:
             solution = solve_ivp(lambda t, state: ride.rhs(segment, t, state), (t0, self.t_max),
-                                 y, method=options.method, rtol=options.rtol,
+                                 y[:ride.dimension], method=options.method, rtol=options.rtol,
                                  atol=options.atol, max_step=max_step,
                                  events=self._events(segment), dense_output=True)
         except _NonFiniteError as fault:
@@ -549,6 +637,7 @@ class _ScipyRide:
                               f"(reached {ride.where(fault.t, fault.y, segment)}); no result "
                               "was produced: raise the tolerances or --max-step, or lower "
                               "--t-max") from None
+        _pad_solution(solution)
         self.statistics["nfev"] += int(solution.nfev)
         self.statistics["nsteps"] += len(solution.t) - 1
         if solution.status < 0:
@@ -640,6 +729,28 @@ class _ScipyRide:
                        states, segments, self.statistics, self._peak())
 
 
+class _PaddedInterpolant:
+    """A solve_ivp interpolant of fewer than :data:`NSTATE` values, padded with zeros."""
+
+    def __init__(self, solution) -> None:
+        self.solution = solution
+
+    def __call__(self, t):
+        values = np.asarray(self.solution(t))
+        return pad_state(values.T).T
+
+
+def _pad_solution(solution) -> None:
+    """A frictionless ride's solve_ivp result (4 values) as :data:`NSTATE` values."""
+    if solution.y.shape[0] == NSTATE:
+        return
+    solution.y = pad_state(solution.y.T).T
+    solution.y_events = [pad_state(np.asarray(v).reshape(len(v), -1)) if len(v) else v
+                         for v in solution.y_events]
+    if solution.sol is not None:
+        solution.sol = _PaddedInterpolant(solution.sol)
+
+
 def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
                contact: Contact) -> RawRide:
     return _ScipyRide(ride, options, t_max, contact).run()
@@ -675,7 +786,7 @@ def _native_call(ride: NativeRide, options: NativeIntegrator, t_max: float, cont
     opt = native_options(ffi, options, t_max, contact)
     result = ffi.new("hp_ride_result *")
     record_t = np.empty(RECORD_CAPACITY)
-    record_y = np.empty((RECORD_CAPACITY, NSTATE))
+    record_y = np.empty((RECORD_CAPACITY, ride.dimension))
     record = ffi.new("hp_ode_record *")
     record.t = ffi.from_buffer("double[]", record_t)
     record.y = ffi.from_buffer("double[]", record_y)
@@ -684,7 +795,7 @@ def _native_call(ride: NativeRide, options: NativeIntegrator, t_max: float, cont
     sample_y = None
     if grid is not None:
         grid = np.ascontiguousarray(grid)
-        sample_y = np.empty((len(grid), NSTATE))
+        sample_y = np.empty((len(grid), ride.dimension))
         samples = ffi.new("hp_ode_samples *")
         samples.t = ffi.from_buffer("double[]", grid)
         samples.y = ffi.from_buffer("double[]", sample_y)

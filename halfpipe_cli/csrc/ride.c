@@ -257,8 +257,45 @@ typedef struct {
     double denominator;    /* 1 - h kappa - h_s^2/2 */
     double lever;          /* R x P_sigma */
     double lever_ratio;    /* |R x P_sigma| / (|R| |P_sigma|) */
-    double com[6];         /* x, y, vx, vy, E/m, |p'| (hp_com_state) */
+    double com[6];         /* x, y, vx, vy, E/m, |p'| (hp_com_state; real snow: e and |v|) */
+    double axial_accel;    /* z'' */
+    double friction_power; /* per mass (W/kg) */
+    double drag_power;     /* per mass (W/kg) */
+    double determinant;    /* 1 - h kappa + mu h_sigma sigma'/|v_f| (1 - h kappa without) */
 } ride_local;
+
+/* Whether a ride has friction, drag, an incline or speed along the pipe. */
+static int ride_snow(const hp_ride *ride)
+{
+    return ride->mu != 0.0 || ride->drag != 0.0 || ride->incline != 0.0
+           || ride->axial_speed != 0.0;
+}
+
+int hp_ride_dimension(const hp_ride *ride)
+{
+    return ride != NULL && ride_snow(ride) ? HP_RIDE_NSTATE : 4;
+}
+
+/* A state of `n` values as HP_RIDE_NSTATE values (the rest 0). */
+static void pad_state(int n, const double *y, double *full)
+{
+    int k;
+    for (k = 0; k < HP_RIDE_NSTATE; k++)
+        full[k] = k < n ? y[k] : 0.0;
+}
+
+/* The grown model (hp_forward_snow) at the inputs of hp_forward_exact plus z'. */
+static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, double *mout)
+{
+    double in[8], par[4];
+    memcpy(in, min7, 7 * sizeof(double));
+    in[7] = dz_dt;
+    par[0] = ride->g;
+    par[1] = ride->mu;
+    par[2] = ride->drag;
+    par[3] = ride->incline;
+    hp_forward_snow(in, par, mout);
+}
 
 static int ride_valid(const hp_ride *ride)
 {
@@ -266,7 +303,11 @@ static int ride_valid(const hp_ride *ride)
            && (ride->model == HP_MODEL_EXACT || ride->model == HP_MODEL_PAPER)
            && (ride->curvature == HP_CURVATURE_APPROX || ride->curvature == HP_CURVATURE_EXACT)
            && (ride->gravity == HP_GRAVITY_FULL || ride->gravity == HP_GRAVITY_TANGENTIAL)
-           && isfinite(ride->g) && ride->g > 0.0 && isfinite(ride->mass) && ride->mass > 0.0;
+           && isfinite(ride->g) && ride->g > 0.0 && isfinite(ride->mass) && ride->mass > 0.0
+           && isfinite(ride->mu) && ride->mu >= 0.0 && isfinite(ride->drag) && ride->drag >= 0.0
+           && isfinite(ride->incline) && ride->incline >= 0.0 && ride->incline < 1.5707963267948966
+           && isfinite(ride->axial_speed)
+           && (ride->model == HP_MODEL_EXACT || !ride_snow(ride));
 }
 
 static void ride_local_eval(const hp_ride *ride, int segment, const double *y, ride_local *L)
@@ -300,11 +341,26 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
         min[4] = L->h_s;
         min[5] = L->h_ss;
         min[6] = L->speed;
-        hp_forward_exact(min, par, mout);
-        L->accel = mout[0];
-        L->lambda = mout[1];
-        L->power = mout[2];
-        L->one_minus_hk = mout[3];
+        L->axial_accel = L->friction_power = L->drag_power = 0.0;
+        if (ride_snow(ride)) {
+            double sout[8];
+            snow_eval(ride, min, y[5], sout);
+            L->accel = sout[0];
+            L->lambda = sout[1];
+            L->axial_accel = sout[2];
+            L->power = sout[3];
+            L->friction_power = sout[4];
+            L->drag_power = sout[5];
+            L->one_minus_hk = sout[6];
+            L->determinant = sout[7];
+        } else {
+            hp_forward_exact(min, par, mout);
+            L->accel = mout[0];
+            L->lambda = mout[1];
+            L->power = mout[2];
+            L->one_minus_hk = mout[3];
+            L->determinant = L->one_minus_hk;
+        }
         {
             /* The paper's lever about O, reported for the exact model's ride too. */
             double lin[6], lout[3];
@@ -351,6 +407,8 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
         hp_normal_force(nin, par, nout);
         L->lambda = nout[0];
         L->power = nout[1];
+        L->axial_accel = L->friction_power = L->drag_power = 0.0;
+        L->determinant = L->one_minus_hk;
     }
 
     {
@@ -363,6 +421,17 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
         sin_[5] = L->h_s;
         sin_[6] = L->speed;
         hp_com_state(sin_, par, L->com);
+        if (ride_snow(ride)) {
+            double tin[9], tpar[2], tout[4];
+            memcpy(tin, sin_, 7 * sizeof(double));
+            tin[7] = y[4];
+            tin[8] = y[5];
+            tpar[0] = ride->g;
+            tpar[1] = ride->incline;
+            hp_snow_state(tin, tpar, tout);
+            L->com[4] = tout[1];
+            L->com[5] = tout[0];
+        }
     }
 }
 
@@ -375,6 +444,7 @@ typedef struct {
     double lambda;
     double power;
     double margin;     /* ride_singular_margin */
+    double axial_accel, friction_power, drag_power;  /* real snow; else 0 */
 } ride_fast;
 
 static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason);
@@ -392,6 +462,7 @@ static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ri
         F->lambda = L.lambda;
         F->power = L.power;
         F->margin = ride_singular_margin(ride, &L, NULL);
+        F->axial_accel = F->friction_power = F->drag_power = 0.0;
         return;
     }
     if (ride->ramp.kind == HP_RAMP_ARC_LENGTH)
@@ -418,18 +489,35 @@ static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ri
     min[4] = cout[0];
     min[5] = cout[1];
     min[6] = y[2];
-    hp_forward_exact(min, par, mout);
     F->metric = pt.metric;
+    if (ride_snow(ride)) {
+        double sout[8];
+        snow_eval(ride, min, y[5], sout);
+        F->accel = sout[0];
+        F->lambda = sout[1];
+        F->axial_accel = sout[2];
+        F->power = sout[3];
+        F->friction_power = sout[4];
+        F->drag_power = sout[5];
+        F->margin = fmin(sout[6], sout[7]) - RIDE_CENTRE_MARGIN;
+        return;
+    }
+    hp_forward_exact(min, par, mout);
     F->accel = mout[0];
     F->lambda = mout[1];
     F->power = mout[2];
     F->margin = mout[3] - RIDE_CENTRE_MARGIN;
+    F->axial_accel = F->friction_power = F->drag_power = 0.0;
 }
 
 static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason)
 {
     double margin = L->one_minus_hk - RIDE_CENTRE_MARGIN;
     int which = HP_SINGULAR_CENTRE;
+    if (L->determinant - RIDE_CENTRE_MARGIN < margin) {
+        margin = L->determinant - RIDE_CENTRE_MARGIN;
+        which = HP_SINGULAR_FRICTION;
+    }
     if (ride->model == HP_MODEL_PAPER) {
         double lever = L->lever_ratio - RIDE_LEVER_MARGIN;
         if (!(lever >= margin)) {
@@ -468,18 +556,13 @@ int hp_ride_initial_state(const hp_ride *ride, double *y0)
     y0[1] = 0.0;
     y0[2] = 1.0;
     y0[3] = 0.0;
+    y0[4] = y0[5] = y0[6] = y0[7] = 0.0;
     ride_local_eval(ride, 0, y0, &L);
-    ps = L.com[5]; /* |P_sigma|, the CoM speed at sigma' = 1 */
+    /* |P_sigma|, the CoM speed at sigma' = 1 (z' = 0): v0 is the speed across the pipe */
+    ps = L.com[5];
     y0[2] = ride->v0 / ps;
+    y0[5] = ride->axial_speed;
     return all_finite(y0, HP_RIDE_NSTATE) && ps > 0.0 ? 0 : HP_RIDE_NONFINITE;
-}
-
-static void ride_derivatives(const ride_local *L, double *dydt)
-{
-    dydt[0] = L->speed / L->pt.metric;
-    dydt[1] = L->speed;
-    dydt[2] = L->accel;
-    dydt[3] = L->power;
 }
 
 static void fast_derivatives(const ride_fast *F, const double *y, double *dydt)
@@ -488,6 +571,10 @@ static void fast_derivatives(const ride_fast *F, const double *y, double *dydt)
     dydt[1] = y[2];
     dydt[2] = F->accel;
     dydt[3] = F->power;
+    dydt[4] = y[5];
+    dydt[5] = F->axial_accel;
+    dydt[6] = F->friction_power;
+    dydt[7] = F->drag_power;
 }
 
 int hp_ride_rhs(const hp_ride *ride, int segment, double t, const double *y, double *dydt)
@@ -600,6 +687,11 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
         o[HP_OBS_DENOMINATOR] = L.denominator;
         o[HP_OBS_LEVER] = L.lever;
         o[HP_OBS_LEVER_RATIO] = L.lever_ratio;
+        o[HP_OBS_Z] = y[i * HP_RIDE_NSTATE + 4];
+        o[HP_OBS_AXIAL_SPEED] = y[i * HP_RIDE_NSTATE + 5];
+        o[HP_OBS_FRICTION_POWER] = L.friction_power;
+        o[HP_OBS_DRAG_POWER] = L.drag_power;
+        o[HP_OBS_COM_SPEED] = L.com[5];
     }
 }
 
@@ -644,7 +736,9 @@ static int interp_eval(const ride_interp *d, double t, double *y)
 {
     int k;
     if (d->state == NULL) {
-        hp_dop853_dense_eval(&d->dense, t, y);
+        double part[HP_ODE_MAX_DIM];
+        hp_dop853_dense_eval(&d->dense, t, part);
+        pad_state(d->dense.n, part, y);
         return 0;
     }
     if (d->state(d->state_ctx, t, y) == 0)
@@ -753,14 +847,17 @@ typedef struct {
     ride_fast cache;
     int track_peak;             /* hp_ride_options.track_peak */
     peak_tracker peak;
+    int dim;                    /* hp_ride_dimension: values hp_dop853 integrates */
 } ride_ctx;
 
 static const ride_fast *ctx_point(ride_ctx *c, double t, const double *y)
 {
-    if (!c->cached || c->cache_t != t || memcmp(c->cache_y, y, sizeof c->cache_y) != 0) {
-        ride_fast_eval(c->ride, c->segment, y, &c->cache);
+    double full[HP_RIDE_NSTATE];
+    pad_state(c->dim, y, full);
+    if (!c->cached || c->cache_t != t || memcmp(c->cache_y, full, sizeof c->cache_y) != 0) {
+        ride_fast_eval(c->ride, c->segment, full, &c->cache);
         c->cache_t = t;
-        memcpy(c->cache_y, y, sizeof c->cache_y);
+        memcpy(c->cache_y, full, sizeof c->cache_y);
         c->cached = 1;
     }
     return &c->cache;
@@ -770,9 +867,17 @@ static int ctx_rhs(void *ctx, double t, const double *y, double *dydt)
 {
     const ride_ctx *c = (const ride_ctx *)ctx;
     ride_fast F;
+    double full[HP_RIDE_NSTATE], out[HP_RIDE_NSTATE];
     (void)t;
-    ride_fast_eval(c->ride, c->segment, y, &F);
-    fast_derivatives(&F, y, dydt);
+    if (c->dim == HP_RIDE_NSTATE) {
+        ride_fast_eval(c->ride, c->segment, y, &F);
+        fast_derivatives(&F, y, dydt);
+        return 0;
+    }
+    pad_state(c->dim, y, full);
+    ride_fast_eval(c->ride, c->segment, full, &F);
+    fast_derivatives(&F, full, out);
+    memcpy(dydt, out, (size_t)c->dim * sizeof(double));
     return 0; /* non-finite values are caught by hp_dop853 (HP_ODE_NONFINITE) */
 }
 
@@ -864,7 +969,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
                 hp_ode_record *record, hp_ode_samples *samples)
 {
     double t0 = 0.0, y[HP_RIDE_NSTATE];
-    int segment = 0, nsegments, rc;
+    int segment = 0, nsegments, rc, dim = hp_ride_dimension(ride);
     ride_ctx ctx;
     long recorded = 0, recorded_total = 0, sample_next = 0;
     int record_overflow = 0;
@@ -909,6 +1014,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     events[HP_EVENT_SINGULAR].terminal = 1;
     memset(&ctx, 0, sizeof ctx);
     ctx.ride = ride;
+    ctx.dim = dim;
     ctx.track_peak = opt->track_peak != 0;
     ctx.peak.peak_segment = -1;
 
@@ -954,7 +1060,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
                 if (record != NULL && recorded < record->capacity) {
                     record->t[recorded] = t0;
                     if (record->y != NULL)
-                        memcpy(record->y + recorded * HP_RIDE_NSTATE, y, sizeof y);
+                        memcpy(record->y + recorded * dim, y, (size_t)dim * sizeof(double));
                     recorded++;
                 }
                 recorded_total++;
@@ -969,7 +1075,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         if (record != NULL) {
             sub_record = *record;
             sub_record.t = record->t + recorded;
-            sub_record.y = record->y != NULL ? record->y + recorded * HP_RIDE_NSTATE : NULL;
+            sub_record.y = record->y != NULL ? record->y + recorded * dim : NULL;
             sub_record.capacity = record->capacity > recorded ? record->capacity - recorded : 0;
             sub_record_ptr = &sub_record;
         }
@@ -980,7 +1086,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
                 sample_next++;
             res->sample_start[segment] = sample_next;
             sub_samples.t = samples->t + sample_next;
-            sub_samples.y = samples->y + sample_next * HP_RIDE_NSTATE;
+            sub_samples.y = samples->y + sample_next * dim;
             sub_samples.count = samples->count - sample_next;
             sub_samples.filled = 0;
             extras.samples = &sub_samples;
@@ -997,7 +1103,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         cap = hp_ride_segment_max_step(ride, segment, y);
         if (cap < segment_ode.max_step || (segment_ode.max_step == 0.0 && cap < HUGE_VAL))
             segment_ode.max_step = cap;
-        rc = hp_dop853_ex(ctx_rhs, &ctx, HP_RIDE_NSTATE, t0, y, opt->t_max, &segment_ode, events,
+        rc = hp_dop853_ex(ctx_rhs, &ctx, dim, t0, y, opt->t_max, &segment_ode, events,
                           HP_RIDE_NEVENTS, &ode, sub_record_ptr, &extras);
         res->ode_status = rc;
         res->nsteps += ode.nsteps;
@@ -1015,14 +1121,16 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         }
         for (k = 0; k < log.count; k++) {
             if (log.index[k] == HP_EVENT_LEAVE) {
-                mark_left(res, segment, log.t[k], log.y + k * HP_RIDE_NSTATE);
+                double full[HP_RIDE_NSTATE];
+                pad_state(dim, log.y + k * dim, full);
+                mark_left(res, segment, log.t[k], full);
                 break;
             }
         }
 
         if (rc == HP_ODE_TERMINATED) {
             int which = ode.event_index;
-            memcpy(y, ode.y, sizeof y);
+            pad_state(dim, ode.y, y);
             t0 = ode.t;
             if (which == HP_EVENT_SEGMENT_END) {
                 memcpy(res->y_before[segment], y, sizeof y);
@@ -1061,14 +1169,15 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
             res->status = HP_RIDE_TIME_LIMIT;
             res->segment = segment;
             res->t = ode.t;
-            memcpy(res->y, ode.y, sizeof y);
+            pad_state(dim, ode.y, res->y);
             break;
         }
+        pad_state(dim, ode.y, y);
         ride_fault(res,
                    (rc == HP_ODE_NONFINITE || rc == HP_ODE_RHS_FAILED) ? HP_RIDE_NONFINITE
                    : rc == HP_ODE_BAD_INPUT                           ? HP_RIDE_BAD_INPUT
                                                                        : HP_RIDE_INTEGRATOR,
-                   segment, ode.t, ode.y, ode.t_fail);
+                   segment, ode.t, y, ode.t_fail);
         break;
     }
     if (record != NULL) {
@@ -1086,6 +1195,113 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
         res->peak_segment = ctx.peak.peak_segment;
     }
     return res->status;
+}
+
+/* ------------------------------------------------------------------------ */
+/* The flight after the lip                                                  */
+
+/* Flight state: x, y, z, vx, vy, vz. */
+#define FLIGHT_DIM 6
+/* Tolerances and time limit of the flight (a smooth 6-value ODE: cheap at any tolerance). */
+#define FLIGHT_RTOL 1e-12
+#define FLIGHT_ATOL 1e-12
+#define FLIGHT_T_MAX 1e4
+
+typedef struct {
+    const hp_ride *ride;
+    double y_lip;
+} flight_ctx;
+
+static int flight_rhs(void *ctx, double t, const double *q, double *dq)
+{
+    const flight_ctx *c = (const flight_ctx *)ctx;
+    double par[3], acc[3];
+    (void)t;
+    par[0] = c->ride->g;
+    par[1] = c->ride->drag;
+    par[2] = c->ride->incline;
+    hp_flight_rhs(q + 3, par, acc);
+    dq[0] = q[3];
+    dq[1] = q[4];
+    dq[2] = q[5];
+    dq[3] = acc[0];
+    dq[4] = acc[1];
+    dq[5] = acc[2];
+    return 0;
+}
+
+static double flight_rising(void *ctx, double t, const double *q)
+{
+    (void)ctx;
+    (void)t;
+    return q[4];
+}
+
+static double flight_above_lip(void *ctx, double t, const double *q)
+{
+    (void)t;
+    return q[1] - ((const flight_ctx *)ctx)->y_lip;
+}
+
+/* One phase of the flight: from (*t, q) until `fn` falls through 0; 0 or a failure. */
+static int flight_phase(flight_ctx *c, hp_event_fn fn, double *t, double *q)
+{
+    hp_ode_options o;
+    hp_ode_result r;
+    hp_event ev;
+    int rc;
+    memset(&o, 0, sizeof o);
+    memset(&ev, 0, sizeof ev);
+    o.rtol = FLIGHT_RTOL;
+    o.atol = FLIGHT_ATOL;
+    ev.fn = fn;
+    ev.direction = -1;
+    ev.terminal = 1;
+    rc = hp_dop853(flight_rhs, c, FLIGHT_DIM, *t, q, *t + FLIGHT_T_MAX, &o, &ev, 1, &r, NULL);
+    if (rc != HP_ODE_TERMINATED)
+        return rc == HP_ODE_SUCCESS ? HP_ODE_MAX_STEPS : rc;
+    *t = r.t;
+    memcpy(q, r.y, FLIGHT_DIM * sizeof(double));
+    return 0;
+}
+
+int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *out)
+{
+    ride_local L;
+    flight_ctx c;
+    double q[FLIGHT_DIM], t = 0.0;
+    int rc;
+    if (!ride_valid(ride) || y == NULL || out == NULL)
+        return HP_ODE_BAD_INPUT;
+    ride_local_eval(ride, segment, y, &L);
+    q[0] = L.com[0];
+    q[1] = L.com[1];
+    q[2] = y[4];
+    q[3] = L.com[2];
+    q[4] = L.com[3];
+    q[5] = y[5];
+    c.ride = ride;
+    c.y_lip = q[1];
+    if (!all_finite(q, FLIGHT_DIM))
+        return HP_ODE_NONFINITE;
+    if (!(q[4] > 0.0)) {
+        out[0] = 0.0;
+        out[1] = 0.0;
+        out[2] = sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5]);
+        out[3] = 0.0;
+        return 0;
+    }
+    rc = flight_phase(&c, flight_rising, &t, q);
+    if (rc != 0)
+        return rc;
+    out[0] = q[1] - c.y_lip;
+    rc = flight_phase(&c, flight_above_lip, &t, q);
+    if (rc != 0)
+        return rc;
+    out[1] = t;
+    out[2] = sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5]);
+    out[3] = q[2] - y[4];
+    return 0;
 }
 
 /* ------------------------------------------------------------------------ */
@@ -1233,6 +1449,16 @@ static void summary_row(const hp_ride *ride, const hp_ride_result *res, double *
     if (res->have_peak) {
         row[HP_SUM_PEAK] = res->peak_lambda;
         row[HP_SUM_T_PEAK] = res->t_peak;
+    }
+    row[HP_SUM_Z_END] = res->y[4];
+    row[HP_SUM_DZ_END] = res->y[5];
+    row[HP_SUM_WORK_FRICTION] = res->y[6];
+    row[HP_SUM_WORK_DRAG] = res->y[7];
+    if (res->status == HP_RIDE_LIP) {
+        double flight[HP_FLIGHT_NOUT];
+        if (hp_ride_flight(ride, res->segment, res->y, flight) == 0)
+            for (k = 0; k < HP_FLIGHT_NOUT; k++)
+                row[HP_SUM_APEX + k] = flight[k];
     }
 }
 

@@ -7,12 +7,20 @@
  * works only on its arguments; a const hp_ride may be shared by concurrent
  * calls.  See docs/forward.md for the physics.
  *
- * State of the ride ODE (HP_RIDE_NSTATE = 4 values):
+ * State of the ride ODE (HP_RIDE_NSTATE = 8 values):
  *   y[0] = u       ramp parameter of the feet (arc length for arc-length ramps)
  *   y[1] = sigma   feet arc length from the start of the ramp (m)
  *   y[2] = sigma'  feet arc-length speed d sigma/dt (m/s)
  *   y[3] = W/m     pumping work per mass, int lambda/m h_sigma sigma' dt (J/kg),
  *                  plus the energy change at junctions (see hp_ride_junction)
+ *   y[4] = z       feet (and CoM) position along the pipe's axis, downhill (m)
+ *   y[5] = z'      speed along the pipe (m/s)
+ *   y[6] = W_f/m   work of friction on the CoM per mass (J/kg, <= 0)
+ *   y[7] = W_d/m   work of drag per mass (J/kg, <= 0)
+ * A frictionless ride (mu = drag = incline = axial_speed = 0: hp_ride_dimension 4) is
+ * integrated in its first 4 values only (the others stay 0): the frictionless fast path,
+ * with the step sequence of a 4-value state.  Records and samples of hp_ride_run hold
+ * hp_ride_dimension values per point; every other function takes HP_RIDE_NSTATE.
  *
  * Ramps (hp_ramp) give, at a parameter u, the feet position (x, y), the
  * tangent angle theta, the signed curvature kappa, d kappa/d sigma and the
@@ -103,12 +111,20 @@ typedef struct {
     double mass;                /* rider mass (kg) */
     double v0;                  /* CoM speed at the start (m/s) */
     double origin_x, origin_y;  /* torque origin O (paper model; m) */
+    /* Real snow (physics.md 5; exact model only), all 0 for the frictionless model. */
+    double mu;                  /* Coulomb friction coefficient, 0..1 */
+    double drag;                /* drag per mass c = rho C_dA / (2 m) (1/m) */
+    double incline;             /* incline of the pipe's axis below the horizontal (rad) */
+    double axial_speed;         /* speed along the pipe at the start (m/s) */
 } hp_ride;
 
-#define HP_RIDE_NSTATE 4
+#define HP_RIDE_NSTATE 8
+
+/* How many state values hp_ride_run integrates: 4 frictionless, 8 with real snow. */
+int hp_ride_dimension(const hp_ride *ride);
 
 /* Columns of hp_ride_observe. */
-#define HP_RIDE_NOBS 20
+#define HP_RIDE_NOBS 25
 #define HP_OBS_FEET_X 0
 #define HP_OBS_FEET_Y 1
 #define HP_OBS_THETA 2
@@ -129,6 +145,12 @@ typedef struct {
 #define HP_OBS_DENOMINATOR 17
 #define HP_OBS_LEVER 18
 #define HP_OBS_LEVER_RATIO 19
+#define HP_OBS_Z 20                 /* position along the pipe (m) */
+#define HP_OBS_AXIAL_SPEED 21       /* z' (m/s) */
+#define HP_OBS_FRICTION_POWER 22    /* friction power on the CoM per mass (W/kg) */
+#define HP_OBS_DRAG_POWER 23        /* drag power per mass (W/kg) */
+#define HP_OBS_COM_SPEED 24         /* |v| in 3-D (m/s) */
+/* HP_OBS_ENERGY is e = |v|^2/2 + g (p_y cos beta - z sin beta) (physics.md 5). */
 
 /* Events, in the order of hp_ride_event_values. */
 #define HP_RIDE_NEVENTS 4
@@ -164,6 +186,7 @@ extern const int hp_ride_peak_iterations;
 #define HP_SINGULAR_CENTRE 1       /* 1 - h kappa: the CoM reached the centre of curvature */
 #define HP_SINGULAR_LEVER 2        /* paper: R x P_sigma -> 0 (CoM moving along R) */
 #define HP_SINGULAR_DENOMINATOR 3  /* paper, approx: 1 - h kappa - h_sigma^2/2 -> 0 */
+#define HP_SINGULAR_FRICTION 4     /* real snow: 1 - h kappa + mu h_sigma sigma'/|v_f| -> 0 */
 
 /* Ride outcomes (hp_ride_result.status); negative values are faults. */
 #define HP_RIDE_LIP 1
@@ -261,6 +284,16 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
 int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
                 hp_ode_record *record, hp_ode_samples *samples);
 
+/* ---- The flight after the lip -------------------------------------------- */
+
+/* Flight with drag from the CoM's state at the end of a ride (segment, y: the lip),
+ * p'' = (0, -g cos beta, g sin beta) - c |v| p' (hp_flight_rhs), until the CoM comes back
+ * to its height at the lip.  out: apex above the lip in the cross-section plane (m), air
+ * time (s), landing speed (m/s), distance along the pipe (m); a CoM that does not rise
+ * (vertical speed <= 0) flies for 0 s.  Returns 0, or an HP_ODE_* failure. */
+#define HP_FLIGHT_NOUT 4
+int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *out);
+
 /* ---- The event searches on another integrator's solution ---------------- */
 
 /* The state y(t) (HP_RIDE_NSTATE values) of a solution at t, from its interpolant
@@ -302,7 +335,7 @@ typedef struct {
 } hp_ride_batch;
 
 /* Columns of the per-ride summary written by hp_ride_batch_run (doubles). */
-#define HP_SUMMARY_NCOLS 27
+#define HP_SUMMARY_NCOLS 35
 #define HP_SUM_STATUS 0           /* HP_RIDE_* */
 #define HP_SUM_SEGMENT 1          /* segment where the ride ended */
 #define HP_SUM_SINGULAR_REASON 2  /* HP_SINGULAR_* */
@@ -330,6 +363,14 @@ typedef struct {
 #define HP_SUM_T_FAULT 24
 #define HP_SUM_NSEGMENTS 25
 #define HP_SUM_ODE_STATUS 26
+#define HP_SUM_Z_END 27           /* the end state's z, z', W_f/m, W_d/m */
+#define HP_SUM_DZ_END 28
+#define HP_SUM_WORK_FRICTION 29
+#define HP_SUM_WORK_DRAG 30
+#define HP_SUM_APEX 31            /* the flight from the lip (hp_ride_flight; else NaN) */
+#define HP_SUM_AIR_TIME 32
+#define HP_SUM_LANDING_SPEED 33
+#define HP_SUM_AIR_DISTANCE 34
 
 /* Rides batch rides first .. first+count-1 with hp_ride_run (no record, no
  * samples) and writes HP_SUMMARY_NCOLS values per ride to summary (row k for
