@@ -137,6 +137,22 @@ RIDER_OPTIONS = _options(
     click.option("--g", "g", type=scenario_number("model", "g"),
                  help="Gravitational acceleration (m/s^2)."),
 )
+#: Real snow, physics.md §5 (simulate, sweep); each also a scenario key and a grid axis.
+SNOW_OPTIONS = _options(
+    click.option("--friction", type=scenario_number("model", "friction"),
+                 help="Coulomb friction coefficient mu of the board on the snow (default 0; "
+                      "measured 0.026-0.143)."),
+    click.option("--drag-area", type=scenario_number("rider", "drag_area"),
+                 help="Rider's drag area C_dA (m^2; default 0; measured 0.35-0.55)."),
+    click.option("--air-density", type=scenario_number("model", "air_density"),
+                 help="Air density rho (kg/m^3; default 1.0, about 2,000 m altitude)."),
+    click.option("--incline", type=scenario_number("model", "incline"),
+                 help="The pipe's fall below the horizontal (degrees; default 0; FIS "
+                      "pipes 17.5-18.5)."),
+    click.option("--axial-speed", type=scenario_number("rider", "axial_speed"),
+                 help="Speed along the pipe at the start (m/s; default 0); --v0 is the "
+                      "speed across it."),
+)
 #: A named pumping strategy and its parameters (simulate, optimise).
 PUMP_OPTIONS = _options(
     click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
@@ -226,6 +242,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--smoothing", type=scenario_number("ramp", "smoothing"),
               help="CSV ramp: spline smoothing s (m^2; default 0, which interpolates).")
 @RIDER_OPTIONS
+@SNOW_OPTIONS
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
                    "'0.8 + 0.2*tanh(y - 1)'.")
@@ -262,7 +279,8 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
 def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, y_formula,
-             u_range, csv_path, smoothing, v0, mass, g, h, pump, pump_params, model, origin,
+             u_range, csv_path, smoothing, v0, mass, g, friction, drag_area, air_density,
+             incline, axial_speed, h, pump, pump_params, model, origin,
              curvature, gravity, contact, integrator, method, rtol, atol, max_step, t_max,
              json_target, csv_target, plot_target, quiet) -> None:
     """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
@@ -284,7 +302,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
                  pump_params=list(pump_params) or None, model=model, origin=origin,
                  curvature=curvature, gravity=gravity, contact=contact,
                  integrator=integrator, method=method, rtol=rtol, atol=atol,
-                 max_step=max_step, t_max=t_max)
+                 max_step=max_step, t_max=t_max, friction=friction, drag_area=drag_area,
+                 air_density=air_density, incline=incline, axial_speed=axial_speed)
     report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
                                         plot_simulation))
 

@@ -24,6 +24,14 @@ G = 9.81
 MODEL = "exact"
 CURVATURE = "approx"
 GRAVITY = "full"
+#: Real snow (physics.md §5): friction coefficient, the rider's drag area (m²), the air
+#: density (kg/m³; 1.0 is about 2,000 m altitude), the pipe's incline (degrees) and the
+#: speed along the pipe at the start (m/s). All but the density 0: frictionless.
+FRICTION = 0.0
+DRAG_AREA = 0.0
+AIR_DENSITY = 1.0
+INCLINE = 0.0
+AXIAL_SPEED = 0.0
 #: ``unilateral``: leaving the ramp ends the ride.
 CONTACT = "unilateral"
 #: The pumping strategy of a scenario without a ``[pumping]`` section.

@@ -63,14 +63,14 @@ def parse_number(value: Any, spec: Field, what: str) -> float:
 
 class FiniteNumber(click.ParamType):
     """A click type for a finite float of a :class:`~halfpipe_cli.scenario.Field` kind
-    (``number``, ``positive``, ``nonnegative`` or ``fraction``)."""
+    (``number``, ``positive``, ``nonnegative``, ``fraction`` or ``interval``)."""
 
     name = "number"
     #: The scenario key ``(section, key)`` the flag sets, if any (see scenario_number).
     scenario_key: tuple[str, str] | None = None
 
     def __init__(self, spec: Field) -> None:
-        if spec.kind not in ("number", "positive", "nonnegative", "fraction"):
+        if spec.kind not in ("number", "positive", "nonnegative", "fraction", "interval"):
             raise ValueError(f"FiniteNumber needs a numeric field, not {spec.kind!r}")
         self.spec = spec
 
@@ -83,6 +83,9 @@ class FiniteNumber(click.ParamType):
             self.fail(error.message.removeprefix(f"{what}: "), param, ctx)
 
     def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
+        if self.spec.kind == "interval":
+            low, high = self.spec.limits
+            return f"{low:g}<=X{'<' if self.spec.open_high else '<='}{high:g}"
         return {"positive": "X>0", "nonnegative": "X>=0", "fraction": "0<X<1"}.get(
             self.spec.kind, "X")
 

@@ -35,7 +35,8 @@ __all__ = ["RideSpec", "SolverOptions", "merge", "paper_model", "resolve_ride",
 RAMP_OPTIONS = {"ramp": "kind", "radius": "radius", "flat": "flat", "vert": "vert",
                 "blend": "blend", "x": "x", "y": "y", "u_range": "u_range", "path": "path",
                 "smoothing": "smoothing"}
-MODEL_OPTIONS = ("g", "curvature", "gravity", "contact")
+MODEL_OPTIONS = ("g", "curvature", "gravity", "contact", "friction", "air_density", "incline")
+RIDER_OPTIONS = ("mass", "v0", "axial_speed", "drag_area")
 SOLVER_OPTIONS = ("integrator", "method", "rtol", "atol", "max_step", "t_max")
 #: ``[pumping]`` keys that bound an optimised law rather than define one: a new law
 #: (``--h``, or ``--pump`` naming another strategy) keeps them.
@@ -151,7 +152,7 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     value is validated, and errors name the flag."""
     ramp = _ramp_overrides(options)
     pumping, new_law = _pumping_overrides(base, options)
-    rider = {o: _check("rider", o, options[o], _flag(o)) for o in ("mass", "v0")
+    rider = {o: _check("rider", o, options[o], _flag(o)) for o in RIDER_OPTIONS
              if options.get(o) is not None}
     solver = {o: _check("solver", o, options[o], _flag(o)) for o in SOLVER_OPTIONS
               if options.get(o) is not None}
@@ -303,6 +304,20 @@ class RideSpec:
     solver: SolverOptions
     partial: bool = False
     given: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    #: Real snow (physics.md §5): μ, C_dA (m²), ρ (kg/m³), β (degrees), speed along the
+    #: pipe at the start (m/s); the exact model's only.
+    friction: float = defaults.FRICTION
+    drag_area: float = defaults.DRAG_AREA
+    air_density: float = defaults.AIR_DENSITY
+    incline: float = defaults.INCLINE
+    axial_speed: float = defaults.AXIAL_SPEED
+
+    def snow(self):
+        """The :class:`~halfpipe_cli.ride.Snow` of this specification."""
+        from halfpipe_cli.ride import Snow
+
+        return Snow(self.friction, self.drag_area, self.air_density, self.incline,
+                    self.axial_speed)
 
     @property
     def model_names(self) -> tuple[str, ...]:
@@ -327,7 +342,12 @@ class RideSpec:
         """The model objects of ``model`` (``both``: exact, then paper)."""
         from halfpipe_cli.ride import ExactModel
 
-        return tuple(ExactModel() if name == "exact" else self.paper_model()
+        snow = self.snow()
+        if "paper" in self.model_names and not snow.is_frictionless:
+            raise InputError("the paper model has no friction, drag, incline or speed along "
+                             "the pipe: --friction, --drag-area, --incline and --axial-speed "
+                             "apply to --model exact")
+        return tuple(ExactModel(snow) if name == "exact" else self.paper_model()
                      for name in self.model_names)
 
     def integrator(self):
@@ -356,6 +376,7 @@ class RideSpec:
                           "curvature": self.curvature, "gravity": self.gravity,
                           "g": self.g, "contact": self.contact},
                 "rider": {"mass": self.mass, "v0": self.v0},
+                "snow": self.snow().to_dict(),
                 "solver": self.solver.to_dict()}
 
 
@@ -377,7 +398,7 @@ def resolve_ride(preset: str | None = None, scenario: str | Path | Scenario | No
     (``derive`` needs no ride; a sweep varies the ramp).
     """
     unknown = sorted(set(overrides) - {*RAMP_OPTIONS, *MODEL_OPTIONS, *SOLVER_OPTIONS,
-                                       "mass", "v0", "h", "pump", "pump_params", "model",
+                                       *RIDER_OPTIONS, "h", "pump", "pump_params", "model",
                                        "origin"})
     if unknown:
         raise InputError(f"unknown option(s) {', '.join(unknown)}")
@@ -402,4 +423,9 @@ def resolve_ride(preset: str | None = None, scenario: str | Path | Scenario | No
         v0=v0, mass=merged.get("rider", "mass", defaults.MASS),
         g=merged.get("model", "g", defaults.G),
         contact=merged.get("model", "contact", defaults.CONTACT),
-        solver=solver, partial=partial, given=given)
+        solver=solver, partial=partial, given=given,
+        friction=merged.get("model", "friction", defaults.FRICTION),
+        drag_area=merged.get("rider", "drag_area", defaults.DRAG_AREA),
+        air_density=merged.get("model", "air_density", defaults.AIR_DENSITY),
+        incline=merged.get("model", "incline", defaults.INCLINE),
+        axial_speed=merged.get("rider", "axial_speed", defaults.AXIAL_SPEED))

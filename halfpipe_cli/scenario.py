@@ -40,6 +40,9 @@ class Field:
     choices: tuple[str, ...] = ()
     length: int = 0
     bounds: tuple[int, int] | None = None  # integers: the inclusive range
+    #: ``interval``: [low, high] of the number, the high end excluded if ``open_high``.
+    limits: tuple[float, float] = (0.0, 0.0)
+    open_high: bool = False
 
     def describe(self) -> str:
         names = {
@@ -55,6 +58,8 @@ class Field:
             "point": "a pair of finite numbers [x, y]",
             "numbers": f"a list of {self.length or 'any number of'} finite numbers",
             "expression": "a formula as a string",
+            "interval": (f"a number from {self.limits[0]:g} to {self.limits[1]:g}"
+                         + (" (excluded)" if self.open_high else "")),
             "table": "a table of NAME = value",
         }
         text = names[self.kind]
@@ -92,7 +97,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "smoothing": _nn("smoothing factor of the CSV spline"),
         "width": _p("maximum horizontal extent, m"),
     },
-    "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s")},
+    "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s"),
+              "axial_speed": _n("speed along the pipe at the start, m/s"),
+              "drag_area": _nn("drag area C_dA of the rider, m^2")},
     "pumping": {
         "strategy": _c("none", "paper", "stand-up", "expression"),
         "h": Field("expression", "CoM height h(y, s), m"),
@@ -117,6 +124,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "gravity": _c("full", "tangential"),
         "contact": Field("choice", "unilateral: leaving the ramp ends the ride; bilateral: "
                          "the ramp may pull", choices=("unilateral", "bilateral")),
+        "friction": Field("interval", "Coulomb friction coefficient of board on snow",
+                          limits=(0.0, 1.0)),
+        "air_density": _p("kg/m^3 (1.0: about 2,000 m altitude)"),
+        "incline": Field("interval", "the pipe's fall below the horizontal, degrees",
+                         limits=(0.0, 90.0), open_high=True),
     },
     "variational": {
         "method": _c("euler-lagrange", "direct", "both"),
@@ -217,6 +229,12 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
                           f"({type(value).__name__})")
 
     kind = spec.kind
+    if kind == "interval":
+        low, high = spec.limits
+        if (not _is_number(value) or not math.isfinite(value) or value < low
+                or value > high or (spec.open_high and value == high)):
+            raise fail()
+        return float(value)
     if kind in ("number", "positive", "nonnegative", "fraction"):
         if not _is_number(value) or not math.isfinite(value):
             raise fail()

@@ -88,11 +88,46 @@ class ExitState:
     speed: float
     vertical_speed: float
     air_height: float | None  # None while the rider is still on the ramp (time limit)
+    #: The speed along the pipe (m/s) and the flight's time (s; None: no flight from a lip).
+    axial_speed: float = 0.0
+    air_time: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {"position": list(self.position), "velocity": list(self.velocity),
                 "speed": self.speed, "vertical_speed": self.vertical_speed,
-                "air_height": self.air_height}
+                "air_height": self.air_height, "axial_speed": self.axial_speed,
+                "air_time": self.air_time}
+
+
+@dataclass(frozen=True)
+class Flight:
+    """The flight from the lip with drag (physics.md §5) until the CoM is back at the
+    lip's height: apex above the lip in the cross-section plane (m), time (s), landing
+    speed (m/s) and distance along the pipe (m)."""
+
+    apex: float
+    time: float
+    landing_speed: float
+    distance_along_pipe: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"apex": self.apex, "time": self.time, "landing_speed": self.landing_speed,
+                "distance_along_pipe": self.distance_along_pipe}
+
+
+@dataclass(frozen=True)
+class WorkBudget:
+    """Work done on the CoM over the ride (J): by the legs (pumping, with the junctions'
+    energy changes), by friction and drag (both <= 0) and by gravity."""
+
+    pumping: float
+    friction: float
+    drag: float
+    gravity: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"pumping": self.pumping, "friction": self.friction, "drag": self.drag,
+                "gravity": self.gravity}
 
 
 @dataclass(frozen=True)
@@ -110,7 +145,8 @@ class LeftRamp:
 #: CSV columns of a trajectory, with units.
 CSV_COLUMNS = (("t", "s"), ("s", "m"), ("ds_dt", "m/s"), ("feet_x", "m"), ("feet_y", "m"),
                ("com_x", "m"), ("com_y", "m"), ("com_vx", "m/s"), ("com_vy", "m/s"),
-               ("h", "m"), ("normal_force", "N"), ("energy", "J"))
+               ("h", "m"), ("normal_force", "N"), ("energy", "J"), ("z", "m"),
+               ("axial_speed", "m/s"))
 
 
 @dataclass(frozen=True)
@@ -136,6 +172,11 @@ class Trajectory:
     pumping_work: np.ndarray
     segment: np.ndarray
     extras: Mapping[str, np.ndarray] = field(default_factory=dict, repr=False)
+    #: Position and speed along the pipe (m, m/s); running work of friction and drag (J).
+    z: np.ndarray | None = None
+    axial_speed: np.ndarray | None = None
+    friction_work: np.ndarray | None = None
+    drag_work: np.ndarray | None = None
 
     @property
     def speed(self) -> np.ndarray:
@@ -164,6 +205,8 @@ class RideResult:
     outcome: Outcome
     trajectory: Trajectory = field(repr=False)
     statistics: dict[str, int] = field(default_factory=dict, repr=False)
+    flight: Flight | None = None
+    work: WorkBudget | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of this ride (exactly the keys of issue 3)."""
@@ -175,6 +218,8 @@ class RideResult:
             "stalled": self.stalled,
             "exit": self.exit.to_dict(),
             "pumping_work": self.pumping_work,
+            "flight": self.flight.to_dict() if self.flight else None,
+            "work": self.work.to_dict() if self.work else None,
             "max_normal_load_g": self.max_normal_load_g,
             "energy_drift": self.energy_drift,
             "warnings": [w.to_dict() for w in self.warnings],
@@ -577,15 +622,18 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         com_x=obs["com_x"], com_y=obs["com_y"], com_vx=obs["com_vx"], com_vy=obs["com_vy"],
         h=obs["h"], normal_force=mass * obs["normal_force_per_mass"],
         energy=mass * obs["energy_per_mass"], pumping_work=mass * raw.y[:, 3],
-        segment=raw.segment, extras=obs)
+        segment=raw.segment, extras=obs, z=raw.y[:, 4], axial_speed=raw.y[:, 5],
+        friction_work=mass * raw.y[:, 6], drag_work=mass * raw.y[:, 7])
     end = len(raw.t) - 1
     velocity = (float(obs["com_vx"][end]), float(obs["com_vy"][end]))
     vertical = velocity[1]
+    flight = (Flight(**native.flight(raw.segment_end, raw.y_end))
+              if raw.outcome is Outcome.LIP else None)
     exit_state = ExitState(
         position=(float(obs["com_x"][end]), float(obs["com_y"][end])), velocity=velocity,
         speed=math.hypot(*velocity), vertical_speed=vertical,
-        air_height=None if raw.outcome is Outcome.TIME_LIMIT
-        else max(vertical, 0.0) ** 2 / (2 * g))
+        air_height=_air_height(native, raw.outcome, vertical, flight),
+        axial_speed=float(raw.y[end, 5]), air_time=flight.time if flight else None)
     left = None
     if raw.left is not None:
         t_left, y_left, segment_left = raw.left
@@ -594,8 +642,10 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
                         position=(float(point["feet_x"][0]), float(point["feet_y"][0])))
     energy = obs["energy_per_mass"]
     work_per_mass = float(raw.y[end, 3])
-    kinetic_start = 0.5 * v0**2
-    drift = (float(energy[end]) - float(energy[0]) - work_per_mass) / kinetic_start
+    losses_per_mass = float(raw.y[end, 6]) + float(raw.y[end, 7])
+    kinetic_start = 0.5 * (v0**2 + float(raw.y[0, 5]) ** 2)
+    drift = (float(energy[end]) - float(energy[0]) - work_per_mass
+             - losses_per_mass) / kinetic_start
     warnings = _warnings(native, raw, obs, model, contact, drift)
     reached = raw.outcome is Outcome.LIP
     return RideResult(
@@ -605,7 +655,30 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         max_normal_load_g=(raw.peak[0] if raw.peak is not None
                            else float(np.max(obs["normal_force_per_mass"]))) / g,
         energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
-        outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics)
+        outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics,
+        flight=flight, work=_work_budget(mass, raw, obs))
+
+
+def _air_height(native: NativeRide, outcome: Outcome, vertical: float,
+                flight: Flight | None) -> float | None:
+    """The CoM's apex above where it left the ramp: the integrated flight's from a lip,
+    else (a take-off, a stall) ``v_y²/(2 g cos β)`` without drag; None at the time limit."""
+    if flight is not None:
+        return flight.apex
+    if outcome is Outcome.TIME_LIMIT:
+        return None
+    g_section = native.g * math.cos(native.struct.incline)
+    return max(vertical, 0.0) ** 2 / (2 * g_section)
+
+
+def _work_budget(mass: float, raw: RawRide, obs: Mapping[str, np.ndarray]) -> WorkBudget:
+    """The work of each force over the ride (J); gravity's is minus the change of the
+    potential ``g (p_y cos β − z sin β)``, the energy less its kinetic part."""
+    end = len(raw.t) - 1
+    potential = obs["energy_per_mass"] - 0.5 * obs["com_speed"] ** 2
+    return WorkBudget(pumping=mass * float(raw.y[end, 3]), friction=mass * float(raw.y[end, 6]),
+                      drag=mass * float(raw.y[end, 7]),
+                      gravity=-mass * (float(potential[end]) - float(potential[0])))
 
 
 @dataclass(frozen=True)
@@ -781,7 +854,10 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
              curvature: str | None = None, gravity: str | None = None,
              contact: str | None = None, integrator: str | Integrator | None = None,
              method: str | None = None, rtol: float | None = None, atol: float | None = None,
-             max_step: float | None = None, t_max: float | None = None) -> Simulation:
+             max_step: float | None = None, t_max: float | None = None,
+             friction: float | None = None, drag_area: float | None = None,
+             air_density: float | None = None, incline: float | None = None,
+             axial_speed: float | None = None) -> Simulation:
     """Simulate a ride, like ``halfpipe simulate``; every option overrides the scenario.
 
     Parameters
@@ -816,6 +892,11 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
     integrator, method, rtol, atol, max_step, t_max
         ``scipy`` (default; ``method`` as solve_ivp, default DOP853) or ``native``
         (compiled DOP853); tolerances, largest step (s) and time limit (s).
+    friction, drag_area, air_density, incline, axial_speed
+        Real snow (physics.md §5; the exact model only): Coulomb friction μ (0..1), the
+        rider's drag area C_dA (m²), the air density ρ (kg/m³, default 1.0), the pipe's
+        incline β (degrees, 0 ≤ β < 90) and the speed along the pipe at the start (m/s);
+        all 0 by default (frictionless).
 
     Returns
     -------
@@ -828,7 +909,8 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
                "model": model, "origin": origin, "g": g, "curvature": curvature,
                "gravity": gravity, "contact": contact, "integrator": integrator,
                "method": method, "rtol": rtol, "atol": atol, "max_step": max_step,
-               "t_max": t_max}
+               "t_max": t_max, "friction": friction, "drag_area": drag_area,
+               "air_density": air_density, "incline": incline, "axial_speed": axial_speed}
     if spec is None:
         spec = resolve_ride(preset, scenario, **options)
     elif preset is not None or scenario is not None:
