@@ -1,7 +1,7 @@
 """The ``halfpipe`` command line: thin click wrappers over the Python API.
 
 Exit codes: 0 success; 1 a solver or physics outcome that is not a result (or a native
-build failure); 2 a usage or input error. User errors never print a traceback;
+build failure); 2 a usage or input error; 130 interrupted (SIGINT, Ctrl-C). User errors never print a traceback;
 ``halfpipe --debug VERB …`` shows them (the exit code stays the same).
 """
 
@@ -478,7 +478,10 @@ def _run(entry: Callable[[], Any]) -> int:
         return exc.exit_code
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except click.exceptions.Abort:
+    except click.exceptions.Abort as exc:
+        if isinstance(exc.__cause__, KeyboardInterrupt):  # click turns Ctrl-C into Abort
+            click.echo("halfpipe: interrupted", err=True)
+            return 130
         click.echo("halfpipe: aborted", err=True)
         return 1
     except click.ClickException as exc:

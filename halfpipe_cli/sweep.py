@@ -26,12 +26,14 @@ Each row equals ``simulate(..., integrator="native")`` of the same scenario.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import itertools
 import math
 import os
 import pickle
+import signal
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -431,6 +433,9 @@ _WORKER_PLAN: SweepPlan | None = None
 def _worker_init(plan: SweepPlan) -> None:
     global _WORKER_PLAN
     _WORKER_PLAN = plan
+    # Ctrl-C reaches the whole process group; the parent alone handles it (it ends the
+    # workers), so a worker never dies with a traceback of its own.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _worker_chunk(first: int, count: int) -> tuple[int, np.ndarray]:
@@ -571,12 +576,31 @@ def _run_pool(plan: SweepPlan, parts: list[tuple[int, int]], workers: int, done)
     methods = multiprocessing.get_all_start_methods()
     # fork: the workers inherit the built native structs (see _prepared); else spawn.
     context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                             initializer=_worker_init, initargs=(plan,)) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_worker_init, initargs=(plan,))
+    try:
         futures = [pool.submit(_worker_chunk, first, count) for first, count in parts]
         for future in as_completed(futures):
             first, rows = future.result()
             done(first, rows)
+    except BaseException:
+        # Ctrl-C or a failure: the chunks still queued or running are of no use; end the
+        # workers now instead of waiting for them (a chunk is one C call of many rides).
+        _end_workers(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _end_workers(pool: Any) -> None:
+    """Cancel what a process pool has queued and terminate its worker processes."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError):
+            process.terminate()  # SIGTERM: also ends a worker inside a C call
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError, AssertionError):
+            process.join(timeout=5)
 
 
 def _run_dask(plan: SweepPlan, parts: list[tuple[int, int]], scheduler: Any, done) -> str:
