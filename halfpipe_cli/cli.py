@@ -1,8 +1,9 @@
 """The ``halfpipe`` command line: thin click wrappers over the Python API.
 
 Exit codes: 0 success; 1 a solver or physics outcome that is not a result (or a native
-build failure); 2 a usage or input error; 130 interrupted (SIGINT, Ctrl-C). User errors never print a traceback;
-``halfpipe --debug VERB …`` shows them (the exit code stays the same).
+build failure); 2 a usage or input error; 130 interrupted (SIGINT, Ctrl-C). User errors
+never print a traceback; ``halfpipe --debug VERB …`` shows them (the exit code stays the
+same).
 """
 
 from __future__ import annotations
@@ -17,7 +18,11 @@ import click
 
 from halfpipe_cli import __version__
 from halfpipe_cli.errors import HalfpipeError
-from halfpipe_cli.options import scenario_number
+from halfpipe_cli.options import FiniteNumber, scenario_number
+from halfpipe_cli.scenario import Field
+
+#: m: the default largest distance between the points of ``optimise --ramp-csv``.
+RAMP_CSV_SPACING = 0.05
 
 _state = {"debug": False}
 
@@ -215,9 +220,16 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--x", "x_formula", metavar="EXPR", help="Curve ramp: x(u) (m).")
 @click.option("--y", "y_formula", metavar="EXPR", help="Curve ramp: y(u) (m).")
 @click.option("--u-range", metavar="A,B", help="Curve ramp: the interval of u.")
-@click.option("--path", "csv_path", metavar="FILE", help="CSV ramp: surveyed x,y points (m).")
+@click.option("--path", "csv_path", metavar="FILE",
+              help="CSV ramp: surveyed points, a header naming x and y (any order).")
 @click.option("--smoothing", type=scenario_number("ramp", "smoothing"),
               help="CSV ramp: spline smoothing s (m^2; 0 interpolates).")
+@click.option("--units", type=click.Choice(["m", "cm", "mm"]),
+              help="CSV ramp: the unit of x and y (default m, or the one the header names, "
+                   "e.g. x_mm,y_mm).")
+@click.option("--ramp-name", metavar="NAME",
+              help="CSV ramp: ride the rows whose 'ramp' column is NAME (a file of several "
+                   "ramps, e.g. optimise --csv's: baseline, direct).")
 @RIDER_OPTIONS
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
@@ -255,9 +267,9 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
 def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, y_formula,
-             u_range, csv_path, smoothing, v0, mass, g, h, pump, pump_params, model, origin,
-             curvature, gravity, contact, integrator, method, rtol, atol, max_step, t_max,
-             json_target, csv_target, plot_target, quiet) -> None:
+             u_range, csv_path, smoothing, units, ramp_name, v0, mass, g, h, pump, pump_params,
+             model, origin, curvature, gravity, contact, integrator, method, rtol, atol, max_step,
+             t_max, json_target, csv_target, plot_target, quiet) -> None:
     """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
     from halfpipe_cli.plots import plot_format
     from halfpipe_cli.scenario import resolve
@@ -273,7 +285,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
         plot_format(plot_target, targets["plot"][0])
     result = run(preset=preset, scenario=scenario_file, ramp=ramp, radius=radius, flat=flat,
                  vert=vert, blend=blend, x=x_formula, y=y_formula, u_range=u_range,
-                 path=csv_path, smoothing=smoothing, v0=v0, mass=mass, g=g, h=h, pump=pump,
+                 path=csv_path, smoothing=smoothing, units=units, ramp_name=ramp_name,
+                 v0=v0, mass=mass, g=g, h=h, pump=pump,
                  pump_params=list(pump_params) or None, model=model, origin=origin,
                  curvature=curvature, gravity=gravity, contact=contact,
                  integrator=integrator, method=method, rtol=rtol, atol=atol,
@@ -390,7 +403,14 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="Direct, optimised pumping: degree of the polynomial h(s) (default 8).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-",
-              help="Write the ramps' points as CSV.")
+              help="Write the ramps' points as CSV (a 'ramp' column names each ramp; "
+                   "simulate --ramp-name picks one).")
+@click.option("--ramp-csv", "ramp_csv_target", metavar="FILE|-",
+              help="Write the designed ramp as a survey (x_m, y_m) that simulate --ramp csv "
+                   "--path FILE rides.")
+@click.option("--spacing", type=FiniteNumber(Field("positive", "m")), default=RAMP_CSV_SPACING,
+              show_default=True, help="--ramp-csv: largest distance between its points, "
+                                      "along the ramp (m).")
 @click.option("--plot", "plot_target", metavar="FILE",
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True,
@@ -398,7 +418,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
              integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
              seed, starts, max_iterations, basis, optimise_pumping, h_min, h_max, rate_limit,
-             pump_degree, json_target, csv_target, plot_target, quiet) -> None:
+             pump_degree, json_target, csv_target, ramp_csv_target, spacing, plot_target,
+             quiet) -> None:
     """Design a ramp for the most air, and ride every design again under exact physics."""
     from halfpipe_cli.optimisation import optimise as run
     from halfpipe_cli.plots import plot_format
@@ -407,7 +428,8 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     targets = output_targets(resolve(preset, scenario_file), json=json_target, csv=csv_target,
                              plot=plot_target)
     (_, json_target), (_, csv_target), (_, plot_target) = targets.values()
-    check_outputs({"--scenario": scenario_file}, targets)
+    check_outputs({"--scenario": scenario_file},
+                  {**targets, "ramp_csv": ("--ramp-csv", ramp_csv_target)})
     if plot_target is not None:
         plot_format(plot_target, targets["plot"][0])
     progress = None if quiet else _ProgressLine()
@@ -424,7 +446,12 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     finally:
         if progress is not None:
             progress.close()
-    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target))
+    if ramp_csv_target:
+        result.design()  # a result without a designed ramp writes none of its outputs
+    free = write_outputs(result, json_target, csv_target, plot_target)
+    if ramp_csv_target:
+        result.write_ramp_csv(ramp_csv_target, spacing)
+    report(result, quiet, free and ramp_csv_target != "-")
 
 
 class _ProgressLine:

@@ -456,6 +456,38 @@ class Optimisation:
                 for values in zip(*(samples[k] for k in ("s", "x", "y", "theta", "kappa"))):
                     writer.writerow([name, *(repr(float(v)) for v in values)])
 
+    def design(self) -> Candidate:
+        """The candidate whose ramp ``--ramp-csv`` writes: the direct optimum, else the
+        Euler-Lagrange extremal if it is a ramp; SolverError if there is none."""
+        for method in ("direct", "euler-lagrange"):
+            for candidate in self.candidates:
+                if candidate.method == method and candidate.ramp is not None:
+                    return candidate
+        raise SolverError("--ramp-csv: no designed ramp to write: the Euler-Lagrange "
+                          "extremal is no ramp (see the table)")
+
+    def write_ramp_csv(self, path: str | Path, spacing: float) -> int:
+        """The designed ramp's feet path as a survey (``x_m, y_m`` in ride order, a point
+        every ``spacing`` m of arc length) that ``simulate --ramp csv --path`` rides;
+        ``#`` lines first state the problem and the result. Returns the points written."""
+        from halfpipe_cli.ramps import write_points_csv
+
+        candidate, p = self.design(), self.problem
+        exact = candidate.check.exact
+        outcome = (f"air height {exact.exit.air_height:.6g} m, exit speed "
+                   f"{exact.exit.speed:.6g} m/s" if exact is not None and exact.reached_lip
+                   else "the exact model does not reach the lip")
+        comments = [
+            f"halfpipe optimise ({candidate.method}): the designed ramp's feet path, x and y "
+            f"in metres, in ride order, a point every {spacing:g} m of arc length or closer",
+            f"lip height H = {p.height:g} m, rider m = {p.mass:g} kg, v0 = {p.v0:g} m/s "
+            f"(CoM), g = {p.g:g} m/s^2, load limit {p.max_load:g} g",
+            f"pumping h = {candidate.check.pumping.formula()}",
+            f"exact model: {outcome}",
+            "ride it: halfpipe simulate --ramp csv --path FILE (with the same rider and "
+            "pumping)"]
+        return write_points_csv(path, candidate.ramp, spacing, comments)
+
     def plot(self, path: str | Path) -> None:
         """The figure (png, svg or pdf by extension)."""
         from halfpipe_cli.optimise_plots import plot_optimisation

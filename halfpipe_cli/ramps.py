@@ -30,6 +30,7 @@ from __future__ import annotations
 import abc
 import hashlib
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -703,6 +704,8 @@ class SplineRamp(Ramp):
         self.source = source
         self.smoothing = float(smoothing)
         self.points = points
+        self.units = "m"  # the unit of the survey file (the ramp itself is in metres)
+        self.ramp_name: str | None = None  # the ramp chosen from a file of several
 
     @classmethod
     def from_points(cls, x: Sequence[float], y: Sequence[float], smoothing: float = 0.0, *,
@@ -761,12 +764,44 @@ class SplineRamp(Ramp):
         return ramp
 
     @classmethod
-    def from_csv(cls, path: str | Path, smoothing: float = 0.0,
-                 what: str = "--path") -> SplineRamp:
-        """Read surveyed points from a CSV file of ``x, y`` rows (m; optional header);
-        ``what`` names where the path came from in messages."""
-        xs, ys = read_points_csv(path, what)
-        return cls.from_points(xs, ys, smoothing, source=str(path))
+    def from_csv(cls, path: str | Path, smoothing: float = 0.0, what: str = "--path",
+                 units: str | None = None, ramp_name: str | None = None,
+                 option_names: tuple[str, str] = ("--units", "--ramp-name")) -> SplineRamp:
+        """Read surveyed points from a CSV file (see :func:`read_points_csv`: a header
+        naming x and y, ``units`` m, cm or mm unless the header names one, ``ramp_name``
+        for a file of several ramps); ``what`` names where the path came from."""
+        xs, ys, unit = read_survey(path, what, units, ramp_name, option_names)
+        ramp = cls.from_points(xs, ys, smoothing, source=str(path))
+        ramp.units, ramp.ramp_name = unit, ramp_name
+        return ramp
+
+    def survey_hints(self) -> list[tuple[str, str]]:
+        """(code, message) for a survey that looks reversed (it ends lower than it
+        starts), swapped (it starts steep and ends flat: x and y the other way round) or
+        in the wrong unit (wider than :data:`SURVEY_PLAUSIBLE_EXTENT`)."""
+        ends = self.evaluate(np.array([self.u_start, self.u_end]))
+        y0, y1 = ends.y
+        (t0, t1) = np.degrees(ends.theta)
+        extent = max(float(np.ptp(self.evaluate(self.check_grid_all()).x)),
+                     abs(float(y1 - y0)))
+        where = f"{self.source}: " if self.source != "points" else ""
+        hints = []
+        if y1 < y0:
+            hints.append(("survey-order", f"{where}the points start at y = {y0:.4g} m and end "
+                          f"lower, at y = {y1:.4g} m: the ride starts at the first point and "
+                          "the lip is the last one; if the rows run from the lip down, "
+                          "reverse their order"))
+        elif abs(math.sin(math.radians(t0))) > max(abs(math.sin(math.radians(t1))),
+                                                    math.sqrt(0.5)):
+            hints.append(("survey-order", f"{where}the points start steep (heading "
+                          f"{t0:.0f} degrees) and end flatter ({t1:.0f} degrees); a ramp "
+                          "starts flat and ends steep at the lip: if the file's x and y "
+                          "columns are the other way round, say so in its header (y,x)"))
+        if extent > SURVEY_PLAUSIBLE_EXTENT and self.units == "m":
+            hints.append(("survey-units", f"{where}the ramp spans {extent:.4g} m: if the "
+                          "survey is in centimetres or millimetres, say so with --units cm|mm "
+                          "or in its header (x_mm,y_mm)"))
+        return hints
 
     def _check_regular(self, where: str) -> None:
         grid = self.check_grid_all()
@@ -817,13 +852,136 @@ class SplineRamp(Ramp):
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "csv" if self.source != "points" else self.kind,
                 "source": self.source, "points": self.points, "smoothing": self.smoothing,
+                "units": self.units, "ramp_name": self.ramp_name,
                 "pieces": len(self.breaks) - 1, "length": self.length,
                 "steps_per_piece": SPLINE_SEGMENT_STEPS}
 
 
-def read_points_csv(path: str | Path, what: str = "--path") -> tuple[np.ndarray, np.ndarray]:
-    """Rows ``x, y`` of a CSV file (a first row that is not numeric is a header;
-    lines starting with ``#`` are comments)."""
+#: Length units a survey may be written in: name -> metres.
+SURVEY_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: A header cell naming a coordinate, with an optional unit: x, y, x_mm, "y (cm)", "x [m]".
+_COORDINATE = re.compile(r"^\s*([xy])\s*(?:[_/ ]\s*([a-z]+)|[(\[]\s*([a-z]+)\s*[)\]])?\s*$",
+                         re.IGNORECASE)
+#: The column of a file of several ramps that names each row's ramp (optimise --csv).
+RAMP_COLUMN = "ramp"
+#: m: a survey in metres wider or taller than this is probably in another unit.
+SURVEY_PLAUSIBLE_EXTENT = 100.0
+#: The most points :func:`write_points_csv` writes.
+MAX_SURVEY_POINTS = 1_000_000
+SURVEY_HEADER_HINT = ("the first row must name the columns: x and y, in any order, "
+                      "optionally with a unit (x_mm, y_mm); other columns are ignored")
+
+
+@dataclass(frozen=True)
+class SurveyColumns:
+    """Where a survey's header puts x, y (and a ``ramp`` column), and the unit it names."""
+
+    x: int
+    y: int
+    ramp: int | None
+    unit: str | None
+
+
+def survey_columns(header: Sequence[str], source: str) -> SurveyColumns:
+    """Read a survey's header row (see :data:`SURVEY_HEADER_HINT`)."""
+    if all(_is_number(cell) for cell in header):
+        raise InputError(f"{source}: row 1 ({', '.join(header)}) holds numbers, not a "
+                         f"header: {SURVEY_HEADER_HINT}")
+    found: dict[str, int] = {}
+    units: dict[str, str | None] = {}
+    ramp = None
+    for index, cell in enumerate(header):
+        match = _COORDINATE.match(cell)
+        if cell.strip().lower() == RAMP_COLUMN:
+            ramp = index
+        if match is None:
+            continue
+        name = match.group(1).lower()
+        unit = (match.group(2) or match.group(3) or "").lower() or None
+        if unit is not None and unit not in SURVEY_UNITS:
+            raise InputError(f"{source}: header column {cell!r}: unknown unit {unit!r} "
+                             f"(known: {', '.join(SURVEY_UNITS)})")
+        if name in found:
+            raise InputError(f"{source}: the header names {name} twice ({header[found[name]]!r}"
+                             f" and {cell!r})")
+        found[name], units[name] = index, unit
+    missing = [name for name in ("x", "y") if name not in found]
+    if missing:
+        raise InputError(f"{source}: the header ({', '.join(header)}) has no column "
+                         f"{' or '.join(missing)}: {SURVEY_HEADER_HINT}")
+    if units["x"] != units["y"]:
+        raise InputError(f"{source}: the header gives x in {units['x'] or 'no unit'} and y in "
+                         f"{units['y'] or 'no unit'}; give both in one unit")
+    return SurveyColumns(found["x"], found["y"], ramp, units["x"])
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def survey_scale(columns: SurveyColumns, units: str | None, source: str,
+                 units_what: str = "--units") -> tuple[float, str]:
+    """(metres per unit, unit) of a survey: the header's unit or ``units`` (default m);
+    InputError if both are given and differ."""
+    if units is not None and units not in SURVEY_UNITS:
+        raise InputError(f"{units_what}: expected one of {', '.join(SURVEY_UNITS)}, got "
+                         f"{units!r}")
+    if columns.unit is not None and units is not None and units != columns.unit:
+        raise InputError(f"{units_what} {units}: the header of {source} says its points are "
+                         f"in {columns.unit}")
+    unit = columns.unit or units or "m"
+    return SURVEY_UNITS[unit], unit
+
+
+def select_ramp(rows: list[list[str]], columns: SurveyColumns, ramp_name: str | None,
+                source: str, name_what: str = "--ramp-name") -> list[tuple[int, list[str]]]:
+    """The data rows (numbered as in the file's rows) of the chosen ramp of a file of
+    several ramps, or all of them for a single survey."""
+    numbered = list(enumerate(rows[1:], start=2))
+    if columns.ramp is None:
+        if ramp_name is not None:
+            raise InputError(f"{name_what} {ramp_name}: {source} has no {RAMP_COLUMN!r} "
+                             "column to choose a ramp from")
+        return numbered
+    names = list(dict.fromkeys(row[columns.ramp] if columns.ramp < len(row) else ""
+                               for _, row in numbered))
+    if ramp_name is None:
+        if len(names) <= 1:
+            return numbered
+        raise InputError(f"{source} holds {len(names)} ramps in its {RAMP_COLUMN!r} column "
+                         f"({', '.join(names)}): choose one with {name_what} NAME, e.g. "
+                         f"{name_what} {names[-1]}")
+    if ramp_name not in names:
+        raise InputError(f"{name_what} {ramp_name}: no such ramp in {source} (its "
+                         f"{RAMP_COLUMN!r} column names {', '.join(names)})")
+    return [(n, row) for n, row in numbered
+            if columns.ramp < len(row) and row[columns.ramp] == ramp_name]
+
+
+def read_points_csv(path: str | Path, what: str = "--path", units: str | None = None,
+                    ramp_name: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The points of a survey CSV file in metres (see :func:`read_survey`)."""
+    xs, ys, _ = read_survey(path, what, units, ramp_name)
+    return xs, ys
+
+
+def read_survey(path: str | Path, what: str = "--path", units: str | None = None,
+                ramp_name: str | None = None,
+                option_names: tuple[str, str] = ("--units", "--ramp-name"),
+                ) -> tuple[np.ndarray, np.ndarray, str]:
+    """The points of a survey CSV file, in metres, in file order.
+
+    The first row is a header naming the columns x and y in any order (other columns are
+    ignored), optionally with a unit: ``x_mm``, ``y (cm)``; else ``units`` (m, cm or mm;
+    default m) gives it. Lines starting with ``#`` are comments. A file of several ramps
+    (a ``ramp`` column, as ``optimise --csv`` writes) needs ``ramp_name``: the rows of
+    that ramp are read. ``what`` and ``option_names`` name where the path, the units and
+    the ramp name came from in messages. Returns x, y (m) and the unit the file is in.
+    """
     source = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
@@ -831,27 +989,72 @@ def read_points_csv(path: str | Path, what: str = "--path") -> tuple[np.ndarray,
         raise InputError(f"{what}: cannot read {source}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise InputError(f"{source}: not UTF-8 text") from None
+    rows = csv_rows(text, source)
+    if not rows:
+        raise InputError(f"{source}: no header and no points: {SURVEY_HEADER_HINT}, then "
+                         "one point per row in ride order")
+    columns = survey_columns(rows[0], source)
+    scale, unit = survey_scale(columns, units, source, option_names[0])
+    data = select_ramp(rows, columns, ramp_name, source, option_names[1])
+    if not data:
+        raise InputError(f"{source}: a header ({', '.join(rows[0])}) but no points")
+    from halfpipe_cli.scenario import MAX_MAGNITUDE
+
+    width = max(columns.x, columns.y) + 1
     xs: list[float] = []
     ys: list[float] = []
-    for number, row in enumerate(csv_rows(text, source), start=1):
-        cells = [c for c in row if c]
-        if len(cells) != 2:
-            raise InputError(f"{source}: row {number} has {len(cells)} values; expected "
-                             "two (x, y)")
+    for number, row in data:
+        if len(row) < width:
+            raise InputError(f"{source}: row {number} has {len(row)} "
+                             f"value{'s' if len(row) != 1 else ''}; the header "
+                             f"puts x in column {columns.x + 1} and y in column "
+                             f"{columns.y + 1}")
         try:
-            xv, yv = float(cells[0]), float(cells[1])
+            xv, yv = float(row[columns.x]) * scale, float(row[columns.y]) * scale
         except ValueError:
-            if number == 1 and not xs:
-                continue  # a header
-            raise InputError(f"{source}: row {number} is not two numbers: {row}") from None
-        from halfpipe_cli.scenario import MAX_MAGNITUDE
-
+            raise InputError(f"{source}: row {number} is not two numbers x, y: "
+                             f"{row}") from None
         if max(abs(xv), abs(yv)) > MAX_MAGNITUDE:
-            raise InputError(f"{source}: row {number}: ({cells[0]}, {cells[1]}) is outside "
-                             f"the range halfpipe handles (at most {MAX_MAGNITUDE:g} m)")
+            raise InputError(f"{source}: row {number}: ({row[columns.x]}, {row[columns.y]}) "
+                             f"{unit} is outside the range halfpipe handles (at most "
+                             f"{MAX_MAGNITUDE:g} m)")
         xs.append(xv)
         ys.append(yv)
-    return np.array(xs), np.array(ys)
+    return np.array(xs), np.array(ys), unit
+
+
+def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
+                     comments: Sequence[str] = (), what: str = "--ramp-csv") -> int:
+    """Write a ramp's feet path as a survey (``x_m, y_m``: metres, in ride order) that
+    :func:`read_points_csv` reads back: points every ``spacing`` metres of arc length or
+    closer (the ends included), ``comments`` as ``#`` lines first. Returns the points."""
+    from scipy.optimize import brentq
+
+    from halfpipe_cli.io import output_text
+
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise InputError(f"--spacing: expected a positive length (m), got {spacing!r}")
+    count = max(SplineRamp.degree + 1, math.ceil(ramp.length / spacing - 1e-9) + 1)
+    if count > MAX_SURVEY_POINTS:
+        raise InputError(f"--spacing {spacing:g}: {count} points for a {ramp.length:.4g} m "
+                         f"ramp; at most {MAX_SURVEY_POINTS}")
+    def arc(v: float) -> float:
+        return float(np.ravel(ramp.arc_length(np.array([v])))[0])
+
+    targets = np.linspace(0.0, ramp.length, count) + arc(ramp.u_start)
+    u = [ramp.u_start]
+    for target in targets[1:-1]:  # u at each arc length (arc_length is increasing in u)
+        u.append(brentq(lambda v, t=target: arc(v) - t, u[-1], ramp.u_end, xtol=1e-14,
+                        rtol=4 * np.finfo(float).eps))
+    u.append(ramp.u_end)
+    points = ramp.evaluate(np.array(u))
+    with output_text(path, newline="", what=what) as handle:
+        for line in comments:
+            handle.write(f"# {line}\n")
+        handle.write("x_m,y_m\n")
+        for xv, yv in zip(points.x, points.y):
+            handle.write(f"{float(xv)!r},{float(yv)!r}\n")
+    return count
 
 
 class CurveRamp(Ramp):
@@ -966,7 +1169,7 @@ _KIND_KEYS = {
     "quarter-pipe": _QUARTER_KEYS,
     "superpipe": _QUARTER_KEYS,
     "curve": {"kind", "x", "y", "u_range"},
-    "csv": {"kind", "path", "smoothing"},
+    "csv": {"kind", "path", "smoothing", "units", "ramp_name"},
 }
 
 
@@ -1012,10 +1215,12 @@ def ramp_from_section(section: dict[str, Any], source: str = "[ramp]",
         return CurveRamp(section["x"], section["y"], tuple(section["u_range"]), what=what)
     if "path" not in section:
         raise InputError(f"{source}: a csv ramp needs path (--path FILE)")
-    return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0),
-                               "--path" if "ramp.path" in overridden else f"{source}.path")
+    names = tuple(f"{source}.{key}" if key in section and f"ramp.{key}" not in overridden
+                  else f"--{key.replace('_', '-')}" for key in ("path", "units", "ramp_name"))
+    return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0), names[0],
+                               section.get("units"), section.get("ramp_name"), names[1:])
 
 
 __all__ = ["CurvatureRamp", "CurveRamp", "NativeRamp", "QuarterPipe", "Ramp", "RampPoints",
            "SplineRamp", "integrate_curvature", "ramp_from_section",
-           "read_points_csv", "smoothstep_coefficients"]
+           "read_points_csv", "read_survey", "smoothstep_coefficients", "write_points_csv"]

@@ -89,6 +89,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "u_range": Field("numbers", "[u_start, u_end] of the curve", length=2),
         "path": Field("text", "CSV file of surveyed (x, y) points"),
         "smoothing": _nn("smoothing factor of the CSV spline"),
+        "units": Field("choice", "length unit of the CSV survey (default m, or its header's)",
+                       choices=("m", "cm", "mm")),
+        "ramp_name": Field("text", "the ramp to read from a CSV file of several (its ramp "
+                           "column)"),
         "width": _p("maximum horizontal extent, m"),
     },
     "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s")},

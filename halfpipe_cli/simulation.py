@@ -766,6 +766,8 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
     wiggles = _spline_wiggles(native.ramp)
     if wiggles is not None:
         out.append(wiggles)
+    if isinstance(native.ramp, SplineRamp):
+        out += [RideWarning(code, text) for code, text in native.ramp.survey_hints()]
     if raw.outcome is Outcome.TIME_LIMIT:
         out.append(RideWarning("time-limit", f"the time limit t_max = {raw.t_end:g} s was "
                                "reached before the lip"))
@@ -801,7 +803,7 @@ def build_scenario(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     """Apply the keyword options of :func:`simulate` over a scenario (validated)."""
     ramp_keys = {"ramp": "kind", "radius": "radius", "flat": "flat", "vert": "vert",
                  "blend": "blend", "x": "x", "y": "y", "u_range": "u_range", "path": "path",
-                 "smoothing": "smoothing"}
+                 "smoothing": "smoothing", "units": "units", "ramp_name": "ramp_name"}
     overrides: dict[str, dict[str, Any]] = {s: {} for s in ("ramp", "rider", "pumping",
                                                             "model", "solver")}
     replace: list[str] = []
@@ -925,7 +927,8 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
              flat: float | None = None, vert: float | None = None, blend: float | None = None,
              x: str | None = None, y: str | None = None,
              u_range: str | Sequence[float] | None = None, path: str | Path | None = None,
-             smoothing: float | None = None, v0: float | None = None,
+             smoothing: float | None = None, units: str | None = None,
+             ramp_name: str | None = None, v0: float | None = None,
              mass: float | None = None, g: float | None = None,
              h: str | Pumping | None = None, pump: str | None = None,
              pump_params: Mapping[str, float] | Sequence[str] | None = None,
@@ -949,6 +952,10 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
         A curve ramp: formulas in ``u`` and the interval ``"A,B"`` or ``(A, B)``.
     path, smoothing
         A csv ramp: the file of surveyed points and the spline smoothing (m²).
+    units, ramp_name
+        A csv ramp: the unit of its x and y (``m``, ``cm``, ``mm``; default m, or the one
+        its header names) and, for a file of several ramps, the one to ride (its ``ramp``
+        column, as ``optimise --csv`` writes).
     v0, mass, g
         CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
     h, pump, pump_params
@@ -974,7 +981,8 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
     base = resolve(preset, scenario)
     options = {"ramp": ramp if isinstance(ramp, str) else None, "radius": radius,
                "flat": flat, "vert": vert, "blend": blend, "x": x, "y": y,
-               "u_range": u_range, "path": path, "smoothing": smoothing, "v0": v0,
+               "u_range": u_range, "path": path, "smoothing": smoothing, "units": units,
+               "ramp_name": ramp_name, "v0": v0,
                "mass": mass, "h": h if isinstance(h, str) else None, "pump": pump,
                "pump_params": pump_params, "model": model, "origin": origin, "g": g,
                "curvature": curvature, "gravity": gravity, "contact": contact,
