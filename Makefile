@@ -2,23 +2,32 @@
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
-STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+# One .venv, and a stamp per install of this pyproject.toml: the package alone (all the
+# demo needs) and the package with its [test] extra (the test tools), built on the first.
+KEY    := $(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+BASE_STAMP := $(VENV)/.installed-$(KEY)
+STAMP  := $(VENV)/.installed-$(KEY)-test
 OUT    := out
 
 .PHONY: all install test demo generated check-generated native bench paper lint clean
 
 all: test
 
-$(STAMP): pyproject.toml
+$(BASE_STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e .
+	@for stamp in $(VENV)/.installed-*; do \
+		case "$$stamp" in $(BASE_STAMP)|$(STAMP)) ;; *) rm -f "$$stamp" ;; esac; done
+	@touch $@
+
+$(STAMP): $(BASE_STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
-	@rm -f $(VENV)/.installed-*
 	@touch $@
 
 install: $(STAMP)
 
 ## native: build (or find in the cache) the compiled model
-native: $(STAMP)
+native: $(BASE_STAMP)
 	$(BIN)/halfpipe derive --quiet
 
 ## test: set up, build, and run the whole test suite
@@ -26,7 +35,7 @@ test: $(STAMP) native
 	$(BIN)/python -m pytest -q
 
 ## demo: the main job on the built-in default scenario, outputs into out/
-demo: $(STAMP)
+demo: $(BASE_STAMP)
 	@mkdir -p $(OUT)
 	$(BIN)/halfpipe derive --json $(OUT)/derive.json
 	$(BIN)/halfpipe simulate --model both --json $(OUT)/simulate.json \
@@ -35,10 +44,10 @@ demo: $(STAMP)
 		--plot $(OUT)/optimise.png
 
 ## generated: re-derive the emitted C in generated/
-generated: $(STAMP)
+generated: $(BASE_STAMP)
 	$(BIN)/python -m codegen --out generated
 
-check-generated: $(STAMP)
+check-generated: $(BASE_STAMP)
 	$(BIN)/python -m codegen --out generated --check
 
 bench: $(STAMP)
@@ -46,7 +55,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/run.py
 
 ## paper: regenerate docs/reproduction.md (the paper's results beside ours) and its figure
-paper: $(STAMP) native
+paper: $(BASE_STAMP) native
 	$(BIN)/python -m halfpipe_cli.reproduction --out docs/reproduction.md --figures docs/figures
 
 lint: $(STAMP)
