@@ -859,8 +859,9 @@ class SplineRamp(Ramp):
 
 #: Length units a survey may be written in: name -> metres.
 SURVEY_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
-#: A header cell naming a coordinate, with an optional unit: x, y, x_mm, "y (cm)", "x [m]".
-_COORDINATE = re.compile(r"^\s*([xy])\s*(?:[_/ ]\s*([a-z]+)|[(\[]\s*([a-z]+)\s*[)\]])?\s*$",
+#: A header cell naming a coordinate, with an optional unit: x, y, x_mm, "y (cm)", "x [m]"
+#: (any other cell, "x_offset" too, is a column to ignore).
+_COORDINATE = re.compile(r"^\s*([xy])\s*(?:[_/ ]\s*(mm|cm|m)|[(\[]\s*(mm|cm|m)\s*[)\]])?\s*$",
                          re.IGNORECASE)
 #: The column of a file of several ramps that names each row's ramp (optimise --csv).
 RAMP_COLUMN = "ramp"
@@ -898,9 +899,6 @@ def survey_columns(header: Sequence[str], source: str) -> SurveyColumns:
             continue
         name = match.group(1).lower()
         unit = (match.group(2) or match.group(3) or "").lower() or None
-        if unit is not None and unit not in SURVEY_UNITS:
-            raise InputError(f"{source}: header column {cell!r}: unknown unit {unit!r} "
-                             f"(known: {', '.join(SURVEY_UNITS)})")
         if name in found:
             raise InputError(f"{source}: the header names {name} twice ({header[found[name]]!r}"
                              f" and {cell!r})")
