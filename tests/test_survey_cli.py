@@ -67,9 +67,9 @@ def test_the_reference_survey_rides_to_the_lip(reference):
 def test_the_header_names_the_columns_in_any_order(tmp_path, reference):
     yx = _write(tmp_path / "yx.csv", "y,x", CIRCLE, order=(1, 0))
     _same_ride(reference, _ride(yx))
-    # Other columns are ignored, wherever they are; names are case-blind.
+    # Other columns are ignored, wherever they are, x_offset too; names are case-blind.
     wide = tmp_path / "wide.csv"
-    wide.write_text("point,Y,note,X\n" + "".join(
+    wide.write_text("point,Y,x_offset,X\n" + "".join(
         f"{i},{y!r},survey,{x!r}\n" for i, (x, y) in enumerate(CIRCLE)))
     _same_ride(reference, _ride(str(wide)))
 
