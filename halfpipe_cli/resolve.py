@@ -34,7 +34,7 @@ __all__ = ["RideSpec", "SolverOptions", "merge", "paper_model", "resolve_ride",
 #: Keyword options of the ramp -> their ``[ramp]`` keys.
 RAMP_OPTIONS = {"ramp": "kind", "radius": "radius", "flat": "flat", "vert": "vert",
                 "blend": "blend", "x": "x", "y": "y", "u_range": "u_range", "path": "path",
-                "smoothing": "smoothing"}
+                "smoothing": "smoothing", "units": "units", "ramp_name": "ramp_name"}
 MODEL_OPTIONS = ("g", "curvature", "gravity", "contact")
 SOLVER_OPTIONS = ("integrator", "method", "rtol", "atol", "max_step", "t_max")
 #: ``[pumping]`` keys that bound an optimised law rather than define one: a new law
