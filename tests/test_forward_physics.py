@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from pathlib import Path
 
+import _contact_oracle as oracle
 import numpy as np
 import pytest
 
@@ -366,7 +368,8 @@ def test_paper_presets_warn_where_the_approximation_fails():
 def test_bilateral_contact_goes_on_and_says_so():
     pumping = Pumping.named("stand-up", {"h1": 0.6, "h2": 1.0, "y1": 0.05, "y2": 0.6})
     stop = ride(QuarterPipe(3.5, 0.0, 0.5), pumping, "exact", v0=9.0)
-    assert stop.outcome is Outcome.LEFT and stop.left_ramp.s == pytest.approx(1.6131, abs=1e-3)
+    leaves = oracle.leave_circle(3.5, oracle.stand_up(0.6, 1.0, 0.05, 0.6), 9.0)
+    assert stop.outcome is Outcome.LEFT and stop.left_ramp.s == pytest.approx(leaves.s, abs=1e-7)
     assert stop.exit.speed == pytest.approx(stop.trajectory.speed[-1])
     go = ride(QuarterPipe(3.5, 0.0, 0.5), pumping, "exact", v0=9.0, contact=Contact.BILATERAL)
     assert go.reached_lip and go.left_ramp.time == pytest.approx(stop.left_ramp.time)
@@ -518,9 +521,22 @@ def test_only_formulas_that_may_have_kinks_are_searched(h, smooth):
 
 
 # A stand-up that ends on the arc: lambda dips just below zero and recovers within one
-# integrator step, so neither step end shows the loss of contact. Found in review: this
-# ride and its neighbour one unit in the last place away went opposite ways.
+# integrator step, so neither step end shows the loss of contact; this ride and its
+# neighbour one unit in the last place away once went opposite ways.
 DIP = {"radius": 3.3157894736842106, "v0": 9.833333333333334, "h2": 1.0263157894736843}
+
+
+@functools.cache
+def _dip_leaves() -> oracle.Leave:
+    """Where the DIP rider leaves, from the polar-coordinate derivation."""
+    return oracle.leave_circle(DIP["radius"], oracle.stand_up(0.7, DIP["h2"], 0.0, 3.0),
+                               DIP["v0"])
+
+
+def _primary_search_found_it(result) -> bool:
+    """The in-step search found the loss of contact on the first integration (the
+    samples' last check, which rides again with short steps, was not needed)."""
+    return "contact-resolved" not in {w.code for w in result.warnings}
 
 
 @pytest.mark.parametrize("integrator", ["scipy", "native"])
@@ -529,8 +545,9 @@ def test_a_brief_loss_of_contact_inside_one_step_is_found(integrator, nudge):
     values = {k: float(np.nextafter(v, 0.0)) if nudge else v for k, v in DIP.items()}
     result = simulate(radius=values["radius"], v0=values["v0"],
                       pump_params={"h2": values["h2"]}, integrator=integrator).ride
-    assert result.outcome is Outcome.LEFT
-    assert result.left_ramp.s == pytest.approx(4.0962555898, abs=1e-8)
+    assert result.outcome is Outcome.LEFT and _primary_search_found_it(result)
+    assert result.left_ramp.s == pytest.approx(_dip_leaves().s, abs=1e-8)
+    assert result.left_ramp.time == pytest.approx(_dip_leaves().t, abs=1e-9)
     # Up to there the ramp pushes: lambda >= -tolerance at every sample.
     tr = result.trajectory
     assert np.min(tr.normal_force / (70.0 * G)) >= -1e-9 - 1e-12  # the root, to rounding
@@ -549,26 +566,50 @@ def test_no_ride_reaches_the_lip_through_a_loss_of_contact(integrator):
                 assert np.min(lam) >= -1e-9 - 1e-12, (radius, h2)
 
 
-# Found by a randomised review of the above: a quick crouch on the vert (the steps there
-# do not follow the pumping: kappa = 0), a loss of contact in a last step that a stall
-# cut short (scipy), and a dip from far above 2 g within one loose-tolerance step.
+# Three ways a loss of contact can hide from the step ends: a quick crouch on the vert
+# (the steps there do not follow the pumping: kappa = 0), a loss of contact in a last
+# step that a stall cut short (scipy), and a dip from far above 2 g within one
+# loose-tolerance step. Where each rider leaves comes from the polar-coordinate oracle.
+LOSSES = {
+    "crouch on the vert": (
+        {"radius": 2.412, "flat": 1.707, "vert": 1.952, "pump": "stand-up",
+         "pump_params": {"h1": 0.515, "h2": 0.344, "y1": 2.637, "y2": 2.966}, "v0": 9.635},
+        lambda: oracle.leave_vert(2.412, 1.707, 1.952,
+                                  oracle.stand_up(0.515, 0.344, 2.637, 2.966), 9.635)),
+    "last step cut short by a stall": (
+        {"radius": 3.428, "flat": 0.0, "vert": 0.0, "h": "0.9 + 0.2*atan(1.5*(y - 1.4))/pi",
+         "v0": 6.76},
+        lambda: oracle.leave_circle(3.428, oracle.arctan_law(0.9, 0.2, 1.5, 1.4), 6.76)),
+    "dip from above 2 g at rtol 1e-6": (
+        {"radius": 3.464, "flat": 0.0, "vert": 0.0, "pump": "stand-up",
+         "pump_params": {"h1": 1.193, "h2": 1.203, "y1": 0.388, "y2": 0.415},
+         "v0": 13.743, "rtol": 1e-6, "atol": 1e-8},
+        lambda: oracle.leave_circle(3.464, oracle.stand_up(1.193, 1.203, 0.388, 0.415),
+                                    13.743)),
+}
+
+
+@functools.cache
+def _loss_leaves(name: str) -> oracle.Leave:
+    return LOSSES[name][1]()
+
+
 @pytest.mark.parametrize("integrator", ["scipy", "native"])
-@pytest.mark.parametrize(("case", "t_left"), [
-    ({"radius": 2.412, "flat": 1.707, "vert": 1.952, "pump": "stand-up",
-      "pump_params": {"h1": 0.515, "h2": 0.344, "y1": 2.637, "y2": 2.966}, "v0": 9.635},
-     0.545429),
-    ({"radius": 3.428, "flat": 0.0, "vert": 0.0, "h": "0.9 + 0.2*atan(1.5*(y - 1.4))/pi",
-      "v0": 6.76}, 0.939092),
-    ({"radius": 3.464, "flat": 0.0, "vert": 0.0, "pump": "stand-up",
-      "pump_params": {"h1": 1.193, "h2": 1.203, "y1": 0.388, "y2": 0.415}, "v0": 13.743,
-      "rtol": 1e-6, "atol": 1e-8}, 0.0807325),
-])
-def test_losses_of_contact_the_step_ends_do_not_show(integrator, case, t_left):
+@pytest.mark.parametrize("name", sorted(LOSSES))
+def test_losses_of_contact_the_step_ends_do_not_show(integrator, name):
+    case = LOSSES[name][0]
     result = simulate(integrator=integrator, **case).ride
     assert result.outcome is Outcome.LEFT
-    assert result.left_ramp.time == pytest.approx(t_left, abs=2e-6)
+    expected = _loss_leaves(name)
+    # rtol 1e-6 leaves the time good to about a microsecond; 1e-10 to far better.
+    assert result.left_ramp.time == pytest.approx(expected.t, abs=2e-6 if "rtol" in case
+                                                  else 2e-8)
+    assert result.left_ramp.s == pytest.approx(expected.s, abs=2e-5 if "rtol" in case
+                                               else 2e-7)
     # The same ride with 1 ms steps, where every event is seen at a step end.
     fine = simulate(integrator="native", max_step=1e-3, **case).ride
     assert fine.left_ramp.time == pytest.approx(result.left_ramp.time, abs=1e-9)
     if "rtol" in case:  # the dip from above 2 g: found from the samples, ridden again
         assert "contact-resolved" in {w.code for w in result.warnings}
+    else:  # the in-step search found it on the first integration
+        assert _primary_search_found_it(result)

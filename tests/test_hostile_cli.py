@@ -10,6 +10,7 @@ The tables are lists of :class:`tests._hostile.Hostile`: rows for more verbs (``
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import math
 import signal
@@ -264,10 +265,18 @@ if Path("/dev/full").exists():
                      id="--csv /dev/full (disk full)"))
 
 
-def test_the_table_is_big_enough():
-    assert len(HOSTILE) >= 30
+#: How many rows of HOSTILE each verb has (without the /dev/full row): a row that goes
+#: missing, or one added without being counted here and in README.md, fails.
+ROWS_PER_VERB = {"simulate": 109, "derive": 11, "optimise": 20, "sweep": 16}
+
+
+def test_the_table_has_every_row():
+    base = [row for row in HOSTILE if "/dev/full" not in row.args]
+    assert collections.Counter(row.args[0] for row in base) == ROWS_PER_VERB
+    assert len(HOSTILE) == sum(ROWS_PER_VERB.values()) + Path("/dev/full").exists()
     assert len({row.id for row in HOSTILE}) == len(HOSTILE)
-    assert {row.args[0] for row in HOSTILE} >= {"derive", "simulate"}
+    assert len({row.args for row in HOSTILE if not row.files}) == len(
+        [row for row in HOSTILE if not row.files])  # no row repeats another's command
 
 
 @pytest.mark.parametrize("row", HOSTILE, ids=lambda row: row.id)
@@ -292,10 +301,25 @@ def test_hostile_input_exits_with_a_message_that_names_the_problem(row, tmp_path
 # --- numerical faults: exit 1, what, when and where, nothing printed or saved ---------
 
 RHO_P = ("--model", "paper", "--h", "0.5 + 0.4*tanh(5*(s-1))", "--contact", "bilateral")
+
+
+def _rho_p_vanishes() -> str:
+    """Where the feet are when the paper's 1 - h/R - h_sigma^2/2 reaches 0 on the default
+    3.5 m circle, h = 0.5 + 0.4 tanh(5(s - 1)) (h_sigma = 2 sech^2(5(s - 1)))."""
+    from scipy.optimize import brentq
+
+    def denominator(s: float) -> float:
+        return 1 - (0.5 + 0.4 * math.tanh(5 * (s - 1))) / 3.5 \
+            - (2 / math.cosh(5 * (s - 1)) ** 2) ** 2 / 2
+    s = brentq(denominator, 0.0, 1.0, xtol=1e-14)
+    return f"feet at ({3.5 * math.sin(s / 3.5):.4g}, {3.5 * (1 - math.cos(s / 3.5)):.4g}) m"
+
+
 OUTPUTS = ("--json", "r.json", "--csv", "r.csv", "--plot", "r.png")
 FAULTS: list[Hostile] = [
+    # The time needs the paper model's own integration (no closed form): a regression pin.
     h("simulate", *RHO_P, *OUTPUTS, code=1, id="paper rho_p -> 0 (scipy)",
-      needles=("rho_p", "reached 0", "at t = 0.0942", "feet at (0.8625, 0.1079) m")),
+      needles=("rho_p", "reached 0", "at t = 0.0942", _rho_p_vanishes())),
     h("simulate", *RHO_P, "--integrator", "native", *OUTPUTS, code=1,
       id="paper rho_p -> 0 (native)", needles=("rho_p", "reached 0", "at t = 0.0942")),
     h("simulate", *RHO_P[2:], "--model", "both", *OUTPUTS, code=1,

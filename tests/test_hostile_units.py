@@ -7,6 +7,7 @@ Each test names the input that used to fail; the CLI-level rows are in
 from __future__ import annotations
 
 import errno
+import math
 import shutil
 
 import numpy as np
@@ -65,8 +66,10 @@ def test_a_curve_with_a_huge_constant_is_not_ridden_flat():
 def test_formulas_with_kinks_and_macro_constants_compile_and_ride():
     from halfpipe_cli.simulation import simulate
 
-    # min() has a kink where the slope of h drops: that takes a pull from the ramp.
-    with pytest.raises(InputError, match="has a kink at s = 3.948 m.*unilateral contact"):
+    # min() has a kink where the slope of h drops: that takes a pull from the ramp. The
+    # kink is at feet height y = 2 on the 3.5 m circle: 3.5 (1 - cos(s/3.5)) = 2.
+    kink = 3.5 * math.acos(3 / 7)
+    with pytest.raises(InputError, match=f"has a kink at s = {kink:.4g} m.*unilateral contact"):
         simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native")
     result = simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native", contact="bilateral")
     assert {"pumping-kink", "exact-energy"} <= {w.code for w in result.ride.warnings}

@@ -38,9 +38,9 @@ def test_layout_pack_unpack_round_trip():
     ell, c, b = layout.unpack(z)
     assert ell == 1.7 and c.tolist() == list(range(7)) and b.tolist() == [0.8, 0.9, 1.0]
     assert layout.names()[:2] == ["ell", "c0"] and layout.names()[-1] == "b3"
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"expected 7 curvature coefficients, got \(6,\)"):
         layout.pack(1.0, np.ones(6))
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="basis needs 6 to 40 coefficients, got 5"):
         Layout(curvature=5)
 
 

@@ -389,7 +389,7 @@ def test_state_layout_round_trip():
     back = var.unpack_state(y)
     assert list(back) == list(var.STATE_NAMES)
     np.testing.assert_array_equal(back["v"], [10, 11])
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="missing alpha_y, theta, v, kappa, mu"):
         var.pack_state(alpha_x=1.0)
 
 
@@ -402,11 +402,11 @@ def test_result_is_json(regular_fixed, taylor_free):
 
 
 def test_problem_validation():
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"height.*expected a finite number > 0, got -1"):
         var.VariationalProblem(height=-1.0, v0=12.0)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="fixed end time or a free end time, not both"):
         var.VariationalProblem(height=6.7, v0=12.0, end_time=1.0, free_end_time=True)
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match="expansion point applies to the Taylor integrand"):
         var.VariationalProblem(height=6.7, v0=12.0, expansion_point=(0,) * 6)
 
 
