@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 OUT    := out
 
-.PHONY: all install test demo generated check-generated native bench paper lint clean
+.PHONY: all install test demo generated check-generated native bench paper lint mutants clean
 
 all: test
 
@@ -51,6 +51,10 @@ paper: $(STAMP) native
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+
+## mutants: put known bugs into a temporary copy one at a time; fail if a test misses one
+mutants: $(STAMP) native
+	$(BIN)/python tools/mutants.py
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info .pytest_cache .ruff_cache

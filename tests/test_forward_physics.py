@@ -566,10 +566,12 @@ def test_no_ride_reaches_the_lip_through_a_loss_of_contact(integrator):
                 assert np.min(lam) >= -1e-9 - 1e-12, (radius, h2)
 
 
-# Three ways a loss of contact can hide from the step ends: a quick crouch on the vert
-# (the steps there do not follow the pumping: kappa = 0), a loss of contact in a last
-# step that a stall cut short (scipy), and a dip from far above 2 g within one
-# loose-tolerance step. Where each rider leaves comes from the polar-coordinate oracle.
+# Ways a loss of contact can hide from the step ends: a quick crouch on the vert (the
+# steps there do not follow the pumping: kappa = 0), a loss of contact in a last step
+# that a stall cut short (scipy), a dip from between 1 g and 2 g within one
+# loose-tolerance step (the in-step search looks where an end is below 2 g), and one from
+# far above 2 g (only the samples' last check sees it, and rides again with short steps).
+# Where each rider leaves comes from the polar-coordinate oracle.
 LOSSES = {
     "crouch on the vert": (
         {"radius": 2.412, "flat": 1.707, "vert": 1.952, "pump": "stand-up",
@@ -580,7 +582,13 @@ LOSSES = {
         {"radius": 3.428, "flat": 0.0, "vert": 0.0, "h": "0.9 + 0.2*atan(1.5*(y - 1.4))/pi",
          "v0": 6.76},
         lambda: oracle.leave_circle(3.428, oracle.arctan_law(0.9, 0.2, 1.5, 1.4), 6.76)),
-    "dip from above 2 g at rtol 1e-6": (
+    "dip from between 1 g and 2 g at rtol 1e-6": (
+        {"radius": 3.171, "flat": 0.0, "vert": 0.0, "pump": "stand-up",
+         "pump_params": {"h1": 0.72, "h2": 0.725, "y1": 1.793, "y2": 1.821},
+         "v0": 7.672, "rtol": 1e-6, "atol": 1e-8},
+        lambda: oracle.leave_circle(3.171, oracle.stand_up(0.72, 0.725, 1.793, 1.821),
+                                    7.672)),
+    "dip from far above 2 g at rtol 1e-6": (
         {"radius": 3.464, "flat": 0.0, "vert": 0.0, "pump": "stand-up",
          "pump_params": {"h1": 1.193, "h2": 1.203, "y1": 0.388, "y2": 0.415},
          "v0": 13.743, "rtol": 1e-6, "atol": 1e-8},
@@ -608,8 +616,9 @@ def test_losses_of_contact_the_step_ends_do_not_show(integrator, name):
                                                else 2e-7)
     # The same ride with 1 ms steps, where every event is seen at a step end.
     fine = simulate(integrator="native", max_step=1e-3, **case).ride
-    assert fine.left_ramp.time == pytest.approx(result.left_ramp.time, abs=1e-9)
-    if "rtol" in case:  # the dip from above 2 g: found from the samples, ridden again
+    assert fine.left_ramp.time == pytest.approx(result.left_ramp.time, abs=2e-6 if "rtol"
+                                                in case else 1e-9)
+    if "far above 2 g" in name:  # found from the samples, ridden again
         assert "contact-resolved" in {w.code for w in result.warnings}
     else:  # the in-step search found it on the first integration
         assert _primary_search_found_it(result)

@@ -333,4 +333,36 @@ def test_random_scenarios_give_a_result_or_a_clear_error(verb, case):
     if needle is not None:
         assert result.code == 2, (to_toml(data), result.err)
         assert needle in result.err, (needle, result.err)
+    else:
+        _check_valid_outcome(verb, result, to_toml(data))
     event(f"{verb}: {'invalid' if needle else 'valid'} scenario, exit {result.code}")
+
+
+#: What a valid scenario may still run into (the schema checks each value, not whether a
+#: ride or a Taylor expansion with them exists), by verb and exit code. simulate: the
+#: pumping law leaving 0 < h < 1/kappa somewhere on the ramp or the paper's origin at the
+#: CoM's start (2), a ride that faults (1; the paper model can run away or meet its
+#: singularities). derive (2): an h that uses s (the torque functional takes h(y)); a
+#: ramp with no quarter-pipe circle to take the default origin and expansion point from
+#: (simulate takes a superpipe's transition centre, derive does not); a start height
+#: outside (0, R); an expansion point with zero feet velocity (tau is singular there) or
+#: where h is not finite.
+VALID_BUT_REFUSED = {
+    "simulate": {2: ("pumping: ", "torque origin O = "), 1: ("no result was produced",)},
+    "derive": {2: ("takes h as a function of the feet height y only",
+                   "torque origin O is needed", "no expansion point: give --expand-at",
+                   "must be between 0 and the radius",
+                   "the feet velocity (x3, x4) is zero there",
+                   "h and its derivatives are not finite at y =")},
+}
+
+
+def _check_valid_outcome(verb: str, result, scenario: str) -> None:
+    """A valid scenario (run with --quiet) gives a result, with at most warnings, or
+    one of the refusals above with its exit code, never another code or reason."""
+    if result.code == 0:
+        assert "halfpipe: error" not in result.err, result.err
+        return
+    reasons = VALID_BUT_REFUSED[verb].get(result.code)
+    assert reasons is not None, (result.code, scenario, result.err)
+    assert any(reason in result.err for reason in reasons), (scenario, result.err)

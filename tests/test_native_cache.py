@@ -121,20 +121,32 @@ def test_no_compiler_gives_a_clear_message(tmp_path):
     assert b"cannot be read" in unreadable.stderr and b"Traceback" not in unreadable.stderr
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root ignores permission bits")
-def test_a_read_only_cache_with_a_valid_module_is_used_as_it_is(tmp_path):
+def test_a_read_only_cache_with_a_valid_module_is_used_as_it_is(tmp_path, monkeypatch, model):
+    """Read-only simulated by refusing every write under the cache (permission bits do not
+    stop root, who runs CI): the valid module there is loaded, with no fallback and no
+    build."""
+    import warnings
+
+    from _cache_helpers import copy_built_module, main_spec, refuse_writes_under
+
+    from halfpipe_cli import native
+
     cache = tmp_path / "cache"
-    first = _start(cache)
-    out, err = first.communicate(timeout=300)
-    assert first.returncode == 0, err.decode()
-    for path in [cache, *cache.rglob("*")]:
-        path.chmod(path.stat().st_mode & ~0o222)
+    entry = copy_built_module(cache)
+    monkeypatch.setenv("HALFPIPE_CACHE_DIR", str(cache))
+    monkeypatch.setattr(native, "_LOADED", {})
+    native.cache_dir.cache_clear()
+    monkeypatch.setattr(native, "_compile", lambda *a: pytest.fail("the module was rebuilt"))
+    refuse_writes_under(monkeypatch, cache)
     try:
-        second = _start(cache)
-        out2, err2 = second.communicate(timeout=300)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # a fallback warning would fail the test
+            module = native.load(main_spec())
     finally:
-        for path in [cache, *cache.rglob("*")]:
-            path.chmod(path.stat().st_mode | 0o200)
-    assert second.returncode == 0, err2.decode()
-    assert out2 == out and b"not writable" not in err2  # loaded, no fallback, no rebuild
-    assert len(_builds(cache)) == 1
+        native.cache_dir.cache_clear()
+    assert Path(module.__file__).parent == entry
+    point = [0.3, 0.2, 0.05, 0.9, 0.1, 0.02, 6.0]
+    loaded = native.NativeModel(module, native.module_manifest(module))
+    assert list(loaded.function("forward_exact")(point, [9.81])) == list(
+        model.function("forward_exact")(point, [9.81]))
+    assert sorted(p.name for p in cache.iterdir()) == [entry.name]  # nothing written

@@ -1,0 +1,297 @@
+"""Mutation check: put known bugs into a copy of the tree one at a time and see the tests
+catch each (``make mutants``; not part of ``make test``).
+
+Every mutation is a deliberate, plausible bug: an id, what it breaks, the file, the exact
+text it replaces and the text it puts there, and the tests that should catch it. The
+tree is copied to a temporary directory first (the files git knows about plus untracked
+ones that are not ignored, so uncommitted work is checked as it is); the real tree is
+never written to, also not on Ctrl-C. The copy gets its own native cache
+(``HALFPIPE_CACHE_DIR``), seeded from yours, so that a mutated C source (which has a
+new cache key) is built there and never lands in your cache.
+
+A mutation *survives* when its tests pass with it in place. The script prints every
+survivor and exits 1 if there is one, or if a mutation's old text is no longer in its
+file exactly once (the code moved: update the mutation). First it runs the union of
+the selected tests on the unmutated copy: a test that fails anyway would "catch"
+everything.
+
+Add a mutation with every new piece of physics (its new model terms), with the tests
+that are meant to catch it.
+
+Usage::
+
+    python tools/mutants.py                 # all mutations
+    python tools/mutants.py --only M2,M7    # some
+    python tools/mutants.py --list          # the table, nothing run
+    python tools/mutants.py --keep          # leave the temporary copy for a look
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+#: Seconds one mutation's tests may take; a mutation that hangs them counts as caught.
+TIMEOUT = 1200
+
+
+@dataclass(frozen=True)
+class Mutation:
+    id: str
+    description: str
+    file: str                 # relative to the root
+    old: str                  # exact text, present exactly once
+    new: str
+    tests: tuple[str, ...]    # pytest arguments: files or node ids
+
+
+FORWARD = "tests/test_forward_physics.py"
+ORACLES = "tests/test_oracles_more.py"
+
+MUTATIONS: tuple[Mutation, ...] = (
+    Mutation(
+        "M1", "a sign in the emitted normal force of the exact model (the h_sigma sigma'' "
+        "term of lambda), in the generated C",
+        "generated/forward.c",
+        "const double w3 = g*cos(theta) + h_s*w2 + w1*(h_ss + kappa*w0);",
+        "const double w3 = g*cos(theta) - h_s*w2 + w1*(h_ss + kappa*w0);",
+        (FORWARD,)),
+    Mutation(
+        "M2", "the sweep's air height with g = 9.81 written in, not the row's g",
+        "halfpipe_cli/batch.py",
+        "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)",
+        "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * 9.81)",
+        ("tests/test_perf_sweep.py", "tests/test_sweep_rider_parameters.py")),
+    Mutation(
+        "M3a", "the pumping work rate of the native integrator's right-hand side halved",
+        "halfpipe_cli/csrc/ride.c",
+        "dydt[3] = F->lambda * F->h_s * y[2];",
+        "dydt[3] = 0.5 * F->lambda * F->h_s * y[2];",
+        (FORWARD,)),
+    Mutation(
+        "M3b", "h_sigma by the chain rule with cos(theta) for sin(theta), in the generated C",
+        "generated/forward.c",
+        "out[0] = h_s_partial + h_y*w0;",
+        "out[0] = h_s_partial + h_y*cos(theta);",
+        (FORWARD,)),
+    Mutation(
+        "M4a", "the native driver's in-step loss-of-contact search switched off",
+        "halfpipe_cli/csrc/ride.c",
+        "events[HP_EVENT_LEAVE].inside = opt->stop_on_leave ? hp_ride_leave_samples : 0;",
+        "events[HP_EVENT_LEAVE].inside = 0;",
+        (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
+         f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
+    Mutation(
+        "M4b", "the native in-step loss-of-contact search starts one interior point late",
+        "halfpipe_cli/csrc/dop853.c",
+        "for (j = 1; j <= m + 1; j++) {",
+        "for (j = 2; j <= m + 1; j++) {",
+        ("tests/test_dop853_inside.py", "tests/test_dop853.py")),
+    Mutation(
+        "M4c", "the scipy in-step loss-of-contact search skips the last step",
+        "halfpipe_cli/ride.py",
+        "for a, b in zip(ends[:-1], ends[1:]):",
+        "for a, b in zip(ends[:-2], ends[1:-1]):",
+        (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
+         f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
+    Mutation(
+        "M5a", "the loss-of-contact tolerance a million times too loose (1e-3 g)",
+        "halfpipe_cli/csrc/ride.c",
+        "const double hp_ride_leave_tolerance = 1e-9;",
+        "const double hp_ride_leave_tolerance = 1e-3;",
+        (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
+         f"{FORWARD}::test_no_ride_reaches_the_lip_through_a_loss_of_contact",
+         f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
+    Mutation(
+        "M5b", "the in-step search looks only where the load is below 1 g, not 2 g",
+        "halfpipe_cli/csrc/ride.c",
+        "const double hp_ride_leave_samples_below = 2.0;",
+        "const double hp_ride_leave_samples_below = 1.0;",
+        (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
+         f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
+    Mutation(
+        "M6", "the direct optimiser's inner model of the normal load loses a sign",
+        "halfpipe_cli/direct.py",
+        "load = (h_sigma2 + kappa * d) * q + 0.5 * h_sigma * q_s + g * cos",
+        "load = (h_sigma2 + kappa * d) * q - 0.5 * h_sigma * q_s + g * cos",
+        ("tests/test_optimise.py",)),
+    Mutation(
+        "M7", "the paper-lever warning can never fire (its threshold set to 0)",
+        "halfpipe_cli/simulation.py",
+        "PAPER_LEVER_WARNING = 0.05",
+        "PAPER_LEVER_WARNING = 0.0",
+        ("tests/test_paper_warnings.py",)),
+)
+
+
+# --- the temporary copy ---------------------------------------------------------------
+
+
+def tracked_files(root: Path) -> list[str]:
+    """Files git knows about plus untracked ones that are not ignored (that exist)."""
+    listing = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=root, check=True, capture_output=True).stdout.decode()
+    return sorted({name for name in listing.split("\0") if name and (root / name).is_file()})
+
+
+def copy_tree(root: Path, target: Path) -> None:
+    for name in tracked_files(root):
+        destination = target / name
+        destination.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(root / name, destination)
+
+
+def seed_cache(target: Path) -> None:
+    """Copy the configured native cache (its built modules) so that unmutated sources
+    need no build; mutated ones get new keys and are built here only."""
+    configured = os.environ.get("HALFPIPE_CACHE_DIR") or str(
+        Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "halfpipe")
+    source = Path(configured)
+    target.mkdir(parents=True)
+    if source.is_dir():
+        shutil.copytree(source, target, dirs_exist_ok=True, ignore=shutil.ignore_patterns(
+            "*.lock", ".build-*", ".trash-*", ".probe-*"))
+
+
+# --- running --------------------------------------------------------------------------
+
+
+def check_patterns(root: Path, mutations: tuple[Mutation, ...]) -> list[str]:
+    """The mutations whose old text is not in their file exactly once, with why."""
+    problems = []
+    for mutation in mutations:
+        path = root / mutation.file
+        if not path.is_file():
+            problems.append(f"{mutation.id}: {mutation.file} does not exist")
+            continue
+        count = path.read_text().count(mutation.old)
+        if count != 1:
+            problems.append(f"{mutation.id}: its old text occurs {count} times in "
+                            f"{mutation.file} (expected once): {mutation.old!r}")
+    return problems
+
+
+def run_tests(tree: Path, cache: Path, tests: tuple[str, ...]) -> tuple[int, str, float]:
+    """pytest on ``tests`` in ``tree``: (exit code, last lines of output, seconds)."""
+    env = dict(os.environ, PYTHONPATH=str(tree), HALFPIPE_CACHE_DIR=str(cache),
+               PYTHONDONTWRITEBYTECODE="1")
+    command = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+               "--no-header", "-o", "addopts=", *tests]
+    start = time.monotonic()
+    process = subprocess.Popen(command, cwd=tree, env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        output, _ = process.communicate(timeout=TIMEOUT)
+        code = process.returncode
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        output, _ = process.communicate()
+        code = -1
+    except BaseException:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+        raise
+    lines = output.decode(errors="replace").strip().splitlines()
+    return code, "\n".join(lines[-12:]), time.monotonic() - start
+
+
+def first_failure(output: str) -> str:
+    failed = [line for line in output.splitlines() if line.startswith(("FAILED", "ERROR"))]
+    return failed[0] if failed else (output.splitlines() or ["?"])[-1]
+
+
+def run_mutation(tree: Path, cache: Path, mutation: Mutation) -> tuple[str, str, float]:
+    """Apply ``mutation`` in the copy, run its tests, undo it: (verdict, detail, s)."""
+    path = tree / mutation.file
+    original = path.read_text()
+    path.write_text(original.replace(mutation.old, mutation.new, 1))
+    try:
+        code, output, seconds = run_tests(tree, cache, mutation.tests)
+    finally:
+        path.write_text(original)
+    if code == 0:
+        return "SURVIVED", "its tests passed with the bug in place", seconds
+    if code == -1:
+        return "caught", f"the tests hung (more than {TIMEOUT} s)", seconds
+    if code in (1,):
+        return "caught", first_failure(output), seconds
+    return "ERROR", f"pytest exited {code}: {first_failure(output)}", seconds
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", help="comma-separated mutation ids")
+    parser.add_argument("--list", action="store_true", help="print the mutations and stop")
+    parser.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    parser.add_argument("--skip-baseline", action="store_true",
+                        help="do not run the tests on the unmutated copy first")
+    args = parser.parse_args(argv)
+    chosen = MUTATIONS
+    if args.only:
+        wanted = {item.strip() for item in args.only.split(",")}
+        unknown = wanted - {m.id for m in MUTATIONS}
+        if unknown:
+            parser.error(f"unknown mutation ids: {', '.join(sorted(unknown))}")
+        chosen = tuple(m for m in MUTATIONS if m.id in wanted)
+    if args.list:
+        for m in chosen:
+            print(f"{m.id:5} {m.file}: {m.description}\n      tests: {' '.join(m.tests)}")
+        return 0
+    problems = check_patterns(ROOT, chosen)
+    for problem in problems:
+        print(f"!!! MUTATION OUT OF DATE -- {problem}\n!!! the code moved: update this "
+              f"mutation in tools/mutants.py", file=sys.stderr)
+    runnable = tuple(m for m in chosen if not any(p.startswith(f"{m.id}:") for p in problems))
+    work = Path(tempfile.mkdtemp(prefix="halfpipe-mutants-"))
+    try:
+        return _run_all(work, runnable, problems, args.skip_baseline)
+    except KeyboardInterrupt:
+        print("\ninterrupted: the real tree was not touched", file=sys.stderr)
+        return 130
+    finally:
+        if args.keep:
+            print(f"kept {work}")
+        else:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def _run_all(work: Path, mutations: tuple[Mutation, ...], problems: list[str],
+             skip_baseline: bool) -> int:
+    tree, cache = work / "tree", work / "cache"
+    copy_tree(ROOT, tree)
+    seed_cache(cache)
+    print(f"copy of {ROOT} in {tree}; native cache {cache}", flush=True)
+    if not skip_baseline and mutations:
+        union = tuple(dict.fromkeys(t for m in mutations for t in m.tests))
+        code, output, seconds = run_tests(tree, cache, union)
+        print(f"baseline (no mutation): exit {code} in {seconds:.0f} s", flush=True)
+        if code != 0:
+            print(f"the selected tests fail without any mutation:\n{output}", file=sys.stderr)
+            return 2
+    results = []
+    for mutation in mutations:
+        verdict, detail, seconds = run_mutation(tree, cache, mutation)
+        results.append((mutation, verdict))
+        print(f"{mutation.id:5} {verdict:8} {seconds:5.0f} s  {mutation.description}\n"
+              f"      {detail}", flush=True)
+    survivors = [m for m, verdict in results if verdict != "caught"]
+    print(f"\n{len(results)} mutations run: {len(results) - len(survivors)} caught, "
+          f"{len(survivors)} survived or errored"
+          + (f", {len(problems)} out of date" if problems else ""))
+    for mutation in survivors:
+        print(f"  survivor: {mutation.id} ({mutation.file}): {mutation.description}")
+    return 1 if survivors or problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
