@@ -70,7 +70,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "halfpipe_cli/batch.py",
         "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)",
         "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * 9.81)",
-        ("tests/test_perf_sweep.py", "tests/test_sweep_rider_parameters.py")),
+        ("tests/test_sweep_rider_parameters.py", "tests/test_perf_sweep.py")),
     Mutation(
         "M3a", "the pumping work rate of the native integrator's right-hand side halved",
         "halfpipe_cli/csrc/ride.c",
