@@ -3,6 +3,7 @@ missing or fails says so in its row instead of a number."""
 
 from __future__ import annotations
 
+import math
 import re
 import sys
 import types
@@ -13,6 +14,22 @@ from halfpipe_cli import reproduction
 from halfpipe_cli.optimisation import EL_MODULE, EL_UNAVAILABLE
 from halfpipe_cli.variational import VariationalProblem
 from tests.test_optimise_el import FakeSolution, circle_path
+
+
+def _half_way_feet(height: float = 6.7, v0: float = 12.0, g: float = 9.81) -> str:
+    """The paper preset's default expansion point: the feet where the baseline ride (a
+    circle of radius H from the start, h = h(0) = 1 + atan(-25)/pi held constant, so the
+    CoM swings on an arm H - h with its energy conserved) is at half its time to the lip."""
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+
+    arm = height - (1 + math.atan(5 * (0 - 5)) / math.pi)
+
+    def time_to(angle: float) -> float:
+        return quad(lambda th: arm / math.sqrt(v0**2 - 2 * g * arm * (1 - math.cos(th))),
+                    0.0, angle, epsabs=1e-13)[0]
+    half = brentq(lambda angle: time_to(angle) - time_to(math.pi / 2) / 2, 0.0, math.pi / 2)
+    return f"a = ({height * math.sin(half):.4g}, {height * (1 - math.cos(half)):.4g}"
 
 
 def _rows(page: str) -> dict[str, str]:
@@ -107,7 +124,7 @@ def test_page_with_the_real_solver(monkeypatch, tmp_path):
     assert "| `p1_x(T) = 0` | dropped |" in page
     assert "| `alpha_y(T) = H` | kept |" in page
     assert "0.95 x the baseline ride's time to the lip" in page
-    assert "half its time to the lip, a = (5.456, 2.811" in page
+    assert f"half its time to the lip, {_half_way_feet()}" in page
     assert "**In short:** as the paper ran it (Taylor integrand, fixed T) the method " \
            "converges" in page
     for name in (reproduction.FIGURE3, reproduction.OVERLAY, reproduction.LOW_FIGURE):
