@@ -9,7 +9,7 @@ BASE_STAMP := $(VENV)/.installed-$(KEY)
 STAMP  := $(VENV)/.installed-$(KEY)-test
 OUT    := out
 
-.PHONY: all install test demo generated check-generated native bench paper lint clean
+.PHONY: all install test demo generated check-generated native bench paper lint mutants clean
 
 all: test
 
@@ -60,6 +60,10 @@ paper: $(BASE_STAMP) native
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
+
+## mutants: put known bugs into a temporary copy one at a time; fail if a test misses one
+mutants: $(STAMP) native
+	$(BIN)/python tools/mutants.py
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info .pytest_cache .ruff_cache
