@@ -29,7 +29,8 @@ TITLES = {"scenario": "Scenario", "ramp": "Ramp", "rider": "Rider and gravity",
 GROUPS = {
     **dict.fromkeys(("preset", "scenario_file"), "scenario"),
     **dict.fromkeys(("ramp", "radius", "flat", "vert", "blend", "x_formula", "y_formula",
-                     "u_range", "csv_path", "smoothing", "units", "width"), "ramp"),
+                     "u_range", "csv_path", "smoothing", "units", "ramp_name", "width"),
+                    "ramp"),
     **dict.fromkeys(("v0", "mass", "g"), "rider"),
     **dict.fromkeys(("h", "pump", "pump_params", "optimise_pumping", "h_min", "h_max",
                      "rate_limit", "pump_degree"), "pumping"),
@@ -38,7 +39,8 @@ GROUPS = {
     **dict.fromkeys(("integrator", "method", "rtol", "atol", "max_step", "t_max",
                      "workers", "scheduler"), "solver"),
     **dict.fromkeys(("grid_axes", "rides_file"), "sweep"),
-    **dict.fromkeys(("json_target", "csv_target", "plot_target", "out", "force", "quiet"),
+    **dict.fromkeys(("json_target", "csv_target", "ramp_csv_target", "spacing", "plot_target",
+                     "out", "force", "quiet"),
                     "output"),
 }
 

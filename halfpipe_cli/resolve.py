@@ -34,7 +34,7 @@ __all__ = ["RideSpec", "SolverOptions", "merge", "paper_model", "resolve_ride",
 #: Keyword options of the ramp -> their ``[ramp]`` keys.
 RAMP_OPTIONS = {"ramp": "kind", "radius": "radius", "flat": "flat", "vert": "vert",
                 "blend": "blend", "x": "x", "y": "y", "u_range": "u_range", "path": "path",
-                "smoothing": "smoothing"}
+                "smoothing": "smoothing", "units": "units", "ramp_name": "ramp_name"}
 MODEL_OPTIONS = ("g", "curvature", "gravity", "contact", "friction", "air_density", "incline")
 RIDER_OPTIONS = ("mass", "v0", "axial_speed", "drag_area")
 SOLVER_OPTIONS = ("integrator", "method", "rtol", "atol", "max_step", "t_max")
