@@ -42,7 +42,9 @@ TIME_LIMIT = 4  # HP_RIDE_TIME_LIMIT
 #: Columns of a summary table (and of ``halfpipe sweep`` after its inputs).
 SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "vertical_speed",
                    "air_height", "max_normal_load_g", "left_ramp", "left_time", "left_s",
-                   "pumping_work", "energy_drift", "nfev", "nsteps")
+                   "pumping_work", "energy_drift", "nfev", "nsteps", "axial_speed",
+                   "air_time", "landing_speed", "distance_along_pipe", "friction_work",
+                   "drag_work")
 
 
 def fault_message(row: Sequence[float], lib, ffi) -> str:
@@ -80,6 +82,14 @@ class RideSummary:
     energy_drift: float
     nfev: int
     nsteps: int
+    #: Real snow (physics.md §5): the exit's speed along the pipe (m/s), the flight from
+    #: the lip (s, m/s, m; None without one) and the work of friction and drag (J).
+    axial_speed: float | None = 0.0
+    air_time: float | None = None
+    landing_speed: float | None = None
+    distance_along_pipe: float | None = None
+    friction_work: float | None = 0.0
+    drag_work: float | None = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in SUMMARY_COLUMNS}
@@ -89,11 +99,13 @@ class SummaryTable:
     """The summaries of many rides as columns (numpy arrays), rows in ride order."""
 
     def __init__(self, raw: np.ndarray, lib, ffi, *, mass: np.ndarray, g: np.ndarray,
-                 v0: np.ndarray) -> None:
+                 v0: np.ndarray, incline: np.ndarray | None = None) -> None:
         self.raw = raw
         c = {name: int(getattr(lib, f"HP_SUM_{name}")) for name in (
             "STATUS", "T_END", "WORK", "COM_VX", "COM_VY", "ENERGY", "ENERGY_START", "LEFT",
-            "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED")}
+            "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED", "DZ_END",
+            "WORK_FRICTION", "WORK_DRAG", "APEX", "AIR_TIME", "LANDING_SPEED",
+            "AIR_DISTANCE")}
         status = raw[:, c["STATUS"]].astype(int)
         self.status = status
         self.outcome = [OUTCOMES.get(int(s), "unknown") for s in status]
@@ -108,6 +120,7 @@ class SummaryTable:
         self.exit_speed = np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())])
         self.vertical_speed = vy.copy()
         self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)
+        self._flight(raw, c, vy, g, incline)
         self.air_height[status == TIME_LIMIT] = np.nan  # still on the ramp: no flight
         self.max_normal_load_g = raw[:, c["PEAK"]] / g
         self.left_ramp = raw[:, c["LEFT"]] == 1
@@ -115,13 +128,39 @@ class SummaryTable:
         self.left_s = np.where(self.left_ramp, raw[:, c["S_LEFT"]], np.nan)
         work = raw[:, c["WORK"]]
         self.pumping_work = mass * work
-        self.energy_drift = (raw[:, c["ENERGY"]] - raw[:, c["ENERGY_START"]] - work) / (
-            0.5 * v0**2)
+        self.friction_work = mass * raw[:, c["WORK_FRICTION"]]
+        self.drag_work = mass * raw[:, c["WORK_DRAG"]]
+        self.axial_speed = raw[:, c["DZ_END"]].copy()
+        losses = raw[:, c["WORK_FRICTION"]] + raw[:, c["WORK_DRAG"]]
+        self.energy_drift = (raw[:, c["ENERGY"]] - raw[:, c["ENERGY_START"]] - work
+                             - losses) / (0.5 * v0**2)
         self.nfev = raw[:, c["NFEV"]].astype(np.int64)
         self.nsteps = raw[:, c["NACCEPTED"]].astype(np.int64)
         for name in ("exit_speed", "vertical_speed", "air_height", "max_normal_load_g",
-                     "pumping_work", "energy_drift"):
+                     "pumping_work", "energy_drift", "axial_speed", "air_time",
+                     "landing_speed", "distance_along_pipe", "friction_work", "drag_work"):
             getattr(self, name)[fault] = np.nan
+
+    def _flight(self, raw: np.ndarray, c: dict[str, int], vy: np.ndarray, g: np.ndarray,
+                incline: np.ndarray | None) -> None:
+        """The flight from the lip: the integrated one (hp_ride_flight) of a ride with real
+        snow, else its closed form (no drag: apex v_y²/(2 g cos β), time 2 v_y/(g cos β))."""
+        cos_incline = np.ones(len(raw)) if incline is None else np.cos(incline)
+        self.air_height /= cos_incline
+        lip = self.status == 1
+        integrated = lip & np.isfinite(raw[:, c["APEX"]])
+        closed = lip & ~integrated
+        rising = np.maximum(vy, 0.0)
+        self.air_time = np.full(len(raw), np.nan)
+        self.landing_speed = np.full(len(raw), np.nan)
+        self.distance_along_pipe = np.full(len(raw), np.nan)
+        self.air_time[closed] = (2 * rising / (g * cos_incline))[closed]
+        self.landing_speed[closed] = self.exit_speed[closed]
+        self.distance_along_pipe[closed] = 0.0
+        for name, key in (("air_height", "APEX"), ("air_time", "AIR_TIME"),
+                          ("landing_speed", "LANDING_SPEED"),
+                          ("distance_along_pipe", "AIR_DISTANCE")):
+            getattr(self, name)[integrated] = raw[integrated, c[key]]
 
     def __len__(self) -> int:
         return len(self.raw)
@@ -246,12 +285,13 @@ class RideBatch:
         index = (np.zeros(n, dtype=int) if template_index is None
                  else np.asarray(template_index, dtype=int))
         g = np.array([t.g for t in self.templates])[index]
+        incline = np.array([float(t.struct.incline) for t in self.templates])[index]
         if mass is None:
             mass = np.array([t.mass for t in self.templates])[index]
         if v0 is None:
             v0 = np.array([t.v0 for t in self.templates])[index]
         return SummaryTable(raw, self.lib, self.ffi, mass=np.asarray(mass, float), g=g,
-                            v0=np.asarray(v0, float))
+                            v0=np.asarray(v0, float), incline=incline)
 
 
 class RideProblem:
@@ -312,6 +352,8 @@ class RideProblem:
         if status < 0:
             raise SolverError(f"{fault_message(r, self.batch.lib, self.batch.ffi)}; no result "
                               "was produced")
+        if self.native.dimension != 4:  # real snow: the flight and the losses
+            return self.batch.table(self._row, v0=self._v0).summary(0)
         vx, vy, work = r[c["COM_VX"]], r[c["COM_VY"]], r[c["WORK"]]
         v0_used = float(self._v0[0])
         left = r[c["LEFT"]] == 1

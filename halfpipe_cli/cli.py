@@ -328,7 +328,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--grid", "grid_axes", multiple=True, metavar="NAME=START:STOP:COUNT",
               help="A grid axis: COUNT values from START to STOP, or NAME=V1,V2,...; "
                    "repeatable (all combinations, the first slowest). NAME: radius, flat, "
-                   "vert, blend, v0, mass, g, or a pumping parameter (h1, h2, ...).")
+                   "vert, blend, v0, mass, g, friction, drag_area, air_density, incline, "
+                   "axial_speed, or a pumping parameter (h1, h2, ...).")
 @click.option("--rides", "rides_file", metavar="FILE",
               help="A list of rides: CSV with a header of parameter names, or TOML with "
                    "[[ride]] tables.")
@@ -346,6 +347,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--workers", type=int,
               help="Processes (default: the scenario's [sweep].workers, else all cores).")
 @PUMP_OPTIONS
+@SNOW_OPTIONS
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run on a Dask cluster (e.g. tcp://host:8786; needs the dask extra).")
 @click.option("--csv", "csv_target", metavar="FILE|-",
@@ -353,7 +355,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the table as JSON.")
 @click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
 def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, atol, t_max,
-          workers, pump, pump_params, scheduler, csv_target, json_target, quiet) -> None:
+          workers, pump, pump_params, friction, drag_area, air_density, incline, axial_speed,
+          scheduler, csv_target, json_target, quiet) -> None:
     """Ride many scenarios: a grid or a list in, one row per ride out (CSV/JSON)."""
     from halfpipe_cli.scenario import resolve
     from halfpipe_cli.sweep import sweep as run
@@ -380,6 +383,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
                      grid_axes=list(grid_axes) or None, rides=rides_file, model=model,
                      contact=contact, rtol=rtol, atol=atol, t_max=t_max, pump=pump,
                      pump_params=list(pump_params) or None, workers=workers,
+                     friction=friction, drag_area=drag_area, air_density=air_density,
+                     incline=incline, axial_speed=axial_speed,
                      scheduler=scheduler, progress=None if quiet else progress)
     finally:
         if "bar" in state:

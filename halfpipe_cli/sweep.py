@@ -26,6 +26,8 @@ Each row equals ``simulate(..., integrator="native")`` of the same scenario.
 
 from __future__ import annotations
 
+import dataclasses
+
 import contextlib
 import csv
 import hashlib
@@ -63,9 +65,14 @@ PARAMETER_SECTIONS: dict[str, tuple[str, str]] = {
     "radius": ("ramp", "radius"), "flat": ("ramp", "flat"), "vert": ("ramp", "vert"),
     "blend": ("ramp", "blend"), "v0": ("rider", "v0"), "mass": ("rider", "mass"),
     "g": ("model", "g"),
+    "friction": ("model", "friction"), "drag_area": ("rider", "drag_area"),
+    "air_density": ("model", "air_density"), "incline": ("model", "incline"),
+    "axial_speed": ("rider", "axial_speed"),
     **{key: ("pumping", key) for params in PARAMETERS.values() for key, _ in params},
 }
 RAMP_PARAMETERS = ("radius", "flat", "vert", "blend")
+#: Real snow (physics.md §5): each distinct combination is a template of its own.
+SNOW_PARAMETERS = ("friction", "drag_area", "air_density", "incline", "axial_speed")
 #: Columns of a sweep after its input columns.
 RESULT_COLUMNS = (*SUMMARY_COLUMNS, "error")
 #: The most rides one sweep may have.
@@ -315,7 +322,12 @@ class _Prepared:
         n = len(values)
         column = {name: values[:, j] for j, name in enumerate(names)}
         ramp_names = [nm for nm in names if nm in RAMP_PARAMETERS]
-        template_names = ramp_names + (["g"] if "g" in names else [])
+        snow_names = [nm for nm in names if nm in SNOW_PARAMETERS]
+        # The drag per mass c = rho C_dA/(2m) depends on the mass: then it is a template's.
+        drags = ("drag_area" in names and np.any(column["drag_area"] != 0)) or (
+            "drag_area" not in names and spec.drag_area != 0)
+        template_names = (ramp_names + (["g"] if "g" in names else []) + snow_names
+                          + (["mass"] if "mass" in names and drags else []))
         pumping_section = scenario.section("pumping")
         named_law = pumping_section and "h" not in pumping_section
         pump_names = [k for k, _ in pumping.parameters] if named_law else []
@@ -335,11 +347,16 @@ class _Prepared:
             ramp_section = scenario.section("ramp")
             ramp_section.update({k: overrides[k] for k in ramp_names})
             ramp = ramp_from_section(ramp_section, f"{plan.source}: [ramp]")
+            snow = dataclasses.replace(spec.snow(), **{k: overrides[k] for k in snow_names})
+            if plan.model == "paper" and not snow.is_frictionless:
+                raise InputError("the paper model has no friction, drag, incline or speed "
+                                 "along the pipe: sweep them with --model exact")
             model = (spec.paper_model(ramp, how="[model].origin") if plan.model == "paper"
-                     else ExactModel())
+                     else ExactModel(snow))
             g = overrides.get("g", g_base)
             self.ramps.append(ramp)
-            self.templates.append(NativeRide(ramp, pumping, model, g=g, mass=mass_base,
+            self.templates.append(NativeRide(ramp, pumping, model, g=g,
+                                             mass=overrides.get("mass", mass_base),
                                              v0=v0_base if math.isfinite(v0_base) else 1.0))
         self.index = index.astype(np.int32)
         self.v0 = column["v0"] if "v0" in column else np.full(n, float(v0_base))
@@ -622,6 +639,9 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
           contact: str | None = None, rtol: float | None = None, atol: float | None = None,
           t_max: float | None = None, pump: str | None = None,
           pump_params: Mapping[str, float] | Sequence[str] | None = None,
+          friction: float | None = None, drag_area: float | None = None,
+          air_density: float | None = None, incline: float | None = None,
+          axial_speed: float | None = None,
           workers: int | None = None, scheduler: Any = None,
           progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Ride a grid or a list of rides, like ``halfpipe sweep``.
@@ -644,6 +664,9 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
         A named pumping strategy (``none|paper|stand-up``) and its parameters
         (``{"h1": 0.6}`` or ``["h1=0.6"]``), as :func:`~halfpipe_cli.simulation.simulate`
         takes them; a grid may then sweep that strategy's parameters.
+    friction, drag_area, air_density, incline, axial_speed
+        Real snow for every ride (as :func:`~halfpipe_cli.simulation.simulate`); each is
+        also a grid axis.
     workers
         Processes (default: the scenario's ``[sweep].workers``, else all cores).
     scheduler
@@ -659,10 +682,12 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
     if spec is not None and (preset is not None or scenario is not None):
         raise InputError("give either a ride specification or --preset/--scenario, not both")
     base = spec.scenario if spec is not None else resolve(preset, scenario)
-    if pump is not None or pump_params:
+    snow = {"friction": friction, "drag_area": drag_area, "air_density": air_density,
+            "incline": incline, "axial_speed": axial_speed}
+    if pump is not None or pump_params or any(v is not None for v in snow.values()):
         from halfpipe_cli.resolve import merge
 
-        base = merge(base, {"pump": pump, "pump_params": pump_params})
+        base = merge(base, {"pump": pump, "pump_params": pump_params, **snow})
     settings = base.section("sweep")
     if grid_axes is None and rides is None:
         grid_axes = settings.get("grid")

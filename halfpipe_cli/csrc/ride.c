@@ -1454,7 +1454,7 @@ static void summary_row(const hp_ride *ride, const hp_ride_result *res, double *
     row[HP_SUM_DZ_END] = res->y[5];
     row[HP_SUM_WORK_FRICTION] = res->y[6];
     row[HP_SUM_WORK_DRAG] = res->y[7];
-    if (res->status == HP_RIDE_LIP) {
+    if (res->status == HP_RIDE_LIP && ride_snow(ride)) { /* frictionless: closed form */
         double flight[HP_FLIGHT_NOUT];
         if (hp_ride_flight(ride, res->segment, res->y, flight) == 0)
             for (k = 0; k < HP_FLIGHT_NOUT; k++)

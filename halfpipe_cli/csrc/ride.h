@@ -367,7 +367,9 @@ typedef struct {
 #define HP_SUM_DZ_END 28
 #define HP_SUM_WORK_FRICTION 29
 #define HP_SUM_WORK_DRAG 30
-#define HP_SUM_APEX 31            /* the flight from the lip (hp_ride_flight; else NaN) */
+/* The flight from the lip (hp_ride_flight) of a ride with real snow; else NaN (without drag
+ * or incline the flight has a closed form: apex v_y^2/(2g), time 2 v_y/g, no distance). */
+#define HP_SUM_APEX 31
 #define HP_SUM_AIR_TIME 32
 #define HP_SUM_LANDING_SPEED 33
 #define HP_SUM_AIR_DISTANCE 34
