@@ -35,7 +35,7 @@ import sympy as sp
 
 from codegen import notation as n
 from codegen.emit import CFunction, make_function
-from codegen.forward import exact_acceleration, normal_force_per_mass
+from codegen.forward import exact_acceleration, grown_model, normal_force_per_mass
 from codegen.geometry import com_speed_per_rate
 
 #: w = D² σ'², the state of the arc-length form.
@@ -66,13 +66,16 @@ def _denominator_rate() -> sp.Expr:
 
 
 @functools.cache
-def arc_length_equation() -> dict[str, sp.Expr]:
+def arc_length_equation(snow: bool = False) -> dict[str, sp.Expr]:
     """The linear equation ``dw/dσ = A w + B`` and the local quantities at a given w.
 
     Expressions in θ, κ, κ_σ, h, h_σ, h_σσ, w, g and the symbol ``D`` (for 1 − hκ):
-    ``A``, ``B``; ``speed_squared`` σ'², ``accel`` σ'', ``normal_force`` λ/m.
+    ``A``, ``B``; ``speed_squared`` σ'², ``accel`` σ'', ``normal_force`` λ/m. ``snow``:
+    the grown model without speed along the pipe (physics.md §5; also in μ, c, β), whose
+    friction and drag are linear in w too.
     """
-    accel_of_u = _in_terms_of(exact_acceleration())
+    climb = grown_model(climb=True) if snow else None
+    accel_of_u = _in_terms_of(climb["accel"] if snow else exact_acceleration())
     # d(D² u)/dσ = 2 D D_σ u + D² du/dσ, and du/dσ = 2σ''.
     rate = 2 * _D * _denominator_rate() * _U + _D**2 * 2 * accel_of_u
     rate = sp.expand(rate.xreplace({_U: w / _D**2}))
@@ -82,8 +85,11 @@ def arc_length_equation() -> dict[str, sp.Expr]:
     source = sp.factor(rate.xreplace({w: 0}))
     speed_squared = w / _D**2
     accel = accel_of_u.xreplace({_U: speed_squared})
-    force = _in_terms_of(normal_force_per_mass(n.accel)).xreplace({_U: speed_squared})
-    force = force.xreplace({n.accel: accel})
+    if snow:
+        force = _in_terms_of(climb["normal_force"]).xreplace({_U: speed_squared})
+    else:
+        force = _in_terms_of(normal_force_per_mass(n.accel)).xreplace({_U: speed_squared})
+        force = force.xreplace({n.accel: accel})
     return {"A": slope, "B": source, "speed_squared": speed_squared, "accel": accel,
             "normal_force": force}
 
@@ -111,6 +117,41 @@ _PARAMS = [
     (n.g, "gravitational acceleration (m/s^2)"),
     (d_min, "floor of D = 1 - h kappa (keeps iterates with h kappa >= 1 finite)"),
 ]
+
+
+_SNOW_PARAMS = _PARAMS + [
+    (n.mu, "Coulomb friction coefficient"),
+    (n.drag, "drag per mass c = rho C_dA / (2 m) (1/m)"),
+    (n.incline, "incline of the pipe's axis below the horizontal (rad)"),
+]
+
+
+def snow_functions() -> list[CFunction]:
+    """The arc-length form of the grown model, without speed along the pipe."""
+    eq = arc_length_equation(snow=True)
+    return [
+        make_function(
+            "arc_length_snow_coefficients",
+            "the grown model along sigma (friction, drag, incline; no speed along the pipe): "
+            "dw/dsigma = A w + B for w = ((1 - h kappa) sigma')^2",
+            _GEOMETRY + _PUMPING + [(n.h_ss, "d2h/dsigma2 (1/m)"),
+                                    (n.kappa_s, "d kappa / d sigma (1/m^2)")],
+            _SNOW_PARAMS,
+            [("A", floored(eq["A"]), "coefficient of w in dw/dsigma (1/m)"),
+             ("B", floored(eq["B"]), "source of dw/dsigma (m/s^2)")],
+        ),
+        make_function(
+            "arc_length_snow_state",
+            "the grown model along sigma at a known w: sigma'^2, sigma'', lambda/m",
+            _GEOMETRY + [(n.kappa_s, "d kappa / d sigma (1/m^2)")] + _PUMPING
+            + [(n.h_ss, "d2h/dsigma2 (1/m)"), (w, "w = ((1 - h kappa) sigma')^2 (m^2/s^2)")],
+            _SNOW_PARAMS,
+            [("speed_squared", floored(eq["speed_squared"]), "sigma'^2 (m^2/s^2)"),
+             ("d2s_dt2", floored(eq["accel"]), "sigma'' (m/s^2)"),
+             ("normal_force_per_mass", floored(eq["normal_force"]),
+              "lambda/m along the ramp normal (m/s^2)")],
+        ),
+    ]
 
 
 def functions() -> list[CFunction]:
@@ -148,4 +189,5 @@ def functions() -> list[CFunction]:
             [(d_min, _PARAMS[1][1])],
             [("w", floored(start_value()), "w = ((1 - h kappa) sigma')^2 (m^2/s^2)")],
         ),
+        *snow_functions(),
     ]
