@@ -646,7 +646,8 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
     kinetic_start = 0.5 * (v0**2 + float(raw.y[0, 5]) ** 2)
     drift = (float(energy[end]) - float(energy[0]) - work_per_mass
              - losses_per_mass) / kinetic_start
-    warnings = _warnings(native, raw, obs, model, contact, drift)
+    warnings = _warnings(native, raw, obs, model, contact, drift) + _stall_warning(raw, obs,
+                                                                                  model)
     reached = raw.outcome is Outcome.LIP
     return RideResult(
         model=model.name, reached_lip=reached, time_to_lip=raw.t_end if reached else None,
@@ -657,6 +658,21 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics,
         flight=flight, work=_work_budget(mass, raw, obs))
+
+
+def _stall_warning(raw: RawRide, obs: Mapping[str, np.ndarray],
+                   model: Model) -> list[RideWarning]:
+    """Where a ride with friction or drag stopped short of the lip (σ' = 0: the friction
+    direction is undefined there, and the rider would slide back)."""
+    if (raw.outcome is not Outcome.STALLED or not isinstance(model, ExactModel)
+            or model.snow.is_frictionless):
+        return []
+    end = len(raw.t) - 1
+    s, t = float(raw.y[end, 1]), float(raw.t[end])
+    x, y = float(obs["feet_x"][end]), float(obs["feet_y"][end])
+    return [RideWarning("stalled", f"the rider stopped at s = {s:.4g} m, feet at ({x:.4g}, "
+                        f"{y:.4g}) m, t = {t:.4g} s, before the lip: friction and drag took "
+                        "the energy", (s, s), (t, t), (x, y))]
 
 
 def _air_height(native: NativeRide, outcome: Outcome, vertical: float,

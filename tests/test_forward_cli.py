@@ -12,8 +12,10 @@ import pytest
 from tests.conftest import ROOT, run_cli
 
 RIDE_KEYS = {"model", "reached_lip", "time_to_lip", "left_ramp", "stalled", "exit",
-             "pumping_work", "max_normal_load_g", "energy_drift", "warnings", "parameters"}
-EXIT_KEYS = {"position", "velocity", "speed", "vertical_speed", "air_height"}
+             "pumping_work", "max_normal_load_g", "energy_drift", "warnings", "parameters",
+             "flight", "work"}
+EXIT_KEYS = {"position", "velocity", "speed", "vertical_speed", "air_height", "axial_speed",
+             "air_time"}
 
 
 @pytest.fixture(scope="module")
