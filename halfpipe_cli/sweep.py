@@ -26,10 +26,9 @@ Each row equals ``simulate(..., integrator="native")`` of the same scenario.
 
 from __future__ import annotations
 
-import dataclasses
-
 import contextlib
 import csv
+import dataclasses
 import hashlib
 import itertools
 import math

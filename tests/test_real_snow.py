@@ -11,12 +11,20 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen import forward, notation as n
+from codegen import forward
+from codegen import notation as n
 from codegen.geometry import com_path_derivatives, frame
 from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import QuarterPipe
-from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, Outcome, ScipyIntegrator, Snow
+from halfpipe_cli.ride import (
+    ExactModel,
+    NativeIntegrator,
+    NativeRide,
+    Outcome,
+    ScipyIntegrator,
+    Snow,
+)
 from halfpipe_cli.simulation import ride
 from tests.conftest import run_cli
 
@@ -304,7 +312,7 @@ def test_bad_snow_flags_exit_2_naming_the_flag(flag, value):
                                                  ("model", "incline", "95.0")])
 def test_bad_snow_scenario_keys_exit_2_naming_the_key(tmp_path, section, key, value):
     path = tmp_path / "bad.toml"
-    path.write_text(f"[ramp]\nkind = \"quarter-pipe\"\nradius = 3.5\n[rider]\nv0 = 9.0\n"
+    path.write_text("[ramp]\nkind = \"quarter-pipe\"\nradius = 3.5\n[rider]\nv0 = 9.0\n"
                     + (f"{key} = {value}\n" if section == "rider" else
                        f"[{section}]\n{key} = {value}\n"))
     result = run_cli("simulate", "--scenario", str(path))
