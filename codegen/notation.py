@@ -48,7 +48,7 @@ pump_y, pump_s = real("y"), real("s")
 # Real snow (physics.md §5): Coulomb friction coefficient, drag per mass
 # c = ρ C_dA / (2m) (1/m), the pipe's incline β below the horizontal (rad), the distance
 # z along the pipe's axis (downhill) and its rate z', and the CoM velocity (flight)
-mu = real("mu")
+mu = real("mu_f")
 drag = real("c_drag")
 incline = real("beta")
 axial = real("z")

@@ -18,11 +18,12 @@ from typing import Any
 import click
 
 #: Group titles, in the order the help lists them.
-ORDER = ("scenario", "sweep", "ramp", "rider", "pumping", "model", "design", "solver",
-         "output", "other")
+ORDER = ("scenario", "sweep", "ramp", "rider", "pumping", "model", "snow", "design",
+         "solver", "output", "other")
 TITLES = {"scenario": "Scenario", "ramp": "Ramp", "rider": "Rider and gravity",
           "pumping": "Pumping (CoM height h)", "model": "Model", "design": "Design",
           "solver": "Solver", "sweep": "Sweep", "output": "Output",
+          "snow": "Real snow (physics.md 5; the exact model)",
           "other": "Other"}
 
 #: group of each option, by its parameter name (shared by the verbs).
@@ -39,6 +40,8 @@ GROUPS = {
     **dict.fromkeys(("integrator", "method", "rtol", "atol", "max_step", "t_max",
                      "workers", "scheduler"), "solver"),
     **dict.fromkeys(("grid_axes", "rides_file"), "sweep"),
+    **dict.fromkeys(("friction", "drag_area", "air_density", "incline", "axial_speed"),
+                    "snow"),
     **dict.fromkeys(("json_target", "csv_target", "ramp_csv_target", "spacing", "plot_target",
                      "out", "force", "quiet"),
                     "output"),

@@ -340,7 +340,7 @@ class NativeRide:
 
     def observe(self, y: np.ndarray, segment: np.ndarray) -> dict[str, np.ndarray]:
         """The :data:`OBSERVATIONS` at states ``y`` (n, 4) on ``segment`` (n,)."""
-        states = np.ascontiguousarray(y, dtype=float).reshape(-1, NSTATE)
+        states = pad_state(np.asarray(y, dtype=float).reshape(len(segment), -1))
         segments = np.ascontiguousarray(segment, dtype=np.int32)
         out = np.empty((len(states), len(OBSERVATIONS)))
         self.lib.hp_ride_observe(self.struct, len(states),

@@ -627,8 +627,7 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
     end = len(raw.t) - 1
     velocity = (float(obs["com_vx"][end]), float(obs["com_vy"][end]))
     vertical = velocity[1]
-    flight = (Flight(**native.flight(raw.segment_end, raw.y_end))
-              if raw.outcome is Outcome.LIP else None)
+    flight = _flight(native, raw, math.hypot(*velocity), vertical)
     exit_state = ExitState(
         position=(float(obs["com_x"][end]), float(obs["com_y"][end])), velocity=velocity,
         speed=math.hypot(*velocity), vertical_speed=vertical,
@@ -658,6 +657,19 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics,
         flight=flight, work=_work_budget(mass, raw, obs))
+
+
+def _flight(native: NativeRide, raw: RawRide, speed: float, vertical: float) -> Flight | None:
+    """The flight from the lip (None: the ride did not reach it): integrated with drag
+    (``hp_ride_flight``) on real snow; a frictionless ride's is the parabola, in the
+    sweep's arithmetic (batch.py), apex v_y²/(2g), time 2v_y/g."""
+    if raw.outcome is not Outcome.LIP:
+        return None
+    if native.dimension != 4:
+        return Flight(**native.flight(raw.segment_end, raw.y_end))
+    rising = max(vertical, 0.0)
+    return Flight(apex=rising**2 / (2 * native.g), time=2 * rising / native.g,
+                  landing_speed=speed, distance_along_pipe=0.0)
 
 
 def _stall_warning(raw: RawRide, obs: Mapping[str, np.ndarray],

@@ -54,7 +54,8 @@ def test_both_models_json_csv_table(both):
     with open(out / "ride.csv") as handle:
         rows = list(csv.reader(handle))
     assert rows[0] == ["model", "t", "s", "ds_dt", "feet_x", "feet_y", "com_x", "com_y",
-                       "com_vx", "com_vy", "h", "normal_force", "energy"]
+                       "com_vx", "com_vy", "h", "normal_force", "energy", "z",
+                       "axial_speed"]
     values = np.array([[float(v) for v in row[1:]] for row in rows[1:] if row[0] == "exact"])
     speed = np.hypot(values[:, 7], values[:, 8])
     assert speed[0] == pytest.approx(9.0) and speed[-1] == pytest.approx(exact["exit"]["speed"])

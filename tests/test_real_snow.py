@@ -336,3 +336,16 @@ def test_sweep_grid_of_friction_and_drag_area(tmp_path):
     assert by[(0.0, 0.0)]["air_height"] > by[(0.0, 0.5)]["air_height"]
     assert by[(0.08, 0.5)]["friction_work"] < 0 and by[(0.08, 0.5)]["drag_work"] < 0
     assert by[(0.0, 0.0)]["friction_work"] == 0
+
+
+def test_integrated_flight_without_drag_or_incline_is_the_closed_form():
+    """hp_ride_flight on a frictionless ride (which reports the closed form) agrees with it."""
+    ramp = QuarterPipe(3.5, 1.0, 0.5)
+    native = NativeRide(ramp, STAND_UP, ExactModel(), g=G, mass=MASS, v0=12.0)
+    raw = TIGHT["native"].run(native, 60.0, "unilateral")
+    result = ride(ramp, STAND_UP, "exact", v0=12.0, mass=MASS, g=G, integrator=TIGHT["native"])
+    flight = native.flight(raw.segment_end, raw.y_end)
+    assert flight["apex"] == pytest.approx(result.flight.apex, rel=1e-10)
+    assert flight["time"] == pytest.approx(result.flight.time, rel=1e-10)
+    assert flight["landing_speed"] == pytest.approx(result.exit.speed, rel=1e-10)
+    assert abs(flight["distance_along_pipe"]) < 1e-12
