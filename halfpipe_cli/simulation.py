@@ -308,6 +308,14 @@ class Simulation:
         lines.append(row("vertical speed (m/s)", [r.exit.vertical_speed for r in self.rides]))
         lines.append(row("air height (m)", [r.exit.air_height for r in self.rides]))
         lines.append(row("pumping work (J)", [r.pumping_work for r in self.rides]))
+        if any(r.trajectory.z is not None and r.parameters["model"].get("snow")
+               for r in self.rides):
+            lines.append(row("air time (s)", [r.exit.air_time for r in self.rides]))
+            lines.append(row("speed along pipe (m/s)", [r.exit.axial_speed for r in self.rides]))
+            lines.append(row("friction work (J)",
+                             [r.work.friction if r.work else None for r in self.rides]))
+            lines.append(row("drag work (J)",
+                             [r.work.drag if r.work else None for r in self.rides]))
         lines.append(row("max normal load (g)", [r.max_normal_load_g for r in self.rides]))
         lines.append(row("energy drift", [r.energy_drift for r in self.rides]))
         # A warning both models give (one about the ramp) is printed once, for both.
