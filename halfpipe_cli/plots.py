@@ -5,7 +5,8 @@ after the lip (or after the rider is thrown off), in true proportions; ``--model
 draws each model in its own panel, side by side at the same scale, with the CoM marked
 at the same times in both. Right, against time: CoM speed, normal load λ/(mg), the CoM
 height h, and the CoM energy E with E − W (pumping work removed, which the exact model
-keeps constant).
+keeps constant); on real snow (physics.md §5) the energy budget instead: the work of the
+pumping, of friction and of drag, and E − E0 less all three.
 
 Rendering only: the results know nothing of this module (the CLI, or a user, calls
 :func:`plot_simulation` with a :class:`~halfpipe_cli.simulation.Simulation`).
@@ -79,6 +80,9 @@ def flight_path(ride: Any, g: float, samples: int = 100) -> tuple[np.ndarray, np
     """The CoM's ballistic flight from where it left the ramp (the lip, or where it was
     thrown off), up to its apex and back to that height."""
     (x0, y0), (vx, vy) = ride.exit.position, ride.exit.velocity
+    if ride.flight is not None and ride.flight.apex > 0 and _has_snow(ride):
+        # Drawn as the parabola of the integrated flight's apex (drag bends it slightly).
+        g = vy**2 / (2 * ride.flight.apex)
     duration = max(2 * vy / g, 0.0)
     t = np.linspace(0.0, duration, samples)
     return x0 + vx * t, y0 + vy * t - 0.5 * g * t**2
@@ -227,7 +231,9 @@ def _geometry_legend(rides: Sequence[Any], step: float) -> list[Any]:
                       markeredgecolor="white", markersize=7, label=f"CoM every {step:g} s")]
     if any(r.reached_lip or r.left_ramp is not None for r in rides):
         handles.append(Line2D([], [], color="#777777", linestyle=":", linewidth=2, marker="^",
-                              label="flight (no drag); apex: air height"))
+                              label=("flight (with drag: its apex's parabola); apex: air "
+                                     "height" if any(_has_snow(r) for r in rides)
+                                     else "flight (no drag); apex: air height")))
     if any(r.left_ramp is not None for r in rides):
         handles.append(Line2D([], [], color="#777777", marker="X", markeredgecolor="black",
                               linestyle="none", markersize=9,
@@ -248,10 +254,13 @@ def _draw_series(axes: Sequence[Any], rides: Sequence[Any], g: float) -> None:
         # Energy changes since the start, in J: E - E0 grows by the pumping work W;
         # E - W - E0 is the drift (zero in exact physics).
         start = tr.energy[0]
-        energy_ax.plot(tr.t, tr.energy - start, label=f"E - E0, {r.model}", **style)
-        energy_ax.plot(tr.t, tr.energy - tr.pumping_work - start,
-                       label=f"E - W - E0, {r.model}", color=style["color"], linestyle=":",
-                       linewidth=1.8)
+        if _has_snow(r):
+            _draw_budget(energy_ax, r, style)
+        else:
+            energy_ax.plot(tr.t, tr.energy - start, label=f"E - E0, {r.model}", **style)
+            energy_ax.plot(tr.t, tr.energy - tr.pumping_work - start,
+                           label=f"E - W - E0, {r.model}", color=style["color"],
+                           linestyle=":", linewidth=1.8)
         for ax in axes:
             if r.reached_lip:
                 ax.axvline(r.time_to_lip, color=style["color"], alpha=0.35, linewidth=1)
@@ -278,6 +287,25 @@ def _draw_series(axes: Sequence[Any], rides: Sequence[Any], g: float) -> None:
     end = max(float(r.trajectory.t[-1]) for r in rides)
     if end > 0:
         speed_ax.set_xlim(0.0, 1.02 * end)
+
+
+def _has_snow(ride: Any) -> bool:
+    """Whether a ride had friction, drag, an incline or speed along the pipe."""
+    return bool(ride.parameters.get("model", {}).get("snow"))
+
+
+def _draw_budget(ax: Any, ride: Any, style: dict[str, Any]) -> None:
+    """The energy budget of a real-snow ride against time (J): pumping, friction and drag
+    work, and the drift E − E0 − W_pump − W_friction − W_drag."""
+    tr = ride.trajectory
+    ax.plot(tr.t, tr.pumping_work, label=f"pumping, {ride.model}", color="tab:green",
+            linewidth=2)
+    ax.plot(tr.t, tr.friction_work, label=f"friction, {ride.model}", color="tab:red",
+            linewidth=2)
+    ax.plot(tr.t, tr.drag_work, label=f"drag, {ride.model}", color="tab:purple", linewidth=2)
+    drift = tr.energy - tr.energy[0] - tr.pumping_work - tr.friction_work - tr.drag_work
+    ax.plot(tr.t, drift, label=f"E - E0 - W, {ride.model}", color=style["color"],
+            linestyle=":", linewidth=1.8)
 
 
 def _fit_energy_axis(ax: Any, rides: int) -> None:
