@@ -55,6 +55,7 @@ class Mutation:
 
 
 FORWARD = "tests/test_forward_physics.py"
+SNOW = "tests/test_real_snow.py"
 ORACLES = "tests/test_oracles_more.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
@@ -130,6 +131,49 @@ MUTATIONS: tuple[Mutation, ...] = (
         "PAPER_LEVER_WARNING = 0.05",
         "PAPER_LEVER_WARNING = 0.0",
         ("tests/test_paper_warnings.py",)),
+    Mutation(
+        "S1", "real snow: the friction term of sigma'' with the wrong sign (it pushes the "
+        "rider up the wall), in the generated C",
+        "generated/forward.c",
+        "- w15*w7 - w9*sin(theta))/w8;",
+        "+ w15*w7 - w9*sin(theta))/w8;",
+        (f"{SNOW}::test_circle_exit_speed_matches_the_integrating_factor",
+         f"{SNOW}::test_energy_books_balance_with_every_term")),
+    Mutation(
+        "S2a", "real snow: the drag per mass without the factor 1/2 (rho C_dA / m)",
+        "halfpipe_cli/ride.py",
+        "return self.air_density * self.drag_area / (2 * mass)",
+        "return self.air_density * self.drag_area / mass",
+        (f"{SNOW}::test_circle_exit_speed_matches_the_integrating_factor",
+         f"{SNOW}::test_vertical_flight_with_quadratic_drag_reaches_the_log_apex")),
+    Mutation(
+        "S2b", "real snow: half the drag in the flight after the lip",
+        "halfpipe_cli/csrc/ride.c",
+        "par[1] = c->ride->drag;",
+        "par[1] = 0.5 * c->ride->drag;",
+        (f"{SNOW}::test_vertical_flight_with_quadratic_drag_reaches_the_log_apex",)),
+    Mutation(
+        "S3a", "real snow: the cross-section's gravity g sin(beta) for g cos(beta), in the "
+        "generated C",
+        "generated/forward.c",
+        "const double w9 = g*cos(beta);",
+        "const double w9 = g*sin(beta);",
+        (f"{SNOW}::test_frictionless_incline_decouples",
+         f"{SNOW}::test_circle_exit_speed_matches_the_integrating_factor")),
+    Mutation(
+        "S3b", "real snow: gravity along the pipe g cos(beta) for g sin(beta), in the "
+        "generated C",
+        "generated/forward.c",
+        "out[2] = -dz_dt*w12 + g*sin(beta) - w18*w19;",
+        "out[2] = -dz_dt*w12 + g*cos(beta) - w18*w19;",
+        (f"{SNOW}::test_frictionless_incline_decouples",)),
+    Mutation(
+        "S4", "real snow: the friction power's sign, in the generated C (the books no "
+        "longer balance)",
+        "generated/forward.c",
+        "out[4] = -w19*(dz_dt*w18 + w13*w6);",
+        "out[4] = w19*(dz_dt*w18 + w13*w6);",
+        (f"{SNOW}::test_energy_books_balance_with_every_term",)),
 )
 
 
