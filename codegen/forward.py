@@ -10,6 +10,12 @@ Exact model (physics.md §3): a frictionless point mass pushed only by ``λN`` a
     (1 − hκ) σ'' = −g sin θ + (2 h_σ κ + h κ_σ) σ'²
     λ/m = (h_σσ + κ(1 − hκ)) σ'² + h_σ σ'' + g cos θ
 
+The exact model is derived once, grown (physics.md §5: Coulomb friction μ against the
+feet's motion on the snow, drag c|v|v with c = ρC_dA/(2m), the pipe's incline β, the
+speed z' along it): :func:`grown_model` solves the 2×2 system for (σ'', λ/m), and the
+frictionless expressions above are its μ = c = β = z' = 0 case (:data:`FRICTIONLESS`),
+emitted as ``forward_exact`` (the fast path) beside the grown ``forward_snow``.
+
 Paper model (its eq. 3, physics.md §2): angular momentum about a point O,
 ``R × F_g + R × F_c = m R × p''`` with ``F_c = m |p'|² κ_p N_p``. With
 ``p'' = P_σσ σ'² + P_σ σ''`` and ``MR·F = R × F``::

@@ -177,6 +177,9 @@ VALID: dict[tuple[str, str], st.SearchStrategy[Any]] = {
     ("rider", "mass"): st.floats(20.0, 150.0),
     ("rider", "v0"): st.floats(1.0, 15.0),
     ("model", "g"): st.floats(1.0, 25.0),
+    ("model", "friction"): st.one_of(st.just(0.0), st.floats(0.0, 0.3)),
+    ("model", "incline"): st.one_of(st.just(0.0), st.floats(0.0, 40.0)),
+    ("model", "air_density"): st.floats(0.5, 1.5),
     ("model", "origin"): st.lists(st.floats(-3.0, 8.0), min_size=2, max_size=2),
     ("solver", "integrator"): st.sampled_from(["native", "native", "scipy"]),
     ("solver", "method"): st.just("DOP853"),
@@ -210,6 +213,7 @@ def schema_value(section: str, key: str) -> st.SearchStrategy[Any]:
         "positive": st.floats(0.01, 10.0),
         "nonnegative": st.floats(0.0, 10.0),
         "fraction": st.floats(0.01, 0.99),
+        "interval": st.floats(spec.limits[0], spec.limits[1], exclude_max=spec.open_high),
         "integer": st.integers(*(spec.bounds or (-10**6, 10**6))),
         "boolean": st.booleans(),
         "text": st.text(max_size=20),
@@ -230,6 +234,10 @@ def invalid_value(spec: Field) -> st.SearchStrategy[Any]:
                         "fraction": [0.0, 1.0, 2.0, -0.5]}[kind]
         return st.one_of(wrong_type, st.sampled_from([math.nan, math.inf, -math.inf,
                                                       *out_of_range]))
+    if kind == "interval":
+        low, high = spec.limits
+        beyond = [low - 0.5, high + 0.5] + ([high] if spec.open_high else [])
+        return st.one_of(wrong_type, st.sampled_from([math.nan, math.inf, *beyond]))
     if kind == "integer":
         beyond = [spec.bounds[0] - 1, spec.bounds[1] + 1] if spec.bounds else []
         return st.sampled_from([1.5, "1", True, math.nan, *beyond])
@@ -341,14 +349,15 @@ def test_random_scenarios_give_a_result_or_a_clear_error(verb, case):
 #: What a valid scenario may still run into (the schema checks each value, not whether a
 #: ride or a Taylor expansion with them exists), by verb and exit code. simulate: the
 #: pumping law leaving 0 < h < 1/kappa somewhere on the ramp or the paper's origin at the
-#: CoM's start (2), a ride that faults (1; the paper model can run away or meet its
+#: CoM's start, real snow asked of the paper model (2), a ride that faults (1; the paper model can run away or meet its
 #: singularities). derive (2): an h that uses s (the torque functional takes h(y)); a
 #: ramp with no quarter-pipe circle to take the default origin and expansion point from
 #: (simulate takes a superpipe's transition centre, derive does not); a start height
 #: outside (0, R); an expansion point with zero feet velocity (tau is singular there) or
 #: where h is not finite.
 VALID_BUT_REFUSED = {
-    "simulate": {2: ("pumping: ", "torque origin O = "), 1: ("no result was produced",)},
+    "simulate": {2: ("pumping: ", "torque origin O = ", "the paper model has no friction"),
+                 1: ("no result was produced",)},
     "derive": {2: ("takes h as a function of the feet height y only",
                    "torque origin O is needed", "no expansion point: give --expand-at",
                    "must be between 0 and the radius",
