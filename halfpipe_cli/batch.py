@@ -26,46 +26,45 @@ from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import Ramp
 from halfpipe_cli.ride import (
-    SINGULAR_REASONS,
     Contact,
     Model,
     NativeIntegrator,
     NativeRide,
+    Outcome,
+    fault_text,
     native_options,
 )
+from halfpipe_cli.summary import end_numbers
 
-#: Outcomes by ``HP_RIDE_*`` status; negative ones are faults (no result for that ride).
-OUTCOMES = {1: "lip", 2: "left-ramp", 3: "stalled", 4: "time-limit", -1: "singular",
-            -2: "non-finite", -3: "integrator-failure", -4: "bad-input"}
-TIME_LIMIT = 4  # HP_RIDE_TIME_LIMIT
 #: Columns of a summary table (and of ``halfpipe sweep`` after its inputs).
 SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "vertical_speed",
                    "air_height", "max_normal_load_g", "left_ramp", "left_time", "left_s",
                    "pumping_work", "energy_drift", "nfev", "nsteps")
+#: The ``HP_SUM_*`` columns a summary is made from.
+_RAW = ("STATUS", "T_END", "WORK", "COM_Y", "COM_VX", "COM_VY", "ENERGY", "ENERGY_START",
+        "LEFT", "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED")
 
 
 def fault_message(row: Sequence[float], lib, ffi) -> str:
     """What went wrong in a faulted ride, from its summary row (``HP_SUM_*`` columns)."""
-    status = int(row[int(lib.HP_SUM_STATUS)])
-    t_end = row[int(lib.HP_SUM_T_END)]
-    if status == int(lib.HP_RIDE_SINGULAR):
-        what = SINGULAR_REASONS.get(int(row[int(lib.HP_SUM_SINGULAR_REASON)]),
-                                    "the model became singular")
-    elif status == int(lib.HP_RIDE_NONFINITE):
-        what = "the right-hand side became non-finite"
-    elif status == int(lib.HP_RIDE_INTEGRATOR):
-        code = int(row[int(lib.HP_SUM_ODE_STATUS)])
-        what = f"the native DOP853 failed ({ffi.string(lib.hp_ode_status_message(code)).decode()})"
-    else:
-        what = f"the native ride driver rejected its input ({OUTCOMES.get(status, status)})"
-    return f"{what}; last good time t = {t_end:.6g} s"
+    outcome = Outcome.from_status(int(row[int(lib.HP_SUM_STATUS)]))
+    code = int(row[int(lib.HP_SUM_ODE_STATUS)])
+    what = fault_text(outcome, int(row[int(lib.HP_SUM_SINGULAR_REASON)]),
+                      ffi.string(lib.hp_ode_status_message(code)).decode())
+    return f"{what}; last good time t = {row[int(lib.HP_SUM_T_END)]:.6g} s"
 
 
 @dataclass(frozen=True)
 class RideSummary:
-    """One ride's results, without the trajectory (see :data:`SUMMARY_COLUMNS`)."""
+    """One ride's results, without the trajectory (see :data:`SUMMARY_COLUMNS`).
 
-    outcome: str
+    ``outcome`` is an :class:`~halfpipe_cli.ride.Outcome` (a string enumeration: it
+    equals its value, ``"lip"``); ``air_height`` the CoM's apex above the lip's height
+    (negative below it; None at the time limit); ``left_s`` where a thrown-off rider
+    left the ramp (feet arc length, m).
+    """
+
+    outcome: Outcome
     reached_lip: bool
     time_to_lip: float | None
     exit_speed: float
@@ -80,54 +79,58 @@ class RideSummary:
     nfev: int
     nsteps: int
 
+    @property
+    def thrown_off(self) -> bool:
+        """True if the rider left the ramp before the lip."""
+        return self.outcome is Outcome.LEFT
+
     def to_dict(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in SUMMARY_COLUMNS}
+        out = {name: getattr(self, name) for name in SUMMARY_COLUMNS}
+        out["outcome"] = self.outcome.value
+        return out
 
 
 class SummaryTable:
-    """The summaries of many rides as columns (numpy arrays), rows in ride order."""
+    """The summaries of many rides as columns (numpy arrays), rows in ride order.
+
+    ``raw`` holds the ``HP_SUM_*`` rows; ``mass``, ``g``, ``v0`` and ``lip_height`` (the
+    feet's height at the lip, m) are per ride.
+    """
 
     def __init__(self, raw: np.ndarray, lib, ffi, *, mass: np.ndarray, g: np.ndarray,
-                 v0: np.ndarray) -> None:
+                 v0: np.ndarray, lip_height: np.ndarray) -> None:
         self.raw = raw
-        c = {name: int(getattr(lib, f"HP_SUM_{name}")) for name in (
-            "STATUS", "T_END", "WORK", "COM_VX", "COM_VY", "ENERGY", "ENERGY_START", "LEFT",
-            "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED")}
+        c = {name: int(getattr(lib, f"HP_SUM_{name}")) for name in _RAW}
         status = raw[:, c["STATUS"]].astype(int)
         self.status = status
-        self.outcome = [OUTCOMES.get(int(s), "unknown") for s in status]
+        self.outcome = [Outcome.from_status(s) for s in status.tolist()]
         fault = status < 0
         #: What went wrong, for each faulted ride ("" for the others).
         self.error = [fault_message(row, lib, ffi) if bad else ""
                       for row, bad in zip(raw, fault)]
         self.reached_lip = status == 1
         self.time_to_lip = np.where(self.reached_lip, raw[:, c["T_END"]], np.nan)
-        vx, vy = raw[:, c["COM_VX"]], raw[:, c["COM_VY"]]
-        # math.hypot, as simulate() uses, so that the numbers agree bit for bit.
-        self.exit_speed = np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())])
-        self.vertical_speed = vy.copy()
-        self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)
-        self.air_height[status == TIME_LIMIT] = np.nan  # still on the ramp: no flight
-        self.max_normal_load_g = raw[:, c["PEAK"]] / g
+        numbers = end_numbers(
+            self.outcome, com_y=raw[:, c["COM_Y"]], com_vx=raw[:, c["COM_VX"]],
+            com_vy=raw[:, c["COM_VY"]], work_per_mass=raw[:, c["WORK"]],
+            energy_end=raw[:, c["ENERGY"]], energy_start=raw[:, c["ENERGY_START"]],
+            peak_per_mass=raw[:, c["PEAK"]], mass=mass, g=g, v0=v0, lip_height=lip_height)
+        for name, values in numbers.items():
+            setattr(self, name, values)
         self.left_ramp = raw[:, c["LEFT"]] == 1
         self.left_time = np.where(self.left_ramp, raw[:, c["T_LEFT"]], np.nan)
         self.left_s = np.where(self.left_ramp, raw[:, c["S_LEFT"]], np.nan)
-        work = raw[:, c["WORK"]]
-        self.pumping_work = mass * work
-        self.energy_drift = (raw[:, c["ENERGY"]] - raw[:, c["ENERGY_START"]] - work) / (
-            0.5 * v0**2)
         self.nfev = raw[:, c["NFEV"]].astype(np.int64)
         self.nsteps = raw[:, c["NACCEPTED"]].astype(np.int64)
-        for name in ("exit_speed", "vertical_speed", "air_height", "max_normal_load_g",
-                     "pumping_work", "energy_drift"):
-            getattr(self, name)[fault] = np.nan
 
     def __len__(self) -> int:
         return len(self.raw)
 
     def column(self, name: str) -> list[Any]:
-        """One column as Python values (None for missing numbers)."""
+        """One column as Python values (None for missing numbers; outcomes as strings)."""
         values = getattr(self, name)
+        if name == "outcome":
+            return [o.value for o in values]
         if isinstance(values, list):
             return list(values)
         if values.dtype == bool:
@@ -175,6 +178,8 @@ class RideBatch:
                                  f"segments; one has {template.nsegments}")
         self.ffi, self.lib = self.templates[0].ffi, self.templates[0].lib
         self.ncols = int(self.lib.HP_SUMMARY_NCOLS)
+        #: The feet's height at each template's lip (m), where air heights are measured.
+        self.lip_heights = np.array([float(t.ramp.lip().y[0]) for t in self.templates])
         self._structs = self.ffi.new("hp_ride[]", len(self.templates))
         for i, template in enumerate(self.templates):
             self._structs[i] = template.struct[0]
@@ -250,7 +255,7 @@ class RideBatch:
         if v0 is None:
             v0 = np.array([t.v0 for t in self.templates])[index]
         return SummaryTable(raw, self.lib, self.ffi, mass=np.asarray(mass, float), g=g,
-                            v0=np.asarray(v0, float))
+                            v0=np.asarray(v0, float), lip_height=self.lip_heights[index])
 
 
 class RideProblem:
@@ -275,7 +280,8 @@ class RideProblem:
 
         for name, value in (("v0", v0), ("mass", mass), ("g", g), ("t_max", t_max)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+                raise InputError(f"expected a finite number > 0, got {value!r}",
+                                 parameter=name)
         if check:
             check_pumping(ramp, pumping, contact)
         self.ramp, self.pumping = ramp, pumping
@@ -290,9 +296,7 @@ class RideProblem:
         self._row_ptr = self.batch.ffi.from_buffer("double[]", self._row)
         self._run = self.batch.lib.hp_ride_batch_run
         self._opt = self.batch._opt
-        self._index = {name: int(getattr(self.batch.lib, f"HP_SUM_{name}")) for name in (
-            "STATUS", "T_END", "WORK", "COM_VX", "COM_VY", "ENERGY", "ENERGY_START", "LEFT",
-            "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED")}
+        self._status = int(self.batch.lib.HP_SUM_STATUS)
 
     def run(self, v0: float | None = None) -> RideSummary:
         """Ride once (start speed ``v0``, default the problem's) and summarise.
@@ -305,27 +309,11 @@ class RideProblem:
         """
         self._v0[0] = self.v0 if v0 is None else v0
         self._run(self._one, 0, 1, self._opt, self._row_ptr)
-        r = self._row[0].tolist()
-        c = self._index
-        status = int(r[c["STATUS"]])
-        if status < 0:
-            raise SolverError(f"{fault_message(r, self.batch.lib, self.batch.ffi)}; no result "
-                              "was produced")
-        vx, vy, work = r[c["COM_VX"]], r[c["COM_VY"]], r[c["WORK"]]
-        v0_used = float(self._v0[0])
-        left = r[c["LEFT"]] == 1
-        peak = r[c["PEAK"]]
-        return RideSummary(
-            outcome=OUTCOMES[status], reached_lip=status == 1,
-            time_to_lip=r[c["T_END"]] if status == 1 else None,
-            exit_speed=math.hypot(vx, vy), vertical_speed=vy,
-            air_height=None if status == TIME_LIMIT else max(vy, 0.0) ** 2 / (2 * self.g),
-            max_normal_load_g=peak / self.g, left_ramp=left,
-            left_time=r[c["T_LEFT"]] if left else None,
-            left_s=r[c["S_LEFT"]] if left else None,
-            pumping_work=self.mass * work,
-            energy_drift=(r[c["ENERGY"]] - r[c["ENERGY_START"]] - work) / (0.5 * v0_used**2),
-            nfev=int(r[c["NFEV"]]), nsteps=int(r[c["NACCEPTED"]]))
+        if self._row[0, self._status] < 0:
+            what = fault_message(self._row[0].tolist(), self.batch.lib, self.batch.ffi)
+            raise SolverError(f"{what}; no result was produced")
+        return self.batch.table(self._row, v0=self._v0, mass=np.array([self.mass])
+                                ).summary(0)
 
     def run_many(self, v0: Sequence[float] | np.ndarray | None = None,
                  pump_parameters: np.ndarray | None = None,
@@ -348,5 +336,5 @@ class RideProblem:
         return self.batch.table(raw, v0=v0_values)
 
 
-__all__ = ["OUTCOMES", "SUMMARY_COLUMNS", "RideBatch", "RideProblem", "RideSummary",
+__all__ = ["SUMMARY_COLUMNS", "RideBatch", "RideProblem", "RideSummary",
            "SummaryTable"]

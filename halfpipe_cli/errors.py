@@ -1,7 +1,12 @@
 """The one domain exception type of halfpipe, with the exit code each kind maps to.
 
-A :class:`HalfpipeError` carries a plain, complete message meant for the user. The CLI
-prints it (no traceback unless ``--debug``) and exits with :attr:`HalfpipeError.exit_code`:
+A :class:`HalfpipeError` carries a plain, complete message meant for the user and, as
+data, what went wrong: a :attr:`~HalfpipeError.code`, the :attr:`~HalfpipeError.parameter`
+at fault (a keyword of the Python API, e.g. ``"radius"`` or ``"t_max"``) and, for a ride,
+the :attr:`~HalfpipeError.place` (t, s, x, y) where it happened. Library code names the
+parameter, never a command-line flag; the CLI maps the parameter to its flag. The CLI
+prints the message (no traceback unless ``--debug``) and exits with
+:attr:`HalfpipeError.exit_code`:
 
 * ``2`` -- :class:`InputError`: a usage or input mistake (bad option, bad expression,
   bad scenario file, invalid parameter range).
@@ -12,15 +17,63 @@ prints it (no traceback unless ``--debug``) and exits with :attr:`HalfpipeError.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Place:
+    """Where on a ride something happened: time (s), feet arc length (m), feet x, y (m)."""
+
+    t: float
+    s: float
+    x: float
+    y: float
+
+    def describe(self) -> str:
+        """``at t = …, s = …, feet at (x, y)`` for messages."""
+        return (f"at t = {self.t:.6g} s, s = {self.s:.6g} m, feet at "
+                f"({self.x:.4g}, {self.y:.4g}) m")
+
+    def to_dict(self) -> dict[str, float]:
+        return {"t": self.t, "s": self.s, "x": self.x, "y": self.y}
+
 
 class HalfpipeError(Exception):
-    """Base class of every error halfpipe reports to its user."""
+    """Base class of every error halfpipe reports to its user.
+
+    Parameters
+    ----------
+    detail
+        What is wrong, without the parameter's name (``"expected a finite number > 0,
+        got -1"``); the message is ``"PARAMETER: DETAIL"`` when a parameter is given.
+    code
+        A stable, machine-readable kind (default: the class's :attr:`default_code`).
+    parameter
+        The parameter at fault, as the Python API names it (``"radius"``, ``"v0"``).
+    place
+        Where on the ride it happened.
+    """
 
     exit_code: int = 1
+    default_code: str = "error"
 
-    def __init__(self, message: str) -> None:
-        super().__init__(message)
-        self.message = message
+    def __init__(self, detail: str, *, code: str | None = None,
+                 parameter: str | None = None, place: Place | None = None) -> None:
+        self.detail = detail
+        self.code = code or self.default_code
+        self.parameter = parameter
+        self.place = place
+        self.message = self.named(parameter) if parameter else detail
+        super().__init__(self.message)
+
+    def named(self, name: str) -> str:
+        """The message with the parameter called ``name`` (e.g. its command-line flag)."""
+        return f"{name}: {self.detail}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"code": self.code, "parameter": self.parameter, "message": self.message,
+                "place": self.place.to_dict() if self.place else None}
 
     def __str__(self) -> str:  # pragma: no cover - trivial
         return self.message
@@ -30,15 +83,18 @@ class InputError(HalfpipeError):
     """A usage or input error: the user can fix it by changing what they passed."""
 
     exit_code = 2
+    default_code = "input"
 
 
 class SolverError(HalfpipeError):
     """A solver or physics outcome that is not a result (exit code 1)."""
 
     exit_code = 1
+    default_code = "solver"
 
 
 class NativeError(HalfpipeError):
     """The native (C) module could not be built or loaded (exit code 1)."""
 
     exit_code = 1
+    default_code = "native"

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.errors import InputError, Place, SolverError
 from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import Ramp
@@ -149,13 +149,50 @@ def native_segment_limit() -> int:
     return int(load_model().lib.HP_RIDE_MAX_SEGMENTS)
 
 
-class Outcome(enum.Enum):
-    """How a ride ended (a fault is a SolverError, never an outcome)."""
+class Outcome(enum.StrEnum):
+    """How a ride ended, for single rides and batches alike.
+
+    A single ride ends in one of the first four; a fault of a single ride is a
+    :class:`~halfpipe_cli.errors.SolverError`, of a ride in a batch a row with one of the
+    fault outcomes (and ``input-error`` for a ride a sweep refused before riding it).
+    """
 
     LIP = "lip"
     LEFT = "left-ramp"
     STALLED = "stalled"
     TIME_LIMIT = "time-limit"
+    SINGULAR = "singular"
+    NONFINITE = "non-finite"
+    INTEGRATOR_FAILURE = "integrator-failure"
+    BAD_INPUT = "bad-input"
+    INPUT_ERROR = "input-error"
+
+    @classmethod
+    def from_status(cls, status: int) -> Outcome:
+        """The outcome of a native ride driver's ``HP_RIDE_*`` status (ride.h)."""
+        return _BY_STATUS[int(status)]
+
+    @property
+    def is_fault(self) -> bool:
+        """True for a ride that produced no result."""
+        return self not in (Outcome.LIP, Outcome.LEFT, Outcome.STALLED, Outcome.TIME_LIMIT)
+
+
+#: The outcome of each ``HP_RIDE_*`` status of ride.h.
+_BY_STATUS = {1: Outcome.LIP, 2: Outcome.LEFT, 3: Outcome.STALLED, 4: Outcome.TIME_LIMIT,
+              -1: Outcome.SINGULAR, -2: Outcome.NONFINITE, -3: Outcome.INTEGRATOR_FAILURE,
+              -4: Outcome.BAD_INPUT}
+
+
+def fault_text(outcome: Outcome, singular_reason: int, ode_message: str) -> str:
+    """What went wrong in a faulted native ride (the start of its message)."""
+    if outcome is Outcome.SINGULAR:
+        return SINGULAR_REASONS.get(singular_reason, "the model became singular")
+    if outcome is Outcome.NONFINITE:
+        return "the right-hand side became non-finite"
+    if outcome is Outcome.INTEGRATOR_FAILURE:
+        return f"the native DOP853 failed ({ode_message})"
+    return f"the native ride driver rejected its input ({outcome.value})"
 
 
 @dataclass
@@ -270,11 +307,14 @@ class NativeRide:
 
     # -- messages -----------------------------------------------------------------------
 
+    def place(self, t: float, y: np.ndarray, segment: int) -> Place:
+        """Where the state ``y`` on ``segment`` at time ``t`` is: t, s and the feet."""
+        obs = self.observe(np.asarray(y)[None, :], np.array([segment]))
+        return Place(float(t), float(y[1]), float(obs["feet_x"][0]), float(obs["feet_y"][0]))
+
     def where(self, t: float, y: np.ndarray, segment: int) -> str:
         """``at t = …, s = …, feet at (x, y)`` for messages."""
-        obs = self.observe(np.asarray(y)[None, :], np.array([segment]))
-        return (f"at t = {t:.6g} s, s = {y[1]:.6g} m, feet at "
-                f"({obs['feet_x'][0]:.4g}, {obs['feet_y'][0]:.4g}) m")
+        return self.place(t, y, segment).describe()
 
     def singular_message(self, reason: int, t: float, y: np.ndarray, segment: int) -> str:
         what = SINGULAR_REASONS.get(reason, "the model became singular")
@@ -416,10 +456,11 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         values = ride.event_values(segment, t0, y)
         if not np.all(np.isfinite(values)):
             raise SolverError(f"a non-finite value {ride.where(t0, y, segment)}; no result "
-                              "was produced")
+                              "was produced", place=ride.place(t0, y, segment))
         if values[EVENT_SINGULAR] <= 0:
             reason = ride.singular_reason(segment, y)
-            raise SolverError(ride.singular_message(reason, t0, y, segment))
+            raise SolverError(ride.singular_message(reason, t0, y, segment),
+                              place=ride.place(t0, y, segment))
         if values[EVENT_LEAVE] < 0:
             left = left or (t0, y.copy(), segment)
             if stop_on_leave:
@@ -465,24 +506,26 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
                                  events=events,
                                  dense_output=True)
         except _NonFiniteError as fault:
-            raise SolverError(f"the right-hand side is not finite "
-                              f"{ride.where(fault.t, _last_finite(fault.y, y), segment)}; "
-                              "no result was produced") from None
+            place = ride.place(fault.t, _last_finite(fault.y, y), segment)
+            raise SolverError(f"the right-hand side is not finite {place.describe()}; "
+                              "no result was produced", place=place) from None
         except _StepLimitError as fault:
+            place = ride.place(fault.t, fault.y, segment)
             raise SolverError(f"scipy {options.method} took more than {RECORD_CAPACITY} steps "
-                              f"(reached {ride.where(fault.t, fault.y, segment)}); no result "
+                              f"(reached {place.describe()}); no result "
                               "was produced: raise the tolerances or --max-step, or lower "
-                              "--t-max") from None
+                              "--t-max", place=place) from None
         statistics["nfev"] += int(solution.nfev)
         statistics["nsteps"] += len(solution.t) - 1
         if solution.status < 0:
             state = solution.y[:, -1]
+            place = ride.place(float(solution.t[-1]), state, segment)
             raise SolverError(f"scipy {options.method} failed ({solution.message}) "
-                              f"{ride.where(float(solution.t[-1]), state, segment)}; no "
-                              "result was produced")
+                              f"{place.describe()}; no result was produced", place=place)
         if not np.all(np.isfinite(solution.y)):
             raise SolverError(f"the solution became non-finite "
-                              f"{ride.where(t0, y, segment)}; no result was produced")
+                              f"{ride.where(t0, y, segment)}; no result was produced",
+                              place=ride.place(t0, y, segment))
         # Only where leaving ends the ride, as the native driver does.
         inside = _leave_inside(ride, segment, solution) if stop_on_leave else None
         if inside is not None:
@@ -510,7 +553,8 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         which = next((i for i in priority if i in fired), EVENT_SEGMENT_END)
         if which == EVENT_SINGULAR:
             reason = ride.singular_reason(segment, y_seg_end)
-            raise SolverError(ride.singular_message(reason, t_seg_end, y_seg_end, segment))
+            raise SolverError(ride.singular_message(reason, t_seg_end, y_seg_end, segment),
+                              place=ride.place(t_seg_end, y_seg_end, segment))
         if which == EVENT_STALL:
             outcome, t_end, y_end = Outcome.STALLED, t_seg_end, y_seg_end
             break
@@ -523,7 +567,8 @@ def _run_scipy(ride: NativeRide, options: ScipyIntegrator, t_max: float,
         status, y_plus = ride.junction(segment, y_seg_end)
         if status != 0:
             raise SolverError(ride.singular_message(2 if isinstance(ride.model, PaperModel)
-                                                    else 1, t_seg_end, y_seg_end, segment))
+                                                    else 1, t_seg_end, y_seg_end, segment),
+                              place=ride.place(t_seg_end, y_seg_end, segment))
         junctions.append((t_seg_end, segment, y_seg_end, y_plus))
         t0, y = t_seg_end, y_plus
         segment += 1
@@ -603,9 +648,6 @@ def _last_finite(candidate: np.ndarray, fallback: np.ndarray) -> np.ndarray:
 # --- native ---------------------------------------------------------------------------
 
 
-_FAULTS = {-1: "singular", -2: "nonfinite", -3: "integrator", -4: "bad input"}
-
-
 def native_options(ffi, options: NativeIntegrator, t_max: float, contact: Contact,
                    peak: bool = True):
     """The ``hp_ride_options`` of a native ride (single or batched)."""
@@ -652,21 +694,17 @@ def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
                                                                     contact, None)
     y_end = np.array(list(result.y))
     if status < 0:
-        segment = int(result.segment)
-        if status == ride.lib.HP_RIDE_SINGULAR:
-            raise SolverError(ride.singular_message(int(result.singular_reason), result.t,
-                                                    y_end, segment))
-        if status == ride.lib.HP_RIDE_NONFINITE:
-            raise SolverError(f"the right-hand side became non-finite at t = "
-                              f"{result.t_fault:.6g} s (last good state "
-                              f"{ride.where(result.t, y_end, segment)}); no result was "
-                              "produced")
-        if status == ride.lib.HP_RIDE_INTEGRATOR:
-            message = ride.ffi.string(ride.lib.hp_ode_status_message(result.ode_status)).decode()
-            raise SolverError(f"the native DOP853 failed ({message}) "
-                              f"{ride.where(result.t, y_end, segment)}; no result was "
-                              "produced")
-        raise SolverError(f"the native ride driver rejected its input (status {status})")
+        outcome = Outcome.from_status(status)
+        if outcome is Outcome.BAD_INPUT:
+            raise SolverError(fault_text(outcome, 0, ""))
+        place = ride.place(result.t, y_end, int(result.segment))
+        message = ride.ffi.string(ride.lib.hp_ode_status_message(result.ode_status)).decode()
+        what = fault_text(outcome, int(result.singular_reason), message)
+        if outcome is Outcome.NONFINITE:
+            where = f"at t = {result.t_fault:.6g} s (last good state {place.describe()})"
+        else:
+            where = place.describe()
+        raise SolverError(f"{what} {where}; no result was produced", place=place)
     if record.overflow:
         raise SolverError(f"the ride took more than {RECORD_CAPACITY} steps; raise the "
                           "tolerances or lower t_max")
@@ -691,9 +729,7 @@ def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
         ys.append(sample_y[a:b])
         ss.append(np.full(b - a, k))
     t, states, segments = _sorted_points(ts, ys, ss)
-    outcome = {ride.lib.HP_RIDE_LIP: Outcome.LIP, ride.lib.HP_RIDE_LEFT: Outcome.LEFT,
-               ride.lib.HP_RIDE_STALLED: Outcome.STALLED,
-               ride.lib.HP_RIDE_TIME_LIMIT: Outcome.TIME_LIMIT}[status]
+    outcome = Outcome.from_status(status)
     left = None
     if result.left:
         left = (float(result.t_left), np.array(list(result.y_left)), int(result.left_segment))

@@ -40,6 +40,7 @@ from halfpipe_cli.ride import (
     ScipyIntegrator,
 )
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
+from halfpipe_cli.summary import end_numbers
 from halfpipe_cli.text import table_row
 
 DEFAULT_MASS = 70.0
@@ -80,18 +81,25 @@ class RideWarning:
 
 @dataclass(frozen=True)
 class ExitState:
-    """The CoM at the end of the ride on the ramp (the lip, a take-off or a stall)."""
+    """The CoM at the end of the ride on the ramp (the lip, a take-off or a stall).
+
+    ``air_height`` is the apex of the CoM's flight from here above the lip's height
+    ``lip_height`` (the feet's height at the lip): negative when the apex stays below
+    it, None while the rider is still on the ramp (time limit). A stalled rider's
+    velocity is 0.
+    """
 
     position: tuple[float, float]
     velocity: tuple[float, float]
     speed: float
     vertical_speed: float
-    air_height: float | None  # None while the rider is still on the ramp (time limit)
+    air_height: float | None
+    lip_height: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         return {"position": list(self.position), "velocity": list(self.velocity),
                 "speed": self.speed, "vertical_speed": self.vertical_speed,
-                "air_height": self.air_height}
+                "air_height": self.air_height, "lip_height": self.lip_height}
 
 
 @dataclass(frozen=True)
@@ -264,6 +272,8 @@ class Simulation:
         lines.append(row("pumping work (J)", [r.pumping_work for r in self.rides]))
         lines.append(row("max normal load (g)", [r.max_normal_load_g for r in self.rides]))
         lines.append(row("energy drift", [r.energy_drift for r in self.rides]))
+        lines += [f"  {r.model}: {sentence}" for r in self.rides
+                  if (sentence := thrown_off_sentence(r))]
         # A warning both models give (one about the ramp) is printed once, for both.
         models: dict[str, list[str]] = {}
         for r in self.rides:
@@ -293,6 +303,22 @@ class Simulation:
         from halfpipe_cli.plots import plot_simulation
 
         plot_simulation(self, path)
+
+
+def thrown_off_sentence(result: RideResult) -> str | None:
+    """``thrown off at s = …`` for a ride that left the ramp before the lip (else None),
+    with what its air height then means."""
+    if result.outcome is not Outcome.LEFT or result.left_ramp is None:
+        return None
+    left, exit_state = result.left_ramp, result.exit
+    apex = exit_state.air_height
+    text = (f"thrown off at s = {left.s:.4g} m (t = {left.time:.4g} s, feet at "
+            f"({left.position[0]:.4g}, {left.position[1]:.4g}) m), before the lip")
+    if apex is None:
+        return text
+    side = "above" if apex >= 0 else "below"
+    return (text + f"; the CoM's apex after it is {abs(apex):.4g} m {side} the lip's "
+            f"height ({exit_state.lip_height:.4g} m)")
 
 
 def describe_ramp(ramp: Mapping[str, Any]) -> str:
@@ -603,32 +629,38 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         energy=mass * obs["energy_per_mass"], pumping_work=mass * raw.y[:, 3],
         segment=raw.segment, extras=obs)
     end = len(raw.t) - 1
-    velocity = (float(obs["com_vx"][end]), float(obs["com_vy"][end]))
-    vertical = velocity[1]
+    energy = obs["energy_per_mass"]
+    peak = (raw.peak[0] if raw.peak is not None
+            else float(np.max(obs["normal_force_per_mass"])))
+    lip_height = float(native.ramp.lip().y[0])
+    numbers = {name: float(values[0]) for name, values in end_numbers(
+        [raw.outcome], com_y=obs["com_y"][end:], com_vx=obs["com_vx"][end:],
+        com_vy=obs["com_vy"][end:], work_per_mass=raw.y[end:, 3], energy_end=energy[end:],
+        energy_start=energy[:1], peak_per_mass=np.array([peak]), mass=np.array([mass]),
+        g=np.array([g]), v0=np.array([v0]), lip_height=np.array([lip_height])).items()}
+    stalled = raw.outcome is Outcome.STALLED
     exit_state = ExitState(
-        position=(float(obs["com_x"][end]), float(obs["com_y"][end])), velocity=velocity,
-        speed=math.hypot(*velocity), vertical_speed=vertical,
-        air_height=None if raw.outcome is Outcome.TIME_LIMIT
-        else max(vertical, 0.0) ** 2 / (2 * g))
+        position=(float(obs["com_x"][end]), float(obs["com_y"][end])),
+        velocity=(0.0, 0.0) if stalled else (float(obs["com_vx"][end]),
+                                             float(obs["com_vy"][end])),
+        speed=numbers["exit_speed"], vertical_speed=numbers["vertical_speed"],
+        air_height=None if math.isnan(numbers["air_height"]) else numbers["air_height"],
+        lip_height=lip_height)
     left = None
     if raw.left is not None:
         t_left, y_left, segment_left = raw.left
         point = native.observe(y_left[None, :], np.array([segment_left]))
         left = LeftRamp(time=float(t_left), s=float(y_left[1]),
                         position=(float(point["feet_x"][0]), float(point["feet_y"][0])))
-    energy = obs["energy_per_mass"]
-    work_per_mass = float(raw.y[end, 3])
-    kinetic_start = 0.5 * v0**2
-    drift = (float(energy[end]) - float(energy[0]) - work_per_mass) / kinetic_start
+    drift = numbers["energy_drift"]
     warnings = _warnings(native, raw, obs, model, contact, drift)
     reached = raw.outcome is Outcome.LIP
     return RideResult(
         model=model.name, reached_lip=reached, time_to_lip=raw.t_end if reached else None,
         left_ramp=left, stalled=raw.outcome is Outcome.STALLED, exit=exit_state,
-        pumping_work=mass * work_per_mass,
-        max_normal_load_g=(raw.peak[0] if raw.peak is not None
-                           else float(np.max(obs["normal_force_per_mass"]))) / g,
-        energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
+        pumping_work=numbers["pumping_work"],
+        max_normal_load_g=numbers["max_normal_load_g"], energy_drift=drift,
+        warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics)
 
 

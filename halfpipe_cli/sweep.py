@@ -44,6 +44,7 @@ from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.io import csv_rows
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
+from halfpipe_cli.ride import Outcome
 from halfpipe_cli.scenario import (
     SCHEMA,
     Scenario,
@@ -493,11 +494,29 @@ class SweepResult:
                  "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))]
         if speeds:
             lines.append(f"exit speed: {min(speeds):.6g} .. {max(speeds):.6g} m/s")
+        lines += self._air_lines()
         errors = sum(1 for v in self.column("error") if v)
         if errors:
             lines.append(f"{errors} rides without a result (input errors or faults; see the "
                          "error column)")
         return "\n".join(lines)
+
+
+    def _air_lines(self) -> list[str]:
+        """The air heights of the rides that reached the lip, and where the others were
+        thrown off (their air heights are apexes above the lip from the take-off)."""
+        rows = list(zip(self.column("outcome"), self.column("air_height"),
+                        self.column("left_s")))
+        at_lip = [air for outcome, air, _ in rows if outcome == Outcome.LIP and air is not None]
+        thrown = [s for outcome, _, s in rows if outcome == Outcome.LEFT and s is not None]
+        lines = []
+        if at_lip:
+            lines.append(f"air height at the lip: {min(at_lip):.6g} .. {max(at_lip):.6g} m")
+        if thrown:
+            lines.append(f"thrown off at s = {min(thrown):.4g} .. {max(thrown):.4g} m: "
+                         f"{len(thrown)} rides (their air_height is the CoM's apex above the "
+                         "lip's height after leaving the ramp)")
+        return lines
 
 
 def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
@@ -509,7 +528,7 @@ def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
     for i in range(len(raw)):
         error = prepared.errors.get(i, "")
         if error:
-            result = ["input-error"] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
+            result = [Outcome.INPUT_ERROR.value] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
         else:
             result = [columns[name][i] for name in SUMMARY_COLUMNS] + [table.error[i]]
         rows.append(tuple(values[i]) + tuple(result))

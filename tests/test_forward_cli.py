@@ -13,7 +13,8 @@ from tests.conftest import ROOT, run_cli
 
 RIDE_KEYS = {"model", "reached_lip", "time_to_lip", "left_ramp", "stalled", "exit",
              "pumping_work", "max_normal_load_g", "energy_drift", "warnings", "parameters"}
-EXIT_KEYS = {"position", "velocity", "speed", "vertical_speed", "air_height"}
+EXIT_KEYS = {"position", "velocity", "speed", "vertical_speed", "air_height",
+             "lip_height"}
 
 
 @pytest.fixture(scope="module")

@@ -60,7 +60,9 @@ def test_constant_h_conserves_energy_and_exits_at_the_energy_speed(kind, integra
     assert abs(result.pumping_work) < 1e-9  # only rounding at the junctions
     rise = result.exit.position[1] - tr.com_y[0]
     assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * rise), rel=1e-9)
-    assert result.exit.air_height == pytest.approx(result.exit.velocity[1] ** 2 / (2 * G))
+    # The apex of the CoM's flight above the lip's height (the lip need not be vertical).
+    apex = result.exit.position[1] + result.exit.velocity[1] ** 2 / (2 * G)
+    assert result.exit.air_height == pytest.approx(apex - float(ramp.lip().y[0]))
 
 
 def test_a_spline_through_noisy_points_gets_a_hint_to_smooth():
