@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 import click
+from click.core import ParameterSource
 
 from halfpipe_cli import __version__
 from halfpipe_cli.errors import HalfpipeError
@@ -143,7 +144,48 @@ PUMP_OPTIONS = _options(
 )
 
 
-@click.group(context_settings={"max_content_width": 100})
+def flag_for(ctx: click.Context, parameter: str) -> str | None:
+    """The command-line flag of an API parameter (``"t_max"`` -> ``--t-max``), if the
+    command has it and the value was given on the command line (else None: the value
+    came from the scenario or a default, and the message keeps the parameter's name)."""
+    spelled = f"--{parameter.replace('_', '-')}"
+    for option in ctx.command.params:
+        if isinstance(option, click.Option) and (option.name == parameter
+                                                 or spelled in option.opts):
+            given = ctx.get_parameter_source(option.name) is ParameterSource.COMMANDLINE
+            return max(option.opts, key=len) if given else None
+    return None
+
+
+class HalfpipeCommand(click.Command):
+    """A verb whose errors name the flag of the parameter at fault (library code names
+    the parameter, :attr:`~halfpipe_cli.errors.HalfpipeError.parameter`)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except HalfpipeError as exc:
+            flag = flag_for(ctx, exc.parameter) if exc.parameter else None
+            if flag is not None:
+                exc.message = exc.named(flag)
+            raise
+
+
+class HalfpipeGroup(click.Group):
+    command_class = HalfpipeCommand
+
+
+def usage_message(exc: click.UsageError) -> str:
+    """A click usage error in halfpipe's words: ``FLAG: what is wrong`` for a bad value."""
+    if isinstance(exc, click.BadParameter) and not isinstance(exc, click.MissingParameter) \
+            and exc.param is not None:
+        names = getattr(exc.param, "opts", None) or [exc.param.name or "value"]
+        return f"{max(names, key=len)}: {exc.message}"
+    text = exc.format_message()
+    return text[:1].lower() + text[1:] if text[1:2].islower() else text
+
+
+@click.group(cls=HalfpipeGroup, context_settings={"max_content_width": 100})
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 @click.version_option(__version__, prog_name="halfpipe")
 def cli(debug: bool) -> None:
@@ -249,6 +291,10 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="Largest time step (s; never more than 1 s, which the events need).")
 @click.option("--t-max", type=scenario_number("solver", "t_max"),
               help="Time limit (s; default 60).")
+@click.option("--h-range", metavar="MIN,MAX",
+              help="Warn where h leaves this range (m; default 0.3,1.3: a human rider).")
+@click.option("--max-load-warning", type=scenario_number("rider", "max_load_warning"),
+              metavar="G", help="Warn where the normal load passes this (g; default 8).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
@@ -257,7 +303,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, y_formula,
              u_range, csv_path, smoothing, v0, mass, g, h, pump, pump_params, model, origin,
              curvature, gravity, contact, integrator, method, rtol, atol, max_step, t_max,
-             json_target, csv_target, plot_target, quiet) -> None:
+             h_range, max_load_warning, json_target, csv_target, plot_target, quiet) -> None:
     """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
     from halfpipe_cli.plots import plot_format
     from halfpipe_cli.scenario import resolve
@@ -277,7 +323,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
                  pump_params=list(pump_params) or None, model=model, origin=origin,
                  curvature=curvature, gravity=gravity, contact=contact,
                  integrator=integrator, method=method, rtol=rtol, atol=atol,
-                 max_step=max_step, t_max=t_max)
+                 max_step=max_step, t_max=t_max, h_range=h_range,
+                 max_load_warning=max_load_warning)
     report(result, quiet, write_outputs(result, json_target, csv_target, plot_target))
 
 
@@ -481,6 +528,10 @@ def _run(entry: Callable[[], Any]) -> int:
     except click.exceptions.Abort:
         click.echo("halfpipe: aborted", err=True)
         return 1
+    except click.UsageError as exc:
+        hint = (f"\n(try '{exc.ctx.command_path} --help')" if exc.ctx is not None else "")
+        click.echo(f"halfpipe: error: {usage_message(exc)}{hint}", err=True)
+        return exc.exit_code
     except click.ClickException as exc:
         exc.show()
         return exc.exit_code

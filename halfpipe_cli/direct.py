@@ -402,17 +402,19 @@ class DirectOptions:
     pump_degree: int = DEFAULT_PUMP_DEGREE
 
     def __post_init__(self) -> None:
-        for name, value in (("--max-load", self.max_load),
-                            ("--radius-margin", self.radius_margin)):
+        for name, value in (("max_load", self.max_load),
+                            ("radius_margin", self.radius_margin)):
             if not (isinstance(value, int | float) and math.isfinite(value)):
-                raise InputError(f"{name}: expected a finite number, got {value!r}")
+                raise InputError(f"expected a finite number, got {value!r}", parameter=name)
         if self.max_load <= 0:
-            raise InputError(f"--max-load: expected a number of g > 0, got {self.max_load!r}")
+            raise InputError(f"expected a number of g > 0, got {self.max_load!r}",
+                             parameter="max_load")
         if not 0 <= self.radius_margin < 1:
-            raise InputError(f"--radius-margin: expected a number in [0, 1), got "
-                             f"{self.radius_margin!r}")
+            raise InputError(f"expected a number in [0, 1), got {self.radius_margin!r}",
+                             parameter="radius_margin")
         if self.width is not None and not (math.isfinite(self.width) and self.width > 0):
-            raise InputError(f"width: expected a finite number > 0, got {self.width!r}")
+            raise InputError(f"expected a finite number > 0, got {self.width!r}",
+                             parameter="width")
         # The scenario schema's ranges; the upper bounds are far above any use, so that a
         # typo cannot start a week-long run.
         from halfpipe_cli.scenario import SCHEMA
@@ -422,15 +424,15 @@ class DirectOptions:
             low, high = SCHEMA["variational"][key].bounds
             if not (isinstance(value, int) and not isinstance(value, bool)
                     and low <= value <= high):
-                raise InputError(f"--{key.replace('_', '-')}: expected a whole number >= "
-                                 f"{low} (at most {high}), got {value!r}")
+                raise InputError(f"expected a whole number >= {low} (at most {high}), got "
+                                 f"{value!r}", parameter=key)
         if self.pump is not None and not (isinstance(self.pump_degree, int)
                                           and 1 <= self.pump_degree <= 12):
-            raise InputError(f"--pump-degree: expected a whole number from 1 to 12, got "
-                             f"{self.pump_degree!r}")
+            raise InputError(f"expected a whole number from 1 to 12, got "
+                             f"{self.pump_degree!r}", parameter="pump_degree")
         if not (isinstance(self.basis, int) and 6 <= self.basis <= 40):
-            raise InputError(f"--basis: expected a whole number from 6 to 40, got "
-                             f"{self.basis!r}")
+            raise InputError(f"expected a whole number from 6 to 40, got {self.basis!r}",
+                             parameter="basis")
         Layout(self.basis, self.pump_degree if self.pump else 0)
 
     @property
@@ -603,9 +605,10 @@ class DirectProblem:
 
     def __init__(self, pumping: Pumping, *, v0: float, mass: float, g: float, height: float,
                  options: DirectOptions | None = None) -> None:
-        for name, value in (("--v0", v0), ("--mass", mass), ("--g", g), ("--height", height)):
+        for name, value in (("v0", v0), ("mass", mass), ("g", g), ("height", height)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+                raise InputError(f"expected a finite number > 0, got {value!r}",
+                                 parameter=name)
         self.options = options or DirectOptions()
         self.layout = self.options.layout
         self.pumping = pumping
@@ -920,7 +923,7 @@ class DirectProblem:
                 else:
                     message += (". A feasible point exists (the least-violation search "
                                 "reached it) but no start converged from it: try more "
-                                "--starts or --max-iterations")
+                                "starts or iterations (starts, max_iterations)")
             seconds = time.perf_counter() - started
             return DirectSolution(False, message, None, math.nan, math.nan,
                                   total_iterations, total_evaluations, seconds, tuple(results),

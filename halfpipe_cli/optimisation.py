@@ -21,7 +21,6 @@ import csv
 import enum
 import importlib
 import math
-import re
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -45,7 +44,7 @@ from halfpipe_cli.direct import (
     Progress,
     PumpBounds,
 )
-from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.errors import HalfpipeError, InputError, SolverError
 from halfpipe_cli.pumping import Pumping, Strategy
 from halfpipe_cli.ramps import QuarterPipe, Ramp, SplineRamp, ramp_from_section
 from halfpipe_cli.ride import (
@@ -151,7 +150,8 @@ class Unrideable:
         ``{"reaches_it": false, "outcome", "s", "time", "feet", "speed",
         "max_normal_load_g", "pumping_work"}`` when the rider stalls or leaves the ramp
         before it gets there (the real outcome for this rider), ``{"reaches_it": true,
-        "message"}`` when the ride gets there.
+        "message", "place"}`` when the ride gets there (``place``: where a ride that
+        stops did, ``{t, s, x, y}``, else None).
     """
 
     model: str
@@ -561,25 +561,10 @@ def _ride_kwargs(problem: Problem, what: str, ramp: Ramp | None = None) -> dict[
             "parameters": {"source": problem.source, "checked": what}}
 
 
-#: How the ride code says where it stopped (``NativeRide.where``).
-_RIDE_WHERE = re.compile(r"at t = (?P<t>\S+) s, s = (?P<s>\S+) m, feet at "
-                         r"\((?P<x>[^,]+), (?P<y>[^)]+)\) m")
-
-
-def _ride_where(message: str) -> dict[str, float] | None:
-    """``{t, s, x, y}`` from a ride failure's message, if it says where."""
-    found = _RIDE_WHERE.search(message)
-    if found is None:
-        return None
-    try:
-        return {k: float(found.group(k)) for k in ("t", "s", "x", "y")}
-    except ValueError:
-        return None
-
-
-def _ride_failure(model: str, message: str) -> Unrideable:
-    return Unrideable(model, "ride", f"the {model} model's ride stops: {message}",
-                      _ride_where(message), message)
+def _ride_failure(model: str, error: HalfpipeError) -> Unrideable:
+    """A ride that stopped with ``error``, and where (its place: t, s, feet x, y)."""
+    return Unrideable(model, "ride", f"the {model} model's ride stops: {error.message}",
+                      error.place.to_dict() if error.place else None, error.message)
 
 
 def _paper_ride(ramp: Ramp, pumping: Pumping, problem: Problem,
@@ -589,7 +574,7 @@ def _paper_ride(ramp: Ramp, pumping: Pumping, problem: Problem,
     try:
         return ride(ramp, pumping, PaperModel(problem.origin), check=False, **kwargs), None
     except (SolverError, InputError) as exc:
-        return None, _ride_failure("paper", exc.message)
+        return None, _ride_failure("paper", exc)
 
 
 def check_ramp(ramp: Ramp, pumping: Pumping, problem: Problem, *, what: str) -> Check:
@@ -669,7 +654,7 @@ def check_path(x: np.ndarray, y: np.ndarray, pumping: Pumping, problem: Problem,
             exact = ride(ramp, pumping, ExactModel(), check=False, **kwargs)
         except SolverError as exc:
             return Check(ramp, pumping, None, paper, paper_failure,
-                         _ride_failure("exact", exc.message))
+                         _ride_failure("exact", exc))
         return Check(ramp, pumping, exact, paper, paper_failure)
     first = min(violations, key=lambda v: v.s)
     reason = _PUMPING_REASONS[first.condition].format(
@@ -690,7 +675,8 @@ def _ride_before(ramp: Ramp, pumping: Pumping, kwargs: Mapping[str, Any],
     try:
         result = ride(ramp, pumping, ExactModel(), check=False, **kwargs)
     except (SolverError, InputError) as exc:
-        return {"reaches_it": True, "message": exc.message}, None
+        return {"reaches_it": True, "message": exc.message,
+                "place": exc.place.to_dict() if exc.place else None}, None
     s_end = float(np.max(result.trajectory.s))
     if result.reached_lip or s_end >= s_bad:
         return {"reaches_it": True, "message": f"the ride passes s = {s_bad:.4g} m"}, None

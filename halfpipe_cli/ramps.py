@@ -600,12 +600,13 @@ class QuarterPipe(CurvatureRamp):
                                        ("vert", vert, False), ("blend", blend, False)):
             if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
                 need = "> 0" if positive else ">= 0"
-                raise InputError(f"--{label}: expected a finite number {need}, got {value!r}")
+                raise InputError(f"expected a finite number {need}, got {value!r}",
+                                 parameter=label)
         for label, value in (("flat", flat), ("vert", vert), ("blend", blend)):
             if 0 < value < MIN_RELATIVE_LENGTH * radius:
-                raise InputError(f"--{label} {value:g} ([ramp].{label}): too short to be a "
-                                 f"piece of a ramp of radius {radius:g} m (less than "
-                                 f"{MIN_RELATIVE_LENGTH:g} of it); give 0 for none")
+                raise InputError(f"{value:g} m is too short to be a piece of a ramp of "
+                                 f"radius {radius:g} m (less than {MIN_RELATIVE_LENGTH:g} "
+                                 "of it); give 0 for none", parameter=label)
         self.radius, self.flat, self.vert, self.blend = (float(radius), float(flat),
                                                          float(vert), float(blend))
         self.kind = name
@@ -615,14 +616,14 @@ class QuarterPipe(CurvatureRamp):
         junctions_present = [flat > 0, vert > 0]
         if blend > 0:
             if flat > 0 and flat < half:
-                raise InputError(f"--blend {blend:g}: half the blend must fit on the flat "
-                                 f"({flat:g} m)")
+                raise InputError(f"{blend:g} m: half the blend must fit on the flat "
+                                 f"({flat:g} m)", parameter="blend")
             if vert > 0 and vert < half:
-                raise InputError(f"--blend {blend:g}: half the blend must fit on the vert "
-                                 f"({vert:g} m)")
+                raise InputError(f"{blend:g} m: half the blend must fit on the vert "
+                                 f"({vert:g} m)", parameter="blend")
             if half * sum(junctions_present) > arc:
-                raise InputError(f"--blend {blend:g}: the blends do not fit on the "
-                                 f"transition arc ({arc:.4g} m)")
+                raise InputError(f"{blend:g} m: the blends do not fit on the transition arc "
+                                 f"({arc:.4g} m)", parameter="blend")
         breaks: list[float] = [0.0]
         pieces: list[np.ndarray] = []
         step = smoothstep_coefficients(blend) if blend > 0 else None

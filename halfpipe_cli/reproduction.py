@@ -108,13 +108,11 @@ def _ride_cells(ride) -> list[str]:
 
 def _unrideable_text(failure) -> str:
     """Why (and where) a model cannot ride a ramp, and how far the rider gets."""
-    from halfpipe_cli.optimisation import _ride_where
-
     text = f"**cannot be ridden**: {failure.reason}"
     before = failure.before
     if before is not None:
         if before.get("reaches_it"):
-            stop = _ride_where(before.get("message", ""))
+            stop = before.get("place")
             text += ("; the exact rider gets there" + (
                 f" (t = {stop['t']:.3g} s, where the ride stops: the CoM reaches the centre "
                 "of curvature)" if stop is not None and "centre of curvature" in

@@ -91,7 +91,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "smoothing": _nn("smoothing factor of the CSV spline"),
         "width": _p("maximum horizontal extent, m"),
     },
-    "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s")},
+    "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s"),
+              "h_range": Field("numbers", "[min, max] CoM height a rider can take, m; "
+                               "outside it a ride gets a warning", length=2),
+              "max_load_warning": _p("normal load a rider can hold, g; above it a ride "
+                                     "gets a warning")},
     "pumping": {
         "strategy": _c("none", "paper", "stand-up", "expression"),
         "h": Field("expression", "CoM height h(y, s), m"),

@@ -57,6 +57,36 @@ KAPPA_JUMP_TOLERANCE = 1e-9  # 1/m: a smaller change of κ across a junction is 
 EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
 H_JUMP_TOLERANCE = 1e-9           # m: h jumping by more than this is not continuous
 KINK_TOLERANCE = 1e-6             # a jump of h_σ above this is a kink of h (abs, min, max)
+#: What a human rider can do (plausibility warnings): the CoM's height above the feet from
+#: a deep crouch to standing tall (m), and the normal load a rider can hold (g).
+HUMAN_H_RANGE = (0.3, 1.3)
+HUMAN_MAX_LOAD = 8.0
+
+
+@dataclass(frozen=True)
+class RiderLimits:
+    """What a rider can do; a ride beyond it is warned about (a result all the same).
+
+    ``h_range`` is the range of the CoM height h (m) a human can take, ``max_load`` the
+    normal load (g) a rider can hold.
+    """
+
+    h_range: tuple[float, float] = HUMAN_H_RANGE
+    max_load: float = HUMAN_MAX_LOAD
+
+    def __post_init__(self) -> None:
+        low, high = (float(v) for v in self.h_range)
+        if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
+            raise InputError(f"expected MIN,MAX with 0 <= MIN < MAX (m), got {low:g},{high:g}",
+                             parameter="h_range")
+        if not (math.isfinite(self.max_load) and self.max_load > 0):
+            raise InputError(f"expected a number of g > 0, got {self.max_load!r}",
+                             parameter="max_load_warning")
+        object.__setattr__(self, "h_range", (low, high))
+        object.__setattr__(self, "max_load", float(self.max_load))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"h_range": list(self.h_range), "max_load_warning": self.max_load}
 
 
 # --- results --------------------------------------------------------------------------
@@ -482,7 +512,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
          mass: float = DEFAULT_MASS, g: float = DEFAULT_G,
          integrator: Integrator | None = None, contact: Contact | str = Contact.UNILATERAL,
          t_max: float = DEFAULT_T_MAX, parameters: Mapping[str, Any] | None = None,
-         check: bool = True) -> RideResult:
+         check: bool = True, limits: RiderLimits | None = None) -> RideResult:
     """Ride ``ramp`` with ``pumping`` under one model; return its :class:`RideResult`.
 
     Parameters
@@ -506,6 +536,9 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         Extra entries for the result's ``parameters`` (e.g. the scenario source).
     check
         Check 0 < h < 1/κ along the ramp first.
+    limits
+        What the rider can do (:class:`RiderLimits`; default a human's): h outside its
+        range, or a normal load above its limit, gets a warning.
 
     Raises
     ------
@@ -516,11 +549,11 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     """
     for name, value in (("v0", v0), ("mass", mass), ("g", g), ("t_max", t_max)):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise InputError(f"--{name.replace('_', '-')}: expected a finite number > 0, "
-                             f"got {value!r}")
+            raise InputError(f"expected a finite number > 0, got {value!r}", parameter=name)
     model = _model_object(model, ramp)
     integrator = integrator or ScipyIntegrator()
     contact = Contact(contact)
+    limits = limits or RiderLimits()
     if check:
         check_pumping(ramp, pumping, contact)
     native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
@@ -541,7 +574,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         again = _missed_loss_of_contact(native, raw, obs, contact)
     used = {
         "ramp": ramp.to_dict(),
-        "rider": {"mass": float(mass), "v0": float(v0)},
+        "rider": {"mass": float(mass), "v0": float(v0), **limits.to_dict()},
         "pumping": pumping.to_dict(),
         "model": {**model.to_dict(), "g": float(g), "contact": contact.value,
                   "junctions": [float(j) for j in ramp.junctions]},
@@ -549,6 +582,8 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     }
     used.update(parameters or {})
     result = _result(native, raw, obs, model, contact, used)
+    result = dataclasses.replace(result, warnings=result.warnings + tuple(
+        plausibility_warnings(result, limits)))
     if missed is None:
         return result
     t_missed, lowest = missed
@@ -669,6 +704,48 @@ class KinkWarning(RideWarning):
     """A ``pumping-kink`` warning, with the energy the kink's impulse put in (J)."""
 
     energy: float = 0.0
+
+
+def _where(s: tuple[float, float], t: tuple[float, float]) -> str:
+    return (f"at s = {s[0]:.4g} m (t = {t[0]:.4g} s)" if s[0] == s[1]
+            else f"for s in [{s[0]:.4g}, {s[1]:.4g}] m (t in [{t[0]:.4g}, {t[1]:.4g}] s)")
+
+
+def plausibility_warnings(result: RideResult, limits: RiderLimits) -> list[RideWarning]:
+    """Warnings for a ride no human could ride: h outside ``limits.h_range`` on the ramp,
+    or a normal load above ``limits.max_load``; each says where (s, t, feet position)."""
+    tr = result.trajectory
+    out = []
+    low, high = limits.h_range
+    outside = (tr.h < low) | (tr.h > high)
+    if outside.any():
+        s, t, position = _sample_extent(outside, tr)
+        out.append(RideWarning(
+            "rider-h-range", f"the CoM height h goes from {tr.h.min():.4g} to "
+            f"{tr.h.max():.4g} m, "
+            f"outside the range a rider can take ({low:g} to {high:g} m, h_range), "
+            f"{_where(s, t)}: no human rides this pumping law", s, t, position))
+    load = tr.normal_force / (result.parameters["rider"]["mass"] * result.parameters[
+        "model"]["g"])
+    if result.max_normal_load_g > limits.max_load:
+        above = load > limits.max_load
+        if not above.any():  # a peak between samples: the sample nearest to it
+            above = load == load.max()
+        s, t, position = _sample_extent(above, tr)
+        out.append(RideWarning(
+            "rider-max-load", f"the normal load reaches {result.max_normal_load_g:.4g} g, "
+            f"more than a rider can hold ({limits.max_load:g} g, max_load_warning), "
+            f"{_where(s, t)}", s, t, position))
+    return out
+
+
+def _sample_extent(mask: np.ndarray, tr: Trajectory):
+    """The s and t range of the samples in ``mask`` and the feet at the first of them."""
+    where = np.flatnonzero(mask)
+    s, t = tr.s[where], tr.t[where]
+    first = where[np.argmin(t)]
+    return ((float(s.min()), float(s.max())), (float(t.min()), float(t.max())),
+            (float(tr.feet_x[first]), float(tr.feet_y[first])))
 
 
 def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[KinkWarning]:
@@ -952,6 +1029,23 @@ def rider_values(merged: Scenario) -> tuple[float, float, float]:
     return v0, merged.get("rider", "mass", DEFAULT_MASS), merged.get("model", "g", DEFAULT_G)
 
 
+def rider_limits(merged: Scenario, h_range: str | Sequence[float] | None,
+                 max_load_warning: float | None) -> RiderLimits:
+    """The rider's limits for warnings: the arguments, else ``[rider]`` of the scenario,
+    else a human's."""
+    if h_range is not None:
+        try:
+            h_range = parse_numbers(h_range, 2, "h_range")
+        except InputError as error:
+            raise InputError(error.message.removeprefix("h_range: "),
+                             parameter="h_range") from None
+    else:
+        h_range = merged.get("rider", "h_range", HUMAN_H_RANGE)
+    if max_load_warning is None:
+        max_load_warning = merged.get("rider", "max_load_warning", HUMAN_MAX_LOAD)
+    return RiderLimits(tuple(h_range), max_load_warning)
+
+
 def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
              ramp: str | Ramp | None = None, radius: float | None = None,
              flat: float | None = None, vert: float | None = None, blend: float | None = None,
@@ -965,7 +1059,9 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
              curvature: str | None = None, gravity: str | None = None,
              contact: str | None = None, integrator: str | Integrator | None = None,
              method: str | None = None, rtol: float | None = None, atol: float | None = None,
-             max_step: float | None = None, t_max: float | None = None) -> Simulation:
+             max_step: float | None = None, t_max: float | None = None,
+             h_range: str | Sequence[float] | None = None,
+             max_load_warning: float | None = None) -> Simulation:
     """Simulate a ride, like ``halfpipe simulate``; every option overrides the scenario.
 
     Parameters
@@ -997,6 +1093,9 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
     integrator, method, rtol, atol, max_step, t_max
         ``scipy`` (default; ``method`` as solve_ivp, default DOP853) or ``native``
         (compiled DOP853); tolerances, largest step (s) and time limit (s).
+    h_range, max_load_warning
+        What a rider can do (default 0.3 to 1.3 m of CoM height, 8 g; ``[rider]``
+        ``h_range``, ``max_load_warning``): a ride beyond it gets a warning.
 
     Returns
     -------
@@ -1046,12 +1145,14 @@ def simulate(*, preset: str | None = None, scenario: str | Path | None = None,
              else section_origin(merged, "ramp"))))
         raise InputError(f"{error} ({origins})") from None
     extra = {"source": merged.source, "overridden": list(merged.overridden)}
+    limits = rider_limits(merged, h_range, max_load_warning)
     rides = tuple(ride(ramp_object, pumping, m, v0=v0_value, mass=mass_value, g=g_value,
                        integrator=integrator_object, contact=contact_value, t_max=t_max_value,
-                       parameters=extra, check=False) for m in models)
+                       parameters=extra, check=False, limits=limits) for m in models)
     return Simulation(rides, ramp_object)
 
 
-__all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "Simulation",
+__all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "RiderLimits",
+           "Simulation",
            "PumpingViolation", "Trajectory", "check_pumping", "pumping_violations", "ride",
            "simulate"]

@@ -82,19 +82,21 @@ def check_parameter(name: str, where: str) -> str:
     return name
 
 
-def _value(name: str, value: Any, where: str, text: bool = True) -> float:
+def _value(name: str, value: Any, where: str, text: bool = True,
+           named: bool = False) -> float:
     """One ride parameter, validated; ``text``: a string holding a number is accepted
-    (CSV cells, grid specs), else only numbers are (TOML)."""
+    (CSV cells, grid specs), else only numbers are (TOML); ``named``: ``where`` names
+    the parameter already (a grid axis), so messages do not name it twice."""
     section, key = PARAMETER_SECTIONS[name]
+    what = where if named else f"{where}: {name}"
     if isinstance(value, str) and not text:
-        raise InputError(f"{where}: {name} = {value!r} is a string; write the number "
-                         "without quotes")
+        raise InputError(f"{what} = {value!r} is a string; write the number without quotes")
     if isinstance(value, str):
         try:
             value = float(value)
         except ValueError:
-            raise InputError(f"{where}: {name} = {value!r} is not a number") from None
-    return validate_value(f"{where}: {name}", SCHEMA[section][key], value)
+            raise InputError(f"{what}: {value!r} is not a number") from None
+    return validate_value(what, SCHEMA[section][key], value)
 
 
 def parse_axis(text: str, where: str = "--grid") -> tuple[str, list[float]]:
@@ -144,7 +146,7 @@ def axis_values(name: str, spec: Any, where: str) -> list[float]:
         raw = [spec]
     if not raw:
         raise InputError(f"{where}: no values")
-    values = [_value(name, v, where) for v in raw]
+    values = [_value(name, v, where, named=True) for v in raw]
     if len(set(values)) != len(values):
         raise InputError(f"{where}: repeated values in {spec!r}")
     return values
