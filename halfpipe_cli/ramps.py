@@ -616,14 +616,14 @@ class QuarterPipe(CurvatureRamp):
         junctions_present = [flat > 0, vert > 0]
         if blend > 0:
             if flat > 0 and flat < half:
-                raise InputError(f"{blend:g} m: half the blend must fit on the flat "
-                                 f"({flat:g} m)", parameter="blend")
+                raise InputError(f"{blend:g} m is too long: half the blend must fit on the "
+                                 f"flat ({flat:g} m)", parameter="blend")
             if vert > 0 and vert < half:
-                raise InputError(f"{blend:g} m: half the blend must fit on the vert "
-                                 f"({vert:g} m)", parameter="blend")
+                raise InputError(f"{blend:g} m is too long: half the blend must fit on the "
+                                 f"vert ({vert:g} m)", parameter="blend")
             if half * sum(junctions_present) > arc:
-                raise InputError(f"{blend:g} m: the blends do not fit on the transition arc "
-                                 f"({arc:.4g} m)", parameter="blend")
+                raise InputError(f"{blend:g} m is too long: the blends do not fit on the "
+                                 f"transition arc ({arc:.4g} m)", parameter="blend")
         breaks: list[float] = [0.0]
         pieces: list[np.ndarray] = []
         step = smoothstep_coefficients(blend) if blend > 0 else None

@@ -574,7 +574,8 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         again = _missed_loss_of_contact(native, raw, obs, contact)
     used = {
         "ramp": ramp.to_dict(),
-        "rider": {"mass": float(mass), "v0": float(v0), **limits.to_dict()},
+        "rider": {"mass": float(mass), "v0": float(v0)},
+        "rider_limits": limits.to_dict(),
         "pumping": pumping.to_dict(),
         "model": {**model.to_dict(), "g": float(g), "contact": contact.value,
                   "junctions": [float(j) for j in ramp.junctions]},

@@ -89,7 +89,7 @@ HOSTILE: list[Hostile] = [
     h("simulate", "--radius", "-2", needles=("--radius", "transition radius")),
     h("simulate", "--radius", "0.5", needles=("CoM height h = 0.7 m", "radius of curvature")),
     h("simulate", "--flat", "-1", needles=("--flat", ">= 0")),
-    h("simulate", "--blend", "5", needles=("--blend 5",)),
+    h("simulate", "--blend", "5", needles=("--blend: 5 m is too long",)),
     h("simulate", "--rtol", "1", needles=("--rtol", "strictly between 0 and 1")),
     h("simulate", "--atol", "0", needles=("--atol", "strictly between 0 and 1")),
     h("simulate", "--max-step", "nan", needles=("--max-step", "not a number")),

@@ -107,9 +107,10 @@ def test_surveys_in_tiny_or_huge_units_get_the_right_message():
 
 @pytest.mark.parametrize("key", ["flat", "vert", "blend"])
 def test_quarter_pipe_pieces_too_short_to_exist_are_named(key):
-    with pytest.raises(InputError, match=rf"^--{key} 1.4e-238 \(\[ramp\]\.{key}\): too short"):
+    with pytest.raises(InputError, match=rf"^{key}: 1.4e-238 m is too short") as raised:
         QuarterPipe(1.0, **{"flat": 1.0, "vert": 1.0, key: 1.4e-238} if key == "blend"
                     else {key: 1.4e-238})
+    assert raised.value.parameter == key and raised.value.code == "input"
 
 
 def test_a_curve_from_a_file_is_named_by_its_key():
