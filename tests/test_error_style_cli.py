@@ -1,0 +1,113 @@
+"""Errors through the CLI and the API: one style, parameters named once, places as data.
+
+* click's usage errors and halfpipe's own read alike: ``halfpipe: error: FLAG: what``,
+  exit 2, no traceback and no click banner;
+* library code names the parameter (``vert``, ``v0``), never a flag; the CLI names the
+  flag when the value came from the command line, and the parameter otherwise;
+* a name is never doubled (``radius: radius: …``);
+* a ride that stops carries where (t, s, feet x, y) as data, the same place its message
+  states.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+
+from halfpipe_cli.errors import InputError, SolverError
+from tests.conftest import run_cli
+
+PREFIX = "halfpipe: error: "
+
+USAGE = [
+    # (arguments, the start of the message after the prefix)
+    (("simulate", "--radius", "-1"), "--radius: expected a finite number > 0"),
+    (("simulate", "--pump", "sideways"), "--pump: 'sideways' is not one of"),
+    (("simulate", "--bogus"), "no such option '--bogus'"),
+    (("simulate", "--vert", "1e-9"), "--vert: 1e-09 m is too short"),
+    (("simulate", "--blend", "5"), "--blend: 5 m is too long"),
+    (("simulate", "--h-range", "2,1"), "--h-range: expected MIN,MAX"),
+    (("sweep", "--grid", "radius=-1:1:3"), "--grid radius: expected a finite number > 0"),
+    (("sweep", "--grid", "radius=abc"), "--grid radius: 'abc' is not a number"),
+    (("optimise", "--height", "-1"), "--height: expected a finite number > 0"),
+]
+
+
+@pytest.mark.parametrize(("args", "start"), USAGE, ids=[" ".join(a) for a, _ in USAGE])
+def test_usage_errors_read_alike_and_name_the_flag_once(args, start):
+    result = run_cli(*args)
+    err = result.stderr.decode()
+    assert result.returncode == 2, err
+    assert err.startswith(PREFIX + start), err
+    assert "Usage:" not in err and "Error:" not in err and "Traceback" not in err
+    first = err.splitlines()[0]
+    assert not re.search(r"(?:^|\s)(--?[\w-]+|\w+): \1:", first), first  # doubled name
+    assert result.stdout == b""
+
+
+def test_a_value_from_the_scenario_is_named_by_its_key_not_by_a_flag(tmp_path):
+    scenario = tmp_path / "short.toml"
+    scenario.write_text('[ramp]\nkind = "quarter-pipe"\nradius = 3.5\nvert = 1e-9\n'
+                        '[rider]\nv0 = 9.0\n')
+    result = run_cli("simulate", "--scenario", str(scenario))
+    err = result.stderr.decode()
+    assert result.returncode == 2
+    assert err.startswith(PREFIX + "vert: 1e-09 m is too short"), err
+    assert "--vert" not in err
+
+
+def test_library_errors_name_the_parameter_not_a_flag():
+    from halfpipe_cli.direct import DirectOptions
+    from halfpipe_cli.pumping import Pumping
+    from halfpipe_cli.ramps import QuarterPipe
+    from halfpipe_cli.simulation import ride
+
+    cases = [
+        (lambda: QuarterPipe(3.5, vert=1e-9), "vert"),
+        (lambda: QuarterPipe(-3.5), "radius"),
+        (lambda: QuarterPipe(3.5, flat=1.0, blend=5.0), "blend"),
+        (lambda: ride(QuarterPipe(3.5), Pumping.named("none"), v0=-1.0), "v0"),
+        (lambda: ride(QuarterPipe(3.5), Pumping.named("none"), v0=9.0, t_max=0.0), "t_max"),
+        (lambda: DirectOptions(max_load=-1.0), "max_load"),
+        (lambda: DirectOptions(basis=3), "basis"),
+    ]
+    for make, parameter in cases:
+        with pytest.raises(InputError) as raised:
+            make()
+        error = raised.value
+        assert error.parameter == parameter and error.code == "input"
+        assert error.message == f"{parameter}: {error.detail}"
+        assert "--" not in error.message, error.message
+
+
+def test_a_ride_that_stops_says_where_as_data():
+    """The paper model's rho_p reaches 0 on this ride; the error's place is the one its
+    message gives, for both integrators."""
+    from halfpipe_cli.simulation import simulate
+
+    for integrator in ("scipy", "native"):
+        with pytest.raises(SolverError) as raised:
+            simulate(model="paper", h="0.5 + 0.4*tanh(5*(s-1))", contact="bilateral",
+                     integrator=integrator)
+        error = raised.value
+        assert error.place is not None and error.code == "solver"
+        assert error.place.describe() in error.message
+        # The place is on the default ramp (a circle of radius 3.5 m from (0, 0)) ...
+        place, radius = error.place, 3.5
+        assert place.x == pytest.approx(radius * math.sin(place.s / radius), abs=1e-12)
+        assert place.y == pytest.approx(radius * (1 - math.cos(place.s / radius)), abs=1e-12)
+        # ... where 1 - h*kappa - h_sigma^2/2 has fallen to (about) zero.
+        h = 0.5 + 0.4 * math.tanh(5 * (place.s - 1))
+        h_sigma = 2 / math.cosh(5 * (place.s - 1)) ** 2
+        assert abs(1 - h / radius - h_sigma**2 / 2) < 1e-3
+        assert error.to_dict()["place"] == {"t": error.place.t, "s": error.place.s,
+                                            "x": error.place.x, "y": error.place.y}
+
+
+def test_a_ride_fault_exits_1_in_the_same_style():
+    result = run_cli("simulate", "--model", "paper", "--h", "0.5 + 0.4*tanh(5*(s-1))",
+                     "--contact", "bilateral")
+    assert result.returncode == 1
+    assert result.stderr.decode().startswith(PREFIX + "the paper model became singular")
