@@ -244,7 +244,7 @@ def test_infeasible_problem_is_a_solver_error():
     ({"integrand": "full"}, "only for --method euler-lagrange"),
     ({"seed": -3}, "seed"),
     ({"starts": 0}, "starts"),
-    ({"radius_margin": 1.5}, "radius-margin"),
+    ({"radius_margin": 1.5}, "radius_margin"),  # the API names its keyword
     ({"method": "simplex"}, "method"),
     ({"optimise_pumping": True, "h_min": 1.2, "h_max": 0.8}, "h_min"),
 ])
