@@ -569,7 +569,8 @@ def build(out: Path, figures: Path) -> str:
              "(except (e′), which optimises the law within its range); every ramp is "
              "ridden again with the exact frictionless point-mass model "
              "(`halfpipe simulate`'s, scipy DOP853, rtol 1e-10). The air height is the "
-             "CoM's rise above its lip position, p'_y²/(2g); a rider who loses contact "
+             "apex of the CoM's flight above the lip's height, y + p'_y²/(2g) − H; a "
+             "rider who loses contact "
              "(λ < 0) has no lip exit. A ramp on which the CoM would have to pass its "
              "centre of curvature (h ≥ 1/κ) cannot be ridden at all: its row says where, "
              "and whether the rider gets that far.", "", *table, ""]
