@@ -624,6 +624,10 @@ class _Validator:
                 tree = ast.parse(text, mode="eval")
         except SyntaxError as error:
             message = error.msg or "invalid syntax"
+            if error.offset == 0:  # the parser ran out of text: point just past its end
+                lines = text.split("\n")
+                raise self.fail(f"syntax error: {message} (the formula ends too early)",
+                                column=len(lines[-1].rstrip()), line=len(lines)) from None
             if error.offset is not None:
                 line = error.lineno or 1
                 raise self.fail(f"syntax error: {message}", column=error.offset - 1,

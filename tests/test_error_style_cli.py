@@ -111,3 +111,15 @@ def test_a_ride_fault_exits_1_in_the_same_style():
                      "--contact", "bilateral")
     assert result.returncode == 1
     assert result.stderr.decode().startswith(PREFIX + "the paper model became singular")
+
+
+@pytest.mark.parametrize(("formula", "column"), [("0.5+", 5), ("  0.5 *  ", 8),
+                                                 ("y +* 2", 4)])
+def test_a_syntax_error_names_the_column_where_the_formula_breaks(formula, column):
+    """A formula that ends too early is pointed at just past its last character (where
+    the missing term goes), counted in the text as typed."""
+    result = run_cli("simulate", "--h", formula)
+    assert result.returncode == 2
+    err = result.stderr.decode()
+    assert err.startswith(PREFIX + "--h: syntax error"), err
+    assert err.rstrip().endswith(f"at column {column}"), err
