@@ -493,15 +493,16 @@ def lip_report(ramp: Ramp) -> dict[str, float]:
 def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
     """Air height and pumping work against the baseline, and the energy budget.
 
-    With E the CoM energy and W the pumping work, E − W is constant (exact model), and
-    at a vertical lip of height H the CoM is at height H, so
+    With E the CoM energy and W the pumping work, E − W is constant (exact model), so
 
-        air = v0²/(2g) + p_y(0) − p_y(lip) + W/(mg) − vx²/(2g),
+        air = v0²/(2g) + p_y(0) − H + W/(mg) − vx²/(2g),
 
-    with p_y(0) = h(0) (flat start) and p_y(lip) = H (vertical lip; ``vx``: the CoM's
-    horizontal exit speed). Between two rides that start alike and
-    end at the same lip height, the air gained is ΔW/(mg) − Δ(vx²)/(2g). The work is
-    bounded: W = ∫λ dh ≤ λ_max Σ dh⁺ (the rises of h along the ride).
+    with p_y(0) = h(0) (flat start) and H the lip's height (at a vertical lip the CoM is
+    at height H; ``vx``: the CoM's horizontal exit speed). At any lip this is the apex
+    of the flight above H, which is how ``air_height`` is measured. Between two rides
+    that start alike and end at the same lip height, the air gained is
+    ΔW/(mg) − Δ(vx²)/(2g). The work is bounded: W = ∫λ dh ≤ λ_max Σ dh⁺ (the rises of h
+    along the ride).
     """
     ride, base = check.exact, baseline.exact
     g, mass = problem.g, problem.mass
@@ -519,7 +520,8 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
         return out
     exit_x = ride.exit.velocity[0]
     com_start = float(ride.trajectory.com_y[0])
-    predicted = (problem.v0**2 / (2 * g) + com_start - ride.exit.position[1]
+    # The apex above the lip's height, as air_height is measured (at any lip).
+    predicted = (problem.v0**2 / (2 * g) + com_start - ride.exit.lip_height
                  + ride.pumping_work / (mass * g) - exit_x**2 / (2 * g))
     rises = np.diff(ride.trajectory.h)
     bound = problem.max_load * mass * g * float(np.sum(rises[rises > 0]))
