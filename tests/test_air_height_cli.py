@@ -84,3 +84,35 @@ def test_sweep_rows_measure_air_as_simulate_does():
     assert rows[1.3]["outcome"] == "left-ramp" and rows[1.0]["outcome"] == "lip"
     table = _ok("sweep", "--grid", "h2=1.0,1.3", "--workers", "1", "--csv", "/dev/null")
     assert "thrown off at s = " in table
+
+
+def _exits(node, path=""):
+    """Every ``exit`` object in a JSON tree, with where it is."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key == "exit" and isinstance(value, dict):
+                yield path, value
+            else:
+                yield from _exits(value, f"{path}/{key}")
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _exits(value, f"{path}/{i}")
+
+
+def test_optimise_re_simulations_measure_air_above_the_lip(tmp_path):
+    target = tmp_path / "design.json"
+    _ok("optimise", "--starts", "1", "--basis", "8", "--quiet", "--json", str(target))
+    design = json.loads(target.read_text())
+    exits = dict(_exits(design))
+    assert {"/exact_check", "/baseline/exact_check"} <= set(exits)
+    for where, state in exits.items():
+        if state["air_height"] is None:
+            continue
+        vy = state["velocity"][1]
+        apex = state["position"][1] + max(vy, 0.0) ** 2 / (2 * G)
+        assert state["lip_height"] == pytest.approx(LIP_HEIGHT, rel=1e-12), where
+        assert state["air_height"] == pytest.approx(apex - LIP_HEIGHT, rel=1e-9,
+                                                    abs=1e-12), where
+    # The energy book (v0, W, the CoM's start and exit) predicts the same air.
+    budget = design["comparison"]
+    assert budget["air_height_from_energy"] == pytest.approx(budget["air_height"], rel=1e-6)
