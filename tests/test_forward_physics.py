@@ -109,7 +109,8 @@ def test_a_spline_ramp_is_ridden_to_its_tolerance(integrator, ramp, v0, rtol):
     assert np.max(np.abs(tr.energy - tr.energy[0])) / kinetic < 10 * rtol
     rise = result.exit.position[1] - tr.com_y[0]
     assert result.exit.speed == pytest.approx(math.sqrt(v0**2 - 2 * G * rise), rel=10 * rtol)
-    assert not result.warnings  # nothing jumps at a knot
+    # Nothing jumps at a knot (the ellipse's 9 g is a plausibility warning, not a jump).
+    assert not [w for w in result.warnings if not w.code.startswith("rider-")]
 
 
 def test_normal_force_on_a_circle_is_g_cos_theta_plus_v2_over_r_minus_h():
