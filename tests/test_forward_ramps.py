@@ -96,7 +96,7 @@ def test_blended_quarter_pipe_turns_to_vertical_and_converges_to_the_sharp_one()
 @pytest.mark.parametrize("kwargs, message", [
     ({"radius": 3.5, "flat": 0.05, "blend": 0.2}, "fit on the flat"),
     ({"radius": 0.1, "flat": 1.0, "vert": 1.0, "blend": 0.2}, "transition arc"),
-    ({"radius": -1.0}, "--radius"),
+    ({"radius": -1.0}, "^radius: expected"),  # the API names its keyword, not a flag
 ])
 def test_quarter_pipe_rejects_bad_dimensions(kwargs, message):
     with pytest.raises(InputError, match=message):
