@@ -202,8 +202,14 @@ class RideResult:
     trajectory: Trajectory = field(repr=False)
     statistics: dict[str, int] = field(default_factory=dict, repr=False)
 
+    @property
+    def thrown_off(self) -> bool:
+        """True if the rider left the ramp before the lip (``left_ramp`` says where;
+        ``exit.air_height`` is then the apex of that flight above the lip's height)."""
+        return self.outcome is Outcome.LEFT
+
     def to_dict(self) -> dict[str, Any]:
-        """The JSON object of this ride (exactly the keys of issue 3)."""
+        """The JSON object of this ride."""
         return {
             "model": self.model,
             "reached_lip": self.reached_lip,
@@ -338,7 +344,7 @@ class Simulation:
 def thrown_off_sentence(result: RideResult) -> str | None:
     """``thrown off at s = …`` for a ride that left the ramp before the lip (else None),
     with what its air height then means."""
-    if result.outcome is not Outcome.LEFT or result.left_ramp is None:
+    if not result.thrown_off or result.left_ramp is None:
         return None
     left, exit_state = result.left_ramp, result.exit
     apex = exit_state.air_height
