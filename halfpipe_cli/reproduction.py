@@ -108,13 +108,11 @@ def _ride_cells(ride) -> list[str]:
 
 def _unrideable_text(failure) -> str:
     """Why (and where) a model cannot ride a ramp, and how far the rider gets."""
-    from halfpipe_cli.optimisation import _ride_where
-
     text = f"**cannot be ridden**: {failure.reason}"
     before = failure.before
     if before is not None:
         if before.get("reaches_it"):
-            stop = _ride_where(before.get("message", ""))
+            stop = before.get("place")
             text += ("; the exact rider gets there" + (
                 f" (t = {stop['t']:.3g} s, where the ride stops: the CoM reaches the centre "
                 "of curvature)" if stop is not None and "centre of curvature" in
@@ -572,7 +570,8 @@ def build(out: Path, figures: Path) -> str:
              "(except (e′), which optimises the law within its range); every ramp is "
              "ridden again with the exact frictionless point-mass model "
              "(`halfpipe simulate`'s, scipy DOP853, rtol 1e-10). The air height is the "
-             "CoM's rise above its lip position, p'_y²/(2g); a rider who loses contact "
+             "apex of the CoM's flight above the lip's height, y + p'_y²/(2g) − H; a "
+             "rider who loses contact "
              "(λ < 0) has no lip exit. A ramp on which the CoM would have to pass its "
              "centre of curvature (h ≥ 1/κ) cannot be ridden at all: its row says where, "
              "and whether the rider gets that far.", "", *table, ""]
