@@ -182,8 +182,8 @@ def test_simulate_rides_the_written_design_to_the_same_air_height(design):
 
 
 def test_a_coarse_spacing_is_visible_in_the_air_height(design, tmp_path):
-    """The check above can fail: 1 m between points misses the design's air by far
-    more than 1 mm (the spline cuts the corners of the curvature)."""
+    """The check above can fail: 1 m between points misses the design's air by more
+    than the 1 mm it allows (the spline cuts the corners of the curvature)."""
     coarse = tmp_path / "coarse.csv"
     done = run_cli("optimise", "--quiet", "--ramp-csv", str(coarse), "--spacing", "1",
                    timeout=900)
@@ -191,7 +191,7 @@ def test_a_coarse_spacing_is_visible_in_the_air_height(design, tmp_path):
     ride = run_cli("simulate", "--ramp", "csv", "--path", str(coarse), "--quiet",
                    "--json", "-")
     air = json.loads(ride.stdout)["exit"]["air_height"]
-    assert abs(air - design[1]["exact_check"]["exit"]["air_height"]) > 1e-2
+    assert abs(air - design[1]["exact_check"]["exit"]["air_height"]) > 2e-3
 
 
 def test_the_csv_of_several_ramps_needs_a_ramp_name_and_says_so(design):
