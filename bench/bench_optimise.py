@@ -7,7 +7,7 @@
 * euler-lagrange, the real solver on the default problem: the solver alone and the whole
   ``optimise()`` call, Taylor (target <= 2 s) and full (target <= 20 s) integrands, fixed
   and free T -- a case without an extremal is reported with the solver's reason instead
-  of a time; skipped with a note when the solver is not in this build.
+  of a time.
 """
 
 from __future__ import annotations
@@ -114,24 +114,13 @@ def euler_lagrange_rows() -> list[Row]:
     alone (``solve_euler_lagrange``, as the adapter calls it) and ``optimise()`` with the
     spline ramp and the exact and paper rides. A case without an extremal is reported
     with the solver's reason instead of a time."""
+    from halfpipe_cli import variational as solver
     from halfpipe_cli.errors import HalfpipeError
-    from halfpipe_cli.optimisation import (
-        EL_SAMPLES,
-        build_problem,
-        load_euler_lagrange,
-        merge,
-        optimise,
-    )
+    from halfpipe_cli.optimisation import EL_SAMPLES, build_problem, merge, optimise
     from halfpipe_cli.scenario import resolve
 
     cases = [("taylor", False, "<= 2 s"), ("taylor", True, ""), ("full", False, "<= 20 s"),
              ("full", True, "")]
-    try:
-        solver = load_euler_lagrange()
-    except HalfpipeError as exc:
-        return [Row(GROUP, f"euler-lagrange, {name} integrand (default problem)", math.nan,
-                    "s", target, f"skipped: {exc.message}")
-                for name, free, target in cases if not free]
     problem = build_problem(merge(resolve(None), {}))
     options = solver.SolverOptions(samples=EL_SAMPLES)
     rows = []

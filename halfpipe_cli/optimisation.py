@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import csv
 import enum
-import importlib
 import math
 import re
 import time
@@ -58,13 +57,15 @@ from halfpipe_cli.ride import (
 )
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.text import table_row
+from halfpipe_cli.variational import (
+    START_TOLERANCE,
+    SolverOptions,
+    VariationalProblem,
+    solve_euler_lagrange,
+)
 
 #: Points of the feet path in results (``ramp.x``, ``ramp.y``) and the CSV.
 RAMP_SAMPLES = 201
-#: The Euler–Lagrange solver, looked up when needed (another module of the project).
-EL_MODULE = "halfpipe_cli.variational"
-EL_FUNCTION = "solve_euler_lagrange"
-EL_UNAVAILABLE = "the Euler-Lagrange solver is not available in this build"
 
 
 class Method(enum.Enum):
@@ -132,7 +133,8 @@ class Unrideable:
         ``exact`` or ``paper``.
     condition
         Which requirement fails: ``path-is-a-ramp`` (the feet path cannot be fitted as a
-        ramp: it doubles back, repeats a point or has a cusp), ``h-below-radius`` (the
+        ramp: it doubles back, repeats a point or has a cusp), ``path-starts-at-start``
+        (the path does not start at the feet start (0, 0) heading +x), ``h-below-radius`` (the
         CoM would be at or beyond the ramp's centre of curvature, h ≥ 1/κ),
         ``h-positive`` (h ≤ 0), ``h-finite`` (h or its derivatives not finite) or
         ``ride`` (the model's integrator stops at a singular point, e.g. the paper
@@ -143,7 +145,8 @@ class Unrideable:
         The first place it fails: feet arc length ``s``, feet ``x``, ``y`` (m), and for
         the pumping conditions ``h`` and ``radius`` = 1/κ (m); ``t`` (s) for a ride that
         stops; the path sample ``point`` for a path that is not a ramp. ``None`` when
-        unknown.
+        unknown; for a path that does not start at the start, its first sample
+        (``point`` 0, ``t``, ``s`` = 0, ``x``, ``y``, ``theta``).
     message
         The ride code's own message (what ``halfpipe simulate`` would print).
     before
@@ -227,8 +230,8 @@ class Candidate:
         ``euler-lagrange``: its t_α; ``direct``: the exact ride's time to the lip (s).
     path
         The feet path against time α(t): ``t``, ``x``, ``y`` (the solver's samples for
-        ``euler-lagrange``, translated so the feet start at (0, 0), with its ``theta``
-        and ``kappa``; the exact ride's for ``direct``).
+        ``euler-lagrange``, where the solver put them, with its ``theta`` and
+        ``kappa``; the exact ride's for ``direct``).
     check
         The re-simulation (:class:`Check`).
     details
@@ -248,7 +251,6 @@ class Candidate:
     details: Mapping[str, Any] = field(repr=False)
     model: str = ""
     seconds: float = 0.0
-    translation: tuple[float, float] | None = None
 
     @property
     def ramp(self) -> Ramp | None:
@@ -298,8 +300,6 @@ class Candidate:
                "pumping": self.check.pumping.to_dict(),
                "exact_check": self.check.exact_dict(),
                "paper_check": self.check.paper_dict()}
-        if self.translation is not None:
-            out["translation"] = list(self.translation)
         out[self.method.replace("-", "_")] = dict(self.details)
         return out
 
@@ -758,23 +758,6 @@ def direct_candidate(problem: Problem, options: DirectOptions,
 # --- the Euler–Lagrange method (adapter) ----------------------------------------------
 
 
-def load_euler_lagrange() -> Any:
-    """The solver's module (``solve_euler_lagrange``, ``VariationalProblem``), or a
-    :class:`SolverError` saying it is not in this build."""
-    try:
-        module = importlib.import_module(EL_MODULE)
-    except ModuleNotFoundError as exc:
-        # Only the module itself missing (or a parent package); an import that fails
-        # inside it is a bug to show, not an absent feature.
-        if exc.name is not None and EL_MODULE.startswith(exc.name):
-            raise SolverError(EL_UNAVAILABLE) from None
-        raise
-    if not (callable(getattr(module, EL_FUNCTION, None))
-            and callable(getattr(module, "VariationalProblem", None))):
-        raise SolverError(EL_UNAVAILABLE)
-    return module
-
-
 #: Path samples asked of the Euler–Lagrange solver. The ramp ridden is a quintic spline
 #: through them; the candidates' speeds reach 100-260 m/s, and with 201 samples the
 #: spline's peak load is off by a third (default preset, fixed T: 28.5 g against 42.0 g
@@ -787,15 +770,14 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
                                    expand_at: tuple[float, ...] | None) -> Candidate:
     """Solve the paper's Euler–Lagrange problem and ride its candidate again.
 
-    The solver (``halfpipe_cli.variational.solve_euler_lagrange``) is given a
+    :func:`~halfpipe_cli.variational.solve_euler_lagrange` is given a
     ``VariationalProblem`` (height, v0, mass, g, origin, pumping, integrand, end time or
-    free end time, expansion point) and ``SolverOptions(samples=EL_SAMPLES)``, and
-    returns an object with ``to_dict()``, ``converged``, ``iterations``,
-    ``max_residual``, ``end_time``, ``objective`` and the feet path samples ``t, x, y``
-    (and ``theta``, ``kappa``). Its frame puts the feet start at (0, 0), like every ramp
-    here; the path is nevertheless translated so that it starts there (a no-op for that
-    solver), fitted by a quintic spline through the samples
-    (:meth:`SplineRamp.from_points`) and ridden by :func:`check_path`.
+    free end time, expansion point) and ``SolverOptions(samples=EL_SAMPLES)``. Its frame
+    puts the feet start at (0, 0), like every ramp here. The feet path is fitted by a
+    quintic spline through the samples (:meth:`SplineRamp.from_points`) and ridden by
+    :func:`check_path`, unless it does not start at the start (feet at (0, 0), heading
+    +x): such a path is reported where the solver put it, never moved, and not ridden
+    (:func:`check_start`).
 
     A converged extremal is a result even when exact physics cannot ride it: the
     candidate then has ``check.exact is None`` and ``check.exact_failure`` says why and
@@ -807,48 +789,30 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
         The solver did not converge or found no extremal (its reason), or returned no
         usable path.
     """
-    solver = load_euler_lagrange()
     if problem.pumping.depends_on_arc_length:
         raise InputError("--method euler-lagrange: the torque functional takes h as a "
                          "function of the feet height y only; this pumping law uses s")
     started = time.perf_counter()
-    variational = solver.VariationalProblem(
+    variational = VariationalProblem(
         height=problem.height, v0=problem.v0, mass=problem.mass, g=problem.g,
         origin=tuple(problem.origin), pumping=problem.pumping, integrand=integrand.value,
         end_time=end_time, free_end_time=bool(free_end_time),
         expansion_point=None if expand_at is None else tuple(expand_at))
-    options = getattr(solver, "SolverOptions", None)
-    if callable(options):
-        solution = solver.solve_euler_lagrange(variational, options(samples=EL_SAMPLES))
-    else:
-        solution = solver.solve_euler_lagrange(variational)
-    if not bool(getattr(solution, "converged", False)):
-        reason = getattr(solution, "message", None) or "no reason given"
+    solution = solve_euler_lagrange(variational, SolverOptions(samples=EL_SAMPLES))
+    if not solution.converged:
         raise SolverError(f"the Euler-Lagrange solver did not converge ({integrand.value} "
-                          f"integrand): {reason}")
-    t = np.asarray(solution.t, dtype=float)
-    x = np.asarray(solution.x, dtype=float)
-    y = np.asarray(solution.y, dtype=float)
-    if not (t.shape == x.shape == y.shape and t.ndim == 1 and len(t) >= 6
-            and np.all(np.isfinite(t)) and np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise SolverError("the Euler-Lagrange solver returned no usable feet path (t, x, y "
-                          "must be finite arrays of one length, at least 6 points)")
-    shift = (-float(x[0]), -float(y[0]))
-    x, y = x + shift[0], y + shift[1]
-    path = {"t": t, "x": x, "y": y}
-    for key in ("theta", "kappa"):
-        value = getattr(solution, key, None)
-        if value is not None and np.shape(value) == t.shape:
-            path[key] = np.asarray(value, dtype=float)
-    if "theta" not in path:  # chord directions, for a path that is no ramp
-        theta = np.unwrap(np.arctan2(np.diff(y), np.diff(x)))
-        path["theta"] = np.append(theta, theta[-1])
-    if "kappa" not in path:
-        path["kappa"] = np.gradient(path["theta"], np.concatenate(
-            [[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))]))
-    check = check_path(x, y, problem.pumping, problem, what="the Euler-Lagrange candidate",
-                       t=t)
-    details = solution.to_dict()
+                          f"integrand): {solution.message}")
+    path = {key: np.asarray(getattr(solution, key), dtype=float)
+            for key in ("t", "x", "y", "theta", "kappa")}
+    t, x, y = path["t"], path["x"], path["y"]
+    if not (t.ndim == 1 and len(t) >= 6 and all(v.shape == t.shape and np.all(np.isfinite(v))
+                                                for v in path.values())):
+        raise SolverError("the Euler-Lagrange solver returned no usable feet path (t, x, y, "
+                          "theta, kappa must be finite arrays of one length, at least 6 "
+                          "points)")
+    what = "the Euler-Lagrange candidate"
+    check = check_start(path, problem, what=what) or check_path(
+        x, y, problem.pumping, problem, what=what, t=t)
     return Candidate(
         method=Method.EULER_LAGRANGE.value, converged=True,
         objective=float(solution.objective),
@@ -856,11 +820,35 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
                              "angular momentum about O (physics.md section 4), "
                              f"{integrand.value} integrand",
         end_time=float(solution.end_time), residual=float(solution.max_residual),
-        iterations=int(solution.iterations),
-        message=str(getattr(solution, "message", "converged")),
-        path=path, check=check, details=details,
+        iterations=int(solution.iterations), message=str(solution.message),
+        path=path, check=check, details=solution.to_dict(),
         model=f"paper torque functional ({integrand.value}); re-simulated exactly",
-        seconds=time.perf_counter() - started, translation=shift)
+        seconds=time.perf_counter() - started)
+
+
+def check_start(path: Mapping[str, np.ndarray], problem: Problem, *, what: str
+                ) -> Check | None:
+    """``None`` when the feet path starts at the start, (0, 0) heading +x (to
+    :data:`~halfpipe_cli.variational.START_TOLERANCE`); otherwise a check that rides
+    nothing and says where the path starts (condition ``path-starts-at-start``)."""
+    x0, y0 = float(path["x"][0]), float(path["y"][0])
+    theta = float(path["theta"][0])
+    heading = math.atan2(math.sin(theta), math.cos(theta))
+    if (math.hypot(x0, y0) <= START_TOLERANCE * max(1.0, problem.height)
+            and abs(heading) <= START_TOLERANCE):
+        return None
+    shown = [v if abs(v) > 1e-9 else 0.0 for v in (x0, y0, math.degrees(heading))]
+    reason = (f"{what}'s feet path does not start at the start: it starts at ({shown[0]:.4g}, "
+              f"{shown[1]:.4g}) m heading {shown[2]:.4g} deg, where a ramp starts at (0, 0) "
+              "heading +x")
+    if math.cos(heading) < 0:
+        reason += (" (heading -x with the CoM below the feet, the rider upside down: the "
+                   "other root of p(0) = p_start, p_y'(0) = 0)")
+    where = {"point": 0, "t": float(path["t"][0]), "s": 0.0, "x": x0, "y": y0,
+             "theta": theta}
+    message = "not ridden: the path is reported where the solver put it, not moved"
+    failure = Unrideable("exact", "path-starts-at-start", reason, where, message)
+    return Check(None, problem.pumping, None, None, replace(failure, model="paper"), failure)
 
 
 # --- options --------------------------------------------------------------------------
@@ -1081,6 +1069,6 @@ def _baseline(problem: Problem) -> Check:
 
 
 __all__ = ["Candidate", "Check", "Integrand", "Method", "Optimisation", "Problem",
-           "Unrideable", "build_problem", "check_path", "check_ramp", "compare",
-           "direct_candidate", "load_euler_lagrange", "optimise", "path_samples",
+           "Unrideable", "build_problem", "check_path", "check_ramp", "check_start",
+           "compare", "direct_candidate", "optimise", "path_samples",
            "ramp_samples", "solve_euler_lagrange_candidate"]

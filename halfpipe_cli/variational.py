@@ -1243,6 +1243,16 @@ class EulerLagrangeResult:
         """Feet y at the times :attr:`t` (m)."""
         return self.feet[1]
 
+    @property
+    def start(self) -> dict[str, Any]:
+        """Where the path starts against where a ramp starts (:func:`start_report`)."""
+        return start_report(self.problem, self.feet[:, 0], float(self.theta[0]))
+
+    @property
+    def starts_at_start(self) -> bool:
+        """Whether the feet start at the start feet, heading +x (see :attr:`start`)."""
+        return self.start["at_start"]
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (plain lists and numbers)."""
         def floats(a):
@@ -1272,10 +1282,48 @@ class EulerLagrangeResult:
             "momenta_end": self.momenta_end,
             "legendre": self.legendre,
             "shape": self.shape,
+            "start": self.start,
             "details": self.details,
             "parameters": self.problem.to_dict(),
             "seconds": self.seconds,
         }
+
+
+#: The path starts at the start when its first feet point is within this distance of the
+#: start feet (m, times max(1, H)) and its heading within this angle of +x (rad). The
+#: conditions at the start are met to solve_bvp's tolerances, far inside these.
+START_TOLERANCE = 1e-6
+
+
+def start_report(problem: VariationalProblem, feet: Sequence[float], theta: float
+                 ) -> dict[str, Any]:
+    """Does a path with first feet point ``feet`` and heading ``theta`` start where a ramp
+    starts: the feet at :meth:`VariationalProblem.start_feet`, heading +x?
+
+    ``p(0) = p_start`` and ``p_y'(0) = 0`` do not say so on their own: they also hold with
+    the heading reversed, theta(0) = pi, and the feet above the CoM (``N`` points down, the
+    rider upside down), at the height y with ``y - h(y) = p_start_y``. A solver can converge
+    to that root; such a path is an extremal, but not one that starts at the start.
+    """
+    expected = problem.start_feet()
+    distance = float(math.hypot(feet[0] - expected[0], feet[1] - expected[1]))
+    heading_error = float(math.atan2(math.sin(theta), math.cos(theta)))
+    at_start = bool(distance <= START_TOLERANCE * max(1.0, problem.height)
+                    and abs(heading_error) <= START_TOLERANCE)
+    note = None
+    if not at_start:
+        shown = [v if abs(v) > 1e-9 else 0.0
+                 for v in (*feet, math.degrees(heading_error), *expected)]
+        note = (f"the path does not start at the start: its feet start at ({shown[0]:.4g}, "
+                f"{shown[1]:.4g}) m heading {shown[2]:.4g} deg, a ramp at ({shown[3]:.4g}, "
+                f"{shown[4]:.4g}) m heading 0 deg (+x)")
+        if math.cos(heading_error) < 0:
+            note += ("; heading -x with the CoM below the feet, the rider upside down: the "
+                     "other root of p(0) = p_start, p_y'(0) = 0")
+    return {"at_start": at_start, "feet": [float(feet[0]), float(feet[1])],
+            "heading": float(theta), "expected_feet": [float(v) for v in expected],
+            "expected_heading": 0.0, "distance": distance, "heading_error": heading_error,
+            "note": note}
 
 
 def _shape(t, feet, theta, speed, kappa, height) -> dict[str, Any]:
@@ -1501,7 +1549,7 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
         Condition("p(0) = p_start", "kept", "the paper's start position of the CoM",
                   float(math.hypot(start_values[0] - p_start[0], start_values[1] - p_start[1]))),
         Condition("p_y'(0) = 0", "kept", "the paper's start velocity is horizontal (it makes "
-                  "theta(0) = 0, since p_y' = v sin(theta)(1 - h kappa + h' cos(theta)))",
+                  "theta(0) = 0 or pi, since p_y' = v sin(theta)(1 - h kappa + h' cos(theta)))",
                   float(start_values[3])),
     ]
     speed_value = float(start_values[2] - problem.v0)

@@ -1,28 +1,32 @@
 """The Euler–Lagrange adapter of ``halfpipe optimise``: against a fake solver, the narrow
-interface, the translation of the path, the re-simulation, a path that is no ramp, and the
-exits when the solver is missing or does not converge; with the real solver, the paper's
-candidate reported as converged but not rideable, a ridden candidate whose checks are the
-simulate JSON, and real failures (exit 1, nothing written)."""
+interface, the re-simulation, a path that is no ramp, a path that does not start at the
+start (reported where it is, never moved), and the exit when the solver does not converge;
+with the real solver, the paper's candidate reported as converged but not rideable, a ridden
+candidate whose checks are the simulate JSON, a candidate that starts upside down, and real
+failures (exit 1, nothing written)."""
 
 from __future__ import annotations
 
 import json
 import math
 import re
-import sys
-import types
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
 
 from halfpipe_cli import optimisation
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.optimisation import EL_MODULE, EL_UNAVAILABLE, optimise
+from halfpipe_cli.optimisation import optimise
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import QuarterPipe
+from halfpipe_cli.scenario import load_preset
 from halfpipe_cli.simulation import ride
-from halfpipe_cli.variational import VariationalProblem
+from halfpipe_cli.variational import (
+    VariationalProblem,
+    default_expansion_point,
+    solve_euler_lagrange,
+)
 
 
 @dataclass
@@ -31,6 +35,8 @@ class FakeSolution:
     t: np.ndarray
     x: np.ndarray
     y: np.ndarray
+    theta: np.ndarray
+    kappa: np.ndarray
     iterations: int = 7
     max_residual: float = 3e-9
     end_time: float = 0.61
@@ -44,35 +50,35 @@ class FakeSolution:
                 "objective": self.objective}
 
 
-def circle_path(height: float, pumping: Pumping, count: int = 60, doubles_back=False):
-    """A quarter circle of radius H in the solver's frame (CoM at the origin at t = 0)."""
-    h0 = float(pumping.evaluate(0.0, 0.0)[0, 0])
+def circle_path(height: float, count: int = 60, doubles_back=False,
+                offset=(0.0, 0.0)):
+    """A quarter circle of radius H from the feet start (0, 0), moved by ``offset``:
+    ``t, x, y, theta, kappa``."""
     phi = np.linspace(0.0, math.pi / 2, count)
-    x = height * np.sin(phi)
-    y = height * (1 - np.cos(phi)) - h0
+    x = height * np.sin(phi) + offset[0]
+    y = height * (1 - np.cos(phi)) + offset[1]
+    kappa = np.full(count, 1.0 / height)
     if doubles_back:
         x[count // 2:] = x[count // 2] - (x[count // 2:] - x[count // 2])
         y[count // 2:] = y[count // 2]
-    return phi * 0.4, x, y
+    return phi * 0.4, x, y, phi, kappa
 
 
 @pytest.fixture
 def fake_solver(monkeypatch):
-    """Install a fake halfpipe_cli.variational; return the list of calls it gets."""
+    """Replace the adapter's solver by a fake; return the list of calls it gets and the
+    switches of its behaviour."""
     calls: list[dict] = []
-    behaviour = {"converged": True, "doubles_back": False}
+    behaviour = {"converged": True, "doubles_back": False, "offset": (0.0, 0.0)}
 
-    def solve_euler_lagrange(problem, options=None):
+    def solve(problem, options=None):
         calls.append(problem)
-        t, x, y = circle_path(problem.height, problem.pumping,
-                              doubles_back=behaviour["doubles_back"])
+        path = circle_path(problem.height, doubles_back=behaviour["doubles_back"],
+                           offset=behaviour["offset"])
         message = "converged (fake)" if behaviour["converged"] else "singular Jacobian (fake)"
-        return FakeSolution(behaviour["converged"], t, x, y, message=message)
+        return FakeSolution(behaviour["converged"], *path, message=message)
 
-    module = types.ModuleType(EL_MODULE)
-    module.solve_euler_lagrange = solve_euler_lagrange
-    module.VariationalProblem = VariationalProblem
-    monkeypatch.setitem(sys.modules, EL_MODULE, module)
+    monkeypatch.setattr(optimisation, "solve_euler_lagrange", solve)
     calls_and_behaviour = (calls, behaviour)
     return calls_and_behaviour
 
@@ -91,9 +97,8 @@ def test_adapter_calls_the_solver_through_the_narrow_interface(fake_solver):
     candidate = result["euler-lagrange"]
     assert candidate.objective == 1234.5 and candidate.iterations == 7
     assert candidate.residual == 3e-9 and candidate.end_time == 0.61
-    # The CoM started at the origin; the feet, h0 = 0.7 m below it, are moved to (0, 0).
-    assert candidate.translation == (0.0, pytest.approx(0.7))
     assert candidate.path["x"][0] == 0.0 and candidate.path["y"][0] == 0.0
+    assert candidate.rideable
 
 
 def test_adapter_passes_the_options_through(fake_solver):
@@ -118,14 +123,13 @@ def test_candidate_is_ridden_again_exactly(fake_solver):
     assert check.paper is not None and check.paper.model == "paper"
     data = result.to_dict()
     for key in ("method", "converged", "objective", "end_time", "residual", "ramp",
-                "exact_check", "paper_check", "parameters", "baseline", "euler_lagrange",
-                "translation"):
+                "exact_check", "paper_check", "parameters", "baseline", "euler_lagrange"):
         assert key in data, key
     assert data["method"] == "euler-lagrange"
     assert data["euler_lagrange"]["solver"] == "fake"
     assert data["parameters"]["euler_lagrange"]["integrand"] == "taylor"
     assert data["parameters"]["direct"] is None
-    assert data["ramp"]["lip"]["y"] == pytest.approx(4.0 + 0.7 - 0.7, abs=1e-9)
+    assert data["ramp"]["lip"]["y"] == pytest.approx(4.0, abs=1e-9)
     json.dumps(data)
 
 
@@ -185,30 +189,108 @@ def test_direct_options_are_refused_for_euler_lagrange(fake_solver):
         optimise(method="euler-lagrange", starts=3)
 
 
-def test_missing_solver(monkeypatch):
-    monkeypatch.setitem(sys.modules, EL_MODULE, None)
-    with pytest.raises(SolverError) as info:
-        optimisation.load_euler_lagrange()
-    assert str(info.value) == EL_UNAVAILABLE
-    empty = types.ModuleType(EL_MODULE)
-    monkeypatch.setitem(sys.modules, EL_MODULE, empty)
-    with pytest.raises(SolverError, match="not available in this build"):
-        optimisation.load_euler_lagrange()
-
-
-def test_cli_exits_1_when_the_solver_is_missing(monkeypatch, tmp_path, capsys):
-    from halfpipe_cli.cli import main
-
-    monkeypatch.setitem(sys.modules, EL_MODULE, None)
-    target = tmp_path / "el.json"
-    with pytest.raises(SystemExit) as info:
-        main(["optimise", "--method", "euler-lagrange", "--json", str(target), "--quiet"])
-    assert info.value.code == 1
-    assert EL_UNAVAILABLE in capsys.readouterr().err
-    assert not target.exists()
+@pytest.mark.parametrize("offset", [(0.0, -0.7), (0.3, 0.0), (0.0, 1e-4)])
+def test_a_path_that_does_not_start_at_the_start_is_reported_where_it_is(fake_solver,
+                                                                          offset):
+    """A path whose feet do not start at (0, 0) is not moved there: the ramp reported is
+    the solver's path, its lip where the solver put it, and nothing rides it."""
+    _, behaviour = fake_solver
+    behaviour["offset"] = offset
+    result = optimise(method="euler-lagrange")
+    candidate = result["euler-lagrange"]
+    assert candidate.converged and not candidate.rideable and candidate.ramp is None
+    data = result.to_dict()
+    assert "translation" not in data
+    lip = data["ramp"]["lip"]
+    assert lip["x"] == pytest.approx(4.0 + offset[0], abs=1e-12)
+    assert lip["y"] == pytest.approx(4.0 + offset[1], abs=1e-12)
+    assert data["ramp"]["x"][0] == pytest.approx(offset[0], abs=1e-15)
+    assert data["ramp"]["y"][0] == pytest.approx(offset[1], abs=1e-15)
+    for key, model in (("exact_check", "exact"), ("paper_check", "paper")):
+        check = data[key]
+        assert check["model"] == model and check["rideable"] is False
+        assert check["condition"] == "path-starts-at-start"
+        assert check["where"]["point"] == 0 and check["where"]["s"] == 0.0
+        assert (check["where"]["x"], check["where"]["y"]) == pytest.approx(offset, abs=1e-15)
+        assert "does not start at the start" in check["reason"]
+    (warning,) = result.warnings()
+    assert "does not start at the start" in warning
+    assert "upside down" not in warning  # heading +x: only moved
 
 
 # --- with the real solver (halfpipe_cli.variational) ------------------------------------
+
+
+def _upside_down_feet_height(problem: VariationalProblem) -> float:
+    """The other root of p(0) = p_start with a horizontal start: heading -x, N = (0, -1),
+    the feet a height h(y) above the CoM: y - h(y) = h(0), by bisection."""
+    h0 = float(problem.heights(0.0)[0, 0])
+    low, high = h0, h0 + 2.0
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        if mid - problem.heights(mid)[0, 0] < h0:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
+def _paper_at_fraction(fraction: float) -> tuple[VariationalProblem, tuple[float, ...]]:
+    """The paper preset's Taylor problem expanded at ``fraction`` of the baseline ride's
+    time to the lip, and that expansion point."""
+    problem = VariationalProblem.from_scenario(load_preset("paper"), integrand="taylor")
+    point = tuple(float(v) for v in default_expansion_point(problem, fraction))
+    return replace(problem, expansion_point=point), point
+
+
+def test_real_extremal_that_starts_upside_down_is_reported_as_such(capsys, tmp_path):
+    """Expanded at 0.3 of the baseline ride, the paper preset's Taylor extremal meets
+    p(0) = p_start and p_y'(0) = 0 at their other root: heading -x, the feet above the CoM.
+    The solver says so; optimise reports the path where it is (lip at H, not H minus the
+    feet's height) and rides nothing; the CLI warns and exits 0."""
+    problem, point = _paper_at_fraction(0.3)
+    solution = solve_euler_lagrange(problem)
+    start = solution.start
+    feet_y = _upside_down_feet_height(problem)
+    assert start["at_start"] is False and solution.starts_at_start is False
+    assert start["feet"] == pytest.approx([0.0, feet_y], abs=1e-6)
+    assert abs(math.cos(start["heading"]) + 1) < 1e-9
+    assert "upside down" in start["note"]
+    assert solution.to_dict()["start"] == start
+    # The CoM is at the start all the same: the condition p(0) = p_start is met.
+    assert solution.com[:, 0] == pytest.approx(problem.start_com_point(), abs=1e-6)
+
+    result = optimise(preset="paper", method="euler-lagrange", expand_at=point)
+    candidate = result["euler-lagrange"]
+    assert candidate.converged and not candidate.rideable
+    data = result.to_dict()
+    assert data["exact_check"]["condition"] == "path-starts-at-start"
+    assert data["ramp"]["definition"] is None
+    assert data["ramp"]["y"][0] == pytest.approx(feet_y, abs=1e-6)
+    assert data["ramp"]["lip"]["y"] == pytest.approx(problem.height, abs=1e-6)
+    assert data["ramp"]["lip"]["x"] == pytest.approx(solution.x[-1], abs=1e-9)
+
+    target = tmp_path / "el.json"
+    code, out, _ = _cli(["optimise", "--preset", "paper", "--method", "euler-lagrange",
+                         "--expand-at", ",".join(repr(v) for v in point), "--json",
+                         str(target)], capsys)
+    assert code == 0
+    data = json.loads(target.read_text())
+    assert data["converged"] is True and data["rideable"] is False
+    assert data["euler_lagrange"]["start"]["at_start"] is False
+    assert data["exact_check"]["condition"] == "path-starts-at-start"
+    assert data["ramp"]["lip"]["y"] == pytest.approx(problem.height, abs=1e-6)
+    assert "translation" not in data
+    assert "does not start at the start" in out and "upside down" in out
+
+
+def test_real_default_extremals_start_at_the_start():
+    """At the default expansion point (half the baseline ride) the paper preset's
+    extremal starts at the start feet, heading +x."""
+    problem, _ = _paper_at_fraction(0.5)
+    start = solve_euler_lagrange(problem).start
+    assert start["at_start"] is True and start["note"] is None
+    assert start["distance"] < 1e-8 and abs(start["heading_error"]) < 1e-8
 
 
 def _cli(args: list[str], capsys) -> tuple[int, str, str]:

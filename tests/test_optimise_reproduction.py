@@ -1,17 +1,14 @@
-"""The reproduction page (``make paper``): every row comes from a run, and a method that is
-missing or fails says so in its row instead of a number."""
+"""The reproduction page (``make paper``): every row comes from a run, and a method that
+fails says so in its row instead of a number."""
 
 from __future__ import annotations
 
 import re
-import sys
-import types
 
 import pytest
 
-from halfpipe_cli import reproduction
-from halfpipe_cli.optimisation import EL_MODULE, EL_UNAVAILABLE
-from halfpipe_cli.variational import VariationalProblem
+from halfpipe_cli import optimisation, reproduction
+from halfpipe_cli.errors import SolverError
 from tests.test_optimise_el import FakeSolution, circle_path
 
 
@@ -33,8 +30,15 @@ def no_direct(monkeypatch):
     monkeypatch.setattr(reproduction, "_run", run)
 
 
-def test_page_without_the_euler_lagrange_solver(monkeypatch, no_direct, tmp_path):
-    monkeypatch.setitem(sys.modules, EL_MODULE, None)
+def test_page_when_the_euler_lagrange_solver_fails(monkeypatch, no_direct, tmp_path):
+    """Every Euler–Lagrange row says why it has no result and shows no number; the rest
+    of the page is still made from runs."""
+    reason = "no extremal (the test's solver)"
+
+    def solve(problem, options=None):
+        raise SolverError(reason)
+
+    monkeypatch.setattr(optimisation, "solve_euler_lagrange", solve)
     page = reproduction.build(tmp_path / "reproduction.md", tmp_path / "figures")
     assert (tmp_path / "reproduction.md").read_text() == page
     assert (tmp_path / "figures" / "reproduction-paper.png").stat().st_size > 10_000
@@ -43,7 +47,7 @@ def test_page_without_the_euler_lagrange_solver(monkeypatch, no_direct, tmp_path
                 "(c) Euler–Lagrange, Taylor integrand, free T",
                 "(d) Euler–Lagrange, full integrand, fixed T"):
         row = rows[key]
-        assert EL_UNAVAILABLE in row
+        assert reason in row
         cells = [c.strip() for c in row.split("|")[3:-1]]
         assert cells == ["–"] * 4          # no number where there is no result
     # The circle under exact physics: the paper's law throws the rider off.
@@ -55,20 +59,14 @@ def test_page_without_the_euler_lagrange_solver(monkeypatch, no_direct, tmp_path
     for monomial, coefficient in derived.polynomial:
         assert f"| `{monomial}` | {coefficient:.10g} |" in page
     assert len(derived.polynomial) == 28
-    assert "not in this build" in page
-    assert "reports no number for it" in page
 
 
 def test_page_reports_the_euler_lagrange_rows_when_the_solver_exists(monkeypatch, no_direct,
                                                                      tmp_path):
     def solve(problem, options=None):
-        t, x, y = circle_path(problem.height, problem.pumping)
-        return FakeSolution(True, t, x, y)
+        return FakeSolution(True, *circle_path(problem.height))
 
-    module = types.ModuleType(EL_MODULE)
-    module.solve_euler_lagrange = solve
-    module.VariationalProblem = VariationalProblem
-    monkeypatch.setitem(sys.modules, EL_MODULE, module)
+    monkeypatch.setattr(optimisation, "solve_euler_lagrange", solve)
     page = reproduction.build(tmp_path / "reproduction.md", tmp_path / "figures")
     row = _rows(page)["(b) Euler–Lagrange, Taylor integrand, fixed T (the paper's way)"]
     # The fake returns the circle itself, so the row must say what the circle does.
