@@ -557,6 +557,29 @@ def _start_curvatures(problem: VariationalProblem, speed_of: Callable[[np.ndarra
     return roots
 
 
+def _pencil_rate(d: np.ndarray, y1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """dM/dt and dr/dt at the singular start along the rate y1 (``d``: the pencil's
+    derivatives in y there)."""
+    return (d[:4] @ y1).reshape(2, 2), d[4:6] @ y1
+
+
+def _first_order_rate(d: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """``Y1 = (v'(0), κ'(0))`` of the local solution at the singular start, the rate
+    ``y1 = base + (0, 0, 0, Y1, 0)``: Newton on ``M1(Y1) Y1 − r1(Y1) = 0``."""
+    big_y = np.zeros(2)
+    for _ in range(60):
+        m1, r1 = _pencil_rate(d, base + np.array([0, 0, 0, big_y[0], big_y[1], 0]))
+        residual = m1 @ big_y - r1
+        jac = m1 + np.column_stack([d[:4, 3 + k].reshape(2, 2) @ big_y for k in range(2)]) \
+            - d[4:6, 3:5]
+        step = np.linalg.solve(jac, residual)
+        big_y = big_y - step
+        if np.max(np.abs(step)) <= 1e-12 * (1 + np.max(np.abs(big_y))):
+            return big_y
+    raise SolverError("the local solution at the singular start does not exist "
+                      "(no first-order rate solves M1 Y1 = r1)")
+
+
 def singular_start(problem: VariationalProblem, branch: str = "up",
                    start_speed: float | None = None) -> SingularStart:
     """The local solution at a singular start (see :class:`SingularStart`).
@@ -579,32 +602,13 @@ def singular_start(problem: VariationalProblem, branch: str = "up",
                           "the solution regular there (r(y(0)) = 0 has no root)")
     kappa0, v0, mu0 = max(roots) if branch == "up" else min(roots)
     state0 = np.array([x0, y0, 0.0, v0, kappa0, mu0])
-    m_0, _, mu_dot, d = reduced_pencil(problem, state0)
+    _, _, mu_dot, d = reduced_pencil(problem, state0)
     d = d[:, :, 0]
     mu_dot = float(mu_dot[0])
     base = np.array([v0, 0.0, v0 * kappa0, 0.0, 0.0, mu_dot])
-
-    def rate(big_y):
-        return base + np.array([0, 0, 0, big_y[0], big_y[1], 0])
-
-    def pencil_rate(y1):  # dM/dt and dr/dt along y1
-        return (d[:4] @ y1).reshape(2, 2), d[4:6] @ y1
-
-    big_y = np.zeros(2)
-    for _ in range(60):  # Newton on  M1(Y1) Y1 − r1(Y1) = 0
-        m1, r1 = pencil_rate(rate(big_y))
-        residual = m1 @ big_y - r1
-        jac = m1 + np.column_stack([d[:4, 3 + k].reshape(2, 2) @ big_y for k in range(2)]) \
-            - d[4:6, 3:5]
-        step = np.linalg.solve(jac, residual)
-        big_y = big_y - step
-        if np.max(np.abs(step)) <= 1e-12 * (1 + np.max(np.abs(big_y))):
-            break
-    else:
-        raise SolverError("the local solution at the singular start does not exist "
-                          "(no first-order rate solves M1 Y1 = r1)")
-    y1 = rate(big_y)
-    m1, _ = pencil_rate(y1)
+    big_y = _first_order_rate(d, base)
+    y1 = base + np.array([0, 0, 0, big_y[0], big_y[1], 0])
+    m1, _ = _pencil_rate(d, y1)
     k_matrix = np.linalg.solve(m1, d[4:6, 3:5] - np.column_stack(
         [d[:4, 3 + j].reshape(2, 2) @ big_y for j in range(2)]))
     exponents, right = np.linalg.eig(k_matrix)
@@ -623,7 +627,6 @@ def singular_start(problem: VariationalProblem, branch: str = "up",
     y2[0], y2[1] = v1, v0**2 * kappa0
     y2[2] = v1 * kappa0 + v0 * k1
     y2[5] = float(d[6] @ y1)
-    del m_0
     return SingularStart(state0, y1, y2, exponents, left[~keep], right[:, keep],
                          tuple(sorted(k for k, _, _ in roots)))
 
@@ -695,8 +698,7 @@ def _guess_full(problem: VariationalProblem, ride: BaselineRide, end_time: float
 
 def _full_bvp(problem: VariationalProblem, plan: _FullPlan, end_time: float | None):
     """``fun, fun_jac, bc, bc_jac`` of the full-integrand BVP in scaled time s."""
-    x_start, y_start = problem.start_com_point()
-    free, sp_param = plan.free_time, plan.speed_param
+    free = plan.free_time
 
     def times(p):
         return p[0] if free else end_time
@@ -713,84 +715,107 @@ def _full_bvp(problem: VariationalProblem, plan: _FullPlan, end_time: float | No
             df_dp[:, 0, :] = f
         return big_t * jac, df_dp
 
-    def local(p):
-        if not plan.speed_param:
-            return plan.singular
-        return singular_start(problem, "up" if plan.singular.y0[4] >= max(
-            plan.singular.curvature_roots) else "down", start_speed=p[-1])
-
     def start_rows(ya, p):
-        """Residuals at the start and their derivatives in ya and p."""
-        k = len(p)
         if plan.singular is None:
-            values, jac = reduced_boundary(problem, ya)
-            rows = [values[0] - x_start, values[1] - y_start, values[3]]
-            d_rows = [jac[0], jac[1], jac[3]]
-            if plan.speed_kept:
-                rows.append(values[2] - problem.v0)
-                d_rows.append(jac[2])
-            d_ya = np.zeros((len(rows), 6))
-            d_ya[:, :5] = np.array(d_rows)
-            return np.array(rows), d_ya, np.zeros((len(rows), k))
-        t0 = plan.s0 * times(p)
-
-        def residual(p_local):
-            loc = local(p_local)
-            t_local = plan.s0 * times(p_local)
-            predicted = loc.predict(t_local)
-            diff = ya - predicted
-            rows = [diff[0], diff[1], diff[2], diff[5]]
-            big = ya[3:5] - (loc.y0[3:5] + loc.y1[3:5] * t_local)
-            rows += list(loc.suppressed @ big)
-            return np.array(rows), loc
-
-        rows, loc = residual(p)
-        n_rows = len(rows)
-        d_ya = np.zeros((n_rows, 6))
-        for i, j in enumerate((0, 1, 2, 5)):
-            d_ya[i, j] = 1.0
-        d_ya[4:, 3:5] = loc.suppressed
-        d_p = np.zeros((n_rows, k))
-        if free:  # d/dT through t0 = s0 T
-            rate = loc.predict_rate(t0)
-            d_t = -np.array([rate[0], rate[1], rate[2], rate[5]] + list(
-                loc.suppressed @ loc.y1[3:5])) * plan.s0
-            d_p[:, 0] = d_t
-        if sp_param:
-            step = 1e-6 * max(1.0, abs(p[-1]))
-            up, down = np.array(p, float), np.array(p, float)
-            up[-1] += step
-            down[-1] -= step
-            d_p[:, -1] = (residual(up)[0] - residual(down)[0]) / (2 * step)
-        return rows, d_ya, d_p
-
-    def end_rows(yb, p):
-        k = len(p)
-        rows = [yb[1] - problem.height, yb[2] - HALF_PI]
-        d_yb = np.zeros((2, 6))
-        d_yb[0, 1] = d_yb[1, 2] = 1.0
-        d_rows = list(d_yb)
-        if plan.natural:
-            rows.append(yb[5])
-            d_rows.append(np.eye(6)[5])
-        if plan.transversality:
-            values, jac = reduced_boundary(problem, yb)
-            rows.append(values[4])
-            d_rows.append(np.concatenate([jac[4], [0.0]]))
-        return np.array(rows), np.array(d_rows), np.zeros((len(rows), k))
+            return _regular_start_rows(problem, plan, ya, len(p))
+        return _singular_start_rows(problem, plan, ya, p, times)
 
     def bc(ya, yb, p):
-        return np.concatenate([start_rows(ya, p)[0], end_rows(yb, p)[0]])
+        return np.concatenate([start_rows(ya, p)[0], _full_end_rows(problem, plan, yb, len(p))[0]])
 
     def bc_jac(ya, yb, p):
         a_rows, a_dya, a_dp = start_rows(ya, p)
-        b_rows, b_dyb, b_dp = end_rows(yb, p)
+        b_rows, b_dyb, b_dp = _full_end_rows(problem, plan, yb, len(p))
         d_ya = np.vstack([a_dya, np.zeros((len(b_rows), 6))])
         d_yb = np.vstack([np.zeros((len(a_rows), 6)), b_dyb])
         d_p = np.vstack([a_dp, b_dp])
         return (d_ya, d_yb, d_p) if len(p) else (d_ya, d_yb)
 
     return fun, fun_jac, bc, bc_jac
+
+
+def _regular_start_rows(problem: VariationalProblem, plan: _FullPlan, ya: np.ndarray,
+                        k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The start conditions off a singular start (p(0) = p_start, p_y'(0) = 0 and, if
+    kept, |p'(0)| = v0): residuals and their derivatives in ya and the k parameters."""
+    x_start, y_start = problem.start_com_point()
+    values, jac = reduced_boundary(problem, ya)
+    rows = [values[0] - x_start, values[1] - y_start, values[3]]
+    d_rows = [jac[0], jac[1], jac[3]]
+    if plan.speed_kept:
+        rows.append(values[2] - problem.v0)
+        d_rows.append(jac[2])
+    d_ya = np.zeros((len(rows), 6))
+    d_ya[:, :5] = np.array(d_rows)
+    return np.array(rows), d_ya, np.zeros((len(rows), k))
+
+
+def _local_solution(problem: VariationalProblem, plan: _FullPlan, p: np.ndarray
+                    ) -> SingularStart:
+    """The local solution at the singular start; recomputed for the start speed p[-1]
+    when that speed is an unknown (on the branch of the plan's curvature)."""
+    if not plan.speed_param:
+        return plan.singular
+    return singular_start(problem, "up" if plan.singular.y0[4] >= max(
+        plan.singular.curvature_roots) else "down", start_speed=p[-1])
+
+
+def _singular_start_rows(problem: VariationalProblem, plan: _FullPlan, ya: np.ndarray,
+                         p: np.ndarray, times: Callable[[np.ndarray], float]
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The start conditions at t0 = s0 T after a singular start: α, θ, μ on the local
+    solution and no suppressed mode; residuals and their derivatives in ya and p (d/dT
+    through t0, d/dv(0) by a central difference)."""
+    k = len(p)
+    t0 = plan.s0 * times(p)
+
+    def residual(p_local):
+        loc = _local_solution(problem, plan, p_local)
+        t_local = plan.s0 * times(p_local)
+        predicted = loc.predict(t_local)
+        diff = ya - predicted
+        rows = [diff[0], diff[1], diff[2], diff[5]]
+        big = ya[3:5] - (loc.y0[3:5] + loc.y1[3:5] * t_local)
+        rows += list(loc.suppressed @ big)
+        return np.array(rows), loc
+
+    rows, loc = residual(p)
+    n_rows = len(rows)
+    d_ya = np.zeros((n_rows, 6))
+    for i, j in enumerate((0, 1, 2, 5)):
+        d_ya[i, j] = 1.0
+    d_ya[4:, 3:5] = loc.suppressed
+    d_p = np.zeros((n_rows, k))
+    if plan.free_time:
+        rate = loc.predict_rate(t0)
+        d_t = -np.array([rate[0], rate[1], rate[2], rate[5]] + list(
+            loc.suppressed @ loc.y1[3:5])) * plan.s0
+        d_p[:, 0] = d_t
+    if plan.speed_param:
+        step = 1e-6 * max(1.0, abs(p[-1]))
+        up, down = np.array(p, float), np.array(p, float)
+        up[-1] += step
+        down[-1] -= step
+        d_p[:, -1] = (residual(up)[0] - residual(down)[0]) / (2 * step)
+    return rows, d_ya, d_p
+
+
+def _full_end_rows(problem: VariationalProblem, plan: _FullPlan, yb: np.ndarray, k: int
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The end conditions (α_y(T) = H, θ(T) = π/2, and μ(T) = 0 or the transversality
+    condition where imposed): residuals and their derivatives in yb and the k parameters."""
+    rows = [yb[1] - problem.height, yb[2] - HALF_PI]
+    d_yb = np.zeros((2, 6))
+    d_yb[0, 1] = d_yb[1, 2] = 1.0
+    d_rows = list(d_yb)
+    if plan.natural:
+        rows.append(yb[5])
+        d_rows.append(np.eye(6)[5])
+    if plan.transversality:
+        values, jac = reduced_boundary(problem, yb)
+        rows.append(values[4])
+        d_rows.append(np.concatenate([jac[4], [0.0]]))
+    return np.array(rows), np.array(d_rows), np.zeros((len(rows), k))
 
 
 def _solve_bvp(fun, fun_jac, bc, bc_jac, s, y, p, options: SolverOptions):
@@ -962,7 +987,19 @@ def taylor_system(problem: VariationalProblem, point: Sequence[float] | None = N
     e_n = np.array([-e_t[1], e_t[0]])
     basis = np.column_stack([e_t, e_n])
     hat = np.einsum("ji,njk,kl->nil", basis, coefficients, basis)
-    b_hat = basis.T @ el[20:22]
+    k_value, c_value, a_tt = _taylor_leading_terms(hat, denominator)
+    equations = _taylor_equations(hat, basis.T @ el[20:22], k_value, c_value)
+    pivot, matrix_and_constant, jet = _first_order_form(equations, e_t, e_n)
+    return TaylorSystem(a, float(data[0]), data[1:7].copy(), data[7:].reshape(6, 6).copy(),
+                        coefficients, el[20:22].copy(), basis, matrix_and_constant[:, :6],
+                        matrix_and_constant[:, 6], jet, float(k_value), float(c_value),
+                        float(a_tt), pivot)
+
+
+def _taylor_leading_terms(hat: np.ndarray, denominator: float) -> tuple[float, float, float]:
+    """``k``, ``c`` and ``a_tt`` of the coefficients ``A0..A4`` in the (e_t, n) basis
+    (``hat``, (5, 2, 2)); SolverError where the system has order < 6 (``k a_tt + c² = 0``)
+    or τ's curvature denominator vanishes."""
     scale = max(np.abs(hat[2]).max(), 1e-300)
     k_value = hat[4, 1, 1]
     c_value = 0.5 * (hat[3, 1, 0] - hat[3, 0, 1])
@@ -976,17 +1013,27 @@ def taylor_system(problem: VariationalProblem, point: Sequence[float] | None = N
             "Euler-Lagrange system has order < 6 there and cannot take the problem's "
             "conditions (a start state below O is such a point: the lever of the "
             "centripetal force vanishes there)")
-    # Linear forms over the symbols u, u', ..., u'''', w, ..., w'''', 1 (index 10).
-    # Structure of A_n in the (e_t, n) basis: A4 = diag(0, k), A3 = c M, A1 antisymmetric.
+    return k_value, c_value, a_tt
+
+
+#: Index of the constant 1 in the linear forms of :func:`_taylor_equations`.
+_ONE = 10
+
+
+def _taylor_equations(hat: np.ndarray, b_hat: np.ndarray, k_value: float, c_value: float
+                      ) -> np.ndarray:
+    """The t-row, its derivative and the n-row of ``Σ A_n α^(n) + b = 0`` as linear forms
+    (3, 11) over u, u', ..., u'''', w, ..., w'''', 1, with the structure of A_n in the
+    (e_t, n) basis imposed: A4 = diag(0, k), A3 = c M (A1 is antisymmetric already)."""
+    hat = hat.copy()
     hat[4] = [[0.0, 0.0], [0.0, k_value]]
     hat[3] = [[0.0, -c_value], [c_value, 0.0]]
-    one = 10
 
     def row(r: int) -> np.ndarray:
         form = np.zeros(11)
         form[0:5] = hat[:, r, 0]
         form[5:10] = hat[:, r, 1]
-        form[one] = b_hat[r]
+        form[_ONE] = b_hat[r]
         return form
 
     def derivative(form: np.ndarray) -> np.ndarray:
@@ -995,16 +1042,24 @@ def taylor_system(problem: VariationalProblem, point: Sequence[float] | None = N
         return out
 
     t_row, n_row = row(0), row(1)
-    equations = np.array([t_row, derivative(t_row), n_row])
-    # Two choices of state: solve the t-row for u'' (pivot a_tt) or for w''' (pivot c);
-    # the better conditioned one is kept (a_tt is tiny where the lever is small).
+    return np.array([t_row, derivative(t_row), n_row])
+
+
+def _first_order_form(equations: np.ndarray, e_t: np.ndarray, e_n: np.ndarray
+                      ) -> tuple[str, np.ndarray, np.ndarray]:
+    """``Y' = A Y + c`` from the three equations: the pivot, ``[A | c]`` (6, 7) and the jet
+    map (8, 7) to (α, α', α'', α''').
+
+    Two choices of state: solve the t-row for u'' (pivot a_tt) or for w''' (pivot c); the
+    one whose eigenvector matrix is better conditioned is kept (a_tt is tiny where the
+    lever is small)."""
     choices = {"a_tt": ((0, 1, 5, 6, 7, 8), (2, 3, 9)), "c": ((0, 1, 2, 5, 6, 7), (8, 3, 9))}
     best = None
     for pivot, (state, unknown) in choices.items():
         block = equations[:, unknown]
         if np.linalg.cond(block) > 1e12:
             continue
-        solved = -np.linalg.solve(block, equations[:, list(state) + [one]])  # (3, 7)
+        solved = -np.linalg.solve(block, equations[:, list(state) + [_ONE]])  # (3, 7)
         forms = {symbol: np.eye(7)[i] for i, symbol in enumerate(state)}
         forms.update({symbol: solved[i] for i, symbol in enumerate(unknown)})
         matrix_and_constant = np.array([forms[symbol + 1] for symbol in state])
@@ -1016,13 +1071,10 @@ def taylor_system(problem: VariationalProblem, point: Sequence[float] | None = N
         conditioning = np.linalg.cond(eigenvectors)
         if best is None or conditioning < best[0]:
             best = (conditioning, pivot, matrix_and_constant, jet)
-    if best is None:  # pragma: no cover - excluded by the degeneracy check above
+    if best is None:  # pragma: no cover - excluded by the degeneracy check
         raise SolverError("the Taylor system cannot be put in first-order form")
     _, pivot, matrix_and_constant, jet = best
-    return TaylorSystem(a, float(data[0]), data[1:7].copy(), data[7:].reshape(6, 6).copy(),
-                        coefficients, el[20:22].copy(), basis, matrix_and_constant[:, :6],
-                        matrix_and_constant[:, 6], jet, float(k_value), float(c_value),
-                        float(a_tt), pivot)
+    return pivot, matrix_and_constant, jet
 
 
 def _taylor_guess(problem: VariationalProblem, system: TaylorSystem, ride: BaselineRide,
@@ -1507,11 +1559,51 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
                  seconds: float, continuation: list[str]) -> EulerLagrangeResult:
     res, plan = attempt.res, attempt.plan
     big_t = attempt.times()
-    s0 = plan.s0
-    t0 = s0 * big_t
+    t0 = plan.s0 * big_t
     local = plan.singular
     if local is not None and plan.speed_param:
         local = singular_start(problem, options.branch, start_speed=float(res.p[-1]))
+    state = _full_state(res, big_t, plan.s0, local)
+    t, y, x = _full_samples(problem, options, state, local, t0, big_t)
+    torque = _exact_torque(problem, x)
+    quantities = reduced_quantities(problem, y)
+    breaks = res.x * big_t
+    objective = _quadrature(t0, big_t, lambda tt: reduced_quantities(problem, state(tt))[
+        "Lambda"], breaks)
+    if t0 > 0:  # over [0, t0], the local solution: the trapezoid of its two samples
+        objective += 0.5 * t0 * (quantities["Lambda"][0] + quantities["Lambda"][1])
+    end = {k: float(v[-1]) for k, v in quantities.items()}
+    bc = _full_bvp(problem, plan, attempt.end_time)[2]
+    conditions = (_full_start_conditions(problem, plan, y[:, 0])
+                  + _full_end_conditions(problem, plan, x, y, end)
+                  + _singular_start_conditions(local))
+    details = _full_details(problem, attempt, local, t0, torque, quantities, continuation)
+    details["taylor_vs_full"] = _default_taylor_vs_full(problem, x, torque["tau"], state, t0,
+                                                        big_t, breaks, objective)
+    feet = y[:2]
+    return EulerLagrangeResult(
+        problem=problem, message=res.message, iterations=int(res.niter), nodes=len(res.x),
+        max_residual=float(np.max(res.rms_residuals)), bc_residual=_bc_residual(bc, res),
+        end_time=big_t, end_time_rule=attempt.rule, conditions=tuple(conditions), t=t,
+        feet=feet, com=np.vstack([torque["com_x"], torque["com_y"]]), theta=y[2], speed=y[3],
+        kappa=y[4], objective=objective, free_end=quantities["free_end"],
+        momenta_end={"p1": [end["p1_x"], end["p1_y"]], "p2": [end["p2_x"], end["p2_y"]]},
+        legendre=_legendre_summary(quantities),
+        shape=_shape(t, feet, y[2], y[3], y[4], problem.height), details=details,
+        seconds=seconds, state=state, start_time=t0)
+
+
+def _bc_residual(bc: Callable, res: Any) -> float:
+    """The largest boundary-condition residual of a ``solve_bvp`` solution."""
+    return float(np.max(np.abs(bc(res.y[:, 0], res.y[:, -1],
+                                  res.p if res.p is not None else np.zeros(0)))))
+
+
+def _full_state(res: Any, big_t: float, s0: float, local: SingularStart | None
+                ) -> Callable[[np.ndarray], np.ndarray]:
+    """The reduced state at times t: the BVP solution (in s = t/T from s0), and before
+    t0 = s0 T (a singular start) the local solution there."""
+    t0 = s0 * big_t
 
     def state(t):
         t = np.atleast_1d(np.asarray(t, float))
@@ -1522,6 +1614,14 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
                 y[:, early] = np.column_stack([local.predict(ti) for ti in t[early]])
         return y
 
+    return state
+
+
+def _full_samples(problem: VariationalProblem, options: SolverOptions,
+                  state: Callable[[np.ndarray], np.ndarray], local: SingularStart | None,
+                  t0: float, big_t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sample times t (0, then t0 onwards after a singular start), the reduced states
+    y there and the jets x = (α, α', α'')."""
     t = np.linspace(0.0, big_t, options.samples)
     if local is not None:
         t = np.concatenate([[0.0], np.linspace(t0, big_t, options.samples - 1)])
@@ -1531,20 +1631,15 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
     dv[late] = reduced_rhs(problem, y[:, late])[0][3]
     if local is not None:  # at the singular start f is 0/0: its local solution's rate
         dv[~late] = [local.predict_rate(ti)[3] for ti in t[~late]]
-    x = _jet_from_reduced(problem, y, dv)
-    torque = _exact_torque(problem, x)
-    quantities = reduced_quantities(problem, y)
-    breaks = res.x * big_t
-    objective = _quadrature(t0, big_t, lambda tt: reduced_quantities(problem, state(tt))[
-        "Lambda"], breaks)
-    if t0 > 0:
-        objective += 0.5 * t0 * (quantities["Lambda"][0] + quantities["Lambda"][1])
-    end = {k: float(v[-1]) for k, v in quantities.items()}
-    start_values, _ = reduced_boundary(problem, y[:, 0])
+    return t, y, _jet_from_reduced(problem, y, dv)
+
+
+def _full_start_conditions(problem: VariationalProblem, plan: _FullPlan, y_start: np.ndarray
+                           ) -> list[Condition]:
+    """The paper's start conditions for the full integrand, kept or dropped, with their
+    values at the start state ``y_start``."""
+    start_values, _ = reduced_boundary(problem, y_start)
     p_start = problem.start_com_point()
-    fun, fun_jac, bc, bc_jac = _full_bvp(problem, plan, attempt.end_time)
-    bc_residual = float(np.max(np.abs(bc(res.y[:, 0], res.y[:, -1],
-                                         res.p if res.p is not None else np.zeros(0)))))
     conditions = [
         Condition("p(0) = p_start", "kept", "the paper's start position of the CoM",
                   float(math.hypot(start_values[0] - p_start[0], start_values[1] - p_start[1]))),
@@ -1566,7 +1661,14 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
             "|p'(0)| = v0", "dropped", "over-determined at the singular start: the local "
             "solution there has one free mode, so a fixed-T problem takes one start condition "
             "fewer; the start speed becomes an unknown", speed_value))
-    conditions += [
+    return conditions
+
+
+def _full_end_conditions(problem: VariationalProblem, plan: _FullPlan, x: np.ndarray,
+                         y: np.ndarray, end: Mapping[str, float]) -> list[Condition]:
+    """The paper's end conditions and the free-end-time condition for the full integrand,
+    kept, implied or dropped, with their values at the end."""
+    conditions = [
         Condition("alpha_y(T) = H", "kept", "the paper's lip height",
                   float(y[1, -1] - problem.height)),
         Condition("alpha_x'(T) = 0", "kept", "the paper's vertical tangent, imposed as "
@@ -1584,7 +1686,6 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
             "speed imposed it is one condition too many for the order-6 system. Its value is "
             "dJ/d alpha_x(T): the extremal is stationary only among paths whose lip is at this "
             "alpha_x(T)", end["p1_x"]))
-    free_end = quantities["free_end"]
     if problem.free_end_time:
         if plan.transversality:
             conditions.append(Condition("tau - p1.alpha' - p2.alpha'' = 0 at T", "kept",
@@ -1599,16 +1700,29 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
         conditions.append(Condition(
             "tau - p1.alpha' - p2.alpha'' = 0 at T", "dropped", "the end time is fixed (the "
             "paper's choice); the value is -dJ/dT", end["free_end"]))
-    if local is not None:
-        roots = ", ".join(f"{k:.4g}" for k in local.curvature_roots)
-        conditions.append(Condition(
-            "r(y(0)) = 0", "added", "regularity at the singular start (M(y(0)) = 0): fixes "
-            f"kappa(0) = {local.y0[4]:.6g} 1/m (roots {roots}) and mu(0)", None))
-        conditions.append(Condition(
-            f"no local mode t^lambda with lambda <= 0 ({local.suppressed_count})", "added",
-            "such modes are unbounded at t = 0", None))
-    torque_regular = bool(np.all(torque["curvature_denominator"] > 0))
-    details = {
+    return conditions
+
+
+def _singular_start_conditions(local: SingularStart | None) -> list[Condition]:
+    """The conditions a singular start adds: regularity there, and no unbounded mode."""
+    if local is None:
+        return []
+    roots = ", ".join(f"{k:.4g}" for k in local.curvature_roots)
+    return [
+        Condition("r(y(0)) = 0", "added", "regularity at the singular start (M(y(0)) = 0): "
+                  f"fixes kappa(0) = {local.y0[4]:.6g} 1/m (roots {roots}) and mu(0)", None),
+        Condition(f"no local mode t^lambda with lambda <= 0 ({local.suppressed_count})",
+                  "added", "such modes are unbounded at t = 0", None),
+    ]
+
+
+def _full_details(problem: VariationalProblem, attempt: _Attempt, local: SingularStart | None,
+                  t0: float, torque: Mapping[str, np.ndarray],
+                  quantities: Mapping[str, np.ndarray], continuation: list[str]
+                  ) -> dict[str, Any]:
+    """The full-integrand result's ``details`` (without ``taylor_vs_full``)."""
+    res, plan = attempt.res, attempt.plan
+    return {
         "formulation": "reduced first-order system in (alpha_x, alpha_y, theta, v, kappa, mu)",
         "baseline": guess_ride(problem).to_dict(),
         "singular_start": None if local is None else local.to_dict(),
@@ -1618,32 +1732,29 @@ def _full_result(problem: VariationalProblem, options: SolverOptions, attempt: _
         "parameters": dict(zip(plan.parameter_names,
                                [float(v) for v in (res.p if res.p is not None else [])])),
         "curvature_denominator_min": float(torque["curvature_denominator"].min()),
-        "torque_regular": torque_regular,
+        "torque_regular": bool(np.all(torque["curvature_denominator"] > 0)),
         "exact_torque_check": float(np.max(np.abs(torque["tau"] - quantities["Lambda"]))),
     }
-    try:  # how well the default Taylor polynomial approximates τ along this extremal
+
+
+def _default_taylor_vs_full(problem: VariationalProblem, x: np.ndarray, tau: np.ndarray,
+                            state: Callable[[np.ndarray], np.ndarray], t0: float, big_t: float,
+                            breaks: np.ndarray, objective: float) -> dict[str, Any]:
+    """How well the default Taylor polynomial approximates τ along a full extremal (its
+    jets x, τ there): the largest difference and both integrals; a note where that
+    polynomial cannot be formed."""
+    try:
         system = taylor_system(replace(problem, integrand="taylor", expansion_point=None))
         tau_taylor = system.integrand(x)
-        details["taylor_vs_full"] = {
+        return {
             "expansion_point": [float(v) for v in system.point],
-            "max_abs_difference": float(np.max(np.abs(tau_taylor - torque["tau"]))),
-            "max_abs_full": float(np.max(np.abs(torque["tau"]))),
+            "max_abs_difference": float(np.max(np.abs(tau_taylor - tau))),
+            "max_abs_full": float(np.max(np.abs(tau))),
             "objective_taylor": _quadrature(t0, big_t, lambda tt: system.integrand(
                 _jet_from_reduced(problem, state(tt))), breaks),
             "objective_full": objective}
     except (SolverError, InputError) as exc:
-        details["taylor_vs_full"] = {"note": exc.message}
-    feet = y[:2]
-    return EulerLagrangeResult(
-        problem=problem, message=res.message, iterations=int(res.niter), nodes=len(res.x),
-        max_residual=float(np.max(res.rms_residuals)), bc_residual=bc_residual,
-        end_time=big_t, end_time_rule=attempt.rule, conditions=tuple(conditions), t=t,
-        feet=feet, com=np.vstack([torque["com_x"], torque["com_y"]]), theta=y[2], speed=y[3],
-        kappa=y[4], objective=objective, free_end=free_end,
-        momenta_end={"p1": [end["p1_x"], end["p1_y"]], "p2": [end["p2_x"], end["p2_y"]]},
-        legendre=_legendre_summary(quantities),
-        shape=_shape(t, feet, y[2], y[3], y[4], problem.height), details=details,
-        seconds=seconds, state=state, start_time=t0)
+        return {"note": exc.message}
 
 
 def _taylor_result(problem: VariationalProblem, options: SolverOptions, attempt: _Attempt,
@@ -1660,24 +1771,43 @@ def _taylor_result(problem: VariationalProblem, options: SolverOptions, attempt:
     x = jets[:6]
     q, _ = _jet_map(x)
     torque = _exact_torque(problem, x)
-    tau_taylor = system.integrand(x)
     mom = system.momenta(y)
     breaks = res.x * big_t
     objective = _quadrature(0.0, big_t, lambda tt: system.integrand(
         system.alpha_jet(state(tt))[:6]), breaks)
-    regular = bool(np.all(torque["curvature_denominator"] > 0))
-    objective_exact = _quadrature(0.0, big_t, lambda tt: _exact_torque(
-        problem, system.alpha_jet(state(tt))[:6])["tau"], breaks) if regular else None
+    bc = _taylor_bvp(problem, system, problem.free_end_time,
+                     problem.conditions == "natural", attempt.end_time)[2]
+    details = _taylor_details(problem, system, res, continuation, torque)
+    details["taylor_vs_full"] = _taylor_vs_exact(problem, system, x, torque, state, big_t,
+                                                 breaks, objective)
+    p1_end, p2_end = mom["p1"][:, -1], mom["p2"][:, -1]
+    feet = jets[:2]
+    return EulerLagrangeResult(
+        problem=problem, message=res.message, iterations=int(res.niter), nodes=len(res.x),
+        max_residual=float(np.max(res.rms_residuals)), bc_residual=_bc_residual(bc, res),
+        end_time=big_t, end_time_rule=attempt.rule,
+        conditions=tuple(_taylor_conditions(problem, jets, q, mom)), t=t,
+        feet=feet, com=np.vstack([torque["com_x"], torque["com_y"]]), theta=q[2], speed=q[3],
+        kappa=q[4], objective=objective, free_end=mom["free_end"],
+        momenta_end={"p1": [float(v) for v in p1_end], "p2": [float(v) for v in p2_end]},
+        legendre={"note": "the Taylor polynomial's alpha'' Hessian block is k n n^T with "
+                          f"k = {system.k:.4g}"},
+        shape=_shape(t, feet, q[2], q[3], q[4], problem.height), details=details,
+        seconds=seconds, state=state)
+
+
+def _taylor_conditions(problem: VariationalProblem, jets: np.ndarray, q: np.ndarray,
+                       mom: Mapping[str, np.ndarray]) -> list[Condition]:
+    """The paper's conditions and the free-end-time condition for the Taylor integrand,
+    kept or dropped, with their values along the solution (jets α..α''', reduced q,
+    momenta)."""
     start_values, _ = reduced_boundary(problem, np.append(q[:, 0], 0.0))
     p_start = problem.start_com_point()
     natural = problem.conditions == "natural"
-    fun, fun_jac, bc, bc_jac = _taylor_bvp(problem, system, problem.free_end_time, natural,
-                                           attempt.end_time)
-    bc_residual = float(np.max(np.abs(bc(res.y[:, 0], res.y[:, -1],
-                                         res.p if res.p is not None else np.zeros(0)))))
     p1_end, p2_end = mom["p1"][:, -1], mom["p2"][:, -1]
     speed_value = float(start_values[2] - problem.v0)
-    conditions = [
+    free = problem.free_end_time
+    return [
         Condition("p(0) = p_start", "kept", "the paper's start position of the CoM",
                   float(math.hypot(start_values[0] - p_start[0], start_values[1] - p_start[1]))),
         Condition("p_y'(0) = 0", "kept", "the paper's start velocity is horizontal",
@@ -1697,15 +1827,18 @@ def _taylor_result(problem: VariationalProblem, options: SolverOptions, attempt:
                   "Taylor polynomial p2 is not along N (its Hessian couples alpha'' with "
                   "alpha, alpha'), so it is not implied, and the order-6 system has no room "
                   "for it", float(p2_end[1])),
+        Condition("tau - p1.alpha' - p2.alpha'' = 0 at T", "kept" if free else "dropped",
+                  "transversality for the free end time" if free else
+                  "the end time is fixed (the paper's choice); the value is -dJ/dT",
+                  float(mom["free_end"][-1])),
     ]
-    free_end = mom["free_end"]
-    conditions.append(Condition(
-        "tau - p1.alpha' - p2.alpha'' = 0 at T", "kept" if problem.free_end_time else "dropped",
-        "transversality for the free end time" if problem.free_end_time else
-        "the end time is fixed (the paper's choice); the value is -dJ/dT",
-        float(free_end[-1])))
-    difference = torque["tau"] - tau_taylor if regular else None
-    details = {
+
+
+def _taylor_details(problem: VariationalProblem, system: TaylorSystem, res: Any,
+                    continuation: list[str], torque: Mapping[str, np.ndarray]
+                    ) -> dict[str, Any]:
+    """The Taylor-integrand result's ``details`` (without ``taylor_vs_full``)."""
+    return {
         "formulation": "Taylor polynomial about a: Y' = A Y + c, Y = (u, u', w, w', w'', w''')",
         "baseline": guess_ride(problem).to_dict(),
         "expansion_point": [float(v) for v in system.point],
@@ -1718,29 +1851,29 @@ def _taylor_result(problem: VariationalProblem, options: SolverOptions, attempt:
         "continuation": continuation,
         "parameters": {"T": float(res.p[0])} if problem.free_end_time else {},
         "curvature_denominator_min": float(torque["curvature_denominator"].min()),
-        "torque_regular": regular,
-        "taylor_vs_full": {
-            "objective_taylor": objective,
-            "objective_full": objective_exact,
-            "max_abs_difference": None if difference is None
-            else float(np.max(np.abs(difference))),
-            "max_abs_full": float(np.max(np.abs(torque["tau"]))) if regular else None,
-            "note": None if regular else "the exact tau has a pole on this path (the paper's "
-            "curvature denominator 1 - h kappa - h_sigma^2/2 changes sign)",
-        },
+        "torque_regular": bool(np.all(torque["curvature_denominator"] > 0)),
     }
-    feet = jets[:2]
-    return EulerLagrangeResult(
-        problem=problem, message=res.message, iterations=int(res.niter), nodes=len(res.x),
-        max_residual=float(np.max(res.rms_residuals)), bc_residual=bc_residual,
-        end_time=big_t, end_time_rule=attempt.rule, conditions=tuple(conditions), t=t,
-        feet=feet, com=np.vstack([torque["com_x"], torque["com_y"]]), theta=q[2], speed=q[3],
-        kappa=q[4], objective=objective, free_end=free_end,
-        momenta_end={"p1": [float(v) for v in p1_end], "p2": [float(v) for v in p2_end]},
-        legendre={"note": "the Taylor polynomial's alpha'' Hessian block is k n n^T with "
-                          f"k = {system.k:.4g}"},
-        shape=_shape(t, feet, q[2], q[3], q[4], problem.height), details=details,
-        seconds=seconds, state=state)
+
+
+def _taylor_vs_exact(problem: VariationalProblem, system: TaylorSystem, x: np.ndarray,
+                     torque: Mapping[str, np.ndarray],
+                     state: Callable[[np.ndarray], np.ndarray], big_t: float,
+                     breaks: np.ndarray, objective: float) -> dict[str, Any]:
+    """τ_T against the exact τ along a Taylor extremal (jets x): both integrals and the
+    largest difference, where the exact τ has no pole on the path."""
+    regular = bool(np.all(torque["curvature_denominator"] > 0))
+    objective_exact = _quadrature(0.0, big_t, lambda tt: _exact_torque(
+        problem, system.alpha_jet(state(tt))[:6])["tau"], breaks) if regular else None
+    difference = torque["tau"] - system.integrand(x) if regular else None
+    return {
+        "objective_taylor": objective,
+        "objective_full": objective_exact,
+        "max_abs_difference": None if difference is None
+        else float(np.max(np.abs(difference))),
+        "max_abs_full": float(np.max(np.abs(torque["tau"]))) if regular else None,
+        "note": None if regular else "the exact tau has a pole on this path (the paper's "
+        "curvature denominator 1 - h kappa - h_sigma^2/2 changes sign)",
+    }
 
 
 @one_blas_thread
