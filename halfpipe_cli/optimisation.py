@@ -236,6 +236,9 @@ class Candidate:
         The re-simulation (:class:`Check`).
     details
         The solver's own result (``DirectSolution.to_dict()`` or the EL ``to_dict()``).
+    translation
+        ``euler-lagrange``: the move applied to the solver's path, always (0, 0): a path
+        is reported where the solver put it (the JSON key ``translation`` stays).
     """
 
     method: str
@@ -251,6 +254,7 @@ class Candidate:
     details: Mapping[str, Any] = field(repr=False)
     model: str = ""
     seconds: float = 0.0
+    translation: tuple[float, float] | None = None
 
     @property
     def ramp(self) -> Ramp | None:
@@ -300,6 +304,8 @@ class Candidate:
                "pumping": self.check.pumping.to_dict(),
                "exact_check": self.check.exact_dict(),
                "paper_check": self.check.paper_dict()}
+        if self.translation is not None:
+            out["translation"] = list(self.translation)
         out[self.method.replace("-", "_")] = dict(self.details)
         return out
 
@@ -823,7 +829,7 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
         iterations=int(solution.iterations), message=str(solution.message),
         path=path, check=check, details=solution.to_dict(),
         model=f"paper torque functional ({integrand.value}); re-simulated exactly",
-        seconds=time.perf_counter() - started)
+        seconds=time.perf_counter() - started, translation=(0.0, 0.0))
 
 
 def check_start(path: Mapping[str, np.ndarray], problem: Problem, *, what: str

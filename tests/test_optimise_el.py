@@ -98,7 +98,7 @@ def test_adapter_calls_the_solver_through_the_narrow_interface(fake_solver):
     assert candidate.objective == 1234.5 and candidate.iterations == 7
     assert candidate.residual == 3e-9 and candidate.end_time == 0.61
     assert candidate.path["x"][0] == 0.0 and candidate.path["y"][0] == 0.0
-    assert candidate.rideable
+    assert candidate.rideable and candidate.translation == (0.0, 0.0)
 
 
 def test_adapter_passes_the_options_through(fake_solver):
@@ -123,7 +123,8 @@ def test_candidate_is_ridden_again_exactly(fake_solver):
     assert check.paper is not None and check.paper.model == "paper"
     data = result.to_dict()
     for key in ("method", "converged", "objective", "end_time", "residual", "ramp",
-                "exact_check", "paper_check", "parameters", "baseline", "euler_lagrange"):
+                "exact_check", "paper_check", "parameters", "baseline", "euler_lagrange",
+                "translation"):
         assert key in data, key
     assert data["method"] == "euler-lagrange"
     assert data["euler_lagrange"]["solver"] == "fake"
@@ -200,7 +201,7 @@ def test_a_path_that_does_not_start_at_the_start_is_reported_where_it_is(fake_so
     candidate = result["euler-lagrange"]
     assert candidate.converged and not candidate.rideable and candidate.ramp is None
     data = result.to_dict()
-    assert "translation" not in data
+    assert data["translation"] == [0.0, 0.0]
     lip = data["ramp"]["lip"]
     assert lip["x"] == pytest.approx(4.0 + offset[0], abs=1e-12)
     assert lip["y"] == pytest.approx(4.0 + offset[1], abs=1e-12)
@@ -280,7 +281,7 @@ def test_real_extremal_that_starts_upside_down_is_reported_as_such(capsys, tmp_p
     assert data["euler_lagrange"]["start"]["at_start"] is False
     assert data["exact_check"]["condition"] == "path-starts-at-start"
     assert data["ramp"]["lip"]["y"] == pytest.approx(problem.height, abs=1e-6)
-    assert "translation" not in data
+    assert data["translation"] == [0.0, 0.0]
     assert "does not start at the start" in out and "upside down" in out
 
 
