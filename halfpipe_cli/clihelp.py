@@ -32,7 +32,7 @@ GROUPS = {
     **dict.fromkeys(("ramp", "radius", "flat", "vert", "blend", "x_formula", "y_formula",
                      "u_range", "csv_path", "smoothing", "units", "ramp_name", "width"),
                     "ramp"),
-    **dict.fromkeys(("v0", "mass", "g"), "rider"),
+    **dict.fromkeys(("v0", "mass", "g", "h_range", "max_load_warning"), "rider"),
     **dict.fromkeys(("h", "pump", "pump_params", "optimise_pumping", "h_min", "h_max",
                      "rate_limit", "pump_degree"), "pumping"),
     **dict.fromkeys(("model", "origin", "curvature", "gravity", "contact", "expand_at"),

@@ -102,6 +102,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "width": _p("maximum horizontal extent, m"),
     },
     "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s"),
+              "h_range": Field("numbers", "[min, max] CoM height a rider can take, m; "
+                               "outside it a ride gets a warning", length=2),
+              "max_load_warning": _p("normal load a rider can hold, g; above it a ride "
+                                     "gets a warning"),
               "axial_speed": _n("speed along the pipe at the start, m/s"),
               "drag_area": _nn("drag area C_dA of the rider, m^2")},
     "pumping": {

@@ -41,6 +41,8 @@ from halfpipe_cli.ride import (
     RawRide,
     ScipyIntegrator,
 )
+from halfpipe_cli.scenario import Scenario, parse_numbers
+from halfpipe_cli.summary import end_numbers
 from halfpipe_cli.text import describe_ramp, table_row
 
 DEFAULT_MASS = defaults.MASS
@@ -57,6 +59,36 @@ KAPPA_JUMP_TOLERANCE = 1e-9  # 1/m: a smaller change of κ across a junction is 
 EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
 H_JUMP_TOLERANCE = 1e-9           # m: h jumping by more than this is not continuous
 KINK_TOLERANCE = 1e-6             # a jump of h_σ above this is a kink of h (abs, min, max)
+#: What a human rider can do (plausibility warnings): the CoM's height above the feet from
+#: a deep crouch to standing tall (m), and the normal load a rider can hold (g).
+HUMAN_H_RANGE = (0.3, 1.3)
+HUMAN_MAX_LOAD = 8.0
+
+
+@dataclass(frozen=True)
+class RiderLimits:
+    """What a rider can do; a ride beyond it is warned about (a result all the same).
+
+    ``h_range`` is the range of the CoM height h (m) a human can take, ``max_load`` the
+    normal load (g) a rider can hold.
+    """
+
+    h_range: tuple[float, float] = HUMAN_H_RANGE
+    max_load: float = HUMAN_MAX_LOAD
+
+    def __post_init__(self) -> None:
+        low, high = (float(v) for v in self.h_range)
+        if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
+            raise InputError(f"expected MIN,MAX with 0 <= MIN < MAX (m), got {low:g},{high:g}",
+                             parameter="h_range")
+        if not (math.isfinite(self.max_load) and self.max_load > 0):
+            raise InputError(f"expected a number of g > 0, got {self.max_load!r}",
+                             parameter="max_load_warning")
+        object.__setattr__(self, "h_range", (low, high))
+        object.__setattr__(self, "max_load", float(self.max_load))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"h_range": list(self.h_range), "max_load_warning": self.max_load}
 
 
 # --- results --------------------------------------------------------------------------
@@ -81,13 +113,20 @@ class RideWarning:
 
 @dataclass(frozen=True)
 class ExitState:
-    """The CoM at the end of the ride on the ramp (the lip, a take-off or a stall)."""
+    """The CoM at the end of the ride on the ramp (the lip, a take-off or a stall).
+
+    ``air_height`` is the apex of the CoM's flight from here above the lip's height
+    ``lip_height`` (the feet's height at the lip): negative when the apex stays below
+    it, None while the rider is still on the ramp (time limit). A stalled rider's
+    velocity is 0.
+    """
 
     position: tuple[float, float]
     velocity: tuple[float, float]
     speed: float
     vertical_speed: float
-    air_height: float | None  # None while the rider is still on the ramp (time limit)
+    air_height: float | None
+    lip_height: float = math.nan
     #: The speed along the pipe (m/s) and the flight's time (s; None: no flight from a lip).
     axial_speed: float = 0.0
     air_time: float | None = None
@@ -95,8 +134,8 @@ class ExitState:
     def to_dict(self) -> dict[str, Any]:
         return {"position": list(self.position), "velocity": list(self.velocity),
                 "speed": self.speed, "vertical_speed": self.vertical_speed,
-                "air_height": self.air_height, "axial_speed": self.axial_speed,
-                "air_time": self.air_time}
+                "air_height": self.air_height, "lip_height": self.lip_height,
+                "axial_speed": self.axial_speed, "air_time": self.air_time}
 
 
 @dataclass(frozen=True)
@@ -208,8 +247,14 @@ class RideResult:
     flight: Flight | None = None
     work: WorkBudget | None = None
 
+    @property
+    def thrown_off(self) -> bool:
+        """True if the rider left the ramp before the lip (``left_ramp`` says where;
+        ``exit.air_height`` is then the apex of that flight above the lip's height)."""
+        return self.outcome is Outcome.LEFT
+
     def to_dict(self) -> dict[str, Any]:
-        """The JSON object of this ride (exactly the keys of issue 3)."""
+        """The JSON object of this ride."""
         return {
             "model": self.model,
             "reached_lip": self.reached_lip,
@@ -308,8 +353,7 @@ class Simulation:
         lines.append(row("vertical speed (m/s)", [r.exit.vertical_speed for r in self.rides]))
         lines.append(row("air height (m)", [r.exit.air_height for r in self.rides]))
         lines.append(row("pumping work (J)", [r.pumping_work for r in self.rides]))
-        if any(r.trajectory.z is not None and r.parameters["model"].get("snow")
-               for r in self.rides):
+        if any(r.parameters["model"].get("snow") for r in self.rides):
             lines.append(row("air time (s)", [r.exit.air_time for r in self.rides]))
             lines.append(row("speed along pipe (m/s)", [r.exit.axial_speed for r in self.rides]))
             lines.append(row("friction work (J)",
@@ -318,6 +362,8 @@ class Simulation:
                              [r.work.drag if r.work else None for r in self.rides]))
         lines.append(row("max normal load (g)", [r.max_normal_load_g for r in self.rides]))
         lines.append(row("energy drift", [r.energy_drift for r in self.rides]))
+        lines += [f"  {r.model}: {sentence}" for r in self.rides
+                  if (sentence := thrown_off_sentence(r))]
         # A warning both models give (one about the ramp) is printed once, for both.
         models: dict[str, list[str]] = {}
         for r in self.rides:
@@ -341,6 +387,22 @@ class Simulation:
             for r in self.rides:
                 for values in r.trajectory.rows():
                     writer.writerow([r.model, *(repr(float(v)) for v in values)])
+
+def thrown_off_sentence(result: RideResult) -> str | None:
+    """``thrown off at s = …`` for a ride that left the ramp before the lip (else None),
+    with what its air height then means."""
+    if not result.thrown_off or result.left_ramp is None:
+        return None
+    left, exit_state = result.left_ramp, result.exit
+    apex = exit_state.air_height
+    text = (f"thrown off at s = {left.s:.4g} m (t = {left.time:.4g} s, feet at "
+            f"({left.position[0]:.4g}, {left.position[1]:.4g}) m), before the lip")
+    if apex is None:
+        return text
+    side = "above" if apex >= 0 else "below"
+    return (text + f"; the CoM's apex after it is {abs(apex):.4g} m {side} the lip's "
+            f"height ({exit_state.lip_height:.4g} m)")
+
 
 # --- checks before integrating --------------------------------------------------------
 
@@ -489,7 +551,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
          mass: float = DEFAULT_MASS, g: float = DEFAULT_G,
          integrator: Integrator | None = None, contact: Contact | str = Contact.UNILATERAL,
          t_max: float = DEFAULT_T_MAX, parameters: Mapping[str, Any] | None = None,
-         check: bool = True) -> RideResult:
+         check: bool = True, limits: RiderLimits | None = None) -> RideResult:
     """Ride ``ramp`` with ``pumping`` under one model; return its :class:`RideResult`.
 
     Parameters
@@ -513,6 +575,9 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         Extra entries for the result's ``parameters`` (e.g. the scenario source).
     check
         Check 0 < h < 1/κ along the ramp first.
+    limits
+        What the rider can do (:class:`RiderLimits`; default a human's): h outside its
+        range, or a normal load above its limit, gets a warning.
 
     Raises
     ------
@@ -523,11 +588,11 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     """
     for name, value in (("v0", v0), ("mass", mass), ("g", g), ("t_max", t_max)):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise InputError(f"--{name.replace('_', '-')}: expected a finite number > 0, "
-                             f"got {value!r}")
+            raise InputError(f"expected a finite number > 0, got {value!r}", parameter=name)
     model = _model_object(model, ramp)
     integrator = integrator or ScipyIntegrator()
     contact = Contact(contact)
+    limits = limits or RiderLimits()
     if check:
         check_pumping(ramp, pumping, contact)
     native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
@@ -549,6 +614,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     used = {
         "ramp": ramp.to_dict(),
         "rider": {"mass": float(mass), "v0": float(v0)},
+        "rider_limits": limits.to_dict(),
         "pumping": pumping.to_dict(),
         "model": {**model.to_dict(), "g": float(g), "contact": contact.value,
                   "junctions": [float(j) for j in ramp.junctions]},
@@ -556,6 +622,8 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     }
     used.update(parameters or {})
     result = _result(native, raw, obs, model, contact, used)
+    result = dataclasses.replace(result, warnings=result.warnings + tuple(
+        plausibility_warnings(result, limits)))
     if missed is None:
         return result
     t_missed, lowest = missed
@@ -633,36 +701,48 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         segment=raw.segment, extras=obs, z=raw.y[:, 4], axial_speed=raw.y[:, 5],
         friction_work=mass * raw.y[:, 6], drag_work=mass * raw.y[:, 7])
     end = len(raw.t) - 1
-    velocity = (float(obs["com_vx"][end]), float(obs["com_vy"][end]))
-    vertical = velocity[1]
-    flight = _flight(native, raw, math.hypot(*velocity), vertical)
+    energy = obs["energy_per_mass"]
+    peak = (raw.peak[0] if raw.peak is not None
+            else float(np.max(obs["normal_force_per_mass"])))
+    lip_height = float(native.ramp.lip().y[0])
+    speed = math.hypot(float(obs["com_vx"][end]), float(obs["com_vy"][end]))
+    flight = _flight(native, raw, speed, float(obs["com_vy"][end]))
+    snow = {} if native.dimension == 4 else {
+        "losses_per_mass": raw.y[end:, 6] + raw.y[end:, 7],
+        "incline": np.array([float(native.struct.incline)]),
+        "flight_apex": np.array([flight.apex if flight else math.nan]),
+        "axial_speed_start": raw.y[:1, 5]}
+    numbers = {name: float(values[0]) for name, values in end_numbers(
+        [raw.outcome], com_y=obs["com_y"][end:], com_vx=obs["com_vx"][end:],
+        com_vy=obs["com_vy"][end:], work_per_mass=raw.y[end:, 3], energy_end=energy[end:],
+        energy_start=energy[:1], peak_per_mass=np.array([peak]), mass=np.array([mass]),
+        g=np.array([g]), v0=np.array([v0]), lip_height=np.array([lip_height]),
+        **snow).items()}
+    stalled = raw.outcome is Outcome.STALLED
     exit_state = ExitState(
-        position=(float(obs["com_x"][end]), float(obs["com_y"][end])), velocity=velocity,
-        speed=math.hypot(*velocity), vertical_speed=vertical,
-        air_height=_air_height(native, raw.outcome, vertical, flight),
-        axial_speed=float(raw.y[end, 5]), air_time=flight.time if flight else None)
+        position=(float(obs["com_x"][end]), float(obs["com_y"][end])),
+        velocity=(0.0, 0.0) if stalled else (float(obs["com_vx"][end]),
+                                             float(obs["com_vy"][end])),
+        speed=numbers["exit_speed"], vertical_speed=numbers["vertical_speed"],
+        air_height=None if math.isnan(numbers["air_height"]) else numbers["air_height"],
+        lip_height=lip_height, axial_speed=float(raw.y[end, 5]),
+        air_time=flight.time if flight else None)
     left = None
     if raw.left is not None:
         t_left, y_left, segment_left = raw.left
         point = native.observe(y_left[None, :], np.array([segment_left]))
         left = LeftRamp(time=float(t_left), s=float(y_left[1]),
                         position=(float(point["feet_x"][0]), float(point["feet_y"][0])))
-    energy = obs["energy_per_mass"]
-    work_per_mass = float(raw.y[end, 3])
-    losses_per_mass = float(raw.y[end, 6]) + float(raw.y[end, 7])
-    kinetic_start = 0.5 * (v0**2 + float(raw.y[0, 5]) ** 2)
-    drift = (float(energy[end]) - float(energy[0]) - work_per_mass
-             - losses_per_mass) / kinetic_start
+    drift = numbers["energy_drift"]
     warnings = _warnings(native, raw, obs, model, contact, drift) + _stall_warning(raw, obs,
                                                                                   model)
     reached = raw.outcome is Outcome.LIP
     return RideResult(
         model=model.name, reached_lip=reached, time_to_lip=raw.t_end if reached else None,
         left_ramp=left, stalled=raw.outcome is Outcome.STALLED, exit=exit_state,
-        pumping_work=mass * work_per_mass,
-        max_normal_load_g=(raw.peak[0] if raw.peak is not None
-                           else float(np.max(obs["normal_force_per_mass"]))) / g,
-        energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
+        pumping_work=numbers["pumping_work"],
+        max_normal_load_g=numbers["max_normal_load_g"], energy_drift=drift,
+        warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics,
         flight=flight, work=_work_budget(mass, raw, obs))
 
@@ -695,18 +775,6 @@ def _stall_warning(raw: RawRide, obs: Mapping[str, np.ndarray],
                         "the energy", (s, s), (t, t), (x, y))]
 
 
-def _air_height(native: NativeRide, outcome: Outcome, vertical: float,
-                flight: Flight | None) -> float | None:
-    """The CoM's apex above where it left the ramp: the integrated flight's from a lip,
-    else (a take-off, a stall) ``v_y²/(2 g cos β)`` without drag; None at the time limit."""
-    if flight is not None:
-        return flight.apex
-    if outcome is Outcome.TIME_LIMIT:
-        return None
-    g_section = native.g * math.cos(native.struct.incline)
-    return max(vertical, 0.0) ** 2 / (2 * g_section)
-
-
 def _work_budget(mass: float, raw: RawRide, obs: Mapping[str, np.ndarray]) -> WorkBudget:
     """The work of each force over the ride (J); gravity's is minus the change of the
     potential ``g (p_y cos β − z sin β)``, the energy less its kinetic part."""
@@ -722,6 +790,48 @@ class KinkWarning(RideWarning):
     """A ``pumping-kink`` warning, with the energy the kink's impulse put in (J)."""
 
     energy: float = 0.0
+
+
+def _where(s: tuple[float, float], t: tuple[float, float]) -> str:
+    return (f"at s = {s[0]:.4g} m (t = {t[0]:.4g} s)" if s[0] == s[1]
+            else f"for s in [{s[0]:.4g}, {s[1]:.4g}] m (t in [{t[0]:.4g}, {t[1]:.4g}] s)")
+
+
+def plausibility_warnings(result: RideResult, limits: RiderLimits) -> list[RideWarning]:
+    """Warnings for a ride no human could ride: h outside ``limits.h_range`` on the ramp,
+    or a normal load above ``limits.max_load``; each says where (s, t, feet position)."""
+    tr = result.trajectory
+    out = []
+    low, high = limits.h_range
+    outside = (tr.h < low) | (tr.h > high)
+    if outside.any():
+        s, t, position = _sample_extent(outside, tr)
+        out.append(RideWarning(
+            "rider-h-range", f"the CoM height h goes from {tr.h.min():.4g} to "
+            f"{tr.h.max():.4g} m, "
+            f"outside the range a rider can take ({low:g} to {high:g} m, h_range), "
+            f"{_where(s, t)}: no human rides this pumping law", s, t, position))
+    load = tr.normal_force / (result.parameters["rider"]["mass"] * result.parameters[
+        "model"]["g"])
+    if result.max_normal_load_g > limits.max_load:
+        above = load > limits.max_load
+        if not above.any():  # a peak between samples: the sample nearest to it
+            above = load == load.max()
+        s, t, position = _sample_extent(above, tr)
+        out.append(RideWarning(
+            "rider-max-load", f"the normal load reaches {result.max_normal_load_g:.4g} g, "
+            f"more than a rider can hold ({limits.max_load:g} g, max_load_warning), "
+            f"{_where(s, t)}", s, t, position))
+    return out
+
+
+def _sample_extent(mask: np.ndarray, tr: Trajectory):
+    """The s and t range of the samples in ``mask`` and the feet at the first of them."""
+    where = np.flatnonzero(mask)
+    s, t = tr.s[where], tr.t[where]
+    first = where[np.argmin(t)]
+    return ((float(s.min()), float(s.max())), (float(t.min()), float(t.max())),
+            (float(tr.feet_x[first]), float(tr.feet_y[first])))
 
 
 def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[KinkWarning]:
@@ -878,6 +988,23 @@ def origin_at_the_start(ramp: Ramp, pumping: Pumping, origin: Sequence[float]) -
     return None
 
 
+def rider_limits(merged: Scenario, h_range: str | Sequence[float] | None,
+                 max_load_warning: float | None) -> RiderLimits:
+    """The rider's limits for warnings: the arguments, else ``[rider]`` of the scenario,
+    else a human's."""
+    if h_range is not None:
+        try:
+            h_range = parse_numbers(h_range, 2, "h_range")
+        except InputError as error:
+            raise InputError(error.message.removeprefix("h_range: "),
+                             parameter="h_range") from None
+    else:
+        h_range = merged.get("rider", "h_range", HUMAN_H_RANGE)
+    if max_load_warning is None:
+        max_load_warning = merged.get("rider", "max_load_warning", HUMAN_MAX_LOAD)
+    return RiderLimits(tuple(h_range), max_load_warning)
+
+
 def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
              scenario: str | Path | None = None,
              ramp: str | Ramp | None = None, radius: float | None = None,
@@ -894,6 +1021,8 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
              contact: str | None = None, integrator: str | Integrator | None = None,
              method: str | None = None, rtol: float | None = None, atol: float | None = None,
              max_step: float | None = None, t_max: float | None = None,
+             h_range: str | Sequence[float] | None = None,
+             max_load_warning: float | None = None,
              friction: float | None = None, drag_area: float | None = None,
              air_density: float | None = None, incline: float | None = None,
              axial_speed: float | None = None) -> Simulation:
@@ -935,6 +1064,9 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
     integrator, method, rtol, atol, max_step, t_max
         ``scipy`` (default; ``method`` as solve_ivp, default DOP853) or ``native``
         (compiled DOP853); tolerances, largest step (s) and time limit (s).
+    h_range, max_load_warning
+        What a rider can do (default 0.3 to 1.3 m of CoM height, 8 g; ``[rider]``
+        ``h_range``, ``max_load_warning``): a ride beyond it gets a warning.
     friction, drag_area, air_density, incline, axial_speed
         Real snow (physics.md §5; the exact model only): Coulomb friction μ (0..1), the
         rider's drag area C_dA (m²), the air density ρ (kg/m³, default 1.0), the pipe's
@@ -968,9 +1100,11 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
         raise InputError(f"{error} ({_origins(spec)})") from None
     extra = {"source": spec.scenario.source, "overridden": list(spec.scenario.overridden)}
     integrator_object = spec.integrator()
+    limits = rider_limits(spec.scenario, h_range, max_load_warning)
     rides = tuple(ride(spec.ramp, spec.pumping, m, v0=spec.v0, mass=spec.mass, g=spec.g,
                        integrator=integrator_object, contact=spec.contact,
-                       t_max=spec.solver.t_max, parameters=extra, check=False)
+                       t_max=spec.solver.t_max, parameters=extra, check=False,
+                       limits=limits)
                   for m in models)
     return Simulation(rides, spec.ramp)
 
@@ -984,6 +1118,7 @@ def _origins(spec: RideSpec) -> str:
          else section_origin(spec.scenario, "ramp"))))
 
 
-__all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "Simulation",
+__all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "RiderLimits",
+           "Simulation",
            "PumpingViolation", "Trajectory", "check_pumping", "pumping_violations", "ride",
            "simulate"]

@@ -48,6 +48,7 @@ from halfpipe_cli.errors import InputError
 from halfpipe_cli.io import csv_rows
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
 from halfpipe_cli.resolve import RideSpec, resolve_ride
+from halfpipe_cli.ride import Outcome
 from halfpipe_cli.scenario import (
     SCHEMA,
     Scenario,
@@ -90,19 +91,21 @@ def check_parameter(name: str, where: str) -> str:
     return name
 
 
-def _value(name: str, value: Any, where: str, text: bool = True) -> float:
+def _value(name: str, value: Any, where: str, text: bool = True,
+           named: bool = False) -> float:
     """One ride parameter, validated; ``text``: a string holding a number is accepted
-    (CSV cells, grid specs), else only numbers are (TOML)."""
+    (CSV cells, grid specs), else only numbers are (TOML); ``named``: ``where`` names
+    the parameter already (a grid axis), so messages do not name it twice."""
     section, key = PARAMETER_SECTIONS[name]
+    what = where if named else f"{where}: {name}"
     if isinstance(value, str) and not text:
-        raise InputError(f"{where}: {name} = {value!r} is a string; write the number "
-                         "without quotes")
+        raise InputError(f"{what} = {value!r} is a string; write the number without quotes")
     if isinstance(value, str):
         try:
             value = float(value)
         except ValueError:
-            raise InputError(f"{where}: {name} = {value!r} is not a number") from None
-    return validate_value(f"{where}: {name}", SCHEMA[section][key], value)
+            raise InputError(f"{what}: {value!r} is not a number") from None
+    return validate_value(what, SCHEMA[section][key], value)
 
 
 def parse_axis(text: str, where: str = "--grid") -> tuple[str, list[float]]:
@@ -152,7 +155,7 @@ def axis_values(name: str, spec: Any, where: str) -> list[float]:
         raw = [spec]
     if not raw:
         raise InputError(f"{where}: no values")
-    values = [_value(name, v, where) for v in raw]
+    values = [_value(name, v, where, named=True) for v in raw]
     if len(set(values)) != len(values):
         raise InputError(f"{where}: repeated values in {spec!r}")
     return values
@@ -494,11 +497,29 @@ class SweepResult:
                  "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))]
         if speeds:
             lines.append(f"exit speed: {min(speeds):.6g} .. {max(speeds):.6g} m/s")
+        lines += self._air_lines()
         errors = sum(1 for v in self.column("error") if v)
         if errors:
             lines.append(f"{errors} rides without a result (input errors or faults; see the "
                          "error column)")
         return "\n".join(lines)
+
+
+    def _air_lines(self) -> list[str]:
+        """The air heights of the rides that reached the lip, and where the others were
+        thrown off (their air heights are apexes above the lip from the take-off)."""
+        rows = list(zip(self.column("outcome"), self.column("air_height"),
+                        self.column("left_s")))
+        at_lip = [air for outcome, air, _ in rows if outcome == Outcome.LIP and air is not None]
+        thrown = [s for outcome, _, s in rows if outcome == Outcome.LEFT and s is not None]
+        lines = []
+        if at_lip:
+            lines.append(f"air height at the lip: {min(at_lip):.6g} .. {max(at_lip):.6g} m")
+        if thrown:
+            lines.append(f"thrown off at s = {min(thrown):.4g} .. {max(thrown):.4g} m: "
+                         f"{len(thrown)} rides (their air_height is the CoM's apex above the "
+                         "lip's height after leaving the ramp)")
+        return lines
 
 
 def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
@@ -510,7 +531,7 @@ def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
     for i in range(len(raw)):
         error = prepared.errors.get(i, "")
         if error:
-            result = ["input-error"] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
+            result = [Outcome.INPUT_ERROR.value] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
         else:
             result = [columns[name][i] for name in SUMMARY_COLUMNS] + [table.error[i]]
         rows.append(tuple(values[i]) + tuple(result))

@@ -1,0 +1,91 @@
+"""A ride's summary numbers from its end state: one rule for single rides and batches.
+
+:func:`end_numbers` turns the CoM at the end of the ride on the ramp (the lip, a take-off
+or a stall), the pumping work, the energies and the peak load into the numbers every
+verb reports: exit speed, vertical speed, air height, peak normal load (g), pumping work
+(J) and the energy drift. :func:`halfpipe_cli.simulation.ride` calls it with one ride,
+:class:`halfpipe_cli.batch.SummaryTable` with many; both give the same numbers.
+
+The rules (``docs/forward.md``):
+
+* ``air_height`` is the CoM's ballistic apex above the lip's height,
+  ``y_exit + max(v_y, 0)^2/(2g) - H``: at a vertical lip the CoM is at the lip's height
+  and this is ``v_y^2/(2g)``; a rider thrown off below the lip gets the apex of that
+  flight above the lip (negative when it stays below). None (NaN) while the rider is
+  still on the ramp at the time limit.
+* a stalled ride's exit speed and vertical speed are 0 (the stall is ds/dt = 0, where
+  the CoM's velocity vanishes; what the integrator reports there is rounding).
+* on real snow (physics.md §5) the apex is that of the flight integrated with drag
+  (``flight_apex``, from the lip) or ``v_y²/(2 g cos β)`` without it, the drift subtracts
+  the work of friction and drag too, and is relative to ``½(v0² + w0²)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from halfpipe_cli.ride import Outcome
+
+
+def apex_above(com_y: np.ndarray, vertical_speed: np.ndarray, g: np.ndarray,
+               lip_height: np.ndarray) -> np.ndarray:
+    """The apex of the CoM's free flight from its exit state above the lip's height (m)."""
+    return (np.asarray(com_y, float) - lip_height) + np.maximum(vertical_speed, 0.0) ** 2 / (
+        2 * np.asarray(g, float))
+
+
+def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.ndarray,
+                com_vy: np.ndarray, work_per_mass: np.ndarray, energy_end: np.ndarray,
+                energy_start: np.ndarray, peak_per_mass: np.ndarray, mass: np.ndarray,
+                g: np.ndarray, v0: np.ndarray, lip_height: np.ndarray,
+                losses_per_mass: np.ndarray | None = None, incline: np.ndarray | None = None,
+                flight_apex: np.ndarray | None = None,
+                axial_speed_start: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """The summary numbers of rides (arrays, one entry per ride; NaN where undefined).
+
+    ``com_*`` is the CoM at the end of each ride on the ramp, ``work_per_mass`` W/m,
+    ``energy_*`` the CoM energy per mass m(½|p'|² + g p_y)/m at the end and the start,
+    ``peak_per_mass`` the largest λ/m, ``lip_height`` the feet's height at the lip.
+    Real snow: ``losses_per_mass`` (W_friction + W_drag)/m, ``incline`` β (rad),
+    ``flight_apex`` the integrated flight's apex above the lip (NaN: none) and
+    ``axial_speed_start`` w0; None: frictionless. Faulted rides
+    (:attr:`Outcome.is_fault`) get NaN throughout.
+    """
+    status = list(outcomes)
+    stalled = np.array([o is Outcome.STALLED for o in status], dtype=bool)
+    on_ramp = np.array([o is Outcome.TIME_LIMIT for o in status], dtype=bool)
+    fault = np.array([o.is_fault for o in status], dtype=bool)
+    vx = np.where(stalled, 0.0, np.asarray(com_vx, float))
+    vy = np.where(stalled, 0.0, np.asarray(com_vy, float))
+    g = np.asarray(g, float)
+    work = np.asarray(work_per_mass, float)
+    g_section = g if incline is None else g * np.cos(np.asarray(incline, float))
+    losses = 0.0 if losses_per_mass is None else np.asarray(losses_per_mass, float)
+    kinetic_start = 0.5 * np.asarray(v0, float) ** 2
+    if axial_speed_start is not None:
+        kinetic_start = kinetic_start + 0.5 * np.asarray(axial_speed_start, float) ** 2
+    out = {
+        # math.hypot per ride, so that single rides and batches agree bit for bit.
+        "exit_speed": np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())],
+                               dtype=float),
+        "vertical_speed": vy,
+        "air_height": apex_above(com_y, vy, g_section, lip_height),
+        "max_normal_load_g": np.asarray(peak_per_mass, float) / g,
+        "pumping_work": np.asarray(mass, float) * work,
+        "energy_drift": (np.asarray(energy_end, float) - energy_start - work - losses)
+        / kinetic_start,
+    }
+    if flight_apex is not None:
+        apex = np.asarray(flight_apex, float)
+        flown = np.isfinite(apex)
+        out["air_height"][flown] = (np.asarray(com_y, float) - lip_height + apex)[flown]
+    out["air_height"][on_ramp] = np.nan  # still on the ramp: no flight
+    for values in out.values():
+        values[fault] = np.nan
+    return out
+
+
+__all__ = ["apex_above", "end_numbers"]
