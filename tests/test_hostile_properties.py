@@ -349,8 +349,8 @@ def test_random_scenarios_give_a_result_or_a_clear_error(verb, case):
 #: What a valid scenario may still run into (the schema checks each value, not whether a
 #: ride or a Taylor expansion with them exists), by verb and exit code. simulate: the
 #: pumping law leaving 0 < h < 1/kappa somewhere on the ramp or the paper's origin at the
-#: CoM's start, real snow asked of the paper model (2), a ride that faults (1; the paper model can run away or meet its
-#: singularities). derive (2): an h that uses s (the torque functional takes h(y)); a
+#: CoM's start, real snow asked of the paper model (2), a ride that faults (1; the paper
+#: model can run away or meet its singularities). derive (2): an h that uses s (the torque functional takes h(y)); a
 #: ramp with no quarter-pipe circle to take the default origin and expansion point from
 #: (simulate takes a superpipe's transition centre, derive does not); a start height
 #: outside (0, R); an expansion point with zero feet velocity (tau is singular there) or
