@@ -350,11 +350,11 @@ def test_random_scenarios_give_a_result_or_a_clear_error(verb, case):
 #: ride or a Taylor expansion with them exists), by verb and exit code. simulate: the
 #: pumping law leaving 0 < h < 1/kappa somewhere on the ramp or the paper's origin at the
 #: CoM's start, real snow asked of the paper model (2), a ride that faults (1; the paper
-#: model can run away or meet its singularities). derive (2): an h that uses s (the torque functional takes h(y)); a
-#: ramp with no quarter-pipe circle to take the default origin and expansion point from
-#: (simulate takes a superpipe's transition centre, derive does not); a start height
-#: outside (0, R); an expansion point with zero feet velocity (tau is singular there) or
-#: where h is not finite.
+#: model can run away or meet its singularities). derive (2): an h that uses s (the
+#: torque functional takes h(y)); a ramp with no quarter-pipe circle to take the default
+#: origin and expansion point from (simulate takes a superpipe's transition centre,
+#: derive does not); a start height outside (0, R); an expansion point with zero feet
+#: velocity (tau is singular there) or where h is not finite.
 VALID_BUT_REFUSED = {
     "simulate": {2: ("pumping: ", "torque origin O = ", "the paper model has no friction"),
                  1: ("no result was produced",)},
