@@ -14,7 +14,8 @@ KEYS = {"method", "model", "converged", "rideable", "objective", "objective_defi
         "end_time", "residual", "iterations", "message", "seconds", "ramp", "pumping",
         "exact_check", "paper_check", "direct", "comparison", "baseline", "parameters"}
 RIDE_KEYS = {"model", "reached_lip", "time_to_lip", "left_ramp", "stalled", "exit",
-             "pumping_work", "max_normal_load_g", "energy_drift", "warnings", "parameters"}
+             "pumping_work", "max_normal_load_g", "energy_drift", "warnings", "parameters",
+             "flight", "work"}
 FAST = ("--starts", "2", "--basis", "8")
 
 
