@@ -5,7 +5,7 @@ Running ``halfpipe_cli.cli.main`` in-process is what a subprocess does minus int
 start-up and imports (about 0.2 s each): the same argument parsing, the same error
 handler (``_run``), the same exit code and stderr text. Arguments are ``str`` exactly as
 Python gives a process its ``argv``: undecodable bytes arrive as lone surrogates
-(``b"\\xff"`` as ``"\\udcff"``); ``tests/test_hostile_cli.py`` checks that equivalence once
+(``b"\\xff"`` as ``"\\udcff"``); ``tests/hostile/test_hostile_cli.py`` checks that equivalence once
 through a real subprocess with raw bytes.
 """
 

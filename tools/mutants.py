@@ -54,8 +54,8 @@ class Mutation:
     tests: tuple[str, ...]    # pytest arguments: files or node ids
 
 
-FORWARD = "tests/test_forward_physics.py"
-ORACLES = "tests/test_oracles_more.py"
+FORWARD = "tests/forward/test_forward_physics.py"
+ORACLES = "tests/forward/test_oracles_more.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -70,7 +70,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "halfpipe_cli/batch.py",
         "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)",
         "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * 9.81)",
-        ("tests/test_sweep_rider_parameters.py", "tests/test_perf_sweep.py")),
+        ("tests/forward/test_sweep_rider_parameters.py", "tests/forward/test_perf_sweep.py")),
     Mutation(
         "M3a", "the pumping work rate of the native integrator's right-hand side halved",
         "halfpipe_cli/csrc/ride.c",
@@ -95,7 +95,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         "halfpipe_cli/csrc/dop853.c",
         "for (j = 1; j <= m + 1; j++) {",
         "for (j = 2; j <= m + 1; j++) {",
-        ("tests/test_dop853_inside.py", "tests/test_dop853.py")),
+        ("tests/forward/test_dop853_inside.py", "tests/forward/test_dop853.py")),
     Mutation(
         "M4c", "the scipy in-step loss-of-contact search skips the last step",
         "halfpipe_cli/ride.py",
@@ -123,13 +123,13 @@ MUTATIONS: tuple[Mutation, ...] = (
         "halfpipe_cli/direct.py",
         "load = (h_sigma2 + kappa * d) * q + 0.5 * h_sigma * q_s + g * cos",
         "load = (h_sigma2 + kappa * d) * q - 0.5 * h_sigma * q_s + g * cos",
-        ("tests/test_optimise.py",)),
+        ("tests/design/test_optimise.py",)),
     Mutation(
         "M7", "the paper-lever warning can never fire (its threshold set to 0)",
         "halfpipe_cli/simulation.py",
         "PAPER_LEVER_WARNING = 0.05",
         "PAPER_LEVER_WARNING = 0.0",
-        ("tests/test_paper_warnings.py",)),
+        ("tests/forward/test_paper_warnings.py",)),
 )
 
 

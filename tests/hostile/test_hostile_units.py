@@ -1,7 +1,7 @@
-"""Regression tests, one level below the CLI, for the bugs issue 6's hostile inputs found.
+"""Regression tests, one level below the CLI, for the bugs that the hostile inputs found.
 
 Each test names the input that used to fail; the CLI-level rows are in
-``tests/test_hostile_cli.py``.
+``tests/hostile/test_hostile_cli.py``.
 """
 
 from __future__ import annotations

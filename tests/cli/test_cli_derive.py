@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from tests import test_torque
+from tests.codegen import test_torque
 from tests.conftest import ROOT, run_cli
 
 

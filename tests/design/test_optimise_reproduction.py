@@ -10,7 +10,7 @@ import pytest
 
 from halfpipe_cli import optimisation, reproduction
 from halfpipe_cli.errors import SolverError
-from tests.test_optimise_el import FakeSolution, circle_path
+from tests.design.test_optimise_el import FakeSolution, circle_path
 
 
 def _half_way_feet(height: float = 6.7, v0: float = 12.0, g: float = 9.81) -> str:

@@ -1,4 +1,4 @@
-"""Hostile and broken input through the CLI (issue 6): every row exits with its code and a
+"""Hostile and broken input through the CLI: every row exits with its code and a
 message that names the problem, without a traceback, without running anything, and
 without writing anything; numerical faults exit 1 and save nothing; outputs are checked
 before any work and survive SIGKILL.
@@ -473,7 +473,7 @@ def test_sigkill_during_the_csv_write_leaves_the_old_file_or_none(tmp_path):
 
 
 def test_the_readme_quotes_these_counts():
-    from tests import test_hostile_properties as properties
+    from tests.hostile import test_hostile_properties as properties
 
     text = (ROOT / "README.md").read_text()
     section = text[text.index("## Hostile input"):text.index("## Documents")]

@@ -1,4 +1,4 @@
-"""Property tests of hostile input through the CLI (issue 6).
+"""Property tests of hostile input through the CLI.
 
 * Random formulas, valid and hostile, through every place a user writes one (``simulate
   --h``, ``derive --h``, the curve ``--x``/``--y``, a scenario's ``h = "..."``): nothing is

@@ -82,7 +82,7 @@ def test_direct_optimum_beats_the_circle_and_honours_the_constraints(default_res
     # More air than the baseline quarter pipe (R 3.5 m + 0.5 m vert, 1.754 m of air): the
     # same ride solved independently (the arc in polar coordinates about its centre, then
     # free fall up the vert; measured agreement 3e-12 m).
-    from tests.test_oracles_more import baseline_air_height, stand_up
+    from tests.forward.test_oracles_more import baseline_air_height, stand_up
 
     independent = baseline_air_height(3.5, 0.5, stand_up(**STAND_UP), 9.0, G)
     assert base.exit.air_height == pytest.approx(independent, rel=1e-9)
@@ -143,7 +143,7 @@ def test_result_json_has_the_issue_keys(default_result):
     assert data["residual"] < 1e-7
     assert data["parameters"]["v0"] == 9.0 and data["parameters"]["max_load_g"] == 5.0
     assert data["parameters"]["direct"]["seed"] == 0
-    from tests.test_oracles_more import baseline_air_height, stand_up
+    from tests.forward.test_oracles_more import baseline_air_height, stand_up
 
     independent = baseline_air_height(3.5, 0.5, stand_up(**STAND_UP), 9.0, G)
     assert data["baseline"]["exact_check"]["exit"]["air_height"] == pytest.approx(

@@ -71,7 +71,7 @@ def test_a_spline_through_noisy_points_gets_a_hint_to_smooth():
     # docs/examples/survey.csv: 1 cm of noise; through its points the spline wiggles
     # (kappa -4.8 to 1.03 1/m) and the rider leaves the ramp at once; smoothed, it is a
     # quarter pipe again.
-    survey = Path(__file__).resolve().parent.parent / "docs" / "examples" / "survey.csv"
+    survey = Path(__file__).resolve().parents[2] / "docs" / "examples" / "survey.csv"
     through = ride(SplineRamp.from_csv(survey), STAND_UP, "exact", v0=9.0)
     hint = {w.code: w for w in through.warnings}["spline-wiggles"]
     assert "--smoothing" in hint.message and through.outcome is Outcome.LEFT

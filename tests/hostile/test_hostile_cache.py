@@ -1,4 +1,4 @@
-"""The native cache under contention and damage (issue 6), beyond tests/test_native_cache.py.
+"""The native cache under contention and damage, beyond tests/native/test_native_cache.py.
 
 That file starts 4 and 8 processes one after another on a cold cache and counts the
 builds; here 8 processes wait behind a barrier and are released together, each needing

@@ -73,7 +73,7 @@ def test_peak_load_is_located_not_sampled(integrator):
     # grid of 200001 times (2.6 us apart: the grid's own error is ~1e-10), peaks at the
     # same load (measured: 1.1e-11 relative, both integrators; the steps' samples miss it
     # by up to 1e-4).
-    from tests.test_oracles_more import circle_ride, stand_up
+    from tests.forward.test_oracles_more import circle_ride, stand_up
 
     arc = circle_ride(3.5, stand_up(0.7, 1.0, 0.0, 3.0), 9.0)
     fine = arc.at(np.linspace(0.0, arc.t_top, 200001))["load"] / 9.81

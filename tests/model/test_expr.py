@@ -43,7 +43,7 @@ from tests.conftest import watchdog
 
 LAMBDIFY_MODULE = importlib.import_module("sympy.utilities.lambdify")  # the attribute of
 # sympy.utilities with that name is the function, which shadows the module
-REPO_ROOT = Path(__file__).resolve().parents[1]
+REPO_ROOT = Path(__file__).resolve().parents[2]
 VARIABLES = ("y", "s")
 Y, S = sympy.Symbol("y", real=True), sympy.Symbol("s", real=True)
 Y_VALUE, S_VALUE = 0.3, 0.7
