@@ -152,6 +152,12 @@ def _draw_ride_geometry(ax: Any, ride: Any, outline: tuple[np.ndarray, np.ndarra
     ramp_x, ramp_y = outline
     ax.fill_between(ramp_x, ramp_y, np.min(ramp_y) - 0.3, color="#e8eef5", zorder=0)
     ax.plot(ramp_x, ramp_y, color="#333333", linewidth=3, zorder=2, solid_capstyle="round")
+    lip = getattr(ride.exit, "lip_height", None)
+    if lip is not None:  # the air height is the apex above this line
+        ax.axhline(lip, color="#888888", linestyle="--", linewidth=0.9, zorder=1)
+        ax.annotate(f"lip height {lip:.3g} m", (0.02, lip), xycoords=("axes fraction", "data"),
+                    textcoords="offset points", xytext=(0, 2), va="bottom", fontsize=8,
+                    color="#666666")
     tr = ride.trajectory
     points = np.column_stack([tr.com_x, tr.com_y]).reshape(-1, 1, 2)
     line = LineCollection(np.concatenate([points[:-1], points[1:]], axis=1), cmap="viridis",
