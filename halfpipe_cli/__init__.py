@@ -6,31 +6,38 @@ the verbs are imported lazily so that ``import halfpipe_cli`` stays cheap.
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
 from halfpipe_cli.errors import HalfpipeError, InputError, NativeError, SolverError
 
 __version__ = "0.1.0"
 
-#: public name -> module that defines it
+#: public name -> module that defines it (imported on first use by :func:`__getattr__`)
 _LAZY = {
-    "derive": "halfpipe_cli.derivation",
-    "DeriveResult": "halfpipe_cli.derivation",
-    "simulate": "halfpipe_cli.simulation",
-    "Simulation": "halfpipe_cli.simulation",
-    "optimise": "halfpipe_cli.optimisation",
-    "Optimisation": "halfpipe_cli.optimisation",
-    "resolve_ride": "halfpipe_cli.resolve",
-    "RideSpec": "halfpipe_cli.resolve",
-    "plot_simulation": "halfpipe_cli.plots",
-    "plot_optimisation": "halfpipe_cli.optimise_plots",
+    "derive": "derivation", "DeriveResult": "derivation",
+    "simulate": "simulation", "Simulation": "simulation",
+    "optimise": "optimisation", "Optimisation": "optimisation",
+    "resolve_ride": "resolve", "RideSpec": "resolve",
+    "plot_simulation": "plots", "plot_optimisation": "optimise_plots",
 }
 
 __all__ = ["HalfpipeError", "InputError", "NativeError", "SolverError", *_LAZY]
 
 
 def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'halfpipe_cli' has no attribute {name!r}")
+    module = _LAZY.get(name)
+    if module == "derivation":
+        from halfpipe_cli import derivation as loaded
+    elif module == "simulation":
+        from halfpipe_cli import simulation as loaded
+    elif module == "optimisation":
+        from halfpipe_cli import optimisation as loaded
+    elif module == "resolve":
+        from halfpipe_cli import resolve as loaded
+    elif module == "plots":
+        from halfpipe_cli import plots as loaded
+    elif module == "optimise_plots":
+        from halfpipe_cli import optimise_plots as loaded
+    else:
+        raise AttributeError(f"module 'halfpipe_cli' has no attribute {name!r}")
+    return getattr(loaded, name)

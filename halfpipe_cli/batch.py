@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli import defaults
+import halfpipe_cli.defaults as defaults
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import Ramp

@@ -122,30 +122,49 @@ def atomic_output(
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_output mode must be 'w' or 'wb', not {mode!r}")
     target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
+    existing = _existing_target(target, what)
+    options = _text_options(mode, encoding, newline)
+    if existing is not None and not stat.S_ISREG(existing.st_mode):
+        # /dev/null, a FIFO, a terminal: renaming over it would destroy it; write through.
+        yield from _write_through(target, mode, options, what)
+        return
+    file_mode = stat.S_IMODE(existing.st_mode) if existing else 0o666 & ~_umask()
+    yield from _write_and_replace(target, mode, options, file_mode, what)
+    _fsync_directory(target.parent)
+
+
+def _existing_target(target: Path, what: str | None) -> os.stat_result | None:
+    """The target's status (None if it does not exist); InputError for a directory or a
+    path that cannot be looked at."""
     try:
         existing = target.stat()
     except FileNotFoundError:
-        existing = None
+        return None
     except OSError as error:  # e.g. a parent is a regular file
         check_writable(target, what or "output")
         raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
-    if existing is not None and stat.S_ISDIR(existing.st_mode):
+    if stat.S_ISDIR(existing.st_mode):
         raise InputError(f"{_describe(target, what)}: it is a directory")
-    if existing is not None and not stat.S_ISREG(existing.st_mode):
-        # /dev/null, a FIFO, a terminal: renaming over it would destroy it; write through.
-        in_body = False
-        try:
-            with open(target, mode, **_text_options(mode, encoding, newline)) as special:
-                in_body = True
-                yield special
-                in_body = False
-        except OSError as error:
-            if in_body and error.errno not in _WRITE_FAILURES:
-                raise
-            raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
-        return
+    return existing
 
-    file_mode = stat.S_IMODE(existing.st_mode) if existing else 0o666 & ~_umask()
+
+def _write_through(target: Path, mode: str, options: dict[str, Any],
+                   what: str | None) -> Iterator[IO[Any]]:
+    """Write straight into a target that is not a regular file."""
+    in_body = False
+    try:
+        with open(target, mode, **options) as special:
+            in_body = True
+            yield special
+            in_body = False
+    except OSError as error:
+        if in_body and error.errno not in _WRITE_FAILURES:
+            raise
+        raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+
+
+def _temporary_beside(target: Path, what: str | None) -> tuple[int, Path]:
+    """A new temporary file in the target's directory (created if missing)."""
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         descriptor, temporary_name = tempfile.mkstemp(
@@ -154,12 +173,19 @@ def atomic_output(
     except OSError as error:
         check_writable(target, what or "output")  # raises with the precise reason if it can
         raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
-    temporary = Path(temporary_name)
+    return descriptor, Path(temporary_name)
+
+
+def _write_and_replace(target: Path, mode: str, options: dict[str, Any], file_mode: int,
+                       what: str | None) -> Iterator[IO[Any]]:
+    """Write a temporary file beside the target, sync it and rename it over the target;
+    on any failure remove it and leave the target as it was."""
+    descriptor, temporary = _temporary_beside(target, what)
     in_body = False  # whether an exception comes from the caller's with-block
     try:
         try:
             os.fchmod(descriptor, file_mode)  # mkstemp creates 0o600
-            stream = os.fdopen(descriptor, mode, **_text_options(mode, encoding, newline))
+            stream = os.fdopen(descriptor, mode, **options)
         except BaseException:
             os.close(descriptor)
             raise
@@ -175,7 +201,6 @@ def atomic_output(
         if isinstance(error, OSError) and (not in_body or error.errno in _WRITE_FAILURES):
             raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
         raise
-    _fsync_directory(target.parent)
 
 
 def _text_options(mode: str, encoding: str, newline: str | None) -> dict[str, Any]:

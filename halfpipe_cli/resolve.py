@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from halfpipe_cli import defaults
+import halfpipe_cli.defaults as defaults
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 

@@ -20,7 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from halfpipe_cli import defaults
+import halfpipe_cli.defaults as defaults
 from halfpipe_cli.errors import InputError
 
 DEFAULT_PRESET = defaults.PRESET

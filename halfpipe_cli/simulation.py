@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli import defaults
+import halfpipe_cli.defaults as defaults
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 from scipy.linalg import expm
 
-from halfpipe_cli import defaults
+import halfpipe_cli.defaults as defaults
 from halfpipe_cli.blas import one_blas_thread
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.native import NativeFunction, load_model
