@@ -343,14 +343,13 @@ def test_random_scenarios_give_a_result_or_a_clear_error(verb, case):
 #: pumping law leaving 0 < h < 1/kappa somewhere on the ramp or the paper's origin at the
 #: CoM's start (2), a ride that faults (1; the paper model can run away or meet its
 #: singularities). derive (2): an h that uses s (the torque functional takes h(y)); a
-#: ramp with no quarter-pipe circle to take the default origin and expansion point from
-#: (simulate takes a superpipe's transition centre, derive does not); a start height
+#: ramp with no transition circle to take the default expansion point from; a start height
 #: outside (0, R); an expansion point with zero feet velocity (tau is singular there) or
 #: where h is not finite.
 VALID_BUT_REFUSED = {
     "simulate": {2: ("pumping: ", "torque origin O = "), 1: ("no result was produced",)},
     "derive": {2: ("takes h as a function of the feet height y only",
-                   "torque origin O is needed", "no expansion point: give --expand-at",
+                   "no expansion point: give --expand-at",
                    "must be between 0 and the radius",
                    "the feet velocity (x3, x4) is zero there",
                    "h and its derivatives are not finite at y =")},
