@@ -11,6 +11,7 @@ from pathlib import Path
 from codegen import (
     GENERATED_FILES,
     arclength,
+    arclength_gradients,
     euler_lagrange,
     forward,
     pumping,
@@ -28,6 +29,7 @@ MANIFEST = "manifest.c"
 GROUPS: dict[str, Callable[[], list[CFunction]]] = {
     "forward": forward.functions,
     "arclength": arclength.functions,
+    "arclength_gradients": arclength_gradients.functions,
     "pumping": pumping.functions,
     "torque": torque.functions,
     "euler_lagrange": euler_lagrange.functions,

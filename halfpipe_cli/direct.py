@@ -73,8 +73,6 @@ DEFAULT_RATE_LIMIT = 0.25
 #: SLSQP's tolerance on the objective and the largest accepted constraint violation.
 FTOL = 1e-10
 FEASIBILITY_TOLERANCE = 1e-7
-#: Central-difference step for the Jacobians (the functions are smooth to ~1e-13).
-FD_STEP = 1e-6
 #: Bounds on ℓ = L/H and on the curvature coefficients.
 LENGTH_BOUNDS = (1.05, 6.0)
 COEFFICIENT_MAX = 30.0
@@ -748,24 +746,39 @@ class DirectProblem:
             return float(self.model.evaluate(np.asarray(z, dtype=float))["air"][0])
 
     def _jacobian(self, z: np.ndarray) -> tuple:
-        """Central-difference Jacobians of the objective and the constraints at z (cached;
-        one batched evaluation of 2 len(z) rides)."""
+        """Exact Jacobians of the objective and the constraints at z (cached): forward
+        sensitivities of the inner model (:mod:`halfpipe_cli.direct_gradients`), in the
+        same order and scaling as :meth:`_values`."""
+        from halfpipe_cli.direct_gradients import Sensitivities
+
         z = np.asarray(z, dtype=float)
         key = b"j" + z.tobytes()
         hit = self._cache.get(key)
         if hit is not None:
             return hit
+        sens = Sensitivities(self.model, z)
+        self.evaluations += 1
+        o, unique, v, t = self.options, self.model.unique, sens.values, sens.tangents
         n = len(z)
-        steps = FD_STEP * np.maximum(1.0, np.abs(z))
-        Z = np.vstack([z + np.diag(steps), z - np.diag(steps)])
-        f, eq, ineq, _ = self._values(Z)
-        span = 2 * steps
-        jac_f = (f[:n] - f[n:]) / span
-        jac_eq = ((eq[:n] - eq[n:]) / span[:, None]).T
-        jac_ineq = ((ineq[:n] - ineq[n:]) / span[:, None]).T
-        # The vertical-lip equality is linear: its exact gradient.
-        jac_eq[1] = 0.0
+
+        def nodes(tangent: np.ndarray) -> np.ndarray:
+            return tangent.reshape(n, -1)[:, unique]
+
+        weight_rate = (-np.sin(v["theta"])[None] * t["theta"]
+                       + np.sign(v["h_sigma"])[None] * t["h_sigma"])
+        parts = [-nodes(t["load"]) / (o.max_load * self._load_scale),
+                 nodes(t["load"] - self._contact_margin * weight_rate),
+                 -nodes(t["kh"]), nodes(t["w"]) / self.v0**2]
+        if o.width is not None:
+            parts.append(-t["x"][:, -1, -1][:, None] / self.height)
+        if o.pump is not None:
+            rate = nodes(t["h_sigma"]) / o.pump.rate_limit
+            parts += [-rate, rate]
+        jac_ineq = np.concatenate(parts, axis=1).T
+        jac_eq = np.zeros((2, n))
+        jac_eq[0] = t["y"][:, -1, -1] / self.height
         jac_eq[1, self.layout.coefficients] = self.model.omega
+        jac_f = -t["w"][:, -1, -1] / self.v0**2
         return self._remember(key, (jac_f, jac_eq, jac_ineq))
 
     def violation(self, z: np.ndarray) -> tuple[float, str]:
