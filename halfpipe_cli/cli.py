@@ -389,7 +389,10 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--starts", type=int, help="Direct: number of starts (default 6).")
 @click.option("--max-iterations", type=int, help="Direct: SLSQP iterations per start "
                                                  "(default 200).")
-@click.option("--basis", type=int, help="Direct: curvature coefficients (default 12).")
+@click.option("--basis", type=int, help="Direct: curvature coefficients (default 21).")
+@click.option("--refine", type=int,
+              help="Direct: refinements of the basis, intervals doubled (default 1; stops "
+                   "when the air height changes by < 0.1 mm).")
 @click.option("--optimise-pumping", is_flag=True,
               help="Direct: optimise h(s) too, within --h-min/--h-max and --rate-limit.")
 @click.option("--h-min", type=scenario_number("pumping", "h_min"),
@@ -411,8 +414,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="No progress bar and no summary (warnings still go to stderr).")
 def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
              integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
-             seed, starts, max_iterations, basis, optimise_pumping, h_min, h_max, rate_limit,
-             pump_degree, json_target, csv_target, plot_target, quiet) -> None:
+             seed, starts, max_iterations, basis, refine, optimise_pumping, h_min, h_max,
+             rate_limit, pump_degree, json_target, csv_target, plot_target, quiet) -> None:
     """Design a ramp for the most air, and ride every design again under exact physics."""
     from halfpipe_cli.optimisation import optimise as run
     from halfpipe_cli.optimise_plots import plot_optimisation
@@ -433,7 +436,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
                      integrand=integrand, end_time=end_time,
                      free_end_time=free_end_time or None, expand_at=expand_at,
                      max_load=max_load, width=width, radius_margin=radius_margin, seed=seed,
-                     starts=starts, max_iterations=max_iterations, basis=basis,
+                     starts=starts, max_iterations=max_iterations, basis=basis, refine=refine,
                      optimise_pumping=optimise_pumping or None, h_min=h_min, h_max=h_max,
                      rate_limit=rate_limit, pump_degree=pump_degree, progress=progress)
     finally:

@@ -65,7 +65,15 @@ DEGREE = 5
 #: Defaults of :class:`DirectOptions` (documented in docs/optimise.md).
 DEFAULT_MAX_LOAD = 5.0
 DEFAULT_RADIUS_MARGIN = 0.2
-DEFAULT_BASIS = 12
+DEFAULT_BASIS = 21
+#: Refinement of the optimum (the basis's intervals doubled, warm-started) until the air
+#: height changes by less than REFINE_TOLERANCE (m), at most DEFAULT_REFINE times.
+DEFAULT_REFINE = 1
+REFINE_TOLERANCE = 1e-4
+#: Fresh starts per refinement level, besides the coarser optimum.
+REFINE_STARTS = 2
+#: The largest curvature basis a refinement reaches (``--basis`` itself stops at 40).
+MAX_BASIS = 96
 DEFAULT_STARTS = 6
 DEFAULT_MAX_ITERATIONS = 200
 DEFAULT_PUMP_DEGREE = 8
@@ -107,8 +115,8 @@ class Layout:
     pump_degree: int = 0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.curvature, int) and 6 <= self.curvature <= 40):
-            raise InputError(f"the curvature basis needs 6 to 40 coefficients, got "
+        if not (isinstance(self.curvature, int) and 6 <= self.curvature <= MAX_BASIS):
+            raise InputError(f"the curvature basis needs 6 to {MAX_BASIS} coefficients, got "
                              f"{self.curvature!r}")
         if not (isinstance(self.pump_degree, int) and 0 <= self.pump_degree <= 12):
             raise InputError(f"the pumping polynomial's degree must be 0 to 12, got "
@@ -410,8 +418,13 @@ class DirectOptions:
     basis: int = DEFAULT_BASIS
     pump: PumpBounds | None = None
     pump_degree: int = DEFAULT_PUMP_DEGREE
+    refine: int = DEFAULT_REFINE
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.refine, int) and not isinstance(self.refine, bool)
+                and 0 <= self.refine <= 4):
+            raise InputError(f"--refine: expected a whole number from 0 to 4, got "
+                             f"{self.refine!r}")
         for name, value in (("--max-load", self.max_load),
                             ("--radius-margin", self.radius_margin)):
             if not (isinstance(value, int | float) and math.isfinite(value)):
@@ -438,7 +451,7 @@ class DirectOptions:
                                           and 1 <= self.pump_degree <= 12):
             raise InputError(f"--pump-degree: expected a whole number from 1 to 12, got "
                              f"{self.pump_degree!r}")
-        if not (isinstance(self.basis, int) and 6 <= self.basis <= 40):
+        if not (isinstance(self.basis, int) and 6 <= self.basis <= MAX_BASIS):
             raise InputError(f"--basis: expected a whole number from 6 to 40, got "
                              f"{self.basis!r}")
         Layout(self.basis, self.pump_degree if self.pump else 0)
@@ -453,7 +466,8 @@ class DirectOptions:
                 "max_iterations": self.max_iterations, "basis": self.basis,
                 "optimise_pumping": self.pump is not None,
                 "pump_bounds": self.pump.to_dict() if self.pump else None,
-                "pump_degree": self.pump_degree if self.pump else None}
+                "pump_degree": self.pump_degree if self.pump else None,
+                "refine": self.refine, "refine_tolerance": REFINE_TOLERANCE}
 
 
 @dataclass(frozen=True)
@@ -585,10 +599,18 @@ class DirectSolution:
     options: DirectOptions
     layout: Layout
     z: tuple[float, ...] = ()
+    #: The refinement: (coefficients, inner air height) per basis, coarse to fine.
+    refinement: tuple[tuple[int, float], ...] = ()
+    #: Estimated discretisation error of ``air_height`` (m): Richardson's estimate of
+    #: the distance to the limit of the refinement, from its last three air heights.
+    discretisation_error: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         return {"converged": self.converged, "message": self.message,
                 "air_height_inner_model": self.air_height, "violation": self.violation,
+                "discretisation_error_estimate": self.discretisation_error,
+                "refinement": [{"basis": n, "air_height_inner_model": a}
+                               for n, a in self.refinement],
                 "iterations": self.iterations, "evaluations": self.evaluations,
                 "seconds": self.seconds, "options": self.options.to_dict(),
                 "layout": self.layout.to_dict(), "z": list(self.z),
@@ -781,6 +803,41 @@ class DirectProblem:
         jac_f = -t["w"][:, -1, -1] / self.v0**2
         return self._remember(key, (jac_f, jac_eq, jac_ineq))
 
+    def kkt(self, z: np.ndarray, active_tolerance: float = 1e-6) -> dict[str, float]:
+        """The Karush-Kuhn-Tucker conditions at z (minimising the scaled objective).
+
+        The multipliers of the equalities (free) and of the active inequalities and
+        bounds (≥ 0, by non-negative least squares) that best satisfy
+        ∇f = Σ μ_i ∇c_i; returns the stationarity residual |∇f − Σ μ_i ∇c_i| relative to
+        |∇f|, the largest violation, the number of active constraints and the largest
+        |μ_i c_i| (complementary slackness over every inequality).
+        """
+        from scipy.optimize import nnls
+
+        z = np.asarray(z, dtype=float)
+        f, eq, ineq = self._point(z)
+        jac_f, jac_eq, jac_ineq = self._jacobian(z)
+        lower = np.array([b[0] if b[0] is not None else -np.inf for b in self.bounds()])
+        upper = np.array([b[1] if b[1] is not None else np.inf for b in self.bounds()])
+        rows = [jac_eq, -jac_eq]
+        values = [np.zeros(len(eq)), np.zeros(len(eq))]
+        active = ineq <= active_tolerance
+        rows.append(jac_ineq[active])
+        values.append(ineq[active])
+        eye = np.eye(len(z))
+        at_lower, at_upper = z - lower <= active_tolerance, upper - z <= active_tolerance
+        rows += [eye[at_lower], -eye[at_upper]]
+        values += [(z - lower)[at_lower], (upper - z)[at_upper]]
+        gradients = np.vstack(rows)
+        multipliers, residual = nnls(gradients.T, jac_f, maxiter=50 * len(gradients))
+        start = 2 * len(eq)
+        slack = np.concatenate(values[2:])
+        return {"stationarity": float(residual / max(np.linalg.norm(jac_f), 1e-300)),
+                "violation": float(max(np.max(np.abs(eq)), max(0.0, -np.min(ineq)))),
+                "active": int(len(gradients) - start),
+                "complementarity": float(np.max(np.abs(multipliers[start:] * slack),
+                                                initial=0.0))}
+
     def violation(self, z: np.ndarray) -> tuple[float, str]:
         """Largest constraint violation at z (scaled units) and what it is."""
         _, eq, ineq = self._point(z)
@@ -956,13 +1013,61 @@ class DirectProblem:
                                   o, self.layout)
         # The best by the compiled ride's air height; ties go to the earlier start.
         best = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
-        design = self.design(best.z)
         message = (f"{len(accepted)} of {len(results)} starts converged to a feasible "
                    f"optimum; best from start {best.index + 1}/{len(results)} ({best.kind}): "
                    f"{best.message}")
-        return DirectSolution(True, message, design, best.air_height, best.violation,
-                              total_iterations, total_evaluations, seconds, tuple(results), o,
-                              self.layout, best.z)
+        history = [(self.layout.curvature, best.air_height)]
+        final, best, levels, note = self.refine(best, progress)
+        history += [(n, r.air_height) for n, r in levels]
+        levels = [r for _, r in levels]
+        iterations = total_iterations + sum(r.iterations for r in levels)
+        evaluations = total_evaluations + sum(r.evaluations for r in levels)
+        return DirectSolution(True, message + note, final.design(best.z), best.air_height,
+                              best.violation, iterations, evaluations,
+                              time.perf_counter() - started, tuple(results) + tuple(levels),
+                              o, final.layout, best.z, tuple(history),
+                              discretisation_error(tuple(a for _, a in history)))
+
+    def refine(self, best: StartResult, progress=None
+               ) -> tuple[DirectProblem, StartResult, list[tuple[int, StartResult]], str]:
+        """Double the basis's intervals until the air height changes by less than
+        REFINE_TOLERANCE or ``options.refine`` refinements are done. Each level starts
+        from the coarser optimum (exactly representable on the finer knots) and from
+        REFINE_STARTS fresh starts (the circle, random shapes: on a finer basis the
+        problem has more local optima); the best accepted is kept. Returns the finest
+        problem, its optimum, every level's (basis, best result) and a note."""
+        import dataclasses
+
+        problem, levels, previous = self, [], best.air_height
+        for _ in range(self.options.refine):
+            n = DEGREE + 2 * (problem.layout.curvature - DEGREE)
+            if n > MAX_BASIS:
+                break
+            options = dataclasses.replace(self.options, basis=n, starts=REFINE_STARTS)
+            finer = DirectProblem(self.pumping, v0=self.v0, mass=self.mass, g=self.g,
+                                  height=self.height, options=options)
+            ell, c, b = problem.layout.unpack(np.asarray(best.z))
+            points = [(f"basis {n}, from basis {problem.layout.curvature}",
+                       finer.layout.pack(ell, refined_coefficients(c, n), b))]
+            points += [(f"basis {n}, {kind}", z) for kind, z in finer.start_points()]
+            results = [finer._judge(finer.solve_start(i, kind, z0, progress), progress)
+                       for i, (kind, z0) in enumerate(points)]
+            accepted = [r for r in results if r.accepted]
+            if not accepted:
+                return problem, best, levels, (f"; no start on basis {n} was accepted "
+                                               f"({results[0].reason}), basis "
+                                               f"{problem.layout.curvature} kept")
+            result = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
+            spent = dataclasses.replace(result, iterations=sum(r.iterations for r in results),
+                                        evaluations=sum(r.evaluations for r in results),
+                                        seconds=sum(r.seconds for r in results))
+            levels.append((n, spent))
+            problem, best = finer, result
+            if abs(result.air_height - previous) < REFINE_TOLERANCE:
+                break
+            previous = result.air_height
+        note = (f"; refined to basis {problem.layout.curvature}" if levels else "")
+        return problem, best, levels, note
 
     def fine_model(self) -> ArcLengthRide:
         """The inner model on 8 times as many panels (to look between the nodes)."""
@@ -1030,6 +1135,34 @@ class DirectProblem:
         return _replace(result, check_outcome=summary.outcome,
                         check_air_height=summary.air_height,
                         check_load=summary.max_normal_load_g, accepted=True)
+
+
+def refined_coefficients(c: np.ndarray, n: int) -> np.ndarray:
+    """The coefficients on n quintic B-splines of the spline with coefficients c (exact
+    when the finer knots contain the coarser ones: a least-squares fit at many points)."""
+    s = np.linspace(0.0, 1.0, 8 * n + 1)
+    coarse = _basis_matrices(len(c), s)[0] @ np.asarray(c, dtype=float)
+    fine = _basis_matrices(n, s)[0]
+    return np.linalg.lstsq(fine, coarse, rcond=None)[0]
+
+
+def discretisation_error(air: tuple[float, ...]) -> float:
+    """Estimated distance of the last air height to the limit of the refinement (m).
+
+    With three levels (intervals halved each time) and a contracting sequence of
+    differences d₁, d₂ (ratio r = d₂/d₁ in (0, 1)), Richardson's geometric tail
+    |d₂| r/(1 − r); otherwise the last difference |d₂|, and NaN for a single level.
+    """
+    if len(air) < 2:
+        return math.nan
+    last = abs(air[-1] - air[-2])
+    if len(air) < 3:
+        return last
+    d1, d2 = air[-2] - air[-3], air[-1] - air[-2]
+    ratio = d2 / d1 if d1 != 0 else math.inf
+    if 0 < ratio < 1:
+        return max(last * ratio / (1 - ratio), 0.0)
+    return last
 
 
 def _replace(result: StartResult, **changes: Any) -> StartResult:

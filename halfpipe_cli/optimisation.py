@@ -38,6 +38,7 @@ from halfpipe_cli.direct import (
     DEFAULT_PUMP_DEGREE,
     DEFAULT_RADIUS_MARGIN,
     DEFAULT_RATE_LIMIT,
+    DEFAULT_REFINE,
     DEFAULT_STARTS,
     DirectOptions,
     DirectProblem,
@@ -369,6 +370,8 @@ class Optimisation:
                          f"{end}: {c.message}")
             if c.check.pumping is not p.pumping:
                 lines.append(f"{c.method} pumping: h(s) = {c.check.pumping.formula()}")
+            if c.method == "direct" and c.details.get("refinement"):
+                lines.append(direct_discretisation_line(c.details))
         columns = [("baseline", self.baseline, None)] + [(c.method, c.check, c)
                                                          for c in self.candidates]
         lines += ["", "  exact model" + " " * 14 + "".join(f"{n:>16}" for n, _, _ in columns)]
@@ -706,6 +709,17 @@ def _ride_before(ramp: Ramp, pumping: Pumping, kwargs: Mapping[str, Any],
 # --- the direct method ----------------------------------------------------------------
 
 
+def direct_discretisation_line(details: Mapping[str, Any]) -> str:
+    """The direct optimum's air height per basis and its estimated discretisation error."""
+    levels = ", ".join(f"{r['basis']}: {r['air_height_inner_model']:.5f} m"
+                       for r in details["refinement"])
+    error = details["discretisation_error_estimate"]
+    estimate = (f"estimated discretisation error {error * 1e3:.3g} mm" if math.isfinite(error)
+                else "no estimate (one basis)")
+    return f"direct discretisation: air height by basis {levels}; {estimate}"
+
+
+
 def direct_candidate(problem: Problem, options: DirectOptions,
                      progress: Callable[[Progress], None] | None = None) -> Candidate:
     """Run the direct optimiser and ride its optimum again.
@@ -863,7 +877,8 @@ def _check(section: str, key: str, value: Any, flag: str) -> Any:
 
 
 _EL_ONLY = ("integrand", "end_time", "free_end_time", "expand_at")
-_DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "optimise_pumping",
+_DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "refine",
+                "optimise_pumping",
                 "h_min", "h_max", "rate_limit", "pump_degree", "width")
 
 
@@ -919,7 +934,8 @@ def direct_options(merged: Scenario, problem: Problem) -> DirectOptions:
         width=problem.width, starts=int(v.get("starts", DEFAULT_STARTS)),
         seed=int(v.get("seed", 0)), max_iterations=int(v.get("max_iterations",
                                                                DEFAULT_MAX_ITERATIONS)),
-        basis=int(v.get("basis", DEFAULT_BASIS)), pump=pump,
+        basis=int(v.get("basis", DEFAULT_BASIS)), refine=int(v.get("refine", DEFAULT_REFINE)),
+        pump=pump,
         pump_degree=int(v.get("pump_degree", DEFAULT_PUMP_DEGREE)))
 
 
@@ -931,7 +947,7 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     overrides: dict[str, dict[str, Any]] = {"variational": {}, "ramp": {}, "pumping": {}}
     v = overrides["variational"]
     for key in ("method", "height", "integrand", "end_time", "max_load", "seed",
-                "radius_margin", "starts", "max_iterations", "basis", "pump_degree"):
+                "radius_margin", "starts", "max_iterations", "basis", "refine", "pump_degree"):
         value = options.get(key)
         if value is not None:
             v[key] = _check("variational", key, value, "--" + key.replace("_", "-"))
@@ -964,7 +980,8 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
              max_load: float | None = None, width: float | None = None,
              radius_margin: float | None = None, seed: int | None = None,
              starts: int | None = None, max_iterations: int | None = None,
-             basis: int | None = None, optimise_pumping: bool | None = None,
+             basis: int | None = None, refine: int | None = None,
+             optimise_pumping: bool | None = None,
              h_min: float | None = None, h_max: float | None = None,
              rate_limit: float | None = None, pump_degree: int | None = None,
              progress: Callable[[Progress], None] | None = None) -> Optimisation:
@@ -997,6 +1014,9 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
     width, radius_margin, seed, starts, max_iterations, basis
         Direct only: largest width x(L) (m), κh ≤ 1 − margin, the random starts' seed,
         the number of starts, SLSQP iterations per start, curvature coefficients.
+    refine
+        Direct only: how many times the basis's intervals are doubled from ``basis``
+        (default 1; stops early when the air height changes by < 0.1 mm).
     optimise_pumping, h_min, h_max, rate_limit, pump_degree
         Direct only: optimise h(σ) too, within [h_min, h_max] (default: the given law's
         range over 0 ≤ y ≤ H), |dh/dσ| ≤ rate_limit (default 0.25), as a polynomial of
@@ -1023,7 +1043,8 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
                "end_time": end_time, "free_end_time": free_end_time, "expand_at": expand_at,
                "max_load": max_load, "width": width, "radius_margin": radius_margin,
                "seed": seed, "starts": starts, "max_iterations": max_iterations,
-               "basis": basis, "optimise_pumping": optimise_pumping, "h_min": h_min,
+               "basis": basis, "refine": refine, "optimise_pumping": optimise_pumping,
+               "h_min": h_min,
                "h_max": h_max, "rate_limit": rate_limit, "pump_degree": pump_degree}
     merged = merge(base, options)
     chosen = Method(merged.get("variational", "method", Method.DIRECT.value))
