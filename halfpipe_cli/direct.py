@@ -599,8 +599,11 @@ class DirectSolution:
     options: DirectOptions
     layout: Layout
     z: tuple[float, ...] = ()
-    #: The refinement: (coefficients, inner air height) per basis, coarse to fine.
-    refinement: tuple[tuple[int, float], ...] = ()
+    #: The refinement: (coefficients, best accepted start) per refined basis.
+    refinement: tuple[tuple[int, StartResult], ...] = ()
+    #: The inner air height per basis, coarse to fine (the multi-start's, then each
+    #: refinement's).
+    air_by_basis: tuple[tuple[int, float], ...] = ()
     #: Estimated discretisation error of ``air_height`` (m): Richardson's estimate of
     #: the distance to the limit of the refinement, from its last three air heights.
     discretisation_error: float = math.nan
@@ -610,7 +613,8 @@ class DirectSolution:
                 "air_height_inner_model": self.air_height, "violation": self.violation,
                 "discretisation_error_estimate": self.discretisation_error,
                 "refinement": [{"basis": n, "air_height_inner_model": a}
-                               for n, a in self.refinement],
+                               for n, a in self.air_by_basis],
+                "refinement_starts": [{"basis": n, **r.to_dict()} for n, r in self.refinement],
                 "iterations": self.iterations, "evaluations": self.evaluations,
                 "seconds": self.seconds, "options": self.options.to_dict(),
                 "layout": self.layout.to_dict(), "z": list(self.z),
@@ -1019,13 +1023,12 @@ class DirectProblem:
         history = [(self.layout.curvature, best.air_height)]
         final, best, levels, note = self.refine(best, progress)
         history += [(n, r.air_height) for n, r in levels]
-        levels = [r for _, r in levels]
-        iterations = total_iterations + sum(r.iterations for r in levels)
-        evaluations = total_evaluations + sum(r.evaluations for r in levels)
+        iterations = total_iterations + sum(r.iterations for _, r in levels)
+        evaluations = total_evaluations + sum(r.evaluations for _, r in levels)
         return DirectSolution(True, message + note, final.design(best.z), best.air_height,
                               best.violation, iterations, evaluations,
-                              time.perf_counter() - started, tuple(results) + tuple(levels),
-                              o, final.layout, best.z, tuple(history),
+                              time.perf_counter() - started, tuple(results),
+                              o, final.layout, best.z, tuple(levels), tuple(history),
                               discretisation_error(tuple(a for _, a in history)))
 
     def refine(self, best: StartResult, progress=None

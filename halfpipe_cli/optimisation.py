@@ -747,7 +747,8 @@ def direct_candidate(problem: Problem, options: DirectOptions,
         raise SolverError(f"the direct optimum exceeds the load limit when ridden again "
                           f"({exact.max_normal_load_g:.6g} g > {options.max_load:g} g)")
     tr = exact.trajectory
-    best = next(s for s in solution.starts if s.accepted and tuple(s.z) == tuple(solution.z))
+    best = next(s for s in solution.starts + tuple(r for _, r in solution.refinement)
+                if s.accepted and tuple(s.z) == tuple(solution.z))
     details = solution.to_dict()
     details["inner_vs_exact_air_height"] = solution.air_height - exact.exit.air_height
     return Candidate(

@@ -1,0 +1,85 @@
+"""The direct method's optimum: the KKT conditions hold there (with the exact gradients),
+and the discretisation error it reports bounds the change on a finer basis."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from halfpipe_cli.direct import (
+    DirectOptions,
+    DirectProblem,
+    discretisation_error,
+    refined_coefficients,
+)
+from halfpipe_cli.pumping import Pumping
+
+G = 9.81
+LAW = "0.5 + 0.5*(atan(2*(y - 1))/pi + 0.5)"
+
+
+def _problem(**options) -> DirectProblem:
+    return DirectProblem(Pumping.from_expression(LAW, "test law"), v0=9.0, mass=70.0, g=G,
+                         height=3.5, options=DirectOptions(max_load=6.5, **options))
+
+
+@pytest.fixture(scope="module")
+def local_optimum():
+    problem = _problem(basis=10, starts=1, refine=0)
+    kind, z0 = problem.start_points()[0]
+    result = problem.solve_start(0, kind, z0)
+    assert result.success
+    return problem, np.array(result.z), z0
+
+
+def test_kkt_conditions_hold_at_the_optimum(local_optimum):
+    problem, z, _ = local_optimum
+    kkt = problem.kkt(z)
+    assert kkt["violation"] < 1e-8
+    # ∇f lies in the cone of the active constraints' gradients (multipliers ≥ 0).
+    assert kkt["stationarity"] < 1e-6
+    assert kkt["complementarity"] < 1e-6
+    assert kkt["active"] >= 2
+
+
+def test_kkt_conditions_fail_away_from_the_optimum(local_optimum):
+    """The same check rejects the start (not an optimum): the test can fail."""
+    problem, z, z0 = local_optimum
+    # The start and a point halfway to the optimum: neither is stationary.
+    for point in (z0, (z0 + z) / 2):
+        kkt = problem.kkt(point)
+        assert kkt["stationarity"] > 1e-3 or kkt["violation"] > 1e-6
+
+
+def test_refined_coefficients_represent_the_same_curvature():
+    from halfpipe_cli.direct import _basis_matrices
+
+    rng = np.random.default_rng(2)
+    c = rng.uniform(0.2, 2.0, 9)
+    fine = refined_coefficients(c, 5 + 2 * 4)
+    s = np.linspace(0.0, 1.0, 577)
+    np.testing.assert_allclose(_basis_matrices(13, s)[0] @ fine, _basis_matrices(9, s)[0] @ c,
+                               atol=1e-12)
+
+
+def test_discretisation_error_is_the_geometric_tail():
+    # Errors 1/2^k of a limit of 1: a_k = 1 - 2^-k; the tail from a_3 is exactly 2^-3.
+    air = tuple(1 - 2.0**-k for k in (1, 2, 3))
+    assert discretisation_error(air) == pytest.approx(2.0**-3, rel=1e-12)
+    assert math.isnan(discretisation_error((1.0,)))
+    assert discretisation_error((1.0, 1.5)) == 0.5
+
+
+def test_reported_error_bounds_the_change_on_a_finer_basis():
+    """Solved on bases 8 → 11 → 17 (error reported), then refined once more to 29: the
+    change from 17 to 29 is within the reported estimate."""
+    solution = _problem(basis=8, starts=2, refine=2).solve()
+    assert solution.converged
+    assert [n for n, _ in solution.air_by_basis] == [8, 11, 17]
+    estimate = solution.discretisation_error
+    assert math.isfinite(estimate) and estimate > 0
+    finer = _problem(basis=8, starts=2, refine=3).solve()
+    assert [n for n, _ in finer.air_by_basis][-1] == 29
+    assert abs(finer.air_height - solution.air_height) <= estimate
