@@ -1,9 +1,13 @@
 """Optimisation benchmarks: ``halfpipe optimise`` on the default problem.
 
-* direct: the whole :func:`halfpipe_cli.optimise` call (6 starts, 12 curvature
-  coefficients, the baseline, the compiled check of every start's optimum and the
+* direct: the whole :func:`halfpipe_cli.optimise` call (6 starts, 21 curvature
+  coefficients refined once to 37, the baseline, the compiled check of every start's optimum and the
   re-simulation of the best with both models) -- target <= 30 s; the whole CLI process;
   what one SLSQP iteration and one inner-model ride cost, against one compiled ride.
+* direct vs CasADi: the direct method with its defaults against CasADi + IPOPT
+  (trapezoidal collocation, N = 300, :mod:`bench.casadi_collocation`) on the exact-model
+  problem H = 3.5 m, v0 = 9 m/s, h = 0.5 + 0.5 (atan(2(y - 1))/pi + 0.5), 6.5 g: time
+  and air height side by side (skipped with a note without CasADi).
 * euler-lagrange, the real solver on the default problem: the solver alone and the whole
   ``optimise()`` call, Taylor (target <= 2 s) and full (target <= 20 s) integrands, fixed
   and free T -- a case without an extremal is reported with the solver's reason instead
@@ -37,14 +41,14 @@ def direct_rows() -> list[Row]:
     solver_seconds = details["seconds"]
     comparison = result.comparison(candidate)
     rows = [
-        Row(GROUP, "direct, default problem: optimise() (6 starts, basis 12)", seconds, "s",
+        Row(GROUP, "direct, default problem: optimise() (6 starts, basis 21 -> 37)", seconds, "s",
             "<= 30 s", f"air {candidate.check.exact.exit.air_height:.4f} m vs baseline "
             f"{result.baseline.exact.exit.air_height:.4f} m, peak "
             f"{candidate.check.exact.max_normal_load_g:.4f} g"),
         Row(GROUP, "direct: SLSQP starts and their compiled checks", solver_seconds, "s", "",
             f"{iterations} iterations, {evaluations} inner rides"),
         Row(GROUP, "direct: per SLSQP iteration", solver_seconds / max(iterations, 1) * 1e3,
-            "ms", "", "one batched central-difference Jacobian (2n rides) + the QP"),
+            "ms", "", "one exact Jacobian (forward sensitivities) + the QP"),
         Row(GROUP, "direct: gain over the baseline = extra work / mg",
             comparison["air_height_gain"], "m", "",
             f"ΔW/mg = {comparison['gain_from_work']:.6f} m"),
@@ -185,5 +189,57 @@ def euler_lagrange_rows() -> list[Row]:
     return rows
 
 
+#: The exact-model problem of the optimiser comparison: H = 3.5 m, v0 = 9 m/s, 6.5 g.
+SIDE_BY_SIDE_LAW = "0.5 + 0.5*(atan(2*(y - 1))/pi + 0.5)"
+SIDE_BY_SIDE = {"height": 3.5, "v0": 9.0, "max_load": 6.5}
+COLLOCATION_NODES = 300
+
+
+def direct_versus_casadi_rows() -> list[Row]:
+    """The direct method with its defaults against CasADi + IPOPT (trapezoidal
+    collocation, N = 300) on the same exact-model problem; skipped with a note when
+    CasADi is not installed (``pip install .[bench]``)."""
+    import sympy as sp
+
+    from halfpipe_cli import optimise
+    from halfpipe_cli.expr import symbol
+
+    label = "direct vs CasADi: "
+    optimise(starts=1, basis=8, refine=0)            # warm: native module, pumping law
+    started = time.perf_counter()
+    result = optimise(h=SIDE_BY_SIDE_LAW, **SIDE_BY_SIDE)
+    seconds = time.perf_counter() - started
+    direct = result["direct"]
+    air, error = direct.objective, direct.details["discretisation_error_estimate"]
+    rows = [Row(GROUP, label + "halfpipe optimise() with its defaults", seconds, "s", "",
+                f"air {air:.5f} m (inner model), estimated discretisation error "
+                f"{error * 1e3:.3g} mm, bases "
+                + ", ".join(str(r["basis"]) for r in direct.details["refinement"]))]
+    from bench.casadi_collocation import solve
+
+    try:
+        import casadi  # noqa: F401
+    except ImportError:
+        return rows + [Row(GROUP, label + "CasADi + IPOPT", math.nan, "s", "",
+                           "skipped: casadi is not installed (pip install .[bench])")]
+    y = symbol("y")
+    law = sp.Rational(1, 2) + sp.Rational(1, 2) * (sp.atan(2 * (y - 1)) / sp.pi
+                                                   + sp.Rational(1, 2))
+    started = time.perf_counter()
+    reference = solve(law, y, g=9.81, nodes=COLLOCATION_NODES, **SIDE_BY_SIDE)
+    casadi_seconds = time.perf_counter() - started
+    rows += [
+        Row(GROUP, label + f"CasADi + IPOPT, trapezoidal N = {COLLOCATION_NODES}",
+            casadi_seconds, "s", "", f"air {reference.air_height:.5f} m, "
+            f"{reference.iterations} iterations ({reference.status}); IPOPT alone "
+            f"{reference.seconds:.3g} s"),
+        Row(GROUP, label + "air height, direct / CasADi", 100 * air / reference.air_height,
+            "%", ">= 99.5 %", "the collocation optimum as the best achievable"),
+        Row(GROUP, label + "time, direct / CasADi", seconds / casadi_seconds, "x", "<= 0.5 x",
+            "CasADi's time includes building the NLP"),
+    ]
+    return rows
+
+
 def run() -> list[Row]:
-    return direct_rows() + euler_lagrange_rows()
+    return direct_rows() + direct_versus_casadi_rows() + euler_lagrange_rows()
