@@ -405,6 +405,10 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="Direct, optimised pumping: largest |dh/ds| (default 0.25).")
 @click.option("--pump-degree", type=int,
               help="Direct, optimised pumping: degree of the polynomial h(s) (default 8).")
+@click.option("--tradeoff", metavar="NAME=LO:HI:N",
+              help="Direct: the Pareto front of air height against a requirement, N "
+                   "values from LO to HI (max-load=4:7:7), warm-started along the front; "
+                   "--json/--csv give the front, --plot the front and its ramps.")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-",
               help="Write the ramps' points as CSV.")
@@ -415,7 +419,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
              integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
              seed, starts, max_iterations, basis, refine, optimise_pumping, h_min, h_max,
-             rate_limit, pump_degree, json_target, csv_target, plot_target, quiet) -> None:
+             rate_limit, pump_degree, tradeoff, json_target, csv_target, plot_target,
+             quiet) -> None:
     """Design a ramp for the most air, and ride every design again under exact physics."""
     from halfpipe_cli.optimisation import optimise as run
     from halfpipe_cli.optimise_plots import plot_optimisation
@@ -429,6 +434,24 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     if plot_target is not None:
         plot_format(plot_target, targets["plot"][0])
     progress = None if quiet else _ProgressLine()
+    if tradeoff is not None:
+        from halfpipe_cli.tradeoff import parse_tradeoff, plot_tradeoff
+        from halfpipe_cli.tradeoff import tradeoff as front
+
+        parse_tradeoff(tradeoff)
+        try:
+            result = front(tradeoff, method=method, preset=preset, scenario=scenario_file,
+                           height=height, v0=v0, mass=mass, g=g, h=h, pump=pump,
+                           pump_params=list(pump_params) or None, origin=origin,
+                           max_load=max_load, width=width, radius_margin=radius_margin,
+                           seed=seed, starts=starts, max_iterations=max_iterations,
+                           basis=basis, refine=refine, progress=progress)
+        finally:
+            if progress is not None:
+                progress.close()
+        report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
+                                            plot_tradeoff))
+        return
     try:
         result = run(method=method, preset=preset, scenario=scenario_file, height=height,
                      v0=v0, mass=mass, g=g, h=h, pump=pump,

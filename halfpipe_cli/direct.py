@@ -313,6 +313,17 @@ class ArcLengthRide:
         keep[-1, -1] = True
         self.unique = keep.ravel()
 
+    @property
+    def parameters(self) -> tuple[float, ...]:
+        """The parameters of ``arc_length_coefficients`` and ``arc_length_state`` (and of
+        their emitted Jacobians, which take the same)."""
+        return (self.g, DENOMINATOR_FLOOR)
+
+    @property
+    def start_parameters(self) -> tuple[float, ...]:
+        """The parameters of ``arc_length_start`` (and its Jacobian)."""
+        return (DENOMINATOR_FLOOR,)
+
     def _cumulative(self, f: np.ndarray, length: np.ndarray) -> np.ndarray:
         """∫_0^σ f dσ at every node for a batch f of shape (k, panels, nodes)."""
         local = np.einsum("bpj,ij->bpi", f, self._S) * self._half[None, :, None]
@@ -352,17 +363,17 @@ class ArcLengthRide:
                                                        kappa=kappa.ravel()), sigma.ravel())
             h, h_sigma, h_sigma2 = (along[:, i].reshape(shape) for i in range(3))
         a, rhs, d = self._emitted("arc_length_coefficients", (theta, kappa, h, h_sigma),
-                                  (g, DENOMINATOR_FLOOR))
+                                  self.parameters)
         A = np.minimum(self._cumulative(a, length), 50.0)
         w0 = self._emitted("arc_length_start", (kappa[:, :1, :1], h[:, :1, :1],
                                                 h_sigma[:, :1, :1],
                                                 np.full((k, 1, 1), self.v0)),
-                           (DENOMINATOR_FLOOR,))[0]
+                           self.start_parameters)[0]
         integral = self._cumulative(rhs * np.exp(-A), length)
         w = np.exp(A) * (w0 + integral)
         _, _, force, kh, air = self._emitted(
             "arc_length_state", (theta, kappa, kappa_s, h, h_sigma, h_sigma2, w),
-            (g, DENOMINATOR_FLOOR))
+            self.parameters)
         return {"sigma": sigma, "kappa": kappa, "theta": theta, "x": x, "y": y, "h": h,
                 "h_sigma": h_sigma, "kh": kh, "w": w, "load": force / g,
                 "length": length, "air": air[:, -1, -1],
@@ -984,12 +995,24 @@ class DirectProblem:
                               g=self.g)
         return problem.run()
 
-    def solve(self, progress: Callable[[Progress], None] | None = None) -> DirectSolution:
-        """Every start, each local optimum checked in compiled code; the best accepted."""
+    def warm_start(self, design: DirectDesign) -> np.ndarray:
+        """z of a design from another solve (its curvature fitted to this basis)."""
+        c = refined_coefficients(np.asarray(design.coefficients), self.layout.curvature)
+        c = c / (self.model.omega @ c)
+        b = np.asarray(design.pump[1:]) if self.layout.pump_degree else None
+        if b is not None and len(b) != self.layout.pump_degree:
+            b = np.full(self.layout.pump_degree, self.h_start)
+        return self.layout.pack(design.length / self.height, c, b)
+
+    def solve(self, progress: Callable[[Progress], None] | None = None,
+              warm: tuple[DirectDesign, ...] = ()) -> DirectSolution:
+        """Every start (designs ``warm`` first), each local optimum checked in compiled
+        code; the best accepted."""
         o = self.options
         started = time.perf_counter()
         results: list[StartResult] = []
-        for index, (kind, z0) in enumerate(self.start_points()):
+        points = [("warm", self.warm_start(d)) for d in warm] + self.start_points()
+        for index, (kind, z0) in enumerate(points):
             result = self.solve_start(index, kind, z0, progress)
             results.append(self._judge(result, progress))
         accepted = [r for r in results if r.accepted]

@@ -150,10 +150,8 @@ class Sensitivities:
         t.update(h=d_h, h_sigma=d_hs, h_sigma2=d_hss)
 
     def _state(self) -> None:
-        from halfpipe_cli.direct import DENOMINATOR_FLOOR
-
         m, v, t = self.model, self.values, self.tangents
-        g, params = m.g, (m.g, DENOMINATOR_FLOOR)
+        g, params = m.g, m.parameters
         coefficient_inputs = (v["theta"], v["kappa"], v["h"], v["h_sigma"])
         coefficient_tangents = tuple(t[k] for k in ("theta", "kappa", "h", "h_sigma"))
         a, rhs, _ = m._emitted("arc_length_coefficients", coefficient_inputs, params)
@@ -164,9 +162,9 @@ class Sensitivities:
         dA = np.where(capped[None], 0.0, dA)
         start = (v["kappa"][0, 0], v["h"][0, 0], v["h_sigma"][0, 0], m.v0)
         w0 = m._emitted("arc_length_start", tuple(np.atleast_1d(q) for q in start),
-                        (DENOMINATOR_FLOOR,))[0][0]
+                        m.start_parameters)[0][0]
         jac_start = _jacobian("arc_length_start", tuple(np.atleast_1d(q) for q in start),
-                              (DENOMINATOR_FLOOR,))[..., 0]
+                              m.start_parameters)[..., 0]
         d_w0 = sum(jac_start[0, j] * t[k][:, 0, 0]
                    for j, k in enumerate(("kappa", "h", "h_sigma")))
         decay = np.exp(-A)

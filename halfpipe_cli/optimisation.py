@@ -721,8 +721,10 @@ def direct_discretisation_line(details: Mapping[str, Any]) -> str:
 
 
 def direct_candidate(problem: Problem, options: DirectOptions,
-                     progress: Callable[[Progress], None] | None = None) -> Candidate:
-    """Run the direct optimiser and ride its optimum again.
+                     progress: Callable[[Progress], None] | None = None,
+                     warm: tuple[Any, ...] = ()) -> Candidate:
+    """Run the direct optimiser (also from the designs ``warm``) and ride its optimum
+    again.
 
     Raises
     ------
@@ -732,7 +734,7 @@ def direct_candidate(problem: Problem, options: DirectOptions,
     started = time.perf_counter()
     solver = DirectProblem(problem.pumping, v0=problem.v0, mass=problem.mass, g=problem.g,
                            height=problem.height, options=options)
-    solution: DirectSolution = solver.solve(progress)
+    solution: DirectSolution = solver.solve(progress, warm)
     if not solution.converged or solution.design is None:
         raise SolverError(f"the direct optimiser did not converge: {solution.message}")
     design = solution.design

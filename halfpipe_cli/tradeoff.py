@@ -1,0 +1,192 @@
+"""``halfpipe optimise --tradeoff max-load=LO:HI:N``: the Pareto front of air height
+against a requirement of a practical pipe.
+
+Along the front the direct method is solved at each value of the requirement in turn
+(N values from LO to HI, loosening), warm-started from the previous value's optimum,
+which is feasible for the looser requirement too. The front is therefore monotone: if a
+solve finds less air than the previous point's ramp, that ramp (still feasible) is kept
+and the point says so. Every point is an optimum ridden again under exact physics
+(:func:`halfpipe_cli.optimisation.direct_candidate`).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from halfpipe_cli.errors import InputError
+
+#: The requirements a front can be computed against: name -> (unit, what it limits).
+TRADEOFFS = {"max-load": ("g", "normal-load limit")}
+_RANGE = re.compile(r"^\s*([a-z-]+)\s*=\s*([^:]+):([^:]+):([^:]+)\s*$")
+MAX_POINTS = 50
+
+
+def parse_tradeoff(text: str) -> tuple[str, np.ndarray]:
+    """``NAME=LO:HI:N`` -> (name, N increasing values from LO to HI); InputError else."""
+    match = _RANGE.match(text or "")
+    if match is None:
+        raise InputError(f"--tradeoff: expected NAME=LO:HI:N (e.g. max-load=4:7:7), got "
+                         f"{text!r}")
+    name, low, high, count = match.groups()
+    if name not in TRADEOFFS:
+        raise InputError(f"--tradeoff: unknown trade-off {name!r} (known: "
+                         f"{', '.join(sorted(TRADEOFFS))})")
+    try:
+        low_value, high_value, points = float(low), float(high), int(count)
+    except ValueError:
+        raise InputError(f"--tradeoff {name}: LO and HI must be numbers and N a whole "
+                         f"number, got {low!r}, {high!r}, {count!r}") from None
+    if not (math.isfinite(low_value) and math.isfinite(high_value) and low_value > 0):
+        raise InputError(f"--tradeoff {name}: LO and HI must be finite and > 0")
+    if not high_value > low_value:
+        raise InputError(f"--tradeoff {name}: the range {low_value:g}:{high_value:g} is empty "
+                         "or decreasing (need LO < HI)")
+    if not 2 <= points <= MAX_POINTS:
+        raise InputError(f"--tradeoff {name}: N must be 2 to {MAX_POINTS}, got {points}")
+    return name, np.linspace(low_value, high_value, points)
+
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """One point of the front: the requirement's value and the best ramp found for it."""
+
+    value: float
+    candidate: Any = dataclasses.field(repr=False)   # optimisation.Candidate
+    kept_previous: bool = False
+
+    @property
+    def air_height(self) -> float:
+        return float(self.candidate.check.exact.exit.air_height)
+
+    def to_dict(self) -> dict[str, Any]:
+        c = self.candidate
+        exact = c.check.exact
+        details = c.details
+        return {"value": self.value, "air_height": self.air_height,
+                "air_height_inner_model": c.objective,
+                "discretisation_error_estimate": details.get("discretisation_error_estimate"),
+                "max_normal_load_g": float(exact.max_normal_load_g),
+                "pumping_work": float(exact.pumping_work),
+                "length": details["design"]["length"] if details.get("design") else None,
+                "width": float(c.path["x"][-1]),
+                "kept_previous": self.kept_previous}
+
+
+@dataclass(frozen=True)
+class Tradeoff:
+    """The front: air height against one requirement (plain data; rendering apart)."""
+
+    name: str
+    points: tuple[FrontPoint, ...]
+    parameters: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        unit, what = TRADEOFFS[self.name]
+        return {"tradeoff": self.name, "unit": unit, "definition": what,
+                "model": "exact (frictionless point mass), re-simulated in time",
+                "front": [p.to_dict() for p in self.points], "parameters": self.parameters}
+
+    def write_csv(self, path: str | Path) -> None:
+        """One row per point of the front (``-`` for stdout; files atomically)."""
+        from halfpipe_cli.io import output_text
+
+        keys = ("value", "air_height", "air_height_inner_model",
+                "discretisation_error_estimate", "max_normal_load_g", "pumping_work", "length",
+                "width", "kept_previous")
+        with output_text(path, newline="", what="--csv") as handle:
+            writer = csv.writer(handle, lineterminator="\n")
+            writer.writerow([self.name if k == "value" else k for k in keys])
+            for point in self.points:
+                row = point.to_dict()
+                writer.writerow([repr(row[k]) if isinstance(row[k], float) else row[k]
+                                 for k in keys])
+
+    def table(self) -> str:
+        unit, what = TRADEOFFS[self.name]
+        lines = [f"trade-off: air height against the {what} ({unit}), direct method"]
+        for p in self.points:
+            note = " (the previous ramp: no better one found)" if p.kept_previous else ""
+            lines.append(f"  {self.name} {p.value:8.4g} {unit}: air {p.air_height:.5f} m{note}")
+        return "\n".join(lines)
+
+    def warnings(self) -> list[str]:
+        return []
+
+
+def tradeoff(text: str, **options: Any) -> Tradeoff:
+    """The front of ``text`` (``NAME=LO:HI:N``) for the problem that ``options`` (as
+    :func:`halfpipe_cli.optimisation.optimise` takes them, direct method) describe."""
+    from halfpipe_cli.optimisation import (
+        build_problem,
+        direct_candidate,
+        direct_options,
+        merge,
+    )
+    from halfpipe_cli.scenario import resolve
+
+    name, values = parse_tradeoff(text)
+    if options.get("max_load") is not None:
+        raise InputError("--max-load: not with --tradeoff max-load (the front sets it)")
+    if options.get("method") not in (None, "direct"):
+        raise InputError("--tradeoff: only for --method direct")
+    progress = options.pop("progress", None)
+    base = resolve(options.pop("preset", None), options.pop("scenario", None))
+    merged = merge(base, {k: v for k, v in options.items() if v is not None})
+    problem = build_problem(merged)
+    settings = direct_options(merged, problem)
+    points: list[FrontPoint] = []
+    for value in values:
+        limit = float(value)
+        candidate = direct_candidate(
+            dataclasses.replace(problem, max_load=limit),
+            dataclasses.replace(settings, max_load=limit), progress,
+            warm=(_design(points[-1].candidate),) if points else ())
+        point = FrontPoint(limit, candidate)
+        if points and point.air_height < points[-1].air_height:
+            point = FrontPoint(limit, points[-1].candidate, kept_previous=True)
+        points.append(point)
+    parameters = {**problem.to_dict(), "direct": settings.to_dict(), "tradeoff": text}
+    parameters.pop("max_load_g", None)
+    return Tradeoff(name, tuple(points), parameters)
+
+
+def _design(candidate: Any):
+    from halfpipe_cli.direct import DirectDesign
+
+    d = candidate.details["design"]
+    return DirectDesign(d["height"], d["length"], tuple(d["coefficients"]),
+                        tuple(d["pump_bernstein"] or ()))
+
+
+def plot_tradeoff(result: Tradeoff, path: str) -> None:
+    """The front (air height against the requirement) beside the ramps along it."""
+    from halfpipe_cli.plots import pyplot, save_figure
+
+    plt = pyplot()
+    unit, what = TRADEOFFS[result.name]
+    figure, (front, ramps) = plt.subplots(1, 2, figsize=(11, 4.5))
+    values = [p.value for p in result.points]
+    front.plot(values, [p.air_height for p in result.points], "o-")
+    front.set_xlabel(f"{what} ({unit})")
+    front.set_ylabel("air height (m)")
+    front.set_title("Pareto front (exact model)")
+    colours = plt.cm.viridis(np.linspace(0, 1, len(result.points)))
+    for p, colour in zip(result.points, colours, strict=True):
+        path_xy = p.candidate.path
+        ramps.plot(path_xy["x"], path_xy["y"], color=colour,
+                   label=f"{p.value:.3g} {unit}: {p.air_height:.3f} m")
+    ramps.set_aspect("equal")
+    ramps.set_xlabel("x (m)")
+    ramps.set_ylabel("y (m)")
+    ramps.set_title("ramps along the front")
+    ramps.legend(fontsize=7)
+    figure.tight_layout()
+    save_figure(figure, path, dpi=150)
