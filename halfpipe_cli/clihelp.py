@@ -47,7 +47,7 @@ VERB_GROUPS = {
     "optimise": {**dict.fromkeys(("method", "height", "integrand", "end_time",
                                   "free_end_time", "expand_at", "max_load", "width",
                                   "radius_margin", "seed", "starts", "max_iterations",
-                                  "basis"), "design")},
+                                  "basis", "refine", "tradeoff"), "design")},
 }
 
 #: Options whose default is a scenario key that is not numeric: (section, key).

@@ -65,13 +65,14 @@ DEGREE = 5
 #: Defaults of :class:`DirectOptions` (documented in docs/optimise.md).
 DEFAULT_MAX_LOAD = 5.0
 DEFAULT_RADIUS_MARGIN = 0.2
-DEFAULT_BASIS = 21
-#: Refinement of the optimum (the basis's intervals doubled, warm-started) until the air
+DEFAULT_BASIS = 13
+#: Refinement of the optimum (a break where κ jumps, then the intervals doubled,
+#: warm-started; see DirectProblem.refine) until the air
 #: height changes by less than REFINE_TOLERANCE (m), at most DEFAULT_REFINE times.
-DEFAULT_REFINE = 1
+DEFAULT_REFINE = 2
 REFINE_TOLERANCE = 1e-4
 #: Fresh starts per refinement level, besides the coarser optimum.
-REFINE_STARTS = 2
+REFINE_STARTS = 0
 #: The largest curvature basis a refinement reaches (``--basis`` itself stops at 40).
 MAX_BASIS = 96
 DEFAULT_STARTS = 6
@@ -113,8 +114,14 @@ class Layout:
 
     curvature: int = DEFAULT_BASIS
     pump_degree: int = 0
+    #: Where κ may jump (a fraction of L; see :func:`knots`), or ``None``.
+    break_at: float | None = None
 
     def __post_init__(self) -> None:
+        if self.break_at is not None and not (0 < self.break_at < 1
+                                              and self.curvature >= 2 * DEGREE + 2):
+            raise InputError(f"a curvature break needs 0 < break_at < 1 and 12 or more "
+                             f"coefficients, got {self.break_at!r}, {self.curvature!r}")
         if not (isinstance(self.curvature, int) and 6 <= self.curvature <= MAX_BASIS):
             raise InputError(f"the curvature basis needs 6 to {MAX_BASIS} coefficients, got "
                              f"{self.curvature!r}")
@@ -166,22 +173,35 @@ class Layout:
                 "curvature_coefficients": self.curvature, "pump_degree": self.pump_degree,
                 "ell": "L/H (arc length over lip height)",
                 "curvature": "kappa(sigma) = (pi/2L) sum_j c_j B_j(sigma/L), clamped quintic "
-                             f"B-splines on {self.curvature - DEGREE} equal intervals",
+                             + (f"B-splines on {self.curvature - DEGREE} equal intervals"
+                                if self.break_at is None else
+                                f"B-splines with a break (kappa may jump) at sigma/L = "
+                                f"{self.break_at:.6g}"),
+                "break_at": self.break_at,
                 "pumping": ("h(sigma) = sum_j b_j Bernstein_{j,m}(sigma/L), b_0 fixed"
                             if self.pump_degree else "given law h(y, s)")}
 
 
-def knots(n: int) -> np.ndarray:
-    """Clamped knots on [0, 1] of n quintic B-splines (n − 5 equal intervals)."""
-    inner = np.linspace(0.0, 1.0, n - DEGREE + 1)
-    return np.concatenate([[0.0] * DEGREE, inner, [1.0] * DEGREE])
+def knots(n: int, break_at: float | None = None) -> np.ndarray:
+    """Clamped knots on [0, 1] of n quintic B-splines: n − 5 equal intervals, or with a
+    break (a knot of multiplicity 6, where κ may jump) at ``break_at``, n − 10 intervals
+    shared by [0, break_at] and [break_at, 1] in proportion."""
+    if break_at is None:
+        inner = np.linspace(0.0, 1.0, n - DEGREE + 1)
+        return np.concatenate([[0.0] * DEGREE, inner, [1.0] * DEGREE])
+    total = n - 2 * DEGREE
+    left = min(max(1, round(total * break_at)), total - 1)
+    return np.concatenate([[0.0] * DEGREE, np.linspace(0.0, break_at, left + 1),
+                           [break_at] * (DEGREE - 1),
+                           np.linspace(break_at, 1.0, total - left + 1), [1.0] * DEGREE])
 
 
-def _basis_matrices(n: int, s: np.ndarray) -> tuple[np.ndarray, ...]:
+def _basis_matrices(n: int, s: np.ndarray, break_at: float | None = None
+                    ) -> tuple[np.ndarray, ...]:
     """B_j, B_j' and ∫_0^s B_j at the points s (each (len(s), n)); ∫_0^1 B_j (n,)."""
     from scipy.interpolate import BSpline
 
-    t = knots(n)
+    t = knots(n, break_at)
     values = np.empty((len(s), n))
     slopes = np.empty_like(values)
     integrals = np.empty_like(values)
@@ -191,7 +211,7 @@ def _basis_matrices(n: int, s: np.ndarray) -> tuple[np.ndarray, ...]:
         unit[j] = 1.0
         spline = BSpline(t, unit, DEGREE, extrapolate=False)
         values[:, j] = np.nan_to_num(spline(s))
-        slopes[:, j] = np.nan_to_num(spline.derivative()(s))
+        slopes[:, j] = np.nan_to_num(spline(s, nu=1))
         antiderivative = spline.antiderivative()
         integrals[:, j] = np.nan_to_num(antiderivative(s)) - antiderivative(0.0)
         totals[j] = antiderivative(1.0) - antiderivative(0.0)
@@ -209,7 +229,7 @@ def _end_slopes(t: np.ndarray, n: int) -> np.ndarray:
     for j in range(n):
         unit = np.zeros(n)
         unit[j] = 1.0
-        out[j] = BSpline(t, unit, DEGREE).derivative()(1.0)
+        out[j] = BSpline(t, unit, DEGREE)(1.0, nu=1)
     return out
 
 
@@ -293,24 +313,31 @@ class ArcLengthRide:
         self.layout, self.pumping = layout, pumping
         self.h_start, self.v0, self.g, self.height = float(h_start), float(v0), float(g), \
             float(height)
-        intervals = layout.curvature - DEGREE
-        per = max(1, math.ceil(panels / intervals))
-        edges = np.linspace(0.0, 1.0, intervals * per + 1)
+        spans = np.unique(knots(layout.curvature, layout.break_at))
+        per = max(1, math.ceil(panels / (len(spans) - 1)))
+        edges = np.concatenate([np.linspace(a, b, per + 1)[:-1]
+                                for a, b in zip(spans[:-1], spans[1:], strict=True)] + [[1.0]])
         xi, self._S = _lobatto(nodes)
         self._half = np.diff(edges) / 2
         self.s = ((edges[:-1] + edges[1:]) / 2)[:, None] + self._half[:, None] * xi[None, :]
         self.shape = self.s.shape
-        flat = self.s.ravel()
-        B, dB, IB, self.omega = _basis_matrices(layout.curvature, flat)
+        # Each panel's last node takes the limit from inside the panel (where κ jumps at
+        # a break, the panel on the left needs the left limit).
+        inside = self.s.copy()
+        inside[:-1, -1] = np.nextafter(inside[:-1, -1], 0.0)
+        flat = inside.ravel()
+        B, dB, IB, self.omega = _basis_matrices(layout.curvature, flat, layout.break_at)
         self._B, self._dB, self._IB = B, dB, IB
         if layout.pump_degree:
             m = layout.pump_degree
             self._P = [_bernstein(m, flat, k) for k in range(3)]
         # Unique nodes (panel ends are shared) in order: every panel's nodes but its last,
-        # then the very end.
+        # then the very end; at a break both sides (κ and the load jump there).
         keep = np.zeros(self.shape, dtype=bool)
         keep[:, :-1] = True
         keep[-1, -1] = True
+        if layout.break_at is not None:
+            keep[np.isclose(edges[1:], layout.break_at, rtol=0, atol=1e-14), -1] = True
         self.unique = keep.ravel()
 
     @property
@@ -430,6 +457,7 @@ class DirectOptions:
     pump: PumpBounds | None = None
     pump_degree: int = DEFAULT_PUMP_DEGREE
     refine: int = DEFAULT_REFINE
+    break_at: float | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.refine, int) and not isinstance(self.refine, bool)
@@ -465,11 +493,11 @@ class DirectOptions:
         if not (isinstance(self.basis, int) and 6 <= self.basis <= MAX_BASIS):
             raise InputError(f"--basis: expected a whole number from 6 to 40, got "
                              f"{self.basis!r}")
-        Layout(self.basis, self.pump_degree if self.pump else 0)
+        Layout(self.basis, self.pump_degree if self.pump else 0, self.break_at)
 
     @property
     def layout(self) -> Layout:
-        return Layout(self.basis, self.pump_degree if self.pump else 0)
+        return Layout(self.basis, self.pump_degree if self.pump else 0, self.break_at)
 
     def to_dict(self) -> dict[str, Any]:
         return {"max_load_g": self.max_load, "radius_margin": self.radius_margin,
@@ -478,7 +506,8 @@ class DirectOptions:
                 "optimise_pumping": self.pump is not None,
                 "pump_bounds": self.pump.to_dict() if self.pump else None,
                 "pump_degree": self.pump_degree if self.pump else None,
-                "refine": self.refine, "refine_tolerance": REFINE_TOLERANCE}
+                "refine": self.refine, "refine_tolerance": REFINE_TOLERANCE,
+                "break_at": self.break_at}
 
 
 @dataclass(frozen=True)
@@ -505,6 +534,7 @@ class DirectDesign:
     length: float
     coefficients: tuple[float, ...]
     pump: tuple[float, ...] = ()
+    break_at: float | None = None
 
     def kappa_spline(self):
         """κ(σ) as a :class:`scipy.interpolate.BSpline` in σ (1/m)."""
@@ -512,7 +542,7 @@ class DirectDesign:
 
         n = len(self.coefficients)
         c = np.asarray(self.coefficients) * (math.pi / 2) / self.length
-        return BSpline(knots(n) * self.length, c, DEGREE)
+        return BSpline(knots(n, self.break_at) * self.length, c, DEGREE)
 
     def ramp(self) -> CurvatureRamp:
         """The ramp as a :class:`~halfpipe_cli.ramps.CurvatureRamp` (feet start at (0, 0))."""
@@ -554,7 +584,7 @@ class DirectDesign:
                 "coefficients": list(self.coefficients),
                 "curvature_breaks": ramp.breaks.tolist(),
                 "curvature_pieces": [c.tolist() for c in ramp.coefficients],
-                "pump_bernstein": list(self.pump) or None,
+                "pump_bernstein": list(self.pump) or None, "break_at": self.break_at,
                 "pump_formula": self.pumping().formula() if self.pump else None}
 
 
@@ -615,8 +645,9 @@ class DirectSolution:
     #: The inner air height per basis, coarse to fine (the multi-start's, then each
     #: refinement's).
     air_by_basis: tuple[tuple[int, float], ...] = ()
-    #: Estimated discretisation error of ``air_height`` (m): Richardson's estimate of
-    #: the distance to the limit of the refinement, from its last three air heights.
+    #: Estimated discretisation error of ``air_height`` (m): the distance to the limit of
+    #: the refinement estimated from the levels with the break (see
+    #: :func:`discretisation_error`).
     discretisation_error: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
@@ -984,7 +1015,8 @@ class DirectProblem:
         ell, c, b = self.layout.unpack(np.asarray(z, dtype=float))
         pump = tuple(float(v) for v in self.model.pump_full(b)[0]) if self.layout.pump_degree \
             else ()
-        return DirectDesign(self.height, ell * self.height, tuple(float(v) for v in c), pump)
+        return DirectDesign(self.height, ell * self.height, tuple(float(v) for v in c), pump,
+                            self.layout.break_at)
 
     def check(self, design: DirectDesign):
         """Ride the design in compiled code (native DOP853 in time): its summary."""
@@ -997,7 +1029,8 @@ class DirectProblem:
 
     def warm_start(self, design: DirectDesign) -> np.ndarray:
         """z of a design from another solve (its curvature fitted to this basis)."""
-        c = refined_coefficients(np.asarray(design.coefficients), self.layout.curvature)
+        c = refined_coefficients(np.asarray(design.coefficients), self.layout.curvature,
+                                 design.break_at, self.layout.break_at)
         c = c / (self.model.omega @ c)
         b = np.asarray(design.pump[1:]) if self.layout.pump_degree else None
         if b is not None and len(b) != self.layout.pump_degree:
@@ -1046,36 +1079,52 @@ class DirectProblem:
         history = [(self.layout.curvature, best.air_height)]
         final, best, levels, note = self.refine(best, progress)
         history += [(n, r.air_height) for n, r in levels]
+        # The error estimate from the levels of one family (with the break, when any).
+        family = [a for n, a in history[1:]] if len(levels) >= 2 else [a for _, a in history]
         iterations = total_iterations + sum(r.iterations for _, r in levels)
         evaluations = total_evaluations + sum(r.evaluations for _, r in levels)
         return DirectSolution(True, message + note, final.design(best.z), best.air_height,
                               best.violation, iterations, evaluations,
                               time.perf_counter() - started, tuple(results),
                               o, final.layout, best.z, tuple(levels), tuple(history),
-                              discretisation_error(tuple(a for _, a in history)))
+                              discretisation_error(tuple(family)))
 
     def refine(self, best: StartResult, progress=None
                ) -> tuple[DirectProblem, StartResult, list[tuple[int, StartResult]], str]:
-        """Double the basis's intervals until the air height changes by less than
-        REFINE_TOLERANCE or ``options.refine`` refinements are done. Each level starts
-        from the coarser optimum (exactly representable on the finer knots) and from
-        REFINE_STARTS fresh starts (the circle, random shapes: on a finer basis the
-        problem has more local optima); the best accepted is kept. Returns the finest
-        problem, its optimum, every level's (basis, best result) and a note."""
+        """Refine the basis until the air height changes by less than REFINE_TOLERANCE or
+        ``options.refine`` refinements are done.
+
+        The first refinement puts a break (a knot where κ may jump) where the coarse
+        optimum's curvature falls fastest, :func:`steepest_fall`: the optimum hands over
+        there from the load limit to contact (λ from the limit to ~0), a jump that a
+        smooth spline resolves only as about h^1.5. Each refinement then doubles the
+        intervals on both sides. Each level starts from the coarser optimum (fitted to
+        the new knots, exactly where they contain the old ones) and from REFINE_STARTS
+        fresh starts; the best accepted is kept. Returns the finest problem, its optimum,
+        every level's (basis, best result) and a note."""
         import dataclasses
 
         problem, levels, previous = self, [], best.air_height
         for _ in range(self.options.refine):
-            n = DEGREE + 2 * (problem.layout.curvature - DEGREE)
+            layout = problem.layout
+            if layout.break_at is None:
+                n, break_at = DEGREE + 2 * (layout.curvature - DEGREE), steepest_fall(
+                    problem.design(best.z))
+                n = max(n, 2 * DEGREE + 2)
+            else:
+                n, break_at = 2 * DEGREE + 2 * (layout.curvature - 2 * DEGREE), layout.break_at
             if n > MAX_BASIS:
                 break
-            options = dataclasses.replace(self.options, basis=n, starts=REFINE_STARTS)
+            options = dataclasses.replace(self.options, basis=n, starts=max(1, REFINE_STARTS),
+                                          break_at=break_at)
             finer = DirectProblem(self.pumping, v0=self.v0, mass=self.mass, g=self.g,
                                   height=self.height, options=options)
             ell, c, b = problem.layout.unpack(np.asarray(best.z))
             points = [(f"basis {n}, from basis {problem.layout.curvature}",
-                       finer.layout.pack(ell, refined_coefficients(c, n), b))]
-            points += [(f"basis {n}, {kind}", z) for kind, z in finer.start_points()]
+                       finer.layout.pack(ell, refined_coefficients(
+                           c, n, layout.break_at, break_at), b))]
+            points += [(f"basis {n}, {kind}", z)
+                       for kind, z in finer.start_points()[:REFINE_STARTS]]
             results = [finer._judge(finer.solve_start(i, kind, z0, progress), progress)
                        for i, (kind, z0) in enumerate(points)]
             accepted = [r for r in results if r.accepted]
@@ -1084,6 +1133,13 @@ class DirectProblem:
                                                f"({results[0].reason}), basis "
                                                f"{problem.layout.curvature} kept")
             result = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
+            if result.air_height < best.air_height - REFINE_TOLERANCE:
+                # The coarser optimum fitted to these knots is a start: less air means the
+                # compiled ride's checks between the nodes tightened the constraints.
+                return problem, best, levels, (
+                    f"; on basis {n} the best accepted optimum has less air "
+                    f"({result.air_height:.6g} m; {result.reason or 'constraints tightened'}"
+                    f"), basis {problem.layout.curvature} kept")
             spent = dataclasses.replace(result, iterations=sum(r.iterations for r in results),
                                         evaluations=sum(r.evaluations for r in results),
                                         seconds=sum(r.seconds for r in results))
@@ -1163,13 +1219,23 @@ class DirectProblem:
                         check_load=summary.max_normal_load_g, accepted=True)
 
 
-def refined_coefficients(c: np.ndarray, n: int) -> np.ndarray:
-    """The coefficients on n quintic B-splines of the spline with coefficients c (exact
-    when the finer knots contain the coarser ones: a least-squares fit at many points)."""
+def refined_coefficients(c: np.ndarray, n: int, break_from: float | None = None,
+                         break_to: float | None = None) -> np.ndarray:
+    """The coefficients on n quintic B-splines (break at ``break_to``) of the spline with
+    coefficients c (break at ``break_from``): exact when the new knots contain the old
+    ones, else the least-squares fit at many points."""
     s = np.linspace(0.0, 1.0, 8 * n + 1)
-    coarse = _basis_matrices(len(c), s)[0] @ np.asarray(c, dtype=float)
-    fine = _basis_matrices(n, s)[0]
+    coarse = _basis_matrices(len(c), s, break_from)[0] @ np.asarray(c, dtype=float)
+    fine = _basis_matrices(n, s, break_to)[0]
     return np.linalg.lstsq(fine, coarse, rcond=None)[0]
+
+
+def steepest_fall(design: DirectDesign) -> float:
+    """Where (σ/L) the curvature of ``design`` falls fastest: where the optimum hands over
+    from the load limit to contact, and a finer basis gets its break."""
+    s = np.linspace(0.05, 0.95, 1801)
+    slope = design.kappa_spline()(s * design.length, nu=1)
+    return float(s[int(np.argmin(slope))])
 
 
 def discretisation_error(air: tuple[float, ...]) -> float:

@@ -163,7 +163,7 @@ def _design(candidate: Any):
 
     d = candidate.details["design"]
     return DirectDesign(d["height"], d["length"], tuple(d["coefficients"]),
-                        tuple(d["pump_bernstein"] or ()))
+                        tuple(d["pump_bernstein"] or ()), d.get("break_at"))
 
 
 def plot_tradeoff(result: Tradeoff, path: str) -> None:

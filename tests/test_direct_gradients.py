@@ -18,10 +18,12 @@ STAND_UP = "0.5 + 0.5*(atan(2*(y - 1))/pi + 0.5)"
 QUANTITIES = ("x", "y", "h", "h_sigma", "w", "load", "kh")
 
 
-def _problem(law: str, pump: PumpBounds | None = None, basis: int = 12) -> DirectProblem:
+def _problem(law: str, pump: PumpBounds | None = None, basis: int = 12,
+             break_at: float | None = None) -> DirectProblem:
     return DirectProblem(Pumping.from_expression(law, "test law"), v0=9.0, mass=70.0, g=G,
                          height=3.5, options=DirectOptions(max_load=6.5, basis=basis,
-                                                           pump=pump, pump_degree=4))
+                                                           pump=pump, pump_degree=4,
+                                                           break_at=break_at))
 
 
 def _random_point(problem: DirectProblem, seed: int) -> np.ndarray:
@@ -34,14 +36,15 @@ def _relative_error(exact: np.ndarray, differences: np.ndarray, scale: float) ->
     return float(np.max(np.abs(exact - differences)) / max(np.max(np.abs(exact)), scale))
 
 
-@pytest.mark.parametrize(("law", "pump"), [
-    (STAND_UP, None),
-    ("0.9 + 0.1*sin(y) + 0.01*s**2", None),
-    ("0.9", PumpBounds(0.4, 1.2, 0.25)),
+@pytest.mark.parametrize(("law", "pump", "break_at"), [
+    (STAND_UP, None, None),
+    (STAND_UP, None, 0.62),
+    ("0.9 + 0.1*sin(y) + 0.01*s**2", None, None),
+    ("0.9", PumpBounds(0.4, 1.2, 0.25), None),
 ])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_sensitivities_match_central_differences(law, pump, seed):
-    problem = _problem(law, pump)
+def test_sensitivities_match_central_differences(law, pump, break_at, seed):
+    problem = _problem(law, pump, break_at=break_at)
     z = _random_point(problem, seed)
     sens = Sensitivities(problem.model, z)
     ride = problem.model.evaluate(z)

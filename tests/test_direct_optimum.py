@@ -73,13 +73,37 @@ def test_discretisation_error_is_the_geometric_tail():
 
 
 def test_reported_error_bounds_the_change_on_a_finer_basis():
-    """Solved on bases 8 → 11 → 17 (error reported), then refined once more to 29: the
-    change from 17 to 29 is within the reported estimate."""
-    solution = _problem(basis=8, starts=2, refine=2).solve()
+    """Solved on bases 13 → 21 (a break where κ falls fastest) → 32, error reported; the
+    optimum of the inner model on the next basis (54, same break, from the 32 optimum)
+    differs by less than the reported estimate."""
+    solution = _problem(basis=13, starts=1, refine=2).solve()
     assert solution.converged
-    assert [n for n, _ in solution.air_by_basis] == [8, 11, 17]
+    assert [n for n, _ in solution.air_by_basis] == [13, 21, 32]
+    break_at = solution.layout.break_at
+    assert break_at is not None
     estimate = solution.discretisation_error
     assert math.isfinite(estimate) and estimate > 0
-    finer = _problem(basis=8, starts=2, refine=3).solve()
-    assert [n for n, _ in finer.air_by_basis][-1] == 29
-    assert abs(finer.air_height - solution.air_height) <= estimate
+    finer = _problem(basis=54, starts=1, refine=0, break_at=break_at)
+    ell, c, b = solution.layout.unpack(np.array(solution.z))
+    z0 = finer.layout.pack(ell, refined_coefficients(c, 54, break_at, break_at), b)
+    result = finer.solve_start(0, "from basis 32", z0)
+    assert result.success and result.violation < 1e-7
+    assert abs(result.air_height - solution.air_height) <= estimate
+
+
+def test_a_break_lets_the_curvature_jump():
+    """With a break, the basis holds a curvature that jumps there (a step), which the
+    smooth basis cannot: the fit error of a step is at rounding level with the break."""
+    from halfpipe_cli.direct import _basis_matrices
+
+    s = np.linspace(0.0, 1.0, 2001)
+    step = np.where(s < 0.6, 2.0, 0.1)
+    inside = np.abs(s - 0.6) > 1e-9
+    for break_at, tolerance in ((0.6, 1e-10), (None, None)):
+        basis = _basis_matrices(16, s[inside], break_at)[0]
+        fit = np.linalg.lstsq(basis, step[inside], rcond=None)[0]
+        error = np.max(np.abs(basis @ fit - step[inside]))
+        if tolerance is not None:
+            assert error < tolerance
+        else:
+            assert error > 0.1
