@@ -1,9 +1,10 @@
 """Optimisation benchmarks: ``halfpipe optimise`` on the default problem.
 
-* direct: the whole :func:`halfpipe_cli.optimise` call (6 starts, 21 curvature
-  coefficients refined once to 37, the baseline, the compiled check of every start's optimum and the
-  re-simulation of the best with both models) -- target <= 30 s; the whole CLI process;
-  what one SLSQP iteration and one inner-model ride cost, against one compiled ride.
+* direct: the whole :func:`halfpipe_cli.optimise` call (6 starts, 13 curvature
+  coefficients refined with a break to 21 and 32, the baseline, the compiled check of
+  every start's optimum and the re-simulation of the best with both models) -- target
+  <= 30 s; the whole CLI process; what one SLSQP iteration and one inner-model ride
+  cost, against one compiled ride.
 * direct vs CasADi: the direct method with its defaults against CasADi + IPOPT
   (trapezoidal collocation, N = 300, :mod:`bench.casadi_collocation`) on the exact-model
   problem H = 3.5 m, v0 = 9 m/s, h = 0.5 + 0.5 (atan(2(y - 1))/pi + 0.5), 6.5 g: time
@@ -41,8 +42,9 @@ def direct_rows() -> list[Row]:
     solver_seconds = details["seconds"]
     comparison = result.comparison(candidate)
     rows = [
-        Row(GROUP, "direct, default problem: optimise() (6 starts, basis 21 -> 37)", seconds, "s",
-            "<= 30 s", f"air {candidate.check.exact.exit.air_height:.4f} m vs baseline "
+        Row(GROUP, "direct, default problem: optimise() (6 starts, basis 13 -> 21 -> 32)",
+            seconds, "s", "<= 30 s",
+            f"air {candidate.check.exact.exit.air_height:.4f} m vs baseline "
             f"{result.baseline.exact.exit.air_height:.4f} m, peak "
             f"{candidate.check.exact.max_normal_load_g:.4f} g"),
         Row(GROUP, "direct: SLSQP starts and their compiled checks", solver_seconds, "s", "",

@@ -389,10 +389,11 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--starts", type=int, help="Direct: number of starts (default 6).")
 @click.option("--max-iterations", type=int, help="Direct: SLSQP iterations per start "
                                                  "(default 200).")
-@click.option("--basis", type=int, help="Direct: curvature coefficients (default 21).")
+@click.option("--basis", type=int, help="Direct: curvature coefficients (default 13).")
 @click.option("--refine", type=int,
-              help="Direct: refinements of the basis, intervals doubled (default 1; stops "
-                   "when the air height changes by < 0.1 mm).")
+              help="Direct: refinements of the basis: a break where the curvature jumps, "
+                   "then the intervals doubled (default 2; stops when the air height "
+                   "changes by < 0.1 mm).")
 @click.option("--optimise-pumping", is_flag=True,
               help="Direct: optimise h(s) too, within --h-min/--h-max and --rate-limit.")
 @click.option("--h-min", type=scenario_number("pumping", "h_min"),

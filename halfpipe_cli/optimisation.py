@@ -1018,8 +1018,9 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         Direct only: largest width x(L) (m), κh ≤ 1 − margin, the random starts' seed,
         the number of starts, SLSQP iterations per start, curvature coefficients.
     refine
-        Direct only: how many times the basis's intervals are doubled from ``basis``
-        (default 1; stops early when the air height changes by < 0.1 mm).
+        Direct only: refinements of the basis from ``basis`` (a break where the
+        curvature jumps, then the intervals doubled; default 2; stops early when the air
+        height changes by < 0.1 mm).
     optimise_pumping, h_min, h_max, rate_limit, pump_degree
         Direct only: optimise h(σ) too, within [h_min, h_max] (default: the given law's
         range over 0 ≤ y ≤ H), |dh/dσ| ≤ rate_limit (default 0.25), as a polynomial of

@@ -135,7 +135,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
                                 bounds=(1, 100_000)),
         "basis": Field("integer", "direct: curvature coefficients (quintic B-splines)",
                        bounds=(6, 40)),
-        "refine": Field("integer", "direct: refinements of the basis (intervals doubled)",
+        "refine": Field("integer", "direct: refinements of the basis (a break, then "
+                        "intervals doubled)",
                         bounds=(0, 4)),
         "optimise_pumping": Field("boolean", "direct: optimise h(s) within [pumping] "
                                   "h_min, h_max, rate_limit"),
