@@ -89,7 +89,10 @@ def test_direct_optimum_beats_the_circle_and_honours_the_constraints(default_res
     assert exact.exit.air_height > base.exit.air_height + 0.25
     # The load limit, the lip height and a vertical lip, re-simulated.
     assert exact.max_normal_load_g <= 5.0 * (1 + 1e-9)
-    assert exact.max_normal_load_g > 5.0 * (1 - 1e-4)   # the limit is what binds
+    # The limit is what binds: within 0.1 % (the constraints hold at the nodes; where the
+    # compiled ride locates a higher peak between them, near the break where κ jumps, the
+    # limit inside the optimiser is lowered by that overshoot).
+    assert exact.max_normal_load_g > 5.0 * (1 - 1e-3)
     lip = direct.ramp.lip()
     assert lip.y[0] == pytest.approx(4.0, abs=1e-8)
     assert lip.theta[0] == pytest.approx(math.pi / 2, abs=1e-8)
