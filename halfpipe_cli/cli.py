@@ -1,8 +1,9 @@
 """The ``halfpipe`` command line: thin click wrappers over the Python API.
 
 Exit codes: 0 success; 1 a solver or physics outcome that is not a result (or a native
-build failure); 2 a usage or input error. User errors never print a traceback;
-``halfpipe --debug VERB …`` shows them (the exit code stays the same).
+build failure); 2 a usage or input error; 130 interrupted (SIGINT, Ctrl-C). User errors
+never print a traceback; ``halfpipe --debug VERB …`` shows them (the exit code stays the
+same).
 """
 
 from __future__ import annotations
@@ -14,11 +15,16 @@ from collections.abc import Callable
 from typing import Any
 
 import click
+from click.core import ParameterSource
 
 from halfpipe_cli import __version__
-from halfpipe_cli.clihelp import HalfpipeGroup
+from halfpipe_cli.clihelp import GroupedCommand, HalfpipeGroup
 from halfpipe_cli.errors import HalfpipeError
-from halfpipe_cli.options import scenario_number
+from halfpipe_cli.options import FiniteNumber, scenario_number
+from halfpipe_cli.scenario import Field
+
+#: m: the default largest distance between the points of ``optimise --ramp-csv``.
+RAMP_CSV_SPACING = 0.05
 
 _state = {"debug": False}
 
@@ -146,8 +152,49 @@ PUMP_OPTIONS = _options(
 )
 
 
-@click.group(cls=HalfpipeGroup, context_settings={"max_content_width": 100,
-                                                  "help_option_names": ["-h", "--help"]})
+def flag_for(ctx: click.Context, parameter: str) -> str | None:
+    """The command-line flag of an API parameter (``"t_max"`` -> ``--t-max``), if the
+    command has it and the value was given on the command line (else None: the value
+    came from the scenario or a default, and the message keeps the parameter's name)."""
+    spelled = f"--{parameter.replace('_', '-')}"
+    for option in ctx.command.params:
+        if isinstance(option, click.Option) and (option.name == parameter
+                                                 or spelled in option.opts):
+            given = ctx.get_parameter_source(option.name) is ParameterSource.COMMANDLINE
+            return max(option.opts, key=len) if given else None
+    return None
+
+
+class HalfpipeCommand(GroupedCommand):
+    """A verb whose errors name the flag of the parameter at fault (library code names
+    the parameter, :attr:`~halfpipe_cli.errors.HalfpipeError.parameter`)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except HalfpipeError as exc:
+            flag = flag_for(ctx, exc.parameter) if exc.parameter else None
+            if flag is not None:
+                exc.message = exc.named(flag)
+            raise
+
+
+class Verbs(HalfpipeGroup):
+    command_class = HalfpipeCommand
+
+
+def usage_message(exc: click.UsageError) -> str:
+    """A click usage error in halfpipe's words: ``FLAG: what is wrong`` for a bad value."""
+    if isinstance(exc, click.BadParameter) and not isinstance(exc, click.MissingParameter) \
+            and exc.param is not None:
+        names = getattr(exc.param, "opts", None) or [exc.param.name or "value"]
+        return f"{max(names, key=len)}: {exc.message}"
+    text = exc.format_message()
+    return text[:1].lower() + text[1:] if text[1:2].islower() else text
+
+
+@click.group(cls=Verbs, context_settings={"max_content_width": 100,
+                                         "help_option_names": ["-h", "--help"]})
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 @click.version_option(__version__, prog_name="halfpipe")
 def cli(debug: bool) -> None:
@@ -222,9 +269,16 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--x", "x_formula", metavar="EXPR", help="Curve ramp: x(u) (m).")
 @click.option("--y", "y_formula", metavar="EXPR", help="Curve ramp: y(u) (m).")
 @click.option("--u-range", metavar="A,B", help="Curve ramp: the interval of u.")
-@click.option("--path", "csv_path", metavar="FILE", help="CSV ramp: surveyed x,y points (m).")
+@click.option("--path", "csv_path", metavar="FILE",
+              help="CSV ramp: surveyed points, a header naming x and y (any order).")
 @click.option("--smoothing", type=scenario_number("ramp", "smoothing"),
-              help="CSV ramp: spline smoothing s (m^2; default 0, which interpolates).")
+              help="CSV ramp: spline smoothing s (m^2; 0 interpolates).")
+@click.option("--units", type=click.Choice(["m", "cm", "mm"]),
+              help="CSV ramp: the unit of x and y (default m, or the one the header names, "
+                   "e.g. x_mm,y_mm).")
+@click.option("--ramp-name", metavar="NAME",
+              help="CSV ramp: ride the rows whose 'ramp' column is NAME (a file of several "
+                   "ramps, e.g. optimise --csv's: baseline, direct).")
 @RIDER_OPTIONS
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length, e.g. "
@@ -256,15 +310,20 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="Largest time step (s; never more than 1 s, which the events need).")
 @click.option("--t-max", type=scenario_number("solver", "t_max"),
               help="Time limit (s; default 60).")
+@click.option("--h-range", metavar="MIN,MAX",
+              help="Warn where h leaves this range (m; default 0.3,1.3: a human rider).")
+@click.option("--max-load-warning", type=scenario_number("rider", "max_load_warning"),
+              metavar="G", help="Warn where the normal load passes this (g; default 8).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
 def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, y_formula,
-             u_range, csv_path, smoothing, v0, mass, g, h, pump, pump_params, model, origin,
-             curvature, gravity, contact, integrator, method, rtol, atol, max_step, t_max,
-             json_target, csv_target, plot_target, quiet) -> None:
+             u_range, csv_path, smoothing, units, ramp_name, v0, mass, g, h, pump, pump_params,
+             model, origin, curvature, gravity, contact, integrator, method, rtol, atol, max_step,
+             t_max, h_range, max_load_warning, json_target, csv_target, plot_target,
+             quiet) -> None:
     """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
     from halfpipe_cli.plots import plot_format, plot_simulation
     from halfpipe_cli.scenario import resolve
@@ -280,11 +339,13 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
         plot_format(plot_target, targets["plot"][0])
     result = run(preset=preset, scenario=scenario_file, ramp=ramp, radius=radius, flat=flat,
                  vert=vert, blend=blend, x=x_formula, y=y_formula, u_range=u_range,
-                 path=csv_path, smoothing=smoothing, v0=v0, mass=mass, g=g, h=h, pump=pump,
+                 path=csv_path, smoothing=smoothing, units=units, ramp_name=ramp_name,
+                 v0=v0, mass=mass, g=g, h=h, pump=pump,
                  pump_params=list(pump_params) or None, model=model, origin=origin,
                  curvature=curvature, gravity=gravity, contact=contact,
                  integrator=integrator, method=method, rtol=rtol, atol=atol,
-                 max_step=max_step, t_max=t_max)
+                 max_step=max_step, t_max=t_max, h_range=h_range,
+                 max_load_warning=max_load_warning)
     report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
                                         plot_simulation))
 
@@ -412,7 +473,14 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
                    "--json/--csv give the front, --plot the front and its ramps.")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-",
-              help="Write the ramps' points as CSV.")
+              help="Write the ramps' points as CSV (a 'ramp' column names each ramp; "
+                   "simulate --ramp-name picks one).")
+@click.option("--ramp-csv", "ramp_csv_target", metavar="FILE|-",
+              help="Write the designed ramp as a survey (x_m, y_m) that simulate --ramp csv "
+                   "--path FILE rides.")
+@click.option("--spacing", type=FiniteNumber(Field("positive", "m")), default=RAMP_CSV_SPACING,
+              show_default=True, help="--ramp-csv: largest distance between its points, "
+                                      "along the ramp (m).")
 @click.option("--plot", "plot_target", metavar="FILE",
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True,
@@ -420,7 +488,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
              integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
              seed, starts, max_iterations, basis, refine, optimise_pumping, h_min, h_max,
-             rate_limit, pump_degree, tradeoff, json_target, csv_target, plot_target,
+             rate_limit, pump_degree, tradeoff, json_target, csv_target, ramp_csv_target,
+             spacing, plot_target,
              quiet) -> None:
     """Design a ramp for the most air, and ride every design again under exact physics."""
     from halfpipe_cli.optimisation import optimise as run
@@ -431,7 +500,8 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     targets = output_targets(resolve(preset, scenario_file), json=json_target, csv=csv_target,
                              plot=plot_target)
     (_, json_target), (_, csv_target), (_, plot_target) = targets.values()
-    check_outputs({"--scenario": scenario_file}, targets)
+    check_outputs({"--scenario": scenario_file},
+                  {**targets, "ramp_csv": ("--ramp-csv", ramp_csv_target)})
     if plot_target is not None:
         plot_format(plot_target, targets["plot"][0])
     progress = None if quiet else _ProgressLine()
@@ -440,6 +510,11 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
         from halfpipe_cli.tradeoff import tradeoff as front
 
         parse_tradeoff(tradeoff)
+        if ramp_csv_target:
+            from halfpipe_cli.errors import InputError
+
+            raise InputError("--ramp-csv: not with --tradeoff (the front has many ramps; "
+                             "--csv gives the front)")
         try:
             result = front(tradeoff, method=method, preset=preset, scenario=scenario_file,
                            height=height, v0=v0, mass=mass, g=g, h=h, pump=pump,
@@ -466,8 +541,13 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     finally:
         if progress is not None:
             progress.close()
-    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
-                                        plot_optimisation))
+    if ramp_csv_target:
+        result.design()  # a result without a designed ramp writes none of its outputs
+    free = write_outputs(result, json_target, csv_target, plot_target,
+                         plot_optimisation)
+    if ramp_csv_target:
+        result.write_ramp_csv(ramp_csv_target, spacing)
+    report(result, quiet, free and ramp_csv_target != "-")
 
 
 class _ProgressLine:
@@ -521,9 +601,16 @@ def _run(entry: Callable[[], Any]) -> int:
         return exc.exit_code
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except click.exceptions.Abort:
+    except click.exceptions.Abort as exc:
+        if isinstance(exc.__cause__, KeyboardInterrupt):  # click turns Ctrl-C into Abort
+            click.echo("halfpipe: interrupted", err=True)
+            return 130
         click.echo("halfpipe: aborted", err=True)
         return 1
+    except click.UsageError as exc:
+        hint = (f"\n(try '{exc.ctx.command_path} --help')" if exc.ctx is not None else "")
+        click.echo(f"halfpipe: error: {usage_message(exc)}{hint}", err=True)
+        return exc.exit_code
     except click.ClickException as exc:
         exc.show()
         return exc.exit_code

@@ -90,9 +90,17 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "u_range": Field("numbers", "[u_start, u_end] of the curve", length=2),
         "path": Field("text", "CSV file of surveyed (x, y) points"),
         "smoothing": _nn("smoothing factor of the CSV spline"),
+        "units": Field("choice", "length unit of the CSV survey (default m, or its header's)",
+                       choices=("m", "cm", "mm")),
+        "ramp_name": Field("text", "the ramp to read from a CSV file of several (its ramp "
+                           "column)"),
         "width": _p("maximum horizontal extent, m"),
     },
-    "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s")},
+    "rider": {"mass": _p("kg"), "v0": _p("CoM speed at the start, m/s"),
+              "h_range": Field("numbers", "[min, max] CoM height a rider can take, m; "
+                               "outside it a ride gets a warning", length=2),
+              "max_load_warning": _p("normal load a rider can hold, g; above it a ride "
+                                     "gets a warning")},
     "pumping": {
         "strategy": _c("none", "paper", "stand-up", "expression"),
         "h": Field("expression", "CoM height h(y, s), m"),

@@ -41,6 +41,8 @@ from halfpipe_cli.ride import (
     RawRide,
     ScipyIntegrator,
 )
+from halfpipe_cli.scenario import Scenario, parse_numbers
+from halfpipe_cli.summary import end_numbers
 from halfpipe_cli.text import describe_ramp, table_row
 
 DEFAULT_MASS = defaults.MASS
@@ -57,6 +59,36 @@ KAPPA_JUMP_TOLERANCE = 1e-9  # 1/m: a smaller change of κ across a junction is 
 EXACT_DRIFT_WARNING = 1e-6        # |E − W drift| of the exact model above this: warn
 H_JUMP_TOLERANCE = 1e-9           # m: h jumping by more than this is not continuous
 KINK_TOLERANCE = 1e-6             # a jump of h_σ above this is a kink of h (abs, min, max)
+#: What a human rider can do (plausibility warnings): the CoM's height above the feet from
+#: a deep crouch to standing tall (m), and the normal load a rider can hold (g).
+HUMAN_H_RANGE = (0.3, 1.3)
+HUMAN_MAX_LOAD = 8.0
+
+
+@dataclass(frozen=True)
+class RiderLimits:
+    """What a rider can do; a ride beyond it is warned about (a result all the same).
+
+    ``h_range`` is the range of the CoM height h (m) a human can take, ``max_load`` the
+    normal load (g) a rider can hold.
+    """
+
+    h_range: tuple[float, float] = HUMAN_H_RANGE
+    max_load: float = HUMAN_MAX_LOAD
+
+    def __post_init__(self) -> None:
+        low, high = (float(v) for v in self.h_range)
+        if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
+            raise InputError(f"expected MIN,MAX with 0 <= MIN < MAX (m), got {low:g},{high:g}",
+                             parameter="h_range")
+        if not (math.isfinite(self.max_load) and self.max_load > 0):
+            raise InputError(f"expected a number of g > 0, got {self.max_load!r}",
+                             parameter="max_load_warning")
+        object.__setattr__(self, "h_range", (low, high))
+        object.__setattr__(self, "max_load", float(self.max_load))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"h_range": list(self.h_range), "max_load_warning": self.max_load}
 
 
 # --- results --------------------------------------------------------------------------
@@ -81,18 +113,25 @@ class RideWarning:
 
 @dataclass(frozen=True)
 class ExitState:
-    """The CoM at the end of the ride on the ramp (the lip, a take-off or a stall)."""
+    """The CoM at the end of the ride on the ramp (the lip, a take-off or a stall).
+
+    ``air_height`` is the apex of the CoM's flight from here above the lip's height
+    ``lip_height`` (the feet's height at the lip): negative when the apex stays below
+    it, None while the rider is still on the ramp (time limit). A stalled rider's
+    velocity is 0.
+    """
 
     position: tuple[float, float]
     velocity: tuple[float, float]
     speed: float
     vertical_speed: float
-    air_height: float | None  # None while the rider is still on the ramp (time limit)
+    air_height: float | None
+    lip_height: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         return {"position": list(self.position), "velocity": list(self.velocity),
                 "speed": self.speed, "vertical_speed": self.vertical_speed,
-                "air_height": self.air_height}
+                "air_height": self.air_height, "lip_height": self.lip_height}
 
 
 @dataclass(frozen=True)
@@ -165,8 +204,14 @@ class RideResult:
     trajectory: Trajectory = field(repr=False)
     statistics: dict[str, int] = field(default_factory=dict, repr=False)
 
+    @property
+    def thrown_off(self) -> bool:
+        """True if the rider left the ramp before the lip (``left_ramp`` says where;
+        ``exit.air_height`` is then the apex of that flight above the lip's height)."""
+        return self.outcome is Outcome.LEFT
+
     def to_dict(self) -> dict[str, Any]:
-        """The JSON object of this ride (exactly the keys of issue 3)."""
+        """The JSON object of this ride."""
         return {
             "model": self.model,
             "reached_lip": self.reached_lip,
@@ -265,6 +310,8 @@ class Simulation:
         lines.append(row("pumping work (J)", [r.pumping_work for r in self.rides]))
         lines.append(row("max normal load (g)", [r.max_normal_load_g for r in self.rides]))
         lines.append(row("energy drift", [r.energy_drift for r in self.rides]))
+        lines += [f"  {r.model}: {sentence}" for r in self.rides
+                  if (sentence := thrown_off_sentence(r))]
         # A warning both models give (one about the ramp) is printed once, for both.
         models: dict[str, list[str]] = {}
         for r in self.rides:
@@ -288,6 +335,22 @@ class Simulation:
             for r in self.rides:
                 for values in r.trajectory.rows():
                     writer.writerow([r.model, *(repr(float(v)) for v in values)])
+
+def thrown_off_sentence(result: RideResult) -> str | None:
+    """``thrown off at s = …`` for a ride that left the ramp before the lip (else None),
+    with what its air height then means."""
+    if not result.thrown_off or result.left_ramp is None:
+        return None
+    left, exit_state = result.left_ramp, result.exit
+    apex = exit_state.air_height
+    text = (f"thrown off at s = {left.s:.4g} m (t = {left.time:.4g} s, feet at "
+            f"({left.position[0]:.4g}, {left.position[1]:.4g}) m), before the lip")
+    if apex is None:
+        return text
+    side = "above" if apex >= 0 else "below"
+    return (text + f"; the CoM's apex after it is {abs(apex):.4g} m {side} the lip's "
+            f"height ({exit_state.lip_height:.4g} m)")
+
 
 # --- checks before integrating --------------------------------------------------------
 
@@ -436,7 +499,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
          mass: float = DEFAULT_MASS, g: float = DEFAULT_G,
          integrator: Integrator | None = None, contact: Contact | str = Contact.UNILATERAL,
          t_max: float = DEFAULT_T_MAX, parameters: Mapping[str, Any] | None = None,
-         check: bool = True) -> RideResult:
+         check: bool = True, limits: RiderLimits | None = None) -> RideResult:
     """Ride ``ramp`` with ``pumping`` under one model; return its :class:`RideResult`.
 
     Parameters
@@ -460,6 +523,9 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         Extra entries for the result's ``parameters`` (e.g. the scenario source).
     check
         Check 0 < h < 1/κ along the ramp first.
+    limits
+        What the rider can do (:class:`RiderLimits`; default a human's): h outside its
+        range, or a normal load above its limit, gets a warning.
 
     Raises
     ------
@@ -470,11 +536,11 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     """
     for name, value in (("v0", v0), ("mass", mass), ("g", g), ("t_max", t_max)):
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise InputError(f"--{name.replace('_', '-')}: expected a finite number > 0, "
-                             f"got {value!r}")
+            raise InputError(f"expected a finite number > 0, got {value!r}", parameter=name)
     model = _model_object(model, ramp)
     integrator = integrator or ScipyIntegrator()
     contact = Contact(contact)
+    limits = limits or RiderLimits()
     if check:
         check_pumping(ramp, pumping, contact)
     native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
@@ -496,6 +562,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     used = {
         "ramp": ramp.to_dict(),
         "rider": {"mass": float(mass), "v0": float(v0)},
+        "rider_limits": limits.to_dict(),
         "pumping": pumping.to_dict(),
         "model": {**model.to_dict(), "g": float(g), "contact": contact.value,
                   "junctions": [float(j) for j in ramp.junctions]},
@@ -503,6 +570,8 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     }
     used.update(parameters or {})
     result = _result(native, raw, obs, model, contact, used)
+    result = dataclasses.replace(result, warnings=result.warnings + tuple(
+        plausibility_warnings(result, limits)))
     if missed is None:
         return result
     t_missed, lowest = missed
@@ -579,32 +648,38 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         energy=mass * obs["energy_per_mass"], pumping_work=mass * raw.y[:, 3],
         segment=raw.segment, extras=obs)
     end = len(raw.t) - 1
-    velocity = (float(obs["com_vx"][end]), float(obs["com_vy"][end]))
-    vertical = velocity[1]
+    energy = obs["energy_per_mass"]
+    peak = (raw.peak[0] if raw.peak is not None
+            else float(np.max(obs["normal_force_per_mass"])))
+    lip_height = float(native.ramp.lip().y[0])
+    numbers = {name: float(values[0]) for name, values in end_numbers(
+        [raw.outcome], com_y=obs["com_y"][end:], com_vx=obs["com_vx"][end:],
+        com_vy=obs["com_vy"][end:], work_per_mass=raw.y[end:, 3], energy_end=energy[end:],
+        energy_start=energy[:1], peak_per_mass=np.array([peak]), mass=np.array([mass]),
+        g=np.array([g]), v0=np.array([v0]), lip_height=np.array([lip_height])).items()}
+    stalled = raw.outcome is Outcome.STALLED
     exit_state = ExitState(
-        position=(float(obs["com_x"][end]), float(obs["com_y"][end])), velocity=velocity,
-        speed=math.hypot(*velocity), vertical_speed=vertical,
-        air_height=None if raw.outcome is Outcome.TIME_LIMIT
-        else max(vertical, 0.0) ** 2 / (2 * g))
+        position=(float(obs["com_x"][end]), float(obs["com_y"][end])),
+        velocity=(0.0, 0.0) if stalled else (float(obs["com_vx"][end]),
+                                             float(obs["com_vy"][end])),
+        speed=numbers["exit_speed"], vertical_speed=numbers["vertical_speed"],
+        air_height=None if math.isnan(numbers["air_height"]) else numbers["air_height"],
+        lip_height=lip_height)
     left = None
     if raw.left is not None:
         t_left, y_left, segment_left = raw.left
         point = native.observe(y_left[None, :], np.array([segment_left]))
         left = LeftRamp(time=float(t_left), s=float(y_left[1]),
                         position=(float(point["feet_x"][0]), float(point["feet_y"][0])))
-    energy = obs["energy_per_mass"]
-    work_per_mass = float(raw.y[end, 3])
-    kinetic_start = 0.5 * v0**2
-    drift = (float(energy[end]) - float(energy[0]) - work_per_mass) / kinetic_start
+    drift = numbers["energy_drift"]
     warnings = _warnings(native, raw, obs, model, contact, drift)
     reached = raw.outcome is Outcome.LIP
     return RideResult(
         model=model.name, reached_lip=reached, time_to_lip=raw.t_end if reached else None,
         left_ramp=left, stalled=raw.outcome is Outcome.STALLED, exit=exit_state,
-        pumping_work=mass * work_per_mass,
-        max_normal_load_g=(raw.peak[0] if raw.peak is not None
-                           else float(np.max(obs["normal_force_per_mass"]))) / g,
-        energy_drift=drift, warnings=tuple(warnings), parameters=parameters,
+        pumping_work=numbers["pumping_work"],
+        max_normal_load_g=numbers["max_normal_load_g"], energy_drift=drift,
+        warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics)
 
 
@@ -613,6 +688,48 @@ class KinkWarning(RideWarning):
     """A ``pumping-kink`` warning, with the energy the kink's impulse put in (J)."""
 
     energy: float = 0.0
+
+
+def _where(s: tuple[float, float], t: tuple[float, float]) -> str:
+    return (f"at s = {s[0]:.4g} m (t = {t[0]:.4g} s)" if s[0] == s[1]
+            else f"for s in [{s[0]:.4g}, {s[1]:.4g}] m (t in [{t[0]:.4g}, {t[1]:.4g}] s)")
+
+
+def plausibility_warnings(result: RideResult, limits: RiderLimits) -> list[RideWarning]:
+    """Warnings for a ride no human could ride: h outside ``limits.h_range`` on the ramp,
+    or a normal load above ``limits.max_load``; each says where (s, t, feet position)."""
+    tr = result.trajectory
+    out = []
+    low, high = limits.h_range
+    outside = (tr.h < low) | (tr.h > high)
+    if outside.any():
+        s, t, position = _sample_extent(outside, tr)
+        out.append(RideWarning(
+            "rider-h-range", f"the CoM height h goes from {tr.h.min():.4g} to "
+            f"{tr.h.max():.4g} m, "
+            f"outside the range a rider can take ({low:g} to {high:g} m, h_range), "
+            f"{_where(s, t)}: no human rides this pumping law", s, t, position))
+    load = tr.normal_force / (result.parameters["rider"]["mass"] * result.parameters[
+        "model"]["g"])
+    if result.max_normal_load_g > limits.max_load:
+        above = load > limits.max_load
+        if not above.any():  # a peak between samples: the sample nearest to it
+            above = load == load.max()
+        s, t, position = _sample_extent(above, tr)
+        out.append(RideWarning(
+            "rider-max-load", f"the normal load reaches {result.max_normal_load_g:.4g} g, "
+            f"more than a rider can hold ({limits.max_load:g} g, max_load_warning), "
+            f"{_where(s, t)}", s, t, position))
+    return out
+
+
+def _sample_extent(mask: np.ndarray, tr: Trajectory):
+    """The s and t range of the samples in ``mask`` and the feet at the first of them."""
+    where = np.flatnonzero(mask)
+    s, t = tr.s[where], tr.t[where]
+    first = where[np.argmin(t)]
+    return ((float(s.min()), float(s.max())), (float(t.min()), float(t.max())),
+            (float(tr.feet_x[first]), float(tr.feet_y[first])))
 
 
 def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[KinkWarning]:
@@ -742,6 +859,8 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
     wiggles = _spline_wiggles(native.ramp)
     if wiggles is not None:
         out.append(wiggles)
+    if isinstance(native.ramp, SplineRamp):
+        out += [RideWarning(code, text) for code, text in native.ramp.survey_hints()]
     if raw.outcome is Outcome.TIME_LIMIT:
         out.append(RideWarning("time-limit", f"the time limit t_max = {raw.t_end:g} s was "
                                "reached before the lip"))
@@ -767,13 +886,31 @@ def origin_at_the_start(ramp: Ramp, pumping: Pumping, origin: Sequence[float]) -
     return None
 
 
+def rider_limits(merged: Scenario, h_range: str | Sequence[float] | None,
+                 max_load_warning: float | None) -> RiderLimits:
+    """The rider's limits for warnings: the arguments, else ``[rider]`` of the scenario,
+    else a human's."""
+    if h_range is not None:
+        try:
+            h_range = parse_numbers(h_range, 2, "h_range")
+        except InputError as error:
+            raise InputError(error.message.removeprefix("h_range: "),
+                             parameter="h_range") from None
+    else:
+        h_range = merged.get("rider", "h_range", HUMAN_H_RANGE)
+    if max_load_warning is None:
+        max_load_warning = merged.get("rider", "max_load_warning", HUMAN_MAX_LOAD)
+    return RiderLimits(tuple(h_range), max_load_warning)
+
+
 def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
              scenario: str | Path | None = None,
              ramp: str | Ramp | None = None, radius: float | None = None,
              flat: float | None = None, vert: float | None = None, blend: float | None = None,
              x: str | None = None, y: str | None = None,
              u_range: str | Sequence[float] | None = None, path: str | Path | None = None,
-             smoothing: float | None = None, v0: float | None = None,
+             smoothing: float | None = None, units: str | None = None,
+             ramp_name: str | None = None, v0: float | None = None,
              mass: float | None = None, g: float | None = None,
              h: str | Pumping | None = None, pump: str | None = None,
              pump_params: Mapping[str, float] | Sequence[str] | None = None,
@@ -781,7 +918,9 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
              curvature: str | None = None, gravity: str | None = None,
              contact: str | None = None, integrator: str | Integrator | None = None,
              method: str | None = None, rtol: float | None = None, atol: float | None = None,
-             max_step: float | None = None, t_max: float | None = None) -> Simulation:
+             max_step: float | None = None, t_max: float | None = None,
+             h_range: str | Sequence[float] | None = None,
+             max_load_warning: float | None = None) -> Simulation:
     """Simulate a ride, like ``halfpipe simulate``; every option overrides the scenario.
 
     Parameters
@@ -800,6 +939,10 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
         A curve ramp: formulas in ``u`` and the interval ``"A,B"`` or ``(A, B)``.
     path, smoothing
         A csv ramp: the file of surveyed points and the spline smoothing (m²).
+    units, ramp_name
+        A csv ramp: the unit of its x and y (``m``, ``cm``, ``mm``; default m, or the one
+        its header names) and, for a file of several ramps, the one to ride (its ``ramp``
+        column, as ``optimise --csv`` writes).
     v0, mass, g
         CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
     h, pump, pump_params
@@ -816,6 +959,9 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
     integrator, method, rtol, atol, max_step, t_max
         ``scipy`` (default; ``method`` as solve_ivp, default DOP853) or ``native``
         (compiled DOP853); tolerances, largest step (s) and time limit (s).
+    h_range, max_load_warning
+        What a rider can do (default 0.3 to 1.3 m of CoM height, 8 g; ``[rider]``
+        ``h_range``, ``max_load_warning``): a ride beyond it gets a warning.
 
     Returns
     -------
@@ -824,6 +970,7 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
     """
     options = {"ramp": ramp, "radius": radius, "flat": flat, "vert": vert, "blend": blend,
                "x": x, "y": y, "u_range": u_range, "path": path, "smoothing": smoothing,
+               "units": units, "ramp_name": ramp_name,
                "v0": v0, "mass": mass, "h": h, "pump": pump, "pump_params": pump_params,
                "model": model, "origin": origin, "g": g, "curvature": curvature,
                "gravity": gravity, "contact": contact, "integrator": integrator,
@@ -842,9 +989,11 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
         raise InputError(f"{error} ({_origins(spec)})") from None
     extra = {"source": spec.scenario.source, "overridden": list(spec.scenario.overridden)}
     integrator_object = spec.integrator()
+    limits = rider_limits(spec.scenario, h_range, max_load_warning)
     rides = tuple(ride(spec.ramp, spec.pumping, m, v0=spec.v0, mass=spec.mass, g=spec.g,
                        integrator=integrator_object, contact=spec.contact,
-                       t_max=spec.solver.t_max, parameters=extra, check=False)
+                       t_max=spec.solver.t_max, parameters=extra, check=False,
+                       limits=limits)
                   for m in models)
     return Simulation(rides, spec.ramp)
 
@@ -858,6 +1007,7 @@ def _origins(spec: RideSpec) -> str:
          else section_origin(spec.scenario, "ramp"))))
 
 
-__all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "Simulation",
+__all__ = ["CSV_COLUMNS", "ExitState", "LeftRamp", "RideResult", "RideWarning", "RiderLimits",
+           "Simulation",
            "PumpingViolation", "Trajectory", "check_pumping", "pumping_violations", "ride",
            "simulate"]

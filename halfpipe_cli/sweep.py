@@ -26,12 +26,14 @@ Each row equals ``simulate(..., integrator="native")`` of the same scenario.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import itertools
 import math
 import os
 import pickle
+import signal
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -45,6 +47,7 @@ from halfpipe_cli.errors import InputError
 from halfpipe_cli.io import csv_rows
 from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
 from halfpipe_cli.resolve import RideSpec, resolve_ride
+from halfpipe_cli.ride import Outcome
 from halfpipe_cli.scenario import (
     SCHEMA,
     Scenario,
@@ -82,19 +85,21 @@ def check_parameter(name: str, where: str) -> str:
     return name
 
 
-def _value(name: str, value: Any, where: str, text: bool = True) -> float:
+def _value(name: str, value: Any, where: str, text: bool = True,
+           named: bool = False) -> float:
     """One ride parameter, validated; ``text``: a string holding a number is accepted
-    (CSV cells, grid specs), else only numbers are (TOML)."""
+    (CSV cells, grid specs), else only numbers are (TOML); ``named``: ``where`` names
+    the parameter already (a grid axis), so messages do not name it twice."""
     section, key = PARAMETER_SECTIONS[name]
+    what = where if named else f"{where}: {name}"
     if isinstance(value, str) and not text:
-        raise InputError(f"{where}: {name} = {value!r} is a string; write the number "
-                         "without quotes")
+        raise InputError(f"{what} = {value!r} is a string; write the number without quotes")
     if isinstance(value, str):
         try:
             value = float(value)
         except ValueError:
-            raise InputError(f"{where}: {name} = {value!r} is not a number") from None
-    return validate_value(f"{where}: {name}", SCHEMA[section][key], value)
+            raise InputError(f"{what}: {value!r} is not a number") from None
+    return validate_value(what, SCHEMA[section][key], value)
 
 
 def parse_axis(text: str, where: str = "--grid") -> tuple[str, list[float]]:
@@ -144,7 +149,7 @@ def axis_values(name: str, spec: Any, where: str) -> list[float]:
         raw = [spec]
     if not raw:
         raise InputError(f"{where}: no values")
-    values = [_value(name, v, where) for v in raw]
+    values = [_value(name, v, where, named=True) for v in raw]
     if len(set(values)) != len(values):
         raise InputError(f"{where}: repeated values in {spec!r}")
     return values
@@ -411,6 +416,9 @@ _WORKER_PLAN: SweepPlan | None = None
 def _worker_init(plan: SweepPlan) -> None:
     global _WORKER_PLAN
     _WORKER_PLAN = plan
+    # Ctrl-C reaches the whole process group; the parent alone handles it (it ends the
+    # workers), so a worker never dies with a traceback of its own.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _worker_chunk(first: int, count: int) -> tuple[int, np.ndarray]:
@@ -473,11 +481,29 @@ class SweepResult:
                  "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))]
         if speeds:
             lines.append(f"exit speed: {min(speeds):.6g} .. {max(speeds):.6g} m/s")
+        lines += self._air_lines()
         errors = sum(1 for v in self.column("error") if v)
         if errors:
             lines.append(f"{errors} rides without a result (input errors or faults; see the "
                          "error column)")
         return "\n".join(lines)
+
+
+    def _air_lines(self) -> list[str]:
+        """The air heights of the rides that reached the lip, and where the others were
+        thrown off (their air heights are apexes above the lip from the take-off)."""
+        rows = list(zip(self.column("outcome"), self.column("air_height"),
+                        self.column("left_s")))
+        at_lip = [air for outcome, air, _ in rows if outcome == Outcome.LIP and air is not None]
+        thrown = [s for outcome, _, s in rows if outcome == Outcome.LEFT and s is not None]
+        lines = []
+        if at_lip:
+            lines.append(f"air height at the lip: {min(at_lip):.6g} .. {max(at_lip):.6g} m")
+        if thrown:
+            lines.append(f"thrown off at s = {min(thrown):.4g} .. {max(thrown):.4g} m: "
+                         f"{len(thrown)} rides (their air_height is the CoM's apex above the "
+                         "lip's height after leaving the ramp)")
+        return lines
 
 
 def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
@@ -489,7 +515,7 @@ def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
     for i in range(len(raw)):
         error = prepared.errors.get(i, "")
         if error:
-            result = ["input-error"] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
+            result = [Outcome.INPUT_ERROR.value] + [None] * (len(SUMMARY_COLUMNS) - 1) + [error]
         else:
             result = [columns[name][i] for name in SUMMARY_COLUMNS] + [table.error[i]]
         rows.append(tuple(values[i]) + tuple(result))
@@ -551,12 +577,31 @@ def _run_pool(plan: SweepPlan, parts: list[tuple[int, int]], workers: int, done)
     methods = multiprocessing.get_all_start_methods()
     # fork: the workers inherit the built native structs (see _prepared); else spawn.
     context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                             initializer=_worker_init, initargs=(plan,)) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                               initializer=_worker_init, initargs=(plan,))
+    try:
         futures = [pool.submit(_worker_chunk, first, count) for first, count in parts]
         for future in as_completed(futures):
             first, rows = future.result()
             done(first, rows)
+    except BaseException:
+        # Ctrl-C or a failure: the chunks still queued or running are of no use; end the
+        # workers now instead of waiting for them (a chunk is one C call of many rides).
+        _end_workers(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _end_workers(pool: Any) -> None:
+    """Cancel what a process pool has queued and terminate its worker processes."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError):
+            process.terminate()  # SIGTERM: also ends a worker inside a C call
+    for process in processes:
+        with contextlib.suppress(OSError, ValueError, AssertionError):
+            process.join(timeout=5)
 
 
 def _run_dask(plan: SweepPlan, parts: list[tuple[int, int]], scheduler: Any, done) -> str:

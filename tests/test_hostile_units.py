@@ -7,6 +7,7 @@ Each test names the input that used to fail; the CLI-level rows are in
 from __future__ import annotations
 
 import errno
+import math
 import shutil
 
 import numpy as np
@@ -65,8 +66,10 @@ def test_a_curve_with_a_huge_constant_is_not_ridden_flat():
 def test_formulas_with_kinks_and_macro_constants_compile_and_ride():
     from halfpipe_cli.simulation import simulate
 
-    # min() has a kink where the slope of h drops: that takes a pull from the ramp.
-    with pytest.raises(InputError, match="has a kink at s = 3.948 m.*unilateral contact"):
+    # min() has a kink where the slope of h drops: that takes a pull from the ramp. The
+    # kink is at feet height y = 2 on the 3.5 m circle: 3.5 (1 - cos(s/3.5)) = 2.
+    kink = 3.5 * math.acos(3 / 7)
+    with pytest.raises(InputError, match=f"has a kink at s = {kink:.4g} m.*unilateral contact"):
         simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native")
     result = simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native", contact="bilateral")
     assert {"pumping-kink", "exact-energy"} <= {w.code for w in result.ride.warnings}
@@ -107,9 +110,10 @@ def test_surveys_in_tiny_or_huge_units_get_the_right_message():
 
 @pytest.mark.parametrize("key", ["flat", "vert", "blend"])
 def test_quarter_pipe_pieces_too_short_to_exist_are_named(key):
-    with pytest.raises(InputError, match=rf"^--{key} 1.4e-238 \(\[ramp\]\.{key}\): too short"):
+    with pytest.raises(InputError, match=rf"^{key}: 1.4e-238 m is too short") as raised:
         QuarterPipe(1.0, **{"flat": 1.0, "vert": 1.0, key: 1.4e-238} if key == "blend"
                     else {key: 1.4e-238})
+    assert raised.value.parameter == key and raised.value.code == "input"
 
 
 def test_a_curve_from_a_file_is_named_by_its_key():
