@@ -8,7 +8,11 @@ maximised with :func:`scipy.optimize.minimize` (SLSQP) from several starts, subj
 the lip height, the vertical lip, a normal-load limit, the CoM staying inside the
 centre of curvature with a margin (κh ≤ 1 − margin), contact (λ ≥ 0), no stall, and an
 optional largest width. Optionally the pumping law is optimised too: h(σ) within
-[h_min, h_max] with |dh/dσ| ≤ rate_limit.
+[h_min, h_max] with |dh/dσ| ≤ rate_limit. The Jacobians are exact (forward sensitivities,
+:mod:`halfpipe_cli.direct_gradients`, of the Jacobians emitted by
+``codegen/arclength_gradients.py``). The optimum is then refined
+(:meth:`DirectProblem.refine`: a break where κ jumps, then finer bases) and its estimated
+discretisation error reported.
 
 Decision vector (``z``, see :class:`Layout`)::
 
