@@ -127,8 +127,8 @@ class Layout:
             raise InputError(f"a curvature break needs 0 < break_at < 1 and 12 or more "
                              f"coefficients, got {self.break_at!r}, {self.curvature!r}")
         if not (isinstance(self.curvature, int) and 6 <= self.curvature <= MAX_BASIS):
-            raise InputError(f"the curvature basis needs 6 to {MAX_BASIS} coefficients, got "
-                             f"{self.curvature!r}")
+            raise InputError(f"the curvature basis needs 6 to 40 coefficients, got "
+                             f"{self.curvature!r} (a refinement reaches at most {MAX_BASIS})")
         if not (isinstance(self.pump_degree, int) and 0 <= self.pump_degree <= 12):
             raise InputError(f"the pumping polynomial's degree must be 0 to 12, got "
                              f"{self.pump_degree!r}")
