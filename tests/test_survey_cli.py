@@ -178,12 +178,14 @@ def test_simulate_rides_the_written_design_to_the_same_air_height(design):
                    "--quiet", "--json", "-")
     assert ride.returncode == 0, ride.stderr.decode()
     air = json.loads(ride.stdout)["exit"]["air_height"]
-    assert abs(air - payload["exact_check"]["exit"]["air_height"]) < 1e-3
+    # 2 mm: the design's curvature jumps at its break (where the load limit hands over
+    # to contact), which the survey's spline through points 5 cm apart rounds off.
+    assert abs(air - payload["exact_check"]["exit"]["air_height"]) < 2e-3
 
 
 def test_a_coarse_spacing_is_visible_in_the_air_height(design, tmp_path):
     """The check above can fail: 1 m between points misses the design's air by more
-    than the 1 mm it allows (the spline cuts the corners of the curvature)."""
+    than the 2 mm it allows (the spline cuts the corners of the curvature)."""
     coarse = tmp_path / "coarse.csv"
     done = run_cli("optimise", "--quiet", "--ramp-csv", str(coarse), "--spacing", "1",
                    timeout=900)
@@ -204,7 +206,9 @@ def test_the_csv_of_several_ramps_needs_a_ramp_name_and_says_so(design):
                    "--quiet", "--json", "-")
     assert ride.returncode == 0, ride.stderr.decode()
     air = json.loads(ride.stdout)["exit"]["air_height"]
-    assert abs(air - payload["exact_check"]["exit"]["air_height"]) < 1e-3
+    # 2 mm: the design's curvature jumps at its break (where the load limit hands over
+    # to contact), which the survey's spline through points 5 cm apart rounds off.
+    assert abs(air - payload["exact_check"]["exit"]["air_height"]) < 2e-3
 
 
 def test_ramp_name_on_a_single_survey_is_refused(tmp_path):
