@@ -13,7 +13,7 @@ basis, the quadrature and the integrating factor, all of them linear::
     dA = ∫ da,       dI = ∫ (dB − B dA) e^{−A},   dw = w dA + e^{A} (dw₀ + dI)
 
 where ``∫₀^σ f dσ = L ∫₀^s f ds`` also moves with the length L = ℓH. No finite
-differences: the result is exact up to rounding (tests/test_direct_gradients.py compares
+differences: the result is exact up to rounding (tests/design/test_direct_gradients.py compares
 it with central differences).
 """
 
