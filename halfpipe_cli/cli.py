@@ -474,7 +474,11 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--starts", type=int, help="Direct: number of starts (default 6).")
 @click.option("--max-iterations", type=int, help="Direct: SLSQP iterations per start "
                                                  "(default 200).")
-@click.option("--basis", type=int, help="Direct: curvature coefficients (default 12).")
+@click.option("--basis", type=int, help="Direct: curvature coefficients (default 13).")
+@click.option("--refine", type=int,
+              help="Direct: refinements of the basis: a break where the curvature jumps, "
+                   "then the intervals doubled (default 2; stops when the air height "
+                   "changes by < 0.1 mm).")
 @click.option("--optimise-pumping", is_flag=True,
               help="Direct: optimise h(s) too, within --h-min/--h-max and --rate-limit.")
 @click.option("--h-min", type=scenario_number("pumping", "h_min"),
@@ -487,6 +491,10 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="Direct, optimised pumping: largest |dh/ds| (default 0.25).")
 @click.option("--pump-degree", type=int,
               help="Direct, optimised pumping: degree of the polynomial h(s) (default 8).")
+@click.option("--tradeoff", metavar="NAME=LO:HI:N",
+              help="Direct: the Pareto front of air height against a requirement, N "
+                   "values from LO to HI (max-load=4:7:7), warm-started along the front; "
+                   "--json/--csv give the front, --plot the front and its ramps.")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-",
               help="Write the ramps' points as CSV (a 'ramp' column names each ramp; "
@@ -503,8 +511,9 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="No progress bar and no summary (warnings still go to stderr).")
 def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
              integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
-             seed, starts, max_iterations, basis, optimise_pumping, h_min, h_max, rate_limit,
-             pump_degree, json_target, csv_target, ramp_csv_target, spacing, plot_target,
+             seed, starts, max_iterations, basis, refine, optimise_pumping, h_min, h_max,
+             rate_limit, pump_degree, tradeoff, json_target, csv_target, ramp_csv_target,
+             spacing, plot_target,
              quiet) -> None:
     """Design a ramp for the most air, and ride every design again under exact physics."""
     from halfpipe_cli.optimisation import optimise as run
@@ -520,6 +529,29 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
     if plot_target is not None:
         plot_format(plot_target, targets["plot"][0])
     progress = None if quiet else _ProgressLine()
+    if tradeoff is not None:
+        from halfpipe_cli.tradeoff import parse_tradeoff, plot_tradeoff
+        from halfpipe_cli.tradeoff import tradeoff as front
+
+        parse_tradeoff(tradeoff)
+        if ramp_csv_target:
+            from halfpipe_cli.errors import InputError
+
+            raise InputError("--ramp-csv: not with --tradeoff (the front has many ramps; "
+                             "--csv gives the front)")
+        try:
+            result = front(tradeoff, method=method, preset=preset, scenario=scenario_file,
+                           height=height, v0=v0, mass=mass, g=g, h=h, pump=pump,
+                           pump_params=list(pump_params) or None, origin=origin,
+                           max_load=max_load, width=width, radius_margin=radius_margin,
+                           seed=seed, starts=starts, max_iterations=max_iterations,
+                           basis=basis, refine=refine, progress=progress)
+        finally:
+            if progress is not None:
+                progress.close()
+        report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
+                                            plot_tradeoff))
+        return
     try:
         result = run(method=method, preset=preset, scenario=scenario_file, height=height,
                      v0=v0, mass=mass, g=g, h=h, pump=pump,
@@ -527,7 +559,7 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
                      integrand=integrand, end_time=end_time,
                      free_end_time=free_end_time or None, expand_at=expand_at,
                      max_load=max_load, width=width, radius_margin=radius_margin, seed=seed,
-                     starts=starts, max_iterations=max_iterations, basis=basis,
+                     starts=starts, max_iterations=max_iterations, basis=basis, refine=refine,
                      optimise_pumping=optimise_pumping or None, h_min=h_min, h_max=h_max,
                      rate_limit=rate_limit, pump_degree=pump_degree, progress=progress)
     finally:

@@ -8,7 +8,11 @@ maximised with :func:`scipy.optimize.minimize` (SLSQP) from several starts, subj
 the lip height, the vertical lip, a normal-load limit, the CoM staying inside the
 centre of curvature with a margin (κh ≤ 1 − margin), contact (λ ≥ 0), no stall, and an
 optional largest width. Optionally the pumping law is optimised too: h(σ) within
-[h_min, h_max] with |dh/dσ| ≤ rate_limit.
+[h_min, h_max] with |dh/dσ| ≤ rate_limit. The Jacobians are exact (forward sensitivities,
+:mod:`halfpipe_cli.direct_gradients`, of the Jacobians emitted by
+``codegen/arclength_gradients.py``). The optimum is then refined
+(:meth:`DirectProblem.refine`: a break where κ jumps, then finer bases) and its estimated
+discretisation error reported.
 
 Decision vector (``z``, see :class:`Layout`)::
 
@@ -65,7 +69,16 @@ DEGREE = 5
 #: Defaults of :class:`DirectOptions` (documented in docs/optimise.md).
 DEFAULT_MAX_LOAD = 5.0
 DEFAULT_RADIUS_MARGIN = 0.2
-DEFAULT_BASIS = 12
+DEFAULT_BASIS = 13
+#: Refinement of the optimum (a break where κ jumps, then the intervals doubled,
+#: warm-started; see DirectProblem.refine) until the air
+#: height changes by less than REFINE_TOLERANCE (m), at most DEFAULT_REFINE times.
+DEFAULT_REFINE = 2
+REFINE_TOLERANCE = 1e-4
+#: Fresh starts per refinement level, besides the coarser optimum.
+REFINE_STARTS = 0
+#: The largest curvature basis a refinement reaches (``--basis`` itself stops at 40).
+MAX_BASIS = 96
 DEFAULT_STARTS = 6
 DEFAULT_MAX_ITERATIONS = 200
 DEFAULT_PUMP_DEGREE = 8
@@ -73,8 +86,6 @@ DEFAULT_RATE_LIMIT = 0.25
 #: SLSQP's tolerance on the objective and the largest accepted constraint violation.
 FTOL = 1e-10
 FEASIBILITY_TOLERANCE = 1e-7
-#: Central-difference step for the Jacobians (the functions are smooth to ~1e-13).
-FD_STEP = 1e-6
 #: Bounds on ℓ = L/H and on the curvature coefficients.
 LENGTH_BOUNDS = (1.05, 6.0)
 COEFFICIENT_MAX = 30.0
@@ -107,11 +118,17 @@ class Layout:
 
     curvature: int = DEFAULT_BASIS
     pump_degree: int = 0
+    #: Where κ may jump (a fraction of L; see :func:`knots`), or ``None``.
+    break_at: float | None = None
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.curvature, int) and 6 <= self.curvature <= 40):
+        if self.break_at is not None and not (0 < self.break_at < 1
+                                              and self.curvature >= 2 * DEGREE + 2):
+            raise InputError(f"a curvature break needs 0 < break_at < 1 and 12 or more "
+                             f"coefficients, got {self.break_at!r}, {self.curvature!r}")
+        if not (isinstance(self.curvature, int) and 6 <= self.curvature <= MAX_BASIS):
             raise InputError(f"the curvature basis needs 6 to 40 coefficients, got "
-                             f"{self.curvature!r}")
+                             f"{self.curvature!r} (a refinement reaches at most {MAX_BASIS})")
         if not (isinstance(self.pump_degree, int) and 0 <= self.pump_degree <= 12):
             raise InputError(f"the pumping polynomial's degree must be 0 to 12, got "
                              f"{self.pump_degree!r}")
@@ -160,22 +177,35 @@ class Layout:
                 "curvature_coefficients": self.curvature, "pump_degree": self.pump_degree,
                 "ell": "L/H (arc length over lip height)",
                 "curvature": "kappa(sigma) = (pi/2L) sum_j c_j B_j(sigma/L), clamped quintic "
-                             f"B-splines on {self.curvature - DEGREE} equal intervals",
+                             + (f"B-splines on {self.curvature - DEGREE} equal intervals"
+                                if self.break_at is None else
+                                f"B-splines with a break (kappa may jump) at sigma/L = "
+                                f"{self.break_at:.6g}"),
+                "break_at": self.break_at,
                 "pumping": ("h(sigma) = sum_j b_j Bernstein_{j,m}(sigma/L), b_0 fixed"
                             if self.pump_degree else "given law h(y, s)")}
 
 
-def knots(n: int) -> np.ndarray:
-    """Clamped knots on [0, 1] of n quintic B-splines (n − 5 equal intervals)."""
-    inner = np.linspace(0.0, 1.0, n - DEGREE + 1)
-    return np.concatenate([[0.0] * DEGREE, inner, [1.0] * DEGREE])
+def knots(n: int, break_at: float | None = None) -> np.ndarray:
+    """Clamped knots on [0, 1] of n quintic B-splines: n − 5 equal intervals, or with a
+    break (a knot of multiplicity 6, where κ may jump) at ``break_at``, n − 10 intervals
+    shared by [0, break_at] and [break_at, 1] in proportion."""
+    if break_at is None:
+        inner = np.linspace(0.0, 1.0, n - DEGREE + 1)
+        return np.concatenate([[0.0] * DEGREE, inner, [1.0] * DEGREE])
+    total = n - 2 * DEGREE
+    left = min(max(1, round(total * break_at)), total - 1)
+    return np.concatenate([[0.0] * DEGREE, np.linspace(0.0, break_at, left + 1),
+                           [break_at] * (DEGREE - 1),
+                           np.linspace(break_at, 1.0, total - left + 1), [1.0] * DEGREE])
 
 
-def _basis_matrices(n: int, s: np.ndarray) -> tuple[np.ndarray, ...]:
+def _basis_matrices(n: int, s: np.ndarray, break_at: float | None = None
+                    ) -> tuple[np.ndarray, ...]:
     """B_j, B_j' and ∫_0^s B_j at the points s (each (len(s), n)); ∫_0^1 B_j (n,)."""
     from scipy.interpolate import BSpline
 
-    t = knots(n)
+    t = knots(n, break_at)
     values = np.empty((len(s), n))
     slopes = np.empty_like(values)
     integrals = np.empty_like(values)
@@ -185,7 +215,7 @@ def _basis_matrices(n: int, s: np.ndarray) -> tuple[np.ndarray, ...]:
         unit[j] = 1.0
         spline = BSpline(t, unit, DEGREE, extrapolate=False)
         values[:, j] = np.nan_to_num(spline(s))
-        slopes[:, j] = np.nan_to_num(spline.derivative()(s))
+        slopes[:, j] = np.nan_to_num(spline(s, nu=1))
         antiderivative = spline.antiderivative()
         integrals[:, j] = np.nan_to_num(antiderivative(s)) - antiderivative(0.0)
         totals[j] = antiderivative(1.0) - antiderivative(0.0)
@@ -203,7 +233,7 @@ def _end_slopes(t: np.ndarray, n: int) -> np.ndarray:
     for j in range(n):
         unit = np.zeros(n)
         unit[j] = 1.0
-        out[j] = BSpline(t, unit, DEGREE).derivative()(1.0)
+        out[j] = BSpline(t, unit, DEGREE)(1.0, nu=1)
     return out
 
 
@@ -287,25 +317,43 @@ class ArcLengthRide:
         self.layout, self.pumping = layout, pumping
         self.h_start, self.v0, self.g, self.height = float(h_start), float(v0), float(g), \
             float(height)
-        intervals = layout.curvature - DEGREE
-        per = max(1, math.ceil(panels / intervals))
-        edges = np.linspace(0.0, 1.0, intervals * per + 1)
+        spans = np.unique(knots(layout.curvature, layout.break_at))
+        per = max(1, math.ceil(panels / (len(spans) - 1)))
+        edges = np.concatenate([np.linspace(a, b, per + 1)[:-1]
+                                for a, b in zip(spans[:-1], spans[1:], strict=True)] + [[1.0]])
         xi, self._S = _lobatto(nodes)
         self._half = np.diff(edges) / 2
         self.s = ((edges[:-1] + edges[1:]) / 2)[:, None] + self._half[:, None] * xi[None, :]
         self.shape = self.s.shape
-        flat = self.s.ravel()
-        B, dB, IB, self.omega = _basis_matrices(layout.curvature, flat)
+        # Each panel's last node takes the limit from inside the panel (where κ jumps at
+        # a break, the panel on the left needs the left limit).
+        inside = self.s.copy()
+        inside[:-1, -1] = np.nextafter(inside[:-1, -1], 0.0)
+        flat = inside.ravel()
+        B, dB, IB, self.omega = _basis_matrices(layout.curvature, flat, layout.break_at)
         self._B, self._dB, self._IB = B, dB, IB
         if layout.pump_degree:
             m = layout.pump_degree
             self._P = [_bernstein(m, flat, k) for k in range(3)]
         # Unique nodes (panel ends are shared) in order: every panel's nodes but its last,
-        # then the very end.
+        # then the very end; at a break both sides (κ and the load jump there).
         keep = np.zeros(self.shape, dtype=bool)
         keep[:, :-1] = True
         keep[-1, -1] = True
+        if layout.break_at is not None:
+            keep[np.isclose(edges[1:], layout.break_at, rtol=0, atol=1e-14), -1] = True
         self.unique = keep.ravel()
+
+    @property
+    def parameters(self) -> tuple[float, ...]:
+        """The parameters of ``arc_length_coefficients`` and ``arc_length_state`` (and of
+        their emitted Jacobians, which take the same)."""
+        return (self.g, DENOMINATOR_FLOOR)
+
+    @property
+    def start_parameters(self) -> tuple[float, ...]:
+        """The parameters of ``arc_length_start`` (and its Jacobian)."""
+        return (DENOMINATOR_FLOOR,)
 
     def _cumulative(self, f: np.ndarray, length: np.ndarray) -> np.ndarray:
         """∫_0^σ f dσ at every node for a batch f of shape (k, panels, nodes)."""
@@ -346,17 +394,17 @@ class ArcLengthRide:
                                                        kappa=kappa.ravel()), sigma.ravel())
             h, h_sigma, h_sigma2 = (along[:, i].reshape(shape) for i in range(3))
         a, rhs, d = self._emitted("arc_length_coefficients", (theta, kappa, h, h_sigma),
-                                  (g, DENOMINATOR_FLOOR))
+                                  self.parameters)
         A = np.minimum(self._cumulative(a, length), 50.0)
         w0 = self._emitted("arc_length_start", (kappa[:, :1, :1], h[:, :1, :1],
                                                 h_sigma[:, :1, :1],
                                                 np.full((k, 1, 1), self.v0)),
-                           (DENOMINATOR_FLOOR,))[0]
+                           self.start_parameters)[0]
         integral = self._cumulative(rhs * np.exp(-A), length)
         w = np.exp(A) * (w0 + integral)
         _, _, force, kh, air = self._emitted(
             "arc_length_state", (theta, kappa, kappa_s, h, h_sigma, h_sigma2, w),
-            (g, DENOMINATOR_FLOOR))
+            self.parameters)
         return {"sigma": sigma, "kappa": kappa, "theta": theta, "x": x, "y": y, "h": h,
                 "h_sigma": h_sigma, "kh": kh, "w": w, "load": force / g,
                 "length": length, "air": air[:, -1, -1],
@@ -412,8 +460,14 @@ class DirectOptions:
     basis: int = DEFAULT_BASIS
     pump: PumpBounds | None = None
     pump_degree: int = DEFAULT_PUMP_DEGREE
+    refine: int = DEFAULT_REFINE
+    break_at: float | None = None
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.refine, int) and not isinstance(self.refine, bool)
+                and 0 <= self.refine <= 4):
+            raise InputError(f"expected a whole number from 0 to 4, got {self.refine!r}",
+                             parameter="refine")
         for name, value in (("max_load", self.max_load),
                             ("radius_margin", self.radius_margin)):
             if not (isinstance(value, int | float) and math.isfinite(value)):
@@ -442,14 +496,14 @@ class DirectOptions:
                                           and 1 <= self.pump_degree <= 12):
             raise InputError(f"expected a whole number from 1 to 12, got "
                              f"{self.pump_degree!r}", parameter="pump_degree")
-        if not (isinstance(self.basis, int) and 6 <= self.basis <= 40):
+        if not (isinstance(self.basis, int) and 6 <= self.basis <= MAX_BASIS):
             raise InputError(f"expected a whole number from 6 to 40, got {self.basis!r}",
                              parameter="basis")
-        Layout(self.basis, self.pump_degree if self.pump else 0)
+        Layout(self.basis, self.pump_degree if self.pump else 0, self.break_at)
 
     @property
     def layout(self) -> Layout:
-        return Layout(self.basis, self.pump_degree if self.pump else 0)
+        return Layout(self.basis, self.pump_degree if self.pump else 0, self.break_at)
 
     def to_dict(self) -> dict[str, Any]:
         return {"max_load_g": self.max_load, "radius_margin": self.radius_margin,
@@ -457,7 +511,9 @@ class DirectOptions:
                 "max_iterations": self.max_iterations, "basis": self.basis,
                 "optimise_pumping": self.pump is not None,
                 "pump_bounds": self.pump.to_dict() if self.pump else None,
-                "pump_degree": self.pump_degree if self.pump else None}
+                "pump_degree": self.pump_degree if self.pump else None,
+                "refine": self.refine, "refine_tolerance": REFINE_TOLERANCE,
+                "break_at": self.break_at}
 
 
 @dataclass(frozen=True)
@@ -484,6 +540,7 @@ class DirectDesign:
     length: float
     coefficients: tuple[float, ...]
     pump: tuple[float, ...] = ()
+    break_at: float | None = None
 
     def kappa_spline(self):
         """κ(σ) as a :class:`scipy.interpolate.BSpline` in σ (1/m)."""
@@ -491,7 +548,7 @@ class DirectDesign:
 
         n = len(self.coefficients)
         c = np.asarray(self.coefficients) * (math.pi / 2) / self.length
-        return BSpline(knots(n) * self.length, c, DEGREE)
+        return BSpline(knots(n, self.break_at) * self.length, c, DEGREE)
 
     def ramp(self) -> CurvatureRamp:
         """The ramp as a :class:`~halfpipe_cli.ramps.CurvatureRamp` (feet start at (0, 0))."""
@@ -533,7 +590,7 @@ class DirectDesign:
                 "coefficients": list(self.coefficients),
                 "curvature_breaks": ramp.breaks.tolist(),
                 "curvature_pieces": [c.tolist() for c in ramp.coefficients],
-                "pump_bernstein": list(self.pump) or None,
+                "pump_bernstein": list(self.pump) or None, "break_at": self.break_at,
                 "pump_formula": self.pumping().formula() if self.pump else None}
 
 
@@ -589,10 +646,23 @@ class DirectSolution:
     options: DirectOptions
     layout: Layout
     z: tuple[float, ...] = ()
+    #: The refinement: (coefficients, best accepted start) per refined basis.
+    refinement: tuple[tuple[int, StartResult], ...] = ()
+    #: The inner air height per basis, coarse to fine (the multi-start's, then each
+    #: refinement's).
+    air_by_basis: tuple[tuple[int, float], ...] = ()
+    #: Estimated discretisation error of ``air_height`` (m): the distance to the limit of
+    #: the refinement estimated from the levels with the break (see
+    #: :func:`discretisation_error`).
+    discretisation_error: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         return {"converged": self.converged, "message": self.message,
                 "air_height_inner_model": self.air_height, "violation": self.violation,
+                "discretisation_error_estimate": self.discretisation_error,
+                "refinement": [{"basis": n, "air_height_inner_model": a}
+                               for n, a in self.air_by_basis],
+                "refinement_starts": [{"basis": n, **r.to_dict()} for n, r in self.refinement],
                 "iterations": self.iterations, "evaluations": self.evaluations,
                 "seconds": self.seconds, "options": self.options.to_dict(),
                 "layout": self.layout.to_dict(), "z": list(self.z),
@@ -751,25 +821,75 @@ class DirectProblem:
             return float(self.model.evaluate(np.asarray(z, dtype=float))["air"][0])
 
     def _jacobian(self, z: np.ndarray) -> tuple:
-        """Central-difference Jacobians of the objective and the constraints at z (cached;
-        one batched evaluation of 2 len(z) rides)."""
+        """Exact Jacobians of the objective and the constraints at z (cached): forward
+        sensitivities of the inner model (:mod:`halfpipe_cli.direct_gradients`), in the
+        same order and scaling as :meth:`_values`."""
+        from halfpipe_cli.direct_gradients import Sensitivities
+
         z = np.asarray(z, dtype=float)
         key = b"j" + z.tobytes()
         hit = self._cache.get(key)
         if hit is not None:
             return hit
+        sens = Sensitivities(self.model, z)
+        self.evaluations += 1
+        o, unique, v, t = self.options, self.model.unique, sens.values, sens.tangents
         n = len(z)
-        steps = FD_STEP * np.maximum(1.0, np.abs(z))
-        Z = np.vstack([z + np.diag(steps), z - np.diag(steps)])
-        f, eq, ineq, _ = self._values(Z)
-        span = 2 * steps
-        jac_f = (f[:n] - f[n:]) / span
-        jac_eq = ((eq[:n] - eq[n:]) / span[:, None]).T
-        jac_ineq = ((ineq[:n] - ineq[n:]) / span[:, None]).T
-        # The vertical-lip equality is linear: its exact gradient.
-        jac_eq[1] = 0.0
+
+        def nodes(tangent: np.ndarray) -> np.ndarray:
+            return tangent.reshape(n, -1)[:, unique]
+
+        weight_rate = (-np.sin(v["theta"])[None] * t["theta"]
+                       + np.sign(v["h_sigma"])[None] * t["h_sigma"])
+        parts = [-nodes(t["load"]) / (o.max_load * self._load_scale),
+                 nodes(t["load"] - self._contact_margin * weight_rate),
+                 -nodes(t["kh"]), nodes(t["w"]) / self.v0**2]
+        if o.width is not None:
+            parts.append(-t["x"][:, -1, -1][:, None] / self.height)
+        if o.pump is not None:
+            rate = nodes(t["h_sigma"]) / o.pump.rate_limit
+            parts += [-rate, rate]
+        jac_ineq = np.concatenate(parts, axis=1).T
+        jac_eq = np.zeros((2, n))
+        jac_eq[0] = t["y"][:, -1, -1] / self.height
         jac_eq[1, self.layout.coefficients] = self.model.omega
+        jac_f = -t["w"][:, -1, -1] / self.v0**2
         return self._remember(key, (jac_f, jac_eq, jac_ineq))
+
+    def kkt(self, z: np.ndarray, active_tolerance: float = 1e-6) -> dict[str, float]:
+        """The Karush-Kuhn-Tucker conditions at z (minimising the scaled objective).
+
+        The multipliers of the equalities (free) and of the active inequalities and
+        bounds (≥ 0, by non-negative least squares) that best satisfy
+        ∇f = Σ μ_i ∇c_i; returns the stationarity residual |∇f − Σ μ_i ∇c_i| relative to
+        |∇f|, the largest violation, the number of active constraints and the largest
+        |μ_i c_i| (complementary slackness over every inequality).
+        """
+        from scipy.optimize import nnls
+
+        z = np.asarray(z, dtype=float)
+        f, eq, ineq = self._point(z)
+        jac_f, jac_eq, jac_ineq = self._jacobian(z)
+        lower = np.array([b[0] if b[0] is not None else -np.inf for b in self.bounds()])
+        upper = np.array([b[1] if b[1] is not None else np.inf for b in self.bounds()])
+        rows = [jac_eq, -jac_eq]
+        values = [np.zeros(len(eq)), np.zeros(len(eq))]
+        active = ineq <= active_tolerance
+        rows.append(jac_ineq[active])
+        values.append(ineq[active])
+        eye = np.eye(len(z))
+        at_lower, at_upper = z - lower <= active_tolerance, upper - z <= active_tolerance
+        rows += [eye[at_lower], -eye[at_upper]]
+        values += [(z - lower)[at_lower], (upper - z)[at_upper]]
+        gradients = np.vstack(rows)
+        multipliers, residual = nnls(gradients.T, jac_f, maxiter=50 * len(gradients))
+        start = 2 * len(eq)
+        slack = np.concatenate(values[2:])
+        return {"stationarity": float(residual / max(np.linalg.norm(jac_f), 1e-300)),
+                "violation": float(max(np.max(np.abs(eq)), max(0.0, -np.min(ineq)))),
+                "active": int(len(gradients) - start),
+                "complementarity": float(np.max(np.abs(multipliers[start:] * slack),
+                                                initial=0.0))}
 
     def violation(self, z: np.ndarray) -> tuple[float, str]:
         """Largest constraint violation at z (scaled units) and what it is."""
@@ -902,7 +1022,8 @@ class DirectProblem:
         ell, c, b = self.layout.unpack(np.asarray(z, dtype=float))
         pump = tuple(float(v) for v in self.model.pump_full(b)[0]) if self.layout.pump_degree \
             else ()
-        return DirectDesign(self.height, ell * self.height, tuple(float(v) for v in c), pump)
+        return DirectDesign(self.height, ell * self.height, tuple(float(v) for v in c), pump,
+                            self.layout.break_at)
 
     def check(self, design: DirectDesign):
         """Ride the design in compiled code (native DOP853 in time): its summary."""
@@ -913,12 +1034,25 @@ class DirectProblem:
                               g=self.g)
         return problem.run()
 
-    def solve(self, progress: Callable[[Progress], None] | None = None) -> DirectSolution:
-        """Every start, each local optimum checked in compiled code; the best accepted."""
+    def warm_start(self, design: DirectDesign) -> np.ndarray:
+        """z of a design from another solve (its curvature fitted to this basis)."""
+        c = refined_coefficients(np.asarray(design.coefficients), self.layout.curvature,
+                                 design.break_at, self.layout.break_at)
+        c = c / (self.model.omega @ c)
+        b = np.asarray(design.pump[1:]) if self.layout.pump_degree else None
+        if b is not None and len(b) != self.layout.pump_degree:
+            b = np.full(self.layout.pump_degree, self.h_start)
+        return self.layout.pack(design.length / self.height, c, b)
+
+    def solve(self, progress: Callable[[Progress], None] | None = None,
+              warm: tuple[DirectDesign, ...] = ()) -> DirectSolution:
+        """Every start (designs ``warm`` first), each local optimum checked in compiled
+        code; the best accepted."""
         o = self.options
         started = time.perf_counter()
         results: list[StartResult] = []
-        for index, (kind, z0) in enumerate(self.start_points()):
+        points = [("warm", self.warm_start(d)) for d in warm] + self.start_points()
+        for index, (kind, z0) in enumerate(points):
             result = self.solve_start(index, kind, z0, progress)
             results.append(self._judge(result, progress))
         accepted = [r for r in results if r.accepted]
@@ -946,13 +1080,83 @@ class DirectProblem:
                                   o, self.layout)
         # The best by the compiled ride's air height; ties go to the earlier start.
         best = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
-        design = self.design(best.z)
         message = (f"{len(accepted)} of {len(results)} starts converged to a feasible "
                    f"optimum; best from start {best.index + 1}/{len(results)} ({best.kind}): "
                    f"{best.message}")
-        return DirectSolution(True, message, design, best.air_height, best.violation,
-                              total_iterations, total_evaluations, seconds, tuple(results), o,
-                              self.layout, best.z)
+        history = [(self.layout.curvature, best.air_height)]
+        final, best, levels, note = self.refine(best, progress)
+        history += [(n, r.air_height) for n, r in levels]
+        # The error estimate from the levels of one family (with the break, when any).
+        family = [a for n, a in history[1:]] if len(levels) >= 2 else [a for _, a in history]
+        iterations = total_iterations + sum(r.iterations for _, r in levels)
+        evaluations = total_evaluations + sum(r.evaluations for _, r in levels)
+        return DirectSolution(True, message + note, final.design(best.z), best.air_height,
+                              best.violation, iterations, evaluations,
+                              time.perf_counter() - started, tuple(results),
+                              o, final.layout, best.z, tuple(levels), tuple(history),
+                              discretisation_error(tuple(family)))
+
+    def refine(self, best: StartResult, progress=None
+               ) -> tuple[DirectProblem, StartResult, list[tuple[int, StartResult]], str]:
+        """Refine the basis until the air height changes by less than REFINE_TOLERANCE or
+        ``options.refine`` refinements are done.
+
+        The first refinement puts a break (a knot where κ may jump) where the coarse
+        optimum's curvature falls fastest, :func:`steepest_fall`: the optimum hands over
+        there from the load limit to contact (λ from the limit to ~0), a jump that a
+        smooth spline resolves only as about h^1.5. Each refinement then doubles the
+        intervals on both sides. Each level starts from the coarser optimum (fitted to
+        the new knots, exactly where they contain the old ones) and from REFINE_STARTS
+        fresh starts; the best accepted is kept. Returns the finest problem, its optimum,
+        every level's (basis, best result) and a note."""
+        import dataclasses
+
+        problem, levels, previous = self, [], best.air_height
+        for _ in range(self.options.refine):
+            layout = problem.layout
+            if layout.break_at is None:
+                n, break_at = DEGREE + 2 * (layout.curvature - DEGREE), steepest_fall(
+                    problem.design(best.z))
+                n = max(n, 2 * DEGREE + 2)
+            else:
+                n, break_at = 2 * DEGREE + 2 * (layout.curvature - 2 * DEGREE), layout.break_at
+            if n > MAX_BASIS:
+                break
+            options = dataclasses.replace(self.options, basis=n, starts=max(1, REFINE_STARTS),
+                                          break_at=break_at)
+            finer = DirectProblem(self.pumping, v0=self.v0, mass=self.mass, g=self.g,
+                                  height=self.height, options=options)
+            ell, c, b = problem.layout.unpack(np.asarray(best.z))
+            points = [(f"basis {n}, from basis {problem.layout.curvature}",
+                       finer.layout.pack(ell, refined_coefficients(
+                           c, n, layout.break_at, break_at), b))]
+            points += [(f"basis {n}, {kind}", z)
+                       for kind, z in finer.start_points()[:REFINE_STARTS]]
+            results = [finer._judge(finer.solve_start(i, kind, z0, progress), progress)
+                       for i, (kind, z0) in enumerate(points)]
+            accepted = [r for r in results if r.accepted]
+            if not accepted:
+                return problem, best, levels, (f"; no start on basis {n} was accepted "
+                                               f"({results[0].reason}), basis "
+                                               f"{problem.layout.curvature} kept")
+            result = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
+            if result.air_height < best.air_height - REFINE_TOLERANCE:
+                # The coarser optimum fitted to these knots is a start: less air means the
+                # compiled ride's checks between the nodes tightened the constraints.
+                return problem, best, levels, (
+                    f"; on basis {n} the best accepted optimum has less air "
+                    f"({result.air_height:.6g} m; {result.reason or 'constraints tightened'}"
+                    f"), basis {problem.layout.curvature} kept")
+            spent = dataclasses.replace(result, iterations=sum(r.iterations for r in results),
+                                        evaluations=sum(r.evaluations for r in results),
+                                        seconds=sum(r.seconds for r in results))
+            levels.append((n, spent))
+            problem, best = finer, result
+            if abs(result.air_height - previous) < REFINE_TOLERANCE:
+                break
+            previous = result.air_height
+        note = (f"; refined to basis {problem.layout.curvature}" if levels else "")
+        return problem, best, levels, note
 
     def fine_model(self) -> ArcLengthRide:
         """The inner model on 8 times as many panels (to look between the nodes)."""
@@ -1020,6 +1224,44 @@ class DirectProblem:
         return _replace(result, check_outcome=summary.outcome,
                         check_air_height=summary.air_height,
                         check_load=summary.max_normal_load_g, accepted=True)
+
+
+def refined_coefficients(c: np.ndarray, n: int, break_from: float | None = None,
+                         break_to: float | None = None) -> np.ndarray:
+    """The coefficients on n quintic B-splines (break at ``break_to``) of the spline with
+    coefficients c (break at ``break_from``): exact when the new knots contain the old
+    ones, else the least-squares fit at many points."""
+    s = np.linspace(0.0, 1.0, 8 * n + 1)
+    coarse = _basis_matrices(len(c), s, break_from)[0] @ np.asarray(c, dtype=float)
+    fine = _basis_matrices(n, s, break_to)[0]
+    return np.linalg.lstsq(fine, coarse, rcond=None)[0]
+
+
+def steepest_fall(design: DirectDesign) -> float:
+    """Where (σ/L) the curvature of ``design`` falls fastest: where the optimum hands over
+    from the load limit to contact, and a finer basis gets its break."""
+    s = np.linspace(0.05, 0.95, 1801)
+    slope = design.kappa_spline()(s * design.length, nu=1)
+    return float(s[int(np.argmin(slope))])
+
+
+def discretisation_error(air: tuple[float, ...]) -> float:
+    """Estimated distance of the last air height to the limit of the refinement (m).
+
+    With three levels (intervals halved each time) and a contracting sequence of
+    differences d₁, d₂ (ratio r = d₂/d₁ in (0, 1)), Richardson's geometric tail
+    |d₂| r/(1 − r); otherwise the last difference |d₂|, and NaN for a single level.
+    """
+    if len(air) < 2:
+        return math.nan
+    last = abs(air[-1] - air[-2])
+    if len(air) < 3:
+        return last
+    d1, d2 = air[-2] - air[-3], air[-1] - air[-2]
+    ratio = d2 / d1 if d1 != 0 else math.inf
+    if 0 < ratio < 1:
+        return max(last * ratio / (1 - ratio), 0.0)
+    return last
 
 
 def _replace(result: StartResult, **changes: Any) -> StartResult:
