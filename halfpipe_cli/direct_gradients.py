@@ -20,14 +20,11 @@ it with central differences).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from halfpipe_cli.native import load_model
-
-if TYPE_CHECKING:
-    from halfpipe_cli.direct import ArcLengthRide
 
 
 def _jacobian(name: str, inputs: tuple[np.ndarray, ...], params: tuple[float, ...]
@@ -58,7 +55,7 @@ class Sensitivities:
     respect to every entry of z: arrays (len(z), panels, nodes).
     """
 
-    def __init__(self, model: ArcLengthRide, z: np.ndarray) -> None:
+    def __init__(self, model: Any, z: np.ndarray) -> None:  # a direct.ArcLengthRide
         self.model = model
         self.z = np.asarray(z, dtype=float)
         self.values: dict[str, Any] = {}
