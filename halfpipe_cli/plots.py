@@ -140,10 +140,15 @@ def _speed_norm(rides: Sequence[Any]) -> Any:
 def _simulation_title(rides: Sequence[Any]) -> str:
     first = rides[0].parameters
     models = " and ".join(r.model for r in rides)
-    return wrap_title(f"{models} model{'s' if len(rides) > 1 else ''}: "
-                      f"{describe_ramp(first['ramp'])}",
-                      f"v0 = {first['rider']['v0']:g} m/s, m = {first['rider']['mass']:g} kg, "
-                      f"h = {first['pumping']['h']}")
+    lines = [f"{models} model{'s' if len(rides) > 1 else ''}: {describe_ramp(first['ramp'])}",
+             f"v0 = {first['rider']['v0']:g} m/s, m = {first['rider']['mass']:g} kg, "
+             f"h = {first['pumping']['h']}"]
+    snow = first.get("model", {}).get("snow")
+    if snow:
+        lines.append(f"friction {snow['friction']:g}, drag area {snow['drag_area']:g} m^2, "
+                     f"air {snow['air_density']:g} kg/m^3, incline {snow['incline']:g} deg, "
+                     f"{snow['axial_speed']:g} m/s along the pipe")
+    return wrap_title(*lines)
 
 
 def _draw_ride_geometry(ax: Any, ride: Any, outline: tuple[np.ndarray, np.ndarray],

@@ -334,6 +334,13 @@ class Simulation:
         lines = [f"ramp: {describe_ramp(first['ramp'])}",
                  f"rider: m = {first['rider']['mass']:g} kg, v0 = {first['rider']['v0']:g} m/s"
                  f" (CoM); pumping h = {first['pumping']['h']}"]
+        snow = first["model"].get("snow")
+        if snow:
+            lines.append(f"snow: friction mu = {snow['friction']:g}, drag area C_dA = "
+                         f"{snow['drag_area']:g} m^2, air density {snow['air_density']:g} kg/m^3, "
+                         f"incline {snow['incline']:g} deg, speed along the pipe "
+                         f"{snow['axial_speed']:g} m/s at the start; g = {first['model']['g']:g}"
+                         " m/s^2")
         for r in self.rides:
             if r.model == "paper":
                 m = r.parameters["model"]
