@@ -1,5 +1,7 @@
 """Forward benchmarks: one ride three ways (halfpipe, JiTCODE, lambdify + solve_ivp), a
-10,000-ride sweep against the compiled right-hand-side floor, and `halfpipe simulate`.
+10,000-ride sweep against the compiled right-hand-side floor, the same ride and sweep on
+real snow against frictionless (issue 13, timed in turn), and `halfpipe simulate`.
+Sections alone: ``python bench/run.py forward:snow`` (see :data:`SECTIONS`).
 
 The one-ride case (issue 5): exact model, quarter pipe R = 3.5 m (no flat, no vert),
 v0 = 9 m/s, h = 0.5 + 0.5*(atan(400*(y - 0.02))/pi + 0.5), rtol 1e-10, atol 1e-12, from
@@ -73,12 +75,12 @@ def _start_state(state, com_speed) -> list[float]:
     return [0.0, 0.0, V0 / factor, 0.0]
 
 
-def halfpipe_ride(peak: bool):
+def halfpipe_ride(peak: bool, model: object = "exact"):
     from halfpipe_cli.batch import RideProblem
     from halfpipe_cli.pumping import Pumping
     from halfpipe_cli.ramps import QuarterPipe
 
-    return RideProblem(QuarterPipe(RADIUS), Pumping.from_expression(H_TEXT), "exact", v0=V0,
+    return RideProblem(QuarterPipe(RADIUS), Pumping.from_expression(H_TEXT), model, v0=V0,
                        g=G, contact="bilateral", peak=peak)
 
 
@@ -226,28 +228,27 @@ def one_ride() -> list[Row]:
 SWEEP_AXES = ["radius=3:5:20", "v0=8:12:25", "h2=0.9:1.1:20"]  # 10,000 rides
 
 
-def rhs_cost() -> tuple[float, int]:
-    """Seconds per compiled hp_ride_rhs call, from a tight C loop over real states."""
+def rhs_cost(model: object = None, repeats: int = 7) -> tuple[float, int]:
+    """Seconds per compiled hp_ride_rhs call, from a tight C loop over real states (the
+    integrated states of one ride, :data:`~halfpipe_cli.ride.NSTATE` values each, as C
+    reads them), frictionless unless ``model`` says."""
     from halfpipe_cli.pumping import Pumping
     from halfpipe_cli.ramps import QuarterPipe
-    from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide
-    from halfpipe_cli.simulation import ride
+    from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, pad_state
+    from halfpipe_cli.simulation import DEFAULT_T_MAX
 
     ramp = QuarterPipe(3.5, 0.0, 0.5)
     pumping = Pumping.named("stand-up", {"h1": 0.7, "h2": 1.0, "y1": 0.0, "y2": 3.0})
-    result = ride(ramp, pumping, v0=9.0, integrator=NativeIntegrator())
-    native = NativeRide(ramp, pumping, ExactModel(), g=G, mass=70.0, v0=9.0)
-    mask = result.trajectory.segment == 0
-    states = np.column_stack([result.trajectory.s, result.trajectory.s,
-                              result.trajectory.ds_dt, result.trajectory.pumping_work / 70.0]
-                             )[mask]
+    native = NativeRide(ramp, pumping, model or ExactModel(), g=G, mass=70.0, v0=9.0)
+    raw = NativeIntegrator().run(native, DEFAULT_T_MAX, "unilateral")
+    states = pad_state(raw.y)[raw.segment == 0]
     reps = max(1, 200_000 // len(states))
     states = np.ascontiguousarray(np.tile(states, (reps, 1)))
     out = np.empty_like(states)
     ffi, lib = native.ffi, native.lib
     sp, op = ffi.from_buffer("double[]", states), ffi.from_buffer("double[]", out)
     seconds = best_of(lambda: lib.hp_ride_rhs_many(native.struct, 0, len(states), sp, op),
-                      repeats=7)
+                      repeats=repeats)
     return seconds / len(states), len(states)
 
 
@@ -319,5 +320,137 @@ def simulate_rows() -> list[Row]:
     ]
 
 
+#: Real snow (issue 13, "Speed"): the same one ride and the same sweep, with friction
+#: μ 0.05, drag area 0.45 m² (ρ 1.0 kg/m³), incline 18°, and axial speed 0 and 6 m/s.
+SNOW = {"friction": 0.05, "drag_area": 0.45, "air_density": 1.0, "incline": 18.0}
+SNOW_SPEEDS = (0.0, 6.0)
+SNOW_TARGET = 1.5
+
+
+def _snow_label(axial_speed: float) -> str:
+    return (f"mu {SNOW['friction']:g}, C_dA {SNOW['drag_area']:g} m2, incline "
+            f"{SNOW['incline']:g} deg, axial speed {axial_speed:g} m/s")
+
+
+def _interleaved(cases: dict[str, object], rounds: int, once) -> dict[str, list[float]]:
+    """Time every case once per round, the cases one after another in each round, so a
+    load that comes and goes falls on all of them alike: seconds per case and round."""
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    for _ in range(rounds):
+        for key, case in cases.items():
+            times[key].append(once(case))
+    return times
+
+
+def _ratios(times: dict[str, list[float]], key: str, base: str) -> tuple[float, float]:
+    """Best against best, and the median of the ratios round by round."""
+    import statistics
+
+    pairs = [a / b for a, b in zip(times[key], times[base], strict=True)]
+    return min(times[key]) / min(times[base]), statistics.median(pairs)
+
+
+def snow_ride_rows() -> list[Row]:
+    from halfpipe_cli.ride import ExactModel, Snow
+
+    problems = {"frictionless": halfpipe_ride(peak=False)}
+    for w0 in SNOW_SPEEDS:
+        problems[w0] = halfpipe_ride(peak=False, model=ExactModel(Snow(**SNOW, axial_speed=w0)))
+    summaries = {k: p.run() for k, p in problems.items()}
+    for key, summary in summaries.items():
+        assert summary.reached_lip, (key, summary)
+    number, rounds = 20, 41  # short turns, many rounds: a load burst spoils few of them
+
+    def once(problem) -> float:
+        start = time.perf_counter()
+        for _ in range(number):
+            problem.run()
+        return (time.perf_counter() - start) / number
+
+    load = os.getloadavg()[0]
+    times = _interleaved(problems, rounds, once)
+    base = min(times["frictionless"])
+    rows = [Row(GROUP, "real snow, one ride: frictionless RideProblem.run() (interleaved)",
+                base * 1e3, "ms", "", f"{summaries['frictionless'].nfev} rhs evaluations, "
+                f"exit {summaries['frictionless'].exit_speed:.4f} m/s; timed in turn with "
+                "the rows below")]
+    for w0 in SNOW_SPEEDS:
+        s = summaries[w0]
+        rows.append(Row(GROUP, f"real snow, one ride: {_snow_label(w0)}", min(times[w0]) * 1e3,
+                        "ms", "", f"{s.nfev} rhs evaluations, {problems[w0].native.dimension}"
+                        f" states, exit {s.exit_speed:.4f} m/s"))
+    for w0 in SNOW_SPEEDS:
+        best, median = _ratios(times, w0, "frictionless")
+        rows.append(Row(GROUP, f"real snow, one ride: ratio axial speed {w0:g} / frictionless",
+                        best, "x", f"<= {SNOW_TARGET:g}", f"best against best of {rounds} rounds; "
+                        f"median of the round-by-round ratios {median:.3g}"))
+    rows.append(Row(GROUP, "machine load average before the real-snow ride", load, ""))
+    return rows
+
+
+def snow_sweep_rows() -> list[Row]:
+    from halfpipe_cli import sweep as sweep_module
+    from halfpipe_cli.sweep import default_workers, sweep
+
+    workers = default_workers()
+    cases: dict[object, dict] = {"frictionless": {}}
+    for w0 in SNOW_SPEEDS:
+        cases[w0] = dict(SNOW, axial_speed=w0)
+    results = {k: sweep(grid_axes=SWEEP_AXES, workers=1, **kw) for k, kw in cases.items()}
+    rows: list[Row] = []
+    load = os.getloadavg()[0]
+    for w in sorted({workers, 1}, reverse=True):
+        def once(kw, w=w) -> float:
+            sweep_module._CACHE.clear()  # every timed sweep builds its ramps and checks
+            start = time.perf_counter()
+            sweep(grid_axes=SWEEP_AXES, workers=w, **kw)
+            return time.perf_counter() - start
+
+        times = _interleaved(cases, 3, once)
+        for key, table in results.items():
+            n = len(table)
+            outcomes: dict[str, int] = {}
+            for value in table.column("outcome"):
+                outcomes[value] = outcomes.get(value, 0) + 1
+            what = "frictionless" if key == "frictionless" else _snow_label(key)
+            rows.append(Row(
+                GROUP, f"real snow, sweep: {n} rides, {w} process{'es' * (w > 1)}, {what}",
+                n / min(times[key]), "rides/s", "", f"{min(times[key]):.3f} s wall; "
+                f"{sum(table.column('nfev')) / n:.0f} rhs evaluations per ride; "
+                + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))))
+        for w0 in SNOW_SPEEDS:
+            best, median = _ratios(times, w0, "frictionless")
+            rows.append(Row(GROUP, f"real snow, sweep, {w} process{'es' * (w > 1)}: ratio "
+                            f"wall time axial speed {w0:g} / frictionless", best, "x",
+                            f"<= {SNOW_TARGET:g}", "best against best of 3 rounds; median "
+                            f"of the round-by-round ratios {median:.3g}"))
+    from halfpipe_cli.ride import ExactModel, Snow
+
+    costs: dict[object, list[float]] = {"frictionless": [], 6.0: []}
+    for _ in range(5):  # in turn, as above
+        costs["frictionless"].append(rhs_cost(repeats=3)[0])
+        costs[6.0].append(rhs_cost(ExactModel(Snow(**SNOW, axial_speed=6.0)), repeats=3)[0])
+    rows += [
+        Row(GROUP, "real snow: compiled rhs (hp_ride_rhs, tight C loop), frictionless",
+            min(costs["frictionless"]) * 1e9, "ns/evaluation", "", "4 states integrated"),
+        Row(GROUP, f"real snow: compiled rhs, {_snow_label(6.0)}", min(costs[6.0]) * 1e9,
+            "ns/evaluation", "", "8 states integrated"),
+        Row(GROUP, "real snow: ratio rhs cost with snow / frictionless",
+            min(costs[6.0]) / min(costs["frictionless"]), "x"),
+        Row(GROUP, "machine load average before the real-snow sweep", load, "",
+            "", "other processes share the cores: figures above include their effect"),
+    ]
+    return rows
+
+
+def snow_rows() -> list[Row]:
+    return snow_ride_rows() + snow_sweep_rows()
+
+
+#: Parts of this module that ``bench/run.py forward:NAME`` runs alone.
+SECTIONS = {"ride": one_ride, "sweep": sweep_rows, "simulate": simulate_rows,
+            "snow": snow_rows, "snow-ride": snow_ride_rows, "snow-sweep": snow_sweep_rows}
+
+
 def run() -> list[Row]:
-    return one_ride() + sweep_rows() + simulate_rows()
+    return one_ride() + sweep_rows() + snow_rows() + simulate_rows()

@@ -19,12 +19,27 @@ MODULES = ["bench.bench_derive", "bench.bench_forward", "bench.bench_optimise"]
 
 
 def main() -> int:
+    """``bench/run.py [MODULE[:SECTION] ...]``: all, or the modules whose name contains
+    MODULE (``forward``), or only their SECTION (``forward:snow``, one of the module's
+    ``SECTIONS``). A selection prints its table and leaves bench/README.md alone."""
     only = sys.argv[1:]
     rows = []
     notes: list[str] = []
     skipped = []
     for name in MODULES:
-        if only and not any(o in name for o in only):
+        if only and not any(o.split(":")[0] in name for o in only):
+            continue
+        sections = [o.split(":", 1)[1] for o in only if ":" in o and o.split(":")[0] in name]
+        if sections:
+            module = importlib.import_module(name)
+            unknown = [s for s in sections if s not in getattr(module, "SECTIONS", {})]
+            if unknown:
+                print(f"{name}: no section {', '.join(unknown)} (has: "
+                      f"{', '.join(getattr(module, 'SECTIONS', {})) or 'none'})",
+                      file=sys.stderr)
+                return 2
+            for section in sections:
+                rows += module.SECTIONS[section]()
             continue
         try:
             module = importlib.import_module(name)
