@@ -67,16 +67,18 @@ MUTATIONS: tuple[Mutation, ...] = (
         "const double w3 = g*cos(theta) - h_s*w2 + w1*(h_ss + kappa*w0);",
         (FORWARD,)),
     Mutation(
-        "M2", "the sweep's air height with g = 9.81 written in, not the row's g",
-        "halfpipe_cli/batch.py",
-        "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * g)",
-        "self.air_height = np.maximum(vy, 0.0) ** 2 / (2 * 9.81)",
+        "M2", "the summary's air height (of sweeps and single rides) with g = 9.81 "
+        "written in, not the row's g",
+        "halfpipe_cli/summary.py",
+        '"air_height": apex_above(com_y, vy, g_section, lip_height),',
+        '"air_height": apex_above(com_y, vy, 9.81, lip_height),',
         ("tests/forward/test_sweep_rider_parameters.py", "tests/forward/test_perf_sweep.py")),
     Mutation(
-        "M3a", "the pumping work rate of the native integrator's right-hand side halved",
-        "halfpipe_cli/csrc/ride.c",
-        "dydt[3] = F->lambda * F->h_s * y[2];",
-        "dydt[3] = 0.5 * F->lambda * F->h_s * y[2];",
+        "M3a", "the pumping work rate (lambda/m) h_sigma sigma' of the exact model halved, "
+        "in the generated C (the emitted power the native ride integrates)",
+        "generated/forward.c",
+        "out[2] = ds_dt*h_s*w3;",
+        "out[2] = 0.5*ds_dt*h_s*w3;",
         (FORWARD,)),
     Mutation(
         "M3b", "h_sigma by the chain rule with cos(theta) for sin(theta), in the generated C",
@@ -85,10 +87,12 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[0] = h_s_partial + h_y*cos(theta);",
         (FORWARD,)),
     Mutation(
-        "M4a", "the native driver's in-step loss-of-contact search switched off",
+        "M4a", "the native driver's in-step loss-of-contact search switched off (after "
+        "leave_event() sets it up; the scipy path's search keeps it)",
         "halfpipe_cli/csrc/ride.c",
-        "events[HP_EVENT_LEAVE].inside = opt->stop_on_leave ? hp_ride_leave_samples : 0;",
-        "events[HP_EVENT_LEAVE].inside = 0;",
+        "leave_event(&events[HP_EVENT_LEAVE], opt->stop_on_leave);",
+        "leave_event(&events[HP_EVENT_LEAVE], opt->stop_on_leave);\n"
+        "    events[HP_EVENT_LEAVE].inside = 0;",
         (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
          f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
     Mutation(
@@ -98,10 +102,11 @@ MUTATIONS: tuple[Mutation, ...] = (
         "for (j = 2; j <= m + 1; j++) {",
         ("tests/forward/test_dop853_inside.py", "tests/forward/test_dop853.py")),
     Mutation(
-        "M4c", "the scipy in-step loss-of-contact search skips the last step",
-        "halfpipe_cli/ride.py",
-        "for a, b in zip(ends[:-1], ends[1:]):",
-        "for a, b in zip(ends[:-2], ends[1:-1]):",
+        "M4c", "the scipy path's in-step loss-of-contact search (hp_ride_leave_inside, "
+        "in C) skips the last step",
+        "halfpipe_cli/csrc/ride.c",
+        "for (j = 1; j < n && !found; j++) {",
+        "for (j = 1; j < n - 1 && !found; j++) {",
         (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
          f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
     Mutation(
@@ -120,10 +125,11 @@ MUTATIONS: tuple[Mutation, ...] = (
         (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
          f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
     Mutation(
-        "M6", "the direct optimiser's inner model of the normal load loses a sign",
-        "halfpipe_cli/direct.py",
-        "load = (h_sigma2 + kappa * d) * q + 0.5 * h_sigma * q_s + g * cos",
-        "load = (h_sigma2 + kappa * d) * q - 0.5 * h_sigma * q_s + g * cos",
+        "M6", "the direct optimiser's inner model of the normal load loses a sign (the "
+        "h_sigma sigma'' term of lambda in the emitted arc_length_state)",
+        "generated/arclength.c",
+        "out[2] = g*cos(theta) + h_s*w4 + w3*(h_ss + kappa*w1);",
+        "out[2] = g*cos(theta) - h_s*w4 + w3*(h_ss + kappa*w1);",
         ("tests/design/test_optimise.py",)),
     Mutation(
         "M7", "the paper-lever warning can never fire (its threshold set to 0)",
