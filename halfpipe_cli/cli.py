@@ -8,6 +8,7 @@ same).
 
 from __future__ import annotations
 
+import os
 import sys
 import traceback
 import warnings
@@ -655,7 +656,20 @@ def main(argv: list[str] | None = None) -> None:
     _state["debug"] = "--debug" in (argv if argv is not None else sys.argv[1:])
     code = _run(lambda: cli.main(args=argv, prog_name="halfpipe", standalone_mode=False))
     sys.stdout.flush()
+    if code == 130:
+        _leave_at_once()
     sys.exit(code)
+
+
+def _leave_at_once() -> None:
+    """Exit 130 now, after Ctrl-C. Every output has been removed or put in place by then;
+    an ordinary exit would join a process pool's manager thread, which hangs for good
+    when a worker was ended in the middle of sending a result."""
+    native = sys.modules.get("halfpipe_cli.native")
+    if native is not None:
+        native.remove_private_caches()
+    sys.stderr.flush()
+    os._exit(130)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -86,6 +86,23 @@ def configured_cache_dir() -> Path:
     return Path(base) / "halfpipe"
 
 
+#: Private fallback caches made by this process, removed when it exits.
+_PRIVATE_CACHES: list[Path] = []
+
+
+def _register_private_cache(private: Path) -> None:
+    if not _PRIVATE_CACHES:
+        atexit.register(remove_private_caches)
+    _PRIVATE_CACHES.append(private)
+
+
+def remove_private_caches() -> None:
+    """Remove the private fallback caches of this process (at exit; also called by the
+    CLI before it leaves at once after Ctrl-C)."""
+    while _PRIVATE_CACHES:
+        shutil.rmtree(_PRIVATE_CACHES.pop(), ignore_errors=True)
+
+
 @functools.cache
 def cache_dir() -> Path:
     """The writable cache directory (created on demand; may fall back to a private one,
@@ -98,7 +115,7 @@ def cache_dir() -> Path:
         return root
     except OSError as exc:
         private = Path(tempfile.mkdtemp(prefix="halfpipe-cache-"))
-        atexit.register(shutil.rmtree, private, ignore_errors=True)
+        _register_private_cache(private)
         warnings.warn(
             f"cache directory {root} is not writable ({exc.strerror or exc}); "
             f"using a private temporary cache {private} for this run",

@@ -81,6 +81,7 @@ def test_an_unwritable_cache_builds_in_a_private_one_removed_at_exit(
     at_exit = []
     monkeypatch.setattr(native.atexit, "register",
                         lambda *call, **keywords: at_exit.append((call, keywords)))
+    monkeypatch.setattr(native, "_PRIVATE_CACHES", [])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         directory = native.build(main_spec())
@@ -88,8 +89,10 @@ def test_an_unwritable_cache_builds_in_a_private_one_removed_at_exit(
     private = Path(str(warning.message).split("private temporary cache ")[1].split()[0])
     assert directory.parent == private and native._is_valid(directory, main_spec())
     assert not private.is_relative_to(cache) and list(cache.iterdir()) == []
-    ((remove, *arguments), keywords), = [c for c in at_exit if c[0][1:2] == (private,)]
-    remove(*arguments, **keywords)
+    # Removed at exit, and by the CLI's own exit after Ctrl-C, through one function.
+    assert at_exit == [((native.remove_private_caches,), {})]
+    assert native._PRIVATE_CACHES == [private]
+    native.remove_private_caches()
     assert not private.exists()
 
 
