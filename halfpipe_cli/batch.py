@@ -35,7 +35,7 @@ from halfpipe_cli.ride import (
     fault_text,
     native_options,
 )
-from halfpipe_cli.summary import end_numbers
+from halfpipe_cli.summary import closed_flight_time, end_numbers
 
 #: Columns of a summary table (and of ``halfpipe sweep`` after its inputs).
 SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "vertical_speed",
@@ -154,8 +154,8 @@ class SummaryTable:
         self.air_time = np.full(len(raw), np.nan)
         self.landing_speed = np.full(len(raw), np.nan)
         self.distance_along_pipe = np.full(len(raw), np.nan)
-        rising = np.maximum(self.vertical_speed, 0.0)
-        self.air_time[closed] = (2 * rising / (np.asarray(g, float) * cos_incline))[closed]
+        self.air_time[closed] = closed_flight_time(
+            self.vertical_speed, np.asarray(g, float) * cos_incline)[closed]
         self.landing_speed[closed] = self.exit_speed[closed]
         self.distance_along_pipe[closed] = 0.0
         for name, key in (("air_time", "AIR_TIME"), ("landing_speed", "LANDING_SPEED"),

@@ -42,7 +42,7 @@ from halfpipe_cli.ride import (
     ScipyIntegrator,
 )
 from halfpipe_cli.scenario import Scenario, parse_numbers
-from halfpipe_cli.summary import end_numbers
+from halfpipe_cli.summary import apex_above, closed_flight_time, end_numbers
 from halfpipe_cli.text import describe_ramp, table_row
 
 DEFAULT_MASS = defaults.MASS
@@ -762,8 +762,8 @@ def _flight(native: NativeRide, raw: RawRide, speed: float, vertical: float) -> 
         return None
     if native.dimension != 4:
         return Flight(**native.flight(raw.segment_end, raw.y_end))
-    rising = max(vertical, 0.0)
-    return Flight(apex=rising**2 / (2 * native.g), time=2 * rising / native.g,
+    return Flight(apex=float(apex_above(0.0, vertical, native.g, 0.0)),
+                  time=float(closed_flight_time(vertical, native.g)),
                   landing_speed=speed, distance_along_pipe=0.0)
 
 

@@ -37,6 +37,11 @@ def apex_above(com_y: np.ndarray, vertical_speed: np.ndarray, g: np.ndarray,
         2 * np.asarray(g, float))
 
 
+def closed_flight_time(vertical_speed: np.ndarray, g_section: np.ndarray) -> np.ndarray:
+    """The drag-free flight's time from the lip back to its height, 2 v_y/g_c (s)."""
+    return 2 * np.maximum(vertical_speed, 0.0) / np.asarray(g_section, float)
+
+
 def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.ndarray,
                 com_vy: np.ndarray, work_per_mass: np.ndarray, energy_end: np.ndarray,
                 energy_start: np.ndarray, peak_per_mass: np.ndarray, mass: np.ndarray,
@@ -88,4 +93,4 @@ def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.nd
     return out
 
 
-__all__ = ["apex_above", "end_numbers"]
+__all__ = ["apex_above", "closed_flight_time", "end_numbers"]
