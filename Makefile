@@ -56,7 +56,7 @@ bench: $(STAMP)
 
 ## paper: regenerate docs/reproduction.md (the paper's results beside ours) and its figure
 paper: $(BASE_STAMP) native
-	$(BIN)/python -m halfpipe_cli.reproduction --out docs/reproduction.md --figures docs/figures
+	$(BIN)/python -m halfpipe_cli.report.reproduction --out docs/reproduction.md --figures docs/figures
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -94,7 +94,7 @@ def _lambdified(function):
 
 def c_versus_lambdify() -> list[Row]:
     from codegen import model as codegen_model
-    from halfpipe_cli.native import load_model
+    from halfpipe_cli.native.build import load_model
 
     functions = {f.name: f for builder in codegen_model.GROUPS.values() for f in builder()}
     native_model = load_model()
@@ -156,7 +156,7 @@ def flag_variants() -> list[Row]:
     import shutil
     import sysconfig
 
-    from halfpipe_cli.native import load_model
+    from halfpipe_cli.native.build import load_model
 
     compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
     if shutil.which(compiler) is None:

@@ -76,9 +76,9 @@ def _start_state(state, com_speed) -> list[float]:
 
 
 def halfpipe_ride(peak: bool, model: object = "exact"):
-    from halfpipe_cli.batch import RideProblem
-    from halfpipe_cli.pumping import Pumping
-    from halfpipe_cli.ramps import QuarterPipe
+    from halfpipe_cli.forward.batch import RideProblem
+    from halfpipe_cli.model.pumping import Pumping
+    from halfpipe_cli.model.ramps import QuarterPipe
 
     return RideProblem(QuarterPipe(RADIUS), Pumping.from_expression(H_TEXT), model, v0=V0,
                        g=G, contact="bilateral", peak=peak)
@@ -230,12 +230,12 @@ SWEEP_AXES = ["radius=3:5:20", "v0=8:12:25", "h2=0.9:1.1:20"]  # 10,000 rides
 
 def rhs_cost(model: object = None, repeats: int = 7) -> tuple[float, int]:
     """Seconds per compiled hp_ride_rhs call, from a tight C loop over real states (the
-    integrated states of one ride, :data:`~halfpipe_cli.ride.NSTATE` values each, as C
+    integrated states of one ride, :data:`~halfpipe_cli.forward.ride.NSTATE` values each, as C
     reads them), frictionless unless ``model`` says."""
-    from halfpipe_cli.pumping import Pumping
-    from halfpipe_cli.ramps import QuarterPipe
-    from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, pad_state
-    from halfpipe_cli.simulation import DEFAULT_T_MAX
+    from halfpipe_cli.forward.ride import ExactModel, NativeIntegrator, NativeRide, pad_state
+    from halfpipe_cli.forward.simulation import DEFAULT_T_MAX
+    from halfpipe_cli.model.pumping import Pumping
+    from halfpipe_cli.model.ramps import QuarterPipe
 
     ramp = QuarterPipe(3.5, 0.0, 0.5)
     pumping = Pumping.named("stand-up", {"h1": 0.7, "h2": 1.0, "y1": 0.0, "y2": 3.0})
@@ -253,8 +253,8 @@ def rhs_cost(model: object = None, repeats: int = 7) -> tuple[float, int]:
 
 
 def sweep_rows() -> list[Row]:
-    from halfpipe_cli import sweep as sweep_module
-    from halfpipe_cli.sweep import default_workers, sweep
+    from halfpipe_cli.forward import sweep as sweep_module
+    from halfpipe_cli.forward.sweep import default_workers, sweep
 
     workers = default_workers()
     sweep(grid_axes=SWEEP_AXES, workers=1)  # build the native module once
@@ -298,7 +298,7 @@ def sweep_rows() -> list[Row]:
 
 
 def simulate_rows() -> list[Row]:
-    from halfpipe_cli.simulation import simulate
+    from halfpipe_cli.forward.simulation import simulate
 
     cli = [sys.executable, "-m", "halfpipe_cli", "simulate", "--quiet"]
     run_command(cli)
@@ -307,13 +307,13 @@ def simulate_rows() -> list[Row]:
     simulate()
     api_s = best_of(simulate, repeats=5)
     api_native_s = best_of(lambda: simulate(integrator="native"), repeats=5, number=5)
-    start = [sys.executable, "-c", "import halfpipe_cli.cli"]
+    start = [sys.executable, "-c", "import halfpipe_cli.cli.commands"]
     startup_s = min(run_command(start) for _ in range(5))
     return [
         Row(GROUP, "halfpipe simulate (default scenario), CLI process", process_s, "s", "",
             "scipy integrator (the default); Python start-up included"),
         Row(GROUP, "halfpipe simulate --integrator native, CLI process", native_cli, "s"),
-        Row(GROUP, "python -c 'import halfpipe_cli.cli' (start-up alone)", startup_s, "s"),
+        Row(GROUP, "python -c 'import halfpipe_cli.cli.commands' (start-up alone)", startup_s, "s"),
         Row(GROUP, "simulate() API call, scipy", api_s * 1e3, "ms"),
         Row(GROUP, "simulate() API call, native", api_native_s * 1e3, "ms", "",
             "trajectory, 801 samples, warnings and checks included"),
@@ -351,7 +351,7 @@ def _ratios(times: dict[str, list[float]], key: str, base: str) -> tuple[float, 
 
 
 def snow_ride_rows() -> list[Row]:
-    from halfpipe_cli.ride import ExactModel, Snow
+    from halfpipe_cli.forward.ride import ExactModel, Snow
 
     problems = {"frictionless": halfpipe_ride(peak=False)}
     for w0 in SNOW_SPEEDS:
@@ -389,8 +389,8 @@ def snow_ride_rows() -> list[Row]:
 
 
 def snow_sweep_rows() -> list[Row]:
-    from halfpipe_cli import sweep as sweep_module
-    from halfpipe_cli.sweep import default_workers, sweep
+    from halfpipe_cli.forward import sweep as sweep_module
+    from halfpipe_cli.forward.sweep import default_workers, sweep
 
     workers = default_workers()
     cases: dict[object, dict] = {"frictionless": {}}
@@ -424,7 +424,7 @@ def snow_sweep_rows() -> list[Row]:
                             f"wall time axial speed {w0:g} / frictionless", best, "x",
                             f"<= {SNOW_TARGET:g}", "best against best of 3 rounds; median "
                             f"of the round-by-round ratios {median:.3g}"))
-    from halfpipe_cli.ride import ExactModel, Snow
+    from halfpipe_cli.forward.ride import ExactModel, Snow
 
     costs: dict[object, list[float]] = {"frictionless": [], 6.0: []}
     for _ in range(5):  # in turn, as above

@@ -30,7 +30,6 @@ GROUP = "optimise"
 
 def direct_rows() -> list[Row]:
     from halfpipe_cli import optimise
-
     optimise(starts=1, basis=8)                      # warm: native module, pumping law
     started = time.perf_counter()
     result = optimise()
@@ -67,8 +66,8 @@ def blas_threads_rows(one_thread_seconds: float) -> list[Row]:
     """optimise() as shipped (BLAS on one thread) against BLAS on every core."""
     import os
 
-    from halfpipe_cli import blas, optimise
-
+    from halfpipe_cli import optimise
+    from halfpipe_cli.native.build import blas
     cores = os.cpu_count() or 1
     blas.BLAS_THREADS = cores
     try:
@@ -87,9 +86,9 @@ def blas_threads_rows(one_thread_seconds: float) -> list[Row]:
 
 def inner_versus_compiled() -> list[Row]:
     """One ride of the same ramp: the arc-length model (batched) and RideProblem.run()."""
-    from halfpipe_cli.batch import RideProblem
-    from halfpipe_cli.direct import DirectOptions, DirectProblem
-    from halfpipe_cli.pumping import Pumping
+    from halfpipe_cli.design.direct import DirectOptions, DirectProblem
+    from halfpipe_cli.forward.batch import RideProblem
+    from halfpipe_cli.model.pumping import Pumping
 
     pumping = Pumping.named("stand-up", {"h1": 0.7, "h2": 1.0, "y1": 0.0, "y2": 3.0})
     problem = DirectProblem(pumping, v0=9.0, mass=70.0, g=9.81, height=4.0,
@@ -120,10 +119,10 @@ def euler_lagrange_rows() -> list[Row]:
     alone (``solve_euler_lagrange``, as the adapter calls it) and ``optimise()`` with the
     spline ramp and the exact and paper rides. A case without an extremal is reported
     with the solver's reason instead of a time."""
-    from halfpipe_cli import variational as solver
+    from halfpipe_cli.config.scenario import resolve
+    from halfpipe_cli.design import variational as solver
+    from halfpipe_cli.design.optimisation import EL_SAMPLES, build_problem, merge, optimise
     from halfpipe_cli.errors import HalfpipeError
-    from halfpipe_cli.optimisation import EL_SAMPLES, build_problem, merge, optimise
-    from halfpipe_cli.scenario import resolve
 
     cases = [("taylor", False, "<= 2 s"), ("taylor", True, ""), ("full", False, "<= 20 s"),
              ("full", True, "")]
@@ -193,7 +192,7 @@ def direct_versus_casadi_rows() -> list[Row]:
     import sympy as sp
 
     from halfpipe_cli import optimise
-    from halfpipe_cli.expr import symbol
+    from halfpipe_cli.config.expr import symbol
 
     label = "direct vs CasADi: "
     optimise(starts=1, basis=8, refine=0)            # warm: native module, pumping law

@@ -1,5 +1,5 @@
 """``python -m halfpipe_cli`` is the ``halfpipe`` command."""
 
-from halfpipe_cli.cli import main
+from halfpipe_cli.cli.commands import main
 
 main()

@@ -1,9 +1,9 @@
 """Every default of a ride specification, written once (SI units).
 
 A value here applies when neither the scenario (preset or file) nor a flag gives one;
-:mod:`halfpipe_cli.resolve` reads them, and so do the keyword defaults of the Python API
-(:func:`halfpipe_cli.simulation.ride`, the integrators, ride batches). The defaults of
-the named pumping strategies' parameters are :data:`halfpipe_cli.pumping.PARAMETERS`.
+:mod:`halfpipe_cli.config.resolve` reads them, and so do the keyword defaults of the Python API
+(:func:`halfpipe_cli.forward.simulation.ride`, the integrators, ride batches). The defaults of
+the named pumping strategies' parameters are :data:`halfpipe_cli.model.pumping.PARAMETERS`.
 """
 
 from __future__ import annotations

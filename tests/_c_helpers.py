@@ -8,9 +8,9 @@ from pathlib import Path
 
 import cffi
 
-from halfpipe_cli.native import extract_cdef
+from halfpipe_cli.native.build import extract_cdef
 
-CSRC = Path(__file__).resolve().parent.parent / "halfpipe_cli" / "csrc"
+CSRC = Path(__file__).resolve().parent.parent / "halfpipe_cli" / "native" / "csrc"
 # Warnings are shown, not fatal: test_dop853 checks the C sources with -Werror on their own, and
 # cffi's generated wrapper code is not ours to keep warning-free on every compiler.
 CFLAGS = ["-O2", "-std=c99", "-Wall", "-Wextra"]

@@ -1,7 +1,7 @@
 """Shared machinery of the hostile-input tests: an in-process CLI run, the canary, and the
 one table type every verb's hostile inputs are listed in.
 
-Running ``halfpipe_cli.cli.main`` in-process is what a subprocess does minus interpreter
+Running ``halfpipe_cli.cli.commands.main`` in-process is what a subprocess does minus interpreter
 start-up and imports (about 0.2 s each): the same argument parsing, the same error
 handler (``_run``), the same exit code and stderr text. Arguments are ``str`` exactly as
 Python gives a process its ``argv``: undecodable bytes arrive as lone surrogates
@@ -98,7 +98,7 @@ def run(*args: str, cwd: str | Path | None = None, debug_raises: bool = False) -
     ``debug_raises`` lets such an exception through to the caller instead of failing the
     run. The project's own errors print their traceback and keep their exit code.
     """
-    from halfpipe_cli.cli import main
+    from halfpipe_cli.cli.commands import main
 
     out, err = io.StringIO(), io.StringIO()
     code: int | str | None = 0

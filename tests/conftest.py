@@ -39,7 +39,7 @@ def watchdog(seconds: float, what: str):
 @pytest.fixture(scope="session")
 def model():
     """The compiled main module (built once into the user cache)."""
-    from halfpipe_cli.native import load_model
+    from halfpipe_cli.native.build import load_model
 
     return load_model()
 

@@ -69,7 +69,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "M2", "the summary's air height (of sweeps and single rides) with g = 9.81 "
         "written in, not the row's g",
-        "halfpipe_cli/summary.py",
+        "halfpipe_cli/forward/summary.py",
         '"air_height": apex_above(com_y, vy, g_section, lip_height),',
         '"air_height": apex_above(com_y, vy, 9.81, lip_height),',
         ("tests/forward/test_sweep_rider_parameters.py", "tests/forward/test_perf_sweep.py")),
@@ -89,7 +89,7 @@ MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
         "M4a", "the native driver's in-step loss-of-contact search switched off (after "
         "leave_event() sets it up; the scipy path's search keeps it)",
-        "halfpipe_cli/csrc/ride.c",
+        "halfpipe_cli/native/csrc/ride.c",
         "leave_event(&events[HP_EVENT_LEAVE], opt->stop_on_leave);",
         "leave_event(&events[HP_EVENT_LEAVE], opt->stop_on_leave);\n"
         "    events[HP_EVENT_LEAVE].inside = 0;",
@@ -97,21 +97,21 @@ MUTATIONS: tuple[Mutation, ...] = (
          f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
     Mutation(
         "M4b", "the native in-step loss-of-contact search starts one interior point late",
-        "halfpipe_cli/csrc/dop853.c",
+        "halfpipe_cli/native/csrc/dop853.c",
         "for (j = 1; j <= m + 1; j++) {",
         "for (j = 2; j <= m + 1; j++) {",
         ("tests/forward/test_dop853_inside.py", "tests/forward/test_dop853.py")),
     Mutation(
         "M4c", "the scipy path's in-step loss-of-contact search (hp_ride_leave_inside, "
         "in C) skips the last step",
-        "halfpipe_cli/csrc/ride.c",
+        "halfpipe_cli/native/csrc/ride.c",
         "for (j = 1; j < n && !found; j++) {",
         "for (j = 1; j < n - 1 && !found; j++) {",
         (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
          f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
     Mutation(
         "M5a", "the loss-of-contact tolerance a million times too loose (1e-3 g)",
-        "halfpipe_cli/csrc/ride.c",
+        "halfpipe_cli/native/csrc/ride.c",
         "const double hp_ride_leave_tolerance = 1e-9;",
         "const double hp_ride_leave_tolerance = 1e-3;",
         (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
@@ -119,7 +119,7 @@ MUTATIONS: tuple[Mutation, ...] = (
          f"{FORWARD}::test_losses_of_contact_the_step_ends_do_not_show")),
     Mutation(
         "M5b", "the in-step search looks only where the load is below 1 g, not 2 g",
-        "halfpipe_cli/csrc/ride.c",
+        "halfpipe_cli/native/csrc/ride.c",
         "const double hp_ride_leave_samples_below = 2.0;",
         "const double hp_ride_leave_samples_below = 1.0;",
         (f"{FORWARD}::test_a_brief_loss_of_contact_inside_one_step_is_found",
@@ -133,7 +133,7 @@ MUTATIONS: tuple[Mutation, ...] = (
         ("tests/design/test_optimise.py",)),
     Mutation(
         "M7", "the paper-lever warning can never fire (its threshold set to 0)",
-        "halfpipe_cli/simulation.py",
+        "halfpipe_cli/forward/simulation.py",
         "PAPER_LEVER_WARNING = 0.05",
         "PAPER_LEVER_WARNING = 0.0",
         ("tests/forward/test_paper_warnings.py",)),
@@ -147,14 +147,14 @@ MUTATIONS: tuple[Mutation, ...] = (
          f"{SNOW}::test_energy_books_balance_with_every_term")),
     Mutation(
         "S2a", "real snow: the drag per mass without the factor 1/2 (rho C_dA / m)",
-        "halfpipe_cli/ride.py",
+        "halfpipe_cli/forward/ride.py",
         "return self.air_density * self.drag_area / (2 * mass)",
         "return self.air_density * self.drag_area / mass",
         (f"{SNOW}::test_circle_exit_speed_matches_the_integrating_factor",
          f"{SNOW}::test_vertical_flight_with_quadratic_drag_reaches_the_log_apex")),
     Mutation(
         "S2b", "real snow: half the drag in the flight after the lip",
-        "halfpipe_cli/csrc/ride.c",
+        "halfpipe_cli/native/csrc/ride.c",
         "par[1] = c->ride->drag;",
         "par[1] = 0.5 * c->ride->drag;",
         (f"{SNOW}::test_vertical_flight_with_quadratic_drag_reaches_the_log_apex",)),

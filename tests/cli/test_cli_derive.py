@@ -90,7 +90,7 @@ def test_derive_json_taylor_data_match_an_independent_transcription(monkeypatch)
 
 
 def test_derive_matches_the_python_api(tmp_path):
-    from halfpipe_cli.derivation import derive
+    from halfpipe_cli.design.derivation import derive
 
     target = tmp_path / "sub" / "derive.json"
     result = run_cli("derive", "--json", str(target), "--quiet",

@@ -69,7 +69,7 @@ def test_options_are_grouped(verb, groups):
 def test_units_and_defaults_are_shown():
     """A numeric option tied to a scenario key shows the default preset's value (read
     here from the preset itself), and its unit."""
-    from halfpipe_cli.scenario import load_preset
+    from halfpipe_cli.config.scenario import load_preset
 
     default, paper = load_preset("default"), load_preset("paper")
     page = " ".join(run("simulate", "--help").out.split())

@@ -29,7 +29,6 @@ def test_python_example_runs(name, index, code):
     if name == "README.md":
         # The surveyed quarter pipe rides like the analytic one it samples.
         from halfpipe_cli import simulate
-
         surveyed = namespace["ride_once"](namespace["designed"],
                                           namespace["Pumping"].named("stand-up"), "exact",
                                           v0=9.0)

@@ -59,10 +59,10 @@ def test_a_value_from_the_scenario_is_named_by_its_key_not_by_a_flag(tmp_path):
 
 
 def test_library_errors_name_the_parameter_not_a_flag():
-    from halfpipe_cli.direct import DirectOptions
-    from halfpipe_cli.pumping import Pumping
-    from halfpipe_cli.ramps import QuarterPipe
-    from halfpipe_cli.simulation import ride
+    from halfpipe_cli.design.direct import DirectOptions
+    from halfpipe_cli.forward.simulation import ride
+    from halfpipe_cli.model.pumping import Pumping
+    from halfpipe_cli.model.ramps import QuarterPipe
 
     cases = [
         (lambda: QuarterPipe(3.5, vert=1e-9), "vert"),
@@ -85,7 +85,7 @@ def test_library_errors_name_the_parameter_not_a_flag():
 def test_a_ride_that_stops_says_where_as_data():
     """The paper model's rho_p reaches 0 on this ride; the error's place is the one its
     message gives, for both integrators."""
-    from halfpipe_cli.simulation import simulate
+    from halfpipe_cli.forward.simulation import simulate
 
     for integrator in ("scipy", "native"):
         with pytest.raises(SolverError) as raised:

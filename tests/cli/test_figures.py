@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from halfpipe_cli import optimise, simulate
-from halfpipe_cli.optimise_plots import optimisation_figure, plot_optimisation
-from halfpipe_cli.plots import TITLE_WIDTH, plot_simulation, simulation_figure, wrap_title
+from halfpipe_cli.report.optimise_plots import optimisation_figure, plot_optimisation
+from halfpipe_cli.report.plots import TITLE_WIDTH, plot_simulation, simulation_figure, wrap_title
 from tests.conftest import ROOT, run_cli
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -160,9 +160,9 @@ def test_the_load_at_entry_is_explained_and_is_the_entry_physics(design):
 
 
 def _imported(module: str) -> set[str]:
-    """Every module an import statement of ``halfpipe_cli/<module>.py`` names,
-    wherever the statement is (functions included)."""
-    tree = ast.parse((ROOT / "halfpipe_cli" / f"{module}.py").read_text())
+    """Every module an import statement of ``halfpipe_cli.<module>`` names, wherever
+    the statement is (functions included)."""
+    tree = ast.parse((ROOT / "halfpipe_cli" / f"{module.replace('.', '/')}.py").read_text())
     names = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module:
@@ -172,8 +172,8 @@ def _imported(module: str) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("result, figure", [("simulation", "plots"),
-                                            ("optimisation", "optimise_plots")])
+@pytest.mark.parametrize("result, figure", [("forward.simulation", "report.plots"),
+                                            ("design.optimisation", "report.optimise_plots")])
 def test_results_and_figures_do_not_import_each_other(result, figure):
     assert f"halfpipe_cli.{figure}" not in _imported(result)
     assert f"halfpipe_cli.{result}" not in _imported(figure)

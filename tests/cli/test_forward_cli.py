@@ -87,7 +87,7 @@ def test_a_warning_both_models_give_is_printed_once_for_both():
 
 def test_a_long_first_title_line_wraps_and_keeps_every_word():
     # A CSV survey's full path made the title wider than the figure: it wraps, whole.
-    from halfpipe_cli.plots import TITLE_WIDTH, wrap_title
+    from halfpipe_cli.report.plots import TITLE_WIDTH, wrap_title
 
     line = "exact model: csv /" + "long/" * 30 + "survey.csv (21 points, smoothing 0.01)"
     wrapped = wrap_title(line)
@@ -112,7 +112,6 @@ def test_json_to_stdout_equals_the_python_api():
     assert result.returncode == 0, result.stderr.decode()
     printed = json.loads(result.stdout)
     from halfpipe_cli import simulate
-
     api = simulate(ramp="curve", x="u", y="u**2/4", u_range=(0, 3), v0=8.0,
                    h="0.8 + 0.05*y", model="paper", origin=(0, 4), gravity="tangential")
     assert printed == json.loads(json.dumps(api.to_dict()))
@@ -244,7 +243,6 @@ def test_a_solver_fault_exits_1_and_saves_nothing(tmp_path):
 def test_json_states_the_step_bound_the_integrator_applied(integrator, asked, applied):
     """--max-step is reported as asked, and beside it the bound used (capped at 1 s)."""
     from halfpipe_cli import simulate
-
     extra = {} if asked is None else {"max_step": asked}
     solver = simulate(integrator=integrator, **extra).to_dict()["parameters"]["solver"]
     assert solver["max_step"] == asked and solver["max_step_applied"] == applied
@@ -253,7 +251,7 @@ def test_json_states_the_step_bound_the_integrator_applied(integrator, asked, ap
 @pytest.mark.parametrize(("duration", "step"), [(0.6, 0.1), (0.65, 0.1), (3.0, 0.5),
                                                 (12.0, 2.0), (60.0, 10.0), (0.004, 0.0005)])
 def test_time_marks_are_round_and_four_to_ten(duration, step):
-    from halfpipe_cli.plots import _time_step
+    from halfpipe_cli.report.plots import _time_step
 
     assert _time_step(duration) == pytest.approx(step)
     assert 3.5 <= duration / _time_step(duration) <= 10
@@ -262,7 +260,7 @@ def test_time_marks_are_round_and_four_to_ten(duration, step):
 def test_h_above_the_radius_names_where_the_pumping_and_the_ramp_came_from(tmp_path):
     """0 < h < 1/kappa fails on the pair (ramp, pumping): the message says where each came
     from, the scenario file or the flags."""
-    preset = (ROOT / "halfpipe_cli" / "presets" / "default.toml").read_text()
+    preset = (ROOT / "halfpipe_cli" / "config" / "presets" / "default.toml").read_text()
     scenario = tmp_path / "tall.toml"
     scenario.write_text(preset.replace("h2 = 1.0", "h2 = 4.0"))
     result = run_cli("simulate", "--scenario", str(scenario), "--radius", "3.6")
@@ -288,8 +286,8 @@ def test_pump_param_help_gives_the_strategies_defaults():
     parameters with the defaults pumping.PARAMETERS really uses, in order."""
     import re
 
-    from halfpipe_cli.cli import PUMP_PARAM_HELP
-    from halfpipe_cli.pumping import PARAMETERS
+    from halfpipe_cli.cli.commands import PUMP_PARAM_HELP
+    from halfpipe_cli.model.pumping import PARAMETERS
 
     for strategy, parameters in PARAMETERS.items():
         part = PUMP_PARAM_HELP.split(f"{strategy.value}: ", 1)[1].split(";")[0]

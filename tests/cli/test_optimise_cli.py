@@ -56,7 +56,6 @@ def test_direct_json_csv_plot_and_table(direct):
 
 def test_api_equals_json(direct):
     from halfpipe_cli import optimise
-
     _, out = direct
     data = json.loads((out / "opt.json").read_text())
     api = optimise(starts=2, basis=8, seed=3).to_dict()

@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from halfpipe_cli.direct import DENOMINATOR_FLOOR, ArcLengthRide, Layout
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import QuarterPipe, smoothstep_coefficients
+from halfpipe_cli.design.direct import DENOMINATOR_FLOOR, ArcLengthRide, Layout
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import QuarterPipe, smoothstep_coefficients
 
 G = 9.81
 

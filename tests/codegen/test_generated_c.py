@@ -137,7 +137,7 @@ def test_cse_preserves_expressions(model, rng, name):
 def test_small_powers_are_expanded_and_no_pow_of_integers():
     from pathlib import Path
 
-    from halfpipe_cli.native import generated_dir
+    from halfpipe_cli.native.build import generated_dir
 
     for path in Path(generated_dir()).glob("*.c"):
         text = path.read_text()

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.model.pumping import Pumping
 
 MASS, G, ORIGIN = 70.0, 9.81, np.array([0.2, 5.5])
 PARAMS = np.array([MASS, G, *ORIGIN])

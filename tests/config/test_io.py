@@ -1,4 +1,4 @@
-"""Tests of the atomic output writers :mod:`halfpipe_cli.io`."""
+"""Tests of the atomic output writers :mod:`halfpipe_cli.report.io`."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from halfpipe_cli import io as io_module
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.io import (
+from halfpipe_cli.report import io as io_module
+from halfpipe_cli.report.io import (
     atomic_output,
     atomic_write_bytes,
     atomic_write_text,
@@ -319,7 +319,7 @@ def test_write_json_dash_means_stdout(tmp_path: Path, capsys: pytest.CaptureFixt
 
 CHILD = """
 import sys, time
-from halfpipe_cli.io import atomic_output
+from halfpipe_cli.report.io import atomic_output
 with atomic_output(sys.argv[1], "wb") as stream:
     for chunk in range(400):
         stream.write(bytes([65 + chunk % 26]) * 65536)

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from halfpipe_cli import defaults
-from halfpipe_cli.derivation import derive
+from halfpipe_cli.config.resolve import resolve_ride
+from halfpipe_cli.design.derivation import derive
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.pumping import PARAMETERS, Strategy
-from halfpipe_cli.resolve import resolve_ride
-from halfpipe_cli.simulation import simulate
+from halfpipe_cli.forward.simulation import simulate
+from halfpipe_cli.model.pumping import PARAMETERS, Strategy
 from tests.conftest import ROOT, run_cli
 
 #: A Taylor expansion point that needs no transition circle (derive's default does).
@@ -36,7 +36,8 @@ RAMPS = {
 
 
 def _preset(name: str) -> dict:
-    return tomllib.loads((ROOT / "halfpipe_cli" / "presets" / f"{name}.toml").read_text())
+    preset = ROOT / "halfpipe_cli" / "config" / "presets" / f"{name}.toml"
+    return tomllib.loads(preset.read_text())
 
 
 def _centre_is_at_radius(ramp, origin, radius: float) -> None:
@@ -84,7 +85,7 @@ def test_without_a_transition_circle_both_verbs_ask_for_an_origin(kind):
 
 def test_derive_and_simulate_agree_on_the_origin_through_the_cli(tmp_path):
     scenario = tmp_path / "blended.toml"
-    scenario.write_text((ROOT / "halfpipe_cli" / "presets" / "default.toml").read_text()
+    scenario.write_text((ROOT / "halfpipe_cli" / "config" / "presets" / "default.toml").read_text()
                         .replace("flat = 0.0", "flat = 1.0\nblend = 1.0"))
     derived = run_cli("derive", "--scenario", str(scenario), "--json", "-")
     ridden = run_cli("simulate", "--scenario", str(scenario), "--model", "paper",
@@ -182,7 +183,7 @@ def test_unknown_options_and_missing_speed_are_input_errors(tmp_path):
 def test_a_sweep_rides_the_paper_model_about_the_same_origin(kind):
     """A one-ride sweep of a specification is its native simulation: the same torque
     origin on a blended ramp gives the same exit."""
-    from halfpipe_cli.sweep import sweep
+    from halfpipe_cli.forward.sweep import sweep
 
     spec = resolve_ride(model="paper", pump="none", **RAMPS[kind])
     row = sweep(spec, grid_axes=[f"v0={spec.v0:g}"], workers=1).records()[0]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from halfpipe_cli.config.scenario import load_file, load_preset, preset_names, resolve
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.scenario import load_file, load_preset, preset_names, resolve
 
 
 def write(tmp_path, text: str | bytes):

@@ -8,10 +8,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from halfpipe_cli.direct import DirectOptions, DirectProblem, PumpBounds
-from halfpipe_cli.direct_gradients import Sensitivities
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.design.direct import DirectOptions, DirectProblem, PumpBounds
+from halfpipe_cli.design.direct_gradients import Sensitivities
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.native.build import load_model
 
 G = 9.81
 STAND_UP = "0.5 + 0.5*(atan(2*(y - 1))/pi + 0.5)"

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from halfpipe_cli.direct import (
+from halfpipe_cli.design.direct import (
     DirectOptions,
     DirectProblem,
     discretisation_error,
     refined_coefficients,
 )
-from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.model.pumping import Pumping
 
 G = 9.81
 LAW = "0.5 + 0.5*(atan(2*(y - 1))/pi + 0.5)"
@@ -54,7 +54,7 @@ def test_kkt_conditions_fail_away_from_the_optimum(local_optimum):
 
 
 def test_refined_coefficients_represent_the_same_curvature():
-    from halfpipe_cli.direct import _basis_matrices
+    from halfpipe_cli.design.direct import _basis_matrices
 
     rng = np.random.default_rng(2)
     c = rng.uniform(0.2, 2.0, 9)
@@ -94,7 +94,7 @@ def test_reported_error_bounds_the_change_on_a_finer_basis():
 def test_a_break_lets_the_curvature_jump():
     """With a break, the basis holds a curvature that jumps there (a step), which the
     smooth basis cannot: the fit error of a step is at rounding level with the break."""
-    from halfpipe_cli.direct import _basis_matrices
+    from halfpipe_cli.design.direct import _basis_matrices
 
     s = np.linspace(0.0, 1.0, 2001)
     step = np.where(s < 0.6, 2.0, 0.1)

@@ -8,8 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from halfpipe_cli.batch import RideProblem
-from halfpipe_cli.direct import (
+from halfpipe_cli.design.direct import (
     ArcLengthRide,
     DirectDesign,
     DirectOptions,
@@ -17,9 +16,10 @@ from halfpipe_cli.direct import (
     Layout,
     PumpBounds,
 )
+from halfpipe_cli.design.optimisation import optimise
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.optimisation import optimise
-from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.forward.batch import RideProblem
+from halfpipe_cli.model.pumping import Pumping
 
 G = 9.81
 STAND_UP = {"h1": 0.7, "h2": 1.0, "y1": 0.0, "y2": 3.0}
@@ -282,9 +282,9 @@ def test_optimisers_run_blas_on_one_thread():
     import scipy.linalg  # noqa: F401 - load SciPy's BLAS as the optimisers do
     from threadpoolctl import threadpool_info
 
-    from halfpipe_cli.blas import one_blas_thread
-    from halfpipe_cli.optimisation import optimise as decorated
-    from halfpipe_cli.variational import solve_euler_lagrange
+    from halfpipe_cli.design.optimisation import optimise as decorated
+    from halfpipe_cli.design.variational import solve_euler_lagrange
+    from halfpipe_cli.native.blas import one_blas_thread
 
     def blas_threads() -> set[int]:
         return {p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"}

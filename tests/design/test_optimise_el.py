@@ -15,19 +15,19 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pytest
 
-from halfpipe_cli import optimisation
-from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.optimisation import optimise
-from halfpipe_cli.optimise_plots import plot_optimisation
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import QuarterPipe
-from halfpipe_cli.scenario import load_preset
-from halfpipe_cli.simulation import ride
-from halfpipe_cli.variational import (
+from halfpipe_cli.config.scenario import load_preset
+from halfpipe_cli.design import optimisation
+from halfpipe_cli.design.optimisation import optimise
+from halfpipe_cli.design.variational import (
     VariationalProblem,
     default_expansion_point,
     solve_euler_lagrange,
 )
+from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.forward.simulation import ride
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import QuarterPipe
+from halfpipe_cli.report.optimise_plots import plot_optimisation
 
 
 @dataclass
@@ -220,7 +220,7 @@ def test_a_path_that_does_not_start_at_the_start_is_reported_where_it_is(fake_so
     assert "upside down" not in warning  # heading +x: only moved
 
 
-# --- with the real solver (halfpipe_cli.variational) ------------------------------------
+# --- with the real solver (halfpipe_cli.design.variational) ------------------------------------
 
 
 def _upside_down_feet_height(problem: VariationalProblem) -> float:
@@ -296,7 +296,7 @@ def test_real_default_extremals_start_at_the_start():
 
 
 def _cli(args: list[str], capsys) -> tuple[int, str, str]:
-    from halfpipe_cli.cli import main
+    from halfpipe_cli.cli.commands import main
 
     with pytest.raises(SystemExit) as info:
         main(args)
@@ -350,7 +350,7 @@ def test_real_default_taylor_candidates(capsys):
     """Default preset: fixed T, h > 1/kappa only at the end of its 109 m, and the exact
     rider stalls long before (reported in ``before``, a warning on stderr with ``--json
     -``); free T is ridden, and its checks are exactly the simulate JSON."""
-    from halfpipe_cli.ride import ExactModel, NativeIntegrator
+    from halfpipe_cli.forward.ride import ExactModel, NativeIntegrator
 
     code, out, err = _cli(["optimise", "--method", "euler-lagrange", "--json", "-"], capsys)
     assert code == 0
@@ -402,8 +402,8 @@ def test_every_pumping_violation_has_an_unrideable_reason():
     """check_path turns each condition pumping_violations can report into a reason."""
     import inspect
 
-    from halfpipe_cli import optimisation, simulation
-
+    from halfpipe_cli.design import optimisation
+    from halfpipe_cli.forward import simulation
     conditions = set(re.findall(r'"(h-[a-z-]+)"', inspect.getsource(simulation)))
     assert {"h-finite", "h-positive", "h-below-radius", "h-continuous", "h-kink-pull"} <= \
         conditions

@@ -8,8 +8,9 @@ import re
 
 import pytest
 
-from halfpipe_cli import optimisation, reproduction
+from halfpipe_cli.design import optimisation
 from halfpipe_cli.errors import SolverError
+from halfpipe_cli.report import reproduction
 from tests.design.test_optimise_el import FakeSolution, circle_path
 
 
@@ -71,7 +72,6 @@ def test_page_when_the_euler_lagrange_solver_fails(monkeypatch, no_direct, tmp_p
     assert "leaves the ramp" in rows["(a) circular quarter pipe, R = H"]
     # The page's table of our 28 coefficients is derive()'s, digit for digit.
     from halfpipe_cli import derive
-
     derived = derive(preset="paper")
     for monomial, coefficient in derived.polynomial:
         assert f"| `{monomial}` | {coefficient:.10g} |" in page

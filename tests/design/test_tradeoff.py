@@ -10,8 +10,8 @@ import json
 import numpy as np
 import pytest
 
+from halfpipe_cli.design.tradeoff import parse_tradeoff, tradeoff
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.tradeoff import parse_tradeoff, tradeoff
 from tests.conftest import run_cli
 
 SMALL = {"basis": 8, "refine": 0, "starts": 1}

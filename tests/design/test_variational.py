@@ -25,9 +25,9 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import fsolve
 
-from halfpipe_cli import variational as var
+from halfpipe_cli.design import variational as var
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.model.pumping import Pumping
 
 GENTLE = Pumping.named("paper", {"offset": 0.8, "amplitude": 0.3, "steepness": 1.0,
                                  "y_mid": 3.0})
@@ -305,8 +305,8 @@ def test_taylor_first_order_form_solves_the_el_coefficients(rng):
 def test_taylor_at_the_start_state_is_degenerate():
     """O above the start: the lever vanishes there, so the expansion about the start
     state (halfpipe derive's default) has no α'' terms and order 4 < 6."""
-    from halfpipe_cli.derivation import baseline_expansion_point
-    from halfpipe_cli.scenario import load_preset
+    from halfpipe_cli.config.scenario import load_preset
+    from halfpipe_cli.design.derivation import baseline_expansion_point
 
     scenario = load_preset("paper")
     point = baseline_expansion_point(scenario, PAPER)

@@ -1,4 +1,5 @@
-"""The compiled DOP853 integrator (halfpipe_cli/csrc/dop853.c) against scipy and analytic solutions.
+"""The compiled DOP853 integrator (halfpipe_cli/native/csrc/dop853.c) against scipy and
+analytic solutions.
 
 A throwaway cffi module is built once per session from dop853.c plus the small C right-hand
 sides and event functions below; each is mirrored in Python for

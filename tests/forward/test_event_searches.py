@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import QuarterPipe
-from halfpipe_cli.ride import ExactModel, NativeRide
+from halfpipe_cli.forward.ride import ExactModel, NativeRide
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import QuarterPipe
 
 
 def _ride() -> NativeRide:

@@ -12,10 +12,7 @@ import numpy as np
 import pytest
 
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import CurvatureRamp, CurveRamp, QuarterPipe, SplineRamp
-from halfpipe_cli.ride import (
+from halfpipe_cli.forward.ride import (
     Contact,
     Curvature,
     ExactModel,
@@ -25,7 +22,10 @@ from halfpipe_cli.ride import (
     PaperModel,
     ScipyIntegrator,
 )
-from halfpipe_cli.simulation import pumping_violations, ride, simulate
+from halfpipe_cli.forward.simulation import pumping_violations, ride, simulate
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import CurvatureRamp, CurveRamp, QuarterPipe, SplineRamp
+from halfpipe_cli.native.build import load_model
 
 G = 9.81
 TIGHT = {"scipy": ScipyIntegrator(rtol=1e-11, atol=1e-12),
@@ -327,7 +327,7 @@ def test_time_limit_is_a_warning_not_a_result_past_it():
     assert [w.code for w in result.warnings] == ["time-limit"]
     # Still on the ramp: no air height (the speed is still the state at t_max).
     assert result.exit.air_height is None and result.exit.vertical_speed > 0
-    from halfpipe_cli.batch import RideProblem
+    from halfpipe_cli.forward.batch import RideProblem
 
     summary = RideProblem(QuarterPipe(3.5, 0.0, 0.5), CONSTANT, ExactModel(), v0=9.0,
                           t_max=0.1).run()
@@ -472,7 +472,7 @@ def test_a_kink_that_needs_a_pull_is_refused_with_unilateral_contact():
     "0.7 + 0.1*sqrt((y - 1)**2 + 1e-4)",           # a kink rounded over 1 cm
 ])
 def test_sharp_smooth_laws_are_not_kinks(h):
-    from halfpipe_cli.simulation import pumping_kinks
+    from halfpipe_cli.forward.simulation import pumping_kinks
 
     ramp = QuarterPipe(3.5, 0.0, 0.5)
     assert pumping_kinks(ramp, Pumping.from_expression(h)) == []
@@ -515,7 +515,7 @@ def test_only_formulas_that_may_have_kinks_are_searched(h, smooth):
     pumping = Pumping.from_expression(h)
     assert pumping.smooth is smooth
     if h == "0.9 + 0.1*sqrt((y - 1)**2)":
-        from halfpipe_cli.simulation import pumping_kinks
+        from halfpipe_cli.forward.simulation import pumping_kinks
 
         (kink,) = pumping_kinks(QuarterPipe(3.5, 0.0, 0.5), pumping)
         assert kink.y == pytest.approx(1.0, abs=1e-9)

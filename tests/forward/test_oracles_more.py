@@ -25,10 +25,10 @@ from numpy.polynomial import Polynomial
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import QuarterPipe
-from halfpipe_cli.ride import NativeIntegrator, PaperModel, ScipyIntegrator
-from halfpipe_cli.simulation import ride, simulate
+from halfpipe_cli.forward.ride import NativeIntegrator, PaperModel, ScipyIntegrator
+from halfpipe_cli.forward.simulation import ride, simulate
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import QuarterPipe
 from tests.conftest import run_cli
 
 G = 9.81

@@ -19,7 +19,7 @@ import math
 
 import pytest
 
-from halfpipe_cli.simulation import simulate
+from halfpipe_cli.forward.simulation import simulate
 
 H_SIGMA_LIMIT = 0.3
 DENOMINATOR_LIMIT = 0.1

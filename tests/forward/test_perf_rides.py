@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from halfpipe_cli.batch import RideProblem
 from halfpipe_cli.errors import SolverError
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import CurvatureRamp, CurveRamp, QuarterPipe, SplineRamp
-from halfpipe_cli.ride import NativeIntegrator, PaperModel, ScipyIntegrator
-from halfpipe_cli.simulation import ride
+from halfpipe_cli.forward.batch import RideProblem
+from halfpipe_cli.forward.ride import NativeIntegrator, PaperModel, ScipyIntegrator
+from halfpipe_cli.forward.simulation import ride
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import CurvatureRamp, CurveRamp, QuarterPipe, SplineRamp
 
 PUMPS = {
     "constant": lambda: Pumping.named("none", {"h_const": 0.9}),

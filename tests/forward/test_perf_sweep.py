@@ -10,8 +10,8 @@ import json
 import pytest
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.simulation import simulate
-from halfpipe_cli.sweep import CHUNK, RESULT_COLUMNS, sweep
+from halfpipe_cli.forward.simulation import simulate
+from halfpipe_cli.forward.sweep import CHUNK, RESULT_COLUMNS, sweep
 from tests.conftest import run_cli
 
 # 3 x 10 x 10 = 300 rides: two chunks, so that two workers really share them.
@@ -197,7 +197,7 @@ def test_grid_values_are_the_round_numbers_within_an_ulp_of_linspace(spec, expec
 
     import numpy as np
 
-    from halfpipe_cli.sweep import axis_values
+    from halfpipe_cli.forward.sweep import axis_values
 
     values = axis_values("h2", spec, "--grid h2")
     assert values == expected

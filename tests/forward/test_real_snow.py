@@ -14,10 +14,7 @@ import sympy as sp
 from codegen import forward
 from codegen import notation as n
 from codegen.geometry import com_path_derivatives, frame
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import QuarterPipe
-from halfpipe_cli.ride import (
+from halfpipe_cli.forward.ride import (
     ExactModel,
     NativeIntegrator,
     NativeRide,
@@ -25,7 +22,10 @@ from halfpipe_cli.ride import (
     ScipyIntegrator,
     Snow,
 )
-from halfpipe_cli.simulation import ride
+from halfpipe_cli.forward.simulation import ride
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import QuarterPipe
+from halfpipe_cli.native.build import load_model
 from tests.conftest import run_cli
 
 G = 9.81

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from halfpipe_cli.errors import SolverError
-from halfpipe_cli.ride import Outcome
+from halfpipe_cli.forward.ride import Outcome
 
 
 def test_every_driver_status_has_one_outcome(model):
@@ -24,10 +24,10 @@ def test_every_driver_status_has_one_outcome(model):
 
 
 def test_a_fault_reads_the_same_in_a_batch_row_and_a_single_ride():
-    from halfpipe_cli.batch import RideProblem
-    from halfpipe_cli.pumping import Pumping
-    from halfpipe_cli.ramps import QuarterPipe
-    from halfpipe_cli.ride import NativeIntegrator
+    from halfpipe_cli.forward.batch import RideProblem
+    from halfpipe_cli.forward.ride import NativeIntegrator
+    from halfpipe_cli.model.pumping import Pumping
+    from halfpipe_cli.model.ramps import QuarterPipe
 
     problem = RideProblem(QuarterPipe(3.5), Pumping.named("none"), v0=9.0,
                           integrator=NativeIntegrator(rtol=1e-300, atol=1e-300))

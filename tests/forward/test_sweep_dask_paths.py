@@ -10,7 +10,7 @@ import pytest
 from _hostile import run
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.sweep import sweep
+from halfpipe_cli.forward.sweep import sweep
 
 AXES = ["radius=3:4:3", "v0=8,10"]
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from halfpipe_cli.simulation import simulate
-from halfpipe_cli.sweep import sweep
+from halfpipe_cli.forward.simulation import simulate
+from halfpipe_cli.forward.sweep import sweep
 
 G_VALUES = (3.71, 9.81, 11.5)   # Mars, Earth, and a gravity the rider still rises in
 MASSES = (50.0, 90.0)

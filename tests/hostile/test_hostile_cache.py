@@ -28,8 +28,8 @@ go = sys.argv[1]
 while not os.path.exists(go):
     time.sleep(0.0005)
 released = time.monotonic()
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.native.build import load_model
+from halfpipe_cli.model.pumping import Pumping
 value = load_model().function('forward_exact')([0.3, 0.2, 0.05, 0.9, 0.1, 0.02, 6.0], [9.81])[0]
 h = Pumping.from_expression(sys.argv[2]).evaluate(2.0)[0]
 print(repr(float(value)), repr([float(v) for v in h]), released, time.monotonic())
@@ -62,7 +62,7 @@ def test_eight_processes_released_together_on_a_cold_cache_build_each_module_onc
 
 def _text_cache(expression) -> Path:
     import codegen
-    from halfpipe_cli.native import cache_dir
+    from halfpipe_cli.native.build import cache_dir
 
     # This codegen's text: caches of other codegen versions may sit beside it.
     path = (cache_dir() / "sources"
@@ -81,7 +81,7 @@ def _altered_c(path: Path) -> str:
 @pytest.mark.parametrize("damage", ["{}", "[1]", "null", '{"files": {}, "functions": {}}',
                                     "truncated", "altered C, old digest", "no digest"])
 def test_a_damaged_or_altered_text_cache_is_emitted_again(damage):
-    from halfpipe_cli.pumping import Pumping
+    from halfpipe_cli.model.pumping import Pumping
 
     pumping = Pumping.from_expression("0.85 + 0.01*atan(y - 0.75)")
     expected = pumping.evaluate(1.0)

@@ -27,10 +27,10 @@ from tests.conftest import ROOT, run_cli
 
 #: verb -> the function that does its work; patched to fail in rows that must be refused
 #: before any work is done.
-VERB_ENTRY = {"derive": "halfpipe_cli.derivation.derive",
-              "simulate": "halfpipe_cli.simulation.simulate",
-              "optimise": "halfpipe_cli.optimisation.optimise",
-              "sweep": "halfpipe_cli.sweep.sweep"}
+VERB_ENTRY = {"derive": "halfpipe_cli.design.derivation.derive",
+              "simulate": "halfpipe_cli.forward.simulation.simulate",
+              "optimise": "halfpipe_cli.design.optimisation.optimise",
+              "sweep": "halfpipe_cli.forward.sweep.sweep"}
 
 QUARTER = '[ramp]\nkind = "quarter-pipe"\nradius = 3.5\n[rider]\nv0 = 9.0\n'
 SURVEY = "x,y\n" + "".join(f"{3 * math.sin(a):.9f},{3 * (1 - math.cos(a)):.9f}\n"
@@ -356,9 +356,9 @@ def test_a_numerical_fault_exits_1_and_saves_nothing(row, tmp_path):
 
 
 def test_a_runaway_scipy_ride_stops_at_the_step_limit(tmp_path, monkeypatch):
-    import halfpipe_cli.ride
+    import halfpipe_cli.forward.ride
 
-    monkeypatch.setattr(halfpipe_cli.ride, "RECORD_CAPACITY", 50)
+    monkeypatch.setattr(halfpipe_cli.forward.ride, "RECORD_CAPACITY", 50)
     result = run("simulate", "--json", "r.json", cwd=tmp_path)
     result.assert_clean()
     assert result.code == 1
@@ -399,8 +399,8 @@ def test_non_utf8_bytes_in_real_arguments_and_paths():
 def test_outputs_are_checked_before_any_work(tmp_path, monkeypatch, capsys):
     """An output that cannot be written is refused (exit 2) before the ride runs: the
     integrators are replaced by ones that fail the test if they are called."""
-    from halfpipe_cli import cli, ride
-
+    from halfpipe_cli.cli.commands import commands as cli
+    from halfpipe_cli.forward import ride
     def no_work(*args, **kwargs):
         raise AssertionError("the ride ran before the outputs were checked")
 

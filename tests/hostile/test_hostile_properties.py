@@ -6,7 +6,7 @@
   and no eval/exec/compile sees the canary's name), no run ends in a traceback or an
   internal error, a formula the parser refuses gets the parser's own message, and a
   formula it accepts compiles.
-* Random scenario files built from :data:`halfpipe_cli.scenario.SCHEMA`, inside the valid
+* Random scenario files built from :data:`halfpipe_cli.config.scenario.SCHEMA`, inside the valid
   ranges or with one key made invalid: a result or a clear error (exit 0, 1 or 2), and an
   invalid key is named in the message.
 
@@ -27,9 +27,9 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+from halfpipe_cli.config.expr import FUNCTIONS, parse_expression
+from halfpipe_cli.config.scenario import SCHEMA, Field
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.expr import FUNCTIONS, parse_expression
-from halfpipe_cli.scenario import SCHEMA, Field
 from tests._hostile import CANARY, INJECTIONS, run
 
 FORMULA_EXAMPLES = 25  # per path

@@ -15,12 +15,12 @@ import pytest
 import sympy as sp
 
 from codegen.emit import ccode
+from halfpipe_cli.cli.options import parse_number
+from halfpipe_cli.config.scenario import SCHEMA
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.io import atomic_output
-from halfpipe_cli.native import GENERATED_BANNER, generated_dir, model_spec
-from halfpipe_cli.options import parse_number
-from halfpipe_cli.ramps import CurveRamp, QuarterPipe, SplineRamp
-from halfpipe_cli.scenario import SCHEMA
+from halfpipe_cli.model.ramps import CurveRamp, QuarterPipe, SplineRamp
+from halfpipe_cli.native.build import GENERATED_BANNER, generated_dir, model_spec
+from halfpipe_cli.report.io import atomic_output
 
 U = sp.Symbol("u", real=True)
 
@@ -64,7 +64,7 @@ def test_a_curve_with_a_huge_constant_is_not_ridden_flat():
 
 
 def test_formulas_with_kinks_and_macro_constants_compile_and_ride():
-    from halfpipe_cli.simulation import simulate
+    from halfpipe_cli.forward.simulation import simulate
 
     # min() has a kink where the slope of h drops: that takes a pull from the ramp. The
     # kink is at feet height y = 2 on the 3.5 m circle: 3.5 (1 - cos(s/3.5)) = 2.
@@ -117,7 +117,7 @@ def test_quarter_pipe_pieces_too_short_to_exist_are_named(key):
 
 
 def test_a_curve_from_a_file_is_named_by_its_key():
-    from halfpipe_cli.ramps import ramp_from_section
+    from halfpipe_cli.model.ramps import ramp_from_section
 
     section = {"kind": "curve", "x": "u", "y": "u.real", "u_range": (0.0, 1.0)}
     with pytest.raises(InputError, match=r"^s\.toml: \[ramp\]\.y: attribute access"):

@@ -1,4 +1,4 @@
-"""Tests of the safe expression parser :mod:`halfpipe_cli.expr`."""
+"""Tests of the safe expression parser :mod:`halfpipe_cli.config.expr`."""
 
 from __future__ import annotations
 
@@ -29,9 +29,8 @@ import sympy.parsing.sympy_parser
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from halfpipe_cli import expr as expr_module
-from halfpipe_cli.errors import InputError
-from halfpipe_cli.expr import (
+from halfpipe_cli.config import expr as expr_module
+from halfpipe_cli.config.expr import (
     MAX_DEPTH,
     MAX_TEXT_LENGTH,
     Expression,
@@ -39,6 +38,7 @@ from halfpipe_cli.expr import (
     parse_expression,
     symbol,
 )
+from halfpipe_cli.errors import InputError
 from tests.conftest import watchdog
 
 LAMBDIFY_MODULE = importlib.import_module("sympy.utilities.lambdify")  # the attribute of
@@ -499,7 +499,7 @@ def test_pathological_constants_are_refused_without_being_computed() -> None:
 def test_parsing_imports_neither_sympy_nor_numpy() -> None:
     code = (
         "import sys\n"
-        "from halfpipe_cli.expr import parse_expression\n"
+        "from halfpipe_cli.config.expr import parse_expression\n"
         "e = parse_expression('0.5 + 0.5*(atan(400*(y - 0.02))/pi + 0.5)', ['y', 's'])\n"
         "assert len(e.key) == 64 and e.used == ('y',)\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('sympy', 'numpy')))\n"

@@ -9,7 +9,7 @@ import pytest
 from scipy.special import fresnel
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.ramps import (
+from halfpipe_cli.model.ramps import (
     CurvatureRamp,
     CurveRamp,
     QuarterPipe,

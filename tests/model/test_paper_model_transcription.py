@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import CurvatureRamp, QuarterPipe, Ramp
-from halfpipe_cli.ride import Curvature, ExactModel, Gravity, PaperModel, ScipyIntegrator
-from halfpipe_cli.simulation import ride, simulate
+from halfpipe_cli.forward.ride import Curvature, ExactModel, Gravity, PaperModel, ScipyIntegrator
+from halfpipe_cli.forward.simulation import ride, simulate
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import CurvatureRamp, QuarterPipe, Ramp
 
 G = 9.81
 TOL = {"rtol": 1e-12, "atol": 1e-12}

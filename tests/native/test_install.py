@@ -22,9 +22,10 @@ def test_wheel_ships_the_c_sources_presets_and_codegen(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     generated = {p.name for p in (ROOT / "generated").iterdir()}
     assert {f"halfpipe_cli/_generated/{n}" for n in generated} <= names
-    assert {f"halfpipe_cli/csrc/{p.name}" for p in (ROOT / "halfpipe_cli/csrc").iterdir()
+    csrc = ROOT / "halfpipe_cli/native/csrc"
+    assert {f"halfpipe_cli/native/csrc/{p.name}" for p in csrc.iterdir()
             if p.suffix in (".c", ".h")} <= names
-    assert "halfpipe_cli/presets/paper.toml" in names
+    assert "halfpipe_cli/config/presets/paper.toml" in names
     assert "codegen/torque.py" in names
     (metadata,) = [n for n in names if n.endswith(".dist-info/METADATA")]
     fields = zipfile.ZipFile(wheel).read(metadata).decode().splitlines()
@@ -38,7 +39,7 @@ def test_installed_copy_builds_and_derives_outside_the_repository(tmp_path):
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = dict(os.environ, PYTHONPATH=str(site), HALFPIPE_CACHE_DIR=str(tmp_path / "cache"))
-    probe = ("import halfpipe_cli, halfpipe_cli.native as n; "
+    probe = ("import halfpipe_cli, halfpipe_cli.native.build as n; "
              "print(halfpipe_cli.__file__); print(n.generated_dir())")
     where = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
                            env=env, cwd=work, check=True).stdout.split()
@@ -48,7 +49,7 @@ def test_installed_copy_builds_and_derives_outside_the_repository(tmp_path):
     assert result.returncode == 0, result.stderr
     installed = json.loads(result.stdout)
     assert installed["generated"]["rederived"] is False
-    from halfpipe_cli.derivation import derive
+    from halfpipe_cli.design.derivation import derive
 
     assert installed["taylor"] == derive().to_dict()["taylor"]
 

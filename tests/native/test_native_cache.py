@@ -13,7 +13,7 @@ from tests.conftest import ROOT, run_cli
 
 PROBE = (
     "import numpy as np\n"
-    "from halfpipe_cli.native import load_model\n"
+    "from halfpipe_cli.native.build import load_model\n"
     "f = load_model().function('forward_exact')\n"
     "print(repr(float(f([0.3, 0.2, 0.05, 0.9, 0.1, 0.02, 6.0], [9.81])[0])))\n"
 )
@@ -129,8 +129,7 @@ def test_a_read_only_cache_with_a_valid_module_is_used_as_it_is(tmp_path, monkey
 
     from _cache_helpers import copy_built_module, main_spec, refuse_writes_under
 
-    from halfpipe_cli import native
-
+    from halfpipe_cli.native.build import build as native
     cache = tmp_path / "cache"
     entry = copy_built_module(cache)
     monkeypatch.setenv("HALFPIPE_CACHE_DIR", str(cache))

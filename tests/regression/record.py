@@ -43,7 +43,6 @@ SAMPLES = 13
 def _simulate(**options: Any) -> Callable[[], dict[str, Any]]:
     def run() -> dict[str, Any]:
         from halfpipe_cli import simulate
-
         result = simulate(**options).to_dict()
         return result if "exact" in result or "paper" in result else {"ride": result}
     return run
@@ -51,7 +50,7 @@ def _simulate(**options: Any) -> Callable[[], dict[str, Any]]:
 
 def _sweep(**options: Any) -> Callable[[], dict[str, Any]]:
     def run() -> dict[str, Any]:
-        from halfpipe_cli.sweep import sweep
+        from halfpipe_cli.forward.sweep import sweep
 
         return {"rows": sweep(workers=1, **options).records()}
     return run
@@ -60,7 +59,6 @@ def _sweep(**options: Any) -> Callable[[], dict[str, Any]]:
 def _derive(**options: Any) -> Callable[[], dict[str, Any]]:
     def run() -> dict[str, Any]:
         from halfpipe_cli import derive
-
         data = derive(**options).to_dict()
         return {"expansion_point": data["expansion_point"], "taylor": data["taylor"]}
     return run
@@ -69,7 +67,6 @@ def _derive(**options: Any) -> Callable[[], dict[str, Any]]:
 def _optimise(**options: Any) -> Callable[[], dict[str, Any]]:
     def run() -> dict[str, Any]:
         from halfpipe_cli import optimise
-
         return optimise(**options).to_dict()
     return run
 

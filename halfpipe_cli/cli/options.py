@@ -1,7 +1,7 @@
 """Click parameter types shared by the verbs: finite numbers with a range.
 
 A numeric flag that has a scenario key takes that key's type and range from the schema
-(:data:`halfpipe_cli.scenario.SCHEMA`), so the flag and the file are checked by one rule
+(:data:`halfpipe_cli.config.scenario.SCHEMA`), so the flag and the file are checked by one rule
 and described in the same words::
 
     @click.option("--radius", type=scenario_number("ramp", "radius"), help=...)
@@ -22,8 +22,8 @@ from typing import Any
 
 import click
 
+from halfpipe_cli.config.scenario import SCHEMA, Field, OutOfRangeError, validate_value
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.scenario import SCHEMA, Field, OutOfRangeError, validate_value
 
 __all__ = ["FiniteNumber", "parse_number", "scenario_number"]
 
@@ -62,7 +62,7 @@ def parse_number(value: Any, spec: Field, what: str) -> float:
 
 
 class FiniteNumber(click.ParamType):
-    """A click type for a finite float of a :class:`~halfpipe_cli.scenario.Field` kind
+    """A click type for a finite float of a :class:`~halfpipe_cli.config.scenario.Field` kind
     (``number``, ``positive``, ``nonnegative``, ``fraction`` or ``interval``)."""
 
     name = "number"

@@ -6,7 +6,7 @@ Along the front the direct method is solved at each value of the requirement in 
 which is feasible for the looser requirement too. The front is therefore monotone: if a
 solve finds less air than the previous point's ramp, that ramp (still feasible) is kept
 and the point says so. Every point is an optimum ridden again under exact physics
-(:func:`halfpipe_cli.optimisation.direct_candidate`).
+(:func:`halfpipe_cli.design.optimisation.direct_candidate`).
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ class Tradeoff:
 
     def write_csv(self, path: str | Path) -> None:
         """One row per point of the front (``-`` for stdout; files atomically)."""
-        from halfpipe_cli.io import output_text
+        from halfpipe_cli.report.io import output_text
 
         keys = ("value", "air_height", "air_height_inner_model",
                 "discretisation_error_estimate", "max_normal_load_g", "pumping_work", "length",
@@ -123,14 +123,14 @@ class Tradeoff:
 
 def tradeoff(text: str, **options: Any) -> Tradeoff:
     """The front of ``text`` (``NAME=LO:HI:N``) for the problem that ``options`` (as
-    :func:`halfpipe_cli.optimisation.optimise` takes them, direct method) describe."""
-    from halfpipe_cli.optimisation import (
+    :func:`halfpipe_cli.design.optimisation.optimise` takes them, direct method) describe."""
+    from halfpipe_cli.config.scenario import resolve
+    from halfpipe_cli.design.optimisation import (
         build_problem,
         direct_candidate,
         direct_options,
         merge,
     )
-    from halfpipe_cli.scenario import resolve
 
     name, values = parse_tradeoff(text)
     if options.get("max_load") is not None:
@@ -159,7 +159,7 @@ def tradeoff(text: str, **options: Any) -> Tradeoff:
 
 
 def _design(candidate: Any):
-    from halfpipe_cli.direct import DirectDesign
+    from halfpipe_cli.design.direct import DirectDesign
 
     d = candidate.details["design"]
     return DirectDesign(d["height"], d["length"], tuple(d["coefficients"]),
@@ -168,7 +168,7 @@ def _design(candidate: Any):
 
 def plot_tradeoff(result: Tradeoff, path: str) -> None:
     """The front (air height against the requirement) beside the ramps along it."""
-    from halfpipe_cli.plots import pyplot, save_figure
+    from halfpipe_cli.report.plots import pyplot, save_figure
 
     plt = pyplot()
     unit, what = TRADEOFFS[result.name]

@@ -25,8 +25,8 @@ from pathlib import Path
 from typing import Any
 
 import halfpipe_cli.defaults as defaults
+from halfpipe_cli.config.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
 
 __all__ = ["RideSpec", "SolverOptions", "merge", "paper_model", "resolve_ride",
            "section_origin"]
@@ -117,7 +117,7 @@ def _pumping_overrides(base: Scenario, options: Mapping[str, Any]) -> tuple[dict
         new_law = pump != scenario_strategy(base)
     for key, value in params.items():
         if key not in SCHEMA["pumping"]:
-            from halfpipe_cli.pumping import PARAMETERS
+            from halfpipe_cli.model.pumping import PARAMETERS
 
             known = sorted({k for p in PARAMETERS.values() for k, _ in p})
             raise InputError(f"--pump-param: unknown parameter {key!r}; known: "
@@ -190,9 +190,9 @@ def section_origin(scenario: Scenario, section: str) -> str:
 
 
 def pumping_of(scenario: Scenario, given: Any = None):
-    """The pumping law: ``given`` if it is a :class:`~halfpipe_cli.pumping.Pumping`, else
+    """The pumping law: ``given`` if it is a :class:`~halfpipe_cli.model.pumping.Pumping`, else
     the scenario's (a formula set by ``--h`` is named so in messages)."""
-    from halfpipe_cli.pumping import Pumping
+    from halfpipe_cli.model.pumping import Pumping
 
     if isinstance(given, Pumping):
         return given
@@ -205,9 +205,9 @@ def pumping_of(scenario: Scenario, given: Any = None):
 
 
 def ramp_of(scenario: Scenario, given: Any = None):
-    """The ramp: ``given`` if it is a :class:`~halfpipe_cli.ramps.Ramp`, else the
+    """The ramp: ``given`` if it is a :class:`~halfpipe_cli.model.ramps.Ramp`, else the
     scenario's ``[ramp]``."""
-    from halfpipe_cli.ramps import Ramp, ramp_from_section
+    from halfpipe_cli.model.ramps import Ramp, ramp_from_section
 
     if isinstance(given, Ramp):
         return given
@@ -220,7 +220,7 @@ def paper_model(ramp: Any, origin: Sequence[float] | None = None,
                 how: str = "--origin X,Y"):
     """The paper model about ``origin``, else about the ramp's default origin (the
     transition circle's centre); ``how`` says in the error how to give one."""
-    from halfpipe_cli.ride import Curvature, Gravity, PaperModel
+    from halfpipe_cli.forward.ride import Curvature, Gravity, PaperModel
 
     if origin is None:
         origin = ramp.default_origin() if ramp is not None else None
@@ -264,7 +264,7 @@ class SolverOptions:
 
     def build(self):
         """The integrator object."""
-        from halfpipe_cli.ride import NativeIntegrator, ScipyIntegrator
+        from halfpipe_cli.forward.ride import NativeIntegrator, ScipyIntegrator
 
         if self.given is not None:
             return self.given
@@ -313,8 +313,8 @@ class RideSpec:
     axial_speed: float = defaults.AXIAL_SPEED
 
     def snow(self):
-        """The :class:`~halfpipe_cli.ride.Snow` of this specification."""
-        from halfpipe_cli.ride import Snow
+        """The :class:`~halfpipe_cli.forward.ride.Snow` of this specification."""
+        from halfpipe_cli.forward.ride import Snow
 
         return Snow(self.friction, self.drag_area, self.air_density, self.incline,
                     self.axial_speed)
@@ -340,7 +340,7 @@ class RideSpec:
 
     def models(self) -> tuple[Any, ...]:
         """The model objects of ``model`` (``both``: exact, then paper)."""
-        from halfpipe_cli.ride import ExactModel
+        from halfpipe_cli.forward.ride import ExactModel
 
         snow = self.snow()
         if "paper" in self.model_names and not snow.is_frictionless:

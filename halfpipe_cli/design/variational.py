@@ -38,10 +38,10 @@ from scipy.integrate import solve_bvp, solve_ivp
 from scipy.linalg import expm
 
 import halfpipe_cli.defaults as defaults
-from halfpipe_cli.blas import one_blas_thread
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.native import NativeFunction, load_model
-from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.native.blas import one_blas_thread
+from halfpipe_cli.native.build import NativeFunction, load_model
 
 INTEGRANDS = ("full", "taylor")
 CONDITION_SETS = ("physical", "natural")
@@ -138,9 +138,9 @@ class VariationalProblem:
 
     @classmethod
     def from_scenario(cls, scenario, **overrides: Any) -> VariationalProblem:
-        """Build from a :class:`~halfpipe_cli.scenario.Scenario` (``[variational]``,
+        """Build from a :class:`~halfpipe_cli.config.scenario.Scenario` (``[variational]``,
         ``[rider]``, ``[model]``, ``[pumping]``), with keyword overrides."""
-        from halfpipe_cli.resolve import resolve_ride
+        from halfpipe_cli.config.resolve import resolve_ride
 
         spec = resolve_ride(scenario=scenario, partial=True)
         values: dict[str, Any] = {

@@ -2,14 +2,14 @@
 
 :func:`optimise` mirrors the command. Two methods (``method``):
 
-* ``direct`` (:mod:`halfpipe_cli.direct`): the ramp's curvature in a small basis,
+* ``direct`` (:mod:`halfpipe_cli.design.direct`): the ramp's curvature in a small basis,
   chosen to maximise the **exact** model's air height under a load limit;
 * ``euler-lagrange``: the paper's variational problem, solved by
-  :func:`halfpipe_cli.variational.solve_euler_lagrange` (another module; this one only
+  :func:`halfpipe_cli.design.variational.solve_euler_lagrange` (another module; this one only
   adapts it, see :func:`solve_euler_lagrange_candidate`);
 * ``both``: the two, one after the other.
 
-Whatever produced a ramp, it is ridden again with :func:`halfpipe_cli.simulation.ride`
+Whatever produced a ramp, it is ridden again with :func:`halfpipe_cli.forward.simulation.ride`
 under the exact model and the paper's, beside a baseline circular quarter pipe of the
 same lip height; the result says what each really achieves. :meth:`Optimisation.to_dict`
 is the JSON of ``halfpipe optimise --json``. Physics and decisions: ``docs/optimise.md``.
@@ -28,8 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.blas import one_blas_thread
-from halfpipe_cli.direct import (
+from halfpipe_cli.config.resolve import RideSpec, resolve_ride
+from halfpipe_cli.config.resolve import merge as resolve_merge
+from halfpipe_cli.config.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
+from halfpipe_cli.design.direct import (
     DEFAULT_BASIS,
     DEFAULT_MAX_ITERATIONS,
     DEFAULT_MAX_LOAD,
@@ -44,19 +46,14 @@ from halfpipe_cli.direct import (
     Progress,
     PumpBounds,
 )
-from halfpipe_cli.errors import HalfpipeError, InputError, SolverError
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import (
-    RAMP_SAMPLES,
-    QuarterPipe,
-    Ramp,
-    SplineRamp,
-    ramp_from_section,
-    ramp_samples,
+from halfpipe_cli.design.variational import (
+    START_TOLERANCE,
+    SolverOptions,
+    VariationalProblem,
+    solve_euler_lagrange,
 )
-from halfpipe_cli.resolve import RideSpec, resolve_ride
-from halfpipe_cli.resolve import merge as resolve_merge
-from halfpipe_cli.ride import (
+from halfpipe_cli.errors import HalfpipeError, InputError, SolverError
+from halfpipe_cli.forward.ride import (
     Contact,
     ExactModel,
     NativeIntegrator,
@@ -64,14 +61,17 @@ from halfpipe_cli.ride import (
     ScipyIntegrator,
     native_segment_limit,
 )
-from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
-from halfpipe_cli.text import table_row
-from halfpipe_cli.variational import (
-    START_TOLERANCE,
-    SolverOptions,
-    VariationalProblem,
-    solve_euler_lagrange,
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import (
+    RAMP_SAMPLES,
+    QuarterPipe,
+    Ramp,
+    SplineRamp,
+    ramp_from_section,
+    ramp_samples,
 )
+from halfpipe_cli.native.blas import one_blas_thread
+from halfpipe_cli.report.text import table_row
 
 
 class Method(enum.Enum):
@@ -183,7 +183,7 @@ class Unrideable:
 class Check:
     """A ramp ridden again under the exact model and the paper's.
 
-    ``exact`` / ``paper`` are the rides (:class:`~halfpipe_cli.simulation.RideResult`),
+    ``exact`` / ``paper`` are the rides (:class:`~halfpipe_cli.forward.simulation.RideResult`),
     or ``None`` when that model cannot ride the ramp; ``exact_failure`` /
     ``paper_failure`` (:class:`Unrideable`) then say why. ``ramp`` is ``None`` when the
     feet path could not even be made a ramp. ``partial``: the exact ride up to the place
@@ -460,7 +460,7 @@ class Optimisation:
     def write_csv(self, path: str | Path) -> None:
         """The ramps' points (``-`` for stdout; files atomically): ``ramp, s, x, y, theta,
         kappa``."""
-        from halfpipe_cli.io import output_text
+        from halfpipe_cli.report.io import output_text
 
         ramps = [("baseline", ramp_samples(self.baseline.ramp))] + [
             (c.method, c.samples()) for c in self.candidates]
@@ -485,7 +485,7 @@ class Optimisation:
         """The designed ramp's feet path as a survey (``x_m, y_m`` in ride order, a point
         every ``spacing`` m of arc length) that ``simulate --ramp csv --path`` rides;
         ``#`` lines first state the problem and the result. Returns the points written."""
-        from halfpipe_cli.ramps import write_points_csv
+        from halfpipe_cli.model.ramps import write_points_csv
 
         candidate, p = self.design(), self.problem
         exact = candidate.check.exact
@@ -603,7 +603,7 @@ def _ride_failure(model: str, error: HalfpipeError) -> Unrideable:
 
 def _paper_ride(ramp: Ramp, pumping: Pumping, problem: Problem,
                 kwargs: Mapping[str, Any]) -> tuple[Any, Unrideable | None]:
-    from halfpipe_cli.simulation import ride
+    from halfpipe_cli.forward.simulation import ride
 
     try:
         return ride(ramp, pumping, PaperModel(problem.origin), check=False, **kwargs), None
@@ -615,7 +615,7 @@ def check_ramp(ramp: Ramp, pumping: Pumping, problem: Problem, *, what: str) -> 
     """Ride ``ramp`` under the exact model and the paper's (scipy DOP853, the defaults of
     ``halfpipe simulate``). A ramp the exact model cannot ride is a :class:`SolverError`
     here (the baseline, the direct optimum); :func:`check_path` reports it instead."""
-    from halfpipe_cli.simulation import ride
+    from halfpipe_cli.forward.simulation import ride
 
     kwargs = _ride_kwargs(problem, what)
     try:
@@ -671,7 +671,7 @@ def check_path(x: np.ndarray, y: np.ndarray, pumping: Pumping, problem: Problem,
     exact rider is also sent along the ramp without that check, to see whether they get
     to the first such place at all (``before``).
     """
-    from halfpipe_cli.simulation import pumping_violations, ride
+    from halfpipe_cli.forward.simulation import pumping_violations, ride
 
     try:
         ramp = SplineRamp.from_points(x, y, source="points")
@@ -704,7 +704,7 @@ def _ride_before(ramp: Ramp, pumping: Pumping, kwargs: Mapping[str, Any],
     """Does the exact rider get to feet arc length ``s_bad`` (where the ramp stops being
     rideable)? Ride without the 0 < h < 1/κ check: a ride that stalls or leaves the ramp
     before ``s_bad`` is physics up to there; any other ending means they get there."""
-    from halfpipe_cli.simulation import ride
+    from halfpipe_cli.forward.simulation import ride
 
     try:
         result = ride(ramp, pumping, ExactModel(), check=False, **kwargs)
@@ -804,7 +804,7 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
                                    expand_at: tuple[float, ...] | None) -> Candidate:
     """Solve the paper's Euler–Lagrange problem and ride its candidate again.
 
-    :func:`~halfpipe_cli.variational.solve_euler_lagrange` is given a
+    :func:`~halfpipe_cli.design.variational.solve_euler_lagrange` is given a
     ``VariationalProblem`` (height, v0, mass, g, origin, pumping, integrand, end time or
     free end time, expansion point) and ``SolverOptions(samples=EL_SAMPLES)``. Its frame
     puts the feet start at (0, 0), like every ramp here. The feet path is fitted by a
@@ -863,7 +863,7 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
 def check_start(path: Mapping[str, np.ndarray], problem: Problem, *, what: str
                 ) -> Check | None:
     """``None`` when the feet path starts at the start, (0, 0) heading +x (to
-    :data:`~halfpipe_cli.variational.START_TOLERANCE`); otherwise a check that rides
+    :data:`~halfpipe_cli.design.variational.START_TOLERANCE`); otherwise a check that rides
     nothing and says where the path starts (condition ``path-starts-at-start``)."""
     x0, y0 = float(path["x"][0]), float(path["y"][0])
     theta = float(path["theta"][0])
@@ -900,7 +900,7 @@ _DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "r
 
 def build_problem(merged: Scenario) -> Problem:
     """The :class:`Problem` of a merged scenario (:func:`merge`): rider, pumping and
-    origin as :func:`~halfpipe_cli.resolve.resolve_ride` resolves them."""
+    origin as :func:`~halfpipe_cli.config.resolve.resolve_ride` resolves them."""
     spec = resolve_ride(scenario=merged, partial=True)
     v0, mass, g, pumping = spec.require_v0(), spec.mass, spec.g, spec.pumping
     scenario_ramp = None
@@ -1006,7 +1006,7 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
     Parameters
     ----------
     spec
-        A :class:`~halfpipe_cli.resolve.RideSpec` to start from (its scenario: rider,
+        A :class:`~halfpipe_cli.config.resolve.RideSpec` to start from (its scenario: rider,
         pumping, origin, ramp); the keyword options below override it.
     method
         ``direct`` (default), ``euler-lagrange`` or ``both``.
@@ -1039,7 +1039,7 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         range over 0 ≤ y ≤ H), |dh/dσ| ≤ rate_limit (default 0.25), as a polynomial of
         this degree (default 8).
     progress
-        Called with a :class:`~halfpipe_cli.direct.Progress` after every SLSQP iteration.
+        Called with a :class:`~halfpipe_cli.design.direct.Progress` after every SLSQP iteration.
 
     Raises
     ------

@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 
 import halfpipe_cli.defaults as defaults
+from halfpipe_cli.config.resolve import RideSpec, resolve_ride
+from halfpipe_cli.config.scenario import Scenario, parse_numbers
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.native import generated_dir, load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.resolve import RideSpec, resolve_ride
-from halfpipe_cli.scenario import Scenario, parse_numbers
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.native.build import generated_dir, load_model
 
 X_NAMES = ("x1", "x2", "x3", "x4", "x5", "x6")
 SINGULAR_TOLERANCE = 1e-9
@@ -140,7 +140,7 @@ def ensure_generated(out: str | Path | None = None, force: bool = False) -> Gene
 
 def default_origin(scenario: Scenario) -> tuple[float, float]:
     """The paper model's torque origin of a scenario, as every verb resolves it
-    (:meth:`halfpipe_cli.resolve.RideSpec.paper_origin`)."""
+    (:meth:`halfpipe_cli.config.resolve.RideSpec.paper_origin`)."""
     return resolve_ride(scenario=scenario, partial=True).paper_origin()
 
 
@@ -181,7 +181,7 @@ def derive(
     Parameters
     ----------
     spec
-        A :class:`~halfpipe_cli.resolve.RideSpec` (its pumping law, mass, g and torque
+        A :class:`~halfpipe_cli.config.resolve.RideSpec` (its pumping law, mass, g and torque
         origin are used); the keyword options below override it.
     preset, scenario
         Where the parameters come from, without ``spec`` (default: the ``paper`` preset).

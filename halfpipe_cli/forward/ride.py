@@ -1,6 +1,6 @@
 """Integrating one ride: the compiled right-hand side, the two integrators, the events.
 
-The ride ODE (state ``u, σ, σ', W/m``; see ``halfpipe_cli/csrc/ride.h``) is evaluated by
+The ride ODE (state ``u, σ, σ', W/m``; see ``halfpipe_cli/native/csrc/ride.h``) is evaluated by
 one C call per right-hand-side evaluation: ramp, pumping law and force model together.
 Two integrators drive it, with the same events and the same junction rule:
 
@@ -26,9 +26,9 @@ import numpy as np
 
 import halfpipe_cli.defaults as defaults
 from halfpipe_cli.errors import InputError, Place, SolverError
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import Ramp
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import Ramp
+from halfpipe_cli.native.build import load_model
 
 #: State values (ride.h): u, σ, σ', W/m, z, z', W_friction/m, W_drag/m. A frictionless
 #: ride integrates the first :data:`FRICTIONLESS_NSTATE` only (the rest stay 0).

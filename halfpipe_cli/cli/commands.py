@@ -19,10 +19,10 @@ import click
 from click.core import ParameterSource
 
 from halfpipe_cli import __version__
-from halfpipe_cli.clihelp import GroupedCommand, HalfpipeGroup
+from halfpipe_cli.cli.help import GroupedCommand, HalfpipeGroup
+from halfpipe_cli.cli.options import FiniteNumber, scenario_number
+from halfpipe_cli.config.scenario import Field
 from halfpipe_cli.errors import HalfpipeError
-from halfpipe_cli.options import FiniteNumber, scenario_number
-from halfpipe_cli.scenario import Field
 
 #: m: the default largest distance between the points of ``optimise --ramp-csv``.
 RAMP_CSV_SPACING = 0.05
@@ -36,7 +36,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 def emit_json(target: str, payload: dict[str, Any]) -> None:
     """Write ``payload`` to ``target`` (``-`` for stdout), atomically for files."""
-    from halfpipe_cli.io import write_json
+    from halfpipe_cli.report.io import write_json
 
     write_json(target, payload)
 
@@ -92,7 +92,7 @@ def check_outputs(inputs: dict[str, Any] | None = None,
     import os
 
     from halfpipe_cli.errors import InputError
-    from halfpipe_cli.io import check_writable
+    from halfpipe_cli.report.io import check_writable
 
     named = dict((targets or {}).values())
     to_stdout = [name for name, path in named.items() if str(path) == "-"]
@@ -252,8 +252,8 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
     from pathlib import Path
 
     from codegen import GENERATED_FILES
-    from halfpipe_cli.derivation import derive as run
-    from halfpipe_cli.native import generated_dir
+    from halfpipe_cli.design.derivation import derive as run
+    from halfpipe_cli.native.build import generated_dir
 
     emitted = Path(out) if out is not None else generated_dir()
     check_outputs({"--scenario": scenario_file,
@@ -344,9 +344,9 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
              t_max, h_range, max_load_warning, json_target, csv_target, plot_target,
              quiet) -> None:
     """Ride a ramp: the exit speed and air height, under the exact or the paper's model."""
-    from halfpipe_cli.plots import plot_format, plot_simulation
-    from halfpipe_cli.scenario import resolve
-    from halfpipe_cli.simulation import simulate as run
+    from halfpipe_cli.config.scenario import resolve
+    from halfpipe_cli.forward.simulation import simulate as run
+    from halfpipe_cli.report.plots import plot_format, plot_simulation
 
     # [outputs] of the scenario, unless a flag says otherwise.
     base = resolve(preset, scenario_file)
@@ -407,8 +407,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
           workers, pump, pump_params, friction, drag_area, air_density, incline, axial_speed,
           scheduler, csv_target, json_target, quiet) -> None:
     """Ride many scenarios: a grid or a list in, one row per ride out (CSV/JSON)."""
-    from halfpipe_cli.scenario import resolve
-    from halfpipe_cli.sweep import sweep as run
+    from halfpipe_cli.config.scenario import resolve
+    from halfpipe_cli.forward.sweep import sweep as run
 
     base = resolve(preset, scenario_file)
     targets = output_targets(base, csv=csv_target, json=json_target)
@@ -517,10 +517,10 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
              spacing, plot_target,
              quiet) -> None:
     """Design a ramp for the most air, and ride every design again under exact physics."""
-    from halfpipe_cli.optimisation import optimise as run
-    from halfpipe_cli.optimise_plots import plot_optimisation
-    from halfpipe_cli.plots import plot_format
-    from halfpipe_cli.scenario import resolve
+    from halfpipe_cli.config.scenario import resolve
+    from halfpipe_cli.design.optimisation import optimise as run
+    from halfpipe_cli.report.optimise_plots import plot_optimisation
+    from halfpipe_cli.report.plots import plot_format
 
     targets = output_targets(resolve(preset, scenario_file), json=json_target, csv=csv_target,
                              plot=plot_target)
@@ -531,8 +531,8 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
         plot_format(plot_target, targets["plot"][0])
     progress = None if quiet else _ProgressLine()
     if tradeoff is not None:
-        from halfpipe_cli.tradeoff import parse_tradeoff, plot_tradeoff
-        from halfpipe_cli.tradeoff import tradeoff as front
+        from halfpipe_cli.design.tradeoff import parse_tradeoff, plot_tradeoff
+        from halfpipe_cli.design.tradeoff import tradeoff as front
 
         parse_tradeoff(tradeoff)
         if ramp_csv_target:
@@ -665,7 +665,7 @@ def _leave_at_once() -> None:
     """Exit 130 now, after Ctrl-C. Every output has been removed or put in place by then;
     an ordinary exit would join a process pool's manager thread, which hangs for good
     when a worker was ended in the middle of sending a result."""
-    native = sys.modules.get("halfpipe_cli.native")
+    native = sys.modules.get("halfpipe_cli.native.build")
     if native is not None:
         native.remove_private_caches()
     sys.stderr.flush()

@@ -384,7 +384,7 @@ int hp_ride_batch_run(const hp_ride_batch *batch, long first, long count,
 
 /* END CDEF */
 
-/* What the cffi module declares for Python to define (halfpipe_cli/native.py reads it
+/* What the cffi module declares for Python to define (halfpipe_cli/native/build.py reads it
  * from between these markers; C never sees it): the hp_state_fn of a Python solution.
 BEGIN PYTHON CDEF
 extern "Python" int hp_python_state(void *ctx, double t, double *y);

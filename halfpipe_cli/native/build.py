@@ -62,7 +62,7 @@ def generated_dir() -> Path:
     packaged = Path(str(resources.files("halfpipe_cli"))) / "_generated"
     if (packaged / MODEL_HEADER).is_file():
         return packaged
-    repository = Path(__file__).resolve().parent.parent / "generated"
+    repository = Path(__file__).resolve().parents[2] / "generated"
     if (repository / MODEL_HEADER).is_file():
         return repository
     raise NativeError("the generated C sources are missing: run `make generated`, or "
@@ -575,7 +575,7 @@ def user_function(kind: str, key: str, build_functions) -> NativeFunction:
     kind
         What the expression is for (``pump``, ``curve``): part of the names.
     key
-        The expression's canonical key (:attr:`halfpipe_cli.expr.Expression.key`).
+        The expression's canonical key (:attr:`halfpipe_cli.config.expr.Expression.key`).
     build_functions
         ``build_functions(name) -> list[codegen.emit.CFunction]``, called only when the
         C text is not cached yet (it imports SymPy), with the function name to use.

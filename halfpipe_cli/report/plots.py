@@ -9,7 +9,7 @@ keeps constant); on real snow (physics.md §5) the energy budget instead: the wo
 pumping, of friction and of drag, and E − E0 less all three.
 
 Rendering only: the results know nothing of this module (the CLI, or a user, calls
-:func:`plot_simulation` with a :class:`~halfpipe_cli.simulation.Simulation`).
+:func:`plot_simulation` with a :class:`~halfpipe_cli.forward.simulation.Simulation`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.text import describe_ramp
+from halfpipe_cli.report.text import describe_ramp
 
 FORMATS = ("png", "svg", "pdf")
 _STYLE = {"exact": {"color": "#1f77b4", "linestyle": "-"},
@@ -56,7 +56,7 @@ def save_figure(fig: Any, path: str | Path, dpi: int) -> None:
     """Save ``fig`` to ``path`` (format by extension), atomically, and close it."""
     import matplotlib.pyplot as plt
 
-    from halfpipe_cli.io import atomic_output
+    from halfpipe_cli.report.io import atomic_output
 
     fmt = plot_format(path)
     try:
@@ -89,7 +89,7 @@ def flight_path(ride: Any, g: float, samples: int = 100) -> tuple[np.ndarray, np
 
 
 def plot_simulation(simulation: Any, path: str | Path) -> None:
-    """Draw a :class:`~halfpipe_cli.simulation.Simulation` and save it to ``path`` (png,
+    """Draw a :class:`~halfpipe_cli.forward.simulation.Simulation` and save it to ``path`` (png,
     svg or pdf), atomically."""
     plot_format(path)
     plt = pyplot()

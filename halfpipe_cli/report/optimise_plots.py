@@ -20,8 +20,15 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.plots import NOTE_BOX, flight_path, plot_format, pyplot, save_figure, wrap_title
-from halfpipe_cli.ramps import ramp_samples
+from halfpipe_cli.model.ramps import ramp_samples
+from halfpipe_cli.report.plots import (
+    NOTE_BOX,
+    flight_path,
+    plot_format,
+    pyplot,
+    save_figure,
+    wrap_title,
+)
 
 STYLE = {"baseline": {"color": "#555555", "linestyle": "-", "label": "baseline quarter pipe"},
          "euler-lagrange": {"color": "#d62728", "linestyle": "--",
@@ -59,7 +66,7 @@ class _Axes:
 
 
 def plot_optimisation(result: Any, path: str | Path) -> None:
-    """Draw an :class:`~halfpipe_cli.optimisation.Optimisation` and save it to ``path``
+    """Draw an :class:`~halfpipe_cli.design.optimisation.Optimisation` and save it to ``path``
     (png, svg or pdf), atomically."""
     plot_format(path)
     plt = pyplot()
@@ -361,7 +368,7 @@ def _finish_kappa_axes(kappa_ax: Any, h_ax: Any,
 
 
 def _failure_text(failure) -> str:
-    """A short form of an :class:`~halfpipe_cli.optimisation.Unrideable` for a legend."""
+    """A short form of an :class:`~halfpipe_cli.design.optimisation.Unrideable` for a legend."""
     where = failure.where or {}
     if failure.condition == "h-below-radius":
         return (f"h = {where['h']:.3g} m > 1/kappa = {where['radius']:.3g} m at s = "

@@ -18,7 +18,7 @@ distinct ramp, and the rides run in chunks of :data:`CHUNK` through
 ``hp_ride_batch_run`` -- no Python per ride. Chunks go to ``workers`` processes (default:
 all cores) or to a Dask cluster (``scheduler``: an address or a ``distributed.Client``);
 rows come back in input order and do not depend on how the work was split. One row per
-ride: the inputs, then :data:`halfpipe_cli.batch.SUMMARY_COLUMNS` and ``error`` (a ride
+ride: the inputs, then :data:`halfpipe_cli.forward.batch.SUMMARY_COLUMNS` and ``error`` (a ride
 whose pumping law breaks 0 < h < 1/κ, or that ends in a fault, is a row with that
 message, not a failed sweep).
 Each row equals ``simulate(..., integrator="native")`` of the same scenario.
@@ -43,13 +43,8 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.batch import SUMMARY_COLUMNS, RideBatch
-from halfpipe_cli.errors import InputError
-from halfpipe_cli.io import csv_rows
-from halfpipe_cli.pumping import PARAMETERS, Pumping, Strategy
-from halfpipe_cli.resolve import RideSpec, resolve_ride
-from halfpipe_cli.ride import Outcome
-from halfpipe_cli.scenario import (
+from halfpipe_cli.config.resolve import RideSpec, resolve_ride
+from halfpipe_cli.config.scenario import (
     SCHEMA,
     Scenario,
     parse_toml,
@@ -57,6 +52,11 @@ from halfpipe_cli.scenario import (
     suggest,
     validate_value,
 )
+from halfpipe_cli.errors import InputError
+from halfpipe_cli.forward.batch import SUMMARY_COLUMNS, RideBatch
+from halfpipe_cli.forward.ride import Outcome
+from halfpipe_cli.model.pumping import PARAMETERS, Pumping, Strategy
+from halfpipe_cli.report.io import csv_rows
 
 #: Rides per chunk (one C call each); fixed, so that chunks never depend on the workers.
 CHUNK = 250
@@ -313,9 +313,9 @@ class _Prepared:
     """A plan turned into native structs: templates, per-ride arrays, a RideBatch."""
 
     def __init__(self, plan: SweepPlan) -> None:
-        from halfpipe_cli.ramps import ramp_from_section
-        from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, PaperModel
-        from halfpipe_cli.simulation import check_pumping, origin_at_the_start
+        from halfpipe_cli.forward.ride import ExactModel, NativeIntegrator, NativeRide, PaperModel
+        from halfpipe_cli.forward.simulation import check_pumping, origin_at_the_start
+        from halfpipe_cli.model.ramps import ramp_from_section
 
         spec = resolve_ride(scenario=Scenario(plan.scenario, plan.source), partial=True)
         scenario, pumping = spec.scenario, spec.pumping
@@ -477,7 +477,7 @@ class SweepResult:
 
     def write_csv(self, target: str | Path) -> None:
         """The table as CSV (``-`` for stdout; files atomically)."""
-        from halfpipe_cli.io import output_text
+        from halfpipe_cli.report.io import output_text
 
         with output_text(target, newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
@@ -669,7 +669,7 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
     Parameters
     ----------
     spec
-        A :class:`~halfpipe_cli.resolve.RideSpec` whose scenario is the base (instead
+        A :class:`~halfpipe_cli.config.resolve.RideSpec` whose scenario is the base (instead
         of ``preset``/``scenario``).
     preset, scenario
         The base scenario (default: the ``default`` preset); its ``[sweep]`` section
@@ -682,10 +682,10 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
         Override the scenario (one model: ``exact`` or ``paper``; always the native DOP853).
     pump, pump_params
         A named pumping strategy (``none|paper|stand-up``) and its parameters
-        (``{"h1": 0.6}`` or ``["h1=0.6"]``), as :func:`~halfpipe_cli.simulation.simulate`
+        (``{"h1": 0.6}`` or ``["h1=0.6"]``), as :func:`~halfpipe_cli.forward.simulation.simulate`
         takes them; a grid may then sweep that strategy's parameters.
     friction, drag_area, air_density, incline, axial_speed
-        Real snow for every ride (as :func:`~halfpipe_cli.simulation.simulate`); each is
+        Real snow for every ride (as :func:`~halfpipe_cli.forward.simulation.simulate`); each is
         also a grid axis.
     workers
         Processes (default: the scenario's ``[sweep].workers``, else all cores).
@@ -705,7 +705,7 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
     snow = {"friction": friction, "drag_area": drag_area, "air_density": air_density,
             "incline": incline, "axial_speed": axial_speed}
     if pump is not None or pump_params or any(v is not None for v in snow.values()):
-        from halfpipe_cli.resolve import merge
+        from halfpipe_cli.config.resolve import merge
 
         base = merge(base, {"pump": pump, "pump_params": pump_params, **snow})
     settings = base.section("sweep")

@@ -3,9 +3,10 @@
 For the ``paper`` preset (H = 6.7 m, v0 = 12 m/s, the paper's arctan pumping law as read
 in ``presets/paper.toml``) the page sets
 
-1. the paper's legible Taylor coefficients beside ours (:func:`halfpipe_cli.derivation.derive`);
+1. the paper's legible Taylor coefficients beside ours
+   (:func:`halfpipe_cli.design.derivation.derive`);
 2. the paper's Euler–Lagrange problem as our solver
-   (:func:`halfpipe_cli.variational.solve_euler_lagrange`) solves it: the end-time rule,
+   (:func:`halfpipe_cli.design.variational.solve_euler_lagrange`) solves it: the end-time rule,
    the expansion point, the conditions kept / implied / dropped / added, or the solver's
    reason where there is no extremal;
 3. our counterpart of its Figure 3: the parametrisation α(t) of the Euler–Lagrange
@@ -13,7 +14,7 @@ in ``presets/paper.toml``) the page sets
    not it can be ridden;
 4. a table of what each ramp achieves under the exact model: (a) the circular quarter
    pipe, (b)–(d) the Euler–Lagrange candidates (fixed T, free T, full integrand) and (e)
-   the direct optimum -- each row from a run of :func:`halfpipe_cli.optimisation.optimise`:
+   the direct optimum -- each row from a run of :func:`halfpipe_cli.design.optimisation.optimise`:
    the ride (air height, peak load, exit speed, pumping work), or why the ramp cannot be
    ridden and where, or the solver's reason there is no ramp; then, labelled as a
    different problem, the Euler–Lagrange method where it works (H = 4 m);
@@ -22,7 +23,7 @@ in ``presets/paper.toml``) the page sets
 Nothing on the page is typed in by hand: every number comes from a run made here, and a
 method that fails says so in its row.
 
-Usage: ``python -m halfpipe_cli.reproduction [--out docs/reproduction.md]
+Usage: ``python -m halfpipe_cli.report.reproduction [--out docs/reproduction.md]
 [--figures docs/figures]``.
 """
 
@@ -77,7 +78,7 @@ class Row:
 
 
 def _run(label: str, method: str, **options: Any) -> Row:
-    from halfpipe_cli.optimisation import optimise
+    from halfpipe_cli.design.optimisation import optimise
 
     started = time.perf_counter()
     try:
@@ -135,7 +136,7 @@ def _check_cells(check) -> list[str]:
 
 def coefficient_table() -> tuple[list[str], list[str], Any]:
     """What the paper shows beside our candidates for it, and all our coefficients."""
-    from halfpipe_cli.derivation import derive
+    from halfpipe_cli.design.derivation import derive
 
     result = derive(preset=PRESET)
     ours = dict(result.polynomial)
@@ -436,8 +437,8 @@ def _run_all() -> _Runs:
     reference = next((r.result for r in el_rows + direct_rows if r.result is not None), None)
     if reference is not None:
         return _Runs(el_rows, direct_rows, low_rows, reference.baseline, reference.problem)
-    from halfpipe_cli.optimisation import _baseline, build_problem, merge
-    from halfpipe_cli.scenario import resolve
+    from halfpipe_cli.config.scenario import resolve
+    from halfpipe_cli.design.optimisation import _baseline, build_problem, merge
 
     problem = build_problem(merge(resolve(PRESET), {}))
     return _Runs(el_rows, direct_rows, low_rows, _baseline(problem), problem)
@@ -446,8 +447,8 @@ def _run_all() -> _Runs:
 def _draw_figures(runs: _Runs, figures: Path) -> None:
     """Figure 3 (the Taylor candidates' α(t)); the ramps under the exact model (the
     circle, the paper's candidate, the direct optima); the low-lip problem."""
-    from halfpipe_cli.optimisation import Method, Optimisation
-    from halfpipe_cli.optimise_plots import plot_optimisation
+    from halfpipe_cli.design.optimisation import Method, Optimisation
+    from halfpipe_cli.report.optimise_plots import plot_optimisation
 
     taylor = runs.el[:2]
     if any(r.result is not None for r in taylor):
@@ -469,7 +470,7 @@ def _header(p, started: float) -> list[str]:
     return [
         "# Reproduction: the paper's results beside ours",
         "",
-        "Written by `make paper` (`python -m halfpipe_cli.reproduction`); every number on "
+        "Written by `make paper` (`python -m halfpipe_cli.report.reproduction`); every number on "
         "this page comes from a run made by that command — nothing is typed in by hand. "
         f"Generated {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC in "
         f"{time.perf_counter() - started:.0f} s.",
@@ -478,7 +479,7 @@ def _header(p, started: float) -> list[str]:
         f"{p.v0:g} m/s at the start, m = {p.mass:g} kg, g = {p.g:g} m/s², torque origin "
         f"O = ({p.origin[0]:g}, {p.origin[1]:g}) m, pumping h(y) = {p.pumping.formula()} "
         "(the paper's arctan law with the constant it lost read as +1; "
-        "`halfpipe_cli/presets/paper.toml` gives the reasons), normal-load limit "
+        "`halfpipe_cli/config/presets/paper.toml` gives the reasons), normal-load limit "
         f"{p.max_load:g} g for the direct method.",
         "",
     ]
@@ -526,7 +527,7 @@ def _euler_lagrange_section(el_rows: list[Row]) -> list[str]:
         "`halfpipe optimise --method euler-lagrange` solves the paper's problem — "
         "maximise J = ∫₀ᵀ τ dt over the feet path α(t), with p(0) = p_start, p'(0) = "
         "(v0, 0), α_y(T) = H, α_x'(T) = 0 and the paper's natural conditions — by its "
-        "Euler–Lagrange equations (`halfpipe_cli/variational.py`, "
+        "Euler–Lagrange equations (`halfpipe_cli/design/variational.py`, "
         "`docs/variational.md`: the printed system is singular; the solver uses a "
         "regular reformulation and says what becomes of each condition). Each "
         "converged extremal is then made a ramp (a quintic spline through 801 samples "

@@ -75,7 +75,7 @@ class GroupedCommand(click.Command):
     def __init__(self, *args: Any, default_preset: str = "default", **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.default_preset = default_preset
-        # Accepted after the verb too; halfpipe_cli.cli.main reads it from the arguments.
+        # Accepted after the verb too; halfpipe_cli.cli.commands.main reads it from the arguments.
         self.params.append(click.Option(
             ["--debug"], is_flag=True, expose_value=False,
             help="Show tracebacks for errors (as `halfpipe --debug VERB`)."))
@@ -107,7 +107,7 @@ class GroupedCommand(click.Command):
 
     def _preset_defaults(self) -> dict[str, str]:
         """{option: its value in the default preset} for the options tied to a key."""
-        from halfpipe_cli.scenario import load_preset
+        from halfpipe_cli.config.scenario import load_preset
 
         scenario = load_preset(self.default_preset)
         out = {}

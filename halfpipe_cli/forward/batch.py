@@ -8,7 +8,7 @@ is the general form behind both and behind ``halfpipe sweep``: several templates
 (e.g. one per ramp radius) and, per ride, a template index, a start speed and the
 pumping parameters.
 
-The summaries are the same numbers as :func:`halfpipe_cli.simulation.ride` with the
+The summaries are the same numbers as :func:`halfpipe_cli.forward.simulation.ride` with the
 native integrator (the same C driver, bit for bit): exit state, air height, peak normal
 load (located on the dense output), pumping work, energy drift and the loss of contact.
 """
@@ -24,9 +24,7 @@ import numpy as np
 
 import halfpipe_cli.defaults as defaults
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import Ramp
-from halfpipe_cli.ride import (
+from halfpipe_cli.forward.ride import (
     Contact,
     Model,
     NativeIntegrator,
@@ -35,7 +33,9 @@ from halfpipe_cli.ride import (
     fault_text,
     native_options,
 )
-from halfpipe_cli.summary import closed_flight_time, end_numbers
+from halfpipe_cli.forward.summary import closed_flight_time, end_numbers
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import Ramp
 
 #: Columns of a summary table (and of ``halfpipe sweep`` after its inputs).
 SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "vertical_speed",
@@ -62,7 +62,7 @@ def fault_message(row: Sequence[float], lib, ffi) -> str:
 class RideSummary:
     """One ride's results, without the trajectory (see :data:`SUMMARY_COLUMNS`).
 
-    ``outcome`` is an :class:`~halfpipe_cli.ride.Outcome` (a string enumeration: it
+    ``outcome`` is an :class:`~halfpipe_cli.forward.ride.Outcome` (a string enumeration: it
     equals its value, ``"lip"``); ``air_height`` the CoM's apex above the lip's height
     (negative below it; None at the time limit); ``left_s`` where a thrown-off rider
     left the ramp (feet arc length, m).
@@ -193,12 +193,12 @@ class RideBatch:
     Parameters
     ----------
     templates
-        The :class:`~halfpipe_cli.ride.NativeRide` structs rides are made from (a ramp,
+        The :class:`~halfpipe_cli.forward.ride.NativeRide` structs rides are made from (a ramp,
         a pumping law, a model and the constants each).
     integrator
-        Tolerances and step limits (:class:`~halfpipe_cli.ride.NativeIntegrator`).
+        Tolerances and step limits (:class:`~halfpipe_cli.forward.ride.NativeIntegrator`).
     contact, t_max
-        As for :func:`halfpipe_cli.simulation.ride`.
+        As for :func:`halfpipe_cli.forward.simulation.ride`.
     peak
         Locate the peak normal load (costs a few dense outputs per ride); without it
         ``max_normal_load_g`` is NaN.
@@ -307,7 +307,7 @@ class RideBatch:
 class RideProblem:
     """One ride set up in C once; :meth:`run` rides it again in a single C call.
 
-    Parameters are those of :func:`halfpipe_cli.simulation.ride` (native integrator
+    Parameters are those of :func:`halfpipe_cli.forward.simulation.ride` (native integrator
     only); ``peak`` as for :class:`RideBatch`. The pumping law's parameters (named
     strategies) and the start speed can be changed per run.
 
@@ -322,7 +322,7 @@ class RideProblem:
                  integrator: NativeIntegrator | None = None,
                  contact: Contact | str = Contact.UNILATERAL, t_max: float = defaults.T_MAX,
                  peak: bool = True, check: bool = True) -> None:
-        from halfpipe_cli.simulation import _model_object, check_pumping
+        from halfpipe_cli.forward.simulation import _model_object, check_pumping
 
         for name, value in (("v0", v0), ("mass", mass), ("g", g), ("t_max", t_max)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -367,7 +367,7 @@ class RideProblem:
         """Ride for many start speeds and/or pumping parameters in one C call.
 
         ``pump_parameters`` is ``(rides, k)`` in the order of the strategy's parameters
-        (:data:`halfpipe_cli.pumping.PARAMETERS`); faults are rows, not exceptions.
+        (:data:`halfpipe_cli.model.pumping.PARAMETERS`); faults are rows, not exceptions.
         """
         if pump_parameters is not None:
             expected = len(self.pumping.native_parameters)

@@ -3,8 +3,8 @@
 :func:`end_numbers` turns the CoM at the end of the ride on the ramp (the lip, a take-off
 or a stall), the pumping work, the energies and the peak load into the numbers every
 verb reports: exit speed, vertical speed, air height, peak normal load (g), pumping work
-(J) and the energy drift. :func:`halfpipe_cli.simulation.ride` calls it with one ride,
-:class:`halfpipe_cli.batch.SummaryTable` with many; both give the same numbers.
+(J) and the energy drift. :func:`halfpipe_cli.forward.simulation.ride` calls it with one ride,
+:class:`halfpipe_cli.forward.batch.SummaryTable` with many; both give the same numbers.
 
 The rules (``docs/forward.md``):
 
@@ -27,7 +27,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from halfpipe_cli.ride import Outcome
+from halfpipe_cli.forward.ride import Outcome
 
 
 def apex_above(com_y: np.ndarray, vertical_speed: np.ndarray, g: np.ndarray,

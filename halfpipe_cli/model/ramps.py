@@ -4,7 +4,7 @@ Every ramp is a regular plane curve φ(u), u ∈ [u_start, u_end], with the ride
 starting at φ(u_start) moving towards increasing u; the lip is the end φ(u_end). A ramp
 gives, at any u, the feet position (x, y), the tangent angle θ, the signed curvature κ
 (positive when the ramp turns left, physics.md §1), dκ/dσ and the metric |dφ/du|. All
-of it is evaluated by ``hp_ramp_eval`` (``halfpipe_cli/csrc/ride.c``) from exact
+of it is evaluated by ``hp_ramp_eval`` (``halfpipe_cli/native/csrc/ride.c``) from exact
 derivatives -- analytic, spline or SymPy ones, never finite differences of samples.
 
 Kinds
@@ -12,7 +12,7 @@ Kinds
 :class:`QuarterPipe`
     Flat → circular transition up to vertical → vertical extension; feet start at
     (0, 0) heading +x. Curvature jumps at the junctions are *junctions* (the ride stops
-    and restarts there, see :mod:`halfpipe_cli.ride`), unless ``blend`` > 0 replaces each
+    and restarts there, see :mod:`halfpipe_cli.forward.ride`), unless ``blend`` > 0 replaces each
     jump by a C³ smoothstep of the curvature over that length.
 :class:`CurvatureRamp`
     A ramp given by its curvature κ(σ) as a piecewise polynomial in arc length; θ, x
@@ -39,8 +39,8 @@ from typing import Any
 import numpy as np
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.io import csv_rows
-from halfpipe_cli.native import load_model
+from halfpipe_cli.native.build import load_model
+from halfpipe_cli.report.io import csv_rows
 
 #: Degree of the θ, x, y polynomials of each arc-length piece. Pieces are split until
 #: the truncated power series of x and y is exact to ~1e-16 relative.
@@ -997,7 +997,7 @@ def read_survey(path: str | Path, what: str = "--path", units: str | None = None
     data = select_ramp(rows, columns, ramp_name, source, option_names[1])
     if not data:
         raise InputError(f"{source}: a header ({', '.join(rows[0])}) but no points")
-    from halfpipe_cli.scenario import MAX_MAGNITUDE
+    from halfpipe_cli.config.scenario import MAX_MAGNITUDE
 
     width = max(columns.x, columns.y) + 1
     xs: list[float] = []
@@ -1029,7 +1029,7 @@ def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
     closer (the ends included), ``comments`` as ``#`` lines first. Returns the points."""
     from scipy.optimize import brentq
 
-    from halfpipe_cli.io import output_text
+    from halfpipe_cli.report.io import output_text
 
     if not (math.isfinite(spacing) and spacing > 0):
         raise InputError(f"--spacing: expected a positive length (m), got {spacing!r}")
@@ -1059,7 +1059,7 @@ def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
 class CurveRamp(Ramp):
     """A parametric curve ``x(u), y(u)`` for u in ``u_range``, typed as two formulas.
 
-    The formulas are parsed by :mod:`halfpipe_cli.expr` (variable ``u``); SymPy
+    The formulas are parsed by :mod:`halfpipe_cli.config.expr` (variable ``u``); SymPy
     differentiates them three times and the result is compiled to C (cached by the
     formulas' canonical key).
     """
@@ -1068,7 +1068,7 @@ class CurveRamp(Ramp):
 
     def __init__(self, x: str, y: str, u_range: tuple[float, float], *,
                  what: tuple[str, str, str] = ("--x", "--y", "--u-range")) -> None:
-        from halfpipe_cli.expr import parse_expression
+        from halfpipe_cli.config.expr import parse_expression
 
         self._what = what  # how x, y and u_range are named in messages
         self.x_expression = parse_expression(x, ("u",), what=what[0])
@@ -1090,7 +1090,7 @@ class CurveRamp(Ramp):
         return self._range[1]
 
     def _native_function(self):
-        from halfpipe_cli.native import user_function
+        from halfpipe_cli.native.build import user_function
 
         x_expression, y_expression = self.x_expression, self.y_expression
 
@@ -1098,7 +1098,7 @@ class CurveRamp(Ramp):
             import sympy as sp
 
             from codegen.emit import make_function
-            from halfpipe_cli.expr import symbol
+            from halfpipe_cli.config.expr import symbol
 
             u = symbol("u")
             outputs = []
@@ -1174,7 +1174,7 @@ _KIND_KEYS = {
 
 def superpipe_dimensions() -> dict[str, float]:
     """radius, flat and vert of the ``superpipe`` preset (the one source of them)."""
-    from halfpipe_cli.scenario import load_preset
+    from halfpipe_cli.config.scenario import load_preset
 
     section = load_preset("superpipe").section("ramp")
     return {key: section[key] for key in ("radius", "flat", "vert")}

@@ -1,7 +1,7 @@
 """Pumping laws: how the rider raises and lowers the centre of mass, h(y, s).
 
 A :class:`Pumping` is a named strategy with parameters, or a user expression in the
-feet height ``y`` and arc length ``s`` (parsed by :mod:`halfpipe_cli.expr`, compiled to
+feet height ``y`` and arc length ``s`` (parsed by :mod:`halfpipe_cli.config.expr`, compiled to
 C on first use and cached). Every law evaluates, in compiled code, the eight outputs
 ``h, h_y, h_yy, h_yyy, h_yyyy, h_s, h_ss, h_ys`` (see :mod:`codegen.pumping`).
 
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.native import NativeFunction, load_model, user_function
+from halfpipe_cli.native.build import NativeFunction, load_model, user_function
 
 OUTPUTS = ("h", "h_y", "h_yy", "h_yyy", "h_yyyy", "h_s", "h_ss", "h_ys")
 
@@ -65,7 +65,7 @@ class Pumping:
 
     strategy: Strategy
     parameters: tuple[tuple[str, float], ...] = ()
-    expression: Any = None  # halfpipe_cli.expr.Expression
+    expression: Any = None  # halfpipe_cli.config.expr.Expression
 
     @classmethod
     def named(cls, name: str, values: Mapping[str, float] | None = None) -> Pumping:
@@ -87,7 +87,7 @@ class Pumping:
     @classmethod
     def from_expression(cls, text: str, what: str = "--h") -> Pumping:
         """A user formula in ``y`` (feet height, m) and ``s`` (arc length, m)."""
-        from halfpipe_cli.expr import parse_expression
+        from halfpipe_cli.config.expr import parse_expression
 
         return cls(Strategy.EXPRESSION, (), parse_expression(text, ("y", "s"), what=what))
 
@@ -143,7 +143,7 @@ class Pumping:
     @property
     def smooth(self) -> bool:
         """Whether h is known to be smooth: a named strategy (C³ at least) or a formula
-        of smooth form (:attr:`halfpipe_cli.expr.Expression.smooth`)."""
+        of smooth form (:attr:`halfpipe_cli.config.expr.Expression.smooth`)."""
         return self.strategy is not Strategy.EXPRESSION or self.expression.smooth
 
     def __getstate__(self) -> dict[str, Any]:
@@ -163,7 +163,7 @@ class Pumping:
 
     def along(self, points: Any, s: np.ndarray) -> np.ndarray:
         """h and its derivatives along a ramp, ``(h, h_σ, h_σσ)`` at the ramp ``points``
-        (:class:`~halfpipe_cli.ramps.RampPoints`) and arc lengths ``s``: shape (n, 3), by
+        (:class:`~halfpipe_cli.model.ramps.RampPoints`) and arc lengths ``s``: shape (n, 3), by
         the chain rule the forward model uses (``pumping_chain``)."""
         values = self.evaluate(points.y, s)
         h, h_y, h_yy, h_s, h_ss, h_ys = (values[:, i] for i in (0, 1, 2, 5, 6, 7))

@@ -5,7 +5,7 @@ A scenario has the sections ``[meta]``, ``[ramp]``, ``[rider]``, ``[pumping]``,
 every key with its type and range; files are validated key by key (unknown keys are
 errors, with a "did you mean"), and command-line flags override the file.
 
-Presets live in ``halfpipe_cli/presets/NAME.toml``; ``default`` is used when neither
+Presets live in ``halfpipe_cli/config/presets/NAME.toml``; ``default`` is used when neither
 ``--preset`` nor ``--scenario`` is given.
 """
 
@@ -147,7 +147,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "expand_at": Field("numbers", "expansion point x1..x6", length=6),
         "max_load": _p("normal-load limit, g"),
         "seed": Field("integer", bounds=(0, 2**32 - 1)),
-        # The direct method (halfpipe_cli.direct, docs/optimise.md).
+        # The direct method (halfpipe_cli.design.direct, docs/optimise.md).
         "radius_margin": _nn("direct: kappa h <= 1 - radius_margin"),
         "starts": Field("integer", "direct: number of starts of the multi-start",
                         bounds=(1, 1000)),
@@ -356,7 +356,7 @@ class Scenario:
 
 def preset_names() -> list[str]:
     """Names of the presets shipped with the package."""
-    folder = resources.files("halfpipe_cli") / "presets"
+    folder = resources.files("halfpipe_cli.config") / "presets"
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
@@ -376,7 +376,7 @@ def load_preset(name: str) -> Scenario:
     if name not in names:
         raise InputError(f"unknown preset {name!r}{suggest(name, names)}; presets: "
                          f"{', '.join(names)}")
-    text = (resources.files("halfpipe_cli") / "presets" / f"{name}.toml").read_text("utf-8")
+    text = (resources.files("halfpipe_cli.config") / "presets" / f"{name}.toml").read_text("utf-8")
     source = f"preset {name!r}"
     return Scenario(validate(parse_toml(text, source), source), source)
 

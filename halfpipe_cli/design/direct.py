@@ -9,7 +9,7 @@ the lip height, the vertical lip, a normal-load limit, the CoM staying inside th
 centre of curvature with a margin (κh ≤ 1 − margin), contact (λ ≥ 0), no stall, and an
 optional largest width. Optionally the pumping law is optimised too: h(σ) within
 [h_min, h_max] with |dh/dσ| ≤ rate_limit. The Jacobians are exact (forward sensitivities,
-:mod:`halfpipe_cli.direct_gradients`, of the Jacobians emitted by
+:mod:`halfpipe_cli.design.direct_gradients`, of the Jacobians emitted by
 ``codegen/arclength_gradients.py``). The optimum is then refined
 (:meth:`DirectProblem.refine`: a break where κ jumps, then finer bases) and its estimated
 discretisation error reported.
@@ -44,8 +44,8 @@ vertical lip the CoM's vertical speed is ``√w`` exactly, so the air height is
 (``arc_length_coefficients``, ``arc_length_state``, ``arc_length_start``; h_σ, h_σσ of a
 given law by ``pumping_chain``); this module holds the basis, the quadrature and the
 optimisation. Every optimum is ridden again in compiled code
-(:class:`~halfpipe_cli.batch.RideProblem`, the native DOP853 in time) and the two must
-agree; :mod:`halfpipe_cli.optimisation` then re-simulates it with both models.
+(:class:`~halfpipe_cli.forward.batch.RideProblem`, the native DOP853 in time) and the two must
+agree; :mod:`halfpipe_cli.design.optimisation` then re-simulates it with both models.
 """
 
 from __future__ import annotations
@@ -61,9 +61,9 @@ import numpy as np
 from numpy.polynomial import legendre
 
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import CurvatureRamp
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import CurvatureRamp
+from halfpipe_cli.native.build import load_model
 
 DEGREE = 5
 #: Defaults of :class:`DirectOptions` (documented in docs/optimise.md).
@@ -483,7 +483,7 @@ class DirectOptions:
                              parameter="width")
         # The scenario schema's ranges; the upper bounds are far above any use, so that a
         # typo cannot start a week-long run.
-        from halfpipe_cli.scenario import SCHEMA
+        from halfpipe_cli.config.scenario import SCHEMA
 
         for key, value in (("starts", self.starts), ("max_iterations", self.max_iterations),
                            ("seed", self.seed)):
@@ -551,7 +551,7 @@ class DirectDesign:
         return BSpline(knots(n, self.break_at) * self.length, c, DEGREE)
 
     def ramp(self) -> CurvatureRamp:
-        """The ramp as a :class:`~halfpipe_cli.ramps.CurvatureRamp` (feet start at (0, 0))."""
+        """The ramp as a :class:`~halfpipe_cli.model.ramps.CurvatureRamp` (feet start at (0, 0))."""
         from scipy.interpolate import PPoly
 
         ppoly = PPoly.from_spline(self.kappa_spline())
@@ -822,9 +822,9 @@ class DirectProblem:
 
     def _jacobian(self, z: np.ndarray) -> tuple:
         """Exact Jacobians of the objective and the constraints at z (cached): forward
-        sensitivities of the inner model (:mod:`halfpipe_cli.direct_gradients`), in the
+        sensitivities of the inner model (:mod:`halfpipe_cli.design.direct_gradients`), in the
         same order and scaling as :meth:`_values`."""
-        from halfpipe_cli.direct_gradients import Sensitivities
+        from halfpipe_cli.design.direct_gradients import Sensitivities
 
         z = np.asarray(z, dtype=float)
         key = b"j" + z.tobytes()
@@ -1027,7 +1027,7 @@ class DirectProblem:
 
     def check(self, design: DirectDesign):
         """Ride the design in compiled code (native DOP853 in time): its summary."""
-        from halfpipe_cli.batch import RideProblem
+        from halfpipe_cli.forward.batch import RideProblem
 
         pumping = design.pumping() or self.pumping
         problem = RideProblem(design.ramp(), pumping, "exact", v0=self.v0, mass=self.mass,

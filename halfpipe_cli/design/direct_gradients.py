@@ -1,7 +1,7 @@
 """Exact gradients of the direct method's inner model with respect to its decision vector.
 
 Forward sensitivities: every node quantity ``q`` of :meth:`ArcLengthRide.evaluate
-<halfpipe_cli.direct.ArcLengthRide.evaluate>` is carried with its derivatives
+<halfpipe_cli.design.direct.ArcLengthRide.evaluate>` is carried with its derivatives
 ``∂q/∂z_k`` for every entry of the decision vector ``z = [ℓ, c, b]`` (the directions
 form a leading axis of length ``len(z)``). The local derivatives of the model's
 quantities (A, B, D, w at the start, σ'², σ'', λ/m, hκ, the pumping chain rule) are the
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.native import load_model
+from halfpipe_cli.native.build import load_model
 
 
 def _jacobian(name: str, inputs: tuple[np.ndarray, ...], params: tuple[float, ...]
@@ -186,7 +186,7 @@ def _third_partials(pumping, y: np.ndarray, sigma: np.ndarray):
     h = h(y), where they vanish): the law's ∂h/∂s compiled as a law of its own."""
     if not pumping.depends_on_arc_length:
         return None
-    from halfpipe_cli.native import user_function
+    from halfpipe_cli.native.build import user_function
 
     expression = pumping.expression
 

@@ -2,7 +2,7 @@
 
 :func:`simulate` mirrors the command (keyword arguments for its options, a scenario or
 preset underneath, flags overriding the file, or a ride specification of
-:mod:`halfpipe_cli.resolve`) and returns a :class:`Simulation`, whose
+:mod:`halfpipe_cli.config.resolve`) and returns a :class:`Simulation`, whose
 :meth:`~Simulation.to_dict` is the JSON the command writes. :func:`ride` runs one model
 on a ramp object directly (for designed ramps: the variational problem re-simulates its
 candidates with it).
@@ -24,12 +24,10 @@ from typing import Any
 import numpy as np
 
 import halfpipe_cli.defaults as defaults
+from halfpipe_cli.config.resolve import RideSpec, paper_model, resolve_ride, section_origin
+from halfpipe_cli.config.scenario import Scenario, parse_numbers
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import Jump, Ramp, SplineRamp, find_jumps
-from halfpipe_cli.resolve import RideSpec, paper_model, resolve_ride, section_origin
-from halfpipe_cli.ride import (
+from halfpipe_cli.forward.ride import (
     Contact,
     Curvature,
     ExactModel,
@@ -41,9 +39,11 @@ from halfpipe_cli.ride import (
     RawRide,
     ScipyIntegrator,
 )
-from halfpipe_cli.scenario import Scenario, parse_numbers
-from halfpipe_cli.summary import apex_above, closed_flight_time, end_numbers
-from halfpipe_cli.text import describe_ramp, table_row
+from halfpipe_cli.forward.summary import apex_above, closed_flight_time, end_numbers
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import Jump, Ramp, SplineRamp, find_jumps
+from halfpipe_cli.native.build import load_model
+from halfpipe_cli.report.text import describe_ramp, table_row
 
 DEFAULT_MASS = defaults.MASS
 DEFAULT_G = defaults.G
@@ -386,7 +386,7 @@ class Simulation:
     def write_csv(self, path: str | Path) -> None:
         """The trajectories as CSV (``-`` for stdout; files atomically): a ``model``
         column, then :data:`CSV_COLUMNS`."""
-        from halfpipe_cli.io import output_text
+        from halfpipe_cli.report.io import output_text
 
         with output_text(path, newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
@@ -564,16 +564,17 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     Parameters
     ----------
     ramp, pumping
-        The feet path (:mod:`halfpipe_cli.ramps`) and the CoM height law.
+        The feet path (:mod:`halfpipe_cli.model.ramps`) and the CoM height law.
     model
-        :class:`~halfpipe_cli.ride.ExactModel`, :class:`~halfpipe_cli.ride.PaperModel`
-        or ``"exact"`` / ``"paper"`` (the paper model then takes the ramp's default
-        origin, its approximate curvature and full gravity).
+        :class:`~halfpipe_cli.forward.ride.ExactModel`,
+        :class:`~halfpipe_cli.forward.ride.PaperModel` or ``"exact"`` / ``"paper"`` (the
+        paper model then takes the ramp's default origin, its approximate curvature and
+        full gravity).
     v0, mass, g
         CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
     integrator
-        :class:`~halfpipe_cli.ride.ScipyIntegrator` (default) or
-        :class:`~halfpipe_cli.ride.NativeIntegrator`.
+        :class:`~halfpipe_cli.forward.ride.ScipyIntegrator` (default) or
+        :class:`~halfpipe_cli.forward.ride.NativeIntegrator`.
     contact
         ``unilateral`` (leaving the ramp ends the ride) or ``bilateral``.
     t_max
@@ -1038,13 +1039,14 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
     Parameters
     ----------
     spec
-        A :class:`~halfpipe_cli.resolve.RideSpec` (:func:`~halfpipe_cli.resolve.resolve_ride`);
+        A :class:`~halfpipe_cli.config.resolve.RideSpec`
+        (:func:`~halfpipe_cli.config.resolve.resolve_ride`);
         the keyword options below override it.
     preset, scenario
         Where the parameters come from (default: the ``default`` preset), without ``spec``.
     ramp
         ``quarter-pipe``, ``superpipe``, ``curve``, ``csv``, or a
-        :class:`~halfpipe_cli.ramps.Ramp` object.
+        :class:`~halfpipe_cli.model.ramps.Ramp` object.
     radius, flat, vert, blend
         Quarter-pipe geometry (m).
     x, y, u_range
@@ -1059,7 +1061,7 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
         CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
     h, pump, pump_params
         The CoM height: a formula in ``y`` and ``s`` (or a
-        :class:`~halfpipe_cli.pumping.Pumping`), or a strategy ``none|paper|stand-up``
+        :class:`~halfpipe_cli.model.pumping.Pumping`), or a strategy ``none|paper|stand-up``
         with parameters (``{"h1": 0.6}`` or ``["h1=0.6"]``).
     model
         ``exact``, ``paper`` or ``both``.
