@@ -9,7 +9,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from halfpipe_cli.native.build import build as native
+from halfpipe_cli.native import build as native
 
 
 def main_spec() -> native.ModuleSpec:

@@ -399,7 +399,7 @@ def test_non_utf8_bytes_in_real_arguments_and_paths():
 def test_outputs_are_checked_before_any_work(tmp_path, monkeypatch, capsys):
     """An output that cannot be written is refused (exit 2) before the ride runs: the
     integrators are replaced by ones that fail the test if they are called."""
-    from halfpipe_cli.cli.commands import commands as cli
+    from halfpipe_cli.cli import commands as cli
     from halfpipe_cli.forward import ride
     def no_work(*args, **kwargs):
         raise AssertionError("the ride ran before the outputs were checked")

@@ -129,7 +129,7 @@ def test_a_read_only_cache_with_a_valid_module_is_used_as_it_is(tmp_path, monkey
 
     from _cache_helpers import copy_built_module, main_spec, refuse_writes_under
 
-    from halfpipe_cli.native.build import build as native
+    from halfpipe_cli.native import build as native
     cache = tmp_path / "cache"
     entry = copy_built_module(cache)
     monkeypatch.setenv("HALFPIPE_CACHE_DIR", str(cache))

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from _cache_helpers import copy_built_module, main_spec, refuse_writes_under
 
-from halfpipe_cli.native.build import build as native
+from halfpipe_cli.native import build as native
 from tests.conftest import ROOT
 
 
