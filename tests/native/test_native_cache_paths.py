@@ -53,7 +53,7 @@ def test_a_process_loads_its_module_from_xdg_cache_home(tmp_path, model):
     entry = copy_built_module(xdg / "halfpipe")
     env = {k: v for k, v in os.environ.items() if k != "HALFPIPE_CACHE_DIR"}
     env.update(XDG_CACHE_HOME=str(xdg), PYTHONPATH=str(ROOT), CC="/nonexistent/cc")
-    probe = ("from halfpipe_cli import native\n"
+    probe = ("from halfpipe_cli.native import build as native\n"
              "native.load_model()\n"
              "print(*[m.__file__ for m in native._LOADED.values()], sep='\\n')\n")
     done = subprocess.run([sys.executable, "-c", probe], capture_output=True, env=env,
@@ -101,7 +101,7 @@ def test_the_private_cache_is_gone_after_the_process_exits(tmp_path):
     blocker.write_text("a regular file where the cache directory should be")
     env = dict(os.environ, HALFPIPE_CACHE_DIR=str(blocker / "cache"), PYTHONPATH=str(ROOT))
     probe = ("import warnings\nwarnings.simplefilter('ignore')\n"
-             "from halfpipe_cli import native\n"
+             "from halfpipe_cli.native import build as native\n"
              "private = native.cache_dir()\n"
              "(private / 'something-built').write_text('x')\n"
              "print(private)\n")
