@@ -198,54 +198,76 @@ def derive(
     force
         Re-derive even if the codegen sources did not change.
     """
-    options = {"mass": mass, "g": g, "origin": origin, "h": h}
-    if spec is None:
-        spec = resolve_ride(preset if preset or scenario else defaults.DERIVE_PRESET,
-                            scenario, partial=True, **options)
-    elif preset is not None or scenario is not None:
-        raise InputError("give either a ride specification or --preset/--scenario, not both")
-    else:
-        spec = spec.replace(**options)
+    spec = _derive_spec(spec, preset, scenario,
+                        {"mass": mass, "g": g, "origin": origin, "h": h})
     base, pumping = spec.scenario, spec.pumping
-    point = None if expand_at is None else parse_numbers(expand_at, 6, "--expand-at")
     if pumping.depends_on_arc_length:
-        raise InputError("--h: the torque functional takes h as a function of the feet "
-                         "height y only; this expression uses s")
-    mass_value, g_value, origin_value = spec.mass, spec.g, spec.paper_origin()
+        raise InputError("the torque functional takes h as a function of the feet height "
+                         "y only; this expression uses s", parameter="h")
+    point = None if expand_at is None else parse_numbers(expand_at, 6, "--expand-at")
     generation = ensure_generated(out, force)
     model = load_model(Path(generation.directory) if out is not None else None)
     if point is None:
         point = base.get("variational", "expand_at") or baseline_expansion_point(base, pumping)
     a = np.array(point, dtype=float)
-    if math.hypot(a[2], a[3]) < SINGULAR_TOLERANCE:
-        raise InputError("--expand-at: the feet velocity (x3, x4) is zero there; tau is "
-                         "singular where |alpha'| = 0")
-    h_derivs = pumping.height_derivatives(float(a[1]))
-    if not np.all(np.isfinite(h_derivs)):
-        raise InputError(f"h and its derivatives are not finite at y = {a[1]:g}")
-    params = np.array([mass_value, g_value, *origin_value], dtype=float)
-    torque_fn = model.function("torque")
-    torque = torque_fn(np.concatenate([a, h_derivs[:2]]), params)
-    denominator = torque[torque_fn.outputs.index("curvature_denominator")]
-    if abs(denominator) < SINGULAR_TOLERANCE:
-        raise InputError("--expand-at: tau is singular there: the curvature denominator "
-                         f"1 - h kappa - h_sigma^2/2 = {denominator:.3g} vanishes")
-    taylor_inputs = np.concatenate([a, h_derivs[:4]])
-    data = model.function("taylor_data")(taylor_inputs, params)
-    coefficients_fn = model.function("taylor_polynomial")
-    coefficients = coefficients_fn(taylor_inputs, params)
-    if not (np.all(np.isfinite(data)) and np.all(np.isfinite(coefficients))):
-        raise InputError("--expand-at: the Taylor data are not finite at this point")
-    hessian = data[7:].reshape(6, 6)
+    h_derivs = _height_derivatives_at(a, pumping)
+    params = np.array([spec.mass, spec.g, *spec.paper_origin()], dtype=float)
+    data, coefficients, names = _taylor_data(model, a, h_derivs, params)
     return DeriveResult(
-        parameters={"mass": mass_value, "g": g_value, "origin": list(origin_value),
+        parameters={"mass": spec.mass, "g": spec.g, "origin": list(spec.paper_origin()),
                     "h": pumping.formula(), "pumping": pumping.to_dict(),
                     "source": base.source},
         expansion_point=tuple(float(v) for v in a),
         value=float(data[0]),
         gradient=tuple(float(v) for v in data[1:7]),
-        hessian=tuple(tuple(float(v) for v in row) for row in hessian),
-        polynomial=tuple(zip(coefficients_fn.outputs, (float(c) for c in coefficients))),
+        hessian=tuple(tuple(float(v) for v in row) for row in data[7:].reshape(6, 6)),
+        polynomial=tuple(zip(names, (float(c) for c in coefficients))),
         generation=generation,
     )
+
+
+def _derive_spec(spec: RideSpec | None, preset: str | None, scenario: str | Path | None,
+                 options: dict[str, Any]) -> RideSpec:
+    """The ride specification derive works on: ``spec`` with the keyword overrides, or
+    one resolved from the preset/scenario (default: the ``paper`` preset)."""
+    if spec is None:
+        return resolve_ride(preset if preset or scenario else defaults.DERIVE_PRESET,
+                            scenario, partial=True, **options)
+    if preset is not None or scenario is not None:
+        raise InputError("give either a ride specification or --preset/--scenario, not both")
+    return spec.replace(**options)
+
+
+def _height_derivatives_at(a: np.ndarray, pumping: Pumping) -> np.ndarray:
+    """h and its derivatives at the expansion point's feet height; the point must have
+    a moving feet (τ is singular where |α'| = 0)."""
+    if math.hypot(a[2], a[3]) < SINGULAR_TOLERANCE:
+        raise InputError("the feet velocity (x3, x4) is zero there; tau is singular where "
+                         "|alpha'| = 0", parameter="expand_at")
+    h_derivs = pumping.height_derivatives(float(a[1]))
+    if not np.all(np.isfinite(h_derivs)):
+        raise InputError(f"h and its derivatives are not finite at y = {a[1]:g}",
+                         parameter="h")
+    return h_derivs
+
+
+def _taylor_data(model: Any, a: np.ndarray, h_derivs: np.ndarray, params: np.ndarray,
+                 ) -> tuple[np.ndarray, np.ndarray, Sequence[str]]:
+    """The emitted Taylor data (value, gradient, Hessian) and polynomial coefficients of
+    the torque about ``a``, after checking that τ is regular there."""
+    torque_fn = model.function("torque")
+    torque = torque_fn(np.concatenate([a, h_derivs[:2]]), params)
+    denominator = torque[torque_fn.outputs.index("curvature_denominator")]
+    if abs(denominator) < SINGULAR_TOLERANCE:
+        raise InputError("tau is singular there: the curvature denominator "
+                         f"1 - h kappa - h_sigma^2/2 = {denominator:.3g} vanishes",
+                         parameter="expand_at")
+    taylor_inputs = np.concatenate([a, h_derivs[:4]])
+    data = model.function("taylor_data")(taylor_inputs, params)
+    coefficients_fn = model.function("taylor_polynomial")
+    coefficients = coefficients_fn(taylor_inputs, params)
+    if not (np.all(np.isfinite(data)) and np.all(np.isfinite(coefficients))):
+        raise InputError("the Taylor data are not finite at this point",
+                         parameter="expand_at")
+    return data, coefficients, coefficients_fn.outputs
 
