@@ -30,10 +30,10 @@ STOP_WATCHDOG = 20.0
 START_WATCHDOG = 240.0
 
 
-def _start(args: list[str], cwd: Path) -> subprocess.Popen:
+def _start(args: list[str], cwd: Path, **env: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "halfpipe_cli", *args], cwd=cwd,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)},
+                            env={**os.environ, "PYTHONPATH": str(ROOT), **env},
                             start_new_session=True)
 
 
@@ -146,3 +146,23 @@ def test_ctrl_c_in_optimise_exits_130_and_writes_nothing(tmp_path):
     else:
         pytest.fail(f"optimise ended before its first start: exit {process.wait()}")
     _assert_interrupted(*_interrupt(process, "group"), out)
+
+
+def test_ctrl_c_removes_the_private_cache(tmp_path):
+    """With the cache directory unusable the module is built into a private temporary
+    cache; Ctrl-C's immediate exit removes it as an ordinary exit does."""
+    out, temporary = tmp_path / "out", tmp_path / "tmp"
+    out.mkdir()
+    temporary.mkdir()
+    blocker = tmp_path / "a-file"
+    blocker.write_text("a regular file where the cache directory should be")
+    process = _start(["simulate", "--model", "both", "--integrator", "scipy",
+                      "--max-step", "1e-5", "--quiet", "--json", str(out / "ride.json")],
+                     tmp_path, HALFPIPE_CACHE_DIR=str(blocker / "cache"),
+                     TMPDIR=str(temporary))
+    _wait_for(lambda: _native_loaded(process), process, "the ride started")
+    private = [p for p in temporary.iterdir() if p.name.startswith("halfpipe-cache-")]
+    assert len(private) == 1 and private[0].is_dir()  # the module was built there
+    time.sleep(0.5)
+    _assert_interrupted(*_interrupt(process, "group"), out)
+    assert not private[0].exists()
