@@ -707,18 +707,26 @@ class SplineRamp(Ramp):
         self.points = points
         self.units = "m"  # the unit of the survey file (the ramp itself is in metres)
         self.ramp_name: str | None = None  # the ramp chosen from a file of several
+        #: Parameters u of the points where the curvature may jump (see from_points).
+        self.curvature_breaks: tuple[float, ...] = ()
 
     @classmethod
     def from_points(cls, x: Sequence[float], y: Sequence[float], smoothing: float = 0.0, *,
-                    source: str = "points") -> SplineRamp:
+                    source: str = "points", breaks: Sequence[int] = ()) -> SplineRamp:
         """Fit a quintic smoothing spline through the points (x_i, y_i), in ride order.
 
         ``smoothing`` is FITPACK's ``s``: the fit keeps Σ|residual|² ≤ s (m²); 0
         interpolates. Needs at least 6 finite, distinct points on a path that never
         turns back on itself (consecutive chords turning by less than 90°).
-        """
-        from scipy.interpolate import PPoly, splprep
 
+        ``breaks``: indices (from 0) of interior points where the curvature may jump (a
+        line into an arc). The points between two breaks are fitted alone, each piece
+        with its share of ``smoothing`` (by its number of points), and the pieces are
+        joined at each break with a common point and tangent direction: the curvature
+        jumps there instead of ringing on both sides as one spline through it does.
+        Each piece needs at least 6 points, its ends included.
+        """
+        breaks = tuple(int(i) for i in breaks)
         xs = np.asarray(x, dtype=float).ravel()
         ys = np.asarray(y, dtype=float).ravel()
         where = f"{source}: " if source != "points" else ""
@@ -749,20 +757,24 @@ class SplineRamp(Ramp):
                              f"({xs[i]:g}, {ys[i]:g}): it turns by 90 degrees or more "
                              "between neighbouring points (are the points in ride order?)")
         u = np.concatenate([[0.0], np.cumsum(chords)])
-        try:
-            tck, _ = splprep([xs, ys], u=u, k=cls.degree, s=smoothing, quiet=2)
-        except (ValueError, TypeError) as exc:
-            raise InputError(f"{where}the spline fit failed: {exc}") from None
-        knots, (cx, cy), k = tck
-        px = PPoly.from_spline((knots, cx, k))
-        py = PPoly.from_spline((knots, cy, k))
-        keep = np.flatnonzero(np.diff(px.x) > 0)
-        keep = keep[(px.x[keep] >= u[0]) & (px.x[keep + 1] <= u[-1])]
-        breaks = np.concatenate([px.x[keep], [px.x[keep[-1] + 1]]])
-        coefficients = np.stack([px.c[::-1, keep].T, py.c[::-1, keep].T], axis=1)
-        ramp = cls(breaks, coefficients, source=source, smoothing=smoothing, points=len(xs))
+        if breaks:
+            cuts = _piece_ends(breaks, len(xs), cls.degree + 1, where)
+            fits = [_quintic_fit(u[a:b + 1], xs[a:b + 1], ys[a:b + 1],
+                                 smoothing * (b + 1 - a) / (len(xs) + len(cuts) - 2), where)
+                    for a, b in zip(cuts[:-1], cuts[1:])]
+            knots, coefficients = _join_tangent_continuous(fits)
+        else:
+            knots, coefficients = _quintic_fit(u, xs, ys, smoothing, where)
+        ramp = cls(knots, coefficients, source=source, smoothing=smoothing, points=len(xs))
+        ramp.curvature_breaks = tuple(float(u[i]) for i in breaks)
         ramp._check_regular(where)
         return ramp
+
+    def _curvature_breaks_s(self) -> list[float]:
+        """The feet arc length (m) of each curvature break."""
+        if not self.curvature_breaks:
+            return []
+        return self.arc_length(np.array(self.curvature_breaks)).tolist()
 
     @classmethod
     def from_csv(cls, path: str | Path, smoothing: float = 0.0, what: str = "--path",
@@ -771,9 +783,10 @@ class SplineRamp(Ramp):
         """Read surveyed points from a CSV file (see :func:`read_points_csv`: a header
         naming x and y, ``units`` m, cm or mm unless the header names one, ``ramp_name``
         for a file of several ramps); ``what`` names where the path came from."""
-        xs, ys, unit = read_survey(path, what, units, ramp_name, option_names)
-        ramp = cls.from_points(xs, ys, smoothing, source=str(path))
-        ramp.units, ramp.ramp_name = unit, ramp_name
+        survey = read_survey_file(path, what, units, ramp_name, option_names)
+        ramp = cls.from_points(survey.x, survey.y, smoothing, source=str(path),
+                               breaks=survey.breaks)
+        ramp.units, ramp.ramp_name = survey.unit, ramp_name
         return ramp
 
     def survey_hints(self) -> list[tuple[str, str]]:
@@ -855,7 +868,109 @@ class SplineRamp(Ramp):
                 "source": self.source, "points": self.points, "smoothing": self.smoothing,
                 "units": self.units, "ramp_name": self.ramp_name,
                 "pieces": len(self.breaks) - 1, "length": self.length,
-                "steps_per_piece": SPLINE_SEGMENT_STEPS}
+                "steps_per_piece": SPLINE_SEGMENT_STEPS,
+                "curvature_breaks": self._curvature_breaks_s()}
+
+
+def _quintic_fit(u: np.ndarray, xs: np.ndarray, ys: np.ndarray, smoothing: float,
+                 where: str) -> tuple[np.ndarray, np.ndarray]:
+    """A quintic smoothing spline x(u), y(u) through or near the points (FITPACK's
+    ``splprep``, ``s`` = ``smoothing``) as piecewise polynomials: the knots and the
+    ascending coefficients ``(pieces, 2, 6)`` in the local variable u − knot."""
+    from scipy.interpolate import PPoly, splprep
+
+    try:
+        tck, _ = splprep([xs, ys], u=u, k=SplineRamp.degree, s=smoothing, quiet=2)
+    except (ValueError, TypeError) as exc:
+        raise InputError(f"{where}the spline fit failed: {exc}") from None
+    knots, (cx, cy), k = tck
+    px = PPoly.from_spline((knots, cx, k))
+    py = PPoly.from_spline((knots, cy, k))
+    keep = np.flatnonzero(np.diff(px.x) > 0)
+    keep = keep[(px.x[keep] >= u[0]) & (px.x[keep + 1] <= u[-1])]
+    breaks = np.concatenate([px.x[keep], [px.x[keep[-1] + 1]]])
+    coefficients = np.stack([px.c[::-1, keep].T, py.c[::-1, keep].T], axis=1)
+    return breaks, coefficients
+
+
+def _piece_ends(breaks: tuple[int, ...], count: int, least: int, where: str) -> list[int]:
+    """The first and last point of each piece between curvature breaks (0-based point
+    indices ``breaks`` of ``count`` points); InputError for a break that is not an
+    interior point, given twice, or a piece of fewer than ``least`` points."""
+    for i in breaks:
+        if not 0 < i < count - 1:
+            raise InputError(f"{where}a curvature break at point {i + 1} of {count}: a break "
+                             "must be an interior point (between two pieces of the ramp)")
+    if list(breaks) != sorted(set(breaks)):
+        raise InputError(f"{where}the curvature breaks must be distinct points in ride "
+                         f"order, got points {', '.join(str(i + 1) for i in breaks)}")
+    cuts = [0, *breaks, count - 1]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b + 1 - a < least:
+            raise InputError(f"{where}the piece from point {a + 1} to point {b + 1} (between "
+                             f"curvature breaks) has {b + 1 - a} points; a quintic piece "
+                             f"needs at least {least}, its ends included")
+    return cuts
+
+
+def _end_jet(knots: np.ndarray, coefficients: np.ndarray, at_end: bool) -> np.ndarray:
+    """``(3, 2)``: the point, d/du and d²/du² of a piecewise polynomial x(u), y(u) at its
+    first knot or (``at_end``) its last."""
+    c = coefficients[-1] if at_end else coefficients[0]  # (2, degree + 1)
+    t = float(knots[-1] - knots[-2]) if at_end else 0.0
+    return np.array([[np.polynomial.polynomial.polyval(
+        t, np.polynomial.polynomial.polyder(row, order)) for row in c] for order in range(3)])
+
+
+def _hermite_quintic(length: float, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """``(2, 6)``: ascending coefficients in τ ∈ [0, length] of the quintic q(τ) with the
+    point, first and second derivative ``start`` at τ = 0 and ``end`` at τ = length
+    (each ``(3, 2)``)."""
+    tau = np.polynomial.polynomial
+    rows = []
+    for where in (0.0, 1.0):  # in σ = τ/length: q(σ), q'(σ)/length, q''(σ)/length²
+        for order in range(3):
+            rows.append([tau.polyval(where, tau.polyder(np.eye(6)[k], order))
+                         for k in range(6)])
+    scale = length ** np.arange(3)
+    rhs = np.concatenate([start * scale[:, None], end * scale[:, None]])
+    unit = np.linalg.solve(np.array(rows), rhs)  # (6, 2), in σ
+    return (unit / length ** np.arange(6)[:, None]).T
+
+
+def _join_tangent_continuous(fits: list[tuple[np.ndarray, np.ndarray]]
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """One piecewise polynomial from the pieces fitted between curvature breaks.
+
+    At each break the two sides are moved to their mean point and their mean tangent
+    direction, each keeping its own parametric speed and second derivative (so its own
+    curvature): each piece gets the quintic that changes its ends by that much, the
+    far ends of the ramp unchanged. Fitted through the same point, the sides' tangents
+    differ by the fits' error, so the quintic is as small; after smoothing it also
+    closes the gap between the two sides' points."""
+    zero = np.zeros((3, 2))
+    changes = [[zero, zero.copy()] for _ in fits]  # per piece: at its start, at its end
+    for left, (fit_l, fit_r) in enumerate(zip(fits[:-1], fits[1:])):
+        jet_l, jet_r = _end_jet(*fit_l, at_end=True), _end_jet(*fit_r, at_end=False)
+        point = 0.5 * (jet_l[0] + jet_r[0])
+        speeds = np.hypot(*jet_l[1]), np.hypot(*jet_r[1])
+        tangent = jet_l[1] / speeds[0] + jet_r[1] / speeds[1]
+        tangent /= np.hypot(*tangent)
+        changes[left][1] = np.array([point - jet_l[0], speeds[0] * tangent - jet_l[1],
+                                     [0.0, 0.0]])
+        changes[left + 1][0] = np.array([point - jet_r[0], speeds[1] * tangent - jet_r[1],
+                                         [0.0, 0.0]])
+    knots, coefficients = [], []
+    for (piece_knots, piece_coefficients), (start, end) in zip(fits, changes):
+        q = _hermite_quintic(float(piece_knots[-1] - piece_knots[0]), start, end)
+        moved = piece_coefficients.copy()
+        for i, knot in enumerate(piece_knots[:-1]):
+            for axis in range(2):
+                moved[i, axis] += _shift(q[axis], float(knot - piece_knots[0]))
+        knots.append(piece_knots[:-1])
+        coefficients.append(moved)
+    knots.append(fits[-1][0][-1:])
+    return np.concatenate(knots), np.concatenate(coefficients)
 
 
 #: Length units a survey may be written in: name -> metres.
@@ -866,6 +981,9 @@ _COORDINATE = re.compile(r"^\s*([xy])\s*(?:[_/ ]\s*(mm|cm|m)|[(\[]\s*(mm|cm|m)\s
                          re.IGNORECASE)
 #: The column of a file of several ramps that names each row's ramp (optimise --csv).
 RAMP_COLUMN = "ramp"
+#: The optional column that marks, with 1, the points where the curvature may jump (0 or
+#: empty elsewhere): the spline is fitted piecewise between them (SplineRamp.from_points).
+BREAK_COLUMN = "break"
 #: m: a survey in metres wider or taller than this is probably in another unit.
 SURVEY_PLAUSIBLE_EXTENT = 100.0
 #: The most points :func:`write_points_csv` writes.
@@ -876,12 +994,14 @@ SURVEY_HEADER_HINT = ("the first row must name the columns: x and y, in any orde
 
 @dataclass(frozen=True)
 class SurveyColumns:
-    """Where a survey's header puts x, y (and a ``ramp`` column), and the unit it names."""
+    """Where a survey's header puts x, y (and the ``ramp`` and ``break`` columns), and the
+    unit it names."""
 
     x: int
     y: int
     ramp: int | None
     unit: str | None
+    breaks: int | None = None
 
 
 def survey_columns(header: Sequence[str], source: str) -> SurveyColumns:
@@ -891,11 +1011,15 @@ def survey_columns(header: Sequence[str], source: str) -> SurveyColumns:
                          f"header: {SURVEY_HEADER_HINT}")
     found: dict[str, int] = {}
     units: dict[str, str | None] = {}
-    ramp = None
+    ramp = breaks = None
     for index, cell in enumerate(header):
         match = _COORDINATE.match(cell)
         if cell.strip().lower() == RAMP_COLUMN:
             ramp = index
+        if cell.strip().lower() == BREAK_COLUMN:
+            if breaks is not None:
+                raise InputError(f"{source}: the header names {BREAK_COLUMN} twice")
+            breaks = index
         if match is None:
             continue
         name = match.group(1).lower()
@@ -911,7 +1035,7 @@ def survey_columns(header: Sequence[str], source: str) -> SurveyColumns:
     if units["x"] != units["y"]:
         raise InputError(f"{source}: the header gives x in {units['x'] or 'no unit'} and y in "
                          f"{units['y'] or 'no unit'}; give both in one unit")
-    return SurveyColumns(found["x"], found["y"], ramp, units["x"])
+    return SurveyColumns(found["x"], found["y"], ramp, units["x"], breaks)
 
 
 def _is_number(text: str) -> bool:
@@ -968,18 +1092,38 @@ def read_points_csv(path: str | Path, what: str = "--path", units: str | None = 
     return xs, ys
 
 
+@dataclass(frozen=True)
+class Survey:
+    """A survey file's points in metres, in file order: ``x``, ``y``; the ``unit`` the file
+    is in; ``breaks``: 0-based indices of the points its ``break`` column marks."""
+
+    x: np.ndarray
+    y: np.ndarray
+    unit: str
+    breaks: tuple[int, ...] = ()
+
+
 def read_survey(path: str | Path, what: str = "--path", units: str | None = None,
                 ramp_name: str | None = None,
                 option_names: tuple[str, str] = ("--units", "--ramp-name"),
                 ) -> tuple[np.ndarray, np.ndarray, str]:
+    """x, y (m) and the unit of a survey CSV file (see :func:`read_survey_file`)."""
+    survey = read_survey_file(path, what, units, ramp_name, option_names)
+    return survey.x, survey.y, survey.unit
+
+
+def read_survey_file(path: str | Path, what: str = "--path", units: str | None = None,
+                     ramp_name: str | None = None,
+                     option_names: tuple[str, str] = ("--units", "--ramp-name")) -> Survey:
     """The points of a survey CSV file, in metres, in file order.
 
     The first row is a header naming the columns x and y in any order (other columns are
     ignored), optionally with a unit: ``x_mm``, ``y (cm)``; else ``units`` (m, cm or mm;
     default m) gives it. Lines starting with ``#`` are comments. A file of several ramps
     (a ``ramp`` column, as ``optimise --csv`` writes) needs ``ramp_name``: the rows of
-    that ramp are read. ``what`` and ``option_names`` name where the path, the units and
-    the ramp name came from in messages. Returns x, y (m) and the unit the file is in.
+    that ramp are read. An optional ``break`` column marks with 1 the points where the
+    curvature may jump (0 or empty elsewhere). ``what`` and ``option_names`` name where
+    the path, the units and the ramp name came from in messages.
     """
     source = str(path)
     try:
@@ -997,63 +1141,136 @@ def read_survey(path: str | Path, what: str = "--path", units: str | None = None
     data = select_ramp(rows, columns, ramp_name, source, option_names[1])
     if not data:
         raise InputError(f"{source}: a header ({', '.join(rows[0])}) but no points")
+    points = np.array([_survey_point(row, number, columns, scale, unit, source)
+                       for number, row in data])
+    breaks = tuple(i for i, (number, row) in enumerate(data)
+                   if _marks_a_break(row, number, columns, source))
+    return Survey(points[:, 0], points[:, 1], unit, breaks)
+
+
+def _survey_point(row: list[str], number: int, columns: SurveyColumns, scale: float,
+                  unit: str, source: str) -> tuple[float, float]:
+    """x, y (m) of the survey's row ``number``."""
     from halfpipe_cli.scenario import MAX_MAGNITUDE
 
-    width = max(columns.x, columns.y) + 1
-    xs: list[float] = []
-    ys: list[float] = []
-    for number, row in data:
-        if len(row) < width:
-            raise InputError(f"{source}: row {number} has {len(row)} "
-                             f"value{'s' if len(row) != 1 else ''}; the header "
-                             f"puts x in column {columns.x + 1} and y in column "
-                             f"{columns.y + 1}")
-        try:
-            xv, yv = float(row[columns.x]) * scale, float(row[columns.y]) * scale
-        except ValueError:
-            raise InputError(f"{source}: row {number} is not two numbers x, y: "
-                             f"{row}") from None
-        if max(abs(xv), abs(yv)) > MAX_MAGNITUDE:
-            raise InputError(f"{source}: row {number}: ({row[columns.x]}, {row[columns.y]}) "
-                             f"{unit} is outside the range halfpipe handles (at most "
-                             f"{MAX_MAGNITUDE:g} m)")
-        xs.append(xv)
-        ys.append(yv)
-    return np.array(xs), np.array(ys), unit
+    if len(row) < max(columns.x, columns.y) + 1:
+        raise InputError(f"{source}: row {number} has {len(row)} "
+                         f"value{'s' if len(row) != 1 else ''}; the header "
+                         f"puts x in column {columns.x + 1} and y in column "
+                         f"{columns.y + 1}")
+    try:
+        xv, yv = float(row[columns.x]) * scale, float(row[columns.y]) * scale
+    except ValueError:
+        raise InputError(f"{source}: row {number} is not two numbers x, y: "
+                         f"{row}") from None
+    if max(abs(xv), abs(yv)) > MAX_MAGNITUDE:
+        raise InputError(f"{source}: row {number}: ({row[columns.x]}, {row[columns.y]}) "
+                         f"{unit} is outside the range halfpipe handles (at most "
+                         f"{MAX_MAGNITUDE:g} m)")
+    return xv, yv
+
+
+def _marks_a_break(row: list[str], number: int, columns: SurveyColumns, source: str) -> bool:
+    """Whether the survey's row ``number`` is a curvature break (its ``break`` cell 1)."""
+    if columns.breaks is None or columns.breaks >= len(row):
+        return False
+    cell = row[columns.breaks]
+    if cell not in ("", "0", "1"):
+        raise InputError(f"{source}: row {number}: the {BREAK_COLUMN} column holds "
+                         f"{cell!r}; expected 1 where the curvature may jump (a flat into "
+                         "an arc), else 0 or nothing")
+    return cell == "1"
 
 
 def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
                      comments: Sequence[str] = (), what: str = "--ramp-csv") -> int:
     """Write a ramp's feet path as a survey (``x_m, y_m``: metres, in ride order) that
-    :func:`read_points_csv` reads back: points every ``spacing`` metres of arc length or
-    closer (the ends included), ``comments`` as ``#`` lines first. Returns the points."""
-    from scipy.optimize import brentq
-
+    :func:`read_survey_file` reads back: points every ``spacing`` metres of arc length or
+    closer (the ends included), ``comments`` as ``#`` lines first. A ramp with junctions
+    (where its curvature or a derivative of it jumps) gets a point at each and a
+    ``break`` column marking them with 1, with at least 6 points between two of them, so
+    that the spline through the survey is fitted piecewise there. Returns the points."""
     from halfpipe_cli.io import output_text
 
     if not (math.isfinite(spacing) and spacing > 0):
         raise InputError(f"--spacing: expected a positive length (m), got {spacing!r}")
-    count = max(SplineRamp.degree + 1, math.ceil(ramp.length / spacing - 1e-9) + 1)
-    if count > MAX_SURVEY_POINTS:
-        raise InputError(f"--spacing {spacing:g}: {count} points for a {ramp.length:.4g} m "
-                         f"ramp; at most {MAX_SURVEY_POINTS}")
-    def arc(v: float) -> float:
-        return float(np.ravel(ramp.arc_length(np.array([v])))[0])
-
-    targets = np.linspace(0.0, ramp.length, count) + arc(ramp.u_start)
-    u = [ramp.u_start]
-    for target in targets[1:-1]:  # u at each arc length (arc_length is increasing in u)
-        u.append(brentq(lambda v, t=target: arc(v) - t, u[-1], ramp.u_end, xtol=1e-14,
-                        rtol=4 * np.finfo(float).eps))
-    u.append(ramp.u_end)
+    u, breaks = _survey_parameters(ramp, spacing)
     points = ramp.evaluate(np.array(u))
     with output_text(path, newline="", what=what) as handle:
         for line in comments:
             handle.write(f"# {line}\n")
-        handle.write("x_m,y_m\n")
-        for xv, yv in zip(points.x, points.y):
-            handle.write(f"{float(xv)!r},{float(yv)!r}\n")
-    return count
+        if breaks:
+            at = ", ".join(f"{float(v):.6g}" for v in ramp.arc_length(np.array(ramp.junctions)))
+            handle.write(f"# {BREAK_COLUMN} = 1: the curvature jumps at that point (s = {at} "
+                         "m); the spline through the points is fitted piecewise there\n")
+            handle.write(f"x_m,y_m,{BREAK_COLUMN}\n")
+            for index, (xv, yv) in enumerate(zip(points.x, points.y)):
+                handle.write(f"{float(xv)!r},{float(yv)!r},{int(index in breaks)}\n")
+        else:
+            handle.write("x_m,y_m\n")
+            for xv, yv in zip(points.x, points.y):
+                handle.write(f"{float(xv)!r},{float(yv)!r}\n")
+    return len(u)
+
+
+#: Next to a junction a survey's points are closer: the intervals of the spacing nearest
+#: to it (this many on each side) are cut into :data:`BREAK_REFINE_SPLIT`. A spline is
+#: least accurate at the ends of a piece; on the default design this brings the air
+#: height of the round trip from 2e-5 to 5e-8 m of the design's and its peak load from
+#: 5.12 to 5.0002 g (the design's 4.9991 g).
+BREAK_REFINE_INTERVALS = 2
+BREAK_REFINE_SPLIT = 4
+
+
+def _survey_parameters(ramp: Ramp, spacing: float) -> tuple[list[float], set[int]]:
+    """The parameters u of a survey of ``ramp``: per segment between its junctions, equal
+    arc lengths of at most ``spacing`` (at least 6 points, the junctions included, and
+    closer next to a junction, see :data:`BREAK_REFINE_INTERVALS`); and the indices of
+    the junctions among them."""
+    from scipy.optimize import brentq
+
+    def arc(v: float) -> float:
+        return float(np.ravel(ramp.arc_length(np.array([v])))[0])
+
+    edges = [ramp.u_start, *ramp.junctions, ramp.u_end]
+    lengths = [ramp.length] if len(edges) == 2 else np.diff([arc(v) for v in edges])
+    counts = [max(SplineRamp.degree + 1, math.ceil(length / spacing - 1e-9) + 1)
+              for length in lengths]
+    last = len(counts) - 1
+    refined = [(k > 0, k < last) for k in range(len(counts))]  # a junction at start, end
+    total = sum(counts) - last + 2 * last * BREAK_REFINE_INTERVALS * (BREAK_REFINE_SPLIT - 1)
+    if total > MAX_SURVEY_POINTS:
+        raise InputError(f"--spacing {spacing:g}: {total} points for a {ramp.length:.4g} m "
+                         f"ramp; at most {MAX_SURVEY_POINTS}")
+    u = [ramp.u_start]
+    breaks = set()
+    start = arc(ramp.u_start)
+    for end, length, count, (fine_start, fine_end) in zip(edges[1:], lengths, counts, refined):
+        targets = np.linspace(0.0, length, count)
+        if fine_start or fine_end:
+            targets = _refined_ends(targets, fine_start, fine_end)
+        for target in targets[1:-1] + start:  # u at each arc length (increasing in u)
+            u.append(brentq(lambda v, t=target: arc(v) - t, u[-1], end, xtol=1e-14,
+                            rtol=4 * np.finfo(float).eps))
+        u.append(end)
+        breaks.add(len(u) - 1)
+        start = arc(end)
+    breaks.discard(len(u) - 1)
+    return u, breaks
+
+
+def _refined_ends(targets: np.ndarray, at_start: bool, at_end: bool) -> np.ndarray:
+    """Equally spaced ``targets`` with the :data:`BREAK_REFINE_INTERVALS` intervals at
+    the start and/or end cut into :data:`BREAK_REFINE_SPLIT` each."""
+    fractions = np.linspace(0.0, 1.0, BREAK_REFINE_SPLIT + 1)[:-1]
+    steps = len(targets) - 1
+    fine = min(BREAK_REFINE_INTERVALS, steps)
+    out = []
+    for i in range(steps):
+        near = (at_start and i < fine) or (at_end and i >= steps - fine)
+        out += [targets[i]] if not near else list(
+            targets[i] + fractions * (targets[i + 1] - targets[i]))
+    return np.array(out + [targets[-1]])
 
 
 class CurveRamp(Ramp):
@@ -1235,5 +1452,6 @@ def ramp_samples(ramp: Ramp, count: int = RAMP_SAMPLES) -> dict[str, list[float]
 
 __all__ = ["CurvatureRamp", "CurveRamp", "NativeRamp", "QuarterPipe", "Ramp", "RampPoints",
            "SplineRamp", "integrate_curvature", "ramp_from_section",
-           "ramp_samples", "read_points_csv", "read_survey", "smoothstep_coefficients",
+           "ramp_samples", "read_points_csv", "read_survey", "read_survey_file",
+           "smoothstep_coefficients", "Survey",
            "write_points_csv", "RAMP_SAMPLES"]
