@@ -758,11 +758,7 @@ class SplineRamp(Ramp):
                              "between neighbouring points (are the points in ride order?)")
         u = np.concatenate([[0.0], np.cumsum(chords)])
         if breaks:
-            cuts = _piece_ends(breaks, len(xs), cls.degree + 1, where)
-            fits = [_quintic_fit(u[a:b + 1], xs[a:b + 1], ys[a:b + 1],
-                                 smoothing * (b + 1 - a) / (len(xs) + len(cuts) - 2), where)
-                    for a, b in zip(cuts[:-1], cuts[1:])]
-            knots, coefficients = _join_tangent_continuous(fits)
+            knots, coefficients = _fit_with_breaks(u, xs, ys, breaks, smoothing, where)
         else:
             knots, coefficients = _quintic_fit(u, xs, ys, smoothing, where)
         ramp = cls(knots, coefficients, source=source, smoothing=smoothing, points=len(xs))
@@ -884,13 +880,61 @@ def _quintic_fit(u: np.ndarray, xs: np.ndarray, ys: np.ndarray, smoothing: float
     except (ValueError, TypeError) as exc:
         raise InputError(f"{where}the spline fit failed: {exc}") from None
     knots, (cx, cy), k = tck
-    px = PPoly.from_spline((knots, cx, k))
-    py = PPoly.from_spline((knots, cy, k))
+    return _spline_pieces(PPoly.from_spline((knots, cx, k)), PPoly.from_spline((knots, cy, k)),
+                          u[0], u[-1])
+
+
+def _spline_pieces(px, py, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The breaks and ascending coefficients ``(pieces, 2, 6)`` of the pieces of x(u),
+    y(u) (scipy PPoly) of positive length in [lo, hi]."""
     keep = np.flatnonzero(np.diff(px.x) > 0)
-    keep = keep[(px.x[keep] >= u[0]) & (px.x[keep + 1] <= u[-1])]
+    keep = keep[(px.x[keep] >= lo) & (px.x[keep + 1] <= hi)]
     breaks = np.concatenate([px.x[keep], [px.x[keep[-1] + 1]]])
     coefficients = np.stack([px.c[::-1, keep].T, py.c[::-1, keep].T], axis=1)
     return breaks, coefficients
+
+
+def _fit_with_breaks(u: np.ndarray, xs: np.ndarray, ys: np.ndarray, breaks: tuple[int, ...],
+                     smoothing: float, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """The spline of :meth:`SplineRamp.from_points` for a survey with curvature breaks
+    (0-based point indices): each piece between them fitted alone by
+    :func:`_quintic_fit` with its share of ``smoothing``; through the points, the pieces
+    are joined by :func:`_join_tangent_continuous`; smoothed, by a least-squares fit on
+    their knots (:func:`_least_squares_joined`)."""
+    cuts = _piece_ends(breaks, len(xs), SplineRamp.degree + 1, where)
+    shared = len(xs) + len(cuts) - 2  # the points of all pieces, breaks counted twice
+    fits = [_quintic_fit(u[a:b + 1], xs[a:b + 1], ys[a:b + 1],
+                         smoothing * (b + 1 - a) / shared, where)
+            for a, b in zip(cuts[:-1], cuts[1:])]
+    if smoothing == 0:
+        return _join_tangent_continuous(fits)
+    return _least_squares_joined(u, xs, ys, fits, where)
+
+
+def _least_squares_joined(u: np.ndarray, xs: np.ndarray, ys: np.ndarray,
+                          fits: list[tuple[np.ndarray, np.ndarray]],
+                          where: str) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares quintic spline of all the points on the knots that the pieces'
+    smoothing fits chose, with a knot of multiplicity 4 at each break: C¹ there (the
+    curvature may jump), C⁴ elsewhere. Smoothed alone, two pieces end at points and
+    tangents as far apart as the noise, and moving them together moved them off their
+    points by more than the smoothing allows."""
+    from scipy.interpolate import PPoly, make_lsq_spline
+
+    k = SplineRamp.degree
+    knots = [np.full(k + 1, u[0])]
+    for index, (piece_knots, _) in enumerate(fits):
+        if index:
+            knots.append(np.full(k - 1, piece_knots[0]))
+        knots.append(piece_knots[1:-1])
+    knots.append(np.full(k + 1, u[-1]))
+    t = np.concatenate(knots)
+    try:
+        spline = make_lsq_spline(u, np.column_stack([xs, ys]), t, k)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise InputError(f"{where}the spline fit failed: {exc}") from None
+    return _spline_pieces(PPoly.from_spline((t, spline.c[:, 0], k)),
+                          PPoly.from_spline((t, spline.c[:, 1], k)), u[0], u[-1])
 
 
 def _piece_ends(breaks: tuple[int, ...], count: int, least: int, where: str) -> list[int]:

@@ -165,6 +165,107 @@ def test_spline_ramp_rejects_bad_points(points, message):
         SplineRamp.from_points(*points)
 
 
+def _line_into_arc(radius: float = 3.0, flat: float = 2.0):
+    """Points every 10 cm on a flat of length ``flat`` along +x, then every 2.5 degrees
+    on a quarter circle of ``radius`` up to vertical: the curvature jumps from 0 to
+    1/radius at the point ``flat`` (its index is returned too)."""
+    xl = np.linspace(0.0, flat, round(flat / 0.1) + 1)
+    angle = np.radians(np.arange(2.5, 90.001, 2.5))
+    x = np.concatenate([xl, flat + radius * np.sin(angle)])
+    y = np.concatenate([np.zeros_like(xl), radius * (1 - np.cos(angle))])
+    return x, y, len(xl) - 1
+
+
+def test_a_spline_with_a_break_keeps_the_curvature_of_both_sides():
+    """A flat into a circle arc: with the break, κ is 0 on the flat and 1/R on the arc
+    with no overshoot either side, the tangent is continuous at the break and κ jumps by
+    1/R there; the same points without the break ring on both sides of it."""
+    radius, flat = 3.0, 2.0
+    x, y, index = _line_into_arc(radius, flat)
+    ramp = SplineRamp.from_points(x, y, breaks=[index])
+    (u_break,) = ramp.curvature_breaks
+    assert u_break == pytest.approx(flat, rel=1e-15)  # the chord length to the break
+    grid = ramp.check_grid_all()
+    p = ramp.evaluate(grid)
+    on_flat, on_arc = grid < u_break, grid > u_break
+    # The join's tangent is the mean of both fits' (the arc's is off by its fit's error,
+    # ~1e-8 rad with points 13 cm apart), so the flat bends by as little.
+    assert np.max(np.abs(p.kappa[on_flat])) < 1e-7
+    assert np.max(np.abs(p.kappa[on_arc] * radius - 1)) < 1e-5
+    piece = int(np.searchsorted(ramp.breaks, u_break))  # the first piece after the break
+    before, after = ramp.evaluate(u_break, piece - 1), ramp.evaluate(u_break, piece)
+    assert (before.x[0], before.y[0]) == pytest.approx((after.x[0], after.y[0]), abs=1e-15)
+    assert before.theta[0] == pytest.approx(after.theta[0], abs=1e-14)
+    assert abs(before.theta[0]) < 1e-8  # the flat's heading
+    assert after.kappa[0] - before.kappa[0] == pytest.approx(1 / radius, rel=1e-5)
+    # the arc's length from the break, and the ends where the points are
+    assert ramp.length - float(ramp.arc_length(u_break)[0]) == pytest.approx(
+        math.pi / 2 * radius, rel=1e-7)
+    ends = ramp.evaluate([ramp.u_start, ramp.u_end])
+    assert np.allclose(ends.x, x[[0, -1]], atol=1e-12)
+    assert ramp.to_dict()["curvature_breaks"] == pytest.approx([flat], rel=1e-12)
+    rings = SplineRamp.from_points(x, y).evaluate(grid).kappa
+    assert np.min(rings[on_flat]) < -0.01 and np.max(rings) > 1.03 / radius
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_smoothed_spline_with_a_break_is_joined_and_within_its_bound(seed):
+    """Noisy points (1 mm) on the flat-into-arc, smoothed within s = the expected sum of
+    squared residuals, with the break: the fit keeps within s, has one point and one
+    tangent at the break, κ jumps there by about 1/R, and the flat is straighter than
+    the fit of the same points without the break makes it."""
+    radius, flat, noise = 3.0, 2.0, 0.001
+    x, y, index = _line_into_arc(radius, flat)
+    rng = np.random.default_rng(seed)
+    x, y = x + noise * rng.standard_normal(len(x)), y + noise * rng.standard_normal(len(y))
+    bound = len(x) * 2 * noise**2
+    ramp = SplineRamp.from_points(x, y, bound, breaks=[index])
+    u = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    at = ramp.evaluate(u)
+    assert np.sum((at.x - x) ** 2 + (at.y - y) ** 2) <= bound
+    (u_break,) = ramp.curvature_breaks
+    piece = int(np.searchsorted(ramp.breaks, u_break))
+    before, after = ramp.evaluate(u_break, piece - 1), ramp.evaluate(u_break, piece)
+    assert (before.x[0], before.y[0]) == pytest.approx((after.x[0], after.y[0]), abs=1e-14)
+    assert before.theta[0] == pytest.approx(after.theta[0], abs=1e-13)
+    assert (after.kappa[0] - before.kappa[0]) * radius == pytest.approx(1, abs=0.25)
+    grid = ramp.check_grid_all()
+    unbroken = SplineRamp.from_points(x, y, bound)
+    on_flat = grid < u_break
+    assert (np.max(np.abs(ramp.evaluate(grid[on_flat]).kappa))
+            < np.max(np.abs(unbroken.evaluate(grid[on_flat]).kappa)))
+
+
+@pytest.mark.parametrize("breaks, message", [
+    ([0], "a curvature break at point 1 of 57: a break must be an interior point"),
+    ([56], "a curvature break at point 57 of 57"),
+    ([20, 20], "distinct points in ride order"),
+    ([3], "the piece from point 1 to point 4 .* has 4 points; a quintic piece needs "
+          "at least 6"),
+    ([20, 24], "the piece from point 21 to point 25"),
+])
+def test_bad_breaks_are_refused(breaks, message):
+    x, y, _ = _line_into_arc()
+    with pytest.raises(InputError, match=message):
+        SplineRamp.from_points(x, y, breaks=breaks)
+
+
+def test_the_break_column_of_a_csv_marks_the_breaks(tmp_path):
+    x, y, index = _line_into_arc()
+    path = tmp_path / "broken.csv"
+    path.write_text("break,y,x\n" + "".join(
+        f"{'1' if i == index else ('' if i % 2 else '0')},{b!r},{a!r}\n"
+        for i, (a, b) in enumerate(zip(x.tolist(), y.tolist()))))
+    from_file = SplineRamp.from_csv(path)
+    direct = SplineRamp.from_points(x, y, breaks=[index])
+    assert from_file.curvature_breaks == direct.curvature_breaks
+    grid = direct.check_grid_all()
+    assert np.array_equal(from_file.evaluate(grid).kappa, direct.evaluate(grid).kappa)
+    path.write_text("x,y,break\n0,0,0\n1,0,yes\n")
+    with pytest.raises(InputError, match=r"broken.csv: row 3: the break column holds 'yes'"):
+        SplineRamp.from_csv(path)
+
+
 def test_csv_errors_name_the_file_and_row(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("x,y\n0,0\n1,oops\n")
