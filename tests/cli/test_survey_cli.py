@@ -158,11 +158,12 @@ def test_the_ramp_csv_is_a_survey_in_metres_with_a_header(design):
     where, payload = design
     text = (where / "ramp.csv").read_text()
     lines = [line for line in text.splitlines() if not line.startswith("#")]
-    assert lines[0] == "x_m,y_m"
+    assert lines[0] == "x_m,y_m,break"
     comments = [line for line in text.splitlines() if line.startswith("#")]
     assert any("metres" in line for line in comments)
     assert any("v0 = 9 m/s" in line for line in comments)  # the problem it solves
-    points = [tuple(map(float, line.split(","))) for line in lines[1:]]
+    rows = [line.split(",") for line in lines[1:]]
+    points = [(float(x), float(y)) for x, y, _ in rows]
     lip = payload["ramp"]["lip"]
     assert points[0] == (0.0, 0.0)
     assert points[-1] == pytest.approx((lip["x"], lip["y"]), abs=1e-12)
@@ -170,6 +171,11 @@ def test_the_ramp_csv_is_a_survey_in_metres_with_a_header(design):
     assert max(chords) <= 0.05 + 1e-12  # the default spacing, along the arc
     length = payload["ramp"]["s"][-1]
     assert sum(chords) == pytest.approx(length, rel=1e-4)
+    # One break, where the design's curvature may jump: at sigma/L = break_at.
+    design = payload["direct"]["design"]
+    marked = [i for i, (_, _, mark) in enumerate(rows) if mark == "1"]
+    assert len(marked) == 1 and all(mark in ("0", "1") for _, _, mark in rows)
+    assert sum(chords[:marked[0]]) == pytest.approx(design["break_at"] * length, rel=1e-4)
 
 
 def test_simulate_rides_the_written_design_to_the_same_air_height(design):
@@ -177,15 +183,20 @@ def test_simulate_rides_the_written_design_to_the_same_air_height(design):
     ride = run_cli("simulate", "--ramp", "csv", "--path", str(where / "ramp.csv"),
                    "--quiet", "--json", "-")
     assert ride.returncode == 0, ride.stderr.decode()
-    air = json.loads(ride.stdout)["exit"]["air_height"]
-    # 2 mm: the design's curvature jumps at its break (where the load limit hands over
-    # to contact), which the survey's spline through points 5 cm apart rounds off.
-    assert abs(air - payload["exact_check"]["exit"]["air_height"]) < 2e-3
+    result = json.loads(ride.stdout)
+    exact = payload["exact_check"]
+    # The survey's break column makes the spline jump in curvature where the design does
+    # (where the load limit hands over to contact) instead of ringing on either side of
+    # it; without it the rider was thrown off the load limit (11.6 g) before the break.
+    assert abs(result["exit"]["air_height"] - exact["exit"]["air_height"]) < 1e-3
+    assert result["max_normal_load_g"] == pytest.approx(exact["max_normal_load_g"], abs=0.01)
+    assert result["parameters"]["ramp"]["curvature_breaks"] == pytest.approx(
+        [payload["direct"]["design"]["break_at"] * payload["ramp"]["s"][-1]], rel=1e-4)
 
 
 def test_a_coarse_spacing_is_visible_in_the_air_height(design, tmp_path):
     """The check above can fail: 1 m between points misses the design's air by more
-    than the 2 mm it allows (the spline cuts the corners of the curvature)."""
+    than the 1 mm it allows (the spline cuts the corners of the curvature)."""
     coarse = tmp_path / "coarse.csv"
     done = run_cli("optimise", "--quiet", "--ramp-csv", str(coarse), "--spacing", "1",
                    timeout=900)
@@ -193,7 +204,7 @@ def test_a_coarse_spacing_is_visible_in_the_air_height(design, tmp_path):
     ride = run_cli("simulate", "--ramp", "csv", "--path", str(coarse), "--quiet",
                    "--json", "-")
     air = json.loads(ride.stdout)["exit"]["air_height"]
-    assert abs(air - design[1]["exact_check"]["exit"]["air_height"]) > 2e-3
+    assert abs(air - design[1]["exact_check"]["exit"]["air_height"]) > 1e-3
 
 
 def test_the_csv_of_several_ramps_needs_a_ramp_name_and_says_so(design):
@@ -206,11 +217,51 @@ def test_the_csv_of_several_ramps_needs_a_ramp_name_and_says_so(design):
                    "--quiet", "--json", "-")
     assert ride.returncode == 0, ride.stderr.decode()
     air = json.loads(ride.stdout)["exit"]["air_height"]
-    # 2 mm: the design's curvature jumps at its break (where the load limit hands over
-    # to contact), which the survey's spline through points 5 cm apart rounds off.
+    # 2 mm: this file's 201 samples per ramp (3.7 cm apart, for plotting) mark no break,
+    # so the spline through them rounds off the design's curvature jump; --ramp-csv
+    # writes the survey for riding.
     assert abs(air - payload["exact_check"]["exit"]["air_height"]) < 2e-3
 
 
 def test_ramp_name_on_a_single_survey_is_refused(tmp_path):
     path = _write(tmp_path / "one.csv", "x,y", CIRCLE)
     assert "no 'ramp' column" in _error(path, "--ramp-name", "direct")
+
+
+# --- curvature breaks -----------------------------------------------------------------
+
+FLAT = 2.0
+#: A flat of 2 m every 10 cm, then the circle's points from 2.5 degrees, shifted by the
+#: flat: the curvature jumps from 0 to 1/R at the 21st point.
+FLAT_INTO_ARC = [(x, 0.0) for x in (i / 10 for i in range(21))] + [
+    (FLAT + RADIUS * math.sin(math.radians(a / 2)), RADIUS * (1 - math.cos(math.radians(a / 2))))
+    for a in range(5, 181, 5)]
+
+
+def test_a_break_column_gives_the_flat_into_an_arc_its_analytic_peak_load(tmp_path):
+    """Constant h = 0.9 m, no pumping, v0 = 9 m/s: the CoM moves at v0 on the flat and
+    enters a circle of radius R − h, so the load is 1 g on the flat and peaks at the
+    arc's start at 1 + v0²/(g (R − h)); the spline through the points without the break
+    overshoots it by its ringing."""
+    peak = 1 + 9.0**2 / (9.81 * (RADIUS - H_CONST))
+    rows = [(x, y, int(i == 20)) for i, (x, y) in enumerate(FLAT_INTO_ARC)]
+    marked = _write(tmp_path / "broken.csv", "x,y,break", rows, order=(0, 1, 2))
+    ride = _ride(marked)
+    assert ride["max_normal_load_g"] == pytest.approx(peak, rel=1e-5)
+    assert ride["parameters"]["ramp"]["curvature_breaks"] == pytest.approx([FLAT], rel=1e-12)
+    assert not any(w["code"] == "spline-wiggles" for w in ride["warnings"])
+    unmarked = _ride(_write(tmp_path / "plain.csv", "x,y", FLAT_INTO_ARC))
+    assert unmarked["max_normal_load_g"] > 1.05 * peak
+    assert any(w["code"] == "spline-wiggles" for w in unmarked["warnings"])
+
+
+def test_bad_breaks_are_usage_errors(tmp_path):
+    rows = [(x, y, 1 if i == 0 else 0) for i, (x, y) in enumerate(FLAT_INTO_ARC)]
+    at_start = _write(tmp_path / "start.csv", "x,y,break", rows, order=(0, 1, 2))
+    assert "a break must be an interior point" in _error(at_start)
+    rows = [(x, y, int(i in (20, 22))) for i, (x, y) in enumerate(FLAT_INTO_ARC)]
+    short = _write(tmp_path / "short.csv", "x,y,break", rows, order=(0, 1, 2))
+    assert "has 3 points; a quintic piece needs at least 6" in _error(short)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y,break\n" + "".join(f"{x!r},{y!r},x\n" for x, y in FLAT_INTO_ARC))
+    assert "row 2: the break column holds 'x'" in _error(str(bad))
