@@ -720,11 +720,12 @@ class SplineRamp(Ramp):
         turns back on itself (consecutive chords turning by less than 90°).
 
         ``breaks``: indices (from 0) of interior points where the curvature may jump (a
-        line into an arc). The points between two breaks are fitted alone, each piece
-        with its share of ``smoothing`` (by its number of points), and the pieces are
-        joined at each break with a common point and tangent direction: the curvature
-        jumps there instead of ringing on both sides as one spline through it does.
-        Each piece needs at least 6 points, its ends included.
+        line into an arc). The points between two breaks are fitted alone (smoothed,
+        each piece with its share of ``smoothing`` by its number of points, and then all
+        by least squares on the knots those fits chose), and the pieces are joined at
+        each break with a common point and tangent direction: the curvature jumps there
+        instead of ringing on both sides as one spline through it does. Each piece
+        needs at least 6 points, its ends included.
         """
         breaks = tuple(int(i) for i in breaks)
         xs = np.asarray(x, dtype=float).ravel()
@@ -972,9 +973,9 @@ def _hermite_quintic(length: float, start: np.ndarray, end: np.ndarray) -> np.nd
     (each ``(3, 2)``)."""
     tau = np.polynomial.polynomial
     rows = []
-    for where in (0.0, 1.0):  # in σ = τ/length: q(σ), q'(σ)/length, q''(σ)/length²
+    for end_at in (0.0, 1.0):  # in σ = τ/length: q(σ), q'(σ)/length, q''(σ)/length²
         for order in range(3):
-            rows.append([tau.polyval(where, tau.polyder(np.eye(6)[k], order))
+            rows.append([tau.polyval(end_at, tau.polyder(np.eye(6)[k], order))
                          for k in range(6)])
     scale = length ** np.arange(3)
     rhs = np.concatenate([start * scale[:, None], end * scale[:, None]])
@@ -990,8 +991,7 @@ def _join_tangent_continuous(fits: list[tuple[np.ndarray, np.ndarray]]
     direction, each keeping its own parametric speed and second derivative (so its own
     curvature): each piece gets the quintic that changes its ends by that much, the
     far ends of the ramp unchanged. Fitted through the same point, the sides' tangents
-    differ by the fits' error, so the quintic is as small; after smoothing it also
-    closes the gap between the two sides' points."""
+    differ by the fits' error, so the quintic is as small."""
     zero = np.zeros((3, 2))
     changes = [[zero, zero.copy()] for _ in fits]  # per piece: at its start, at its end
     for left, (fit_l, fit_r) in enumerate(zip(fits[:-1], fits[1:])):
@@ -1245,8 +1245,9 @@ def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
             handle.write(f"# {line}\n")
         if breaks:
             at = ", ".join(f"{float(v):.6g}" for v in ramp.arc_length(np.array(ramp.junctions)))
-            handle.write(f"# {BREAK_COLUMN} = 1: the curvature jumps at that point (s = {at} "
-                         "m); the spline through the points is fitted piecewise there\n")
+            handle.write(f"# {BREAK_COLUMN} = 1: the curvature (or a derivative of it) jumps "
+                         f"at that point (s = {at} m); the spline through the points is "
+                         "fitted piecewise there\n")
             handle.write(f"x_m,y_m,{BREAK_COLUMN}\n")
             for index, (xv, yv) in enumerate(zip(points.x, points.y)):
                 handle.write(f"{float(xv)!r},{float(yv)!r},{int(index in breaks)}\n")
