@@ -27,7 +27,7 @@ import halfpipe_cli.defaults as defaults
 from halfpipe_cli.errors import InputError
 from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import Jump, Ramp, SplineRamp, find_jumps
+from halfpipe_cli.ramps import Jump, QuarterPipe, Ramp, SplineRamp, find_jumps
 from halfpipe_cli.resolve import RideSpec, paper_model, resolve_ride, section_origin
 from halfpipe_cli.ride import (
     Contact,
@@ -687,6 +687,16 @@ def _spline_wiggles(ramp: Ramp) -> RideWarning | None:
         "residuals) of them instead of through them")
 
 
+def _junction_hint(ramp: Ramp) -> str:
+    """How to smooth a curvature jump of ``ramp``, as the end of a warning ('' if the
+    ramp has no setting for it)."""
+    if isinstance(ramp, QuarterPipe):
+        return "; use --blend to smooth the junction"
+    if isinstance(ramp, SplineRamp):
+        return "; the survey marks a curvature break there (its break column)"
+    return ""
+
+
 def _model_object(model: Model | str, ramp: Ramp) -> Model:
     if isinstance(model, ExactModel | PaperModel):
         return model
@@ -947,8 +957,8 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
                 f"the curvature jumps at s = {y_minus[1]:.4g} m while h changes (h_sigma = "
                 f"{h_sigma:.3g}): the CoM path has a corner there and the CoM speed jumps "
                 f"from {speed_before:.6g} to {speed_after:.6g} m/s (energy change "
-                f"{jump * native.mass:.4g} J, counted in the pumping work); use --blend to "
-                "smooth the junction",
+                f"{jump * native.mass:.4g} J, counted in the pumping work)"
+                f"{_junction_hint(native.ramp)}",
                 (float(y_minus[1]), float(y_minus[1])), (t_junction, t_junction),
                 (float(before["feet_x"][0]), float(before["feet_y"][0]))))
     if raw.left is not None and contact is Contact.BILATERAL:
