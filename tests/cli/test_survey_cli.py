@@ -223,6 +223,27 @@ def test_the_csv_of_several_ramps_needs_a_ramp_name_and_says_so(design):
     assert abs(air - payload["exact_check"]["exit"]["air_height"]) < 2e-3
 
 
+def test_a_scenario_chooses_the_ramp_of_the_csv_of_several_ramps(design, tmp_path):
+    where, payload = design
+    ramps = str(where / "ramps.csv")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'[ramp]\nkind = "csv"\npath = "{ramps}"\nramp_name = "baseline"\n')
+    by_file = run_cli("simulate", "--scenario", str(scenario), *RIDE, "--json", "-")
+    by_flag = run_cli("simulate", "--ramp", "csv", "--path", ramps, "--ramp-name", "baseline",
+                      *RIDE, "--json", "-")
+    assert by_file.returncode == 0 == by_flag.returncode, by_file.stderr.decode()
+    chosen, flagged = json.loads(by_file.stdout), json.loads(by_flag.stdout)
+    assert chosen["parameters"]["ramp"]["ramp_name"] == "baseline"
+    assert chosen["exit"] == flagged["exit"]
+    # the baseline quarter pipe's length, flat + pi R / 2 + vert (the design's is longer)
+    quarter = payload["baseline"]["ramp"]["definition"]
+    length = quarter["flat"] + math.pi * quarter["radius"] / 2 + quarter["vert"]
+    assert chosen["parameters"]["ramp"]["length"] == pytest.approx(length, rel=1e-4)
+    scenario.write_text(f'[ramp]\nkind = "csv"\npath = "{ramps}"\nramp_name = "nope"\n')
+    done = run_cli("simulate", "--scenario", str(scenario), *RIDE)
+    assert done.returncode == 2 and "ramp_name nope: no such ramp" in done.stderr.decode()
+
+
 def test_ramp_name_on_a_single_survey_is_refused(tmp_path):
     path = _write(tmp_path / "one.csv", "x,y", CIRCLE)
     assert "no 'ramp' column" in _error(path, "--ramp-name", "direct")
