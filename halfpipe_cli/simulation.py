@@ -684,7 +684,8 @@ def _spline_wiggles(ramp: Ramp) -> RideWarning | None:
         f"(curvature from {kappa.min():.3g} to {kappa.max():.3g} 1/m); a spline through "
         "points follows any noise in them and rings where the surveyed shape's curvature "
         "jumps: if that is not the ramp, --smoothing S fits one within S m^2 (sum of squared "
-        "residuals) of them instead of through them")
+        "residuals) of them instead of through them; where the ramp's curvature does jump "
+        "(a flat into an arc), mark that point with 1 in a 'break' column of the survey")
 
 
 def _junction_hint(ramp: Ramp) -> str:

@@ -273,7 +273,8 @@ def test_a_break_column_gives_the_flat_into_an_arc_its_analytic_peak_load(tmp_pa
     assert not any(w["code"] == "spline-wiggles" for w in ride["warnings"])
     unmarked = _ride(_write(tmp_path / "plain.csv", "x,y", FLAT_INTO_ARC))
     assert unmarked["max_normal_load_g"] > 1.05 * peak
-    assert any(w["code"] == "spline-wiggles" for w in unmarked["warnings"])
+    hints = [w["message"] for w in unmarked["warnings"] if w["code"] == "spline-wiggles"]
+    assert hints and "mark that point with 1 in a 'break' column" in hints[0]
 
 
 def test_bad_breaks_are_usage_errors(tmp_path):
