@@ -27,11 +27,7 @@ import halfpipe_cli.defaults as defaults
 from halfpipe_cli.config.resolve import RideSpec, paper_model, resolve_ride, section_origin
 from halfpipe_cli.config.scenario import Scenario, parse_numbers
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import Jump, QuarterPipe, Ramp, SplineRamp, find_jumps
-from halfpipe_cli.resolve import RideSpec, paper_model, resolve_ride, section_origin
-from halfpipe_cli.ride import (
+from halfpipe_cli.forward.ride import (
     Contact,
     Curvature,
     ExactModel,
@@ -45,7 +41,7 @@ from halfpipe_cli.ride import (
 )
 from halfpipe_cli.forward.summary import apex_above, closed_flight_time, end_numbers
 from halfpipe_cli.model.pumping import Pumping
-from halfpipe_cli.model.ramps import Jump, Ramp, SplineRamp, find_jumps
+from halfpipe_cli.model.ramps import Jump, QuarterPipe, Ramp, SplineRamp, find_jumps
 from halfpipe_cli.native.build import load_model
 from halfpipe_cli.report.text import describe_ramp, table_row
 

@@ -1195,7 +1195,7 @@ def read_survey_file(path: str | Path, what: str = "--path", units: str | None =
 def _survey_point(row: list[str], number: int, columns: SurveyColumns, scale: float,
                   unit: str, source: str) -> tuple[float, float]:
     """x, y (m) of the survey's row ``number``."""
-    from halfpipe_cli.scenario import MAX_MAGNITUDE
+    from halfpipe_cli.config.scenario import MAX_MAGNITUDE
 
     if len(row) < max(columns.x, columns.y) + 1:
         raise InputError(f"{source}: row {number} has {len(row)} "
@@ -1234,7 +1234,7 @@ def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
     (where its curvature or a derivative of it jumps) gets a point at each and a
     ``break`` column marking them with 1, with at least 6 points between two of them, so
     that the spline through the survey is fitted piecewise there. Returns the points."""
-    from halfpipe_cli.io import output_text
+    from halfpipe_cli.report.io import output_text
 
     if not (math.isfinite(spacing) and spacing > 0):
         raise InputError(f"--spacing: expected a positive length (m), got {spacing!r}")
