@@ -41,7 +41,7 @@ from halfpipe_cli.forward.ride import (
 )
 from halfpipe_cli.forward.summary import apex_above, closed_flight_time, end_numbers
 from halfpipe_cli.model.pumping import Pumping
-from halfpipe_cli.model.ramps import Jump, Ramp, SplineRamp, find_jumps
+from halfpipe_cli.model.ramps import Jump, QuarterPipe, Ramp, SplineRamp, find_jumps
 from halfpipe_cli.native.build import load_model
 from halfpipe_cli.report.text import describe_ramp, table_row
 
@@ -685,7 +685,18 @@ def _spline_wiggles(ramp: Ramp) -> RideWarning | None:
         f"(curvature from {kappa.min():.3g} to {kappa.max():.3g} 1/m); a spline through "
         "points follows any noise in them and rings where the surveyed shape's curvature "
         "jumps: if that is not the ramp, --smoothing S fits one within S m^2 (sum of squared "
-        "residuals) of them instead of through them")
+        "residuals) of them instead of through them; where the ramp's curvature does jump "
+        "(a flat into an arc), mark that point with 1 in a 'break' column of the survey")
+
+
+def _junction_hint(ramp: Ramp) -> str:
+    """How to smooth a curvature jump of ``ramp``, as the end of a warning ('' if the
+    ramp has no setting for it)."""
+    if isinstance(ramp, QuarterPipe):
+        return "; use --blend to smooth the junction"
+    if isinstance(ramp, SplineRamp):
+        return "; the survey marks a curvature break there (its break column)"
+    return ""
 
 
 def _model_object(model: Model | str, ramp: Ramp) -> Model:
@@ -948,8 +959,8 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
                 f"the curvature jumps at s = {y_minus[1]:.4g} m while h changes (h_sigma = "
                 f"{h_sigma:.3g}): the CoM path has a corner there and the CoM speed jumps "
                 f"from {speed_before:.6g} to {speed_after:.6g} m/s (energy change "
-                f"{jump * native.mass:.4g} J, counted in the pumping work); use --blend to "
-                "smooth the junction",
+                f"{jump * native.mass:.4g} J, counted in the pumping work)"
+                f"{_junction_hint(native.ramp)}",
                 (float(y_minus[1]), float(y_minus[1])), (t_junction, t_junction),
                 (float(before["feet_x"][0]), float(before["feet_y"][0]))))
     if raw.left is not None and contact is Contact.BILATERAL:
