@@ -7,6 +7,7 @@ Stages, each importable and inspectable on its own:
 * :mod:`codegen.forward` -- the exact and the paper's forward models (§2-3).
 * :mod:`codegen.arclength` -- the exact model along arc length, linear in w (§3, §5).
 * :mod:`codegen.arclength_gradients` -- its Jacobians in the local inputs (exact gradients).
+* :mod:`codegen.cross_section` -- a ramp's width and snow volume, with their Jacobian.
 * :mod:`codegen.torque` -- the paper's torque functional and its Taylor data (§4).
 * :mod:`codegen.euler_lagrange` -- Euler-Lagrange builder for higher-order integrands.
 * :mod:`codegen.pumping` -- the named pumping strategies ``h(y)``.
@@ -19,8 +20,9 @@ CODEGEN_VERSION = "1"
 
 #: The files that ``codegen.model.build`` writes into ``generated/`` (listed here so that
 #: the up-to-date check imports nothing; ``build`` asserts it writes exactly these).
-GENERATED_FILES = ("forward.c", "arclength.c", "arclength_gradients.c", "pumping.c", "torque.c",
-                   "euler_lagrange.c", "variational.c", "halfpipe_model.h", "manifest.c")
+GENERATED_FILES = ("forward.c", "arclength.c", "arclength_gradients.c", "cross_section.c",
+                   "pumping.c", "torque.c", "euler_lagrange.c", "variational.c",
+                   "halfpipe_model.h", "manifest.c")
 
 
 def source_stamp() -> str:

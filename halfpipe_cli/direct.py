@@ -7,10 +7,10 @@ at feet height H. For a given rider (CoM speed v0, mass, pumping law) the exact 
 maximised with :func:`scipy.optimize.minimize` (SLSQP) from several starts, subject to
 the lip height, the vertical lip, a normal-load limit, the CoM staying inside the
 centre of curvature with a margin (κh ≤ 1 − margin), contact (λ ≥ 0), no stall, and an
-optional largest width. Optionally the pumping law is optimised too: h(σ) within
-[h_min, h_max] with |dh/dσ| ≤ rate_limit. The Jacobians are exact (forward sensitivities,
-:mod:`halfpipe_cli.direct_gradients`, of the Jacobians emitted by
-``codegen/arclength_gradients.py``). The optimum is then refined
+optional largest width and snow volume (:mod:`halfpipe_cli.cross_section`). Optionally
+the pumping law is optimised too: h(σ) within [h_min, h_max] with |dh/dσ| ≤ rate_limit.
+The Jacobians are exact (forward sensitivities, :mod:`halfpipe_cli.direct_gradients`, of
+the Jacobians emitted by ``codegen/arclength_gradients.py``). The optimum is then refined
 (:meth:`DirectProblem.refine`: a break where κ jumps, then finer bases) and its estimated
 discretisation error reported.
 
@@ -437,6 +437,9 @@ class DirectOptions:
         κ h ≤ 1 − radius_margin: the radius of curvature stays above h/(1 − margin).
     width
         Largest horizontal extent of the ramp, x(L) ≤ width (m), or ``None``.
+    snow_volume
+        Largest snow volume under the ramp per metre of pipe (m³/m = m², the
+        cross-section area of :mod:`halfpipe_cli.cross_section`), or ``None``.
     starts
         Number of starts: the first is the circle, the others random (``seed``).
     seed
@@ -462,6 +465,7 @@ class DirectOptions:
     pump_degree: int = DEFAULT_PUMP_DEGREE
     refine: int = DEFAULT_REFINE
     break_at: float | None = None
+    snow_volume: float | None = None
 
     def __post_init__(self) -> None:
         if not (isinstance(self.refine, int) and not isinstance(self.refine, bool)
@@ -481,6 +485,10 @@ class DirectOptions:
         if self.width is not None and not (math.isfinite(self.width) and self.width > 0):
             raise InputError(f"expected a finite number > 0, got {self.width!r}",
                              parameter="width")
+        if self.snow_volume is not None and not (math.isfinite(self.snow_volume)
+                                                 and self.snow_volume > 0):
+            raise InputError(f"expected a finite number > 0, got {self.snow_volume!r}",
+                             parameter="snow_volume")
         # The scenario schema's ranges; the upper bounds are far above any use, so that a
         # typo cannot start a week-long run.
         from halfpipe_cli.scenario import SCHEMA
@@ -513,7 +521,7 @@ class DirectOptions:
                 "pump_bounds": self.pump.to_dict() if self.pump else None,
                 "pump_degree": self.pump_degree if self.pump else None,
                 "refine": self.refine, "refine_tolerance": REFINE_TOLERANCE,
-                "break_at": self.break_at}
+                "break_at": self.break_at, "snow_volume": self.snow_volume}
 
 
 @dataclass(frozen=True)
@@ -731,8 +739,7 @@ class DirectProblem:
                      + np.abs(r["h_sigma"]).reshape(k, -1)[:, unique]),
                  (1 - o.radius_margin) - r["kh"].reshape(k, -1)[:, unique],
                  r["w"].reshape(k, -1)[:, unique] / self.v0**2 - SPEED_FLOOR]
-        if o.width is not None:
-            parts.append(((o.width - r["lip_x"]) / self.height)[:, None])
+        parts += self._cross_section_values(r)
         if o.pump is not None:
             rate = r["h_sigma"].reshape(k, -1)[:, unique] / o.pump.rate_limit
             parts += [1 - rate, 1 + rate]
@@ -743,12 +750,40 @@ class DirectProblem:
         objective = -r["w"][:, -1, -1] / self.v0**2
         return objective, equalities, inequalities, r
 
+    def _limits(self) -> list[tuple[str, float, float]]:
+        """The cross-section limits set: (measure, limit, scale) for width and snow."""
+        o, height = self.options, self.height
+        limits = [("width", o.width, height), ("snow_volume", o.snow_volume, height**2)]
+        return [(name, limit, scale) for name, limit, scale in limits if limit is not None]
+
+    def _cross_section_values(self, ride: dict[str, np.ndarray]) -> list[np.ndarray]:
+        """(limit − measure)/scale ≥ 0 for the width and the snow volume, when set."""
+        from halfpipe_cli import cross_section
+
+        limits = self._limits()
+        if not limits:
+            return []
+        measures = cross_section.along_model(self.model, ride)
+        return [((limit - measures[name]) / scale)[:, None] for name, limit, scale in limits]
+
+    def _cross_section_jacobians(self, sensitivities) -> list[np.ndarray]:
+        """The exact gradients of :meth:`_cross_section_values` (columns (len(z), 1))."""
+        from halfpipe_cli import cross_section
+
+        limits = self._limits()
+        if not limits:
+            return []
+        gradients = cross_section.gradients(sensitivities)
+        return [(-gradients[name] / scale)[:, None] for name, _, scale in limits]
+
     def _families(self) -> list[tuple[str, int]]:
         """The inequality families in order, with their sizes."""
         n = int(self.model.unique.sum())
         out = [("load", n), ("contact", n), ("radius", n), ("stall", n)]
         if self.options.width is not None:
             out.append(("width", 1))
+        if self.options.snow_volume is not None:
+            out.append(("snow_volume", 1))
         if self.options.pump is not None:
             out += [("rate", n), ("rate", n)]
         return out
@@ -777,7 +812,7 @@ class DirectProblem:
         r = self.model.evaluate(z)
         where = r["sigma"].reshape(-1)[self.model.unique]
         at = (f" at s = {where[index - start]:.3g} m"
-              if family not in ("width",) else "")
+              if family not in ("width", "snow_volume") else "")
         if family == "load":
             return (f"load limit: the normal load reaches {(1 - value) * o.max_load:.4g} g > "
                     f"{o.max_load:g} g{at}")
@@ -794,6 +829,10 @@ class DirectProblem:
         if family == "width":
             return (f"width: the lip is at x = {o.width - value * self.height:.4g} m > "
                     f"{o.width:g} m")
+        if family == "snow_volume":
+            return (f"snow volume: the ramp holds "
+                    f"{o.snow_volume - value * self.height**2:.4g} m^3/m > "
+                    f"{o.snow_volume:g} m^3/m")
         return (f"pumping rate: |dh/ds| reaches {(1 - value) * o.pump.rate_limit:.4g} > "
                 f"{o.pump.rate_limit:g}{at}")
 
@@ -844,8 +883,7 @@ class DirectProblem:
         parts = [-nodes(t["load"]) / (o.max_load * self._load_scale),
                  nodes(t["load"] - self._contact_margin * weight_rate),
                  -nodes(t["kh"]), nodes(t["w"]) / self.v0**2]
-        if o.width is not None:
-            parts.append(-t["x"][:, -1, -1][:, None] / self.height)
+        parts += self._cross_section_jacobians(sens)
         if o.pump is not None:
             rate = nodes(t["h_sigma"]) / o.pump.rate_limit
             parts += [-rate, rate]

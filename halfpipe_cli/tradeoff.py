@@ -1,5 +1,16 @@
-"""``halfpipe optimise --tradeoff max-load=LO:HI:N``: the Pareto front of air height
+"""``halfpipe optimise --tradeoff NAME=LO:HI:N``: the Pareto front of air height
 against a requirement of a practical pipe.
+
+The requirements (each an upper limit in the direct optimiser, with its exact gradient):
+
+* ``max-load``: the normal-load limit λ/(mg) anywhere on the ramp (g);
+* ``width``: the ramp's width W = x(lip) − x(start), the horizontal distance from the
+  start of the transition to the lip (m);
+* ``snow-volume``: the snow under the ramp per metre of pipe, S = ∫ (y − y_start) dx from
+  the start to the lip's vertical, the cross-section area (m³/m = m²).
+
+W and S are defined and derived in ``codegen/cross_section.py`` and integrated in
+:mod:`halfpipe_cli.cross_section`.
 
 Along the front the direct method is solved at each value of the requirement in turn
 (N values from LO to HI, loosening), warm-started from the previous value's optimum,
@@ -13,6 +24,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -21,10 +33,23 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, SolverError
 
 #: The requirements a front can be computed against: name -> (unit, what it limits).
-TRADEOFFS = {"max-load": ("g", "normal-load limit")}
+TRADEOFFS = {"max-load": ("g", "normal-load limit"),
+             "width": ("m", "largest width x(lip) - x(start)"),
+             "snow-volume": ("m^3/m", "largest snow volume per metre of pipe "
+                                      "(cross-section area under the ramp)")}
+#: The option of the direct method that each requirement sets (and whether the
+#: optimisation's Problem carries it too).
+_OPTION = {"max-load": "max_load", "width": "width", "snow-volume": "snow_volume"}
+_PROBLEM_FIELDS = ("max_load", "width")
+#: What the measured columns of a front mean (codegen/cross_section.py).
+DEFINITIONS = {
+    "width": "W = x(lip) - x(start) (m): horizontal distance from the start of the "
+             "transition to the lip",
+    "snow_volume": "S = integral of (y - y_start) dx from the start to the lip's vertical "
+                   "(m^3 per m of pipe = m^2): the cross-section area under the ramp"}
 _RANGE = re.compile(r"^\s*([a-z-]+)\s*=\s*([^:]+):([^:]+):([^:]+)\s*$")
 MAX_POINTS = 50
 
@@ -66,17 +91,26 @@ class FrontPoint:
     def air_height(self) -> float:
         return float(self.candidate.check.exact.exit.air_height)
 
+    @functools.cached_property
+    def cross_section(self) -> dict[str, float]:
+        """Width and snow volume of the ramp ridden (:func:`halfpipe_cli.cross_section.
+        of_ramp`)."""
+        from halfpipe_cli.cross_section import of_ramp
+
+        return of_ramp(_design(self.candidate).ramp())
+
     def to_dict(self) -> dict[str, Any]:
         c = self.candidate
         exact = c.check.exact
         details = c.details
+        measures = self.cross_section
         return {"value": self.value, "air_height": self.air_height,
                 "air_height_inner_model": c.objective,
                 "discretisation_error_estimate": details.get("discretisation_error_estimate"),
                 "max_normal_load_g": float(exact.max_normal_load_g),
                 "pumping_work": float(exact.pumping_work),
                 "length": details["design"]["length"] if details.get("design") else None,
-                "width": float(c.path["x"][-1]),
+                "width": measures["width"], "snow_volume": measures["snow_volume"],
                 "kept_previous": self.kept_previous}
 
 
@@ -91,6 +125,7 @@ class Tradeoff:
     def to_dict(self) -> dict[str, Any]:
         unit, what = TRADEOFFS[self.name]
         return {"tradeoff": self.name, "unit": unit, "definition": what,
+                "definitions": DEFINITIONS,
                 "model": "exact (frictionless point mass), re-simulated in time",
                 "front": [p.to_dict() for p in self.points], "parameters": self.parameters}
 
@@ -100,10 +135,13 @@ class Tradeoff:
 
         keys = ("value", "air_height", "air_height_inner_model",
                 "discretisation_error_estimate", "max_normal_load_g", "pumping_work", "length",
-                "width", "kept_previous")
+                "width", "snow_volume", "kept_previous")
         with output_text(path, newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow([self.name if k == "value" else k for k in keys])
+            # The limit's column is headed by the trade-off's name (width_limit beside
+            # the measured width).
+            limit = self.name if self.name not in keys else f"{self.name}_limit"
+            writer.writerow([limit if k == "value" else k for k in keys])
             for point in self.points:
                 row = point.to_dict()
                 writer.writerow([repr(row[k]) if isinstance(row[k], float) else row[k]
@@ -133,8 +171,10 @@ def tradeoff(text: str, **options: Any) -> Tradeoff:
     from halfpipe_cli.scenario import resolve
 
     name, values = parse_tradeoff(text)
-    if options.get("max_load") is not None:
-        raise InputError("--max-load: not with --tradeoff max-load (the front sets it)")
+    option = _OPTION[name]
+    if options.get(option) is not None:
+        raise InputError(f"--{option.replace('_', '-')}: not with --tradeoff {name} (the "
+                         "front sets it)")
     if options.get("method") not in (None, "direct"):
         raise InputError("--tradeoff: only for --method direct")
     progress = options.pop("progress", None)
@@ -145,16 +185,27 @@ def tradeoff(text: str, **options: Any) -> Tradeoff:
     points: list[FrontPoint] = []
     for value in values:
         limit = float(value)
-        candidate = direct_candidate(
-            dataclasses.replace(problem, max_load=limit),
-            dataclasses.replace(settings, max_load=limit), progress,
-            warm=(_design(points[-1].candidate),) if points else ())
+        limited = {option: limit}
+        try:
+            candidate = direct_candidate(
+                dataclasses.replace(problem, **{k: v for k, v in limited.items()
+                                                if k in _PROBLEM_FIELDS}),
+                dataclasses.replace(settings, **limited), progress,
+                warm=(_design(points[-1].candidate),) if points else ())
+        except SolverError as exc:
+            unit = TRADEOFFS[name][0]
+            raise SolverError(f"--tradeoff {name} = {limit:g} {unit}: {exc.message}",
+                              code=exc.code) from None
         point = FrontPoint(limit, candidate)
         if points and point.air_height < points[-1].air_height:
             point = FrontPoint(limit, points[-1].candidate, kept_previous=True)
         points.append(point)
-    parameters = {**problem.to_dict(), "direct": settings.to_dict(), "tradeoff": text}
-    parameters.pop("max_load_g", None)
+    direct = settings.to_dict()
+    parameters = {**problem.to_dict(), "direct": direct, "tradeoff": text}
+    # The limit the front sets, under its key in each (max_load_g, width, snow_volume).
+    for key in (option, option + "_g"):
+        parameters.pop(key, None)
+        direct.pop(key, None)
     return Tradeoff(name, tuple(points), parameters)
 
 
