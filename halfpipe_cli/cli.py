@@ -494,7 +494,9 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="Direct, optimised pumping: degree of the polynomial h(s) (default 8).")
 @click.option("--tradeoff", metavar="NAME=LO:HI:N",
               help="Direct: the Pareto front of air height against a requirement, N "
-                   "values from LO to HI (max-load=4:7:7), warm-started along the front; "
+                   "values from LO to HI, warm-started along the front: max-load=4:7:7 "
+                   "(g), width=3.5:5.5:5 (x(lip) - x(start), m) or snow-volume=2.6:3.6:5 "
+                   "(the cross-section area under the ramp, m^3 per m of pipe); "
                    "--json/--csv give the front, --plot the front and its ramps.")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-",

@@ -38,12 +38,15 @@ from halfpipe_cli.errors import InputError, SolverError
 #: The requirements a front can be computed against: name -> (unit, what it limits).
 TRADEOFFS = {"max-load": ("g", "normal-load limit"),
              "width": ("m", "largest width x(lip) - x(start)"),
-             "snow-volume": ("m^3/m", "largest snow volume per metre of pipe "
-                                      "(cross-section area under the ramp)")}
+             "snow-volume": ("m^3/m", "largest snow volume per metre of pipe")}
 #: The option of the direct method that each requirement sets (and whether the
 #: optimisation's Problem carries it too).
 _OPTION = {"max-load": "max_load", "width": "width", "snow-volume": "snow_volume"}
 _PROBLEM_FIELDS = ("max_load", "width")
+#: The key of each point's measured value of the requirement (of the ramp ridden).
+_MEASURED = {"max-load": "max_normal_load_g", "width": "width", "snow-volume": "snow_volume"}
+#: A limit is active where the ramp ridden reaches it to this relative tolerance.
+ACTIVE_TOLERANCE = 1e-6
 #: What the measured columns of a front mean (codegen/cross_section.py).
 DEFINITIONS = {
     "width": "W = x(lip) - x(start) (m): horizontal distance from the start of the "
@@ -127,7 +130,18 @@ class Tradeoff:
         return {"tradeoff": self.name, "unit": unit, "definition": what,
                 "definitions": DEFINITIONS,
                 "model": "exact (frictionless point mass), re-simulated in time",
-                "front": [p.to_dict() for p in self.points], "parameters": self.parameters}
+                "front": self.rows(), "parameters": self.parameters}
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Each point's data, with ``limit_active``: whether the ramp ridden reaches the
+        limit (else the limit does not bind and the point is a looser optimum)."""
+        out = []
+        for point in self.points:
+            row = point.to_dict()
+            measured = row[_MEASURED[self.name]]
+            row["limit_active"] = bool(measured >= point.value * (1 - ACTIVE_TOLERANCE))
+            out.append(row)
+        return out
 
     def write_csv(self, path: str | Path) -> None:
         """One row per point of the front (``-`` for stdout; files atomically)."""
@@ -135,15 +149,14 @@ class Tradeoff:
 
         keys = ("value", "air_height", "air_height_inner_model",
                 "discretisation_error_estimate", "max_normal_load_g", "pumping_work", "length",
-                "width", "snow_volume", "kept_previous")
+                "width", "snow_volume", "limit_active", "kept_previous")
         with output_text(path, newline="", what="--csv") as handle:
             writer = csv.writer(handle, lineterminator="\n")
             # The limit's column is headed by the trade-off's name (width_limit beside
             # the measured width).
             limit = self.name if self.name not in keys else f"{self.name}_limit"
             writer.writerow([limit if k == "value" else k for k in keys])
-            for point in self.points:
-                row = point.to_dict()
+            for row in self.rows():
                 writer.writerow([repr(row[k]) if isinstance(row[k], float) else row[k]
                                  for k in keys])
 
@@ -224,8 +237,15 @@ def plot_tradeoff(result: Tradeoff, path: str) -> None:
     plt = pyplot()
     unit, what = TRADEOFFS[result.name]
     figure, (front, ramps) = plt.subplots(1, 2, figsize=(11, 4.5))
-    values = [p.value for p in result.points]
-    front.plot(values, [p.air_height for p in result.points], "o-")
+    values = np.array([p.value for p in result.points])
+    air = np.array([p.air_height for p in result.points])
+    active = np.array([row["limit_active"] for row in result.rows()])
+    front.plot(values, air, "-", color="C0")
+    front.plot(values[active], air[active], "o", color="C0", label="limit reached")
+    if not active.all():
+        front.plot(values[~active], air[~active], "o", mfc="white", color="C0",
+                   label="limit not reached (a looser optimum)")
+    front.legend(fontsize=8, loc="lower right")
     front.set_xlabel(f"{what} ({unit})")
     front.set_ylabel("air height (m)")
     front.set_title("Pareto front (exact model)")
@@ -233,11 +253,15 @@ def plot_tradeoff(result: Tradeoff, path: str) -> None:
     for p, colour in zip(result.points, colours, strict=True):
         path_xy = p.candidate.path
         ramps.plot(path_xy["x"], path_xy["y"], color=colour,
-                   label=f"{p.value:.3g} {unit}: {p.air_height:.3f} m")
+                   label=f"{p.value:.3g} {unit}: air {p.air_height:.3f} m")
+        if result.name == "snow-volume":
+            ramps.fill_between(path_xy["x"], path_xy["y"][0], path_xy["y"], color=colour,
+                               alpha=0.08, linewidth=0)
     ramps.set_aspect("equal")
     ramps.set_xlabel("x (m)")
     ramps.set_ylabel("y (m)")
-    ramps.set_title("ramps along the front")
+    ramps.set_title("ramps along the front" + (" (shaded: the snow under each)"
+                                               if result.name == "snow-volume" else ""))
     ramps.legend(fontsize=7)
     figure.tight_layout()
     save_figure(figure, path, dpi=150)
