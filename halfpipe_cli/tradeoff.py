@@ -163,9 +163,12 @@ class Tradeoff:
     def table(self) -> str:
         unit, what = TRADEOFFS[self.name]
         lines = [f"trade-off: air height against the {what} ({unit}), direct method"]
-        for p in self.points:
+        key = _MEASURED[self.name]
+        for p, row in zip(self.points, self.rows(), strict=True):
             note = " (the previous ramp: no better one found)" if p.kept_previous else ""
-            lines.append(f"  {self.name} {p.value:8.4g} {unit}: air {p.air_height:.5f} m{note}")
+            reached = "" if row["limit_active"] else f" (not reached: {row[key]:.4g} {unit})"
+            lines.append(f"  {self.name} {p.value:8.4g} {unit}: air {p.air_height:.5f} m"
+                         f"{reached}{note}")
         return "\n".join(lines)
 
     def warnings(self) -> list[str]:

@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 import numpy as np
 import pytest
 
 from halfpipe_cli.cross_section import of_ramp
-from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.errors import InputError
 from halfpipe_cli.tradeoff import _design, parse_tradeoff, tradeoff
 from tests.conftest import run_cli
 
@@ -100,6 +101,7 @@ def test_geometry_front_is_monotone_and_each_point_holds_its_limit(geometry_fron
         assert point.candidate.check.exact.max_normal_load_g <= 5.0 * (1 + 1e-6)
     # The tightest limit binds: a ramp with less width or snow than the free optimum's.
     assert rows[0]["limit_active"] and abs(rows[0][key] - front.points[0].value) <= 1e-6
+    assert "not reached" in front.table().splitlines()[-1]
     # Where the limit does not bind, the optimum is the free one: no looser limit gains.
     free = [p.air_height for p, r in zip(front.points, rows, strict=True)
             if not r["limit_active"]]
@@ -120,11 +122,6 @@ def test_geometry_front_outputs(geometry_front, tmp_path):
         [p[key] for p in data["front"]], rel=1e-15)
 
 
-def test_a_width_too_small_is_a_solver_failure_naming_the_limit():
-    with pytest.raises(SolverError, match=r"--tradeoff width = 1 m: .*no feasible ramp"):
-        tradeoff("width=1:2:2", **SMALL)
-
-
 def test_cli_geometry_fronts_and_bad_names(tmp_path):
     unknown = run_cli("optimise", "--tradeoff", "depth=1:2:3", "--quiet")
     assert unknown.returncode == 2 and b"unknown trade-off 'depth'" in unknown.stderr
@@ -134,7 +131,9 @@ def test_cli_geometry_fronts_and_bad_names(tmp_path):
     assert twice.returncode == 2 and b"--width" in twice.stderr
     small = run_cli("optimise", "--tradeoff", "width=1:2:2", "--basis", "8", "--refine", "0",
                     "--starts", "1", "--quiet")
-    assert small.returncode == 1 and b"width" in small.stderr
+    # A width too small: exit 1, naming the limit and why no ramp holds it.
+    assert small.returncode == 1
+    assert re.search(rb"--tradeoff width = 1 m: .*no feasible ramp", small.stderr)
     assert b"Traceback" not in unknown.stderr + empty.stderr + twice.stderr + small.stderr
     out = tmp_path / "front.json"
     good = run_cli("optimise", "--tradeoff", "snow-volume=2.8:3.2:2", "--basis", "8",
