@@ -201,12 +201,11 @@ def tradeoff(text: str, **options: Any) -> Tradeoff:
     points: list[FrontPoint] = []
     for value in values:
         limit = float(value)
-        limited = {option: limit}
+        on_problem = {option: limit} if option in _PROBLEM_FIELDS else {}
         try:
             candidate = direct_candidate(
-                dataclasses.replace(problem, **{k: v for k, v in limited.items()
-                                                if k in _PROBLEM_FIELDS}),
-                dataclasses.replace(settings, **limited), progress,
+                dataclasses.replace(problem, **on_problem),
+                dataclasses.replace(settings, **{option: limit}), progress,
                 warm=(_design(points[-1].candidate),) if points else ())
         except SolverError as exc:
             unit = TRADEOFFS[name][0]
@@ -216,12 +215,9 @@ def tradeoff(text: str, **options: Any) -> Tradeoff:
         if points and point.air_height < points[-1].air_height:
             point = FrontPoint(limit, points[-1].candidate, kept_previous=True)
         points.append(point)
-    direct = settings.to_dict()
-    parameters = {**problem.to_dict(), "direct": direct, "tradeoff": text}
-    # The limit the front sets, under its key in each (max_load_g, width, snow_volume).
-    for key in (option, option + "_g"):
-        parameters.pop(key, None)
-        direct.pop(key, None)
+    parameters = {**problem.to_dict(), "direct": settings.to_dict(), "tradeoff": text}
+    # The problem's own limit is the one the front sets (max_load_g or width).
+    parameters.pop(option + "_g" if option == "max_load" else option, None)
     return Tradeoff(name, tuple(points), parameters)
 
 
