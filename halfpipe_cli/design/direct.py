@@ -7,9 +7,9 @@ at feet height H. For a given rider (CoM speed v0, mass, pumping law) the exact 
 maximised with :func:`scipy.optimize.minimize` (SLSQP) from several starts, subject to
 the lip height, the vertical lip, a normal-load limit, the CoM staying inside the
 centre of curvature with a margin (κh ≤ 1 − margin), contact (λ ≥ 0), no stall, and an
-optional largest width and snow volume (:mod:`halfpipe_cli.cross_section`). Optionally
+optional largest width and snow volume (:mod:`halfpipe_cli.design.cross_section`). Optionally
 the pumping law is optimised too: h(σ) within [h_min, h_max] with |dh/dσ| ≤ rate_limit.
-The Jacobians are exact (forward sensitivities, :mod:`halfpipe_cli.direct_gradients`, of
+The Jacobians are exact (forward sensitivities, :mod:`halfpipe_cli.design.direct_gradients`, of
 the Jacobians emitted by ``codegen/arclength_gradients.py``). The optimum is then refined
 (:meth:`DirectProblem.refine`: a break where κ jumps, then finer bases) and its estimated
 discretisation error reported.
@@ -439,7 +439,7 @@ class DirectOptions:
         Largest horizontal extent of the ramp, x(L) ≤ width (m), or ``None``.
     snow_volume
         Largest snow volume under the ramp per metre of pipe (m³/m = m², the
-        cross-section area of :mod:`halfpipe_cli.cross_section`), or ``None``.
+        cross-section area of :mod:`halfpipe_cli.design.cross_section`), or ``None``.
     starts
         Number of starts: the first is the circle, the others random (``seed``).
     seed
@@ -758,8 +758,7 @@ class DirectProblem:
 
     def _cross_section_values(self, ride: dict[str, np.ndarray]) -> list[np.ndarray]:
         """(limit − measure)/scale ≥ 0 for the width and the snow volume, when set."""
-        from halfpipe_cli import cross_section
-
+        from halfpipe_cli.design import cross_section
         limits = self._limits()
         if not limits:
             return []
@@ -768,8 +767,7 @@ class DirectProblem:
 
     def _cross_section_jacobians(self, sensitivities) -> list[np.ndarray]:
         """The exact gradients of :meth:`_cross_section_values` (columns (len(z), 1))."""
-        from halfpipe_cli import cross_section
-
+        from halfpipe_cli.design import cross_section
         limits = self._limits()
         if not limits:
             return []

@@ -10,7 +10,7 @@ The requirements (each an upper limit in the direct optimiser, with its exact gr
   the start to the lip's vertical, the cross-section area (m³/m = m²).
 
 W and S are defined and derived in ``codegen/cross_section.py`` and integrated in
-:mod:`halfpipe_cli.cross_section`.
+:mod:`halfpipe_cli.design.cross_section`.
 
 Along the front the direct method is solved at each value of the requirement in turn
 (N values from LO to HI, loosening), warm-started from the previous value's optimum,
@@ -96,9 +96,9 @@ class FrontPoint:
 
     @functools.cached_property
     def cross_section(self) -> dict[str, float]:
-        """Width and snow volume of the ramp ridden (:func:`halfpipe_cli.cross_section.
+        """Width and snow volume of the ramp ridden (:func:`halfpipe_cli.design.cross_section.
         of_ramp`)."""
-        from halfpipe_cli.cross_section import of_ramp
+        from halfpipe_cli.design.cross_section import of_ramp
 
         return of_ramp(_design(self.candidate).ramp())
 

@@ -12,12 +12,12 @@ import pytest
 import sympy as sp
 
 from codegen.cross_section import quarter_circle
-from halfpipe_cli import cross_section
-from halfpipe_cli.direct import DirectOptions, DirectProblem
-from halfpipe_cli.direct_gradients import Sensitivities
+from halfpipe_cli.design import cross_section
+from halfpipe_cli.design.direct import DirectOptions, DirectProblem
+from halfpipe_cli.design.direct_gradients import Sensitivities
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import QuarterPipe
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import QuarterPipe
 
 G = 9.81
 HEIGHT = 3.5

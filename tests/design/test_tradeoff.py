@@ -12,9 +12,9 @@ import re
 import numpy as np
 import pytest
 
-from halfpipe_cli.cross_section import of_ramp
+from halfpipe_cli.design.cross_section import of_ramp
+from halfpipe_cli.design.tradeoff import _design, parse_tradeoff, tradeoff
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.tradeoff import _design, parse_tradeoff, tradeoff
 from tests.conftest import run_cli
 
 SMALL = {"basis": 8, "refine": 0, "starts": 1}

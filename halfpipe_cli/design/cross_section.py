@@ -9,8 +9,8 @@ The definitions and the integrands are derived in ``codegen/cross_section.py``
 the horizontal distance from the start of the transition to the lip, and the snow
 under the ramp above the start's level up to the lip's vertical. This module only
 integrates them: along the direct optimiser's inner model (its quadrature, with the
-forward sensitivities of :mod:`halfpipe_cli.direct_gradients` for the gradient in the
-decision vector) and along any :class:`~halfpipe_cli.ramps.Ramp` (Gauss–Legendre on the
+forward sensitivities of :mod:`halfpipe_cli.design.direct_gradients` for the gradient in the
+decision vector) and along any :class:`~halfpipe_cli.model.ramps.Ramp` (Gauss–Legendre on the
 ramp's own check grid), which measures the ramp that is ridden.
 """
 
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.native import load_model
+from halfpipe_cli.native.build import load_model
 
 #: The emitted integrands, in the order of their outputs.
 MEASURES = ("width", "snow_volume")
@@ -45,14 +45,14 @@ def _rate_jacobian(theta: np.ndarray, rise: np.ndarray) -> np.ndarray:
 
 def along_model(model: Any, ride: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """W and S (each (k,)) of the rows of :meth:`ArcLengthRide.evaluate
-    <halfpipe_cli.direct.ArcLengthRide.evaluate>` (``ride``; the feet start at (0, 0))."""
+    <halfpipe_cli.design.direct.ArcLengthRide.evaluate>` (``ride``; the feet start at (0, 0))."""
     rates = _rates(ride["theta"], ride["y"])
     return {name: model._cumulative(rates[i], ride["length"])[:, -1, -1]
             for i, name in enumerate(MEASURES)}
 
 
 def gradients(sensitivities: Any) -> dict[str, np.ndarray]:
-    """dW/dz and dS/dz (each (len(z),)) from a :class:`~halfpipe_cli.direct_gradients.
+    """dW/dz and dS/dz (each (len(z),)) from a :class:`~halfpipe_cli.design.direct_gradients.
     Sensitivities` (values and tangents of θ and y, the length moving with z₀)."""
     v, t = sensitivities.values, sensitivities.tangents
     rates = _rates(v["theta"], v["y"])
@@ -66,7 +66,7 @@ def gradients(sensitivities: Any) -> dict[str, np.ndarray]:
 
 
 def of_ramp(ramp: Any) -> dict[str, float]:
-    """W and S of a :class:`~halfpipe_cli.ramps.Ramp` from its start to its lip, by
+    """W and S of a :class:`~halfpipe_cli.model.ramps.Ramp` from its start to its lip, by
     12-point Gauss–Legendre on each interval of its check grid (dσ = |dφ/du| du)."""
     knots = np.unique(ramp.check_grid_all())
     nodes, weights = np.polynomial.legendre.leggauss(12)
