@@ -37,7 +37,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from types import ModuleType
-from typing import TYPE_CHECKING, Union
+from typing import TYPE_CHECKING, Any, Union
 
 from halfpipe_cli.errors import InputError
 
@@ -463,9 +463,27 @@ def parse_expression(
     InputError
         For every problem, with a message ``"<what>: <problem> at column <n>; ..."``.
     """
+    try:
+        key = (text, tuple(variables), what)
+        found = _PARSED.get(key)
+    except TypeError:  # unhashable input: parsed (and refused) below
+        key, found = None, None
+    if found is not None:
+        return found
     context = _check_variables(variables, what)
     source = _check_text(text, what)
-    return _Validator(source, context, what).run()
+    expression = _Validator(source, context, what).run()
+    if key is not None:
+        if len(_PARSED) >= _PARSED_LIMIT:
+            _PARSED.clear()
+        _PARSED[key] = expression
+    return expression
+
+
+#: Validated formulas by (text, variables, what): an expression is immutable, so a formula
+#: given again (simulate called in a loop) is not parsed and validated again.
+_PARSED: dict[tuple[Any, tuple[str, ...], str], Expression] = {}
+_PARSED_LIMIT = 256
 
 
 # --------------------------------------------------------------------------------------

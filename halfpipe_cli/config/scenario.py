@@ -377,8 +377,7 @@ def load_preset(name: str) -> Scenario:
         raise InputError(f"unknown preset {name!r}{suggest(name, names)}; presets: "
                          f"{', '.join(names)}")
     text = (resources.files("halfpipe_cli.config") / "presets" / f"{name}.toml").read_text("utf-8")
-    source = f"preset {name!r}"
-    return Scenario(validate(parse_toml(text, source), source), source)
+    return _validated_scenario(text, f"preset {name!r}")
 
 
 def load_file(path: str | Path) -> Scenario:
@@ -393,7 +392,26 @@ def load_file(path: str | Path) -> Scenario:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"{source}: not UTF-8 text (byte {exc.start})") from None
-    return Scenario(validate(parse_toml(text, source), source), source)
+    return _validated_scenario(text, source)
+
+
+#: Validated scenarios by (text, source): a file or preset read again with the same text
+#: is not parsed and validated again. Small: a process rides few distinct scenarios.
+_VALIDATED: dict[tuple[str, str], dict[str, dict[str, Any]]] = {}
+_VALIDATED_LIMIT = 32
+
+
+def _validated_scenario(text: str, source: str) -> Scenario:
+    """The scenario of TOML ``text`` from ``source`` (parsed and validated once per text;
+    each call gets its own copy of the sections)."""
+    key = (text, source)
+    data = _VALIDATED.get(key)
+    if data is None:
+        data = validate(parse_toml(text, source), source)
+        if len(_VALIDATED) >= _VALIDATED_LIMIT:
+            _VALIDATED.clear()
+        _VALIDATED[key] = data
+    return Scenario({section: dict(values) for section, values in data.items()}, source)
 
 
 def resolve(preset: str | None = None, scenario_file: str | Path | None = None) -> Scenario:

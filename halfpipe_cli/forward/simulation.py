@@ -441,7 +441,29 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
     """Every kind of violation of 0 < h < 1/κ on each segment, the first of each kind
     (in :func:`check_pumping`'s order: not finite, not positive, not below 1/κ), then
     h jumping (``h-continuous``) and, with unilateral ``contact``, a kink of h that takes
-    a pull from the ramp (``h-kink-pull``)."""
+    a pull from the ramp (``h-kink-pull``).
+
+    Found once per (ramp object, law, contact): a ramp is not changed after it is built,
+    and a law is a value (equal laws give the same violations).
+    """
+    contact = Contact(contact)
+    memo = ramp.__dict__.setdefault("_pumping_violations", {})
+    try:
+        key = (pumping, contact)
+        found = memo.get(key)
+    except TypeError:  # a law that cannot be a key: checked every time
+        key, found = None, None
+    if found is None:
+        found = _pumping_violations(ramp, pumping, contact)
+        if key is not None:
+            if len(memo) >= 256:
+                memo.clear()
+            memo[key] = tuple(found)
+    return list(found)
+
+
+def _pumping_violations(ramp: Ramp, pumping: Pumping,
+                        contact: Contact) -> list[PumpingViolation]:
     found: list[PumpingViolation] = []
     grids = [ramp.check_grid(segment) for segment in range(ramp.segments)]
     lengths = np.split(ramp.arc_length(np.concatenate(grids)),  # one quadrature for all

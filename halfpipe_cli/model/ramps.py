@@ -1185,8 +1185,47 @@ def ramp_from_section(section: dict[str, Any], source: str = "[ramp]",
     """Build the ramp described by a validated ``[ramp]`` section.
 
     Messages name a key by its flag (``--x``) if it is in ``overridden`` (``"ramp.x"``),
-    else by ``source`` and the key (``"file.toml: [ramp].x"``).
+    else by ``source`` and the key (``"file.toml: [ramp].x"``). A quarter pipe or curve
+    ramp of the same section (and the same names for messages) is built once: ramps are
+    not changed after construction, and building one integrates its curvature or
+    compiles its formulas. A csv ramp is read from its file every time.
     """
+    key = _section_key(section, source, overridden)
+    found = _BUILT_RAMPS.get(key) if key is not None else None
+    if found is not None:
+        return found
+    ramp = _ramp_from_section(section, source, overridden)
+    if key is not None:
+        if len(_BUILT_RAMPS) >= _BUILT_RAMPS_LIMIT:
+            _BUILT_RAMPS.clear()
+        _BUILT_RAMPS[key] = ramp
+    return ramp
+
+
+#: Ramps built from sections, by :func:`_section_key`.
+_BUILT_RAMPS: dict[tuple, Ramp] = {}
+_BUILT_RAMPS_LIMIT = 64
+
+
+def _section_key(section: dict[str, Any], source: str, overridden: Sequence[str]
+                 ) -> tuple | None:
+    """A key of everything a section's ramp depends on, or None (not cached: a csv ramp,
+    whose file may change, or values that are not plain numbers and text)."""
+    if section.get("kind", "quarter-pipe") not in ("quarter-pipe", "superpipe", "curve"):
+        return None
+    items = []
+    for name, value in sorted(section.items()):
+        if isinstance(value, list | tuple):
+            value = tuple(value)
+        if not all(isinstance(v, int | float | str) and not isinstance(v, bool)
+                   for v in (value if isinstance(value, tuple) else (value,))):
+            return None
+        items.append((name, repr(value)))  # repr: 0.0 and -0.0, 1 and 1.0 kept apart
+    return (tuple(items), source, tuple(overridden))
+
+
+def _ramp_from_section(section: dict[str, Any], source: str,
+                       overridden: Sequence[str]) -> Ramp:
     kind = section.get("kind", "quarter-pipe")
     allowed = _KIND_KEYS[kind] | {"width"}
     extra = sorted(set(section) - allowed)

@@ -562,9 +562,34 @@ def _csrc_dirs() -> list[Path]:
 
 
 def _codegen_stamp() -> str:
+    """:func:`codegen.source_stamp`, hashed again only when a codegen source's size or
+    modification time changed (a listing and a stat per file instead of reading them)."""
     import codegen  # the package __init__ only: no SymPy
 
-    return codegen.source_stamp()
+    folder = Path(codegen.__file__).parent
+    try:
+        signature = tuple(sorted((entry.name, entry.stat().st_mtime_ns, entry.stat().st_size)
+                                 for entry in os.scandir(folder) if entry.name.endswith(".py")))
+    except OSError:
+        return codegen.source_stamp()
+    if _STAMP.get("signature") != signature:
+        _STAMP.update(signature=signature, stamp=codegen.source_stamp())
+    return str(_STAMP["stamp"])
+
+
+_STAMP: dict[str, object] = {}
+#: Loaded user functions by (kind, key, text cache file and its stat): a formula met again
+#: in this process is neither read from the text cache nor hashed again while that file
+#: stays as it was (a damaged or replaced file is read, checked and emitted again).
+_USER_FUNCTIONS: dict[tuple, NativeFunction] = {}
+
+
+def _file_signature(path: Path) -> tuple[int, int, int] | None:
+    try:
+        about = path.stat()
+    except OSError:
+        return None
+    return (about.st_ino, about.st_mtime_ns, about.st_size)
 
 
 def user_function(kind: str, key: str, build_functions) -> NativeFunction:
@@ -583,6 +608,21 @@ def user_function(kind: str, key: str, build_functions) -> NativeFunction:
     name = f"{kind}_{key[:16]}"
     module = f"hp_user_{name}"
     text_cache = cache_dir() / "sources" / f"{module}-{_codegen_stamp()[:16]}.json"
+    memo_key = (kind, key, str(text_cache), _file_signature(text_cache))
+    found = _USER_FUNCTIONS.get(memo_key)
+    if found is not None:
+        return found
+    function = _user_function(name, module, text_cache, build_functions)
+    # Keyed by the file as it is now (after a write, its new signature).
+    if len(_USER_FUNCTIONS) >= 256:
+        _USER_FUNCTIONS.clear()
+    _USER_FUNCTIONS[(kind, key, str(text_cache), _file_signature(text_cache))] = function
+    return function
+
+
+def _user_function(name: str, module: str, text_cache: Path, build_functions
+                   ) -> NativeFunction:
+    """:func:`user_function` from its text cache (emitted again if missing or damaged)."""
     cached = _read_text_cache(text_cache, module, name)
     if cached is None:
         from codegen.emit import standalone_files
