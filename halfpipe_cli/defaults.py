@@ -37,9 +37,11 @@ CONTACT = "unilateral"
 #: The pumping strategy of a scenario without a ``[pumping]`` section.
 PUMPING = "none"
 
-#: The integrator (``scipy`` or ``native``), scipy's method, the tolerances, the largest
-#: step (s; ``inf``: none beyond what the events need) and the time limit (s).
-INTEGRATOR = "scipy"
+#: The integrator (``native``: the compiled DOP853; ``scipy``: solve_ivp, the cross-check,
+#: also taken when a scipy method other than DOP853 is named), scipy's method, the
+#: tolerances, the largest step (s; ``inf``: none beyond what the events need) and the
+#: time limit (s).
+INTEGRATOR = "native"
 METHOD = "DOP853"
 RTOL = 1e-10
 ATOL = 1e-12

@@ -316,7 +316,8 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="unilateral (default): lambda < 0 ends the ride; bilateral: the ramp "
                    "may pull.")
 @click.option("--integrator", type=click.Choice(["scipy", "native"]),
-              help="scipy solve_ivp (default) or the compiled DOP853.")
+              help="native: the compiled DOP853 (default); scipy: solve_ivp, the "
+                   "cross-check (also chosen by a --method other than DOP853).")
 @click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
                                              "LSODA"]),
               help="scipy method (default DOP853).")

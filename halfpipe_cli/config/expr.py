@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ast
 import difflib
+import functools
 import hashlib
 import keyword
 import math
@@ -309,7 +310,7 @@ class Expression:
     def __str__(self) -> str:
         return self.text
 
-    @property
+    @functools.cached_property
     def smooth(self) -> bool:
         """Whether the formula is smooth wherever it is finite, from its form alone: only
         +, −, ×, /, integer powers and smooth functions. False means only *maybe* not:

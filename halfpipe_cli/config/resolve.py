@@ -242,6 +242,9 @@ class SolverOptions:
     max_step: float = defaults.MAX_STEP
     t_max: float = defaults.T_MAX
     given: Any = field(default=None, compare=False, repr=False)
+    #: Whether the integrator was named (a flag, the scenario or an object); if not, a
+    #: ramp of more segments than the native integrator takes is ridden by scipy.
+    stated: bool = field(default=False, compare=False, repr=False)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, given: Any = None,
@@ -252,24 +255,30 @@ class SolverOptions:
         t_max = solver.get("t_max", defaults.T_MAX)
         if given is not None and not isinstance(given, str):
             return cls(given.name, given.method, given.rtol, given.atol, given.max_step,
-                       t_max, given)
-        name = solver.get("integrator", defaults.INTEGRATOR)
+                       t_max, given, stated=True)
         method = solver.get("method", defaults.METHOD)
+        name = solver.get("integrator")
+        stated = name is not None
+        if name is None:  # another scipy method named: scipy it is
+            name = "scipy" if method != defaults.METHOD else defaults.INTEGRATOR
         if check and name == "native" and method != defaults.METHOD:
             raise InputError(f"--method {method}: the native integrator is DOP853 only (use "
                              "--integrator scipy for other methods)")
         return cls(name, method, solver.get("rtol", defaults.RTOL),
                    solver.get("atol", defaults.ATOL),
-                   solver.get("max_step", defaults.MAX_STEP), t_max)
+                   solver.get("max_step", defaults.MAX_STEP), t_max, stated=stated)
 
-    def build(self):
-        """The integrator object."""
-        from halfpipe_cli.forward.ride import NativeIntegrator, ScipyIntegrator
+    def build(self, ramp: Any = None):
+        """The integrator object (for ``ramp``: the default native one becomes scipy's
+        DOP853 for a ramp of more segments than it takes)."""
+        from halfpipe_cli.forward.ride import NativeIntegrator, ScipyIntegrator, default_integrator
 
         if self.given is not None:
             return self.given
         steps = {"rtol": self.rtol, "atol": self.atol, "max_step": self.max_step}
         if self.integrator == "native":
+            if not self.stated and ramp is not None:
+                return default_integrator(ramp, **steps)
             return NativeIntegrator(**steps)
         return ScipyIntegrator(method=self.method, **steps)
 
@@ -351,7 +360,8 @@ class RideSpec:
                      for name in self.model_names)
 
     def integrator(self):
-        return self.solver.build()
+        """The integrator object for this specification's ramp."""
+        return self.solver.build(self.ramp)
 
     def require_v0(self) -> float:
         if self.v0 is None:

@@ -12,7 +12,9 @@ Presets live in ``halfpipe_cli/config/presets/NAME.toml``; ``default`` is used w
 from __future__ import annotations
 
 import difflib
+import functools
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -356,8 +358,29 @@ class Scenario:
 
 def preset_names() -> list[str]:
     """Names of the presets shipped with the package."""
+    folder = _presets_folder()
+    try:
+        stamp = os.stat(folder).st_mtime_ns if isinstance(folder, Path) else None
+    except OSError:
+        stamp = None
+    if stamp is None or _PRESET_NAMES.get("stamp") != stamp:
+        names = sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+        if stamp is None:
+            return names
+        _PRESET_NAMES.update(stamp=stamp, names=names)
+    return list(_PRESET_NAMES["names"])
+
+
+#: The preset names with the modification time of their folder (listed again when a
+#: preset is added or removed).
+_PRESET_NAMES: dict[str, Any] = {}
+
+
+@functools.cache
+def _presets_folder():
+    """The presets' folder (a Path for an installed or source tree package)."""
     folder = resources.files("halfpipe_cli.config") / "presets"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return Path(str(folder)) if Path(str(folder)).is_dir() else folder
 
 
 def parse_toml(text: str, source: str) -> dict[str, Any]:
@@ -376,8 +399,27 @@ def load_preset(name: str) -> Scenario:
     if name not in names:
         raise InputError(f"unknown preset {name!r}{suggest(name, names)}; presets: "
                          f"{', '.join(names)}")
-    text = (resources.files("halfpipe_cli.config") / "presets" / f"{name}.toml").read_text("utf-8")
-    return _validated_scenario(text, f"preset {name!r}")
+    return _validated_scenario(_preset_text(name), f"preset {name!r}")
+
+
+#: Preset texts with their file's (inode, modification time, size): read again when changed.
+_PRESET_TEXTS: dict[str, tuple[Any, str]] = {}
+
+
+def _preset_text(name: str) -> str:
+    path = _presets_folder() / f"{name}.toml"
+    try:
+        about = os.stat(path) if isinstance(path, Path) else None
+    except OSError:
+        about = None
+    signature = None if about is None else (about.st_ino, about.st_mtime_ns, about.st_size)
+    found = _PRESET_TEXTS.get(name)
+    if signature is not None and found is not None and found[0] == signature:
+        return found[1]
+    text = path.read_text("utf-8")
+    if signature is not None:
+        _PRESET_TEXTS[name] = (signature, text)
+    return text
 
 
 def load_file(path: str | Path) -> Scenario:

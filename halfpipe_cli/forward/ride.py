@@ -19,6 +19,7 @@ from __future__ import annotations
 import enum
 import functools
 import math
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -200,6 +201,16 @@ class NativeIntegrator:
 
 
 Integrator = ScipyIntegrator | NativeIntegrator
+
+
+def default_integrator(ramp: Ramp, *, rtol: float = defaults.RTOL, atol: float = defaults.ATOL,
+                       max_step: float = defaults.MAX_STEP) -> Integrator:
+    """The integrator of a ride that names none: the compiled DOP853, or scipy's DOP853
+    (at the same tolerances) for a ramp of more segments than the compiled one takes (a
+    spline through more than about a thousand surveyed points)."""
+    if ramp.segments > native_segment_limit():
+        return ScipyIntegrator(rtol=rtol, atol=atol, max_step=max_step)
+    return NativeIntegrator(rtol=rtol, atol=atol, max_step=max_step)
 
 
 def native_segment_limit() -> int:
@@ -440,8 +451,9 @@ def pad_state(y: np.ndarray) -> np.ndarray:
     y = np.asarray(y, dtype=float)
     if y.shape[-1] == NSTATE:
         return np.ascontiguousarray(y)
-    pad = [(0, 0)] * (y.ndim - 1) + [(0, NSTATE - y.shape[-1])]
-    return np.ascontiguousarray(np.pad(y, pad))
+    padded = np.zeros((*y.shape[:-1], NSTATE))
+    padded[..., :y.shape[-1]] = y
+    return padded
 
 
 def _step_ends(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -537,9 +549,13 @@ def sample_times(t_end: float) -> np.ndarray:
 
 def _sorted_points(t: list[np.ndarray], y: list[np.ndarray], segment: list[np.ndarray]):
     times = np.concatenate(t)
-    states = np.concatenate([pad_state(np.asarray(v, dtype=float).reshape(len(tv), -1))
-                             if len(tv) else np.empty((0, NSTATE))
-                             for tv, v in zip(t, y)]).reshape(-1, NSTATE)
+    states = np.zeros((len(times), NSTATE))
+    row = 0
+    for tv, v in zip(t, y):
+        if len(tv):
+            block = np.asarray(v, dtype=float).reshape(len(tv), -1)
+            states[row:row + len(tv), :block.shape[1]] = block
+            row += len(tv)
     segments = np.concatenate(segment).astype(np.int32)
     order = np.lexsort((segments, times))
     times, states, segments = times[order], states[order], segments[order]
@@ -848,10 +864,73 @@ def _native_call(ride: NativeRide, options: NativeIntegrator, t_max: float, cont
     return status, result, record, record_t, record_y, samples, sample_y
 
 
+#: Steps whose dense outputs a native ride keeps for its output samples; a ride of more
+#: steps is ridden a second time with the samples instead.
+DENSE_CAPACITY = 4096
+
+
+class _Scratch(threading.local):
+    """The buffers of a native ride, one set per thread and state size, kept between rides:
+    fresh ones cost their page faults again on every ride. What a ride returns is copied
+    out of them (``_sorted_points``, ``np.array``) before the next ride reuses them."""
+
+    def __init__(self) -> None:
+        self.sets: dict[tuple[int, int], dict[str, Any]] = {}
+
+    def get(self, ffi, lib, dimension: int) -> dict[str, Any]:
+        key = (dimension, DENSE_CAPACITY)
+        found = self.sets.get(key)
+        if found is None:
+            record_t = np.empty(RECORD_CAPACITY)
+            record_y = np.empty((RECORD_CAPACITY, dimension))
+            record = ffi.new("hp_ode_record *")
+            record.t = ffi.from_buffer("double[]", record_t)
+            record.y = ffi.from_buffer("double[]", record_y)
+            record.capacity = RECORD_CAPACITY
+            rows = np.empty((DENSE_CAPACITY, int(lib.HP_RIDE_DENSE_COLS)))
+            dense = ffi.new("hp_ride_dense_record *")
+            dense.rows = ffi.from_buffer("double[]", rows)
+            dense.capacity = DENSE_CAPACITY
+            found = self.sets[key] = {
+                "record_t": record_t, "record_y": record_y, "record": record, "rows": rows,
+                "dense": dense, "result": ffi.new("hp_ride_result *"),
+                "keep": (record.t, record.y, dense.rows)}
+        return found
+
+
+_SCRATCH = _Scratch()
+
+
+def _native_dense_call(ride: NativeRide, options: NativeIntegrator, t_max: float,
+                       contact: Contact):
+    """One ``hp_ride_run_dense``: the ride with its step ends recorded and every step's
+    dense output kept for the samples (in this thread's scratch buffers)."""
+    ffi, lib = ride.ffi, ride.lib
+    opt = native_options(ffi, options, t_max, contact)
+    scratch = _SCRATCH.get(ffi, lib, ride.dimension)
+    result, record, dense = scratch["result"], scratch["record"], scratch["dense"]
+    status = lib.hp_ride_run_dense(ride.struct, opt, result, record, dense)
+    return status, result, record, scratch["record_t"], scratch["record_y"], dense
+
+
+def _dense_samples(ride: NativeRide, dense, grid: np.ndarray, nsegments: int):
+    """The samples at ``grid`` from a dense record, and where each segment's start (None:
+    the record is incomplete)."""
+    ffi = ride.ffi
+    sample_y = np.empty((len(grid), ride.dimension))
+    starts = np.empty(nsegments, dtype=f"i{ffi.sizeof('long')}")
+    filled = ride.lib.hp_ride_dense_samples(
+        dense, ride.dimension, len(grid), ffi.from_buffer("double[]", grid),
+        ffi.from_buffer("double[]", sample_y), nsegments, ffi.from_buffer("long[]", starts))
+    if filled < 0:
+        return None
+    return sample_y, [int(v) for v in starts] + [int(filled)]
+
+
 def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
                 contact: Contact) -> RawRide:
-    status, result, record, record_t, record_y, _, _ = _native_call(ride, options, t_max,
-                                                                    contact, None)
+    status, result, record, record_t, record_y, dense = _native_dense_call(
+        ride, options, t_max, contact)
     y_end = np.array(list(result.y))
     if status < 0:
         outcome = Outcome.from_status(status)
@@ -870,14 +949,14 @@ def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
                           "tolerances or lower t_max")
     t_end = float(result.t)
     grid = sample_times(t_end)
-    _, result2, record2, record_t2, record_y2, samples, sample_y = _native_call(
-        ride, options, t_max, contact, grid)
-    if int(result2.status) != status or float(result2.t) != t_end:
-        raise SolverError("the native integrator is not deterministic (a second run with "
-                          "output samples ended elsewhere)")
     nseg = int(result.nsegments)
+    from_dense = _dense_samples(ride, dense, grid, nseg)
+    if from_dense is not None:
+        sample_y, sample_start = from_dense
+    else:
+        sample_y, sample_start = _samples_by_riding_again(ride, options, t_max, contact,
+                                                          grid, status, t_end)
     record_start = [int(result.record_start[k]) for k in range(nseg)] + [int(record.count)]
-    sample_start = [int(result2.sample_start[k]) for k in range(nseg)] + [int(samples.filled)]
     ts, ys, ss = [], [], []
     for k in range(nseg):
         a, b = record_start[k], record_start[k + 1]
@@ -902,3 +981,15 @@ def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
     peak = (float(result.peak_lambda), float(result.t_peak)) if result.have_peak else None
     return RawRide(outcome, t_end, y_end, int(result.segment), left, junctions, t, states,
                    segments, statistics, peak)
+
+
+def _samples_by_riding_again(ride: NativeRide, options: NativeIntegrator, t_max: float,
+                             contact: Contact, grid: np.ndarray, status: int, t_end: float):
+    """The samples at ``grid`` by a second ride that fills them (a ride of more steps
+    than the dense record holds): its samples and where each segment's start."""
+    _, result, _, _, _, samples, sample_y = _native_call(ride, options, t_max, contact, grid)
+    if int(result.status) != status or float(result.t) != t_end:
+        raise SolverError("the native integrator is not deterministic (a second run with "
+                          "output samples ended elsewhere)")
+    nseg = int(result.nsegments)
+    return sample_y, [int(result.sample_start[k]) for k in range(nseg)] + [int(samples.filled)]

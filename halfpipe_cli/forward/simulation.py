@@ -37,7 +37,7 @@ from halfpipe_cli.forward.ride import (
     Outcome,
     PaperModel,
     RawRide,
-    ScipyIntegrator,
+    default_integrator,
 )
 from halfpipe_cli.forward.summary import apex_above, closed_flight_time, end_numbers
 from halfpipe_cli.model.pumping import Pumping
@@ -595,8 +595,9 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     v0, mass, g
         CoM speed at the start (m/s), rider mass (kg), gravity (m/s²).
     integrator
-        :class:`~halfpipe_cli.forward.ride.ScipyIntegrator` (default) or
-        :class:`~halfpipe_cli.forward.ride.NativeIntegrator`.
+        :class:`~halfpipe_cli.forward.ride.NativeIntegrator` (default; scipy's for a ramp
+        of more segments than it takes) or
+        :class:`~halfpipe_cli.forward.ride.ScipyIntegrator` (the cross-check).
     contact
         ``unilateral`` (leaving the ramp ends the ride) or ``bilateral``.
     t_max
@@ -620,7 +621,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
             raise InputError(f"expected a finite number > 0, got {value!r}", parameter=name)
     model = _model_object(model, ramp)
-    integrator = integrator or ScipyIntegrator()
+    integrator = integrator or default_integrator(ramp)
     contact = Contact(contact)
     limits = limits or RiderLimits()
     if check:
@@ -1093,8 +1094,11 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
     contact
         ``unilateral`` (default; leaving the ramp ends the ride) or ``bilateral``.
     integrator, method, rtol, atol, max_step, t_max
-        ``scipy`` (default; ``method`` as solve_ivp, default DOP853) or ``native``
-        (compiled DOP853); tolerances, largest step (s) and time limit (s).
+        ``native`` (default: the compiled DOP853) or ``scipy`` (solve_ivp, the
+        cross-check; ``method`` as solve_ivp, default DOP853: naming another method
+        without an integrator chooses scipy); tolerances, largest step (s) and time
+        limit (s). A ramp of more segments than the native integrator takes is ridden by
+        scipy unless ``integrator`` names one.
     h_range, max_load_warning
         What a rider can do (default 0.3 to 1.3 m of CoM height, 8 g; ``[rider]``
         ``h_range``, ``max_load_warning``): a ride beyond it gets a warning.

@@ -561,23 +561,16 @@ def _csrc_dirs() -> list[Path]:
 # --- modules for user expressions -----------------------------------------------------
 
 
+@functools.cache
 def _codegen_stamp() -> str:
-    """:func:`codegen.source_stamp`, hashed again only when a codegen source's size or
-    modification time changed (a listing and a stat per file instead of reading them)."""
+    """:func:`codegen.source_stamp`, hashed once per process: the codegen that emits a
+    user formula's C does not change under a running process (the main module, built
+    from its output, is loaded once per process too)."""
     import codegen  # the package __init__ only: no SymPy
 
-    folder = Path(codegen.__file__).parent
-    try:
-        signature = tuple(sorted((entry.name, entry.stat().st_mtime_ns, entry.stat().st_size)
-                                 for entry in os.scandir(folder) if entry.name.endswith(".py")))
-    except OSError:
-        return codegen.source_stamp()
-    if _STAMP.get("signature") != signature:
-        _STAMP.update(signature=signature, stamp=codegen.source_stamp())
-    return str(_STAMP["stamp"])
+    return codegen.source_stamp()
 
 
-_STAMP: dict[str, object] = {}
 #: Loaded user functions by (kind, key, text cache file and its stat): a formula met again
 #: in this process is neither read from the text cache nor hashed again while that file
 #: stays as it was (a damaged or replaced file is read, checked and emitted again).

@@ -72,22 +72,30 @@ def _optimise(**options: Any) -> Callable[[], dict[str, Any]]:
 
 
 #: name -> (how to compute it, relative tolerance). Rides are pinned to 1e-10; the
-#: optimisers' iterates amplify rounding, so their results are pinned more loosely.
+#: optimisers' iterates amplify rounding, so their results are pinned more loosely. The
+#: simulate cases were recorded with scipy's solve_ivp, the default then, and name it;
+#: ``simulate/default/native`` pins the compiled integrator (the default since).
 CASES: dict[str, tuple[Callable[[], dict[str, Any]], float]] = {
-    "simulate/default/both": (_simulate(model="both"), 1e-10),
-    "simulate/paper/both": (_simulate(preset="paper", model="both"), 1e-10),
-    "simulate/superpipe/both": (_simulate(preset="superpipe", model="both"), 1e-10),
+    "simulate/default/both": (_simulate(model="both", integrator="scipy"), 1e-10),
+    "simulate/paper/both": (_simulate(preset="paper", model="both", integrator="scipy"),
+                            1e-10),
+    "simulate/superpipe/both": (_simulate(preset="superpipe", model="both",
+                                          integrator="scipy"), 1e-10),
     "simulate/default/native": (_simulate(model="both", integrator="native"), 1e-10),
     "simulate/quarter-pipe/both": (_simulate(ramp="quarter-pipe", radius=4.0, vert=0.3, v0=10.0,
                                              pump="stand-up", pump_params={"y2": 3.5},
-                                             model="both"), 1e-10),
+                                             model="both", integrator="scipy"), 1e-10),
     "simulate/quarter-pipe-blend/both": (_simulate(ramp="quarter-pipe", radius=3.5, vert=0.5,
-                                                   blend=0.5, model="both"), 1e-10),
-    "simulate/thrown-off/both": (_simulate(h="0.7 + 0.3*tanh(y - 1.5)", model="both"), 1e-10),
+                                                   blend=0.5, model="both",
+                                                   integrator="scipy"), 1e-10),
+    "simulate/thrown-off/both": (_simulate(h="0.7 + 0.3*tanh(y - 1.5)", model="both",
+                                          integrator="scipy"), 1e-10),
     "simulate/curve/both": (_simulate(ramp="curve", x="u", y="u**2/4", u_range="0,3", v0=8.0,
-                                      pump="none", origin="0,2", model="both"), 1e-10),
+                                      pump="none", origin="0,2", model="both",
+                                      integrator="scipy"), 1e-10),
     "simulate/csv/both": (_simulate(ramp="csv", path=str(SURVEY), smoothing=0.01, v0=9.0,
-                                    origin="0,3.5", model="both"), 1e-10),
+                                    origin="0,3.5", model="both", integrator="scipy"),
+                          1e-10),
     "sweep/radius-v0": (_sweep(grid_axes=["radius=3:4:3", "v0=8,10"]), 1e-10),
     "sweep/g-mass-h2": (_sweep(grid_axes=["g=3.71,9.81", "mass=50,90", "h2=0.9,1.1"]), 1e-10),
     "derive/paper": (_derive(preset="paper"), 1e-10),

@@ -209,11 +209,11 @@ int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out)
     c = ramp->coef + (size_t)piece * (size_t)(ncomp * stride);
     t = u - ramp->breaks[piece];
     if (ramp->kind == HP_RAMP_ARC_LENGTH) {
-        poly_eval(c, ramp->degree, t, d0);
-        poly_eval(c + stride, ramp->degree, t, d1);
-        poly_eval(c + 2 * stride, ramp->degree, t, d2);
-        out->x = d1[0];
-        out->y = d2[0];
+        /* theta with two derivatives, x and y values only: the recurrences of poly_eval
+         * (the same bits) without the derivatives nothing reads. */
+        poly_eval2(c, ramp->degree, t, d0);
+        out->x = poly_value(c + stride, ramp->degree, t);
+        out->y = poly_value(c + 2 * stride, ramp->degree, t);
         out->theta = d0[0];
         out->kappa = d0[1];
         out->kappa_s = d0[2];
@@ -848,6 +848,7 @@ typedef struct {
     int track_peak;             /* hp_ride_options.track_peak */
     peak_tracker peak;
     int dim;                    /* hp_ride_dimension: values hp_dop853 integrates */
+    hp_ride_dense_record *dense;  /* hp_ride_run_dense: every step's dense output; or NULL */
 } ride_ctx;
 
 static const ride_fast *ctx_point(ride_ctx *c, double t, const double *y)
@@ -933,10 +934,109 @@ static int dop853_step_interp(const void *source, ride_interp *out)
     return hp_dop853_step_dense(step, &out->dense);
 }
 
-/* After each accepted step: the peak rule at its end. */
+/* The next row of a dense record (NULL, and overflow set, when it is full). */
+static double *dense_row(hp_ride_dense_record *rec)
+{
+    double *row;
+    if (rec->overflow || rec->count >= rec->capacity) {
+        rec->overflow = 1;
+        return NULL;
+    }
+    row = rec->rows + rec->count * HP_RIDE_DENSE_COLS;
+    rec->count++;
+    return row;
+}
+
+/* A segment's start in a dense record: where hp_ride_run begins its samples. */
+static void dense_record_start(hp_ride_dense_record *rec, int segment, double t0)
+{
+    double *row = dense_row(rec);
+    if (row == NULL)
+        return;
+    memset(row, 0, HP_RIDE_DENSE_COLS * sizeof(double));
+    row[1] = segment;
+    row[2] = t0;
+}
+
+/* One accepted step's dense output in a dense record (built if not already). */
+static void dense_record_step(hp_ride_dense_record *rec, int segment, const hp_ode_step *step)
+{
+    hp_dop853_dense d;
+    double *row;
+    int k;
+    if (rec->overflow)
+        return;
+    if (hp_dop853_step_dense(step, &d) != 0 || d.n > HP_RIDE_NSTATE) {
+        rec->overflow = 1;
+        return;
+    }
+    row = dense_row(rec);
+    if (row == NULL)
+        return;
+    memset(row, 0, HP_RIDE_DENSE_COLS * sizeof(double));
+    row[0] = d.n;
+    row[1] = segment;
+    row[2] = step->t_end;
+    row[3] = d.t_old;
+    row[4] = d.t;
+    row[5] = d.h;
+    memcpy(row + 6, d.y_old, (size_t)d.n * sizeof(double));
+    for (k = 0; k < 7; k++)
+        memcpy(row + 6 + HP_RIDE_NSTATE * (k + 1), d.F[k], (size_t)d.n * sizeof(double));
+}
+
+long hp_ride_dense_samples(const hp_ride_dense_record *dense, int dim, long count,
+                           const double *t, double *y, int nsegments, long *sample_start)
+{
+    long next = 0, r;
+    int k;
+    if (dense == NULL || dense->overflow || nsegments < 1 || nsegments > HP_RIDE_MAX_SEGMENTS)
+        return -1;
+    for (k = 0; k < nsegments; k++)
+        sample_start[k] = -1;
+    for (r = 0; r < dense->count; r++) {
+        const double *row = dense->rows + r * HP_RIDE_DENSE_COLS;
+        int n = (int)row[0], segment = (int)row[1];
+        double t_upto = row[2];
+        if (segment < 0 || segment >= nsegments)
+            return -1;
+        if (n == 0) {  /* as hp_ride_run at a segment start: skip samples at its time */
+            while (next < count && t[next] <= t_upto && segment > 0)
+                next++;
+            sample_start[segment] = next;
+            continue;
+        }
+        if (n != dim)
+            return -1;
+        if (next < count && t[next] - t_upto <= 0.0) {  /* dp_fill_samples */
+            hp_dop853_dense d;
+            memset(&d, 0, sizeof d);
+            d.n = n;
+            d.t_old = row[3];
+            d.t = row[4];
+            d.h = row[5];
+            memcpy(d.y_old, row + 6, (size_t)n * sizeof(double));
+            for (k = 0; k < 7; k++)
+                memcpy(d.F[k], row + 6 + HP_RIDE_NSTATE * (k + 1), (size_t)n * sizeof(double));
+            while (next < count && t[next] - t_upto <= 0.0) {
+                hp_dop853_dense_eval(&d, t[next], y + next * dim);
+                next++;
+            }
+        }
+    }
+    for (k = 0; k < nsegments; k++)  /* a ride that ended at a segment's start */
+        if (sample_start[k] < 0)
+            sample_start[k] = next;
+    return next;
+}
+
+/* After each accepted step: its dense output (hp_ride_run_dense), the peak rule at its
+ * end. */
 static void ctx_on_step(void *ctx, const hp_ode_step *step)
 {
     ride_ctx *c = (ride_ctx *)ctx;
+    if (c->dense != NULL)
+        dense_record_step(c->dense, c->segment, step);
     if (!c->track_peak)
         return;
     peak_step(&c->peak, c->ride, c->segment, step->t_end,
@@ -965,8 +1065,29 @@ static int ride_fault(hp_ride_result *res, int status, int segment, double t, co
     return status;
 }
 
+static int ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
+                    hp_ode_record *record, hp_ode_samples *samples,
+                    hp_ride_dense_record *dense);
+
 int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
                 hp_ode_record *record, hp_ode_samples *samples)
+{
+    return ride_run(ride, opt, res, record, samples, NULL);
+}
+
+int hp_ride_run_dense(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
+                      hp_ode_record *record, hp_ride_dense_record *dense)
+{
+    if (dense != NULL) {
+        dense->count = 0;
+        dense->overflow = dense->rows == NULL || dense->capacity < 0;
+    }
+    return ride_run(ride, opt, res, record, NULL, dense);
+}
+
+static int ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
+                    hp_ode_record *record, hp_ode_samples *samples,
+                    hp_ride_dense_record *dense)
 {
     double t0 = 0.0, y[HP_RIDE_NSTATE];
     int segment = 0, nsegments, rc, dim = hp_ride_dimension(ride);
@@ -1017,6 +1138,7 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
     ctx.dim = dim;
     ctx.track_peak = opt->track_peak != 0;
     ctx.peak.peak_segment = -1;
+    ctx.dense = dense;
 
     for (;;) {
         double lo, hi, values[HP_RIDE_NEVENTS];
@@ -1091,12 +1213,14 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
             sub_samples.filled = 0;
             extras.samples = &sub_samples;
         }
+        if (dense != NULL)
+            dense_record_start(dense, segment, t0);
         log.index = log_index;
         log.t = log_t;
         log.y = log_y;
         log.capacity = 8;
         extras.event_log = &log;
-        if (ctx.track_peak)
+        if (ctx.track_peak || dense != NULL)
             extras.on_step = ctx_on_step;
 
         segment_ode = opt->ode;

@@ -284,6 +284,33 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
 int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
                 hp_ode_record *record, hp_ode_samples *samples);
 
+/* The dense outputs of a ride's accepted steps, kept by hp_ride_run_dense so that output
+ * samples can be taken once the end of the ride is known (hp_ride_dense_samples) instead
+ * of riding it again with them.  Row layout (HP_RIDE_DENSE_COLS doubles): n (0: the start
+ * of a segment; else the step's dense output of n values), segment, t_upto (a step's end,
+ * or the time of the event that ended the ride on it; a segment's start time), t_old, t,
+ * h, y_old[HP_RIDE_NSTATE], F[7][HP_RIDE_NSTATE] (hp_dop853_dense). */
+#define HP_RIDE_DENSE_COLS 70
+typedef struct {
+    double *rows;       /* capacity rows of HP_RIDE_DENSE_COLS */
+    long capacity;
+    long count;         /* out: rows written */
+    int overflow;       /* out: 1 if rows did not fit or a dense output failed: the rows
+                         * are incomplete (ride again with samples) */
+} hp_ride_dense_record;
+
+/* hp_ride_run without samples, keeping the dense output of every accepted step in
+ * dense (3 rhs evaluations a step, counted in nfev; the integration is the same). */
+int hp_ride_run_dense(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result *res,
+                      hp_ode_record *record, hp_ride_dense_record *dense);
+
+/* The samples at times t (count, increasing, within the ride) that hp_ride_run would have
+ * filled, from the rows of hp_ride_run_dense, bit for bit: y (count*dim values) and, per
+ * segment (nsegments of the ride), the index of its first sample.  Returns how many were
+ * filled, or -1 if the record is incomplete. */
+long hp_ride_dense_samples(const hp_ride_dense_record *dense, int dim, long count,
+                           const double *t, double *y, int nsegments, long *sample_start);
+
 /* ---- The flight after the lip -------------------------------------------- */
 
 /* Flight with drag from the CoM's state at the end of a ride (segment, y: the lip),
