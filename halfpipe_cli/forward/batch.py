@@ -16,7 +16,7 @@ load (located on the dense output), pumping work, energy drift and the loss of c
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,6 +56,18 @@ def fault_message(row: Sequence[float], lib, ffi) -> str:
     what = fault_text(outcome, int(row[int(lib.HP_SUM_SINGULAR_REASON)]),
                       ffi.string(lib.hp_ode_status_message(code)).decode())
     return f"{what}; last good time t = {row[int(lib.HP_SUM_T_END)]:.6g} s"
+
+
+def _summary_columns(lib) -> dict[str, int]:
+    """The ``HP_SUM_*`` column of each name of :data:`_RAW` (read once per module)."""
+    found = _COLUMNS.get(id(lib))
+    if found is None or found[0] is not lib:
+        found = _COLUMNS[id(lib)] = (lib, {name: int(getattr(lib, f"HP_SUM_{name}"))
+                                           for name in _RAW})
+    return found[1]
+
+
+_COLUMNS: dict[int, tuple[Any, dict[str, int]]] = {}
 
 
 @dataclass(frozen=True)
@@ -114,14 +126,14 @@ class SummaryTable:
                  v0: np.ndarray, lip_height: np.ndarray, incline: np.ndarray | None = None,
                  axial_speed_start: np.ndarray | None = None) -> None:
         self.raw = raw
-        c = {name: int(getattr(lib, f"HP_SUM_{name}")) for name in _RAW}
+        c = _summary_columns(lib)
         status = raw[:, c["STATUS"]].astype(int)
         self.status = status
         self.outcome = [Outcome.from_status(s) for s in status.tolist()]
         fault = status < 0
         #: What went wrong, for each faulted ride ("" for the others).
-        self.error = [fault_message(row, lib, ffi) if bad else ""
-                      for row, bad in zip(raw, fault)]
+        self.error = ([fault_message(row, lib, ffi) if bad else ""
+                       for row, bad in zip(raw, fault)] if fault.any() else [""] * len(raw))
         self.reached_lip = status == 1
         self.time_to_lip = np.where(self.reached_lip, raw[:, c["T_END"]], np.nan)
         numbers = end_numbers(
@@ -182,9 +194,71 @@ class SummaryTable:
             return [int(v) for v in values]
         return [None if math.isnan(v) else v for v in values.tolist()]
 
+    def value(self, name: str, i: int) -> Any:
+        """Row ``i`` of one column as :meth:`column` gives it (outcomes as strings)."""
+        values = getattr(self, name)
+        if name == "outcome":
+            return values[i].value
+        if isinstance(values, list):
+            return values[i]
+        if values.dtype == bool:
+            return bool(values[i])
+        if values.dtype.kind in "iu":
+            return int(values[i])
+        number = values[i].item()
+        return None if math.isnan(number) else number
+
     def summary(self, i: int) -> RideSummary:
-        return RideSummary(**{name: self.column(name)[i] if name != "outcome"
+        return RideSummary(**{name: self.value(name, i) if name != "outcome"
                               else self.outcome[i] for name in SUMMARY_COLUMNS})
+
+
+def row_summary(row: Sequence[float], c: Mapping[str, int], *, mass: float, g: float,
+                v0: float, lip_height: float, incline: float,
+                axial_speed_start: float) -> RideSummary:
+    """The summary of one ride that did not fault, from its ``HP_SUM_*`` row: the numbers
+    of :class:`SummaryTable` (and :func:`~halfpipe_cli.forward.summary.end_numbers`) in
+    the same operations on floats, bit for bit (tested), for a single ride, where a table's
+    NumPy calls cost as much as the ride."""
+    outcome = Outcome.from_status(int(row[c["STATUS"]]))
+    reached, stalled = outcome is Outcome.LIP, outcome is Outcome.STALLED
+    vx = 0.0 if stalled else row[c["COM_VX"]]
+    vy = 0.0 if stalled else row[c["COM_VY"]]
+    g_section = g * float(np.cos(incline))
+    kinetic_start = 0.5 * (v0 * v0) + 0.5 * (axial_speed_start * axial_speed_start)
+    losses = row[c["WORK_FRICTION"]] + row[c["WORK_DRAG"]]
+    work = row[c["WORK"]]
+    exit_speed = math.hypot(vx, vy)
+    rise = float(np.maximum(vy, 0.0))  # NumPy's maximum, as the table (its zero's sign)
+    air_height: float | None = ((row[c["COM_Y"]] - lip_height)
+                                + (rise * rise) / (2 * g_section))
+    apex = row[c["APEX"]] if reached else math.nan
+    integrated = reached and math.isfinite(apex)
+    if integrated:
+        air_height = row[c["COM_Y"]] - lip_height + apex
+    if outcome is Outcome.TIME_LIMIT:
+        air_height = None
+    flight: tuple[float | None, float | None, float | None] = (None, None, None)
+    if integrated:
+        flight = (row[c["AIR_TIME"]], row[c["LANDING_SPEED"]], row[c["AIR_DISTANCE"]])
+    elif reached:
+        flight = ((2 * rise) / g_section, exit_speed, 0.0)
+    left = row[c["LEFT"]] == 1
+    drift = (row[c["ENERGY"]] - row[c["ENERGY_START"]] - work - losses) / kinetic_start
+    numbers = (row[c["T_END"]] if reached else None, exit_speed, vy, air_height,
+               row[c["PEAK"]] / g, row[c["T_LEFT"]] if left else None,
+               row[c["S_LEFT"]] if left else None, mass * work, drift, row[c["DZ_END"]],
+               *flight, mass * row[c["WORK_FRICTION"]], mass * row[c["WORK_DRAG"]])
+    (time_to_lip, exit_speed, vy, air_height, load, left_time, left_s, pumping, drift, axial,
+     air_time, landing, distance, friction, drag) = (
+        None if v is None or math.isnan(v) else v for v in numbers)
+    return RideSummary(
+        outcome=outcome, reached_lip=reached, time_to_lip=time_to_lip, exit_speed=exit_speed,
+        vertical_speed=vy, air_height=air_height, max_normal_load_g=load, left_ramp=left,
+        left_time=left_time, left_s=left_s, pumping_work=pumping, energy_drift=drift,
+        nfev=int(row[c["NFEV"]]), nsteps=int(row[c["NACCEPTED"]]), axial_speed=axial,
+        air_time=air_time, landing_speed=landing, distance_along_pipe=distance,
+        friction_work=friction, drag_work=drag)
 
 
 class RideBatch:
@@ -343,6 +417,11 @@ class RideProblem:
         self._run = self.batch.lib.hp_ride_batch_run
         self._opt = self.batch._opt
         self._status = int(self.batch.lib.HP_SUM_STATUS)
+        self._columns = _summary_columns(self.batch.lib)
+        self._constants = {"mass": self.mass, "g": self.g,
+                           "lip_height": float(self.batch.lip_heights[0]),
+                           "incline": float(self.native.struct.incline),
+                           "axial_speed_start": float(self.native.struct.axial_speed)}
 
     def run(self, v0: float | None = None) -> RideSummary:
         """Ride once (start speed ``v0``, default the problem's) and summarise.
@@ -358,8 +437,8 @@ class RideProblem:
         if self._row[0, self._status] < 0:
             what = fault_message(self._row[0].tolist(), self.batch.lib, self.batch.ffi)
             raise SolverError(f"{what}; no result was produced")
-        return self.batch.table(self._row, v0=self._v0, mass=np.array([self.mass])
-                                ).summary(0)
+        return row_summary(self._row[0].tolist(), self._columns, v0=float(self._v0[0]),
+                           **self._constants)
 
     def run_many(self, v0: Sequence[float] | np.ndarray | None = None,
                  pump_parameters: np.ndarray | None = None,
