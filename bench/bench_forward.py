@@ -84,6 +84,18 @@ def halfpipe_ride(peak: bool, model: object = "exact"):
                        g=G, contact="bilateral", peak=peak)
 
 
+def simulate_ride():
+    """``simulate()`` of the one-ride case with its defaults (bilateral contact, as the
+    peers ride it), the way a notebook calls it: the options resolved on every call."""
+    from halfpipe_cli.forward.simulation import simulate
+
+    def once():
+        return simulate(ramp="quarter-pipe", radius=RADIUS, flat=0.0, vert=0.0, v0=V0, g=G,
+                        h=H_TEXT, contact="bilateral", rtol=RTOL, atol=ATOL)
+
+    return once
+
+
 def scipy_lambdify(state, rhs, com_speed, y0):
     import sympy as sp
     from scipy.integrate import solve_ivp
@@ -175,6 +187,9 @@ def one_ride() -> list[Row]:
     scipy_s = best_of(solve, repeats=5, number=3)
 
     figures = {"halfpipe": exit_hp, "lambdify + solve_ivp": exit_scipy}
+    simulate_once = simulate_ride()
+    figures["simulate()"] = simulate_once().ride.exit.speed
+    sim_s = best_of(simulate_once, repeats=7, number=20)
     jit_search_s = jit_to_s = compile_s = math.nan
     calls = 0
     try:
@@ -202,6 +217,9 @@ def one_ride() -> list[Row]:
         Row(GROUP, "one ride: halfpipe, with the peak-load search", hp_peak_s * 1e3, "ms", "",
             f"{problem_peak.run().nfev} rhs evaluations"),
         Row(GROUP, "one ride: lambdify + solve_ivp(DOP853), lip event", scipy_s * 1e3, "ms"),
+        Row(GROUP, "one ride: simulate() with its defaults", sim_s * 1e3, "ms",
+            "<= 3x JiTCODE", "native DOP853; checks, events, peak load, the 801-sample "
+            "trajectory and its observations, warnings"),
     ]
     if not jit_note:
         rows += [
@@ -216,6 +234,8 @@ def one_ride() -> list[Row]:
                 "<= 0.5"),
             Row(GROUP, "ratio halfpipe with peak search / JiTCODE (known lip time)",
                 hp_peak_s / jit_to_s, "x"),
+            Row(GROUP, "ratio simulate() / JiTCODE (known lip time)", sim_s / jit_to_s, "x",
+                "<= 3", "simulate() with its defaults, warm, same process"),
         ]
     rows += [
         Row(GROUP, "ratio lambdify + solve_ivp / halfpipe", scipy_s / hp_s, "x"),
@@ -255,6 +275,7 @@ def rhs_cost(model: object = None, repeats: int = 7) -> tuple[float, int]:
 def sweep_rows() -> list[Row]:
     from halfpipe_cli.forward import sweep as sweep_module
     from halfpipe_cli.forward.sweep import default_workers, sweep
+    from halfpipe_cli.model import ramps as ramps_module
 
     workers = default_workers()
     sweep(grid_axes=SWEEP_AXES, workers=1)  # build the native module once
@@ -265,6 +286,7 @@ def sweep_rows() -> list[Row]:
         best = math.inf
         for _ in range(3):
             sweep_module._CACHE.clear()  # every timed sweep builds its ramps and checks
+            ramps_module._BUILT_RAMPS.clear()
             start = time.perf_counter()
             results[w] = sweep(grid_axes=SWEEP_AXES, workers=w)
             best = min(best, time.perf_counter() - start)
@@ -303,19 +325,19 @@ def simulate_rows() -> list[Row]:
     cli = [sys.executable, "-m", "halfpipe_cli", "simulate", "--quiet"]
     run_command(cli)
     process_s = min(run_command(cli) for _ in range(5))
-    native_cli = min(run_command(cli + ["--integrator", "native"]) for _ in range(5))
+    scipy_cli = min(run_command(cli + ["--integrator", "scipy"]) for _ in range(5))
     simulate()
-    api_s = best_of(simulate, repeats=5)
-    api_native_s = best_of(lambda: simulate(integrator="native"), repeats=5, number=5)
+    api_native_s = best_of(simulate, repeats=5, number=20)
+    api_s = best_of(lambda: simulate(integrator="scipy"), repeats=5)
     start = [sys.executable, "-c", "import halfpipe_cli.cli.commands"]
     startup_s = min(run_command(start) for _ in range(5))
     return [
         Row(GROUP, "halfpipe simulate (default scenario), CLI process", process_s, "s", "",
-            "scipy integrator (the default); Python start-up included"),
-        Row(GROUP, "halfpipe simulate --integrator native, CLI process", native_cli, "s"),
+            "native integrator (the default); Python start-up included"),
+        Row(GROUP, "halfpipe simulate --integrator scipy, CLI process", scipy_cli, "s"),
         Row(GROUP, "python -c 'import halfpipe_cli.cli.commands' (start-up alone)", startup_s, "s"),
         Row(GROUP, "simulate() API call, scipy", api_s * 1e3, "ms"),
-        Row(GROUP, "simulate() API call, native", api_native_s * 1e3, "ms", "",
+        Row(GROUP, "simulate() API call, native (the default)", api_native_s * 1e3, "ms", "",
             "trajectory, 801 samples, warnings and checks included"),
     ]
 

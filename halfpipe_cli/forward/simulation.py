@@ -630,6 +630,27 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     if isinstance(model, PaperModel) and (
             problem := origin_at_the_start(ramp, pumping, model.origin)):
         raise InputError(problem)
+    raw, obs, integrator, missed, again = _integrate(native, integrator, t_max, contact)
+    used = {
+        "ramp": ramp.to_dict(),
+        "rider": {"mass": float(mass), "v0": float(v0)},
+        "rider_limits": limits.to_dict(),
+        "pumping": pumping.to_dict(),
+        "model": {**model.to_dict(), "g": float(g), "contact": contact.value,
+                  "junctions": [float(j) for j in ramp.junctions]},
+        "solver": {**integrator.to_dict(), "t_max": float(t_max)},
+    }
+    used.update(parameters or {})
+    result = _result(native, raw, obs, model, contact, used)
+    return dataclasses.replace(result, warnings=result.warnings + tuple(
+        plausibility_warnings(result, limits)) + _resolved_warning(missed, again))
+
+
+def _integrate(native: NativeRide, integrator: Integrator, t_max: float, contact: Contact):
+    """Integrate and observe a ride: ``(raw, obs, integrator, missed, again)``. A loss of
+    contact its samples show but the leave event missed (``missed``: when and how low)
+    has it ridden again with short steps (``integrator`` then says so; ``again``: what
+    that ride still missed)."""
     raw = integrator.run(native, t_max, contact)
     obs = native.observe(raw.y, raw.segment)
     missed = _missed_loss_of_contact(native, raw, obs, contact)
@@ -642,21 +663,14 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
         raw = integrator.run(native, t_max, contact)
         obs = native.observe(raw.y, raw.segment)
         again = _missed_loss_of_contact(native, raw, obs, contact)
-    used = {
-        "ramp": ramp.to_dict(),
-        "rider": {"mass": float(mass), "v0": float(v0)},
-        "rider_limits": limits.to_dict(),
-        "pumping": pumping.to_dict(),
-        "model": {**model.to_dict(), "g": float(g), "contact": contact.value,
-                  "junctions": [float(j) for j in ramp.junctions]},
-        "solver": {**integrator.to_dict(), "t_max": float(t_max)},
-    }
-    used.update(parameters or {})
-    result = _result(native, raw, obs, model, contact, used)
-    result = dataclasses.replace(result, warnings=result.warnings + tuple(
-        plausibility_warnings(result, limits)))
+    return raw, obs, integrator, missed, again
+
+
+def _resolved_warning(missed: tuple[float, float] | None,
+                      again: tuple[float, float] | None) -> tuple[RideWarning, ...]:
+    """The ``contact-resolved`` warning of a ride integrated again (none otherwise)."""
     if missed is None:
-        return result
+        return ()
     t_missed, lowest = missed
     text = (f"the first integration stepped over a loss of contact (lambda down to "
             f"{lowest:.3g} g at t = {t_missed:.4g} s between its event checks) and was "
@@ -664,8 +678,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     if again is not None:
         text += (f"; lambda still reaches {again[1]:.3g} g at t = {again[0]:.4g} s unseen: "
                  "the outcome is not reliable, lower --max-step")
-    return dataclasses.replace(result, warnings=result.warnings + (
-        RideWarning("contact-resolved", text, None, (t_missed, t_missed)),))
+    return (RideWarning("contact-resolved", text, None, (t_missed, t_missed)),)
 
 
 #: The step bound of a ride integrated again because its samples show a loss of contact
@@ -904,46 +917,20 @@ def _extent(mask: np.ndarray, raw: RawRide, obs: Mapping[str, np.ndarray]):
             (float(obs["feet_x"][first]), float(obs["feet_y"][first])))
 
 
+def _span_warning(code: str, mask: np.ndarray, text: str, raw: RawRide,
+                  obs: Mapping[str, np.ndarray]) -> RideWarning:
+    """A warning about the samples in ``mask``, saying where they are."""
+    s, t, position = _extent(mask, raw, obs)
+    where = (f"at s = {s[0]:.4g} m (t = {t[0]:.4g} s, one sample)" if s[0] == s[1]
+             else f"for s in [{s[0]:.4g}, {s[1]:.4g}] m (t in [{t[0]:.4g}, {t[1]:.4g}] s)")
+    return RideWarning(code, f"{text} {where}", s, t, position)
+
+
 def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], model: Model,
               contact: Contact, drift: float) -> list[RideWarning]:
     out: list[RideWarning] = []
-
-    def add(code: str, mask: np.ndarray, text: str) -> None:
-        s, t, position = _extent(mask, raw, obs)
-        where = (f"at s = {s[0]:.4g} m (t = {t[0]:.4g} s, one sample)" if s[0] == s[1]
-                 else f"for s in [{s[0]:.4g}, {s[1]:.4g}] m (t in [{t[0]:.4g}, {t[1]:.4g}] s)")
-        out.append(RideWarning(code, f"{text} {where}", s, t, position))
-
     if isinstance(model, PaperModel):
-        if model.curvature is Curvature.APPROX:
-            den = obs["curvature_denominator"]
-            mask = den < PAPER_DENOMINATOR_WARNING
-            if mask.any():
-                add("paper-rho-p", mask,
-                    "the paper's approximate CoM radius of curvature rho_p = rho(1 - h*kappa"
-                    f" - h_sigma^2/2) is near or below zero (1 - h*kappa - h_sigma^2/2 down "
-                    f"to {den[mask].min():.3g} < {PAPER_DENOMINATOR_WARNING:g}): its eq. 2 is "
-                    "not valid there")
-            h_sigma = np.abs(obs["h_s"])
-            mask = h_sigma > PAPER_H_SIGMA_WARNING
-            if mask.any():
-                add("paper-h-sigma", mask,
-                    f"|h_sigma| reaches {h_sigma.max():.3g} (> {PAPER_H_SIGMA_WARNING:g}): the "
-                    "paper's eq. 2 assumes h changes slowly along the ramp")
-        lever = obs["lever_ratio"]
-        mask = lever < PAPER_LEVER_WARNING
-        if mask.any():
-            add("paper-lever", mask,
-                f"R x P_sigma is near zero (|R x P_sigma|/(|R||P_sigma|) down to "
-                f"{lever[mask].min():.3g} < {PAPER_LEVER_WARNING:g}): eq. 3 is nearly singular "
-                "there (the CoM moves almost along the line to the origin O)")
-        if abs(drift) > 1e-6:
-            out.append(RideWarning(
-                "paper-energy", f"the paper model does not keep E - W constant: E_end - "
-                f"E_start - W = {drift * 0.5 * native.v0**2 * native.mass:.4g} J "
-                f"({drift:.3g} of the initial kinetic energy): eq. 3 is not a force balance "
-                "(it adds the whole gravity torque to the centripetal one, and its "
-                "centripetal torque is not a real torque once h varies)"))
+        out += _paper_warnings(native, raw, obs, model, drift)
     kinks = _kink_warnings(native, raw, contact)
     out += kinks
     if not isinstance(model, PaperModel) and abs(drift) > EXACT_DRIFT_WARNING:
@@ -955,6 +942,64 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
         out.append(RideWarning(
             "exact-energy", f"the exact model conserves E - W, but it changed by "
             f"{change:.4g} J ({drift:.3g} of the initial kinetic energy): {cause}"))
+    out += _junction_warnings(native, raw)
+    if raw.left is not None and contact is Contact.BILATERAL:
+        mask = obs["normal_force_per_mass"] < 0
+        if mask.any():
+            out.append(_span_warning(
+                "bilateral", mask, "the ramp had to pull on the rider (lambda < 0); with "
+                "contact = bilateral the ride went on as if the rider were held to it",
+                raw, obs))
+    out += _ramp_warnings(native, obs)
+    if raw.outcome is Outcome.TIME_LIMIT:
+        out.append(RideWarning("time-limit", f"the time limit t_max = {raw.t_end:g} s was "
+                               "reached before the lip"))
+    return out
+
+
+def _paper_warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray],
+                    model: PaperModel, drift: float) -> list[RideWarning]:
+    """Where the paper model's approximations do not hold, and its energy book."""
+    out: list[RideWarning] = []
+    if model.curvature is Curvature.APPROX:
+        den = obs["curvature_denominator"]
+        mask = den < PAPER_DENOMINATOR_WARNING
+        if mask.any():
+            out.append(_span_warning(
+                "paper-rho-p", mask,
+                "the paper's approximate CoM radius of curvature rho_p = rho(1 - h*kappa"
+                f" - h_sigma^2/2) is near or below zero (1 - h*kappa - h_sigma^2/2 down "
+                f"to {den[mask].min():.3g} < {PAPER_DENOMINATOR_WARNING:g}): its eq. 2 is "
+                "not valid there", raw, obs))
+        h_sigma = np.abs(obs["h_s"])
+        mask = h_sigma > PAPER_H_SIGMA_WARNING
+        if mask.any():
+            out.append(_span_warning(
+                "paper-h-sigma", mask,
+                f"|h_sigma| reaches {h_sigma.max():.3g} (> {PAPER_H_SIGMA_WARNING:g}): the "
+                "paper's eq. 2 assumes h changes slowly along the ramp", raw, obs))
+    lever = obs["lever_ratio"]
+    mask = lever < PAPER_LEVER_WARNING
+    if mask.any():
+        out.append(_span_warning(
+            "paper-lever", mask,
+            f"R x P_sigma is near zero (|R x P_sigma|/(|R||P_sigma|) down to "
+            f"{lever[mask].min():.3g} < {PAPER_LEVER_WARNING:g}): eq. 3 is nearly singular "
+            "there (the CoM moves almost along the line to the origin O)", raw, obs))
+    if abs(drift) > 1e-6:
+        out.append(RideWarning(
+            "paper-energy", f"the paper model does not keep E - W constant: E_end - "
+            f"E_start - W = {drift * 0.5 * native.v0**2 * native.mass:.4g} J "
+            f"({drift:.3g} of the initial kinetic energy): eq. 3 is not a force balance "
+            "(it adds the whole gravity torque to the centripetal one, and its "
+            "centripetal torque is not a real torque once h varies)"))
+    return out
+
+
+def _junction_warnings(native: NativeRide, raw: RawRide) -> list[RideWarning]:
+    """A corner of the CoM path at each junction where the curvature jumps while h
+    changes along the ramp."""
+    out = []
     for t_junction, segment, y_minus, y_plus in raw.junctions:
         before = native.observe(y_minus[None, :], np.array([segment]))
         after = native.observe(y_plus[None, :], np.array([segment + 1]))
@@ -975,11 +1020,12 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
                 "smooth the junction",
                 (float(y_minus[1]), float(y_minus[1])), (t_junction, t_junction),
                 (float(before["feet_x"][0]), float(before["feet_y"][0]))))
-    if raw.left is not None and contact is Contact.BILATERAL:
-        mask = obs["normal_force_per_mass"] < 0
-        if mask.any():
-            add("bilateral", mask, "the ramp had to pull on the rider (lambda < 0); with "
-                "contact = bilateral the ride went on as if the rider were held to it")
+    return out
+
+
+def _ramp_warnings(native: NativeRide, obs: Mapping[str, np.ndarray]) -> list[RideWarning]:
+    """What is odd about the ramp itself: a start under it, a survey's wiggles and hints."""
+    out = []
     theta0 = float(obs["theta"][0])
     if math.cos(theta0) < 0:  # the normal N = (-sin, cos) points down: under the ramp
         out.append(RideWarning(
@@ -994,9 +1040,6 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
         out.append(wiggles)
     if isinstance(native.ramp, SplineRamp):
         out += [RideWarning(code, text) for code, text in native.ramp.survey_hints()]
-    if raw.outcome is Outcome.TIME_LIMIT:
-        out.append(RideWarning("time-limit", f"the time limit t_max = {raw.t_end:g} s was "
-                               "reached before the lip"))
     return out
 
 
@@ -1037,23 +1080,20 @@ def rider_limits(merged: Scenario, h_range: str | Sequence[float] | None,
 
 
 def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
-             scenario: str | Path | None = None,
-             ramp: str | Ramp | None = None, radius: float | None = None,
-             flat: float | None = None, vert: float | None = None, blend: float | None = None,
-             x: str | None = None, y: str | None = None,
+             scenario: str | Path | None = None, ramp: str | Ramp | None = None,
+             radius: float | None = None, flat: float | None = None, vert: float | None = None,
+             blend: float | None = None, x: str | None = None, y: str | None = None,
              u_range: str | Sequence[float] | None = None, path: str | Path | None = None,
              smoothing: float | None = None, units: str | None = None,
-             ramp_name: str | None = None, v0: float | None = None,
-             mass: float | None = None, g: float | None = None,
-             h: str | Pumping | None = None, pump: str | None = None,
+             ramp_name: str | None = None, v0: float | None = None, mass: float | None = None,
+             g: float | None = None, h: str | Pumping | None = None, pump: str | None = None,
              pump_params: Mapping[str, float] | Sequence[str] | None = None,
              model: str | None = None, origin: str | Sequence[float] | None = None,
              curvature: str | None = None, gravity: str | None = None,
              contact: str | None = None, integrator: str | Integrator | None = None,
              method: str | None = None, rtol: float | None = None, atol: float | None = None,
              max_step: float | None = None, t_max: float | None = None,
-             h_range: str | Sequence[float] | None = None,
-             max_load_warning: float | None = None,
+             h_range: str | Sequence[float] | None = None, max_load_warning: float | None = None,
              friction: float | None = None, drag_area: float | None = None,
              air_density: float | None = None, incline: float | None = None,
              axial_speed: float | None = None) -> Simulation:
@@ -1113,21 +1153,35 @@ def simulate(spec: RideSpec | None = None, *, preset: str | None = None,
     Simulation
         Its ``to_dict()`` is the JSON of ``halfpipe simulate --json``.
     """
-    options = {"ramp": ramp, "radius": radius, "flat": flat, "vert": vert, "blend": blend,
-               "x": x, "y": y, "u_range": u_range, "path": path, "smoothing": smoothing,
-               "units": units, "ramp_name": ramp_name,
-               "v0": v0, "mass": mass, "h": h, "pump": pump, "pump_params": pump_params,
-               "model": model, "origin": origin, "g": g, "curvature": curvature,
-               "gravity": gravity, "contact": contact, "integrator": integrator,
-               "method": method, "rtol": rtol, "atol": atol, "max_step": max_step,
-               "t_max": t_max, "friction": friction, "drag_area": drag_area,
-               "air_density": air_density, "incline": incline, "axial_speed": axial_speed}
+    options = {name: value for name, value in locals().items() if name in _OVERRIDES}
+    spec = _specification(spec, preset, scenario, options)
+    return _simulation(spec, h_range, max_load_warning)
+
+
+#: The keyword options of :func:`simulate` that override its scenario (as
+#: :func:`~halfpipe_cli.config.resolve.resolve_ride` takes them).
+_OVERRIDES = ("ramp", "radius", "flat", "vert", "blend", "x", "y", "u_range", "path",
+              "smoothing", "units", "ramp_name", "v0", "mass", "h", "pump", "pump_params",
+              "model", "origin", "g", "curvature", "gravity", "contact", "integrator",
+              "method", "rtol", "atol", "max_step", "t_max", "friction", "drag_area",
+              "air_density", "incline", "axial_speed")
+
+
+def _specification(spec: RideSpec | None, preset: str | None, scenario: str | Path | None,
+                   options: Mapping[str, Any]) -> RideSpec:
+    """The ride specification of :func:`simulate`: ``spec`` or the preset or scenario,
+    with the keyword options over it."""
     if spec is None:
-        spec = resolve_ride(preset, scenario, **options)
-    elif preset is not None or scenario is not None:
+        return resolve_ride(preset, scenario, **options)
+    if preset is not None or scenario is not None:
         raise InputError("give either a ride specification or --preset/--scenario, not both")
-    else:
-        spec = spec.replace(partial=False, **options)
+    return spec.replace(partial=False, **options)
+
+
+def _simulation(spec: RideSpec, h_range: str | Sequence[float] | None,
+                max_load_warning: float | None) -> Simulation:
+    """Check the pumping law on the ramp, then ride each model of ``spec`` (the rider's
+    limits: :func:`rider_limits`)."""
     models = spec.models()
     try:
         check_pumping(spec.ramp, spec.pumping, spec.contact)

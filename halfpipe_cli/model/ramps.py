@@ -198,7 +198,14 @@ class Ramp(abc.ABC):
         return None
 
     def lip(self) -> RampPoints:
-        return self.evaluate(self.u_end, self.segments - 1)
+        """The ramp at its end (evaluated once per ramp; its arrays are read-only)."""
+        cached = self.__dict__.get("_lip_cache")
+        if cached is None:
+            cached = self.evaluate(self.u_end, self.segments - 1)
+            for name in ("u", "x", "y", "theta", "kappa", "kappa_s", "metric"):
+                getattr(cached, name).flags.writeable = False
+            object.__setattr__(self, "_lip_cache", cached)
+        return cached
 
 
 def _arc_length_by_quadrature(ramp: Ramp, u: np.ndarray) -> np.ndarray:

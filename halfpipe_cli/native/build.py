@@ -577,6 +577,12 @@ def _codegen_stamp() -> str:
 _USER_FUNCTIONS: dict[tuple, NativeFunction] = {}
 
 
+@functools.lru_cache(maxsize=256)
+def _text_cache_path(module: str, root: Path) -> Path:
+    """Where the C text of a user module is cached under the cache ``root``."""
+    return root / "sources" / f"{module}-{_codegen_stamp()[:16]}.json"
+
+
 def _file_signature(path: Path) -> tuple[int, int, int] | None:
     try:
         about = path.stat()
@@ -600,7 +606,7 @@ def user_function(kind: str, key: str, build_functions) -> NativeFunction:
     """
     name = f"{kind}_{key[:16]}"
     module = f"hp_user_{name}"
-    text_cache = cache_dir() / "sources" / f"{module}-{_codegen_stamp()[:16]}.json"
+    text_cache = _text_cache_path(module, cache_dir())
     memo_key = (kind, key, str(text_cache), _file_signature(text_cache))
     found = _USER_FUNCTIONS.get(memo_key)
     if found is not None:

@@ -864,20 +864,18 @@ static const ride_fast *ctx_point(ride_ctx *c, double t, const double *y)
     return &c->cache;
 }
 
+/* The right-hand side; each evaluation is also kept as the events' point (ctx_point):
+ * the last stage of a DOP853 step is evaluated at the step's end, where the events are
+ * evaluated next, so they find it there instead of evaluating the model again. */
 static int ctx_rhs(void *ctx, double t, const double *y, double *dydt)
 {
-    const ride_ctx *c = (const ride_ctx *)ctx;
-    ride_fast F;
-    double full[HP_RIDE_NSTATE], out[HP_RIDE_NSTATE];
-    (void)t;
-    if (c->dim == HP_RIDE_NSTATE) {
-        ride_fast_eval(c->ride, c->segment, y, &F);
-        fast_derivatives(&F, y, dydt);
-        return 0;
-    }
-    pad_state(c->dim, y, full);
-    ride_fast_eval(c->ride, c->segment, full, &F);
-    fast_derivatives(&F, full, out);
+    ride_ctx *c = (ride_ctx *)ctx;
+    double out[HP_RIDE_NSTATE];
+    pad_state(c->dim, y, c->cache_y);
+    ride_fast_eval(c->ride, c->segment, c->cache_y, &c->cache);
+    c->cache_t = t;
+    c->cached = 1;
+    fast_derivatives(&c->cache, c->cache_y, out);
     memcpy(dydt, out, (size_t)c->dim * sizeof(double));
     return 0; /* non-finite values are caught by hp_dop853 (HP_ODE_NONFINITE) */
 }
