@@ -875,10 +875,10 @@ class _Scratch(threading.local):
     out of them (``_sorted_points``, ``np.array``) before the next ride reuses them."""
 
     def __init__(self) -> None:
-        self.sets: dict[tuple[int, int], dict[str, Any]] = {}
+        self.sets: dict[tuple[int, int, int], dict[str, Any]] = {}
 
     def get(self, ffi, lib, dimension: int) -> dict[str, Any]:
-        key = (dimension, DENSE_CAPACITY)
+        key = (dimension, RECORD_CAPACITY, DENSE_CAPACITY)
         found = self.sets.get(key)
         if found is None:
             record_t = np.empty(RECORD_CAPACITY)
