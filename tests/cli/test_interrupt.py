@@ -123,7 +123,8 @@ def test_ctrl_c_in_simulate_exits_130_and_writes_nothing(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     # scipy with a 10 us step limit, both models: over a minute of integration.
-    process = _start(["simulate", "--model", "both", "--max-step", "1e-5", "--quiet",
+    process = _start(["simulate", "--integrator", "scipy", "--model", "both", "--max-step",
+                      "1e-5", "--quiet",
                       "--json", str(out / "ride.json"), "--csv", str(out / "ride.csv")],
                      tmp_path)
     _wait_for(lambda: _native_loaded(process), process, "the ride started")

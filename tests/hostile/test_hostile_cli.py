@@ -319,7 +319,8 @@ def _rho_p_vanishes() -> str:
 OUTPUTS = ("--json", "r.json", "--csv", "r.csv", "--plot", "r.png")
 FAULTS: list[Hostile] = [
     # The time needs the paper model's own integration (no closed form): a regression pin.
-    h("simulate", *RHO_P, *OUTPUTS, code=1, id="paper rho_p -> 0 (scipy)",
+    h("simulate", *RHO_P, "--integrator", "scipy", *OUTPUTS, code=1,
+      id="paper rho_p -> 0 (scipy)",
       needles=("rho_p", "reached 0", "at t = 0.0942", _rho_p_vanishes())),
     h("simulate", *RHO_P, "--integrator", "native", *OUTPUTS, code=1,
       id="paper rho_p -> 0 (native)", needles=("rho_p", "reached 0", "at t = 0.0942")),
@@ -330,7 +331,8 @@ FAULTS: list[Hostile] = [
       "--integrator", "native", *OUTPUTS, code=1, id="paper R x P_sigma -> 0 (native)",
       needles=("R x P_sigma -> 0", "at t =", "feet at")),
     h("simulate", "--contact", "bilateral", "--h", "0.9 + 1e-3*sqrt(abs(s - 1.00037) - 1e-7)",
-      *OUTPUTS, code=1, id="h undefined in a gap the ramp check cannot see (scipy)",
+      "--integrator", "scipy", *OUTPUTS, code=1,
+      id="h undefined in a gap the ramp check cannot see (scipy)",
       needles=("scipy DOP853 failed", "s = 1.00037 m", "no result")),
     h("simulate", "--contact", "bilateral", "--h", "0.9 + 1e-3*sqrt(abs(s - 1.00037) - 1e-7)",
       "--integrator", "native", *OUTPUTS, code=1,
@@ -338,8 +340,8 @@ FAULTS: list[Hostile] = [
       needles=("native DOP853 failed", "s = 1.00037 m", "no result")),
     h("simulate", "--integrator", "native", "--rtol", "1e-300", "--atol", "1e-300", *OUTPUTS,
       code=1, id="native integrator failure", needles=("native DOP853 failed", "at t = 0 s")),
-    h("simulate", "--rtol", "1e-300", "--atol", "1e-300", *OUTPUTS, code=1,
-      id="scipy integrator failure", needles=("scipy DOP853 failed", "at t = 0 s")),
+    h("simulate", "--integrator", "scipy", "--rtol", "1e-300", "--atol", "1e-300", *OUTPUTS,
+      code=1, id="scipy integrator failure", needles=("scipy DOP853 failed", "at t = 0 s")),
 ]
 
 
@@ -359,7 +361,7 @@ def test_a_runaway_scipy_ride_stops_at_the_step_limit(tmp_path, monkeypatch):
     import halfpipe_cli.forward.ride
 
     monkeypatch.setattr(halfpipe_cli.forward.ride, "RECORD_CAPACITY", 50)
-    result = run("simulate", "--json", "r.json", cwd=tmp_path)
+    result = run("simulate", "--integrator", "scipy", "--json", "r.json", cwd=tmp_path)
     result.assert_clean()
     assert result.code == 1
     assert "took more than 50 steps" in result.err and "feet at" in result.err
