@@ -561,10 +561,34 @@ def _csrc_dirs() -> list[Path]:
 # --- modules for user expressions -----------------------------------------------------
 
 
+@functools.cache
 def _codegen_stamp() -> str:
+    """:func:`codegen.source_stamp`, hashed once per process: the codegen that emits a
+    user formula's C does not change under a running process (the main module, built
+    from its output, is loaded once per process too)."""
     import codegen  # the package __init__ only: no SymPy
 
     return codegen.source_stamp()
+
+
+#: Loaded user functions by (kind, key, text cache file and its stat): a formula met again
+#: in this process is neither read from the text cache nor hashed again while that file
+#: stays as it was (a damaged or replaced file is read, checked and emitted again).
+_USER_FUNCTIONS: dict[tuple, NativeFunction] = {}
+
+
+@functools.lru_cache(maxsize=256)
+def _text_cache_path(module: str, root: Path) -> Path:
+    """Where the C text of a user module is cached under the cache ``root``."""
+    return root / "sources" / f"{module}-{_codegen_stamp()[:16]}.json"
+
+
+def _file_signature(path: Path) -> tuple[int, int, int] | None:
+    try:
+        about = path.stat()
+    except OSError:
+        return None
+    return (about.st_ino, about.st_mtime_ns, about.st_size)
 
 
 def user_function(kind: str, key: str, build_functions) -> NativeFunction:
@@ -582,7 +606,22 @@ def user_function(kind: str, key: str, build_functions) -> NativeFunction:
     """
     name = f"{kind}_{key[:16]}"
     module = f"hp_user_{name}"
-    text_cache = cache_dir() / "sources" / f"{module}-{_codegen_stamp()[:16]}.json"
+    text_cache = _text_cache_path(module, cache_dir())
+    memo_key = (kind, key, str(text_cache), _file_signature(text_cache))
+    found = _USER_FUNCTIONS.get(memo_key)
+    if found is not None:
+        return found
+    function = _user_function(name, module, text_cache, build_functions)
+    # Keyed by the file as it is now (after a write, its new signature).
+    if len(_USER_FUNCTIONS) >= 256:
+        _USER_FUNCTIONS.clear()
+    _USER_FUNCTIONS[(kind, key, str(text_cache), _file_signature(text_cache))] = function
+    return function
+
+
+def _user_function(name: str, module: str, text_cache: Path, build_functions
+                   ) -> NativeFunction:
+    """:func:`user_function` from its text cache (emitted again if missing or damaged)."""
     cached = _read_text_cache(text_cache, module, name)
     if cached is None:
         from codegen.emit import standalone_files
