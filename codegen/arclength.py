@@ -32,6 +32,7 @@ from __future__ import annotations
 import functools
 
 import sympy as sp
+from sympy.codegen.cfunctions import log1p
 
 from codegen import notation as n
 from codegen.emit import CFunction, make_function
@@ -74,7 +75,7 @@ def arc_length_equation(snow: bool = False) -> dict[str, sp.Expr]:
     the grown model without speed along the pipe (physics.md §5; also in μ, c, β), whose
     friction and drag are linear in w too.
     """
-    climb = grown_model(climb=True) if snow else None
+    climb = _floored_determinant(grown_model(climb=True)) if snow else None
     accel_of_u = _in_terms_of(climb["accel"] if snow else exact_acceleration())
     # d(D² u)/dσ = 2 D D_σ u + D² du/dσ, and du/dσ = 2σ''.
     rate = 2 * _D * _denominator_rate() * _U + _D**2 * 2 * accel_of_u
@@ -92,6 +93,27 @@ def arc_length_equation(snow: bool = False) -> dict[str, sp.Expr]:
         force = force.xreplace({n.accel: accel})
     return {"A": slope, "B": source, "speed_squared": speed_squared, "accel": accel,
             "normal_force": force}
+
+
+def _floored_determinant(climb: dict[str, sp.Expr]) -> dict[str, sp.Expr]:
+    """The grown model's σ'' and λ/m with their determinant 1 − hκ + μ h_σ written
+    ``D + μ h_σ``, so that the floor of D reaches it too (it vanishes at hκ ≈ 1)."""
+    determinant = climb["determinant"]
+    if sp.expand(determinant - (1 - n.h * n.kappa + n.mu * n.h_s)) != 0:
+        raise ValueError(f"unexpected determinant of the climb: {determinant}")
+    written = {determinant: _D + n.mu * n.h_s}
+    return {**climb, "accel": climb["accel"].xreplace(written),
+            "normal_force": climb["normal_force"].xreplace(written)}
+
+
+def vertical_flight_apex(speed_squared: sp.Expr) -> sp.Expr:
+    """The apex above the lip of a vertical flight from vertical speed² ``speed_squared``
+    against gravity g cos β in the cross-section and drag c|v|v (physics.md §5):
+    ``ln(1 + c v²/g_c)/(2c)``, and ``v²/(2 g_c)`` without drag (its limit c → 0)."""
+    g_c = n.g * sp.cos(n.incline)
+    with_drag = log1p(n.drag * speed_squared / g_c) / (2 * n.drag)
+    return sp.Piecewise((with_drag, sp.StrictGreaterThan(n.drag, 0)),
+                        (speed_squared / (2 * g_c), True))
 
 
 def start_value() -> sp.Expr:
@@ -142,14 +164,20 @@ def snow_functions() -> list[CFunction]:
         ),
         make_function(
             "arc_length_snow_state",
-            "the grown model along sigma at a known w: sigma'^2, sigma'', lambda/m",
+            "the grown model along sigma at a known w: sigma'^2, sigma'', lambda/m, h kappa, "
+            "air",
             _GEOMETRY + [(n.kappa_s, "d kappa / d sigma (1/m^2)")] + _PUMPING
             + [(n.h_ss, "d2h/dsigma2 (1/m)"), (w, "w = ((1 - h kappa) sigma')^2 (m^2/s^2)")],
             _SNOW_PARAMS,
             [("speed_squared", floored(eq["speed_squared"]), "sigma'^2 (m^2/s^2)"),
              ("d2s_dt2", floored(eq["accel"]), "sigma'' (m/s^2)"),
              ("normal_force_per_mass", floored(eq["normal_force"]),
-              "lambda/m along the ramp normal (m/s^2)")],
+              "lambda/m along the ramp normal (m/s^2)"),
+             ("h_kappa", n.h * n.kappa,
+              "h kappa: the CoM is inside the centre of curvature while < 1"),
+             ("air_height_at_vertical_lip", vertical_flight_apex(w),
+              "ln(1 + c w/g_c)/(2c), g_c = g cos beta: the apex of the CoM's vertical "
+              "flight with drag if the ramp ends here in a vertical lip (m)")],
         ),
     ]
 
