@@ -144,8 +144,9 @@ RIDER_OPTIONS = _options(
     click.option("--g", "g", type=scenario_number("model", "g"),
                  help="Gravitational acceleration (m/s^2)."),
 )
-#: Real snow, physics.md §5 (simulate, sweep); each also a scenario key and a grid axis.
-SNOW_OPTIONS = _options(
+#: Real snow, physics.md §5 (simulate, sweep; optimise all but --axial-speed); each also a
+#: scenario key and a grid axis.
+CROSS_SECTION_SNOW_OPTIONS = (
     click.option("--friction", type=scenario_number("model", "friction"),
                  help="Coulomb friction coefficient mu of the board on the snow (default 0; "
                       "measured 0.026-0.143)."),
@@ -156,6 +157,9 @@ SNOW_OPTIONS = _options(
     click.option("--incline", type=scenario_number("model", "incline"),
                  help="The pipe's fall below the horizontal (degrees; default 0; FIS "
                       "pipes 17.5-18.5)."),
+)
+SNOW_OPTIONS = _options(
+    *CROSS_SECTION_SNOW_OPTIONS,
     click.option("--axial-speed", type=scenario_number("rider", "axial_speed"),
                  help="Speed along the pipe at the start (m/s; default 0); --v0 is the "
                       "speed across it."),
@@ -450,6 +454,7 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--height", type=scenario_number("variational", "height"),
               help="Lip height H of the feet path (m; default: the scenario's quarter pipe).")
 @RIDER_OPTIONS
+@_options(*CROSS_SECTION_SNOW_OPTIONS)
 @click.option("--h", "h", metavar="EXPR",
               help="CoM height h(y, s) (m): y feet height, s arc length (s: direct only).")
 @PUMP_OPTIONS
@@ -510,7 +515,8 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
               help="Write a figure (.png, .svg or .pdf).")
 @click.option("--quiet", is_flag=True,
               help="No progress bar and no summary (warnings still go to stderr).")
-def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_params, origin,
+def optimise(method, preset, scenario_file, height, v0, mass, g, friction, drag_area,
+             air_density, incline, h, pump, pump_params, origin,
              integrand, end_time, free_end_time, expand_at, max_load, width, radius_margin,
              seed, starts, max_iterations, basis, refine, optimise_pumping, h_min, h_max,
              rate_limit, pump_degree, tradeoff, json_target, csv_target, ramp_csv_target,
@@ -546,7 +552,9 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
                            pump_params=list(pump_params) or None, origin=origin,
                            max_load=max_load, width=width, radius_margin=radius_margin,
                            seed=seed, starts=starts, max_iterations=max_iterations,
-                           basis=basis, refine=refine, progress=progress)
+                           basis=basis, refine=refine, friction=friction,
+                           drag_area=drag_area, air_density=air_density, incline=incline,
+                           progress=progress)
         finally:
             if progress is not None:
                 progress.close()
@@ -562,7 +570,9 @@ def optimise(method, preset, scenario_file, height, v0, mass, g, h, pump, pump_p
                      max_load=max_load, width=width, radius_margin=radius_margin, seed=seed,
                      starts=starts, max_iterations=max_iterations, basis=basis, refine=refine,
                      optimise_pumping=optimise_pumping or None, h_min=h_min, h_max=h_max,
-                     rate_limit=rate_limit, pump_degree=pump_degree, progress=progress)
+                     rate_limit=rate_limit, pump_degree=pump_degree, friction=friction,
+                     drag_area=drag_area, air_density=air_density, incline=incline,
+                     progress=progress)
     finally:
         if progress is not None:
             progress.close()

@@ -64,6 +64,7 @@ from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.native import load_model
 from halfpipe_cli.pumping import Pumping
 from halfpipe_cli.ramps import CurvatureRamp
+from halfpipe_cli.ride import FRICTIONLESS, ExactModel, Snow
 
 DEGREE = 5
 #: Defaults of :class:`DirectOptions` (documented in docs/optimise.md).
@@ -292,6 +293,30 @@ class PumpBounds:
         return {"h_min": self.h_min, "h_max": self.h_max, "rate_limit": self.rate_limit}
 
 
+@dataclass(frozen=True)
+class SnowParameters:
+    """Real snow in the inner model (physics.md §5) without speed along the pipe: the
+    friction coefficient μ, the drag per mass c = ρC_dA/(2m) (1/m) and the pipe's
+    incline β (rad), which leaves g cos β in the cross-section."""
+
+    friction: float = 0.0
+    drag_per_mass: float = 0.0
+    incline: float = 0.0
+
+    @classmethod
+    def of(cls, snow: Snow, mass: float) -> SnowParameters:
+        """The inner model's parameters of a ride's :class:`~halfpipe_cli.ride.Snow`."""
+        return cls(snow.friction, snow.drag_per_mass(mass), math.radians(snow.incline))
+
+    @property
+    def frictionless(self) -> bool:
+        return self.friction == 0 and self.drag_per_mass == 0 and self.incline == 0
+
+    def emitted(self) -> tuple[float, float, float]:
+        """μ, c, β: the last three parameters of the emitted snow functions."""
+        return (self.friction, self.drag_per_mass, self.incline)
+
+
 class ArcLengthRide:
     """The exact model along σ for a batch of decision vectors (module docstring).
 
@@ -305,15 +330,19 @@ class ArcLengthRide:
         h at the start (fixes b_0 of an optimised law).
     v0, g, height
         CoM speed at the start (m/s), gravity (m/s²) and the lip height H (m).
+    snow
+        Real snow without speed along the pipe, :class:`SnowParameters`; all 0 (the
+        default): the frictionless model.
     panels
         Quadrature panels (rounded up to a whole number per B-spline interval).
     """
 
     def __init__(self, layout: Layout, pumping: Pumping | None, h_start: float, *,
-                 v0: float, g: float, height: float, panels: int = PANELS,
-                 nodes: int = LOBATTO_NODES) -> None:
+                 v0: float, g: float, height: float, snow: SnowParameters | None = None,
+                 panels: int = PANELS, nodes: int = LOBATTO_NODES) -> None:
         if pumping is None and layout.pump_degree == 0:
             raise InputError("give a pumping law or optimise one")
+        self.snow = snow if snow is not None else SnowParameters()
         self.layout, self.pumping = layout, pumping
         self.h_start, self.v0, self.g, self.height = float(h_start), float(v0), float(g), \
             float(height)
@@ -346,9 +375,31 @@ class ArcLengthRide:
 
     @property
     def parameters(self) -> tuple[float, ...]:
-        """The parameters of ``arc_length_coefficients`` and ``arc_length_state`` (and of
-        their emitted Jacobians, which take the same)."""
-        return (self.g, DENOMINATOR_FLOOR)
+        """The parameters of the coefficient and state functions (and of their emitted
+        Jacobians, which take the same): g and the floor, then μ, c, β on real snow."""
+        if self.snow.frictionless:
+            return (self.g, DENOMINATOR_FLOOR)
+        return (self.g, DENOMINATOR_FLOOR, *self.snow.emitted())
+
+    @property
+    def coefficient_function(self) -> str:
+        """The emitted ``dw/dσ = A w + B``: the frictionless form, or the grown one."""
+        return ("arc_length_coefficients" if self.snow.frictionless
+                else "arc_length_snow_coefficients")
+
+    @property
+    def state_function(self) -> str:
+        """The emitted σ'², σ'', λ/m, hκ and air height at a known w (their order is the
+        same in both forms)."""
+        return "arc_length_state" if self.snow.frictionless else "arc_length_snow_state"
+
+    def coefficient_inputs(self, q: dict[str, Any]) -> tuple[Any, ...]:
+        """The inputs of :attr:`coefficient_function` from the node quantities ``q``
+        (friction brings in λ, hence h_σσ and κ_σ)."""
+        names = ("theta", "kappa", "h", "h_sigma")
+        if not self.snow.frictionless:
+            names += ("h_sigma2", "kappa_s")
+        return tuple(q[name] for name in names)
 
     @property
     def start_parameters(self) -> tuple[float, ...]:
@@ -393,8 +444,10 @@ class ArcLengthRide:
             along = self.pumping.along(SimpleNamespace(y=y.ravel(), theta=theta.ravel(),
                                                        kappa=kappa.ravel()), sigma.ravel())
             h, h_sigma, h_sigma2 = (along[:, i].reshape(shape) for i in range(3))
-        a, rhs, d = self._emitted("arc_length_coefficients", (theta, kappa, h, h_sigma),
-                                  self.parameters)
+        nodes = {"theta": theta, "kappa": kappa, "h": h, "h_sigma": h_sigma,
+                 "h_sigma2": h_sigma2, "kappa_s": kappa_s}
+        a, rhs = self._emitted(self.coefficient_function, self.coefficient_inputs(nodes),
+                               self.parameters)[:2]
         A = np.minimum(self._cumulative(a, length), 50.0)
         w0 = self._emitted("arc_length_start", (kappa[:, :1, :1], h[:, :1, :1],
                                                 h_sigma[:, :1, :1],
@@ -403,7 +456,7 @@ class ArcLengthRide:
         integral = self._cumulative(rhs * np.exp(-A), length)
         w = np.exp(A) * (w0 + integral)
         _, _, force, kh, air = self._emitted(
-            "arc_length_state", (theta, kappa, kappa_s, h, h_sigma, h_sigma2, w),
+            self.state_function, (theta, kappa, kappa_s, h, h_sigma, h_sigma2, w),
             self.parameters)
         return {"sigma": sigma, "kappa": kappa, "theta": theta, "x": x, "y": y, "h": h,
                 "h_sigma": h_sigma, "kh": kh, "w": w, "load": force / g,
@@ -683,14 +736,20 @@ class DirectProblem:
         Lip height H of the feet path (m).
     options
         :class:`DirectOptions`.
+    snow
+        Real snow (:class:`~halfpipe_cli.ride.Snow`, physics.md §5): friction and drag in
+        the inner model and in the compiled ride, the incline as g cos β; see
+        :func:`inner_model_snow` for what the inner model cannot take.
     """
 
     def __init__(self, pumping: Pumping, *, v0: float, mass: float, g: float, height: float,
-                 options: DirectOptions | None = None) -> None:
+                 options: DirectOptions | None = None, snow: Snow = FRICTIONLESS) -> None:
         for name, value in (("v0", v0), ("mass", mass), ("g", g), ("height", height)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise InputError(f"expected a finite number > 0, got {value!r}",
                                  parameter=name)
+        self.snow = snow
+        self.snow_parameters = inner_model_snow(snow, float(mass))
         self.options = options or DirectOptions()
         self.layout = self.options.layout
         self.pumping = pumping
@@ -703,7 +762,8 @@ class DirectProblem:
             raise InputError(f"pumping bounds: h at the start ({self.h_start:.4g} m) is "
                              f"outside [h_min, h_max] = [{pump.h_min:g}, {pump.h_max:g}] m")
         self.model = ArcLengthRide(self.layout, None if pump else pumping, self.h_start,
-                                   v0=self.v0, g=self.g, height=self.height)
+                                   v0=self.v0, g=self.g, height=self.height,
+                                   snow=self.snow_parameters)
         self._cache: dict[bytes, tuple] = {}
         self._order: list[bytes] = []
         self.evaluations = 0
@@ -740,8 +800,15 @@ class DirectProblem:
         c = Z[:, self.layout.coefficients]
         equalities = np.column_stack([(r["lip_y"] - self.height) / self.height,
                                       c @ self.model.omega - 1.0])
-        objective = -r["w"][:, -1, -1] / self.v0**2
-        return objective, equalities, inequalities, r
+        return self._objective(r["w"][:, -1, -1], r["air"]), equalities, inequalities, r
+
+    def _objective(self, w_lip: np.ndarray, air: np.ndarray) -> np.ndarray:
+        """The scaled objective (or its gradient, from those of w and the air height at
+        the lip): −w/v0² frictionless, where the air height is w/(2g); on real snow the
+        air height of the flight with drag, −2g·air/v0²."""
+        if self.snow_parameters.frictionless:
+            return -w_lip / self.v0**2
+        return -2 * self.g * air / self.v0**2
 
     def _families(self) -> list[tuple[str, int]]:
         """The inequality families in order, with their sizes."""
@@ -853,7 +920,7 @@ class DirectProblem:
         jac_eq = np.zeros((2, n))
         jac_eq[0] = t["y"][:, -1, -1] / self.height
         jac_eq[1, self.layout.coefficients] = self.model.omega
-        jac_f = -t["w"][:, -1, -1] / self.v0**2
+        jac_f = self._objective(t["w"][:, -1, -1], t["air"])
         return self._remember(key, (jac_f, jac_eq, jac_ineq))
 
     def kkt(self, z: np.ndarray, active_tolerance: float = 1e-6) -> dict[str, float]:
@@ -1030,7 +1097,8 @@ class DirectProblem:
         from halfpipe_cli.batch import RideProblem
 
         pumping = design.pumping() or self.pumping
-        problem = RideProblem(design.ramp(), pumping, "exact", v0=self.v0, mass=self.mass,
+        model = "exact" if self.snow.is_frictionless else ExactModel(self.snow)
+        problem = RideProblem(design.ramp(), pumping, model, v0=self.v0, mass=self.mass,
                               g=self.g)
         return problem.run()
 
@@ -1125,7 +1193,7 @@ class DirectProblem:
             options = dataclasses.replace(self.options, basis=n, starts=max(1, REFINE_STARTS),
                                           break_at=break_at)
             finer = DirectProblem(self.pumping, v0=self.v0, mass=self.mass, g=self.g,
-                                  height=self.height, options=options)
+                                  height=self.height, options=options, snow=self.snow)
             ell, c, b = problem.layout.unpack(np.asarray(best.z))
             points = [(f"basis {n}, from basis {problem.layout.curvature}",
                        finer.layout.pack(ell, refined_coefficients(
@@ -1163,7 +1231,8 @@ class DirectProblem:
         if self._fine is None:
             m = self.model
             self._fine = ArcLengthRide(self.layout, m.pumping, self.h_start, v0=self.v0,
-                                       g=self.g, height=self.height, panels=8 * PANELS)
+                                       g=self.g, height=self.height, snow=m.snow,
+                                       panels=8 * PANELS)
         return self._fine
 
     def _judge(self, result: StartResult, progress) -> StartResult:
@@ -1224,6 +1293,26 @@ class DirectProblem:
         return _replace(result, check_outcome=summary.outcome,
                         check_air_height=summary.air_height,
                         check_load=summary.max_normal_load_g, accepted=True)
+
+
+def inner_model_snow(snow: Snow, mass: float) -> SnowParameters:
+    """The inner model's real snow, or an :class:`InputError` for what it cannot take.
+
+    The arc-length form has no speed along the pipe: a start speed along it is refused,
+    and so is the incline with friction or drag, because on an incline the rider gains
+    speed along the pipe (z'' = g sin β − ...), which friction and drag couple back into
+    the cross-section. Without them the cross-section decouples exactly, with g cos β."""
+    if snow.axial_speed != 0:
+        raise InputError(f"the direct method rides across the pipe only: the speed along it "
+                         f"at the start must be 0, got {snow.axial_speed:g} m/s",
+                         parameter="axial_speed")
+    if snow.incline != 0 and (snow.friction != 0 or snow.drag_area != 0):
+        raise InputError(f"the direct method takes the incline ({snow.incline:g} deg) only "
+                         "without friction and drag: on an incline the rider gains speed "
+                         "along the pipe, which friction and drag couple into the "
+                         "cross-section, and the direct method's model has no speed along "
+                         "the pipe", parameter="incline")
+    return SnowParameters.of(snow, mass)
 
 
 def refined_coefficients(c: np.ndarray, n: int, break_from: float | None = None,
@@ -1287,4 +1376,5 @@ def _failure(results: list[StartResult]) -> str:
 
 
 __all__ = ["ArcLengthRide", "DirectDesign", "DirectOptions", "DirectProblem", "DirectSolution",
-           "Layout", "Progress", "PumpBounds", "StartResult", "bernstein_monomials", "knots"]
+           "Layout", "Progress", "PumpBounds", "SnowParameters", "StartResult",
+           "bernstein_monomials", "inner_model_snow", "knots"]

@@ -4,9 +4,10 @@ Forward sensitivities: every node quantity ``q`` of :meth:`ArcLengthRide.evaluat
 <halfpipe_cli.direct.ArcLengthRide.evaluate>` is carried with its derivatives
 ``∂q/∂z_k`` for every entry of the decision vector ``z = [ℓ, c, b]`` (the directions
 form a leading axis of length ``len(z)``). The local derivatives of the model's
-quantities (A, B, D, w at the start, σ'², σ'', λ/m, hκ, the pumping chain rule) are the
-emitted Jacobians of ``generated/arclength_gradients.c`` (derived in
-``codegen/arclength_gradients.py``); this module only applies the chain rule through the
+quantities (A, B, D, w at the start, σ'², σ'', λ/m, hκ, the air height, the pumping chain
+rule; on real snow those of the grown model's arc-length form) are the emitted Jacobians
+of ``generated/arclength_gradients.c`` (derived in ``codegen/arclength_gradients.py``);
+this module only applies the chain rule through the
 basis, the quadrature and the integrating factor, all of them linear::
 
     A(σ) = ∫₀^σ a,   I(σ) = ∫₀^σ B e^{−A},   w = e^{A} (w₀ + I)
@@ -149,10 +150,10 @@ class Sensitivities:
     def _state(self) -> None:
         m, v, t = self.model, self.values, self.tangents
         g, params = m.g, m.parameters
-        coefficient_inputs = (v["theta"], v["kappa"], v["h"], v["h_sigma"])
-        coefficient_tangents = tuple(t[k] for k in ("theta", "kappa", "h", "h_sigma"))
-        a, rhs, _ = m._emitted("arc_length_coefficients", coefficient_inputs, params)
-        jac = _jacobian("arc_length_coefficients", coefficient_inputs, params)
+        coefficient_inputs = m.coefficient_inputs(v)
+        coefficient_tangents = m.coefficient_inputs(t)
+        a, rhs = m._emitted(m.coefficient_function, coefficient_inputs, params)[:2]
+        jac = _jacobian(m.coefficient_function, coefficient_inputs, params)
         A, dA = self._integral(a, _apply(jac, 0, coefficient_tangents))
         capped = A >= 50.0
         A = np.minimum(A, 50.0)
@@ -173,8 +174,8 @@ class Sensitivities:
                         v["h_sigma2"], w)
         state_tangents = (t["theta"], t["kappa"], t["kappa_s"], t["h"], t["h_sigma"],
                           t["h_sigma2"], d_w)
-        _, _, force, kh, air = m._emitted("arc_length_state", state_inputs, params)
-        jac_state = _jacobian("arc_length_state", state_inputs, params)
+        _, _, force, kh, air = m._emitted(m.state_function, state_inputs, params)
+        jac_state = _jacobian(m.state_function, state_inputs, params)
         v.update(w=w, load=force / g, kh=kh, air=air[-1, -1])
         t.update(w=d_w, load=_apply(jac_state, 2, state_tangents) / g,
                  kh=_apply(jac_state, 3, state_tangents),

@@ -43,6 +43,7 @@ from halfpipe_cli.direct import (
     DirectSolution,
     Progress,
     PumpBounds,
+    inner_model_snow,
 )
 from halfpipe_cli.errors import HalfpipeError, InputError, SolverError
 from halfpipe_cli.pumping import Pumping
@@ -57,11 +58,13 @@ from halfpipe_cli.ramps import (
 from halfpipe_cli.resolve import RideSpec, resolve_ride
 from halfpipe_cli.resolve import merge as resolve_merge
 from halfpipe_cli.ride import (
+    FRICTIONLESS,
     Contact,
     ExactModel,
     NativeIntegrator,
     PaperModel,
     ScipyIntegrator,
+    Snow,
     native_segment_limit,
 )
 from halfpipe_cli.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
@@ -97,7 +100,9 @@ class Problem:
     """The rider and the requirements every method is given (SI units).
 
     ``origin`` is the paper model's torque origin O in the feet frame of the ramps (feet
-    start at (0, 0)); ``baseline`` the circular quarter pipe of lip height ``height``.
+    start at (0, 0)); ``baseline`` the circular quarter pipe of lip height ``height``;
+    ``snow`` the real snow of the exact model (physics.md §5; frictionless by default),
+    in the direct method's inner model and in every exact re-simulation.
     """
 
     height: float
@@ -111,6 +116,7 @@ class Problem:
     baseline: QuarterPipe = field(repr=False)
     source: str = "<defaults>"
     overridden: tuple[str, ...] = ()
+    snow: Snow = FRICTIONLESS
 
     @property
     def h_start(self) -> float:
@@ -121,7 +127,7 @@ class Problem:
                 "origin": list(self.origin), "pumping": self.pumping.to_dict(),
                 "max_load_g": self.max_load, "width": self.width,
                 "baseline": self.baseline.to_dict(), "source": self.source,
-                "overridden": list(self.overridden)}
+                "overridden": list(self.overridden), "snow": self.snow.to_dict()}
 
 
 # --- results --------------------------------------------------------------------------
@@ -557,12 +563,18 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
                  + ride.pumping_work / (mass * g) - exit_x**2 / (2 * g))
     rises = np.diff(ride.trajectory.h)
     bound = problem.max_load * mass * g * float(np.sum(rises[rises > 0]))
+    # On real snow E − W also loses the work of friction and drag, and the flight has
+    # drag: the budget is exact_check.work, and no air height follows from W alone.
+    frictionless = problem.snow.is_frictionless
+    if not frictionless:
+        out["note_energy"] = ("real snow: friction and drag also change the energy "
+                              "(exact_check.work); air_height_from_energy is frictionless only")
     out.update({
         "reached_lip": ride.reached_lip, "air_height": ride.exit.air_height,
         "baseline_air_height": base.exit.air_height if base.reached_lip else None,
         "pumping_work": ride.pumping_work,
         "baseline_pumping_work": base.pumping_work if base.reached_lip else None,
-        "air_height_from_energy": predicted if ride.reached_lip else None,
+        "air_height_from_energy": predicted if ride.reached_lip and frictionless else None,
         "work_bound": bound if ride.reached_lip else None,
         "work_efficiency": ride.pumping_work / bound if ride.reached_lip and bound > 0
         else None,
@@ -619,7 +631,7 @@ def check_ramp(ramp: Ramp, pumping: Pumping, problem: Problem, *, what: str) -> 
 
     kwargs = _ride_kwargs(problem, what)
     try:
-        exact = ride(ramp, pumping, ExactModel(), **kwargs)
+        exact = ride(ramp, pumping, ExactModel(problem.snow), **kwargs)
     except InputError as exc:
         raise SolverError(f"{what} cannot be ridden: {exc.message}") from None
     paper, failure = _paper_ride(ramp, pumping, problem, kwargs)
@@ -685,7 +697,7 @@ def check_path(x: np.ndarray, y: np.ndarray, pumping: Pumping, problem: Problem,
     violations = pumping_violations(ramp, pumping)
     if not violations:
         try:
-            exact = ride(ramp, pumping, ExactModel(), check=False, **kwargs)
+            exact = ride(ramp, pumping, ExactModel(problem.snow), check=False, **kwargs)
         except SolverError as exc:
             return Check(ramp, pumping, None, paper, paper_failure,
                          _ride_failure("exact", exc))
@@ -693,13 +705,13 @@ def check_path(x: np.ndarray, y: np.ndarray, pumping: Pumping, problem: Problem,
     first = min(violations, key=lambda v: v.s)
     reason = _PUMPING_REASONS[first.condition].format(
         **{**first.where(), "radius": first.radius if first.radius is not None else math.inf})
-    before, partial = _ride_before(ramp, pumping, kwargs, first.s)
+    before, partial = _ride_before(ramp, pumping, problem.snow, kwargs, first.s)
     return Check(ramp, pumping, None, paper, paper_failure,
                  Unrideable("exact", first.condition, reason, first.where(), first.message,
                             before), partial)
 
 
-def _ride_before(ramp: Ramp, pumping: Pumping, kwargs: Mapping[str, Any],
+def _ride_before(ramp: Ramp, pumping: Pumping, snow: Snow, kwargs: Mapping[str, Any],
                  s_bad: float) -> tuple[dict[str, Any], Any]:
     """Does the exact rider get to feet arc length ``s_bad`` (where the ramp stops being
     rideable)? Ride without the 0 < h < 1/κ check: a ride that stalls or leaves the ramp
@@ -707,7 +719,7 @@ def _ride_before(ramp: Ramp, pumping: Pumping, kwargs: Mapping[str, Any],
     from halfpipe_cli.simulation import ride
 
     try:
-        result = ride(ramp, pumping, ExactModel(), check=False, **kwargs)
+        result = ride(ramp, pumping, ExactModel(snow), check=False, **kwargs)
     except (SolverError, InputError) as exc:
         return {"reaches_it": True, "message": exc.message,
                 "place": exc.place.to_dict() if exc.place else None}, None
@@ -758,7 +770,7 @@ def direct_candidate(problem: Problem, options: DirectOptions,
     """
     started = time.perf_counter()
     solver = DirectProblem(problem.pumping, v0=problem.v0, mass=problem.mass, g=problem.g,
-                           height=problem.height, options=options)
+                           height=problem.height, options=options, snow=problem.snow)
     solution: DirectSolution = solver.solve(progress, warm)
     if not solution.converged or solution.design is None:
         raise SolverError(f"the direct optimiser did not converge: {solution.message}")
@@ -778,14 +790,21 @@ def direct_candidate(problem: Problem, options: DirectOptions,
                 if s.accepted and tuple(s.z) == tuple(solution.z))
     details = solution.to_dict()
     details["inner_vs_exact_air_height"] = solution.air_height - exact.exit.air_height
+    details["snow"] = problem.snow.to_dict()
+    frictionless = problem.snow.is_frictionless
     return Candidate(
         method=Method.DIRECT.value, converged=True, objective=solution.air_height,
-        objective_definition="air height p'_y^2/(2g) at the lip (m), maximised; the exact "
-                             "model integrated in arc length",
+        objective_definition=("air height p'_y^2/(2g) at the lip (m), maximised; the exact "
+                              "model integrated in arc length" if frictionless else
+                              "air height at the lip (m), maximised: the apex of the CoM's "
+                              "vertical flight with drag, ln(1 + c p'_y^2/g_c)/(2c); the "
+                              "exact model with friction and drag integrated in arc length"),
         end_time=exact.time_to_lip, residual=solution.violation,
         iterations=best.iterations, message=solution.message,
         path={"t": tr.t, "x": tr.feet_x, "y": tr.feet_y}, check=check, details=details,
-        model="exact (frictionless point mass), re-simulated in time",
+        model=("exact (frictionless point mass), re-simulated in time" if frictionless else
+               "exact (point mass with Coulomb friction and quadratic drag, no speed along "
+               "the pipe), re-simulated in time"),
         seconds=time.perf_counter() - started)
 
 
@@ -893,6 +912,10 @@ def _check(section: str, key: str, value: Any, flag: str) -> Any:
 
 
 _EL_ONLY = ("integrand", "end_time", "free_end_time", "expand_at")
+#: Real snow (physics.md §5) of the exact model: validated as simulate's options are
+#: (:func:`halfpipe_cli.resolve.merge`), and within what the direct method's inner model
+#: takes (:func:`halfpipe_cli.direct.inner_model_snow`: no speed along the pipe).
+SNOW_KEYWORDS = ("friction", "drag_area", "air_density", "incline")
 _DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "refine",
                 "optimise_pumping",
                 "h_min", "h_max", "rate_limit", "pump_degree", "width")
@@ -924,7 +947,8 @@ def build_problem(merged: Scenario) -> Problem:
                    origin=(float(origin[0]), float(origin[1])), pumping=pumping,
                    max_load=float(merged.get("variational", "max_load", DEFAULT_MAX_LOAD)),
                    width=merged.get("ramp", "width"), baseline=baseline,
-                   source=merged.source, overridden=tuple(merged.overridden))
+                   source=merged.source, overridden=tuple(merged.overridden),
+                   snow=spec.snow())
 
 
 def direct_options(merged: Scenario, problem: Problem) -> DirectOptions:
@@ -958,7 +982,7 @@ def direct_options(merged: Scenario, problem: Problem) -> DirectOptions:
 def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     """Apply :func:`optimise`'s keyword options over a scenario (validated)."""
     forward = {k: options.get(k) for k in ("v0", "mass", "g", "h", "pump", "pump_params",
-                                           "origin")}
+                                           "origin", *SNOW_KEYWORDS)}
     merged = resolve_merge(base, forward)
     overrides: dict[str, dict[str, Any]] = {"variational": {}, "ramp": {}, "pumping": {}}
     v = overrides["variational"]
@@ -1000,6 +1024,8 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
              optimise_pumping: bool | None = None,
              h_min: float | None = None, h_max: float | None = None,
              rate_limit: float | None = None, pump_degree: int | None = None,
+             friction: float | None = None, drag_area: float | None = None,
+             air_density: float | None = None, incline: float | None = None,
              progress: Callable[[Progress], None] | None = None) -> Optimisation:
     """Design a ramp, like ``halfpipe optimise``; every option overrides the scenario.
 
@@ -1038,6 +1064,12 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         Direct only: optimise h(σ) too, within [h_min, h_max] (default: the given law's
         range over 0 ≤ y ≤ H), |dh/dσ| ≤ rate_limit (default 0.25), as a polynomial of
         this degree (default 8).
+    friction, drag_area, air_density, incline
+        Real snow (physics.md §5), as for :func:`~halfpipe_cli.simulation.simulate`:
+        Coulomb friction μ (0..1), the rider's drag area C_dA (m²), the air density ρ
+        (kg/m³, default 1.0) and the pipe's incline β (degrees, 0 ≤ β < 90; g cos β in the
+        cross-section, only without friction and drag); all 0 by default (frictionless).
+        They act in the direct method's inner model and in every exact re-simulation.
     progress
         Called with a :class:`~halfpipe_cli.direct.Progress` after every SLSQP iteration.
 
@@ -1062,7 +1094,9 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
                "seed": seed, "starts": starts, "max_iterations": max_iterations,
                "basis": basis, "refine": refine, "optimise_pumping": optimise_pumping,
                "h_min": h_min,
-               "h_max": h_max, "rate_limit": rate_limit, "pump_degree": pump_degree}
+               "h_max": h_max, "rate_limit": rate_limit, "pump_degree": pump_degree,
+               "friction": friction, "drag_area": drag_area, "air_density": air_density,
+               "incline": incline}
     merged = merge(base, options)
     chosen = Method(merged.get("variational", "method", Method.DIRECT.value))
     given = {k for k, v in options.items() if v not in (None, False)}
@@ -1073,6 +1107,8 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_DIRECT_ONLY)))
         raise InputError(f"{flags}: only for --method direct (or both)")
     problem = build_problem(merged)
+    if chosen is not Method.EULER_LAGRANGE:
+        inner_model_snow(problem.snow, problem.mass)
     v = merged.section("variational")
     integrand_value = Integrand(v.get("integrand", Integrand.TAYLOR.value))
     el_settings = {"integrand": integrand_value, "end_time": v.get("end_time"),
