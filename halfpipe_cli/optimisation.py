@@ -373,6 +373,10 @@ class Optimisation:
                  f"pumping h = {p.pumping.formula()}",
                  f"baseline: quarter pipe R = {p.baseline.radius:g} m, vert "
                  f"{p.baseline.vert:g} m, flat {p.baseline.flat:g} m"]
+        if not p.snow.is_frictionless:
+            lines.insert(2, f"snow (exact model): friction mu = {p.snow.friction:g}, drag area "
+                            f"C_dA = {p.snow.drag_area:g} m^2, air density "
+                            f"{p.snow.air_density:g} kg/m^3, incline {p.snow.incline:g} deg")
         for c in self.candidates:
             what = ("largest ODE/boundary residual" if c.method == "euler-lagrange"
                     else "constraint violation")

@@ -57,6 +57,7 @@ class Mutation:
 FORWARD = "tests/forward/test_forward_physics.py"
 SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
+DIRECT_SNOW = "tests/design/test_direct_snow.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -180,6 +181,29 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[4] = -w19*(dz_dt*w18 + w13*w6);",
         "out[4] = w19*(dz_dt*w18 + w13*w6);",
         (f"{SNOW}::test_energy_books_balance_with_every_term",)),
+    Mutation(
+        "S5", "the direct optimiser's inner model on snow: friction pushes the rider up the "
+        "wall (the mu cos(theta) term of B in the emitted arc_length_snow_coefficients)",
+        "generated/arclength.c",
+        "out[1] = -g*w4*w6*(mu_f*cos(theta) + sin(theta))*cos(beta);",
+        "out[1] = -g*w4*w6*(-mu_f*cos(theta) + sin(theta))*cos(beta);",
+        (f"{DIRECT_SNOW}::test_inner_model_on_a_circle_is_the_closed_form",
+         f"{DIRECT_SNOW}::test_sensitivities_on_snow_match_central_differences")),
+    Mutation(
+        "S6", "the direct optimiser's inner model on snow loses the drag on the ramp (the "
+        "c |P_sigma| D^2 term of A in the emitted arc_length_snow_coefficients)",
+        "generated/arclength.c",
+        "+ w4*w5)/w0;",
+        ")/w0;",
+        (f"{DIRECT_SNOW}::test_inner_model_on_a_circle_is_the_closed_form",)),
+    Mutation(
+        "S7", "the direct optimiser's air height on snow without the drag of the flight "
+        "(w/(2 g_c) for ln(1 + c w/g_c)/(2c), in the emitted arc_length_snow_state)",
+        "generated/arclength.c",
+        "(1.0/2.0)*log1p(w11*w8)/c_drag",
+        "(1.0/2.0)*w11*w8/c_drag",
+        (f"{DIRECT_SNOW}::test_inner_model_on_a_circle_is_the_closed_form",
+         f"{DIRECT_SNOW}::test_the_objective_on_snow_is_the_air_height_of_the_flight_with_drag")),
 )
 
 
