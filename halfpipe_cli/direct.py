@@ -737,8 +737,8 @@ class DirectProblem:
     options
         :class:`DirectOptions`.
     snow
-        Real snow (:class:`~halfpipe_cli.ride.Snow`, physics.md §5): friction and drag in
-        the inner model and in the compiled ride, the incline as g cos β; see
+        Real snow (:class:`~halfpipe_cli.ride.Snow`, physics.md §5): friction, drag and
+        the incline (g cos β) in the inner model, and in the compiled ride in 3-D; see
         :func:`inner_model_snow` for what the inner model cannot take.
     """
 
@@ -750,6 +750,7 @@ class DirectProblem:
                                  parameter=name)
         self.snow = snow
         self.snow_parameters = inner_model_snow(snow, float(mass))
+        self.agreement = inner_model_agreement(snow)
         self.options = options or DirectOptions()
         self.layout = self.options.layout
         self.pumping = pumping
@@ -1282,8 +1283,8 @@ class DirectProblem:
             result = _replace(polished, iterations=result.iterations + polished.iterations,
                               evaluations=result.evaluations + polished.evaluations,
                               seconds=result.seconds + polished.seconds)
-        agree = abs(summary.air_height - result.air_height) <= 1e-6 * max(1.0,
-                                                                          result.air_height)
+        agree = abs(summary.air_height - result.air_height) <= self.agreement * max(
+            1.0, result.air_height)
         if not agree:
             return _replace(result, check_outcome=summary.outcome,
                             check_air_height=summary.air_height,
@@ -1298,21 +1299,31 @@ class DirectProblem:
 def inner_model_snow(snow: Snow, mass: float) -> SnowParameters:
     """The inner model's real snow, or an :class:`InputError` for what it cannot take.
 
-    The arc-length form has no speed along the pipe: a start speed along it is refused,
-    and so is the incline with friction or drag, because on an incline the rider gains
-    speed along the pipe (z'' = g sin β − ...), which friction and drag couple back into
-    the cross-section. Without them the cross-section decouples exactly, with g cos β."""
+    The arc-length form has no speed along the pipe: a start speed along it is refused.
+    On the incline the cross-section has g cos β; the rider gains speed along the pipe
+    from rest (z'' = g sin β − ...), which friction and drag couple back into the
+    cross-section and the arc-length form leaves out (see :func:`inner_model_agreement`);
+    without friction and drag the cross-section decouples exactly."""
     if snow.axial_speed != 0:
         raise InputError(f"the direct method rides across the pipe only: the speed along it "
                          f"at the start must be 0, got {snow.axial_speed:g} m/s",
                          parameter="axial_speed")
-    if snow.incline != 0 and (snow.friction != 0 or snow.drag_area != 0):
-        raise InputError(f"the direct method takes the incline ({snow.incline:g} deg) only "
-                         "without friction and drag: on an incline the rider gains speed "
-                         "along the pipe, which friction and drag couple into the "
-                         "cross-section, and the direct method's model has no speed along "
-                         "the pipe", parameter="incline")
     return SnowParameters.of(snow, mass)
+
+
+#: How closely the compiled ride's air height must agree with the inner model's
+#: (relative, of at least 1 m): where the arc-length form is the model ridden, to
+#: rounding and quadrature; on an incline with friction or drag, where it leaves out the
+#: speed along the pipe that the ride gains, to 0.1 %.
+EXACT_AGREEMENT = 1e-6
+INCLINE_AGREEMENT = 1e-3
+
+
+def inner_model_agreement(snow: Snow) -> float:
+    """:data:`EXACT_AGREEMENT`, or :data:`INCLINE_AGREEMENT` on an incline with friction
+    or drag (the inner model without the speed along the pipe is an approximation)."""
+    coupled = snow.incline != 0 and (snow.friction != 0 or snow.drag_area != 0)
+    return INCLINE_AGREEMENT if coupled else EXACT_AGREEMENT
 
 
 def refined_coefficients(c: np.ndarray, n: int, break_from: float | None = None,
@@ -1377,4 +1388,4 @@ def _failure(results: list[StartResult]) -> str:
 
 __all__ = ["ArcLengthRide", "DirectDesign", "DirectOptions", "DirectProblem", "DirectSolution",
            "Layout", "Progress", "PumpBounds", "SnowParameters", "StartResult",
-           "bernstein_monomials", "inner_model_snow", "knots"]
+           "bernstein_monomials", "inner_model_agreement", "inner_model_snow", "knots"]

@@ -795,6 +795,8 @@ def direct_candidate(problem: Problem, options: DirectOptions,
     details = solution.to_dict()
     details["inner_vs_exact_air_height"] = solution.air_height - exact.exit.air_height
     details["snow"] = problem.snow.to_dict()
+    # The relative agreement the compiled check asked of the inner model's air height.
+    details["inner_model_agreement"] = solver.agreement
     frictionless = problem.snow.is_frictionless
     return Candidate(
         method=Method.DIRECT.value, converged=True, objective=solution.air_height,
@@ -1072,7 +1074,7 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         Real snow (physics.md §5), as for :func:`~halfpipe_cli.simulation.simulate`:
         Coulomb friction μ (0..1), the rider's drag area C_dA (m²), the air density ρ
         (kg/m³, default 1.0) and the pipe's incline β (degrees, 0 ≤ β < 90; g cos β in the
-        cross-section, only without friction and drag); all 0 by default (frictionless).
+        cross-section); all 0 by default (frictionless).
         They act in the direct method's inner model and in every exact re-simulation.
     progress
         Called with a :class:`~halfpipe_cli.direct.Progress` after every SLSQP iteration.

@@ -48,7 +48,6 @@ def test_a_frictionless_incline_is_g_cos_beta(tmp_path):
     (("--drag-area", "-0.1"), "--drag-area"),
     (("--air-density", "0"), "--air-density"),
     (("--incline", "90"), "--incline"),
-    (("--incline", "18", "--friction", "0.05"), "only without friction and drag"),
     (("--preset", "superpipe-snow"), "speed along it at the start must be 0"),
 ])
 def test_bad_snow_exits_2(args, message, tmp_path):

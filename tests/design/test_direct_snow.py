@@ -218,12 +218,24 @@ def test_friction_and_drag_cost_air_against_the_frictionless_optimum(optimised):
 # --- what the inner model cannot take -------------------------------------------------
 
 
-@pytest.mark.parametrize(("snow", "parameter"), [
-    (Snow(axial_speed=6.0), "axial_speed"),
-    (Snow(incline=18.0, friction=0.05), "incline"),
-    (Snow(incline=18.0, drag_area=0.45), "incline"),
-])
-def test_what_the_inner_model_cannot_take_is_refused(snow, parameter):
+def test_a_speed_along_the_pipe_is_refused():
     with pytest.raises(InputError) as error:
-        _problem(snow=snow)
-    assert error.value.parameter == parameter
+        _problem(snow=Snow(axial_speed=6.0))
+    assert error.value.parameter == "axial_speed"
+
+
+def test_on_the_incline_with_friction_and_drag_the_3d_ride_agrees_within_0_1_percent():
+    """On an 18° pipe the ride in 3-D gains speed along the pipe, which friction and drag
+    couple into the cross-section and the inner model leaves out: the optimum's
+    re-simulation agrees with it within 0.1 % (and is not the same number: the 3-D ride
+    is what is checked), its load held at the limit by the compiled check."""
+    from halfpipe_cli.optimisation import optimise
+
+    result = optimise(friction=0.05, drag_area=0.45, incline=18.0, basis=10, refine=0,
+                      starts=1)
+    candidate = result["direct"]
+    ride = candidate.check.exact
+    assert ride.exit.axial_speed > 1.0
+    assert ride.exit.air_height == pytest.approx(candidate.objective, rel=1e-3)
+    assert ride.exit.air_height != pytest.approx(candidate.objective, rel=1e-7)
+    assert ride.max_normal_load_g <= 5.0 * (1 + 1e-6)
