@@ -106,14 +106,22 @@ def _floored_determinant(climb: dict[str, sp.Expr]) -> dict[str, sp.Expr]:
             "normal_force": climb["normal_force"].xreplace(written)}
 
 
-def vertical_flight_apex(speed_squared: sp.Expr) -> sp.Expr:
-    """The apex above the lip of a vertical flight from vertical speed² ``speed_squared``
-    against gravity g cos β in the cross-section and drag c|v|v (physics.md §5):
-    ``ln(1 + c v²/g_c)/(2c)``, and ``v²/(2 g_c)`` without drag (its limit c → 0)."""
+def lip_flight_apex(vertical: sp.Expr, horizontal: sp.Expr) -> sp.Expr:
+    """The apex above the lip of the CoM's flight with drag c|v|v against gravity g cos β
+    in the cross-section (physics.md §5), from the squared vertical and horizontal speeds
+    ``vertical`` = v², ``horizontal`` = u² at the lip.
+
+    Straight up (u = 0) it is ``Y₀ = ln(1 + c v²/g_c)/(2c)``. A small u adds c u²/2 to
+    the deceleration (|v| ≈ v_y + u²/(2 v_y)) while u decays as e^{−cy}; in the height y,
+    d(v_y²)/dy = −2g_c − 2c v_y² − c u₀² e^{−2cy}, whose zero moves by
+    ``−c u₀² Y₀ / (2(g_c + c v²))``. The error is third order in u/v (6e-10 relative at
+    u/v = 0.0125, where the straight-up formula is off by 1.5e-6). Without drag the
+    apex is ``v²/(2 g_c)`` exactly (the limit c → 0)."""
     g_c = n.g * sp.cos(n.incline)
-    with_drag = log1p(n.drag * speed_squared / g_c) / (2 * n.drag)
+    straight_up = log1p(n.drag * vertical / g_c) / (2 * n.drag)
+    with_drag = straight_up * (1 - n.drag * horizontal / (2 * (g_c + n.drag * vertical)))
     return sp.Piecewise((with_drag, sp.StrictGreaterThan(n.drag, 0)),
-                        (speed_squared / (2 * g_c), True))
+                        (vertical / (2 * g_c), True))
 
 
 def start_value() -> sp.Expr:
@@ -175,9 +183,10 @@ def snow_functions() -> list[CFunction]:
               "lambda/m along the ramp normal (m/s^2)"),
              ("h_kappa", n.h * n.kappa,
               "h kappa: the CoM is inside the centre of curvature while < 1"),
-             ("air_height_at_vertical_lip", vertical_flight_apex(w),
-              "ln(1 + c w/g_c)/(2c), g_c = g cos beta: the apex of the CoM's vertical "
-              "flight with drag if the ramp ends here in a vertical lip (m)")],
+             ("air_height_at_vertical_lip",
+              floored(lip_flight_apex(w, n.h_s**2 * w / _D**2)),
+              "the apex of the CoM's flight with drag if the ramp ends here in a vertical "
+              "lip (m): vertical speed sqrt(w), horizontal h_sigma sqrt(w)/D, g cos beta")],
         ),
     ]
 

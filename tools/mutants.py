@@ -198,10 +198,10 @@ MUTATIONS: tuple[Mutation, ...] = (
         (f"{DIRECT_SNOW}::test_inner_model_on_a_circle_is_the_closed_form",)),
     Mutation(
         "S7", "the direct optimiser's air height on snow without the drag of the flight "
-        "(w/(2 g_c) for ln(1 + c w/g_c)/(2c), in the emitted arc_length_snow_state)",
+        "(c w/g_c for ln(1 + c w/g_c) in the apex, in the emitted arc_length_snow_state)",
         "generated/arclength.c",
-        "(1.0/2.0)*log1p(w11*w8)/c_drag",
-        "(1.0/2.0)*w11*w8/c_drag",
+        "*log1p(w13*w9)/c_drag",
+        "*w13*w9/c_drag",
         (f"{DIRECT_SNOW}::test_inner_model_on_a_circle_is_the_closed_form",
          f"{DIRECT_SNOW}::test_the_objective_on_snow_is_the_air_height_of_the_flight_with_drag")),
 )

@@ -64,6 +64,42 @@ def test_inner_model_on_a_circle_is_the_closed_form(snow):
         assert problem.air_height(z) < frictionless.air_height(z) - 1e-3
 
 
+def _flight_apex(u0: float, v0: float, c: float, g_c: float) -> float:
+    """The apex of the 2-D flight u' = −c|v|u, v' = −g_c − c|v|v from (u0, v0), integrated."""
+    from scipy.integrate import solve_ivp
+
+    def rate(_, q):
+        speed = math.hypot(q[0], q[1])
+        return [-c * speed * q[0], -g_c - c * speed * q[1], q[1]]
+
+    def top(_, q):
+        return q[1]
+
+    top.terminal, top.direction = True, -1
+    flight = solve_ivp(rate, (0.0, 100.0), [u0, v0, 0.0], method="DOP853", rtol=1e-13,
+                       atol=1e-14, events=top)
+    return float(flight.y_events[0][0][2])
+
+
+@pytest.mark.parametrize(("h_sigma", "tolerance"), [(0.0, 1e-12), (0.0125, 2e-9),
+                                                  (0.05, 5e-7)])
+def test_the_lip_air_height_is_the_apex_of_the_flight_with_drag(h_sigma, tolerance):
+    """At a vertical lip the CoM leaves at √w up and h_σ√w/D across; the emitted air height
+    (the apex to second order in the horizontal speed, its error third order) against the
+    integrated flight; the straight-up apex misses it by far more where h_σ ≠ 0."""
+    from halfpipe_cli.native import load_model
+
+    state = load_model().function("arc_length_snow_state")
+    w, h, kappa, c, beta = 64.0, 0.9, 0.1, 0.004, math.radians(10.0)
+    d = 1 - h * kappa
+    air = state([[math.pi / 2, kappa, 0.0, h, h_sigma, 0.0, w]],
+                [G, 0.02, 0.05, c, beta])[0, 4]
+    expected = _flight_apex(h_sigma * math.sqrt(w) / d, math.sqrt(w), c, G * math.cos(beta))
+    assert air == pytest.approx(expected, rel=tolerance)
+    straight_up = math.log1p(c * w / (G * math.cos(beta))) / (2 * c)
+    assert h_sigma == 0 or abs(straight_up - expected) > 10 * tolerance * expected
+
+
 # --- exact gradients -------------------------------------------------------------------
 
 
