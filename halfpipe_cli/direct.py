@@ -43,7 +43,10 @@ vertical lip the CoM's vertical speed is ``√w`` exactly, so the air height is
 ``w(L)/(2g)``. These formulas are derived in ``codegen/arclength.py`` and emitted
 (``arc_length_coefficients``, ``arc_length_state``, ``arc_length_start``; h_σ, h_σσ of a
 given law by ``pumping_chain``); this module holds the basis, the quadrature and the
-optimisation. Every optimum is ridden again in compiled code
+optimisation. On real snow (``snow``: friction, drag, the incline's g cos β, no speed
+along the pipe) the grown model's arc-length form takes their place
+(``arc_length_snow_coefficients``, ``arc_length_snow_state``), still linear in w, and the
+objective is the air height of the flight with drag. Every optimum is ridden again in compiled code
 (:class:`~halfpipe_cli.batch.RideProblem`, the native DOP853 in time) and the two must
 agree; :mod:`halfpipe_cli.optimisation` then re-simulates it with both models.
 """
@@ -1306,7 +1309,8 @@ def inner_model_snow(snow: Snow, mass: float) -> SnowParameters:
     without friction and drag the cross-section decouples exactly."""
     if snow.axial_speed != 0:
         raise InputError(f"the direct method rides across the pipe only: the speed along it "
-                         f"at the start must be 0, got {snow.axial_speed:g} m/s",
+                         f"at the start must be 0, got {snow.axial_speed:g} m/s (a scenario's "
+                         "[rider].axial_speed)",
                          parameter="axial_speed")
     return SnowParameters.of(snow, mass)
 
