@@ -2,7 +2,7 @@
 
 Every function of :func:`codegen.arclength.functions` (the coefficients A, B, D of
 ``dw/dσ = A w + B``; σ'², σ'', λ/m, hκ and the air height at a known w; the start value
-of w) and the pumping chain rule (:mod:`codegen.forward` ``pumping_chain``: h_σ, h_σσ of
+of w; the same of the grown model with friction, drag and the incline) and the pumping chain rule (:mod:`codegen.forward` ``pumping_chain``: h_σ, h_σσ of
 a law h(y, s) along the ramp) is emitted again as its Jacobian with respect to its
 per-point inputs: ``NAME_jacobian`` has the same inputs and parameters and the outputs
 ``d out_i / d in_j`` row-major (output i, then input j). The derivatives are taken after
