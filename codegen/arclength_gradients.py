@@ -13,7 +13,7 @@ parameter) is differentiated with it: nothing here names a physical quantity.
 
 The floor ``D = max(1 − hκ, d_min)`` differentiates to a step: its derivative is that of
 ``1 − hκ`` where ``1 − hκ > d_min`` and 0 below (the iterates there are infeasible).
-The numerics (``halfpipe_cli/direct_gradients.py``) assemble these local Jacobians into
+The numerics (``halfpipe_cli/design/direct_gradients.py``) assemble these local Jacobians into
 the gradient with respect to the decision vector (forward sensitivities through the
 integrating factor and the quadrature).
 """

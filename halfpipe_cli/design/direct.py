@@ -47,8 +47,8 @@ optimisation. On real snow (``snow``: friction, drag, the incline's g cos β, no
 along the pipe) the grown model's arc-length form takes their place
 (``arc_length_snow_coefficients``, ``arc_length_snow_state``), still linear in w, and the
 objective is the air height of the flight with drag. Every optimum is ridden again in compiled code
-(:class:`~halfpipe_cli.batch.RideProblem`, the native DOP853 in time) and the two must
-agree; :mod:`halfpipe_cli.optimisation` then re-simulates it with both models.
+(:class:`~halfpipe_cli.forward.batch.RideProblem`, the native DOP853 in time) and the two must
+agree; :mod:`halfpipe_cli.design.optimisation` then re-simulates it with both models.
 """
 
 from __future__ import annotations
@@ -64,10 +64,10 @@ import numpy as np
 from numpy.polynomial import legendre
 
 from halfpipe_cli.errors import InputError, SolverError
-from halfpipe_cli.native import load_model
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ramps import CurvatureRamp
-from halfpipe_cli.ride import FRICTIONLESS, ExactModel, Snow
+from halfpipe_cli.forward.ride import FRICTIONLESS, ExactModel, Snow
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import CurvatureRamp
+from halfpipe_cli.native.build import load_model
 
 DEGREE = 5
 #: Defaults of :class:`DirectOptions` (documented in docs/optimise.md).
@@ -308,7 +308,7 @@ class SnowParameters:
 
     @classmethod
     def of(cls, snow: Snow, mass: float) -> SnowParameters:
-        """The inner model's parameters of a ride's :class:`~halfpipe_cli.ride.Snow`."""
+        """The inner model's parameters of a ride's :class:`~halfpipe_cli.forward.ride.Snow`."""
         return cls(snow.friction, snow.drag_per_mass(mass), math.radians(snow.incline))
 
     @property
@@ -740,7 +740,7 @@ class DirectProblem:
     options
         :class:`DirectOptions`.
     snow
-        Real snow (:class:`~halfpipe_cli.ride.Snow`, physics.md §5): friction, drag and
+        Real snow (:class:`~halfpipe_cli.forward.ride.Snow`, physics.md §5): friction, drag and
         the incline (g cos β) in the inner model, and in the compiled ride in 3-D; see
         :func:`inner_model_snow` for what the inner model cannot take.
     """

@@ -53,9 +53,7 @@ from halfpipe_cli.design.variational import (
     VariationalProblem,
     solve_euler_lagrange,
 )
-from halfpipe_cli.resolve import RideSpec, resolve_ride
-from halfpipe_cli.resolve import merge as resolve_merge
-from halfpipe_cli.ride import (
+from halfpipe_cli.forward.ride import (
     FRICTIONLESS,
     Contact,
     ExactModel,
@@ -920,8 +918,8 @@ def _check(section: str, key: str, value: Any, flag: str) -> Any:
 
 _EL_ONLY = ("integrand", "end_time", "free_end_time", "expand_at")
 #: Real snow (physics.md §5) of the exact model: validated as simulate's options are
-#: (:func:`halfpipe_cli.resolve.merge`), and within what the direct method's inner model
-#: takes (:func:`halfpipe_cli.direct.inner_model_snow`: no speed along the pipe).
+#: (:func:`halfpipe_cli.config.resolve.merge`), and within what the direct method's inner model
+#: takes (:func:`halfpipe_cli.design.direct.inner_model_snow`: no speed along the pipe).
 SNOW_KEYWORDS = ("friction", "drag_area", "air_density", "incline")
 _DIRECT_ONLY = ("radius_margin", "seed", "starts", "max_iterations", "basis", "refine",
                 "optimise_pumping",
@@ -1072,7 +1070,7 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         range over 0 ≤ y ≤ H), |dh/dσ| ≤ rate_limit (default 0.25), as a polynomial of
         this degree (default 8).
     friction, drag_area, air_density, incline
-        Real snow (physics.md §5), as for :func:`~halfpipe_cli.simulation.simulate`:
+        Real snow (physics.md §5), as for :func:`~halfpipe_cli.forward.simulation.simulate`:
         Coulomb friction μ (0..1), the rider's drag area C_dA (m²), the air density ρ
         (kg/m³, default 1.0) and the pipe's incline β (degrees, 0 ≤ β < 90; g cos β in the
         cross-section); all 0 by default (frictionless).

@@ -11,11 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from halfpipe_cli.direct import DirectOptions, DirectProblem, PumpBounds
-from halfpipe_cli.direct_gradients import Sensitivities
+from halfpipe_cli.design.direct import DirectOptions, DirectProblem, PumpBounds
+from halfpipe_cli.design.direct_gradients import Sensitivities
 from halfpipe_cli.errors import InputError
-from halfpipe_cli.pumping import Pumping
-from halfpipe_cli.ride import Snow
+from halfpipe_cli.forward.ride import Snow
+from halfpipe_cli.model.pumping import Pumping
 
 G = 9.81
 MASS = 70.0
@@ -87,7 +87,7 @@ def test_the_lip_air_height_is_the_apex_of_the_flight_with_drag(h_sigma, toleran
     """At a vertical lip the CoM leaves at √w up and h_σ√w/D across; the emitted air height
     (the apex to second order in the horizontal speed, its error third order) against the
     integrated flight; the straight-up apex misses it by far more where h_σ ≠ 0."""
-    from halfpipe_cli.native import load_model
+    from halfpipe_cli.native.build import load_model
 
     state = load_model().function("arc_length_snow_state")
     w, h, kappa, c, beta = 64.0, 0.9, 0.1, 0.004, math.radians(10.0)
@@ -209,7 +209,7 @@ def test_the_frictionless_optimum_is_not_stationary_on_snow(snow_optimum):
 
 @pytest.fixture(scope="module")
 def optimised():
-    from halfpipe_cli.optimisation import optimise
+    from halfpipe_cli.design.optimisation import optimise
 
     return optimise(friction=0.05, drag_area=0.45, air_density=1.0, basis=10, refine=0,
                     starts=2)
@@ -272,7 +272,7 @@ def test_on_the_incline_with_friction_and_drag_the_3d_ride_agrees_within_0_1_per
     couple into the cross-section and the inner model leaves out: the optimum's
     re-simulation agrees with it within 0.1 % (and is not the same number: the 3-D ride
     is what is checked), its load held at the limit by the compiled check."""
-    from halfpipe_cli.optimisation import optimise
+    from halfpipe_cli.design.optimisation import optimise
 
     result = optimise(friction=0.05, drag_area=0.45, incline=18.0, basis=10, refine=0,
                       starts=1)
