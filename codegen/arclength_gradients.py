@@ -2,8 +2,9 @@
 
 Every function of :func:`codegen.arclength.functions` (the coefficients A, B, D of
 ``dw/dσ = A w + B``; σ'², σ'', λ/m, hκ and the air height at a known w; the start value
-of w) and the pumping chain rule (:mod:`codegen.forward` ``pumping_chain``: h_σ, h_σσ of
-a law h(y, s) along the ramp) is emitted again as its Jacobian with respect to its
+of w; the same of the grown model with friction, drag and the incline) and the pumping
+chain rule (:mod:`codegen.forward` ``pumping_chain``: h_σ, h_σσ of a law h(y, s) along
+the ramp) is emitted again as its Jacobian with respect to its
 per-point inputs: ``NAME_jacobian`` has the same inputs and parameters and the outputs
 ``d out_i / d in_j`` row-major (output i, then input j). The derivatives are taken after
 CSE on the function's own straight-line program (:meth:`codegen.program.Program.
@@ -13,7 +14,7 @@ parameter) is differentiated with it: nothing here names a physical quantity.
 
 The floor ``D = max(1 − hκ, d_min)`` differentiates to a step: its derivative is that of
 ``1 − hκ`` where ``1 − hκ > d_min`` and 0 below (the iterates there are infeasible).
-The numerics (``halfpipe_cli/direct_gradients.py``) assemble these local Jacobians into
+The numerics (``halfpipe_cli/design/direct_gradients.py``) assemble these local Jacobians into
 the gradient with respect to the decision vector (forward sensitivities through the
 integrating factor and the quadrature).
 """
