@@ -94,6 +94,26 @@ def arc_length_equation(snow: bool = False) -> dict[str, sp.Expr]:
             "normal_force": force}
 
 
+@functools.cache
+def ride_rates() -> dict[str, sp.Expr]:
+    """What a ride by quadrature along σ integrates beside w, per unit of feet arc length.
+
+    The grown model without speed along the pipe (σ' > 0, so ``dt = dσ/σ'``): its energy
+    rates (physics.md §5) over σ', and ``dt/dσ = 1/σ'``, in the symbols of
+    :func:`arc_length_equation` (w, ``D``) and the determinant ``D + μ h_σ`` of its 2×2
+    system. ``time`` dt/dσ; ``pumping``, ``friction``, ``drag`` the works per mass dW/dσ.
+    """
+    climb = grown_model(climb=True)
+    speed_squared = w / _D**2
+    rates = {"time": 1 / sp.sqrt(speed_squared)}
+    for name, key in (("pumping", "pumping_power"), ("friction", "friction_power"),
+                      ("drag", "drag_power")):
+        per_sigma = climb[key] / n.speed
+        rates[name] = _in_terms_of(per_sigma).xreplace({_U: speed_squared})
+    rates["determinant"] = _in_terms_of(climb["determinant"])
+    return rates
+
+
 def start_value() -> sp.Expr:
     """w at a point where the CoM moves at ``com_speed``: |P_σ|² σ'² = v², w = D² σ'²."""
     per_rate = com_speed_per_rate(n.kappa, n.h, n.h_s).xreplace({1 - n.h * n.kappa: _D})
@@ -154,8 +174,41 @@ def snow_functions() -> list[CFunction]:
     ]
 
 
+def quadrature_functions() -> list[CFunction]:
+    """The grown model along σ as a ride by quadrature needs it at a node of known w."""
+    eq, rates = arc_length_equation(snow=True), ride_rates()
+    return [
+        make_function(
+            "arc_length_snow_rates",
+            "the grown model along sigma at a known w (no speed along the pipe): lambda/m, "
+            "dt/dsigma and the works per mass per unit of sigma",
+            _GEOMETRY + [(n.kappa_s, "d kappa / d sigma (1/m^2)")] + _PUMPING
+            + [(n.h_ss, "d2h/dsigma2 (1/m)"), (w, "w = ((1 - h kappa) sigma')^2 (m^2/s^2)")],
+            _SNOW_PARAMS,
+            [("normal_force_per_mass", floored(eq["normal_force"]),
+              "lambda/m along the ramp normal (m/s^2)"),
+             ("dt_dsigma", floored(rates["time"]), "1/sigma' (s/m)"),
+             ("pumping_work_rate", floored(rates["pumping"]),
+              "d(W_pump/m)/dsigma = lambda/m h_sigma (J/kg/m)"),
+             ("friction_work_rate", floored(rates["friction"]),
+              "d(W_friction/m)/dsigma on the CoM (J/kg/m, <= 0)"),
+             ("drag_work_rate", floored(rates["drag"]),
+              "d(W_drag/m)/dsigma = -c |v|^3/sigma' (J/kg/m, <= 0)"),
+             ("com_denominator", 1 - n.h * n.kappa, "1 - h kappa (must stay > 0)"),
+             ("determinant", rates["determinant"].xreplace({_D: 1 - n.h * n.kappa}),
+              "1 - h kappa + mu h_sigma: the 2x2 system is singular where it vanishes")],
+        ),
+    ]
+
+
+def emitted_functions() -> list[CFunction]:
+    """Everything emitted to ``generated/arclength.c``: :func:`functions` (whose
+    Jacobians the direct optimiser takes) and :func:`quadrature_functions`."""
+    return functions() + quadrature_functions()
+
+
 def functions() -> list[CFunction]:
-    """The arc-length form emitted to ``generated/arclength.c``."""
+    """The arc-length form shared with the direct optimiser (and its Jacobians)."""
     eq = arc_length_equation()
     state_inputs = (_GEOMETRY + [(n.kappa_s, "d kappa / d sigma (1/m^2)")] + _PUMPING
                     + [(n.h_ss, "d2h/dsigma2 (1/m)"),

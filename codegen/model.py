@@ -28,7 +28,7 @@ MANIFEST = "manifest.c"
 #: group name -> builder of its functions; each group becomes ``generated/GROUP.c``.
 GROUPS: dict[str, Callable[[], list[CFunction]]] = {
     "forward": forward.functions,
-    "arclength": arclength.functions,
+    "arclength": arclength.emitted_functions,
     "arclength_gradients": arclength_gradients.functions,
     "pumping": pumping.functions,
     "torque": torque.functions,

@@ -46,7 +46,7 @@ SUMMARY_COLUMNS = ("outcome", "reached_lip", "time_to_lip", "exit_speed", "verti
 #: The ``HP_SUM_*`` columns a summary is made from.
 _RAW = ("STATUS", "T_END", "WORK", "COM_Y", "COM_VX", "COM_VY", "ENERGY", "ENERGY_START",
         "LEFT", "T_LEFT", "S_LEFT", "PEAK", "NFEV", "NACCEPTED", "DZ_END", "WORK_FRICTION",
-        "WORK_DRAG", "APEX", "AIR_TIME", "LANDING_SPEED", "AIR_DISTANCE")
+        "WORK_DRAG", "APEX", "AIR_TIME", "LANDING_SPEED", "AIR_DISTANCE", "BY_QUADRATURE")
 
 
 def fault_message(row: Sequence[float], lib, ffi) -> str:
@@ -142,6 +142,8 @@ class SummaryTable:
         self.left_s = np.where(self.left_ramp, raw[:, c["S_LEFT"]], np.nan)
         self.nfev = raw[:, c["NFEV"]].astype(np.int64)
         self.nsteps = raw[:, c["NACCEPTED"]].astype(np.int64)
+        #: Which rides were ridden by quadrature along the ramp (the others in time).
+        self.by_quadrature = raw[:, c["BY_QUADRATURE"]] == 1
 
     def _snow(self, raw: np.ndarray, c: dict[str, int], g: np.ndarray,
               incline: np.ndarray | None, fault: np.ndarray) -> None:
@@ -202,12 +204,16 @@ class RideBatch:
     peak
         Locate the peak normal load (costs a few dense outputs per ride); without it
         ``max_normal_load_g`` is NaN.
+    by_quadrature
+        Ride by quadrature along the ramp (``hp_quad_batch_run``, docs/performance.md)
+        every ride that qualifies (:meth:`qualifies`), the others in time as without it;
+        the tolerances are the integrator's.
     """
 
     def __init__(self, templates: Sequence[NativeRide], *,
                  integrator: NativeIntegrator | None = None,
                  contact: Contact | str = Contact.UNILATERAL, t_max: float = defaults.T_MAX,
-                 peak: bool = True) -> None:
+                 peak: bool = True, by_quadrature: bool = False) -> None:
         if not templates:
             raise InputError("a ride batch needs at least one template")
         integrator = integrator or NativeIntegrator()
@@ -228,6 +234,15 @@ class RideBatch:
             self._structs[i] = template.struct[0]
         self._opt = native_options(self.ffi, integrator, t_max, Contact(contact), peak)
         self.integrator, self.contact, self.t_max = integrator, Contact(contact), float(t_max)
+        self.by_quadrature = bool(by_quadrature)
+        self._batch_run = (self.lib.hp_quad_batch_run if self.by_quadrature
+                           else self.lib.hp_ride_batch_run)
+
+    def qualifies(self) -> np.ndarray:
+        """Per template, whether its rides can be ridden by quadrature: the exact model
+        with no speed along the pipe and no incline (``hp_quad_qualifies``)."""
+        return np.array([bool(self.lib.hp_quad_qualifies(self._structs + i))
+                         for i in range(len(self.templates))])
 
     def prepare(self, template_index: Sequence[int] | np.ndarray | None = None,
                 v0: Sequence[float] | np.ndarray | None = None,
@@ -280,8 +295,8 @@ class RideBatch:
         """Ride rides ``first .. first+count-1`` of a prepared batch: the raw summary rows."""
         if out is None:
             out = np.empty((count, self.ncols))
-        status = self.lib.hp_ride_batch_run(batch, first, count, self._opt,
-                                            self.ffi.from_buffer("double[]", out))
+        status = self._batch_run(batch, first, count, self._opt,
+                                 self.ffi.from_buffer("double[]", out))
         if status != 0:
             raise InputError("the ride batch is invalid (bad sizes or indices)")
         return out

@@ -1409,7 +1409,7 @@ int hp_ride_leave_inside(const hp_ride *ride, int segment, long n, const double 
 /* ------------------------------------------------------------------------ */
 /* Many rides                                                                */
 
-static void summary_row(const hp_ride *ride, const hp_ride_result *res, double *row)
+void hp_ride_summary_row(const hp_ride *ride, const hp_ride_result *res, double *row)
 {
     ride_local L;
     double y0[HP_RIDE_NSTATE];
@@ -1425,6 +1425,7 @@ static void summary_row(const hp_ride *ride, const hp_ride_result *res, double *
     row[HP_SUM_NACCEPTED] = (double)res->naccepted;
     row[HP_SUM_NREJECTED] = (double)res->nrejected;
     row[HP_SUM_LEFT] = res->left;
+    row[HP_SUM_BY_QUADRATURE] = 0.0;
     if (res->status == HP_RIDE_BAD_INPUT)
         return;
     row[HP_SUM_T_END] = res->t;
@@ -1462,35 +1463,47 @@ static void summary_row(const hp_ride *ride, const hp_ride_result *res, double *
     }
 }
 
+int hp_ride_batch_valid(const hp_ride_batch *batch, long first, long count,
+                        const hp_ride_options *opt, const double *summary)
+{
+    return !(batch == NULL || opt == NULL || summary == NULL || batch->templates == NULL
+             || batch->ntemplates < 1 || batch->nrides < 0 || first < 0 || count < 0
+             || first > batch->nrides || count > batch->nrides - first || batch->npump < 0
+             || (batch->npump > 0 && batch->pump_par == NULL));
+}
+
+int hp_ride_batch_ride(const hp_ride_batch *batch, long r, hp_ride *ride, double *row)
+{
+    int index = batch->template_index != NULL ? batch->template_index[r] : 0;
+    if (index < 0 || index >= batch->ntemplates) {
+        int k;
+        for (k = 0; k < HP_SUMMARY_NCOLS; k++)
+            row[k] = NAN;
+        row[HP_SUM_STATUS] = HP_RIDE_BAD_INPUT;
+        return HP_RIDE_BAD_INPUT;
+    }
+    *ride = batch->templates[index];
+    if (batch->v0 != NULL)
+        ride->v0 = batch->v0[r];
+    if (batch->npump > 0)
+        ride->pump_par = batch->pump_par + r * batch->npump;
+    return 0;
+}
+
 int hp_ride_batch_run(const hp_ride_batch *batch, long first, long count,
                       const hp_ride_options *opt, double *summary)
 {
     long i;
-    if (batch == NULL || opt == NULL || summary == NULL || batch->templates == NULL
-        || batch->ntemplates < 1 || batch->nrides < 0 || first < 0 || count < 0
-        || first > batch->nrides || count > batch->nrides - first || batch->npump < 0
-        || (batch->npump > 0 && batch->pump_par == NULL))
+    if (!hp_ride_batch_valid(batch, first, count, opt, summary))
         return HP_RIDE_BAD_INPUT;
     for (i = 0; i < count; i++) {
-        long r = first + i;
-        int index = batch->template_index != NULL ? batch->template_index[r] : 0;
         double *row = summary + i * HP_SUMMARY_NCOLS;
         hp_ride ride;
         hp_ride_result res;
-        if (index < 0 || index >= batch->ntemplates) {
-            int k;
-            for (k = 0; k < HP_SUMMARY_NCOLS; k++)
-                row[k] = NAN;
-            row[HP_SUM_STATUS] = HP_RIDE_BAD_INPUT;
+        if (hp_ride_batch_ride(batch, first + i, &ride, row) != 0)
             continue;
-        }
-        ride = batch->templates[index];
-        if (batch->v0 != NULL)
-            ride.v0 = batch->v0[r];
-        if (batch->npump > 0)
-            ride.pump_par = batch->pump_par + r * batch->npump;
         hp_ride_run(&ride, opt, &res, NULL, NULL);
-        summary_row(&ride, &res, row);
+        hp_ride_summary_row(&ride, &res, row);
     }
     return 0;
 }

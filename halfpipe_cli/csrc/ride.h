@@ -335,7 +335,7 @@ typedef struct {
 } hp_ride_batch;
 
 /* Columns of the per-ride summary written by hp_ride_batch_run (doubles). */
-#define HP_SUMMARY_NCOLS 35
+#define HP_SUMMARY_NCOLS 36
 #define HP_SUM_STATUS 0           /* HP_RIDE_* */
 #define HP_SUM_SEGMENT 1          /* segment where the ride ended */
 #define HP_SUM_SINGULAR_REASON 2  /* HP_SINGULAR_* */
@@ -373,6 +373,8 @@ typedef struct {
 #define HP_SUM_AIR_TIME 32
 #define HP_SUM_LANDING_SPEED 33
 #define HP_SUM_AIR_DISTANCE 34
+/* 1 if the ride was ridden by quadrature (hp_quad_batch_run), 0 by hp_ride_run. */
+#define HP_SUM_BY_QUADRATURE 35
 
 /* Rides batch rides first .. first+count-1 with hp_ride_run (no record, no
  * samples) and writes HP_SUMMARY_NCOLS values per ride to summary (row k for
@@ -383,6 +385,16 @@ int hp_ride_batch_run(const hp_ride_batch *batch, long first, long count,
                       const hp_ride_options *opt, double *summary);
 
 /* END CDEF */
+
+/* For the other drivers of batches (ride_quadrature.c); not part of the Python API. */
+/* The summary row (HP_SUMMARY_NCOLS values) of a ride's result. */
+void hp_ride_summary_row(const hp_ride *ride, const hp_ride_result *res, double *row);
+/* 1 if the arguments of hp_ride_batch_run are valid, else 0. */
+int hp_ride_batch_valid(const hp_ride_batch *batch, long first, long count,
+                        const hp_ride_options *opt, const double *summary);
+/* Ride r of a batch (its template with its own v0 and pumping parameters).  Returns 0,
+ * or HP_RIDE_BAD_INPUT with row filled as a bad-input summary row. */
+int hp_ride_batch_ride(const hp_ride_batch *batch, long r, hp_ride *ride, double *row);
 
 /* What the cffi module declares for Python to define (halfpipe_cli/native.py reads it
  * from between these markers; C never sees it): the hp_state_fn of a Python solution.

@@ -1,0 +1,858 @@
+/*
+ * ride_quadrature.c -- rides by quadrature along the ramp (see ride_quadrature.h).
+ * C99, re-entrant, no static mutable state.  Numerics only: the physics (A, B,
+ * lambda, dt/dsigma, the works) is emitted by codegen/arclength.py.
+ *
+ * The integration variable is the ramp parameter u (dsigma = metric du), so every
+ * ramp kind is ridden the same way; segments (between junctions) are ridden one
+ * after the other, w continuous across a junction (hp_ride_junction).
+ */
+#include <float.h>
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "halfpipe_model.h"
+#include "ride_quadrature.h"
+
+#define QN HP_QUAD_NODES
+/* The nearest approach to a singular margin (1 - h kappa, and the 2x2 system's
+ * determinant) the quadrature rides; ride.c stops at 1e-6, and a ride nearer than this
+ * is handed to hp_ride_run, which reports where. */
+#define QUAD_MARGIN 1e-5
+/* The floor d_min of D in the emitted forms (inactive above QUAD_MARGIN). */
+#define QUAD_D_MIN 1e-9
+/* Panels (accepted and rejected) after which a ride goes to hp_ride_run. */
+#define QUAD_MAX_PANELS 200000
+/* Step doubling: the panel length changes by at most these factors per panel. */
+#define QUAD_GROW 3.0
+#define QUAD_SHRINK 0.2
+#define QUAD_SAFETY 0.8
+/* Points of the scan that brackets a stall within a panel. */
+#define QUAD_STALL_SCAN 8
+
+#define PANEL_OK 0
+#define PANEL_STALL 1
+#define PANEL_FAULT 2
+
+/* Gauss-Legendre nodes xi and weights on [0, 1], and S with
+ * sum_k S[j][k] f(xi_k) = int_0^{xi_j} of the interpolant of f. */
+typedef struct {
+    double xi[QN], wt[QN], S[QN][QN];
+} quad_rule;
+
+/* The ride at a point: u, sigma, w and the integrals t, W/m, W_f/m, W_d/m. */
+typedef struct {
+    double u, sigma, w, t, work, wf, wd;
+} quad_state;
+
+/* The local inputs at a point (those of hp_arc_length_snow_rates: theta, kappa,
+ * kappa_s, h, h_sigma, h_sigma_sigma, w) and the coefficients per unit sigma. */
+typedef struct {
+    double in[7];
+    double metric, A, B;
+} quad_local;
+
+/* hp_arc_length_snow_rates at a point, and its metric. */
+typedef struct {
+    double lambda, dt, pump, friction, drag, d, det, metric;
+} quad_rates;
+
+typedef struct {
+    const hp_ride *ride;
+    const quad_rule *rule;
+    int segment;
+    double par[5];        /* g, d_min, mu, c, beta */
+    double rtol, atol;
+    double wscale;        /* w at the start: the scale of w and of the works */
+    long nfev;
+} quad_ctx;
+
+typedef struct {
+    quad_state start, end;
+    double u[QN], w[QN], lambda[QN];
+    quad_rates end_rates;
+    int status;
+} quad_panel;
+
+/* ---- The rule ------------------------------------------------------------ */
+
+static void legendre(int n, double x, double *p, double *dp)
+{
+    double p0 = 1.0, p1 = x;
+    int k;
+    for (k = 2; k <= n; k++) {
+        double p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
+        p0 = p1;
+        p1 = p2;
+    }
+    *p = p1;
+    *dp = n * (x * p1 - p0) / (x * x - 1.0);
+}
+
+static double lagrange(const double *xi, int k, double x)
+{
+    double v = 1.0;
+    int i;
+    for (i = 0; i < QN; i++)
+        if (i != k)
+            v *= (x - xi[i]) / (xi[k] - xi[i]);
+    return v;
+}
+
+static void rule_init(quad_rule *r)
+{
+    int j, k, m, it;
+    for (j = 0; j < QN; j++) {
+        double x = cos(3.14159265358979323846 * (j + 0.75) / (QN + 0.5)), p, dp;
+        for (it = 0; it < 100; it++) {
+            double dx;
+            legendre(QN, x, &p, &dp);
+            dx = p / dp;
+            x -= dx;
+            if (fabs(dx) < 1e-16)
+                break;
+        }
+        legendre(QN, x, &p, &dp);
+        r->xi[QN - 1 - j] = 0.5 * (1.0 + x);
+        r->wt[QN - 1 - j] = 1.0 / ((1.0 - x * x) * dp * dp);
+    }
+    for (j = 0; j < QN; j++)
+        for (k = 0; k < QN; k++) {
+            double s = 0.0;
+            for (m = 0; m < QN; m++)
+                s += r->wt[m] * lagrange(r->xi, k, r->xi[j] * r->xi[m]);
+            r->S[j][k] = r->xi[j] * s;
+        }
+}
+
+/* ---- Points -------------------------------------------------------------- */
+
+/* The pumping law and the coefficients A, B at a ramp point with feet arc length sigma. */
+static void local_eval(quad_ctx *c, const hp_ramp_point *pt, double sigma, quad_local *L)
+{
+    const hp_ride *ride = c->ride;
+    double pin[2], pout[8], cin[7], cout[2], ain[6], aout[2];
+    pin[0] = pt->y;
+    pin[1] = sigma;
+    ride->pump(pin, ride->pump_par, pout);
+    cin[0] = pt->theta;
+    cin[1] = pt->kappa;
+    cin[2] = pout[1];
+    cin[3] = pout[2];
+    cin[4] = pout[7];
+    cin[5] = pout[5];
+    cin[6] = pout[6];
+    hp_pumping_chain(cin, NULL, cout);
+    L->in[0] = pt->theta;
+    L->in[1] = pt->kappa;
+    L->in[2] = pt->kappa_s;
+    L->in[3] = pout[0];
+    L->in[4] = cout[0];
+    L->in[5] = cout[1];
+    ain[0] = pt->theta;
+    ain[1] = pt->kappa;
+    ain[2] = pout[0];
+    ain[3] = cout[0];
+    ain[4] = cout[1];
+    ain[5] = pt->kappa_s;
+    hp_arc_length_snow_coefficients(ain, c->par, aout);
+    L->metric = pt->metric;
+    L->A = aout[0];
+    L->B = aout[1];
+    c->nfev++;
+}
+
+/* The rates at a point of known w; 0, or PANEL_FAULT near a singular margin or where
+ * a value is not finite. */
+static int rates_eval(const quad_ctx *c, quad_local *L, double w, quad_rates *R)
+{
+    double out[7];
+    L->in[6] = w;
+    hp_arc_length_snow_rates(L->in, c->par, out);
+    R->lambda = out[0];
+    R->dt = out[1];
+    R->pump = out[2];
+    R->friction = out[3];
+    R->drag = out[4];
+    R->d = out[5];
+    R->det = out[6];
+    R->metric = L->metric;
+    if (!(fmin(R->d, R->det) > QUAD_MARGIN) || !isfinite(R->lambda) || !isfinite(R->dt)
+        || !isfinite(R->pump) || !isfinite(R->friction) || !isfinite(R->drag))
+        return PANEL_FAULT;
+    return PANEL_OK;
+}
+
+/* The local inputs and the rates at (u, sigma, w) on the context's segment. */
+static int point_rates(quad_ctx *c, double u, double sigma, double w, quad_rates *R)
+{
+    hp_ramp_point pt;
+    quad_local L;
+    if (hp_ramp_eval(&c->ride->ramp, c->segment, u, &pt) != 0)
+        return PANEL_FAULT;
+    local_eval(c, &pt, sigma, &L);
+    return rates_eval(c, &L, w, R);
+}
+
+/* ---- One panel ----------------------------------------------------------- */
+
+/* The integrals over the panel [u0, u0 + h] (h of either sign) from s0 at the nodes:
+ * w by the integrating factor, then (with `rates`) lambda, t and the works. */
+static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, quad_panel *P)
+{
+    const quad_rule *r = c->rule;
+    hp_ramp_point pt[QN];
+    quad_local L[QN];
+    double a[QN], b[QN], ia[QN], g[QN], ia_end = 0.0, g_end = 0.0, s_end = 0.0;
+    double sums[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+    int j, k;
+    P->start = *s0;
+    P->status = PANEL_OK;
+    for (j = 0; j < QN; j++) {
+        P->u[j] = s0->u + h * r->xi[j];
+        if (hp_ramp_eval(&c->ride->ramp, c->segment, P->u[j], &pt[j]) != 0) {
+            P->status = PANEL_FAULT;
+            return;
+        }
+    }
+    for (j = 0; j < QN; j++) {
+        double sigma = 0.0;
+        for (k = 0; k < QN; k++)
+            sigma += r->S[j][k] * pt[k].metric;
+        local_eval(c, &pt[j], s0->sigma + h * sigma, &L[j]);
+        a[j] = L[j].metric * L[j].A;
+        b[j] = L[j].metric * L[j].B;
+        ia_end += r->wt[j] * a[j];
+        s_end += r->wt[j] * pt[j].metric;
+    }
+    for (j = 0; j < QN; j++) {
+        ia[j] = 0.0;
+        for (k = 0; k < QN; k++)
+            ia[j] += r->S[j][k] * a[k];
+        ia[j] *= h;
+        g[j] = b[j] * exp(-ia[j]);
+        g_end += r->wt[j] * g[j];
+    }
+    for (j = 0; j < QN; j++) {
+        double integral = 0.0;
+        for (k = 0; k < QN; k++)
+            integral += r->S[j][k] * g[k];
+        P->w[j] = exp(ia[j]) * (s0->w + h * integral);
+    }
+    P->end = *s0;
+    P->end.u = s0->u + h;
+    P->end.sigma = s0->sigma + h * s_end;
+    P->end.w = exp(h * ia_end) * (s0->w + h * g_end);
+    for (j = 0; j <= QN; j++) {
+        double v = j < QN ? P->w[j] : P->end.w;
+        if (!isfinite(v)) {
+            P->status = PANEL_FAULT;
+            return;
+        }
+        if (!(v > 0.0))
+            P->status = PANEL_STALL;
+    }
+    if (!rates || P->status != PANEL_OK)
+        return;
+    for (j = 0; j < QN; j++) {
+        quad_rates R;
+        double weight = h * r->wt[j] * L[j].metric;
+        if (rates_eval(c, &L[j], P->w[j], &R) != PANEL_OK) {
+            P->status = PANEL_FAULT;
+            return;
+        }
+        P->lambda[j] = R.lambda;
+        sums[0] += weight * R.dt;
+        sums[1] += weight * R.pump;
+        sums[2] += weight * R.friction;
+        sums[3] += weight * R.drag;
+    }
+    P->end.t += sums[0];
+    P->end.work += sums[1];
+    P->end.wf += sums[2];
+    P->end.wd += sums[3];
+}
+
+/* The state and the rates at u, by one panel from `base` (within a panel's length). */
+static int point_at(quad_ctx *c, const quad_state *base, double u, quad_state *s,
+                    quad_rates *R)
+{
+    quad_panel P;
+    if (u == base->u) {
+        *s = *base;
+    } else {
+        panel_run(c, base, u - base->u, 1, &P);
+        if (P.status != PANEL_OK)
+            return P.status;
+        *s = P.end;
+    }
+    return point_rates(c, s->u, s->sigma, s->w, R);
+}
+
+/* The panel [s0.u, s0.u + h] and its two halves; the halves' result in half[0..1] and
+ * the estimated error relative to the tolerance in *err.  Returns the worst status. */
+static int panel_doubled(quad_ctx *c, const quad_state *s0, double h, quad_panel *half,
+                         double *err)
+{
+    quad_panel full;
+    const quad_state *f, *e;
+    double wscale, d[7], tol[7];
+    int k;
+    panel_run(c, s0, h, 1, &full);
+    panel_run(c, s0, 0.5 * h, 1, &half[0]);
+    if (half[0].status != PANEL_OK)
+        return half[0].status;
+    panel_run(c, &half[0].end, 0.5 * h, 1, &half[1]);
+    if (full.status == PANEL_FAULT || half[1].status != PANEL_OK)
+        return half[1].status != PANEL_OK ? half[1].status : PANEL_FAULT;
+    if (full.status != PANEL_OK)
+        return full.status;
+    f = &full.end;
+    e = &half[1].end;
+    wscale = fmax(fabs(e->w), c->wscale);
+    d[0] = f->w - e->w;                  tol[0] = wscale;
+    d[1] = f->t - e->t;                  tol[1] = fabs(e->t);
+    d[2] = f->sigma - e->sigma;          tol[2] = fabs(e->sigma);
+    d[3] = f->work - e->work;            tol[3] = wscale;
+    d[4] = f->wf - e->wf;                tol[4] = wscale;
+    d[5] = f->wd - e->wd;                tol[5] = wscale;
+    *err = 0.0;
+    for (k = 0; k < 6; k++)
+        *err = fmax(*err, fabs(d[k]) / (c->atol + c->rtol * tol[k]));
+    return PANEL_OK;
+}
+
+/* ---- Root finding -------------------------------------------------------- */
+
+typedef double (*quad_fn)(void *arg, double x, int *bad);
+
+/* A root of f in [a, b] (f(a), f(b) of opposite signs), Brent's method, to tol. */
+static double root_brent(quad_fn f, void *arg, double a, double b, double fa, double fb,
+                         double tol)
+{
+    double c = a, fc = fa, d = b - a, e = d;
+    int it, bad = 0;
+    for (it = 0; it < 200; it++) {
+        double tol1, xm;
+        if ((fb > 0.0 && fc > 0.0) || (fb < 0.0 && fc < 0.0)) {
+            c = a;
+            fc = fa;
+            d = e = b - a;
+        }
+        if (fabs(fc) < fabs(fb)) {
+            a = b; b = c; c = a;
+            fa = fb; fb = fc; fc = fa;
+        }
+        tol1 = 2.0 * DBL_EPSILON * fabs(b) + 0.5 * tol;
+        xm = 0.5 * (c - b);
+        if (fabs(xm) <= tol1 || fb == 0.0)
+            return b;
+        if (fabs(e) >= tol1 && fabs(fa) > fabs(fb)) {
+            double p, q, rr, s = fb / fa;
+            if (a == c) {
+                p = 2.0 * xm * s;
+                q = 1.0 - s;
+            } else {
+                q = fa / fc;
+                rr = fb / fc;
+                p = s * (2.0 * xm * q * (q - rr) - (b - a) * (rr - 1.0));
+                q = (q - 1.0) * (rr - 1.0) * (s - 1.0);
+            }
+            if (p > 0.0)
+                q = -q;
+            p = fabs(p);
+            if (2.0 * p < fmin(3.0 * xm * q - fabs(tol1 * q), fabs(e * q))) {
+                e = d;
+                d = p / q;
+            } else {
+                d = xm;
+                e = d;
+            }
+        } else {
+            d = xm;
+            e = d;
+        }
+        a = b;
+        fa = fb;
+        b += fabs(d) > tol1 ? d : (xm > 0.0 ? tol1 : -tol1);
+        fb = f(arg, b, &bad);
+        if (bad)
+            return NAN;
+    }
+    return b;
+}
+
+/* A minimum of f in [a, c] with f(x) below f at both ends, Brent's method, to tol. */
+static double min_brent(quad_fn f, void *arg, double a, double x, double c, double fx,
+                        double tol)
+{
+    const double golden = 0.3819660112501051;
+    double w = x, v = x, fw = fx, fv = fx, d = 0.0, e = 0.0;
+    int it, bad = 0;
+    for (it = 0; it < 100; it++) {
+        double xm = 0.5 * (a + c), tol1 = tol + 2.0 * DBL_EPSILON * fabs(x), u, fu;
+        if (fabs(x - xm) <= 2.0 * tol1 - 0.5 * (c - a))
+            break;
+        if (fabs(e) > tol1) {
+            double r = (x - w) * (fx - fv), q = (x - v) * (fx - fw), p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if (q > 0.0)
+                p = -p;
+            q = fabs(q);
+            if (fabs(p) >= fabs(0.5 * q * e) || p <= q * (a - x) || p >= q * (c - x)) {
+                e = x >= xm ? a - x : c - x;
+                d = golden * e;
+            } else {
+                e = d;
+                d = p / q;
+                u = x + d;
+                if (u - a < 2.0 * tol1 || c - u < 2.0 * tol1)
+                    d = xm >= x ? tol1 : -tol1;
+            }
+        } else {
+            e = x >= xm ? a - x : c - x;
+            d = golden * e;
+        }
+        u = fabs(d) >= tol1 ? x + d : x + (d > 0.0 ? tol1 : -tol1);
+        fu = f(arg, u, &bad);
+        if (bad)
+            break;
+        if (fu <= fx) {
+            if (u >= x) a = x; else c = x;
+            v = w; fv = fw; w = x; fw = fx; x = u; fx = fu;
+        } else {
+            if (u < x) a = u; else c = u;
+            if (fu <= fw || w == x) {
+                v = w; fv = fw; w = u; fw = fu;
+            } else if (fu <= fv || v == x || v == w) {
+                v = u; fv = fu;
+            }
+        }
+    }
+    return x;
+}
+
+/* f(u) of the root finders: a function of the state at u, reached from `base`. */
+typedef struct {
+    quad_ctx *c;
+    const quad_state *base;
+    int what;   /* FN_LEAVE, FN_LOAD (-lambda), FN_W */
+} quad_probe;
+
+#define FN_LEAVE 0
+#define FN_LOAD 1
+#define FN_W 2
+
+static double probe(void *arg, double u, int *bad)
+{
+    quad_probe *p = arg;
+    quad_state s;
+    quad_rates R;
+    if (p->what == FN_W) {
+        quad_panel P;
+        panel_run(p->c, p->base, u - p->base->u, 0, &P);
+        *bad = P.status == PANEL_FAULT;
+        return P.end.w;
+    }
+    *bad = point_at(p->c, p->base, u, &s, &R) != PANEL_OK;
+    return p->what == FN_LEAVE ? R.lambda / p->c->par[0] + hp_ride_leave_tolerance
+                               : -R.lambda;
+}
+
+/* ---- Events on the nodes ------------------------------------------------- */
+
+#define SEG_END 0
+#define SEG_STOP 1
+#define SEG_FALLBACK 2
+#define SEG_RETRY 3
+
+typedef struct {
+    const hp_ride_options *opt;
+    hp_ride_result *res;
+    int have_prev;          /* a point before this one on the segment */
+    double u_prev, f_prev;  /* and its loss-of-contact value */
+    int have_peak, peak_segment, need_hi;
+    quad_state peak_base;   /* where the peak's point is reached from */
+    double peak_u, peak_lo, peak_hi, peak_lambda;
+} quad_events;
+
+/* The ride's state vector (ride.h) at s, with D = 1 - h kappa there. */
+static void state_vector(const quad_state *s, double d, double *y)
+{
+    y[0] = s->u;
+    y[1] = s->sigma;
+    y[2] = s->w > 0.0 ? sqrt(s->w) / d : 0.0;
+    y[3] = s->work;
+    y[4] = y[5] = 0.0;
+    y[6] = s->wf;
+    y[7] = s->wd;
+}
+
+static void peak_offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
+                       double lambda)
+{
+    if (ev->need_hi) {
+        ev->peak_hi = u;
+        ev->need_hi = 0;
+    }
+    if (!ev->have_peak || lambda > ev->peak_lambda) {
+        ev->have_peak = 1;
+        ev->peak_segment = c->segment;
+        ev->peak_base = *base;
+        ev->peak_u = u;
+        ev->peak_lambda = lambda;
+        ev->peak_lo = ev->have_prev ? ev->u_prev : u;
+        ev->peak_hi = u;
+        ev->need_hi = 1;
+    }
+}
+
+/* The first loss of contact, at u_left (reached from base); ends the ride with
+ * stop_on_leave.  Returns SEG_STOP, SEG_END (go on) or SEG_FALLBACK. */
+static int mark_left(quad_ctx *c, quad_events *ev, const quad_state *base, double u_left)
+{
+    hp_ride_result *res = ev->res;
+    quad_state s;
+    quad_rates R;
+    if (point_at(c, base, u_left, &s, &R) != PANEL_OK)
+        return SEG_FALLBACK;
+    res->left = 1;
+    res->left_segment = c->segment;
+    res->t_left = s.t;
+    state_vector(&s, R.d, res->y_left);
+    if (!ev->opt->stop_on_leave)
+        return SEG_END;
+    res->status = HP_RIDE_LEFT;
+    res->segment = c->segment;
+    res->t = s.t;
+    memcpy(res->y, res->y_left, sizeof res->y);
+    return SEG_STOP;
+}
+
+/* The next point of the segment (u increasing; base: where it is reached from). */
+static int offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u, double lambda)
+{
+    double f = lambda / c->par[0] + hp_ride_leave_tolerance;
+    int rc = SEG_END;
+    if (!ev->res->left) {
+        if (!ev->have_prev && f < 0.0) {
+            rc = mark_left(c, ev, base, u);
+        } else if (ev->have_prev && ev->f_prev >= 0.0 && f < 0.0) {
+            quad_probe p;
+            double root;
+            p.c = c;
+            p.base = base;
+            p.what = FN_LEAVE;
+            root = root_brent(probe, &p, ev->u_prev, u, ev->f_prev, f,
+                              4.0 * DBL_EPSILON * fmax(1.0, fabs(u)));
+            rc = isnan(root) ? SEG_FALLBACK : mark_left(c, ev, base, root);
+        }
+    }
+    if (rc != SEG_END)
+        return rc;
+    if (ev->opt->track_peak)
+        peak_offer(c, ev, base, u, lambda);
+    ev->have_prev = 1;
+    ev->u_prev = u;
+    ev->f_prev = f;
+    return SEG_END;
+}
+
+/* The peak load: the largest lambda on the nodes, refined between its neighbours. */
+static void peak_refine(quad_ctx *c, quad_events *ev, hp_ride_result *res)
+{
+    quad_state s;
+    quad_rates R;
+    double u = ev->peak_u, lambda = ev->peak_lambda;
+    c->segment = ev->peak_segment;
+    if (ev->peak_lo < u && u < ev->peak_hi) {
+        quad_probe p;
+        double x;
+        p.c = c;
+        p.base = &ev->peak_base;
+        p.what = FN_LOAD;
+        x = min_brent(probe, &p, ev->peak_lo, u, ev->peak_hi, -lambda,
+                      1e-9 * (ev->peak_hi - ev->peak_lo));
+        if (point_at(c, &ev->peak_base, x, &s, &R) == PANEL_OK && R.lambda > lambda) {
+            u = x;
+            lambda = R.lambda;
+        }
+    }
+    res->have_peak = 1;
+    res->peak_segment = ev->peak_segment;
+    res->peak_lambda = lambda;
+    res->t_peak = point_at(c, &ev->peak_base, u, &s, &R) == PANEL_OK ? s.t : NAN;
+}
+
+/* ---- Stalls -------------------------------------------------------------- */
+
+/* The last leg from s to the stall at u_stall, where w = 0 and dt/dsigma = D/sqrt(w)
+ * is singular: u = u_stall - L r^2 makes the integrands smooth in r. */
+static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u_stall,
+                     hp_ride_result *res)
+{
+    const quad_rule *r = c->rule;
+    double L = u_stall - s->u, sums[4] = {0.0, 0.0, 0.0, 0.0};
+    quad_state end = *s, p;
+    quad_rates R;
+    quad_panel P;
+    int j, rc;
+    for (j = QN - 1; j >= 0; j--) {
+        double x = r->xi[j], u = u_stall - L * x * x, weight = 2.0 * L * x * r->wt[j];
+        if (point_at(c, s, u, &p, &R) != PANEL_OK)
+            return SEG_FALLBACK;
+        weight *= R.metric;
+        sums[0] += weight * R.dt;
+        sums[1] += weight * R.pump;
+        sums[2] += weight * R.friction;
+        sums[3] += weight * R.drag;
+        rc = offer(c, ev, s, u, R.lambda);
+        if (rc != SEG_END)
+            return rc;
+    }
+    panel_run(c, s, L, 0, &P);
+    if (P.status == PANEL_FAULT)
+        return SEG_FALLBACK;
+    end.u = u_stall;
+    end.sigma = P.end.sigma;
+    end.w = 0.0;
+    end.t += sums[0];
+    end.work += sums[1];
+    end.wf += sums[2];
+    end.wd += sums[3];
+    /* lambda at the stall itself (w -> 0; w = 0 exactly would divide by zero in dt) */
+    if (point_rates(c, end.u, end.sigma, 1e-300, &R) == PANEL_OK) {
+        rc = offer(c, ev, s, end.u, R.lambda);
+        if (rc != SEG_END)
+            return rc;
+    }
+    res->status = HP_RIDE_STALLED;
+    res->segment = c->segment;
+    res->t = end.t;
+    state_vector(&end, 1.0, res->y);
+    return SEG_STOP;
+}
+
+/* A panel from s of length h where w reaches 0: the stall located by a scan and
+ * Brent's method and checked by two half panels; SEG_RETRY with a shorter *h where
+ * that check fails (the panel was too long to trust). */
+static int ride_stall(quad_ctx *c, quad_events *ev, const quad_state *s, double *h,
+                      hp_ride_result *res)
+{
+    quad_probe p;
+    quad_panel a, b;
+    double lo = s->u, flo = s->w, hi = NAN, fhi = NAN, u_stall, half;
+    int k, bad = 0;
+    p.c = c;
+    p.base = s;
+    p.what = FN_W;
+    for (k = 1; k <= QUAD_STALL_SCAN; k++) {
+        double u = s->u + *h * k / QUAD_STALL_SCAN, f = probe(&p, u, &bad);
+        if (bad)
+            return SEG_FALLBACK;
+        if (!(f > 0.0)) {
+            hi = u;
+            fhi = f;
+            break;
+        }
+        lo = u;
+        flo = f;
+    }
+    if (isnan(hi)) {
+        *h *= 0.5;
+        return SEG_RETRY;
+    }
+    u_stall = root_brent(probe, &p, lo, hi, flo, fhi, 4.0 * DBL_EPSILON * fmax(1.0, fabs(hi)));
+    if (isnan(u_stall))
+        return SEG_FALLBACK;
+    half = 0.5 * (u_stall - s->u);
+    panel_run(c, s, half, 0, &a);
+    panel_run(c, &a.end, half, 0, &b);
+    if (a.status == PANEL_FAULT || b.status == PANEL_FAULT)
+        return SEG_FALLBACK;
+    if (!(fabs(b.end.w) <= c->atol + c->rtol * c->wscale)) {
+        *h = half;
+        return SEG_RETRY;
+    }
+    return stall_leg(c, ev, s, u_stall, res);
+}
+
+/* ---- Segments and rides -------------------------------------------------- */
+
+/* The nodes and ends of an accepted panel's halves, in order; *end: the rates at its end. */
+static int offer_panel(quad_ctx *c, quad_events *ev, const quad_panel *half, quad_rates *end)
+{
+    int k, j, rc;
+    for (k = 0; k < 2; k++) {
+        const quad_state *e = &half[k].end;
+        for (j = 0; j < QN; j++) {
+            rc = offer(c, ev, &half[k].start, half[k].u[j], half[k].lambda[j]);
+            if (rc != SEG_END)
+                return rc;
+        }
+        if (point_rates(c, e->u, e->sigma, e->w, end) != PANEL_OK)
+            return SEG_FALLBACK;
+        rc = offer(c, ev, &half[k].start, e->u, end->lambda);
+        if (rc != SEG_END)
+            return rc;
+    }
+    return SEG_END;
+}
+
+/* Rides the context's segment from s (its start) to u = hi by accepted panels. */
+static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
+                        double *h_carry, hp_ride_result *res, quad_rates *end)
+{
+    double h;
+    int rc;
+    if (point_rates(c, s->u, s->sigma, s->w, end) != PANEL_OK)
+        return SEG_FALLBACK;
+    ev->have_prev = 0;
+    ev->need_hi = 0;
+    rc = offer(c, ev, s, s->u, end->lambda);
+    if (rc != SEG_END)
+        return rc;
+    h = fmin(hi - s->u, *h_carry);
+    while (s->u < hi) {
+        quad_panel half[2];
+        double err = 0.0;
+        int last = 0, st;
+        if (res->naccepted + res->nrejected > QUAD_MAX_PANELS || !(h > 0.0))
+            return SEG_FALLBACK;
+        if (h >= hi - s->u) {
+            h = hi - s->u;
+            last = 1;
+        }
+        st = panel_doubled(c, s, h, half, &err);
+        if (st == PANEL_FAULT)
+            return SEG_FALLBACK;
+        if (st == PANEL_STALL) {
+            rc = ride_stall(c, ev, s, &h, res);
+            if (rc != SEG_RETRY)
+                return rc;
+            res->nrejected++;
+            continue;
+        }
+        if (!(err <= 1.0)) {
+            res->nrejected++;
+            h *= fmax(QUAD_SHRINK, QUAD_SAFETY * pow(err, -1.0 / (QN + 1)));
+            continue;
+        }
+        res->naccepted++;
+        rc = offer_panel(c, ev, half, end);
+        if (rc != SEG_END)
+            return rc;
+        *s = half[1].end;
+        if (last)
+            s->u = hi;
+        *h_carry = h;
+        h *= fmin(QUAD_GROW, QUAD_SAFETY * pow(fmax(err, 1e-30), -1.0 / (QN + 1)));
+    }
+    ev->need_hi = 0;
+    return SEG_END;
+}
+
+int hp_quad_qualifies(const hp_ride *ride)
+{
+    return ride != NULL && ride->model == HP_MODEL_EXACT && ride->pump != NULL
+           && ride->axial_speed == 0.0 && ride->incline == 0.0;
+}
+
+/* The start of a ride by quadrature: its context and state.  Returns 0, or -1. */
+static int quad_start(const hp_ride *ride, const hp_ride_options *opt, const quad_rule *rule,
+                      quad_ctx *c, quad_state *s)
+{
+    double y0[HP_RIDE_NSTATE];
+    quad_rates R;
+    if (!hp_quad_qualifies(ride) || !(opt->t_max > 0.0) || hp_ride_initial_state(ride, y0) != 0)
+        return -1;
+    memset(c, 0, sizeof *c);
+    c->ride = ride;
+    c->rule = rule;
+    c->par[0] = ride->g;
+    c->par[1] = QUAD_D_MIN;
+    c->par[2] = ride->mu;
+    c->par[3] = ride->drag;
+    c->par[4] = ride->incline;
+    c->rtol = opt->ode.rtol;
+    c->atol = opt->ode.atol;
+    if (point_rates(c, y0[0], 0.0, 1.0, &R) != PANEL_OK)
+        return -1;
+    memset(s, 0, sizeof *s);
+    s->u = y0[0];
+    s->w = (R.d * y0[2]) * (R.d * y0[2]);
+    c->wscale = s->w;
+    return 0;
+}
+
+/* One ride by quadrature into res.  Returns 0, or -1 if hp_ride_run must ride it. */
+static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad_rule *rule,
+                     hp_ride_result *res)
+{
+    quad_ctx c;
+    quad_events ev;
+    quad_state s;
+    quad_rates end;
+    double h_carry = HUGE_VAL;
+    int nsegments, segment, rc = SEG_END;
+    memset(res, 0, offsetof(hp_ride_result, t_segment));
+    res->left_segment = -1;
+    nsegments = (ride->ramp.kind == HP_RAMP_FUNCTION ? 0 : ride->ramp.njunctions) + 1;
+    if (nsegments > HP_RIDE_MAX_SEGMENTS || quad_start(ride, opt, rule, &c, &s) != 0)
+        return -1;
+    memset(&ev, 0, sizeof ev);
+    ev.opt = opt;
+    ev.res = res;
+    for (segment = 0; segment < nsegments; segment++) {
+        double lo, hi, y_minus[HP_RIDE_NSTATE], y_plus[HP_RIDE_NSTATE];
+        c.segment = segment;
+        res->nsegments = segment + 1;
+        hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
+        rc = ride_segment(&c, &ev, &s, hi, &h_carry, res, &end);
+        if (rc != SEG_END)
+            break;
+        state_vector(&s, end.d, y_minus);
+        if (segment == nsegments - 1) {
+            res->status = HP_RIDE_LIP;
+            res->segment = segment;
+            res->t = s.t;
+            memcpy(res->y, y_minus, sizeof y_minus);
+            break;
+        }
+        if (hp_ride_junction(ride, segment, y_minus, y_plus) != 0)
+            return -1;
+        s.work = y_plus[3];
+    }
+    if (rc == SEG_FALLBACK || !(res->t <= opt->t_max))
+        return -1;
+    if (opt->track_peak && ev.have_peak)
+        peak_refine(&c, &ev, res);
+    res->nfev = c.nfev;
+    res->nsteps = res->naccepted + res->nrejected;
+    return 0;
+}
+
+int hp_quad_batch_run(const hp_ride_batch *batch, long first, long count,
+                      const hp_ride_options *opt, double *summary)
+{
+    quad_rule rule;
+    long i;
+    if (!hp_ride_batch_valid(batch, first, count, opt, summary))
+        return HP_RIDE_BAD_INPUT;
+    rule_init(&rule);
+    for (i = 0; i < count; i++) {
+        double *row = summary + i * HP_SUMMARY_NCOLS;
+        hp_ride ride;
+        hp_ride_result res;
+        int by_quadrature;
+        if (hp_ride_batch_ride(batch, first + i, &ride, row) != 0)
+            continue;
+        by_quadrature = quad_ride(&ride, opt, &rule, &res) == 0;
+        if (!by_quadrature)
+            hp_ride_run(&ride, opt, &res, NULL, NULL);
+        hp_ride_summary_row(&ride, &res, row);
+        row[HP_SUM_BY_QUADRATURE] = by_quadrature;
+    }
+    return 0;
+}
