@@ -206,7 +206,7 @@ static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, qu
     quad_local L[QN];
     double a[QN], b[QN], ia[QN], g[QN], ia_end = 0.0, g_end = 0.0, s_end = 0.0;
     double sums[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
-    int j, k;
+    int j, k, end_stall;
     P->start = *s0;
     P->status = PANEL_OK;
     for (j = 0; j < QN; j++) {
@@ -250,11 +250,17 @@ static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, qu
             P->status = PANEL_FAULT;
             return;
         }
-        if (!(v > 0.0))
-            P->status = PANEL_STALL;
     }
-    if (!rates || P->status != PANEL_OK)
+    for (j = 0; j < QN; j++)
+        if (!(P->w[j] > 0.0))
+            P->status = PANEL_STALL;
+    /* w <= 0 at the end only (a panel that ends at a stall): the rates at the nodes hold */
+    end_stall = !(P->end.w > 0.0);
+    if (!rates || P->status != PANEL_OK) {
+        if (end_stall)
+            P->status = PANEL_STALL;
         return;
+    }
     for (j = 0; j < QN; j++) {
         quad_rates R;
         double weight = h * r->wt[j] * L[j].metric;
@@ -272,6 +278,8 @@ static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, qu
     P->end.work += sums[1];
     P->end.wf += sums[2];
     P->end.wd += sums[3];
+    if (end_stall)
+        P->status = PANEL_STALL;
 }
 
 /* The state and the rates at u, by one panel from `base` (within a panel's length). */
@@ -587,40 +595,36 @@ static void peak_refine(quad_ctx *c, quad_events *ev, hp_ride_result *res)
 
 /* ---- Stalls -------------------------------------------------------------- */
 
-/* The last leg from s to the stall at u_stall, where w = 0 and dt/dsigma = D/sqrt(w)
- * is singular: u = u_stall - L r^2 makes the integrands smooth in r. */
+/* The last leg from s to the stall at u_stall, where w = 0: sigma, the works and the
+ * loads on one panel's nodes (w > 0 there), the time by u = u_stall - L r^2, which makes
+ * dt/du = metric D/sqrt(w) (singular at the stall) smooth in r. */
 static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u_stall,
                      hp_ride_result *res)
 {
     const quad_rule *r = c->rule;
-    double L = u_stall - s->u, sums[4] = {0.0, 0.0, 0.0, 0.0};
-    quad_state end = *s, p;
+    double L = u_stall - s->u, time = 0.0;
+    quad_state end, p;
     quad_rates R;
     quad_panel P;
     int j, rc;
-    for (j = QN - 1; j >= 0; j--) {
-        double x = r->xi[j], u = u_stall - L * x * x, weight = 2.0 * L * x * r->wt[j];
-        if (point_at(c, s, u, &p, &R) != PANEL_OK)
-            return SEG_FALLBACK;
-        weight *= R.metric;
-        sums[0] += weight * R.dt;
-        sums[1] += weight * R.pump;
-        sums[2] += weight * R.friction;
-        sums[3] += weight * R.drag;
-        rc = offer(c, ev, s, u, R.lambda);
+    panel_run(c, s, L, 1, &P);
+    if (P.status == PANEL_FAULT)
+        return SEG_FALLBACK;
+    for (j = 0; j < QN; j++) {
+        rc = offer(c, ev, s, P.u[j], P.lambda[j]);
         if (rc != SEG_END)
             return rc;
     }
-    panel_run(c, s, L, 0, &P);
-    if (P.status == PANEL_FAULT)
-        return SEG_FALLBACK;
+    for (j = 0; j < QN; j++) {
+        double x = r->xi[j];
+        if (point_at(c, s, u_stall - L * x * x, &p, &R) != PANEL_OK)
+            return SEG_FALLBACK;
+        time += 2.0 * L * x * r->wt[j] * R.metric * R.dt;
+    }
+    end = P.end;
     end.u = u_stall;
-    end.sigma = P.end.sigma;
     end.w = 0.0;
-    end.t += sums[0];
-    end.work += sums[1];
-    end.wf += sums[2];
-    end.wd += sums[3];
+    end.t = s->t + time;
     /* lambda at the stall itself (w -> 0; w = 0 exactly would divide by zero in dt) */
     if (point_rates(c, end.u, end.sigma, 1e-300, &R) == PANEL_OK) {
         rc = offer(c, ev, s, end.u, R.lambda);
@@ -636,9 +640,10 @@ static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u
 
 /* A panel from s of length h where w reaches 0: the stall located by a scan and
  * Brent's method and checked by two half panels; SEG_RETRY with a shorter *h where
- * that check fails (the panel was too long to trust). */
+ * that check fails or the last leg is longer than `trusted` (the last accepted panel:
+ * the leg's integrals are not checked by step doubling). */
 static int ride_stall(quad_ctx *c, quad_events *ev, const quad_state *s, double *h,
-                      hp_ride_result *res)
+                      double trusted, hp_ride_result *res)
 {
     quad_probe p;
     quad_panel a, b;
@@ -671,7 +676,7 @@ static int ride_stall(quad_ctx *c, quad_events *ev, const quad_state *s, double 
     panel_run(c, &a.end, half, 0, &b);
     if (a.status == PANEL_FAULT || b.status == PANEL_FAULT)
         return SEG_FALLBACK;
-    if (!(fabs(b.end.w) <= c->atol + c->rtol * c->wscale)) {
+    if (!(fabs(b.end.w) <= c->atol + c->rtol * c->wscale) || 2.0 * half > trusted) {
         *h = half;
         return SEG_RETRY;
     }
@@ -728,7 +733,7 @@ static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
         if (st == PANEL_FAULT)
             return SEG_FALLBACK;
         if (st == PANEL_STALL) {
-            rc = ride_stall(c, ev, s, &h, res);
+            rc = ride_stall(c, ev, s, &h, *h_carry, res);
             if (rc != SEG_RETRY)
                 return rc;
             res->nrejected++;
