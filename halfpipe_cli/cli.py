@@ -395,6 +395,10 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
               help="Time limit per ride (s; default 60).")
 @click.option("--workers", type=int,
               help="Processes (default: the scenario's [sweep].workers, else all cores).")
+@click.option("--ride-method", type=click.Choice(["auto", "quadrature", "time"]),
+              help="auto (default): ride by quadrature along the ramp every ride that "
+                   "qualifies (exact model, no incline, no speed along the pipe), the others "
+                   "in time; quadrature: insist; time: the native DOP853 for every ride.")
 @PUMP_OPTIONS
 @SNOW_OPTIONS
 @click.option("--scheduler", metavar="ADDRESS",
@@ -404,7 +408,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the table as JSON.")
 @click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
 def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, atol, t_max,
-          workers, pump, pump_params, friction, drag_area, air_density, incline, axial_speed,
+          workers, ride_method, pump, pump_params, friction, drag_area, air_density, incline, axial_speed,
           scheduler, csv_target, json_target, quiet) -> None:
     """Ride many scenarios: a grid or a list in, one row per ride out (CSV/JSON)."""
     from halfpipe_cli.scenario import resolve
@@ -433,7 +437,7 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
                      contact=contact, rtol=rtol, atol=atol, t_max=t_max, pump=pump,
                      pump_params=list(pump_params) or None, workers=workers,
                      friction=friction, drag_area=drag_area, air_density=air_density,
-                     incline=incline, axial_speed=axial_speed,
+                     incline=incline, axial_speed=axial_speed, ride_method=ride_method,
                      scheduler=scheduler, progress=None if quiet else progress)
     finally:
         if "bar" in state:

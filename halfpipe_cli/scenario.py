@@ -176,6 +176,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "grid": Field("table", "per parameter: \"START:STOP:COUNT\", \"V1,V2\" or a list"),
         "rides": Field("text", "CSV or TOML file of rides"),
         "workers": Field("integer", "processes (default: all cores)", bounds=(1, 1024)),
+        "ride_method": Field("choice", "auto (default): by quadrature where a ride "
+                             "qualifies; quadrature; time (the native DOP853)",
+                             choices=("auto", "quadrature", "time")),
     },
 }
 

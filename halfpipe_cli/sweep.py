@@ -21,7 +21,15 @@ rows come back in input order and do not depend on how the work was split. One r
 ride: the inputs, then :data:`halfpipe_cli.batch.SUMMARY_COLUMNS` and ``error`` (a ride
 whose pumping law breaks 0 < h < 1/κ, or that ends in a fault, is a row with that
 message, not a failed sweep).
-Each row equals ``simulate(..., integrator="native")`` of the same scenario.
+How each ride is ridden (``ride_method``, ``--ride-method``): ``auto`` (the default) rides
+every ride that qualifies -- the exact model with no incline and no speed along the pipe
+at the start, friction and drag included -- by quadrature along the ramp
+(``hp_quad_batch_run``, docs/performance.md), and the others in time; ``quadrature``
+insists (a sweep with a ride that does not qualify is an input error); ``time`` rides
+every ride with the native DOP853, each row then equal to ``simulate(...,
+integrator="native")`` of the same scenario, bit for bit. By quadrature the rows agree
+with the time-domain ride to within its tolerance (exit speeds to 1e-8 against a
+converged DOP853; tests/forward/test_quadrature.py).
 """
 
 from __future__ import annotations
@@ -77,6 +85,9 @@ SNOW_PARAMETERS = ("friction", "drag_area", "air_density", "incline", "axial_spe
 RESULT_COLUMNS = (*SUMMARY_COLUMNS, "error")
 #: The most rides one sweep may have.
 MAX_RIDES = 10_000_000
+#: How a sweep rides (module docstring): by quadrature where a ride qualifies, always by
+#: quadrature, or always in time; the first is the default.
+RIDE_METHODS = ("auto", "quadrature", "time")
 
 
 # --- what to ride ---------------------------------------------------------------------
@@ -261,12 +272,14 @@ class SweepPlan:
     contact: str
     tolerances: tuple[float, float, float]  # rtol, atol, max_step (inf: none)
     t_max: float
+    ride_method: str = RIDE_METHODS[0]
     key: str = field(default="", compare=False)
 
 
 def make_plan(base: Scenario, rides: Rides, *, model: str | None = None,
               contact: str | None = None, rtol: float | None = None,
-              atol: float | None = None, t_max: float | None = None) -> SweepPlan:
+              atol: float | None = None, t_max: float | None = None,
+              ride_method: str | None = None) -> SweepPlan:
     """Check the sweep against its scenario and fix everything the workers need."""
     spec = resolve_ride(scenario=base, partial=True, model=model, contact=contact, rtol=rtol,
                         atol=atol, t_max=t_max)
@@ -297,12 +310,17 @@ def make_plan(base: Scenario, rides: Rides, *, model: str | None = None,
     if "v0" not in rides.names and base.get("rider", "v0") is None:
         raise InputError("the CoM speed at the start is needed: give [rider].v0 or sweep v0")
     solver = spec.solver
+    how = base.get("sweep", "ride_method", RIDE_METHODS[0]) if ride_method is None \
+        else ride_method
+    if how not in RIDE_METHODS:
+        raise InputError(f"--ride-method {how!r}: choose one of {', '.join(RIDE_METHODS)}")
     plan = SweepPlan(data, base.source, rides, model_name, contact_value,
                      (float(solver.rtol), float(solver.atol), float(solver.max_step)),
-                     float(solver.t_max))
+                     float(solver.t_max), how)
     digest = hashlib.sha256(pickle.dumps((plan.scenario, plan.rides.names,
                                           plan.rides.values.tobytes(), plan.model,
-                                          plan.contact, plan.tolerances, plan.t_max)))
+                                          plan.contact, plan.tolerances, plan.t_max,
+                                          plan.ride_method)))
     object.__setattr__(plan, "key", digest.hexdigest())
     # Build once here: input errors (a bad ramp, a pumping law out of range) show now.
     _prepared(plan)
@@ -372,7 +390,10 @@ class _Prepared:
         self.batch = RideBatch(self.templates,
                                integrator=NativeIntegrator(rtol=rtol, atol=atol,
                                                            max_step=max_step),
-                               contact=plan.contact, t_max=plan.t_max, peak=True)
+                               contact=plan.contact, t_max=plan.t_max, peak=True,
+                               by_quadrature=plan.ride_method != "time")
+        if plan.ride_method == "quadrature":
+            _require_quadrature(self.batch, self.index)
         self.struct, self._keep, _ = self.batch.prepare(self.index, self.v0, self.pump,
                                                         count=n)
         # 0 < h < 1/kappa, once per distinct (ramp, pumping parameters): a message per ride.
@@ -405,6 +426,16 @@ class _Prepared:
 
     def run(self, first: int, count: int) -> np.ndarray:
         return self.batch.run_raw(self.struct, first, count)
+
+
+def _require_quadrature(batch: RideBatch, index: np.ndarray) -> None:
+    """``--ride-method quadrature``: every ride must qualify (see the module docstring)."""
+    refused = int(np.count_nonzero(~batch.qualifies()[index]))
+    if refused:
+        raise InputError(f"--ride-method quadrature: {refused} of the {len(index)} rides "
+                         "cannot be ridden by quadrature (the paper model, an incline or speed "
+                         "along the pipe need the time-domain ride); use --ride-method auto "
+                         "or time")
 
 
 _CACHE: dict[str, _Prepared] = {}
@@ -538,7 +569,8 @@ def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
     settings = {"source": plan.source, "grid_or_list": plan.rides.source, "model": plan.model,
                 "contact": plan.contact, "integrator": "native", "method": "DOP853",
                 "rtol": plan.tolerances[0], "atol": plan.tolerances[1], "t_max": plan.t_max,
-                "workers": how}
+                "workers": how, "ride_method": plan.ride_method,
+                "rides_by_quadrature": int(np.count_nonzero(table.by_quadrature))}
     return SweepResult(plan.rides.names, (*plan.rides.names, *RESULT_COLUMNS), tuple(rows),
                        settings)
 
@@ -661,7 +693,7 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
           pump_params: Mapping[str, float] | Sequence[str] | None = None,
           friction: float | None = None, drag_area: float | None = None,
           air_density: float | None = None, incline: float | None = None,
-          axial_speed: float | None = None,
+          axial_speed: float | None = None, ride_method: str | None = None,
           workers: int | None = None, scheduler: Any = None,
           progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Ride a grid or a list of rides, like ``halfpipe sweep``.
@@ -687,6 +719,9 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
     friction, drag_area, air_density, incline, axial_speed
         Real snow for every ride (as :func:`~halfpipe_cli.simulation.simulate`); each is
         also a grid axis.
+    ride_method
+        ``auto`` (default: the scenario's ``[sweep].ride_method``, else auto),
+        ``quadrature`` or ``time`` (module docstring).
     workers
         Processes (default: the scenario's ``[sweep].workers``, else all cores).
     scheduler
@@ -737,9 +772,9 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
     if workers is None:
         workers = settings.get("workers")
     plan = make_plan(base, table, model=model, contact=contact, rtol=rtol, atol=atol,
-                     t_max=t_max)
+                     t_max=t_max, ride_method=ride_method)
     return execute(plan, workers=workers, scheduler=scheduler, progress=progress)
 
 
-__all__ = ["CHUNK", "PARAMETER_SECTIONS", "RESULT_COLUMNS", "Rides", "SweepPlan",
+__all__ = ["CHUNK", "PARAMETER_SECTIONS", "RESULT_COLUMNS", "RIDE_METHODS", "Rides", "SweepPlan",
            "SweepResult", "execute", "grid", "make_plan", "read_rides", "run_chunk", "sweep"]
