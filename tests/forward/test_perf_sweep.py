@@ -1,5 +1,6 @@
-"""`halfpipe sweep`: rows equal single simulate runs, identical tables whatever runs them
-(1 process, 2 processes, a Dask LocalCluster), the CLI end to end and its error exits."""
+"""`halfpipe sweep`: rows ridden in time equal single simulate runs, identical tables
+whatever runs them (1 process, 2 processes, a Dask LocalCluster), the CLI end to end and
+its error exits. (Rows by quadrature, the default: tests/forward/test_quadrature.py.)"""
 
 from __future__ import annotations
 
@@ -23,6 +24,11 @@ def one_process():
     return sweep(grid_axes=AXES, workers=1)
 
 
+@pytest.fixture(scope="module")
+def in_time():
+    return sweep(grid_axes=AXES, workers=1, ride_method="time")
+
+
 def test_grid_order_columns_and_size(one_process):
     assert len(one_process) == 300 > CHUNK
     assert one_process.columns == ("radius", "v0", "h2", *RESULT_COLUMNS)
@@ -32,8 +38,9 @@ def test_grid_order_columns_and_size(one_process):
     assert {r["outcome"] for r in one_process.records()} <= {"lip", "left-ramp", "stalled"}
 
 
-def test_rows_equal_single_simulate_runs(one_process):
-    records = one_process.records()
+def test_rows_in_time_equal_single_simulate_runs(in_time):
+    assert in_time.settings["rides_by_quadrature"] == 0
+    records = in_time.records()
     for i in (0, 57, 123, 188, 299):
         row = records[i]
         kwargs = {"radius": row["radius"], "v0": row["v0"], "pump_params": {"h2": row["h2"]}}

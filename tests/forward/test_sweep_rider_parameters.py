@@ -15,7 +15,8 @@ MASSES = (50.0, 90.0)
 @pytest.fixture(scope="module")
 def table():
     return sweep(grid_axes=[f"g={','.join(map(str, G_VALUES))}",
-                            f"mass={','.join(map(str, MASSES))}"], workers=1).records()
+                            f"mass={','.join(map(str, MASSES))}"], workers=1,
+                 ride_method="time").records()
 
 
 def test_the_grid_covers_g_and_mass(table):

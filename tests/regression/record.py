@@ -53,7 +53,8 @@ def _sweep(**options: Any) -> Callable[[], dict[str, Any]]:
     def run() -> dict[str, Any]:
         from halfpipe_cli.sweep import sweep
 
-        return {"rows": sweep(workers=1, **options).records()}
+        # The time-domain ride: the rows pinned are the native DOP853's.
+        return {"rows": sweep(workers=1, ride_method="time", **options).records()}
     return run
 
 
