@@ -474,15 +474,37 @@ static double probe(void *arg, double u, int *bad)
 #define SEG_STOP 1
 #define SEG_FALLBACK 2
 #define SEG_RETRY 3
+/* A local minimum of lambda/(m g) on the nodes is searched between its neighbours for a
+ * loss of contact when both neighbours lie DIP_GAP above it and the parabola through
+ * the three falls below DIP_SHARE of it, or it is below DIP_SMALL: a short dip the
+ * nodes do not resolve (the time-domain ride samples inside its steps for the same). */
+#define DIP_GAP 1e-6
+#define DIP_SHARE 0.5
+#define DIP_SMALL 1e-3
+
+/* Local maxima of lambda on the nodes kept for refinement, the highest first. */
+#define PEAK_CANDIDATES 4
+
+/* A local maximum of lambda on the nodes: the node u, its neighbours lo and hi. */
+typedef struct {
+    int segment;
+    quad_state base;        /* where u is reached from */
+    double u, lo, hi, lambda, lambda_lo, lambda_hi;
+} quad_peak;
 
 typedef struct {
     const hp_ride_options *opt;
     hp_ride_result *res;
+    int npeaks, rising;     /* candidates kept; a maximum not yet closed */
+    quad_peak peaks[PEAK_CANDIDATES], open;
+    double lambda_prev;
     int have_prev;          /* a point before this one on the segment */
     double u_prev, f_prev;  /* and its loss-of-contact value */
-    int have_peak, peak_segment, need_hi;
-    quad_state peak_base;   /* where the peak's point is reached from */
-    double peak_u, peak_lo, peak_hi, peak_lambda;
+    int have_prev2;         /* and one before that */
+    double u_prev2, f_prev2;
+    quad_state base_prev;   /* where the point before this one is reached from */
+    double u_stall;         /* on the last leg to a stall: where (else NaN) */
+    quad_state stall_base;  /* and where that leg starts */
 } quad_events;
 
 /* The ride's state vector (ride.h) at s, with D = 1 - h kappa there. */
@@ -497,23 +519,78 @@ static void state_vector(const quad_state *s, double d, double *y)
     y[7] = s->wd;
 }
 
+/* The smallest value of the parabola through three points (+inf if it opens down). */
+static double parabola_min(double u0, double f0, double u1, double f1, double u2, double f2)
+{
+    double a = ((f2 - f1) / (u2 - u1) - (f1 - f0) / (u1 - u0)) / (u2 - u0);
+    double d = (f2 - f1) / (u2 - u1) - a * (u2 - u1);
+    return a > 0.0 ? f1 - d * d / (4.0 * a) : HUGE_VAL;
+}
+
+/* Keeps a closed local maximum among the PEAK_CANDIDATES highest. */
+static void peak_keep(quad_events *ev, const quad_peak *peak)
+{
+    int k;
+    if (ev->npeaks == PEAK_CANDIDATES && !(peak->lambda > ev->peaks[PEAK_CANDIDATES - 1].lambda))
+        return;
+    k = ev->npeaks < PEAK_CANDIDATES ? ev->npeaks++ : PEAK_CANDIDATES - 1;
+    while (k > 0 && ev->peaks[k - 1].lambda < peak->lambda) {
+        ev->peaks[k] = ev->peaks[k - 1];
+        k--;
+    }
+    ev->peaks[k] = *peak;
+}
+
+/* Closes an open maximum at the end of its segment (or of the ride). */
+static void peak_close(quad_events *ev)
+{
+    if (!ev->rising)
+        return;
+    ev->open.hi = ev->open.u;
+    ev->open.lambda_hi = ev->open.lambda;
+    peak_keep(ev, &ev->open);
+    ev->rising = 0;
+}
+
+/* The next point for the peak load (before it becomes the previous one). */
 static void peak_offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
                        double lambda)
 {
-    if (ev->need_hi) {
-        ev->peak_hi = u;
-        ev->need_hi = 0;
+    if (ev->rising && !(lambda > ev->open.lambda)) {
+        ev->open.hi = u;
+        ev->open.lambda_hi = lambda;
+        peak_keep(ev, &ev->open);
+        ev->rising = 0;
+        return;
     }
-    if (!ev->have_peak || lambda > ev->peak_lambda) {
-        ev->have_peak = 1;
-        ev->peak_segment = c->segment;
-        ev->peak_base = *base;
-        ev->peak_u = u;
-        ev->peak_lambda = lambda;
-        ev->peak_lo = ev->have_prev ? ev->u_prev : u;
-        ev->peak_hi = u;
-        ev->need_hi = 1;
+    if (ev->rising || !ev->have_prev || lambda > ev->lambda_prev) {
+        ev->rising = 1;
+        ev->open.segment = c->segment;
+        ev->open.base = *base;
+        ev->open.u = u;
+        ev->open.lambda = lambda;
+        ev->open.lo = ev->have_prev ? ev->u_prev : u;
+        ev->open.lambda_lo = ev->have_prev ? ev->lambda_prev : lambda;
     }
+}
+
+/* t at b on the last leg from s to a stall at u_stall: dt/du = metric D/sqrt(w) is
+ * singular there (w falls linearly to 0), and u = u_stall - rho^2 makes it smooth in rho.
+ * Returns NaN if a point fails. */
+static double stall_time(quad_ctx *c, const quad_state *s, double b, double u_stall)
+{
+    const quad_rule *r = c->rule;
+    double rho_a = sqrt(u_stall - s->u), rho_b = sqrt(fmax(u_stall - b, 0.0)), t = s->t;
+    quad_state p;
+    quad_rates R;
+    int j;
+    for (j = 0; j < QN; j++) {
+        double rho = rho_b + (rho_a - rho_b) * r->xi[j];
+        if (point_at(c, s, u_stall - rho * rho, &p, &R) != PANEL_OK)
+            return NAN;
+        t += (rho_a - rho_b) * r->wt[j] * 2.0 * rho * R.metric * R.dt;
+    }
+    return t;
 }
 
 /* The first loss of contact, at u_left (reached from base); ends the ride with
@@ -524,6 +601,10 @@ static int mark_left(quad_ctx *c, quad_events *ev, const quad_state *base, doubl
     quad_state s;
     quad_rates R;
     if (point_at(c, base, u_left, &s, &R) != PANEL_OK)
+        return SEG_FALLBACK;
+    if (!isnan(ev->u_stall))
+        s.t = stall_time(c, &ev->stall_base, u_left, ev->u_stall);
+    if (isnan(s.t))
         return SEG_FALLBACK;
     res->left = 1;
     res->left_segment = c->segment;
@@ -538,99 +619,166 @@ static int mark_left(quad_ctx *c, quad_events *ev, const quad_state *base, doubl
     return SEG_STOP;
 }
 
+/* The loss-of-contact value dips between the nodes at u_prev (a local minimum of the
+ * node values, none of them below 0)?  A dip the nodes barely resolve, as their
+ * parabola says, is searched for its minimum; a crossing before it is *root. */
+static int dip_crossing(quad_ctx *c, quad_events *ev, double u, double f, double *root)
+{
+    quad_probe p;
+    double x, fx;
+    int bad = 0;
+    if (!(ev->have_prev2 && ev->f_prev2 - ev->f_prev > DIP_GAP && f - ev->f_prev > DIP_GAP))
+        return 0;
+    fx = parabola_min(ev->u_prev2, ev->f_prev2, ev->u_prev, ev->f_prev, u, f);
+    if (!(fx < DIP_SHARE * ev->f_prev || ev->f_prev < DIP_SMALL))
+        return 0;
+    p.c = c;
+    p.base = &ev->base_prev;
+    p.what = FN_LEAVE;
+    x = min_brent(probe, &p, ev->u_prev2, ev->u_prev, u, ev->f_prev, 1e-9 * (u - ev->u_prev2));
+    fx = probe(&p, x, &bad);
+    if (bad || !(fx < 0.0))
+        return 0;
+    if (x > ev->u_prev)
+        *root = root_brent(probe, &p, ev->u_prev, x, ev->f_prev, fx,
+                           4.0 * DBL_EPSILON * fmax(1.0, fabs(u)));
+    else
+        *root = root_brent(probe, &p, ev->u_prev2, x, ev->f_prev2, fx,
+                           4.0 * DBL_EPSILON * fmax(1.0, fabs(u)));
+    return 1;
+}
+
 /* The next point of the segment (u increasing; base: where it is reached from). */
 static int offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u, double lambda)
 {
-    double f = lambda / c->par[0] + hp_ride_leave_tolerance;
+    double f = lambda / c->par[0] + hp_ride_leave_tolerance, root = NAN;
     int rc = SEG_END;
     if (!ev->res->left) {
         if (!ev->have_prev && f < 0.0) {
             rc = mark_left(c, ev, base, u);
         } else if (ev->have_prev && ev->f_prev >= 0.0 && f < 0.0) {
             quad_probe p;
-            double root;
             p.c = c;
             p.base = base;
             p.what = FN_LEAVE;
             root = root_brent(probe, &p, ev->u_prev, u, ev->f_prev, f,
                               4.0 * DBL_EPSILON * fmax(1.0, fabs(u)));
             rc = isnan(root) ? SEG_FALLBACK : mark_left(c, ev, base, root);
+        } else if (ev->have_prev && f >= 0.0 && ev->f_prev >= 0.0
+                   && dip_crossing(c, ev, u, f, &root)) {
+            rc = isnan(root) ? SEG_FALLBACK : mark_left(c, ev, &ev->base_prev, root);
         }
     }
     if (rc != SEG_END)
         return rc;
     if (ev->opt->track_peak)
         peak_offer(c, ev, base, u, lambda);
+    ev->lambda_prev = lambda;
+    ev->have_prev2 = ev->have_prev;
+    ev->u_prev2 = ev->u_prev;
+    ev->f_prev2 = ev->f_prev;
     ev->have_prev = 1;
     ev->u_prev = u;
     ev->f_prev = f;
+    ev->base_prev = *base;
     return SEG_END;
 }
 
-/* The peak load: the largest lambda on the nodes, refined between its neighbours. */
+/* The largest lambda near a candidate: Brent's method between its neighbours. */
+static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *u)
+{
+    quad_probe p;
+    quad_state s;
+    quad_rates R;
+    double x = peak->u, fx = -peak->lambda;
+    int bad = 0;
+    *u = peak->u;
+    if (!(peak->lo < peak->hi))
+        return peak->lambda;
+    c->segment = peak->segment;
+    p.c = c;
+    p.base = &peak->base;
+    p.what = FN_LOAD;
+    if (!(peak->lo < x && x < peak->hi)) {
+        /* at a segment's end: the maximum may lie between it and its neighbour */
+        x = 0.5 * (peak->lo + peak->hi);
+        fx = probe(&p, x, &bad);
+        if (bad)
+            return peak->lambda;
+    }
+    x = min_brent(probe, &p, peak->lo, x, peak->hi, fx, 1e-9 * (peak->hi - peak->lo));
+    if (point_at(c, &peak->base, x, &s, &R) == PANEL_OK && R.lambda > peak->lambda) {
+        *u = x;
+        return R.lambda;
+    }
+    return peak->lambda;
+}
+
+/* The peak load: the highest local maximum on the nodes refined, and every other whose
+ * parabola through its neighbours could rise above that node. */
 static void peak_refine(quad_ctx *c, quad_events *ev, hp_ride_result *res)
 {
     quad_state s;
     quad_rates R;
-    double u = ev->peak_u, lambda = ev->peak_lambda;
-    c->segment = ev->peak_segment;
-    if (ev->peak_lo < u && u < ev->peak_hi) {
-        quad_probe p;
-        double x;
-        p.c = c;
-        p.base = &ev->peak_base;
-        p.what = FN_LOAD;
-        x = min_brent(probe, &p, ev->peak_lo, u, ev->peak_hi, -lambda,
-                      1e-9 * (ev->peak_hi - ev->peak_lo));
-        if (point_at(c, &ev->peak_base, x, &s, &R) == PANEL_OK && R.lambda > lambda) {
-            u = x;
-            lambda = R.lambda;
+    double best = -HUGE_VAL, best_u = NAN;
+    int k, best_k = 0;
+    for (k = 0; k < ev->npeaks; k++) {
+        const quad_peak *p = &ev->peaks[k];
+        double u, value;
+        if (k > 0) {
+            /* how far above its node it may rise: the parabola, or at a segment's end
+             * the change from its neighbour */
+            double rise = p->lo < p->u && p->u < p->hi
+                              ? -parabola_min(p->lo, -p->lambda_lo, p->u, -p->lambda, p->hi,
+                                              -p->lambda_hi) - p->lambda
+                              : fabs(p->lambda - p->lambda_lo);
+            if (!(p->lambda + 2.0 * rise >= ev->peaks[0].lambda))
+                continue;
+        }
+        value = peak_refine_one(c, p, &u);
+        if (value > best) {
+            best = value;
+            best_u = u;
+            best_k = k;
         }
     }
+    c->segment = ev->peaks[best_k].segment;
     res->have_peak = 1;
-    res->peak_segment = ev->peak_segment;
-    res->peak_lambda = lambda;
-    res->t_peak = point_at(c, &ev->peak_base, u, &s, &R) == PANEL_OK ? s.t : NAN;
+    res->peak_segment = ev->peaks[best_k].segment;
+    res->peak_lambda = best;
+    res->t_peak = point_at(c, &ev->peaks[best_k].base, best_u, &s, &R) == PANEL_OK ? s.t : NAN;
 }
 
 /* ---- Stalls -------------------------------------------------------------- */
 
 /* The last leg from s to the stall at u_stall, where w = 0: sigma, the works and the
- * loads on one panel's nodes (w > 0 there), the time by u = u_stall - L r^2, which makes
- * dt/du = metric D/sqrt(w) (singular at the stall) smooth in r. */
+ * loads on one panel's nodes (w > 0 there), the time by stall_time. */
 static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u_stall,
                      hp_ride_result *res)
 {
-    const quad_rule *r = c->rule;
-    double L = u_stall - s->u, time = 0.0;
-    quad_state end, p;
+    quad_state end;
     quad_rates R;
     quad_panel P;
-    int j, rc;
-    panel_run(c, s, L, 1, &P);
+    int j, rc = SEG_END;
+    panel_run(c, s, u_stall - s->u, 1, &P);
     if (P.status == PANEL_FAULT)
         return SEG_FALLBACK;
-    for (j = 0; j < QN; j++) {
+    ev->u_stall = u_stall;
+    ev->stall_base = *s;
+    for (j = 0; j < QN && rc == SEG_END; j++)
         rc = offer(c, ev, s, P.u[j], P.lambda[j]);
-        if (rc != SEG_END)
-            return rc;
-    }
-    for (j = 0; j < QN; j++) {
-        double x = r->xi[j];
-        if (point_at(c, s, u_stall - L * x * x, &p, &R) != PANEL_OK)
-            return SEG_FALLBACK;
-        time += 2.0 * L * x * r->wt[j] * R.metric * R.dt;
-    }
     end = P.end;
     end.u = u_stall;
     end.w = 0.0;
-    end.t = s->t + time;
+    end.t = stall_time(c, s, u_stall, u_stall);
     /* lambda at the stall itself (w -> 0; w = 0 exactly would divide by zero in dt) */
-    if (point_rates(c, end.u, end.sigma, 1e-300, &R) == PANEL_OK) {
+    if (rc == SEG_END && point_rates(c, end.u, end.sigma, 1e-300, &R) == PANEL_OK)
         rc = offer(c, ev, s, end.u, R.lambda);
-        if (rc != SEG_END)
-            return rc;
-    }
+    ev->u_stall = NAN;
+    if (rc != SEG_END)
+        return rc;
+    if (isnan(end.t))
+        return SEG_FALLBACK;
     res->status = HP_RIDE_STALLED;
     res->segment = c->segment;
     res->t = end.t;
@@ -713,8 +861,7 @@ static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
     int rc;
     if (point_rates(c, s->u, s->sigma, s->w, end) != PANEL_OK)
         return SEG_FALLBACK;
-    ev->have_prev = 0;
-    ev->need_hi = 0;
+    ev->have_prev = ev->have_prev2 = 0;
     rc = offer(c, ev, s, s->u, end->lambda);
     if (rc != SEG_END)
         return rc;
@@ -754,7 +901,7 @@ static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
         *h_carry = h;
         h *= fmin(QUAD_GROW, QUAD_SAFETY * pow(fmax(err, 1e-30), -1.0 / (QN + 1)));
     }
-    ev->need_hi = 0;
+    peak_close(ev);
     return SEG_END;
 }
 
@@ -807,6 +954,7 @@ static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad
     if (nsegments > HP_RIDE_MAX_SEGMENTS || quad_start(ride, opt, rule, &c, &s) != 0)
         return -1;
     memset(&ev, 0, sizeof ev);
+    ev.u_stall = NAN;
     ev.opt = opt;
     ev.res = res;
     for (segment = 0; segment < nsegments; segment++) {
@@ -831,7 +979,8 @@ static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad
     }
     if (rc == SEG_FALLBACK || !(res->t <= opt->t_max))
         return -1;
-    if (opt->track_peak && ev.have_peak)
+    peak_close(&ev);
+    if (opt->track_peak && ev.npeaks > 0)
         peak_refine(&c, &ev, res);
     res->nfev = c.nfev;
     res->nsteps = res->naccepted + res->nrejected;

@@ -1,0 +1,203 @@
+"""Rides by quadrature along the ramp (``hp_quad_batch_run``, the sweep's default where a
+ride qualifies) against the time-domain DOP853 converged (rtol 1e-13) and against closed
+forms: exit speeds to 1e-8 over random ramps, laws, friction and drag; the events (loss
+of contact, stall, the peak load); and the sweep's choice of method."""
+
+from __future__ import annotations
+
+import math
+import zlib
+
+import numpy as np
+import pytest
+
+from halfpipe_cli.batch import RideBatch
+from halfpipe_cli.errors import InputError
+from halfpipe_cli.pumping import Pumping
+from halfpipe_cli.ramps import CurvatureRamp, QuarterPipe, SplineRamp
+from halfpipe_cli.ride import ExactModel, NativeIntegrator, NativeRide, Snow
+from halfpipe_cli.simulation import check_pumping
+from halfpipe_cli.sweep import sweep
+from tests.conftest import run_cli
+
+G, MASS = 9.81, 70.0
+#: The time-domain reference: DOP853 converged well below the 1e-8 compared.
+CONVERGED = NativeIntegrator(rtol=1e-13, atol=1e-15)
+
+
+def ride_both(ramp, law, v0, snow=Snow(), contact="unilateral"):
+    """The summaries by quadrature (default tolerances) and by the converged DOP853."""
+    template = NativeRide(ramp, law, ExactModel(snow), g=G, mass=MASS, v0=float(v0[0]))
+    tables = []
+    for by_quadrature, integrator in ((True, None), (False, CONVERGED)):
+        batch = RideBatch([template], by_quadrature=by_quadrature, contact=contact,
+                          integrator=integrator)
+        struct, keep, n = batch.prepare(v0=v0)
+        tables.append(batch.table(batch.run_raw(struct, 0, n), v0=np.asarray(v0, float)))
+        del keep
+    return tables
+
+
+def _random_ramp(rng, kind):
+    if kind == "quarter-pipe":
+        return QuarterPipe(rng.uniform(3, 8), flat=rng.uniform(0.5, 3),
+                           vert=rng.uniform(0.3, 1), blend=float(rng.choice([0.0, 0.4])))
+    if kind == "curvature":
+        length = rng.uniform(3, 7)
+        breaks = [0.0, *np.sort(rng.uniform(0, length, 2)), length]
+        return CurvatureRamp(breaks, [[rng.uniform(0, 0.3), rng.uniform(0, 0.05)]
+                                      for _ in range(3)])
+    radius = rng.uniform(3.5, 6)
+    angle = np.linspace(0, math.pi / 2, int(rng.integers(8, 30)))
+    y = radius * (1 - np.cos(angle)) + rng.normal(0, 0.01, len(angle)) * (angle > 0.2)
+    return SplineRamp.from_points(radius * np.sin(angle), y)
+
+
+def _random_law(rng, kind):
+    if kind == "none":
+        return Pumping.named("none", {"h_const": rng.uniform(0.5, 1.0)})
+    if kind == "stand-up":
+        return Pumping.named("stand-up", {"h1": rng.uniform(0.5, 0.8),
+                                          "h2": rng.uniform(0.8, 1.1),
+                                          "y1": rng.uniform(0, 0.5), "y2": rng.uniform(1, 3)})
+    return Pumping.named("paper", {"offset": rng.uniform(0.7, 0.9),
+                                   "amplitude": rng.uniform(0.05, 0.2),
+                                   "steepness": rng.uniform(0.5, 3.0), "y_mid": rng.uniform(1, 3)})
+
+
+def _close(a, b, rel):
+    """Equal to ``rel`` (relative) where both are numbers, missing together."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    both = ~np.isnan(a)
+    assert np.all(np.abs(a[both] - b[both]) <= rel * np.maximum(np.abs(b[both]), 1.0))
+
+
+@pytest.mark.parametrize("ramp_kind", ["quarter-pipe", "curvature", "spline"])
+@pytest.mark.parametrize("law_kind", ["none", "stand-up", "paper"])
+@pytest.mark.parametrize("snowy", [False, True])
+def test_random_rides_agree_with_the_converged_time_domain_ride(ramp_kind, law_kind, snowy):
+    rng = np.random.default_rng(zlib.crc32(f"{ramp_kind} {law_kind} {snowy}".encode()))
+    done = 0
+    while done < 2:
+        ramp, law = _random_ramp(rng, ramp_kind), _random_law(rng, law_kind)
+        try:
+            check_pumping(ramp, law, "unilateral")
+        except InputError:
+            continue
+        snow = (Snow(friction=rng.uniform(0.02, 0.1), drag_area=rng.uniform(0.2, 0.5))
+                if snowy else Snow())
+        quad, ref = ride_both(ramp, law, rng.uniform(5, 14, 4), snow)
+        assert quad.by_quadrature.all() and not ref.by_quadrature.any()
+        assert [o.value for o in quad.outcome] == [o.value for o in ref.outcome]
+        _close(quad.exit_speed, ref.exit_speed, 1e-8)
+        _close(quad.time_to_lip, ref.time_to_lip, 1e-8)
+        _close(quad.left_s, ref.left_s, 1e-8)
+        _close(quad.max_normal_load_g, ref.max_normal_load_g, 1e-8)
+        # the works (J) to 1e-8 of the start's kinetic energy
+        scale = 1e-8 * 0.5 * MASS * 14.0**2
+        for name in ("pumping_work", "friction_work", "drag_work"):
+            assert np.nanmax(np.abs(getattr(quad, name) - getattr(ref, name))) <= scale, name
+        assert np.nanmax(np.abs(quad.energy_drift)) <= scale
+        done += 1
+
+
+#: A quick stand-up low on a 3.5 m quarter pipe: thrown off at s = 2.74 m, or, with a
+#: bilateral contact, pulled on to the lip (or to a stall at 5 m/s).
+EVENTS = (QuarterPipe(3.5, flat=1.0, vert=0.5),
+          Pumping.named("stand-up", {"h1": 0.6, "h2": 1.1, "y1": 0.2, "y2": 0.6}))
+
+
+@pytest.mark.parametrize("contact", ["unilateral", "bilateral"])
+def test_loss_of_contact_stall_and_peak_load_agree(contact):
+    v0 = np.array([5.0, 7.0, 9.0, 12.0])
+    quad, ref = ride_both(*EVENTS, v0, contact=contact)
+    outcomes = [o.value for o in quad.outcome]
+    assert outcomes == [o.value for o in ref.outcome]
+    assert outcomes == (["left-ramp"] * 4 if contact == "unilateral"
+                        else ["stalled", "lip", "lip", "lip"])
+    assert quad.left_ramp.all()
+    _close(quad.left_s, ref.left_s, 1e-9)
+    _close(quad.left_time, ref.left_time, 1e-9)
+    _close(quad.exit_speed, ref.exit_speed, 1e-8)
+    _close(quad.max_normal_load_g, ref.max_normal_load_g, 1e-9)
+
+
+def test_a_stall_on_a_circle_with_constant_h_is_where_energy_runs_out():
+    """Frictionless, h constant: the CoM stops where v0² = 2 g Δp_y, on the circle
+    r (1 − cos θ) = v0²/(2g) above its start (r = R − h), i.e. at feet arc length R θ."""
+    radius, h, v0 = 4.0, 0.8, 6.0
+    quad, ref = ride_both(QuarterPipe(radius), Pumping.named("none", {"h_const": h}),
+                          np.array([v0]))
+    assert quad.outcome[0].value == ref.outcome[0].value == "stalled"
+    theta = math.acos(1 - v0**2 / (2 * G * (radius - h)))
+    assert quad.raw[0, quad_column("S_END")] == pytest.approx(radius * theta, rel=1e-9)
+
+
+def quad_column(name: str) -> int:
+    from halfpipe_cli.native import load_model
+
+    return int(getattr(load_model().lib, f"HP_SUM_{name}"))
+
+
+@pytest.mark.parametrize("radius,flat,vert,h", [(3.5, 1.0, 0.5, 0.9), (6.0, 0.0, 0.0, 1.2)])
+def test_constant_h_exit_speed_is_the_energy_balance(radius, flat, vert, h):
+    """Frictionless, h constant: v² = v0² − 2 g (R + V − h) at the vertical lip."""
+    v0 = np.array([9.0, 11.0, 13.0])
+    quad, _ = ride_both(QuarterPipe(radius, flat=flat, vert=vert),
+                        Pumping.named("none", {"h_const": h}), v0)
+    expected = np.sqrt(v0**2 - 2 * G * (radius + vert - h))
+    assert quad.reached_lip.all()
+    assert quad.exit_speed == pytest.approx(expected, rel=1e-10)
+
+
+def test_friction_and_drag_on_a_circle_match_the_integrating_factor():
+    """physics.md §5: u' + k u = −(2g/r)(sin θ + μ cos θ), k = 2μ + ρC_dA r/m, u = θ'²,
+    solved in closed form; the exit speed is r √u(π/2)."""
+    radius, h, mu, drag_area, rho = 5.0, 0.9, 0.08, 0.45, 1.0
+    r, v0 = radius - h, np.array([11.0, 13.0])
+    k = 2 * mu + rho * drag_area * r / MASS
+    end = math.pi / 2
+    sine = (math.exp(k * end) * (k * math.sin(end) - math.cos(end)) + 1) / (1 + k**2)
+    cosine = (math.exp(k * end) * (k * math.cos(end) + math.sin(end)) - k) / (1 + k**2)
+    u = math.exp(-k * end) * ((v0 / r) ** 2 - 2 * G / r * (sine + mu * cosine))
+    quad, _ = ride_both(QuarterPipe(radius), Pumping.named("none", {"h_const": h}), v0,
+                        Snow(friction=mu, drag_area=drag_area, air_density=rho))
+    assert quad.by_quadrature.all() and quad.reached_lip.all()
+    assert quad.exit_speed == pytest.approx(r * np.sqrt(u), rel=1e-10)
+
+
+AXES = ["radius=3:5:3", "v0=6:12:7", "h2=0.9:1.1:3"]
+
+
+def test_the_sweep_rides_by_quadrature_and_keeps_its_columns():
+    auto = sweep(grid_axes=AXES, workers=1)
+    in_time = sweep(grid_axes=AXES, workers=1, ride_method="time")
+    assert auto.settings["ride_method"] == "auto"
+    assert auto.settings["rides_by_quadrature"] == len(auto) == 63
+    assert in_time.settings["rides_by_quadrature"] == 0
+    assert auto.columns == in_time.columns
+    for row, other in zip(auto.records(), in_time.records()):
+        assert row["outcome"] == other["outcome"]
+        for key in ("exit_speed", "air_height", "time_to_lip", "max_normal_load_g", "left_s"):
+            if other[key] is None:
+                assert row[key] is None, key
+            else:
+                # the default DOP853 (rtol 1e-10) is itself good to a few 1e-9
+                assert row[key] == pytest.approx(other[key], rel=1e-7, abs=1e-9), key
+
+
+def test_rides_that_need_the_time_domain_get_it():
+    """Speed along the pipe: those rides in time (row for row the time-domain rows)."""
+    mixed = sweep(grid_axes=["axial_speed=0,1", "v0=8,10"], workers=1)
+    assert mixed.settings["rides_by_quadrature"] == 2
+    in_time = sweep(grid_axes=["axial_speed=0,1", "v0=8,10"], workers=1, ride_method="time")
+    assert mixed.rows[2:] == in_time.rows[2:]
+
+
+def test_insisting_on_quadrature_where_a_ride_does_not_qualify_exits_2():
+    result = run_cli("sweep", "--grid", "v0=8,9", "--incline", "18", "--ride-method",
+                     "quadrature", "--quiet", "--workers", "1")
+    stderr = result.stderr.decode()
+    assert result.returncode == 2, stderr
+    assert "--ride-method quadrature: 2 of the 2 rides" in stderr and "Traceback" not in stderr
