@@ -25,7 +25,7 @@
 /* Panels (accepted and rejected) after which a ride goes to hp_ride_run. */
 #define QUAD_MAX_PANELS 200000
 /* Step doubling: the panel length changes by at most these factors per panel. */
-#define QUAD_GROW 3.0
+#define QUAD_GROW 2.0
 #define QUAD_SHRINK 0.2
 #define QUAD_SAFETY 0.8
 /* Points of the scan that brackets a stall within a panel. */
@@ -653,6 +653,8 @@ static int offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
 {
     double f = lambda / c->par[0] + hp_ride_leave_tolerance, root = NAN;
     int rc = SEG_END;
+    if (!ev->have_prev && ev->opt->track_peak)
+        peak_offer(c, ev, base, u, lambda);  /* a segment's start counts, as in time */
     if (!ev->res->left) {
         if (!ev->have_prev && f < 0.0) {
             rc = mark_left(c, ev, base, u);
@@ -671,7 +673,7 @@ static int offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
     }
     if (rc != SEG_END)
         return rc;
-    if (ev->opt->track_peak)
+    if (ev->have_prev && ev->opt->track_peak)
         peak_offer(c, ev, base, u, lambda);
     ev->lambda_prev = lambda;
     ev->have_prev2 = ev->have_prev;

@@ -143,7 +143,7 @@ def quad_column(name: str) -> int:
 @pytest.mark.parametrize("radius,flat,vert,h", [(3.5, 1.0, 0.5, 0.9), (6.0, 0.0, 0.0, 1.2)])
 def test_constant_h_exit_speed_is_the_energy_balance(radius, flat, vert, h):
     """Frictionless, h constant: v² = v0² − 2 g (R + V − h) at the vertical lip."""
-    v0 = np.array([9.0, 11.0, 13.0])
+    v0 = np.array([11.0, 13.0, 15.0])
     quad, _ = ride_both(QuarterPipe(radius, flat=flat, vert=vert),
                         Pumping.named("none", {"h_const": h}), v0)
     expected = np.sqrt(v0**2 - 2 * G * (radius + vert - h))
