@@ -408,8 +408,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the table as JSON.")
 @click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
 def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, atol, t_max,
-          workers, ride_method, pump, pump_params, friction, drag_area, air_density, incline, axial_speed,
-          scheduler, csv_target, json_target, quiet) -> None:
+          workers, ride_method, pump, pump_params, friction, drag_area, air_density, incline,
+          axial_speed, scheduler, csv_target, json_target, quiet) -> None:
     """Ride many scenarios: a grid or a list in, one row per ride out (CSV/JSON)."""
     from halfpipe_cli.scenario import resolve
     from halfpipe_cli.sweep import sweep as run

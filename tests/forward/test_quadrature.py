@@ -25,9 +25,10 @@ G, MASS = 9.81, 70.0
 CONVERGED = NativeIntegrator(rtol=1e-13, atol=1e-15)
 
 
-def ride_both(ramp, law, v0, snow=Snow(), contact="unilateral"):
+def ride_both(ramp, law, v0, snow=None, contact="unilateral"):
     """The summaries by quadrature (default tolerances) and by the converged DOP853."""
-    template = NativeRide(ramp, law, ExactModel(snow), g=G, mass=MASS, v0=float(v0[0]))
+    template = NativeRide(ramp, law, ExactModel(snow or Snow()), g=G, mass=MASS,
+                          v0=float(v0[0]))
     tables = []
     for by_quadrature, integrator in ((True, None), (False, CONVERGED)):
         batch = RideBatch([template], by_quadrature=by_quadrature, contact=contact,
