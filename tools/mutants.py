@@ -57,6 +57,7 @@ class Mutation:
 FORWARD = "tests/forward/test_forward_physics.py"
 SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
+QUADRATURE = "tests/forward/test_quadrature.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -180,6 +181,27 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[4] = -w19*(dz_dt*w18 + w13*w6);",
         "out[4] = w19*(dz_dt*w18 + w13*w6);",
         (f"{SNOW}::test_energy_books_balance_with_every_term",)),
+    Mutation(
+        "Q1", "rides by quadrature: dt/dsigma = 1/sqrt(w), the CoM's tangential speed taken "
+        "for the feet's sigma' = sqrt(w)/(1 - h kappa), in the generated C",
+        "generated/arclength.c",
+        "out[1] = (1.0/sqrt(w9));",
+        "out[1] = (1.0/sqrt(w));",
+        (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
+    Mutation(
+        "Q2", "rides by quadrature: the friction work per sigma without 1 - h kappa (the "
+        "work on the feet, not on the CoM), in the generated C",
+        "generated/arclength.c",
+        "out[3] = -mu_f*w11*w4;",
+        "out[3] = -mu_f*w11;",
+        (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
+    Mutation(
+        "Q3", "rides by quadrature: the energy change at a junction left out of the pumping "
+        "work (the driver keeps w but not hp_ride_junction's work)",
+        "halfpipe_cli/csrc/ride_quadrature.c",
+        "        s.work = y_plus[3];\n",
+        "",
+        (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
 )
 
 
