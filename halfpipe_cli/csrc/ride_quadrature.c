@@ -484,12 +484,17 @@ static double probe(void *arg, double u, int *bad)
 
 /* Local maxima of lambda on the nodes kept for refinement, the highest first. */
 #define PEAK_CANDIDATES 4
+/* The peak of the polynomial through a panel's nodes is polished on lambda within this
+ * share of its bracket. */
+#define PEAK_POLISH 0.02
 
 /* A local maximum of lambda on the nodes: the node u, its neighbours lo and hi. */
 typedef struct {
     int segment;
     quad_state base;        /* where u is reached from */
     double u, lo, hi, lambda, lambda_lo, lambda_hi;
+    int nodes;              /* 1: lambda on the nodes of the panel u is in */
+    double node_u[QN], node_lambda[QN];
 } quad_peak;
 
 typedef struct {
@@ -498,6 +503,7 @@ typedef struct {
     int npeaks, rising;     /* candidates kept; a maximum not yet closed */
     quad_peak peaks[PEAK_CANDIDATES], open;
     double lambda_prev;
+    const quad_panel *panel;  /* the panel whose points are being offered, or NULL */
     int have_prev;          /* a point before this one on the segment */
     double u_prev, f_prev;  /* and its loss-of-contact value */
     int have_prev2;         /* and one before that */
@@ -571,6 +577,11 @@ static void peak_offer(quad_ctx *c, quad_events *ev, const quad_state *base, dou
         ev->open.lambda = lambda;
         ev->open.lo = ev->have_prev ? ev->u_prev : u;
         ev->open.lambda_lo = ev->have_prev ? ev->lambda_prev : lambda;
+        ev->open.nodes = ev->panel != NULL;
+        if (ev->panel != NULL) {
+            memcpy(ev->open.node_u, ev->panel->u, sizeof ev->open.node_u);
+            memcpy(ev->open.node_lambda, ev->panel->lambda, sizeof ev->open.node_lambda);
+        }
     }
 }
 
@@ -686,29 +697,97 @@ static int offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
     return SEG_END;
 }
 
-/* The largest lambda near a candidate: Brent's method between its neighbours. */
-static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *u)
+/* The polynomial through QN points (u, v) at x (Lagrange). */
+typedef struct {
+    const double *u, *v;
+} quad_points;
+
+static double interpolant(void *arg, double x, int *bad)
 {
-    quad_probe p;
-    quad_state s;
-    quad_rates R;
+    const quad_points *p = arg;
+    double sum = 0.0;
+    int k, i;
+    *bad = 0;
+    for (k = 0; k < QN; k++) {
+        double l = 1.0;
+        for (i = 0; i < QN; i++)
+            if (i != k)
+                l *= (x - p->u[i]) / (p->u[k] - p->u[i]);
+        sum += l * p->v[k];
+    }
+    return sum;
+}
+
+static double negated_interpolant(void *arg, double x, int *bad)
+{
+    return -interpolant(arg, x, bad);
+}
+
+/* Where lambda peaks near a candidate: on the polynomial through its panel's nodes
+ * (no new evaluations), else by Brent's method on lambda itself. */
+static double peak_argmax(quad_ctx *c, const quad_peak *peak)
+{
     double x = peak->u, fx = -peak->lambda;
     int bad = 0;
+    quad_points points;
+    quad_probe p;
+    quad_fn f = negated_interpolant;
+    void *arg = &points;
+    points.u = peak->node_u;
+    points.v = peak->node_lambda;
+    if (!peak->nodes) {
+        p.c = c;
+        p.base = &peak->base;
+        p.what = FN_LOAD;
+        f = probe;
+        arg = &p;
+    }
+    if (!(peak->lo < x && x < peak->hi)) {
+        /* at a segment's end: the maximum may lie between it and its neighbour */
+        x = 0.5 * (peak->lo + peak->hi);
+        fx = f(arg, x, &bad);
+        if (bad)
+            return peak->u;
+    }
+    return min_brent(f, arg, peak->lo, x, peak->hi, fx, 1e-9 * (peak->hi - peak->lo));
+}
+
+/* The vertex of the parabola through lambda at x and x -+ d (d: PEAK_POLISH of the
+ * candidate's bracket), within 2 d of x; x itself if lambda is not concave there. */
+static double peak_polish(quad_ctx *c, const quad_peak *peak, double x)
+{
+    quad_probe p;
+    double d = PEAK_POLISH * (peak->hi - peak->lo), f[3], curvature, step;
+    int k, bad = 0;
+    double mid = fmax(peak->lo + d, fmin(peak->hi - d, x));  /* the points within the bracket */
+    p.c = c;
+    p.base = &peak->base;
+    p.what = FN_LOAD;
+    for (k = 0; k < 3; k++) {
+        f[k] = probe(&p, mid + (k - 1) * d, &bad);
+        if (bad)
+            return x;
+    }
+    curvature = f[0] - 2.0 * f[1] + f[2];
+    if (!(curvature > 0.0))
+        return x;
+    step = -0.5 * d * (f[2] - f[0]) / curvature;
+    return fmax(peak->lo, fmin(peak->hi, mid + fmax(-2.0 * d, fmin(2.0 * d, step))));
+}
+
+/* The largest lambda near a candidate, and where (*u). */
+static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *u)
+{
+    quad_state s;
+    quad_rates R;
+    double x;
     *u = peak->u;
     if (!(peak->lo < peak->hi))
         return peak->lambda;
     c->segment = peak->segment;
-    p.c = c;
-    p.base = &peak->base;
-    p.what = FN_LOAD;
-    if (!(peak->lo < x && x < peak->hi)) {
-        /* at a segment's end: the maximum may lie between it and its neighbour */
-        x = 0.5 * (peak->lo + peak->hi);
-        fx = probe(&p, x, &bad);
-        if (bad)
-            return peak->lambda;
-    }
-    x = min_brent(probe, &p, peak->lo, x, peak->hi, fx, 1e-9 * (peak->hi - peak->lo));
+    x = peak_argmax(c, peak);
+    if (peak->nodes)
+        x = peak_polish(c, peak, x);
     if (point_at(c, &peak->base, x, &s, &R) == PANEL_OK && R.lambda > peak->lambda) {
         *u = x;
         return R.lambda;
@@ -767,8 +846,10 @@ static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u
         return SEG_FALLBACK;
     ev->u_stall = u_stall;
     ev->stall_base = *s;
+    ev->panel = &P;
     for (j = 0; j < QN && rc == SEG_END; j++)
         rc = offer(c, ev, s, P.u[j], P.lambda[j]);
+    ev->panel = NULL;
     end = P.end;
     end.u = u_stall;
     end.w = 0.0;
@@ -841,14 +922,17 @@ static int offer_panel(quad_ctx *c, quad_events *ev, const quad_panel *half, qua
     int k, j, rc;
     for (k = 0; k < 2; k++) {
         const quad_state *e = &half[k].end;
+        ev->panel = &half[k];
         for (j = 0; j < QN; j++) {
             rc = offer(c, ev, &half[k].start, half[k].u[j], half[k].lambda[j]);
             if (rc != SEG_END)
-                return rc;
+                break;
         }
-        if (point_rates(c, e->u, e->sigma, e->w, end) != PANEL_OK)
-            return SEG_FALLBACK;
-        rc = offer(c, ev, &half[k].start, e->u, end->lambda);
+        if (rc == SEG_END && point_rates(c, e->u, e->sigma, e->w, end) != PANEL_OK)
+            rc = SEG_FALLBACK;
+        if (rc == SEG_END)
+            rc = offer(c, ev, &half[k].start, e->u, end->lambda);
+        ev->panel = NULL;
         if (rc != SEG_END)
             return rc;
     }
