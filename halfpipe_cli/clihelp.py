@@ -38,7 +38,7 @@ GROUPS = {
     **dict.fromkeys(("model", "origin", "curvature", "gravity", "contact", "expand_at"),
                     "model"),
     **dict.fromkeys(("integrator", "method", "rtol", "atol", "max_step", "t_max",
-                     "workers", "scheduler"), "solver"),
+                     "workers", "scheduler", "ride_method"), "solver"),
     **dict.fromkeys(("grid_axes", "rides_file"), "sweep"),
     **dict.fromkeys(("friction", "drag_area", "air_density", "incline", "axial_speed"),
                     "snow"),
