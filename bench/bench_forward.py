@@ -37,6 +37,9 @@ import numpy as np
 from bench.common import Row, best_of, run_command
 
 GROUP = "forward"
+#: JiTCODE's one ride to the known lip time (s), once one_ride() has measured it: the
+#: one-core ride rate the sweep by quadrature is set against.
+_JITCODE: dict[str, float] = {}
 RADIUS, V0, G = 3.5, 9.0, 9.81
 H_TEXT = "0.5 + 0.5*(atan(400*(y - 0.02))/pi + 0.5)"
 RTOL, ATOL = 1e-10, 1e-12
@@ -188,6 +191,7 @@ def one_ride() -> list[Row]:
                 figures["JiTCODE"] = float(speed(list(y_found)))
                 jit_search_s = best_of(ride_search, repeats=7, number=50)
                 jit_to_s = best_of(lambda: ride_to(t_lip), repeats=7, number=50)
+                _JITCODE["ride_s"] = jit_to_s
             finally:
                 os.chdir(cwd)
         jit_note = ""
@@ -252,12 +256,55 @@ def rhs_cost(model: object = None, repeats: int = 7) -> tuple[float, int]:
     return seconds / len(states), len(states)
 
 
+def node_cost(repeats: int = 7) -> float:
+    """Seconds per quadrature node (``hp_quad_batch_run``): the ramp, the stand-up law, its
+    chain rule, the coefficients A, B and the rates at one point, each timed as a tight C
+    loop over the nodes of a quarter pipe and summed."""
+    from halfpipe_cli.native import load_model
+    from halfpipe_cli.pumping import Pumping
+    from halfpipe_cli.ramps import QuarterPipe
+    from halfpipe_cli.ride import ExactModel, NativeRide
+
+    ramp = QuarterPipe(3.5, 0.0, 0.5)
+    pumping = Pumping.named("stand-up", {"h1": 0.7, "h2": 1.0, "y1": 0.0, "y2": 3.0})
+    native = NativeRide(ramp, pumping, ExactModel(), g=G, mass=70.0, v0=9.0)
+    ffi, lib = native.ffi, load_model().lib
+    n = 100_000
+    u = np.linspace(0.0, 3.5 * math.pi / 2, n)
+    points = np.empty((n, 6))
+    ramp_struct = ffi.addressof(native.struct[0], "ramp")
+    lib.hp_ramp_eval_batch(ramp_struct, 0, n, ffi.from_buffer("double[]", u),
+                           ffi.from_buffer("double[]", points))
+    par = np.array(pumping.native_parameters, dtype=float)
+    pump_in = np.ascontiguousarray(np.column_stack([points[:, 1], u]))
+    seven = np.ascontiguousarray(np.column_stack([points[:, 2:4], np.ones((n, 5)) * 0.1]))
+    six = np.ascontiguousarray(seven[:, :6])
+    out = np.empty((n, 8))
+    buf = {k: ffi.from_buffer("double[]", v) for k, v in
+           {"u": u, "pts": points, "pump": pump_in, "seven": seven, "six": six,
+            "out": out, "par": par, "snow": np.array([G, 1e-9, 0.05, 0.003, 0.0])}.items()}
+    calls = [
+        lambda: lib.hp_ramp_eval_batch(ramp_struct, 0, n, buf["u"], buf["pts"]),
+        lambda: lib.hp_pump_standup_batch(n, buf["pump"], buf["par"], buf["out"]),
+        lambda: lib.hp_pumping_chain_batch(n, buf["seven"], ffi.NULL, buf["out"]),
+        lambda: lib.hp_arc_length_snow_coefficients_batch(n, buf["six"], buf["snow"],
+                                                          buf["out"]),
+        lambda: lib.hp_arc_length_snow_rates_batch(n, buf["seven"], buf["snow"], buf["out"]),
+    ]
+    return sum(best_of(call, repeats=repeats) for call in calls) / n
+
+
 def sweep_rows() -> list[Row]:
+    return (_sweep_rows("time", "sweep in time (--ride-method time)")
+            + _sweep_rows("auto", "sweep by quadrature (default)"))
+
+
+def _sweep_rows(ride_method: str, label: str) -> list[Row]:
     from halfpipe_cli import sweep as sweep_module
     from halfpipe_cli.sweep import default_workers, sweep
 
     workers = default_workers()
-    sweep(grid_axes=SWEEP_AXES, workers=1)  # build the native module once
+    sweep(grid_axes=SWEEP_AXES, workers=1, ride_method=ride_method)  # build the module once
     load = os.getloadavg()[0]
     times = {}
     results = {}
@@ -266,35 +313,45 @@ def sweep_rows() -> list[Row]:
         for _ in range(3):
             sweep_module._CACHE.clear()  # every timed sweep builds its ramps and checks
             start = time.perf_counter()
-            results[w] = sweep(grid_axes=SWEEP_AXES, workers=w)
+            results[w] = sweep(grid_axes=SWEEP_AXES, workers=w, ride_method=ride_method)
             best = min(best, time.perf_counter() - start)
         times[w] = best
     table = results[workers]
     n = len(table)
     assert results[1].rows == table.rows, "the sweep depends on the number of workers"
     nfev = sum(table.column("nfev"))
-    cost, _ = rhs_cost()
+    quadrature = ride_method != "time"
+    cost = node_cost() if quadrature else rhs_cost()[0]
     floor_all = nfev * cost / workers
     rate = n / times[workers]
     outcomes: dict[str, int] = {}
     for value in table.column("outcome"):
         outcomes[value] = outcomes.get(value, 0) + 1
     outcome_note = ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))
-    return [
-        Row(GROUP, f"sweep: {n} rides (R x v0 x h2), {workers} processes, rides/s", rate,
-            "rides/s", ">= 10000", f"{times[workers]:.3f} s wall, whole sweep() call; "
-            + outcome_note),
-        Row(GROUP, f"sweep: {n} rides, 1 process, rides/s", n / times[1], "rides/s"),
-        Row(GROUP, "sweep: rhs evaluations per ride (mean)", nfev / n, "",
-            "", "including the dense outputs and the peak-load search"),
-        Row(GROUP, "compiled rhs (hp_ride_rhs, tight C loop)", cost * 1e9, "ns/evaluation"),
-        Row(GROUP, f"sweep: floor = evaluations x rhs cost / {workers} cores", floor_all, "s"),
-        Row(GROUP, "sweep: ratio wall time / floor", times[workers] / floor_all, "x", "<= 3"),
-        Row(GROUP, "sweep: ratio 1-process wall time / 1-core floor", times[1] / (nfev * cost),
-            "x", "", "the same on one core"),
-        Row(GROUP, "machine load average before the sweep", load, "",
-            "", "other processes share the cores: figures above include their effect"),
+    what = "quadrature nodes" if quadrature else "rhs evaluations"
+    rows = [
+        Row(GROUP, f"{label}: {n} rides (R x v0 x h2), {workers} processes, rides/s", rate,
+            "rides/s", ">= 100000" if quadrature else ">= 10000",
+            f"{times[workers]:.3f} s wall, whole sweep() call; " + outcome_note
+            + (f"; {table.settings['rides_by_quadrature']} by quadrature" if quadrature
+               else "")),
+        Row(GROUP, f"{label}: {n} rides, 1 process, rides/s", n / times[1], "rides/s"),
+        Row(GROUP, f"{label}: {what} per ride (mean)", nfev / n, "",
+            "", "including the events and the peak-load search"),
+        Row(GROUP, "one quadrature node (ramp, law, chain rule, A B, rates; C loops)" if quadrature
+            else "compiled rhs (hp_ride_rhs, tight C loop)", cost * 1e9, "ns/evaluation"),
+        Row(GROUP, f"{label}: floor = {what} x their cost / {workers} cores", floor_all, "s"),
+        Row(GROUP, f"{label}: ratio wall time / floor", times[workers] / floor_all, "x", "<= 3"),
+        Row(GROUP, f"{label}: ratio 1-process wall time / 1-core floor",
+            times[1] / (nfev * cost), "x", "", "the same on one core"),
     ]
+    if quadrature and "ride_s" in _JITCODE:
+        rows.append(Row(GROUP, f"{label}: rides/s over JiTCODE's one-core ride rate",
+                        rate * _JITCODE["ride_s"], "x", ">= 25",
+                        "JiTCODE: one integrate() to the known lip time (one_ride)"))
+    rows.append(Row(GROUP, "machine load average before the sweep", load, "",
+                    "", "other processes share the cores: figures above include their effect"))
+    return rows
 
 
 def simulate_rows() -> list[Row]:
