@@ -630,6 +630,74 @@ static int mark_left(quad_ctx *c, quad_events *ev, const quad_state *base, doubl
     return SEG_STOP;
 }
 
+/* The polynomial through QN points (u, v) at x (Lagrange). */
+typedef struct {
+    const double *u, *v;
+} quad_points;
+
+static double interpolant(void *arg, double x, int *bad)
+{
+    const quad_points *p = arg;
+    double sum = 0.0;
+    int k, i;
+    *bad = 0;
+    for (k = 0; k < QN; k++) {
+        double l = 1.0;
+        for (i = 0; i < QN; i++)
+            if (i != k)
+                l *= (x - p->u[i]) / (p->u[k] - p->u[i]);
+        sum += l * p->v[k];
+    }
+    return sum;
+}
+
+static double negated_interpolant(void *arg, double x, int *bad)
+{
+    return -interpolant(arg, x, bad);
+}
+
+/* A loss of contact between u_prev (f_prev >= 0) and u (f < 0), the points of ev->panel:
+ * the root of the polynomial through the panel's nodes, then Newton steps on the value
+ * itself with the polynomial's slope (the nodes' lambda come from the stage values of w,
+ * accurate to about the tolerance; the steps make the root exact), kept in the bracket. */
+static double leave_root(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
+                         double f)
+{
+    double nodes_f[QN], a = ev->u_prev, b = u, x, tol = 4.0 * DBL_EPSILON * fmax(1.0, fabs(u));
+    quad_points points;
+    quad_probe p;
+    int j, it, bad = 0;
+    p.c = c;
+    p.base = base;
+    p.what = FN_LEAVE;
+    if (ev->panel == NULL)
+        return root_brent(probe, &p, a, b, ev->f_prev, f, tol);
+    for (j = 0; j < QN; j++)
+        nodes_f[j] = ev->panel->lambda[j] / c->par[0] + hp_ride_leave_tolerance;
+    points.u = ev->panel->u;
+    points.v = nodes_f;
+    x = root_brent(interpolant, &points, a, b, ev->f_prev, f, tol);
+    for (it = 0; it < 8 && !isnan(x); it++) {
+        double fx = probe(&p, x, &bad), e = 1e-6 * (b - a), slope, next;
+        if (bad)
+            return NAN;
+        if (fx == 0.0)
+            return x;
+        if (fx > 0.0)
+            a = x;
+        else
+            b = x;
+        slope = (interpolant(&points, x + e, &bad) - interpolant(&points, x - e, &bad)) / (2 * e);
+        next = x - fx / slope;
+        if (!(next > a && next < b))
+            next = 0.5 * (a + b);
+        if (fabs(next - x) <= tol || b - a <= tol)
+            return next;
+        x = next;
+    }
+    return root_brent(probe, &p, ev->u_prev, u, ev->f_prev, f, tol);
+}
+
 /* The loss-of-contact value dips between the nodes at u_prev (a local minimum of the
  * node values, none of them below 0)?  A dip the nodes barely resolve, as their
  * parabola says, is searched for its minimum; a crossing before it is *root. */
@@ -670,12 +738,7 @@ static int offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
         if (!ev->have_prev && f < 0.0) {
             rc = mark_left(c, ev, base, u);
         } else if (ev->have_prev && ev->f_prev >= 0.0 && f < 0.0) {
-            quad_probe p;
-            p.c = c;
-            p.base = base;
-            p.what = FN_LEAVE;
-            root = root_brent(probe, &p, ev->u_prev, u, ev->f_prev, f,
-                              4.0 * DBL_EPSILON * fmax(1.0, fabs(u)));
+            root = leave_root(c, ev, base, u, f);
             rc = isnan(root) ? SEG_FALLBACK : mark_left(c, ev, base, root);
         } else if (ev->have_prev && f >= 0.0 && ev->f_prev >= 0.0
                    && dip_crossing(c, ev, u, f, &root)) {
@@ -695,32 +758,6 @@ static int offer(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
     ev->f_prev = f;
     ev->base_prev = *base;
     return SEG_END;
-}
-
-/* The polynomial through QN points (u, v) at x (Lagrange). */
-typedef struct {
-    const double *u, *v;
-} quad_points;
-
-static double interpolant(void *arg, double x, int *bad)
-{
-    const quad_points *p = arg;
-    double sum = 0.0;
-    int k, i;
-    *bad = 0;
-    for (k = 0; k < QN; k++) {
-        double l = 1.0;
-        for (i = 0; i < QN; i++)
-            if (i != k)
-                l *= (x - p->u[i]) / (p->u[k] - p->u[i]);
-        sum += l * p->v[k];
-    }
-    return sum;
-}
-
-static double negated_interpolant(void *arg, double x, int *bad)
-{
-    return -interpolant(arg, x, bad);
 }
 
 /* Where lambda peaks near a candidate: on the polynomial through its panel's nodes
