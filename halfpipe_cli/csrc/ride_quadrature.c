@@ -197,6 +197,30 @@ static int point_rates(quad_ctx *c, double u, double sigma, double w, quad_rates
 
 /* ---- One panel ----------------------------------------------------------- */
 
+/* lambda at the nodes of a panel whose w are known, and t and the works at its end. */
+static int panel_integrals(const quad_ctx *c, quad_local *L, double h, quad_panel *P)
+{
+    const quad_rule *r = c->rule;
+    double sums[4] = {0.0, 0.0, 0.0, 0.0};
+    int j;
+    for (j = 0; j < QN; j++) {
+        quad_rates R;
+        double weight = h * r->wt[j] * L[j].metric;
+        if (rates_eval(c, &L[j], P->w[j], &R) != PANEL_OK)
+            return PANEL_FAULT;
+        P->lambda[j] = R.lambda;
+        sums[0] += weight * R.dt;
+        sums[1] += weight * R.pump;
+        sums[2] += weight * R.friction;
+        sums[3] += weight * R.drag;
+    }
+    P->end.t += sums[0];
+    P->end.work += sums[1];
+    P->end.wf += sums[2];
+    P->end.wd += sums[3];
+    return PANEL_OK;
+}
+
 /* The integrals over the panel [u0, u0 + h] (h of either sign) from s0 at the nodes:
  * w by the integrating factor, then (with `rates`) lambda, t and the works. */
 static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, quad_panel *P)
@@ -205,7 +229,6 @@ static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, qu
     hp_ramp_point pt[QN];
     quad_local L[QN];
     double a[QN], b[QN], ia[QN], g[QN], ia_end = 0.0, g_end = 0.0, s_end = 0.0;
-    double sums[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
     int j, k, end_stall;
     P->start = *s0;
     P->status = PANEL_OK;
@@ -256,29 +279,9 @@ static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, qu
             P->status = PANEL_STALL;
     /* w <= 0 at the end only (a panel that ends at a stall): the rates at the nodes hold */
     end_stall = !(P->end.w > 0.0);
-    if (!rates || P->status != PANEL_OK) {
-        if (end_stall)
-            P->status = PANEL_STALL;
-        return;
-    }
-    for (j = 0; j < QN; j++) {
-        quad_rates R;
-        double weight = h * r->wt[j] * L[j].metric;
-        if (rates_eval(c, &L[j], P->w[j], &R) != PANEL_OK) {
-            P->status = PANEL_FAULT;
-            return;
-        }
-        P->lambda[j] = R.lambda;
-        sums[0] += weight * R.dt;
-        sums[1] += weight * R.pump;
-        sums[2] += weight * R.friction;
-        sums[3] += weight * R.drag;
-    }
-    P->end.t += sums[0];
-    P->end.work += sums[1];
-    P->end.wf += sums[2];
-    P->end.wd += sums[3];
-    if (end_stall)
+    if (rates && P->status == PANEL_OK && panel_integrals(c, L, h, P) != PANEL_OK)
+        P->status = PANEL_FAULT;
+    else if (end_stall)
         P->status = PANEL_STALL;
 }
 

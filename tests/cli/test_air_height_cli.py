@@ -69,10 +69,11 @@ def test_a_ride_that_stays_below_the_lip_has_negative_air():
 
 
 def test_sweep_rows_measure_air_as_simulate_does():
-    """A thrown-off and a lip row of a sweep equal simulate's native ride of the same
-    scenario (h2 = 1.3 throws the default rider off, h2 = 1.0 does not)."""
+    """A thrown-off and a lip row of a sweep ridden in time equal simulate's native ride
+    of the same scenario (h2 = 1.3 throws the default rider off, h2 = 1.0 does not)."""
     rows = {float(r["h2"]): r for r in csv.DictReader(io.StringIO(_ok(
-        "sweep", "--grid", "h2=1.0,1.3", "--workers", "1", "--quiet")))}
+        "sweep", "--grid", "h2=1.0,1.3", "--workers", "1", "--ride-method", "time",
+        "--quiet")))}
     for h2, row in rows.items():
         ride = json.loads(_ok("simulate", "--integrator", "native", "--pump", "stand-up",
                               "--pump-param", "h1=0.7", "--pump-param", "y1=0",
