@@ -58,6 +58,7 @@ FORWARD = "tests/forward/test_forward_physics.py"
 SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
 DIRECT_SNOW = "tests/design/test_direct_snow.py"
+QUADRATURE = "tests/forward/test_quadrature.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -204,6 +205,27 @@ MUTATIONS: tuple[Mutation, ...] = (
         "*w13*w9/c_drag",
         (f"{DIRECT_SNOW}::test_inner_model_on_a_circle_is_the_closed_form",
          f"{DIRECT_SNOW}::test_the_objective_on_snow_is_the_air_height_of_the_flight_with_drag")),
+    Mutation(
+        "Q1", "rides by quadrature: dt/dsigma = 1/sqrt(w), the CoM's tangential speed taken "
+        "for the feet's sigma' = sqrt(w)/(1 - h kappa), in the generated C",
+        "generated/arclength.c",
+        "out[1] = (1.0/sqrt(w9));",
+        "out[1] = (1.0/sqrt(w));",
+        (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
+    Mutation(
+        "Q2", "rides by quadrature: the friction work per sigma without 1 - h kappa (the "
+        "work on the feet, not on the CoM), in the generated C",
+        "generated/arclength.c",
+        "out[3] = -mu_f*w13*w3;",
+        "out[3] = -mu_f*w13;",
+        (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
+    Mutation(
+        "Q3", "rides by quadrature: the energy change at a junction left out of the pumping "
+        "work (the driver keeps w but not hp_ride_junction's work)",
+        "halfpipe_cli/native/csrc/ride_quadrature.c",
+        "        s.work = y_plus[3];\n",
+        "",
+        (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
 )
 
 
