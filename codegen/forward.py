@@ -373,6 +373,15 @@ def snow_functions() -> list[CFunction]:
              ("com_vy", velocity[1], "CoM vy (m/s)")],
         ),
         make_function(
+            "flight_drag_power",
+            "drag power per mass in the flight, p' . (-c |v| p') = -c |v|^3 (W/kg, <= 0)",
+            [(n.velocity_x, "CoM vx (m/s)"), (n.velocity_y, "CoM vy (m/s)"),
+             (n.velocity_z, "CoM vz, along the pipe (m/s)")],
+            [_SNOW[1]],
+            [("drag_power_per_mass", -n.drag * flight_speed**3, "-c |v|^3 (W/kg)")],
+        ),
+        landing_function(),
+        make_function(
             "flight_rhs",
             "flight with drag: p'' = (0, -g cos beta, g sin beta) - c |v| p' (physics.md 5)",
             [(n.velocity_x, "CoM vx (m/s)"), (n.velocity_y, "CoM vy (m/s)"),
@@ -385,3 +394,24 @@ def snow_functions() -> list[CFunction]:
               "z'' (m/s^2)")],
         ),
     ]
+
+
+def landing_function() -> CFunction:
+    """The landing on a wall (a run, physics.md §6): the snow's impulse along the wall's
+    normal N stops the CoM's velocity along N and keeps the rest, so the CoM goes on with
+    ``v·T`` along the wall and the same speed along the pipe, and ``½ (v·N)²`` per unit
+    mass is lost (T = (cos θ, sin θ), N = (−sin θ, cos θ): the wall where the feet land)."""
+    tangent, normal = frame(n.theta)
+    velocity = sp.Matrix([n.velocity_x, n.velocity_y])
+    along, across = dot(velocity, tangent), dot(velocity, normal)
+    return make_function(
+        "landing",
+        "landing on a wall: the impulse along its normal stops v.N (physics.md 6)",
+        [(n.velocity_x, "CoM vx in the wall's frame (m/s)"),
+         (n.velocity_y, "CoM vy (m/s)"),
+         (n.theta, "tangent angle of the wall where the feet land (rad)")],
+        [],
+        [("tangential_speed", along, "v.T, the CoM's speed along the wall after (m/s)"),
+         ("normal_speed", across, "v.N, stopped by the landing (m/s)"),
+         ("energy_loss_per_mass", -across**2 / 2, "-(v.N)^2/2 (J/kg, <= 0)")],
+    )

@@ -171,6 +171,13 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "max_step": _p("s"),
         "t_max": _p("s"),
     },
+    "run": {
+        "flat_width": _nn("the whole flat between the two walls' transitions, m"),
+        "length": _p("the run ends this far along the pipe's axis, m"),
+        "hits": Field("integer", "the run ends after this many hits", bounds=(1, 1000)),
+        "line": Field("choice", "free: the snow exerts the normal force and friction only",
+                      choices=("free",)),
+    },
     "outputs": {"json": Field("text"), "csv": Field("text"), "plot": Field("text")},
     "sweep": {
         "grid": Field("table", "per parameter: \"START:STOP:COUNT\", \"V1,V2\" or a list"),

@@ -1304,6 +1304,117 @@ int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *ou
     return 0;
 }
 
+/* The flight of a run: hp_ride_flight's flight with the drag work per mass beside the
+ * state (hp_flight_drag_power), so that the run's energy books close over the air. */
+#define FLIGHT_WORK_DIM 7
+
+static int flight_work_rhs(void *ctx, double t, const double *q, double *dq)
+{
+    const flight_ctx *c = (const flight_ctx *)ctx;
+    double par[1];
+    flight_rhs(ctx, t, q, dq);
+    par[0] = c->ride->drag;
+    hp_flight_drag_power(q + 3, par, dq + 6);
+    return 0;
+}
+
+/* One phase of the run's flight (flight_phase with the drag work). */
+static int flight_work_phase(flight_ctx *c, hp_event_fn fn, double *t, double *q)
+{
+    hp_ode_options o;
+    hp_ode_result r;
+    hp_event ev;
+    int rc;
+    memset(&o, 0, sizeof o);
+    memset(&ev, 0, sizeof ev);
+    o.rtol = FLIGHT_RTOL;
+    o.atol = FLIGHT_ATOL;
+    ev.fn = fn;
+    ev.direction = -1;
+    ev.terminal = 1;
+    rc = hp_dop853(flight_work_rhs, c, FLIGHT_WORK_DIM, *t, q, *t + FLIGHT_T_MAX, &o, &ev, 1,
+                   &r, NULL);
+    if (rc != HP_ODE_TERMINATED)
+        return rc == HP_ODE_SUCCESS ? HP_ODE_MAX_STEPS : rc;
+    *t = r.t;
+    memcpy(q, r.y, FLIGHT_WORK_DIM * sizeof(double));
+    return 0;
+}
+
+/* The path of the flight at npath times evenly from 0 to the air time. */
+static int flight_work_path(flight_ctx *c, const double *q0, double air_time, long npath,
+                            double *times, double *path)
+{
+    hp_ode_options o;
+    hp_ode_result r;
+    hp_ode_samples samples;
+    hp_ode_extras extras;
+    long i;
+    int rc;
+    for (i = 0; i < npath; i++)
+        times[i] = npath > 1 ? air_time * (double)i / (double)(npath - 1) : 0.0;
+    if (npath > 1)
+        times[npath - 1] = air_time;
+    memset(&o, 0, sizeof o);
+    memset(&extras, 0, sizeof extras);
+    o.rtol = FLIGHT_RTOL;
+    o.atol = FLIGHT_ATOL;
+    samples.t = times;
+    samples.y = path;
+    samples.count = npath;
+    samples.filled = 0;
+    extras.samples = &samples;
+    rc = hp_dop853_ex(flight_work_rhs, c, FLIGHT_WORK_DIM, 0.0, q0, air_time, &o, NULL, 0,
+                      &r, NULL, &extras);
+    return rc == HP_ODE_SUCCESS && samples.filled == npath ? 0 : (rc ? rc : HP_ODE_BAD_INPUT);
+}
+
+int hp_ride_flight_landing(const hp_ride *ride, int segment, const double *y, double *out,
+                           long npath, double *times, double *path)
+{
+    ride_local L;
+    flight_ctx c;
+    double q[FLIGHT_WORK_DIM], q0[FLIGHT_WORK_DIM], t = 0.0;
+    int rc;
+    if (!ride_valid(ride) || y == NULL || out == NULL || npath < 0
+        || (npath > 0 && (times == NULL || path == NULL)))
+        return HP_ODE_BAD_INPUT;
+    ride_local_eval(ride, segment, y, &L);
+    q[0] = L.com[0];
+    q[1] = L.com[1];
+    q[2] = y[4];
+    q[3] = L.com[2];
+    q[4] = L.com[3];
+    q[5] = y[5];
+    q[6] = 0.0;
+    memcpy(q0, q, sizeof q);
+    c.ride = ride;
+    c.y_lip = q[1];
+    if (!all_finite(q, FLIGHT_WORK_DIM))
+        return HP_ODE_NONFINITE;
+    if (q[4] > 0.0) {
+        rc = flight_work_phase(&c, flight_rising, &t, q);
+        if (rc != 0)
+            return rc;
+        out[0] = q[1] - c.y_lip;
+        rc = flight_work_phase(&c, flight_above_lip, &t, q);
+        if (rc != 0)
+            return rc;
+        q[1] = c.y_lip;  /* the event's root, to roundoff: the landing is at the lip's height */
+    } else {
+        out[0] = 0.0;
+    }
+    out[1] = t;
+    memcpy(out + 2, q, FLIGHT_WORK_DIM * sizeof(double));
+    if (npath > 0 && t > 0.0)
+        return flight_work_path(&c, q0, t, npath, times, path);
+    for (long i = 0; i < npath; i++) {
+        times[i] = 0.0;
+        memcpy(path + i * FLIGHT_WORK_DIM, q0, sizeof q0);
+    }
+    return 0;
+}
+
 /* ------------------------------------------------------------------------ */
 /* The event searches on another integrator's solution                      */
 

@@ -294,6 +294,16 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
 #define HP_FLIGHT_NOUT 4
 int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *out);
 
+/* The same flight for a run (run.py), with what the landing needs: out[0..1] the apex
+ * above the lip (m) and the air time (s); out[2..8] the CoM when it is back at the lip's
+ * height: x, y, z (m), vx, vy, vz (m/s) and the work of drag over the flight per mass
+ * (J/kg, <= 0, integrated beside the state). npath > 0: times (npath values, evenly from
+ * 0 to the air time) and path (npath rows of those 7 values there).  A CoM that does not
+ * rise flies for 0 s.  Returns 0, or an HP_ODE_* failure. */
+#define HP_FLIGHT_LANDING_NOUT 9
+int hp_ride_flight_landing(const hp_ride *ride, int segment, const double *y, double *out,
+                           long npath, double *times, double *path);
+
 /* ---- The event searches on another integrator's solution ---------------- */
 
 /* The state y(t) (HP_RIDE_NSTATE values) of a solution at t, from its interpolant
