@@ -71,6 +71,7 @@ FRICTIONLESS = {n.mu: 0, n.drag: 0, n.incline: 0, n.axial_speed: 0}
 
 _V = n.real("v_com")        # |v| while solving the 2x2 system
 _DIRECTION = n.real("s_f")  # σ'/|v_f| while solving it
+_AXIAL_SHARE = n.real("s_z")  # z'/|v_f| while solving the carved line's system
 
 
 def feet_speed() -> sp.Expr:
@@ -146,6 +147,52 @@ def grown_model(climb: bool = False) -> dict[str, sp.Expr]:
             "pumping_power": force * n.h_s * n.speed,
             "friction_power": friction_power,
             "drag_power": -n.drag * com_speed**3}
+
+
+@functools.cache
+def carve_model() -> dict[str, sp.Expr]:
+    """The grown model on a carved line (physics.md §6), solved.
+
+    The board holds the feet's velocity on the snow ``v_f = σ'T + z'Z`` at the angle α to
+    the axis Z: ``sin α z' = cos α σ'`` at all times, so ``sin α z'' = cos α σ''``. The
+    snow's edge force ε per mass lies in the surface, perpendicular to the board,
+    ``ε (cos α T − sin α Z)``: none of its work goes into the feet. Newton's law along
+    T, N and Z with the constraint is a 3x3 linear system in (σ'', λ/m, ε). Returns the
+    keys of :func:`grown_model` (``pumping_power`` here the legs' power, λ h_σ σ' plus the
+    edge force's power on the CoM, which moves along T at D σ', not σ'), and ``edge``
+    ε and ``edge_power`` its power on the CoM, ``ε (cos α D σ' − sin α z')``.
+    """
+    d = 1 - n.h * n.kappa
+    com_speed, direction = com_speed_3d(), friction_direction()
+    axial_share = sp.Piecewise((n.axial_speed / feet_speed(),
+                                n.speed**2 + n.axial_speed**2 > 0), (0, True))
+    cos_a, sin_a = n.line_cos, n.line_sin
+    (a_t, l_t, r_t), (a_n, l_n, r_n), _ = _system_rows(_V, _DIRECTION)
+    # Z row times sin α, with z'' = σ'' cos α / sin α:
+    # cos α σ'' + sin α μ (z'/|v_f|) λ + sin² α ε = sin α (g sin β − c|v| z').
+    entries = {(0, 0): a_t, (0, 1): l_t, (0, 2): -cos_a, (1, 0): a_n, (1, 1): l_n,
+               (2, 0): cos_a, (2, 1): sin_a * n.mu * _AXIAL_SHARE, (2, 2): sin_a**2}
+    rights = (r_t, r_n, sin_a * (n.g * sp.sin(n.incline) - n.drag * _V * n.axial_speed))
+    # Solved with a symbol per entry (fast and checked exactly), then substituted.
+    generic = {key: n.real(f"a{key[0]}{key[1]}") for key in entries}
+    rows = sp.Matrix(3, 3, lambda i, j: generic.get((i, j), 0))
+    rhs = sp.Matrix([n.real(f"b{i}") for i in range(3)])
+    solution = [sp.cancel(e) for e in rows.LUsolve(rhs)]
+    if any(sp.cancel(e) != 0 for e in rows * sp.Matrix(solution) - rhs):
+        raise ArithmeticError("the solution does not satisfy the 3x3 system")
+    values = {generic[key]: value for key, value in entries.items()}
+    values.update({rhs[i]: rights[i] for i in range(3)})
+    physical = {_V: com_speed, _DIRECTION: direction, _AXIAL_SHARE: axial_share}
+    accel, force, edge_force = (e.xreplace(values).xreplace(physical) for e in solution)
+    # The determinant's sign made positive: D sin²α + cos²α + μ terms (D at α = 90°).
+    determinant = (-rows.det()).xreplace(values).xreplace(physical)
+    edge_power = edge_force * (cos_a * d * n.speed - sin_a * n.axial_speed)
+    friction_power = -n.mu * force * (d * n.speed * direction + n.axial_speed * axial_share)
+    return {"accel": accel, "normal_force": force, "axial_accel": accel * cos_a / sin_a,
+            "determinant": determinant,
+            "pumping_power": force * n.h_s * n.speed + edge_power,
+            "friction_power": friction_power, "drag_power": -n.drag * com_speed**3,
+            "edge": edge_force, "edge_power": edge_power}
 
 
 def exact_acceleration() -> sp.Expr:
@@ -359,6 +406,8 @@ def snow_functions() -> list[CFunction]:
              ("determinant", grown["determinant"],
               "D + mu h_sigma sigma'/|v_f|: the 2x2 system is singular where it vanishes")],
         ),
+        carve_function(),
+        carve_junction_function(),
         make_function(
             "snow_state",
             "CoM speed in 3-D and energy per mass e = |v|^2/2 + g (p_y cos beta - z sin beta)",
@@ -414,4 +463,58 @@ def landing_function() -> CFunction:
         [("tangential_speed", along, "v.T, the CoM's speed along the wall after (m/s)"),
          ("normal_speed", across, "v.N, stopped by the landing (m/s)"),
          ("energy_loss_per_mass", -across**2 / 2, "-(v.N)^2/2 (J/kg, <= 0)")],
+    )
+
+
+def carve_function() -> CFunction:
+    """``forward_carve``: the grown model on a carved line, its first eight outputs in the
+    order of ``forward_snow`` (the ride driver takes either)."""
+    carve = carve_model()
+    return make_function(
+        "forward_carve",
+        "exact model with friction, drag and the incline on a carved line: the 3x3 "
+        "system solved (physics.md 6)",
+        _LOCAL + [(n.axial_speed, "speed along the pipe dz/dt (m/s)")],
+        _G + _SNOW + [(n.line_cos, "cos of the line angle alpha to the axis"),
+                      (n.line_sin, "sin of the line angle alpha (> 0)")],
+        [("d2s_dt2", carve["accel"], "sigma'' (m/s^2)"),
+         ("normal_force_per_mass", carve["normal_force"],
+          "lambda/m along the ramp normal (m/s^2); the rider leaves the ramp where < 0"),
+         ("d2z_dt2", carve["axial_accel"], "z'' = sigma'' cos alpha / sin alpha (m/s^2)"),
+         ("legs_power_per_mass", carve["pumping_power"],
+          "lambda/m h_sigma sigma' + the edge force's power on the CoM (W/kg)"),
+         ("friction_power_per_mass", carve["friction_power"],
+          "friction power on the CoM per mass (W/kg, <= 0)"),
+         ("drag_power_per_mass", carve["drag_power"], "-c |v|^3 (W/kg, <= 0)"),
+         ("com_denominator", 1 - n.h * n.kappa, "1 - h kappa (must stay > 0)"),
+         ("determinant", carve["determinant"],
+          "the 3x3 system's determinant: singular where it vanishes"),
+         ("edge_force_per_mass", carve["edge"],
+          "epsilon, the edge force along cos alpha T - sin alpha Z (m/s^2)"),
+         ("edge_power_per_mass", carve["edge_power"],
+          "the edge force's power on the CoM (W/kg)")],
+    )
+
+
+def carve_junction_function() -> CFunction:
+    """``carve_junction``: where the curvature jumps (D = 1 − hκ jumps) on a carved line.
+    The impulse is the snow's, along the normal N and the edge direction
+    ``cos α T − sin α Z``: the CoM's momentum along T changes by the edge's J cos α, along
+    Z by −J sin α, and the line holds after as before (z' = σ' cos α / sin α). Solved for
+    σ'⁺ and z'⁺; on the free line (no edge) the rule is D⁻σ'⁻ = D⁺σ'⁺."""
+    before, after, rate = n.real("D_minus"), n.real("D_plus"), n.real("ds_dt_minus")
+    rate_after, impulse = n.real("ds_dt_plus"), n.real("J_edge")
+    cot = n.line_cos / n.line_sin
+    equations = [after * rate_after - before * rate - impulse * n.line_cos,
+                 (rate_after - rate) * cot + impulse * n.line_sin]
+    solved = sp.solve(equations, [rate_after, impulse], dict=True)[0]
+    new_rate = sp.cancel(solved[rate_after])
+    return make_function(
+        "carve_junction",
+        "a carved line across a curvature jump: the feet's speeds after it (physics.md 6)",
+        [(before, "1 - h kappa before the junction"), (after, "1 - h kappa after it"),
+         (rate, "sigma' before it (m/s)")],
+        [(n.line_cos, "cos of the line angle alpha"), (n.line_sin, "sin of alpha (> 0)")],
+        [("ds_dt_plus", new_rate, "sigma' after the junction (m/s)"),
+         ("dz_dt_plus", new_rate * cot, "z' after it (m/s), on the line")],
     )

@@ -54,3 +54,9 @@ incline = real("beta")
 axial = real("z")
 axial_speed = real("dz_dt")
 velocity_x, velocity_y, velocity_z = real("vx"), real("vy"), real("vz")
+
+# A carved line (physics.md §6): the feet's velocity on the snow keeps the angle α to the
+# pipe's axis (sin α σ' = cos α z' ... written as z' = σ' cos α / sin α), and the edge
+# force per mass ε along the snow, perpendicular to the board
+line_cos, line_sin = real("cos_alpha"), real("sin_alpha")
+edge = real("epsilon")

@@ -118,9 +118,27 @@ class ExactModel:
     """The exact point-mass model (physics.md §3), with real snow (§5) if ``snow`` says."""
 
     snow: Snow = FRICTIONLESS
+    #: A carved line (physics.md §6, a run's ``--line carve``): the angle (degrees, in
+    #: (0, 90]) at which the board holds the feet's velocity on the snow to the pipe's
+    #: axis; None, the free line.
+    line_angle: float | None = None
     name: str = field(default="exact", init=False)
 
+    def __post_init__(self) -> None:
+        angle = self.line_angle
+        if angle is not None and (isinstance(angle, bool) or not isinstance(angle, int | float)
+                                  or not math.isfinite(angle) or not 0 < angle <= 90):
+            raise InputError(f"--line-angle: expected an angle in (0, 90] degrees, got "
+                             f"{angle!r}")
+
     def to_dict(self) -> dict[str, Any]:
+        if self.line_angle is not None:
+            return {"name": self.name,
+                    "description": "point mass on an inclined pipe with Coulomb friction and "
+                                   "quadratic air drag, on a carved line: the board holds the "
+                                   "feet's velocity at the line angle to the axis "
+                                   "(physics.md 6)",
+                    "snow": self.snow.to_dict(), "line_angle": float(self.line_angle)}
         if self.snow.is_frictionless:
             return {"name": self.name,
                     "description": "frictionless point mass pushed only along the ramp normal"}
@@ -312,6 +330,8 @@ class NativeRide:
             snow = model.snow
             s.mu, s.drag = snow.friction, snow.drag_per_mass(mass)
             s.incline, s.axial_speed = math.radians(snow.incline), snow.axial_speed
+            if model.line_angle is not None:
+                s.line, s.line_angle = self.lib.HP_LINE_CARVE, math.radians(model.line_angle)
         self.g, self.mass, self.v0 = float(g), float(mass), float(v0)
         self.nsegments = ramp.segments
         #: State values the integrators integrate (hp_ride_dimension: 4 frictionless).

@@ -46,7 +46,7 @@ MAX_HITS = 200
 #: Points of each flight's path in the trajectory.
 FLIGHT_SAMPLES = 41
 #: The lines a rider can take (``--line``).
-LINES = ("free",)
+LINES = ("free", "carve")
 
 
 # --- results --------------------------------------------------------------------------
@@ -279,6 +279,8 @@ class RunSettings:
     contact: str
     length: float
     hits: int | None
+    #: The carved line's angle to the axis (degrees; physics.md §6), None: the free line.
+    line_angle: float | None = None
 
 
 class _Run:
@@ -305,10 +307,29 @@ class _Run:
         from halfpipe_cli.simulation import ride
 
         s = self.settings
+        if s.line_angle is not None:
+            v0, axial = self._onto_line(ramp, pumping, v0, axial)
         snow = Snow(s.snow.friction, s.snow.drag_area, s.snow.air_density, s.snow.incline,
                     axial)
-        return ride(ramp, pumping, ExactModel(snow), v0=v0, mass=s.mass, g=s.g,
-                    integrator=s.integrator, contact=s.contact, t_max=s.t_max, check=check)
+        return ride(ramp, pumping, ExactModel(snow, s.line_angle), v0=v0, mass=s.mass,
+                    g=s.g, integrator=s.integrator, contact=s.contact, t_max=s.t_max,
+                    check=check)
+
+    def _onto_line(self, ramp: Ramp, pumping: Pumping, v0: float,
+                   axial: float) -> tuple[float, float]:
+        """A carved line's start of a phase: the CoM's speed kept, its velocity turned onto
+        the line, z' = σ' cos α / sin α (the edge turns it; no energy changes). Returns
+        the CoM's speed across the pipe and its speed along it."""
+        from halfpipe_cli.ride import NativeRide
+
+        s = self.settings
+        probe = NativeRide(ramp, pumping, ExactModel(s.snow, s.line_angle), g=s.g,
+                           mass=s.mass, v0=1.0)
+        per_rate = 1.0 / float(probe.initial_state()[2])  # |P_σ| at the start
+        alpha = math.radians(s.line_angle)
+        cot = math.cos(alpha) / math.sin(alpha)
+        rate = math.sqrt((v0 * v0 + axial * axial) / (per_rate**2 + cot**2))
+        return per_rate * rate, rate * cot
 
     def _record_ride(self, result, hit: int, phase: str, sign: float, descent: bool) -> None:
         tr = result.trajectory
@@ -459,7 +480,7 @@ def _end_state(result) -> np.ndarray:
 # --- the entry point --------------------------------------------------------------------
 
 #: Keyword options of :func:`run` that are its own ([run] keys), beside the ride's.
-RUN_OPTIONS = ("flat_width", "length", "hits", "line")
+RUN_OPTIONS = ("flat_width", "length", "hits", "line", "line_angle")
 
 
 def run_options(scenario: Any, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -475,6 +496,21 @@ def run_options(scenario: Any, options: Mapping[str, Any]) -> dict[str, Any]:
     return merged
 
 
+def carve_angle(own: Mapping[str, Any], v0: float, axial_speed: float) -> float | None:
+    """The carved line's angle to the axis (degrees): ``line_angle``, else the start's
+    heading atan2(v0, w0); None on the free line (where ``line_angle`` is refused)."""
+    line = own.get("line", "free")
+    angle = own.get("line_angle")
+    if line == "free":
+        if angle is not None:
+            raise InputError("--line-angle applies to --line carve")
+        return None
+    if angle is None:
+        angle = math.degrees(math.atan2(v0, axial_speed))
+    ExactModel(line_angle=angle)  # validates it: (0, 90] degrees
+    return float(angle)
+
+
 def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | None = None,
         ramp: str | None = None, radius: float | None = None, vert: float | None = None,
         blend: float | None = None, flat_width: float | None = None,
@@ -484,6 +520,7 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
         friction: float | None = None, drag_area: float | None = None,
         air_density: float | None = None, incline: float | None = None,
         length: float | None = None, hits: int | None = None, line: str | None = None,
+        line_angle: float | None = None,
         integrator: str | None = None, method: str | None = None,
         rtol: float | None = None, atol: float | None = None,
         max_step: float | None = None, t_max: float | None = None) -> RunResult:
@@ -495,7 +532,9 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
     pumping law ``h`` or ``pump``; real snow; the solver). The run's own:
     ``flat_width`` (m, the whole flat; default twice the scenario's ``[ramp].flat``),
     ``length`` (m along the axis; default 150) and ``hits`` (stop after this many),
-    ``line`` (``free``: the snow exerts the normal force and friction only).
+    ``line`` (``free``: the snow exerts the normal force and friction only; ``carve``:
+    the board also holds the feet's velocity at ``line_angle`` degrees to the axis,
+    default the start's heading, physics.md §6).
     Returns a :class:`RunResult`; its ``to_dict()`` is the JSON of ``halfpipe run``.
     """
     from halfpipe_cli.resolve import resolve_ride
@@ -513,21 +552,24 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
     if spec.model != "exact":
         raise InputError(f"a run rides the exact model only, not {spec.model!r} (--model)")
     own = run_options(spec.scenario, {"flat_width": flat_width, "length": length,
-                                      "hits": hits, "line": line})
+                                      "hits": hits, "line": line, "line_angle": line_angle})
+    angle = carve_angle(own, spec.require_v0(), spec.axial_speed)
     pipe = Pipe.build(spec.ramp, own.get("flat_width"))
     settings = RunSettings(
         pumping=spec.pumping, snow=spec.snow(), v0=spec.require_v0(), mass=spec.mass,
         g=spec.g, integrator=spec.integrator(), t_max=spec.solver.t_max,
         contact=spec.contact, length=own.get("length", DEFAULT_LENGTH),
-        hits=own.get("hits"))
+        hits=own.get("hits"), line_angle=angle)
     parameters = {"source": spec.scenario.source, "overridden": list(spec.scenario.overridden),
                   "pipe": pipe.to_dict(), "rider": {"mass": spec.mass, "v0": spec.v0,
                                                     "axial_speed": spec.axial_speed},
                   "pumping": {"climb": spec.pumping.to_dict(),
                               "descent": "crouched at the climb law's height on the flat "
                                          "(constant h), set in the air after each landing"},
-                  "model": {**ExactModel(spec.snow()).to_dict(), "g": spec.g,
+                  "model": {**ExactModel(spec.snow()).to_dict(),
+                            "snow": spec.snow().to_dict(), "g": spec.g,
                             "contact": spec.contact, "line": own.get("line", "free"),
+                            "line_angle": angle,
                             "landing": "the impulse along the wall's normal stops the CoM's "
                                        "velocity across the wall (physics.md 6)"},
                   "run": {"length": settings.length, "hits": settings.hits,

@@ -175,8 +175,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "flat_width": _nn("the whole flat between the two walls' transitions, m"),
         "length": _p("the run ends this far along the pipe's axis, m"),
         "hits": Field("integer", "the run ends after this many hits", bounds=(1, 1000)),
-        "line": Field("choice", "free: the snow exerts the normal force and friction only",
-                      choices=("free",)),
+        "line": Field("choice", "free: the snow exerts the normal force and friction only; "
+                      "carve: the board also holds the feet's velocity at line_angle to the "
+                      "axis", choices=("free", "carve")),
+        "line_angle": Field("interval", "the carved line's angle to the pipe's axis, "
+                            "degrees (default: the start's heading)", limits=(0.0, 90.0)),
     },
     "outputs": {"json": Field("text"), "csv": Field("text"), "plot": Field("text")},
     "sweep": {

@@ -268,7 +268,7 @@ typedef struct {
 static int ride_snow(const hp_ride *ride)
 {
     return ride->mu != 0.0 || ride->drag != 0.0 || ride->incline != 0.0
-           || ride->axial_speed != 0.0;
+           || ride->axial_speed != 0.0 || ride->line != HP_LINE_FREE;
 }
 
 int hp_ride_dimension(const hp_ride *ride)
@@ -294,6 +294,16 @@ static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, dou
     par[1] = ride->mu;
     par[2] = ride->drag;
     par[3] = ride->incline;
+    if (ride->line == HP_LINE_CARVE) {
+        /* The carved line: its first 8 outputs are forward_snow's (legs' power 4th). */
+        double cpar[6], cout[10];
+        memcpy(cpar, par, 4 * sizeof(double));
+        cpar[4] = cos(ride->line_angle);
+        cpar[5] = sin(ride->line_angle);
+        hp_forward_carve(in, cpar, cout);
+        memcpy(mout, cout, 8 * sizeof(double));
+        return;
+    }
     hp_forward_snow(in, par, mout);
 }
 
@@ -307,6 +317,9 @@ static int ride_valid(const hp_ride *ride)
            && isfinite(ride->mu) && ride->mu >= 0.0 && isfinite(ride->drag) && ride->drag >= 0.0
            && isfinite(ride->incline) && ride->incline >= 0.0 && ride->incline < 1.5707963267948966
            && isfinite(ride->axial_speed)
+           && (ride->line == HP_LINE_FREE
+               || (ride->line == HP_LINE_CARVE && isfinite(ride->line_angle)
+                   && ride->line_angle > 0.0 && ride->line_angle <= 1.5707963267948966))
            && (ride->model == HP_MODEL_EXACT || !ride_snow(ride));
 }
 
@@ -644,6 +657,18 @@ int hp_ride_junction(const hp_ride *ride, int segment, const double *y_minus, do
         factor = before.lever / after.lever;
     }
     y_plus[2] = y_minus[2] * factor;
+    if (ride->line == HP_LINE_CARVE) {
+        /* The edge's impulse keeps the line (hp_carve_junction). */
+        double jin[3], jpar[2], jout[2];
+        jin[0] = before.one_minus_hk;
+        jin[1] = after.one_minus_hk;
+        jin[2] = y_minus[2];
+        jpar[0] = cos(ride->line_angle);
+        jpar[1] = sin(ride->line_angle);
+        hp_carve_junction(jin, jpar, jout);
+        y_plus[2] = jout[0];
+        y_plus[5] = jout[1];
+    }
     ride_local_eval(ride, segment + 1, y_plus, &after);
     y_plus[3] = y_minus[3] + (after.com[4] - before.com[4]);
     return all_finite(y_plus, HP_RIDE_NSTATE) && factor > 0.0 ? 0 : HP_RIDE_NONFINITE;

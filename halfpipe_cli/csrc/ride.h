@@ -116,7 +116,15 @@ typedef struct {
     double drag;                /* drag per mass c = rho C_dA / (2 m) (1/m) */
     double incline;             /* incline of the pipe's axis below the horizontal (rad) */
     double axial_speed;         /* speed along the pipe at the start (m/s) */
+    /* The line (physics.md 6): HP_LINE_FREE, or HP_LINE_CARVE, where the board holds the
+     * feet's velocity on the snow at line_angle (rad, in (0, pi/2]) to the pipe's axis
+     * (hp_forward_carve; the start's z' must be sigma' cos/sin of it: the caller's). */
+    int line;
+    double line_angle;
 } hp_ride;
+
+#define HP_LINE_FREE 0
+#define HP_LINE_CARVE 1
 
 #define HP_RIDE_NSTATE 8
 

@@ -37,6 +37,8 @@ RANGES = {
     "mu_f": (0.0, 0.2), "c_drag": (0.0, 0.01), "beta": (0.0, 0.4), "z": (0.0, 50.0),
     "dz_dt": (-5.0, 10.0), "vx": (-3.0, 3.0), "vy": (-2.0, 12.0), "vz": (-5.0, 10.0),
     "w": (1.0, 100.0), "d_min": (0.01, 0.05), "com_speed": (1.0, 12.0), "length": (0.2, 2.0),
+    "cos_alpha": (0.0, 0.9), "sin_alpha": (0.4, 1.0), "D_minus": (0.8, 1.0),
+    "D_plus": (0.8, 1.0), "ds_dt_minus": (2.0, 12.0),
 }
 PUMP_PARAMETER_RANGES = {"h1": (0.5, 0.7), "h2": (0.9, 1.1)}  # clash with h-derivative names
 

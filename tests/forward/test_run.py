@@ -46,11 +46,13 @@ def test_level_frictionless_pipe_every_hit_is_the_first():
         assert hit.position[0] == pytest.approx((1 if k % 2 else -1) * (HALF_FLAT + R - H))
 
 
-def energy_residuals(result, mass: float, g: float, incline_deg: float) -> list[float]:
+def energy_residuals(result) -> list[float]:
     """½m|v|² − ½m|v_start|² − works − m g (z sin β − (y − y₀) cos β) at every exit,
-    from the JSON alone, over the start's kinetic energy."""
+    from the JSON alone (its parameters give m, g and β), over the start's kinetic
+    energy."""
     data = result.to_dict()
-    beta = math.radians(incline_deg)
+    mass, g = data["parameters"]["rider"]["mass"], data["parameters"]["model"]["g"]
+    beta = math.radians(data["parameters"]["model"]["snow"]["incline"])
     start = data["start"]
     kinetic_start = 0.5 * mass * start["speed"] ** 2
     y0 = start["position"][1]
@@ -78,7 +80,7 @@ def test_frictionless_incline_free_line_closed_forms():
         assert hit.axial_speed == pytest.approx(w0 + g_a * hit.time, rel=1e-9)
         assert hit.position[2] == pytest.approx(w0 * hit.time + g_a * hit.time**2 / 2,
                                                 rel=1e-9)
-    assert max(abs(r) for r in energy_residuals(result, 70.0, G, beta)) < 1e-9
+    assert max(abs(r) for r in energy_residuals(result)) < 1e-9
 
 
 def test_energy_books_close_at_every_exit_with_snow_and_pumping():
@@ -87,7 +89,7 @@ def test_energy_books_close_at_every_exit_with_snow_and_pumping():
     result = run(preset="superpipe-snow", friction=0.03, drag_area=0.35, hits=6, length=1e5,
                  **TIGHT)
     assert len(result.hits) >= 3
-    assert max(abs(r) for r in energy_residuals(result, 75.0, 9.81, 18.0)) < 1e-9
+    assert max(abs(r) for r in energy_residuals(result)) < 1e-9
     work = result.hits[-1].work
     assert work["friction"] < 0 and work["drag"] < 0 and work["pumping"] > 0
 
@@ -135,3 +137,51 @@ def test_pipe_refuses_walls_that_are_not_quarter_pipes():
 
     with pytest.raises(InputError, match="quarter-pipe or superpipe"):
         Pipe.build(CurveRamp("u", "u**2/4", (0.0, 3.0)), None)
+
+
+# --- the carved line -------------------------------------------------------------------
+
+
+def test_carve_at_ninety_degrees_is_the_grown_model_straight_across():
+    """With α = 90° and no speed along the pipe the carved line's σ'' and λ are the grown
+    model's (the edge only holds the rider against the incline: ε = g sin β)."""
+    import sympy as sp
+
+    from codegen import forward
+    from codegen import notation as n
+
+    carve, grown = forward.carve_model(), forward.grown_model()
+    across = {n.line_cos: 0, n.line_sin: 1, n.axial_speed: 0}
+    for key in ("accel", "normal_force"):
+        difference = (carve[key].xreplace(across) - grown[key].xreplace({n.axial_speed: 0}))
+        point = {n.theta: 0.7, n.kappa: 0.15, n.kappa_s: 0.01, n.h: 0.9, n.h_s: 0.05,
+                 n.h_ss: 0.02, n.speed: 9.0, n.g: G, n.mu: 0.05, n.drag: 0.003,
+                 n.incline: 0.3}
+        assert abs(float(difference.xreplace(point).evalf())) < 1e-12
+    edge = sp.simplify(carve["edge"].xreplace({**across, n.mu: 0, n.drag: 0}))
+    assert sp.simplify(edge - n.g * sp.sin(n.incline)) == 0
+
+
+def test_carve_turns_speed_along_the_pipe_into_height():
+    """Level frictionless pipe, constant h: on the carved line every exit keeps z' = σ' cot α
+    and leaves faster upwards than the free line's √(v0² − 2gΔy) (which keeps w0 along
+    the pipe); every hit is the first."""
+    v0, w0 = 14.0, 5.0
+    alpha = math.atan2(v0, w0)
+    result = run(v0=v0, axial_speed=w0, hits=4, line="carve", **LEVEL)
+    free = math.sqrt(v0**2 - 2 * G * (R + VERT - H))
+    first = result.hits[0]
+    for hit in result.hits:
+        assert hit.axial_speed == pytest.approx(hit.vertical_speed / math.tan(alpha),
+                                                abs=1e-9)
+        assert hit.vertical_speed > free + 0.5
+        assert hit.vertical_speed == pytest.approx(first.vertical_speed, rel=1e-9)
+        assert hit.axial_speed < w0
+    assert max(abs(r) for r in energy_residuals(result)) < 1e-9
+
+
+def test_carve_energy_books_close_on_real_snow():
+    result = run(preset="superpipe-snow", line="carve", line_angle=65.0, hits=5,
+                 length=1e5, **TIGHT)
+    assert len(result.hits) == 5
+    assert max(abs(r) for r in energy_residuals(result)) < 1e-9
