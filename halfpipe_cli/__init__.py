@@ -18,6 +18,7 @@ _LAZY = {
     "simulate": "simulation", "Simulation": "simulation",
     "optimise": "optimisation", "Optimisation": "optimisation",
     "resolve_ride": "resolve", "RideSpec": "resolve",
+    "run": "runs", "RunResult": "runs",
     "plot_simulation": "plots", "plot_optimisation": "optimise_plots",
 }
 
@@ -34,6 +35,8 @@ def __getattr__(name: str) -> Any:
         from halfpipe_cli import optimisation as loaded
     elif module == "resolve":
         from halfpipe_cli import resolve as loaded
+    elif module == "runs":
+        from halfpipe_cli import runs as loaded
     elif module == "plots":
         from halfpipe_cli import plots as loaded
     elif module == "optimise_plots":

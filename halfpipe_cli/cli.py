@@ -370,6 +370,79 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
                                         plot_simulation))
 
 
+@cli.command(name="run", default_preset="superpipe-run")
+@SOURCE_OPTIONS
+@click.option("--ramp", type=click.Choice(["quarter-pipe", "superpipe"]),
+              help="The walls' cross-section (both walls mirrored).")
+@click.option("--radius", type=scenario_number("ramp", "radius"), help="Transition radius (m).")
+@click.option("--vert", type=scenario_number("ramp", "vert"),
+              help="Vertical extension above the transition (m).")
+@click.option("--blend", type=scenario_number("ramp", "blend"),
+              help="Smooth each curvature jump over this length (m).")
+@click.option("--flat-width", type=scenario_number("run", "flat_width"),
+              help="The whole flat between the two transitions (m; default twice the "
+                   "scenario's [ramp].flat).")
+@RIDER_OPTIONS
+@SNOW_OPTIONS
+@click.option("--h", "h", metavar="EXPR",
+              help="CoM height h(y, s) on each climb (m); the descent crouches at its "
+                   "flat value.")
+@PUMP_OPTIONS
+@click.option("--length", type=scenario_number("run", "length"),
+              help="The run ends this far along the pipe's axis (m; default 150).")
+@click.option("--hits", metavar="N", help="Stop after N hits (a whole number, 1-1000).")
+@click.option("--line", type=click.Choice(["free", "carve"]),
+              help="free (default): normal force and friction only; carve: the board holds "
+                   "the feet's velocity at --line-angle to the axis.")
+@click.option("--line-angle", type=scenario_number("run", "line_angle"),
+              help="The carved line's angle to the pipe's axis (degrees, 0 < A <= 90; "
+                   "default the start's heading).")
+@click.option("--integrator", type=click.Choice(["scipy", "native"]),
+              help="scipy solve_ivp (default) or the compiled DOP853.")
+@click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
+                                             "LSODA"]),
+              help="scipy method (default DOP853).")
+@click.option("--rtol", type=scenario_number("solver", "rtol"),
+              help="Relative tolerance (default 1e-10).")
+@click.option("--atol", type=scenario_number("solver", "atol"),
+              help="Absolute tolerance (default 1e-12).")
+@click.option("--max-step", type=scenario_number("solver", "max_step"),
+              help="Largest time step (s).")
+@click.option("--t-max", type=scenario_number("solver", "t_max"),
+              help="Time limit of each climb and descent (s; default 60).")
+@click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
+@click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
+@click.option("--plot", "plot_target", metavar="FILE",
+              help="Write a figure (.png, .svg or .pdf).")
+@click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+def run_verb(preset, scenario_file, ramp, radius, vert, blend, flat_width, v0, mass, g,
+             friction, drag_area, air_density, incline, axial_speed, h, pump, pump_params,
+             length, hits, line, line_angle, integrator, method, rtol, atol, max_step, t_max,
+             json_target, csv_target, plot_target, quiet) -> None:
+    """A whole run down the pipe: hit after hit, wall to wall, with each hit's air."""
+    from halfpipe_cli.plots import plot_format
+    from halfpipe_cli.run_plots import plot_run
+    from halfpipe_cli.runs import parse_hits, run
+    from halfpipe_cli.scenario import resolve
+
+    base = resolve(preset or (None if scenario_file else "superpipe-run"), scenario_file)
+    targets = output_targets(base, json=json_target, csv=csv_target, plot=plot_target)
+    (_, json_target), (_, csv_target), (_, plot_target) = targets.values()
+    check_outputs({"--scenario": scenario_file}, targets)
+    if plot_target is not None:
+        plot_format(plot_target, targets["plot"][0])
+    result = run(preset=preset or (None if scenario_file else "superpipe-run"),
+                 scenario=scenario_file, ramp=ramp, radius=radius, vert=vert, blend=blend,
+                 flat_width=flat_width, v0=v0, axial_speed=axial_speed, mass=mass, g=g, h=h,
+                 pump=pump, pump_params=list(pump_params) or None, friction=friction,
+                 drag_area=drag_area, air_density=air_density, incline=incline,
+                 length=length, hits=parse_hits(hits), line=line, line_angle=line_angle,
+                 integrator=integrator, method=method, rtol=rtol, atol=atol,
+                 max_step=max_step, t_max=t_max)
+    report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
+                                        plot_run))
+
+
 @cli.command()
 @click.option("--preset", help="Preset to start from (default: default).")
 @click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),

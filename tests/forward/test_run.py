@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import quad
 
 from halfpipe_cli.ramps import QuarterPipe
-from halfpipe_cli.run import Pipe, descent_ramp, run
+from halfpipe_cli.runs import Pipe, descent_ramp, run
 
 G = 9.81
 R, VERT, HALF_FLAT, H = 6.5, 0.2, 3.25, 0.9

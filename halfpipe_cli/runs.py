@@ -483,6 +483,21 @@ def _end_state(result) -> np.ndarray:
 RUN_OPTIONS = ("flat_width", "length", "hits", "line", "line_angle")
 
 
+def parse_hits(text: str | int | None) -> int | None:
+    """``--hits N`` as a whole number (None if not given); the range is the scenario
+    key's ([run].hits, 1 to 1000)."""
+    from halfpipe_cli.scenario import SCHEMA, validate_value
+
+    if text is None:
+        return None
+    try:
+        value = int(str(text).strip(), 10)
+    except ValueError:
+        raise InputError(f"--hits: expected {SCHEMA['run']['hits'].describe()}, got "
+                         f"{text!r}") from None
+    return validate_value("--hits", SCHEMA["run"]["hits"], value)
+
+
 def run_options(scenario: Any, options: Mapping[str, Any]) -> dict[str, Any]:
     """The ``[run]`` settings: the scenario's, with the keyword options over them, each
     validated (errors name the flag)."""
@@ -566,7 +581,7 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
                   "pumping": {"climb": spec.pumping.to_dict(),
                               "descent": "crouched at the climb law's height on the flat "
                                          "(constant h), set in the air after each landing"},
-                  "model": {**ExactModel(spec.snow()).to_dict(),
+                  "model": {**ExactModel(spec.snow(), angle).to_dict(),
                             "snow": spec.snow().to_dict(), "g": spec.g,
                             "contact": spec.contact, "line": own.get("line", "free"),
                             "line_angle": angle,
@@ -597,4 +612,4 @@ def ride_run(pipe: Pipe, settings: RunSettings, parameters: Mapping[str, Any]) -
 
 
 __all__ = ["CSV_COLUMNS", "DEFAULT_LENGTH", "Hit", "MAX_HITS", "Pipe", "RunResult",
-           "RunSettings", "RunTrajectory", "descent_ramp", "ride_run", "run"]
+           "RunSettings", "RunTrajectory", "descent_ramp", "parse_hits", "ride_run", "run"]
