@@ -447,10 +447,53 @@ def snow_rows() -> list[Row]:
     return snow_ride_rows() + snow_sweep_rows()
 
 
+#: The run benchmark (issue 14): a 6-hit run of the superpipe-run preset, native.
+RUN_HITS = 6
+RUN_TARGET_MS = 20.0
+
+
+def run_rows(rounds: int = 11) -> list[Row]:
+    """A 6-hit ``run()`` beside the sum of 6 single rides of its first climb
+    (``simulate`` of the same rider, snow and walls), timed in turn."""
+    from halfpipe_cli import run as run_pipe
+    from halfpipe_cli import simulate
+
+    settings = {"preset": "superpipe-run", "integrator": "native"}
+    result = run_pipe(hits=RUN_HITS, length=1e4, **settings)
+    assert len(result.hits) == RUN_HITS, result.outcome
+
+    def whole_run(_) -> float:
+        start = time.perf_counter()
+        run_pipe(hits=RUN_HITS, length=1e4, **settings)
+        return time.perf_counter() - start
+
+    def single_rides(_) -> float:
+        start = time.perf_counter()
+        for _ in range(RUN_HITS):
+            simulate(**settings)
+        return time.perf_counter() - start
+
+    times = {"run": [], "rides": []}
+    for _ in range(rounds):
+        times["run"].append(whole_run(None))
+        times["rides"].append(single_rides(None))
+    best, median = _ratios(times, "run", "rides")
+    return [
+        Row(GROUP, f"run: {RUN_HITS} hits of superpipe-run (carved, real snow), native",
+            min(times["run"]) * 1e3, "ms", f"<= {RUN_TARGET_MS:g}",
+            f"{result.total_time:.3g} s of run, air {result.hits[0].air_height:.2f} m first"),
+        Row(GROUP, f"run: {RUN_HITS} single rides (simulate superpipe-run), native",
+            min(times["rides"]) * 1e3, "ms", "", "timed in turn with the row above"),
+        Row(GROUP, f"run: ratio {RUN_HITS}-hit run / {RUN_HITS} single rides", best, "x", "",
+            f"best against best of {rounds} rounds; median {median:.3g}"),
+    ]
+
+
 #: Parts of this module that ``bench/run.py forward:NAME`` runs alone.
 SECTIONS = {"ride": one_ride, "sweep": sweep_rows, "simulate": simulate_rows,
-            "snow": snow_rows, "snow-ride": snow_ride_rows, "snow-sweep": snow_sweep_rows}
+            "snow": snow_rows, "snow-ride": snow_ride_rows, "snow-sweep": snow_sweep_rows,
+            "run": run_rows}
 
 
 def run() -> list[Row]:
-    return one_ride() + sweep_rows() + snow_rows() + simulate_rows()
+    return one_ride() + sweep_rows() + snow_rows() + simulate_rows() + run_rows()
