@@ -298,6 +298,18 @@ class _Run:
         self.descent_pumping = Pumping.named("none", {"h_const": self._crouch()})
         self.load_since_exit = 0.0
         self.end: dict[str, Any] = {}
+        self._native: dict[int, Any] = {}
+
+    def _native_ride(self, ramp: Ramp, pumping: Pumping):
+        """The ``hp_ride`` of a ramp (the climb or the descent) for the C calls outside a
+        ride (the flight, the start's |P_σ|): the run's snow, line and constants."""
+        from halfpipe_cli.ride import NativeRide
+
+        if id(ramp) not in self._native:
+            s = self.settings
+            self._native[id(ramp)] = NativeRide(ramp, pumping, ExactModel(s.snow, s.line_angle),
+                                                g=s.g, mass=s.mass, v0=1.0)
+        return self._native[id(ramp)]
 
     def _crouch(self) -> float:
         """The descent law's height: the climb law's on the flat at the centre line."""
@@ -320,12 +332,8 @@ class _Run:
         """A carved line's start of a phase: the CoM's speed kept, its velocity turned onto
         the line, z' = σ' cos α / sin α (the edge turns it; no energy changes). Returns
         the CoM's speed across the pipe and its speed along it."""
-        from halfpipe_cli.ride import NativeRide
-
         s = self.settings
-        probe = NativeRide(ramp, pumping, ExactModel(s.snow, s.line_angle), g=s.g,
-                           mass=s.mass, v0=1.0)
-        per_rate = 1.0 / float(probe.initial_state()[2])  # |P_σ| at the start
+        per_rate = 1.0 / float(self._native_ride(ramp, pumping).initial_state()[2])  # |P_σ|
         alpha = math.radians(s.line_angle)
         cot = math.cos(alpha) / math.sin(alpha)
         rate = math.sqrt((v0 * v0 + axial * axial) / (per_rate**2 + cot**2))
@@ -354,8 +362,9 @@ class _Run:
         outcome = result.outcome
         if outcome is Outcome.LIP:
             return None
-        where = {"hit": hit, "phase": phase, "time": self.books.t,
-                 "z": self.books.z}
+        tr = result.trajectory
+        where = {"hit": hit, "phase": phase, "time": self.books.t, "z": self.books.z,
+                 "feet_height": float(tr.feet_y[-1]), "s": float(tr.s[-1])}
         if outcome is Outcome.LEFT and result.left_ramp is not None:
             where["s"] = result.left_ramp.s
         self.end = where
@@ -407,17 +416,13 @@ class _Run:
         self.books.z = self.settings.length
         self.end = {"hit": hit, "phase": str(tr.phase[past[0]]), "time": t_end,
                     "z": self.settings.length}
-        self.cut = t_end
         return "end-of-pipe"
 
     def _flight(self, climb, k: int, sign: float) -> np.ndarray:
         """Fly from the climb's lip exit; book the hit; return the landing state (x, y, z
         relative to the exit's z, vx, vy, vz in the climb's frame, drag work per mass)."""
-        from halfpipe_cli.ride import NativeRide
-
         s, lib, ffi = self.settings, self.model.lib, self.model.ffi
-        native = NativeRide(self.pipe.climb, s.pumping, ExactModel(self._snow(climb)),
-                            g=s.g, mass=s.mass, v0=1.0)
+        native = self._native_ride(self.pipe.climb, s.pumping)
         end_state = _end_state(climb)
         out = np.empty(int(lib.HP_FLIGHT_LANDING_NOUT))
         times = np.empty(FLIGHT_SAMPLES)
@@ -451,11 +456,6 @@ class _Run:
         self.books.drag += s.mass * float(landing[6])
         return landing
 
-    def _snow(self, climb) -> Snow:
-        s = self.settings.snow
-        return Snow(s.friction, s.drag_area, s.air_density, s.incline,
-                    float(climb.trajectory.axial_speed[0]))
-
     def _landing(self, state: np.ndarray) -> tuple[float, float]:
         """The landing's impulse (the emitted ``landing`` on the wall at the lip): the
         CoM's speed down the wall and along the pipe after it; its loss is booked."""
@@ -471,7 +471,6 @@ def _end_state(result) -> np.ndarray:
     state = np.zeros(8)
     state[0] = state[1] = float(tr.s[-1])
     state[2] = float(tr.ds_dt[-1])
-    state[3] = float(tr.pumping_work[-1]) / 1.0
     state[4] = float(tr.z[-1])
     state[5] = float(tr.axial_speed[-1])
     return state

@@ -1,7 +1,8 @@
 """Scenarios: one TOML schema for every verb, presets shipped with the package.
 
 A scenario has the sections ``[meta]``, ``[ramp]``, ``[rider]``, ``[pumping]``,
-``[model]``, ``[variational]``, ``[solver]``, ``[outputs]`` and ``[sweep]``. :data:`SCHEMA` declares
+``[model]``, ``[variational]``, ``[solver]``, ``[run]`` (``halfpipe run``), ``[outputs]``
+and ``[sweep]``. :data:`SCHEMA` declares
 every key with its type and range; files are validated key by key (unknown keys are
 errors, with a "did you mean"), and command-line flags override the file.
 

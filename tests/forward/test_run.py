@@ -185,3 +185,30 @@ def test_carve_energy_books_close_on_real_snow():
                  length=1e5, **TIGHT)
     assert len(result.hits) == 5
     assert max(abs(r) for r in energy_residuals(result)) < 1e-9
+
+
+def test_a_landing_stops_the_velocity_across_the_wall_and_books_it():
+    """Crouching on the vert (h_σ ≠ 0 at the lip) the CoM leaves moving across the pipe;
+    the landing stops that part, ½m v_x² of it, and the books still close."""
+    law = ["h1=1.0", "h2=0.7", "y1=4.0", "y2=8.0"]  # still crouching at the 6.7 m lip
+    result = run(preset="superpipe", pump="stand-up", pump_params=law, v0=15.0, hits=3,
+                 **TIGHT)
+    assert len(result.hits) == 3
+    assert result.hits[-1].work["landing"] < -1.0
+    assert max(abs(r) for r in energy_residuals(result)) < 1e-9
+    tr = result.trajectory
+    first_flight = (tr.phase == "flight") & (tr.hit == 1)
+    vx = tr.vx[first_flight][0]
+    assert abs(vx) > 0.1  # leaves the wall moving across the pipe
+    # hit 2's books hold the first landing (no drag here: v_x is kept in the air)
+    assert result.hits[1].work["landing"] == pytest.approx(-0.5 * 75.0 * vx**2, rel=1e-9)
+
+
+def test_both_integrators_ride_the_same_run():
+    """scipy's DOP853 and the compiled one give the same hits (carved, real snow)."""
+    runs = [run(preset="superpipe-run", hits=3, length=1e4, integrator=name, rtol=1e-12,
+                atol=1e-12) for name in ("scipy", "native")]
+    for a, b in zip(runs[0].hits, runs[1].hits, strict=True):
+        assert a.air_height == pytest.approx(b.air_height, rel=1e-8)
+        assert a.time == pytest.approx(b.time, rel=1e-9)
+        assert a.position[2] == pytest.approx(b.position[2], rel=1e-9)
