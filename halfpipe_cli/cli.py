@@ -371,7 +371,9 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 
 
 @cli.command(name="run", default_preset="superpipe-run")
-@SOURCE_OPTIONS
+@click.option("--preset", help="Preset to start from (default: superpipe-run).")
+@click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
+              help="Scenario TOML file to start from.")
 @click.option("--ramp", type=click.Choice(["quarter-pipe", "superpipe"]),
               help="The walls' cross-section (both walls mirrored).")
 @click.option("--radius", type=scenario_number("ramp", "radius"), help="Transition radius (m).")
@@ -392,8 +394,9 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
               help="The run ends this far along the pipe's axis (m; default 150).")
 @click.option("--hits", metavar="N", help="Stop after N hits (a whole number, 1-1000).")
 @click.option("--line", type=click.Choice(["free", "carve"]),
-              help="free (default): normal force and friction only; carve: the board holds "
-                   "the feet's velocity at --line-angle to the axis.")
+              help="free: normal force and friction only; carve: the board holds the feet's "
+                   "velocity at --line-angle to the axis (default: the scenario's, else "
+                   "free).")
 @click.option("--line-angle", type=scenario_number("run", "line_angle"),
               help="The carved line's angle to the pipe's axis (degrees, 0 < A <= 90; "
                    "default the start's heading).")
