@@ -1,7 +1,8 @@
 """Scenarios: one TOML schema for every verb, presets shipped with the package.
 
 A scenario has the sections ``[meta]``, ``[ramp]``, ``[rider]``, ``[pumping]``,
-``[model]``, ``[variational]``, ``[solver]``, ``[outputs]`` and ``[sweep]``. :data:`SCHEMA` declares
+``[model]``, ``[variational]``, ``[solver]``, ``[run]`` (``halfpipe run``), ``[outputs]``
+and ``[sweep]``. :data:`SCHEMA` declares
 every key with its type and range; files are validated key by key (unknown keys are
 errors, with a "did you mean"), and command-line flags override the file.
 
@@ -170,6 +171,16 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "atol": Field("fraction"),
         "max_step": _p("s"),
         "t_max": _p("s"),
+    },
+    "run": {
+        "flat_width": _nn("the whole flat between the two walls' transitions, m"),
+        "length": _p("the run ends this far along the pipe's axis, m"),
+        "hits": Field("integer", "the run ends after this many hits", bounds=(1, 1000)),
+        "line": Field("choice", "free: the snow exerts the normal force and friction only; "
+                      "carve: the board also holds the feet's velocity at line_angle to the "
+                      "axis", choices=("free", "carve")),
+        "line_angle": Field("interval", "the carved line's angle to the pipe's axis, "
+                            "degrees (default: the start's heading)", limits=(0.0, 90.0)),
     },
     "outputs": {"json": Field("text"), "csv": Field("text"), "plot": Field("text")},
     "sweep": {

@@ -116,7 +116,15 @@ typedef struct {
     double drag;                /* drag per mass c = rho C_dA / (2 m) (1/m) */
     double incline;             /* incline of the pipe's axis below the horizontal (rad) */
     double axial_speed;         /* speed along the pipe at the start (m/s) */
+    /* The line (physics.md 6): HP_LINE_FREE, or HP_LINE_CARVE, where the board holds the
+     * feet's velocity on the snow at line_angle (rad, in (0, pi/2]) to the pipe's axis
+     * (hp_forward_carve; the start's z' must be sigma' cos/sin of it: the caller's). */
+    int line;
+    double line_angle;
 } hp_ride;
+
+#define HP_LINE_FREE 0
+#define HP_LINE_CARVE 1
 
 #define HP_RIDE_NSTATE 8
 
@@ -293,6 +301,16 @@ int hp_ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_result 
  * (vertical speed <= 0) flies for 0 s.  Returns 0, or an HP_ODE_* failure. */
 #define HP_FLIGHT_NOUT 4
 int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *out);
+
+/* The same flight for a run (run.py), with what the landing needs: out[0..1] the apex
+ * above the lip (m) and the air time (s); out[2..8] the CoM when it is back at the lip's
+ * height: x, y, z (m), vx, vy, vz (m/s) and the work of drag over the flight per mass
+ * (J/kg, <= 0, integrated beside the state). npath > 0: times (npath values, evenly from
+ * 0 to the air time) and path (npath rows of those 7 values there).  A CoM that does not
+ * rise flies for 0 s.  Returns 0, or an HP_ODE_* failure. */
+#define HP_FLIGHT_LANDING_NOUT 9
+int hp_ride_flight_landing(const hp_ride *ride, int segment, const double *y, double *out,
+                           long npath, double *times, double *path);
 
 /* ---- The event searches on another integrator's solution ---------------- */
 
