@@ -4,7 +4,7 @@ The public API mirrors the command-line verbs (``from halfpipe_cli import derive
 the names are imported lazily so that ``import halfpipe_cli`` stays cheap. The package
 tree follows the pipeline (``docs/pipeline.md``): ``config/`` (scenarios, presets, the
 resolver), ``native/`` (the cffi build and the hand-written C), ``model/`` (ramps,
-pumping laws), ``forward/`` (rides, ``simulate``, batches, sweeps), ``design/``
+pumping laws), ``forward/`` (rides, ``simulate``, batches, sweeps, whole runs), ``design/``
 (``optimise``, ``derive``), ``report/`` (tables, figures, files) and ``cli/``.
 """
 
@@ -23,6 +23,7 @@ _LAZY = {
     "ride": "forward.simulation",
     "RideProblem": "forward.batch", "RideBatch": "forward.batch",
     "sweep": "forward.sweep",
+    "run": "forward.runs", "RunResult": "forward.runs",
     "optimise": "design.optimisation", "Optimisation": "design.optimisation",
     "resolve_ride": "config.resolve", "RideSpec": "config.resolve",
     "Pumping": "model.pumping",
@@ -47,6 +48,8 @@ def _defining_module(module: str | None, name: str) -> Any:
         from halfpipe_cli.forward import batch as loaded
     elif module == "forward.sweep":
         from halfpipe_cli.forward import sweep as loaded
+    elif module == "forward.runs":
+        from halfpipe_cli.forward import runs as loaded
     elif module == "design.optimisation":
         from halfpipe_cli.design import optimisation as loaded
     elif module == "config.resolve":
