@@ -57,13 +57,26 @@ def smoothstep_coefficients_function() -> CFunction:
     )
 
 
+class NoClosedFormDerivativeError(ValueError):
+    """A derivative of a pumping law that SymPy leaves unevaluated (``Derivative(...)``),
+    so it has no C to emit; the message names which derivative."""
+
+
 def derivative_outputs(h: sp.Expr) -> list[tuple[str, sp.Expr, str]]:
-    """The eight pumping outputs of ``h(y, s)``."""
+    """The eight pumping outputs of ``h(y, s)``.
+
+    Raises :class:`NoClosedFormDerivativeError` when one of them is not in closed form (e.g.
+    ``abs(y**0.1)``, whose derivative SymPy writes through ``re``, ``im`` and an
+    unevaluated derivative of ``sign``)."""
     y, s = n.pump_y, n.pump_s
     values = [h]
     for _ in range(4):
         values.append(sp.diff(values[-1], y))
     values += [sp.diff(h, s), sp.diff(h, s, 2), sp.diff(h, y, s)]
+    for name, value in zip(OUTPUT_NAMES, values):
+        if value.has(sp.Derivative):
+            raise NoClosedFormDerivativeError(f"SymPy cannot write {name} in closed form "
+                                         f"(it stays {value.atoms(sp.Derivative).pop()})")
     return [(name, value, name.replace("_", " d/d", 1) if "_" in name else "CoM height (m)")
             for name, value in zip(OUTPUT_NAMES, values)]
 

@@ -129,10 +129,15 @@ class Pumping:
             expression = self.expression
 
             def build(name: str):
-                from codegen.pumping import pumping_function
+                from codegen.pumping import NoClosedFormDerivativeError, pumping_function
 
-                return [pumping_function(name, f"user pumping law h = {expression.text}",
-                                         expression.to_sympy(), [])]
+                try:
+                    return [pumping_function(name, f"user pumping law h = {expression.text}",
+                                             expression.to_sympy(), [])]
+                except NoClosedFormDerivativeError as error:
+                    raise InputError(f"the pumping law h = {expression.text}: {error}; the "
+                                     "model needs h and its derivatives as formulas",
+                                     code="pumping-derivative") from None
 
             cached = user_function("pump", expression.key, build)
         else:

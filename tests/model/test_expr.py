@@ -831,3 +831,25 @@ def test_key_is_the_same_modulo_whitespace(text: str, data: st.DataObject) -> No
     assert parse(padded).key == expression.key
     unparsed = ast.unparse(ast.parse(text, mode="eval"))  # drops redundant parentheses
     assert parse(unparsed).key == expression.key
+
+
+# --- formulas whose derivatives have no closed form -------------------------------------
+
+
+def test_a_law_whose_derivative_sympy_leaves_unevaluated_is_refused_by_name():
+    from codegen.pumping import NoClosedFormDerivativeError, derivative_outputs
+
+    y = symbol("y")
+    with pytest.raises(NoClosedFormDerivativeError, match="h_yy in closed form"):
+        derivative_outputs(sympy.Abs(y ** sympy.Rational(1, 10)))
+    outputs = dict((name, value) for name, value, _ in derivative_outputs(sympy.Abs(y)))
+    assert outputs["h_y"] == sympy.sign(y)  # abs itself differentiates in closed form
+
+
+def test_such_a_law_exits_2_through_the_cli():
+    from tests.conftest import run_cli
+
+    done = run_cli("simulate", "--h", "abs((y)**.1)", "--quiet")
+    err = done.stderr.decode()
+    assert done.returncode == 2, err
+    assert "h = abs((y)**.1)" in err and "closed form" in err and "Traceback" not in err
