@@ -10,6 +10,7 @@ Stages, each importable and inspectable on its own:
 * :mod:`codegen.torque` -- the paper's torque functional and its Taylor data (§4).
 * :mod:`codegen.euler_lagrange` -- Euler-Lagrange builder for higher-order integrands.
 * :mod:`codegen.pumping` -- the named pumping strategies ``h(y)``.
+* :mod:`codegen.flight` -- the drag-free flight after the ramp and a ride's energy book.
 * :mod:`codegen.program` -- straight-line programs: CSE, derivatives after CSE.
 * :mod:`codegen.emit` -- deterministic C99 emission.
 * :mod:`codegen.model` -- the list of emitted functions; ``python -m codegen`` writes them.
@@ -20,7 +21,8 @@ CODEGEN_VERSION = "1"
 #: The files that ``codegen.model.build`` writes into ``generated/`` (listed here so that
 #: the up-to-date check imports nothing; ``build`` asserts it writes exactly these).
 GENERATED_FILES = ("forward.c", "arclength.c", "arclength_gradients.c", "pumping.c", "torque.c",
-                   "euler_lagrange.c", "variational.c", "halfpipe_model.h", "manifest.c")
+                   "euler_lagrange.c", "variational.c", "flight.c", "halfpipe_model.h",
+                   "manifest.c")
 
 
 def source_stamp() -> str:

@@ -13,6 +13,7 @@ from codegen import (
     arclength,
     arclength_gradients,
     euler_lagrange,
+    flight,
     forward,
     pumping,
     seal,
@@ -34,6 +35,7 @@ GROUPS: dict[str, Callable[[], list[CFunction]]] = {
     "torque": torque.functions,
     "euler_lagrange": euler_lagrange.functions,
     "variational": variational.functions,
+    "flight": flight.functions,
 }
 
 

@@ -57,6 +57,7 @@ class Mutation:
 FORWARD = "tests/forward/test_forward_physics.py"
 SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
+FLIGHT = "tests/forward/test_flight_closed_forms.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -70,8 +71,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "M2", "the summary's air height (of sweeps and single rides) with g = 9.81 "
         "written in, not the row's g",
         "halfpipe_cli/forward/summary.py",
-        '"air_height": apex_above(com_y, vy, g_section, lip_height),',
-        '"air_height": apex_above(com_y, vy, 9.81, lip_height),',
+        '"air_height": apex_above(com_y, vy, g, lip_height, incline),',
+        '"air_height": apex_above(com_y, vy, 9.81, lip_height, incline),',
         ("tests/forward/test_sweep_rider_parameters.py", "tests/forward/test_perf_sweep.py")),
     Mutation(
         "M3a", "the pumping work rate (lambda/m) h_sigma sigma' of the exact model halved, "
@@ -180,6 +181,19 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[4] = -w19*(dz_dt*w18 + w13*w6);",
         "out[4] = w19*(dz_dt*w18 + w13*w6);",
         (f"{SNOW}::test_energy_books_balance_with_every_term",)),
+    Mutation(
+        "F1a", "the drag-free flight's apex v_y^2/g_c, not v_y^2/(2 g_c), in the generated C "
+        "(every air height of a ride that leaves the ramp)",
+        "generated/flight.c",
+        "out[0] = com_y - lip_height + (1.0/2.0)*(w0*w0)*w1;",
+        "out[0] = com_y - lip_height + (w0*w0)*w1;",
+        (FLIGHT, "tests/cli/test_air_height_cli.py")),
+    Mutation(
+        "F1b", "the drag-free flight's air time v_y/g_c, not 2 v_y/g_c, in the generated C",
+        "generated/flight.c",
+        "out[1] = 2*w0*w1;",
+        "out[1] = w0*w1;",
+        (FLIGHT,)),
 )
 
 

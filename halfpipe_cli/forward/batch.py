@@ -148,14 +148,12 @@ class SummaryTable:
         """The real-snow columns: the flight from the lip, integrated with drag
         (``hp_ride_flight``) or, frictionless, its closed form (time 2 v_y/(g cos β), no
         distance); the exit's speed along the pipe; the work of friction and drag (J)."""
-        cos_incline = np.ones(len(raw)) if incline is None else np.cos(incline)
         integrated = self.reached_lip & np.isfinite(raw[:, c["APEX"]])
         closed = self.reached_lip & ~integrated
         self.air_time = np.full(len(raw), np.nan)
         self.landing_speed = np.full(len(raw), np.nan)
         self.distance_along_pipe = np.full(len(raw), np.nan)
-        self.air_time[closed] = closed_flight_time(
-            self.vertical_speed, np.asarray(g, float) * cos_incline)[closed]
+        self.air_time[closed] = closed_flight_time(self.vertical_speed, g, incline)[closed]
         self.landing_speed[closed] = self.exit_speed[closed]
         self.distance_along_pipe[closed] = 0.0
         for name, key in (("air_time", "AIR_TIME"), ("landing_speed", "LANDING_SPEED"),

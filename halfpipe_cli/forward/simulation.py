@@ -39,7 +39,7 @@ from halfpipe_cli.forward.ride import (
     RawRide,
     ScipyIntegrator,
 )
-from halfpipe_cli.forward.summary import apex_above, closed_flight_time, end_numbers
+from halfpipe_cli.forward.summary import closed_flight, end_numbers
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import Jump, Ramp, SplineRamp, find_jumps
 from halfpipe_cli.native.build import load_model
@@ -757,14 +757,14 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
 
 def _flight(native: NativeRide, raw: RawRide, speed: float, vertical: float) -> Flight | None:
     """The flight from the lip (None: the ride did not reach it): integrated with drag
-    (``hp_ride_flight``) on real snow; a frictionless ride's is the parabola, in the
-    sweep's arithmetic (batch.py), apex v_y²/(2g), time 2v_y/g."""
+    (``hp_ride_flight``) on real snow; a frictionless ride's is the parabola (the emitted
+    ``flight_closed``, as the sweep's: apex v_y²/(2g), time 2v_y/g)."""
     if raw.outcome is not Outcome.LIP:
         return None
     if native.dimension != 4:
         return Flight(**native.flight(raw.segment_end, raw.y_end))
-    return Flight(apex=float(apex_above(0.0, vertical, native.g, 0.0)),
-                  time=float(closed_flight_time(vertical, native.g)),
+    parabola = closed_flight(0.0, vertical, native.g, 0.0)
+    return Flight(apex=float(parabola["apex_above"][0]), time=float(parabola["air_time"][0]),
                   landing_speed=speed, distance_along_pipe=0.0)
 
 

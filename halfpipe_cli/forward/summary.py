@@ -9,7 +9,8 @@ verb reports: exit speed, vertical speed, air height, peak normal load (g), pump
 The rules (``docs/forward.md``):
 
 * ``air_height`` is the CoM's ballistic apex above the lip's height,
-  ``y_exit + max(v_y, 0)^2/(2g) - H``: at a vertical lip the CoM is at the lip's height
+  ``y_exit + max(v_y, 0)^2/(2g) - H`` (the emitted ``flight_closed``, under g cos β on an
+  inclined pipe): at a vertical lip the CoM is at the lip's height
   and this is ``v_y^2/(2g)``; a rider thrown off below the lip gets the apex of that
   flight above the lip (negative when it stays below). None (NaN) while the rider is
   still on the ramp at the time limit.
@@ -22,24 +23,45 @@ The rules (``docs/forward.md``):
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from halfpipe_cli.forward.ride import Outcome
+from halfpipe_cli.native.build import load_model
+
+
+@functools.cache
+def _flight_closed():
+    return load_model().function("flight_closed")
+
+
+def closed_flight(com_y: np.ndarray, vertical_speed: np.ndarray, g: np.ndarray,
+                  lip_height: np.ndarray, incline: np.ndarray | None = None
+                  ) -> dict[str, np.ndarray]:
+    """The CoM's drag-free flight from its exit state (the emitted ``flight_closed``, under
+    g cos β): ``apex_above`` the lip's height (m) and ``air_time`` back to the exit height
+    (s), one entry per ride (arguments broadcast); NaN where the vertical speed is NaN."""
+    columns = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, float)) for v in (
+        com_y, vertical_speed, lip_height, g, 0.0 if incline is None else incline)))
+    inputs = np.column_stack([c.ravel() for c in columns])
+    out = _flight_closed()(inputs) if len(inputs) else np.empty((0, 2))
+    out[np.isnan(inputs[:, 1])] = np.nan  # C's fmax(0, NaN) is 0
+    return {"apex_above": out[:, 0], "air_time": out[:, 1]}
 
 
 def apex_above(com_y: np.ndarray, vertical_speed: np.ndarray, g: np.ndarray,
-               lip_height: np.ndarray) -> np.ndarray:
+               lip_height: np.ndarray, incline: np.ndarray | None = None) -> np.ndarray:
     """The apex of the CoM's free flight from its exit state above the lip's height (m)."""
-    return (np.asarray(com_y, float) - lip_height) + np.maximum(vertical_speed, 0.0) ** 2 / (
-        2 * np.asarray(g, float))
+    return closed_flight(com_y, vertical_speed, g, lip_height, incline)["apex_above"]
 
 
-def closed_flight_time(vertical_speed: np.ndarray, g_section: np.ndarray) -> np.ndarray:
-    """The drag-free flight's time from the lip back to its height, 2 v_y/g_c (s)."""
-    return 2 * np.maximum(vertical_speed, 0.0) / np.asarray(g_section, float)
+def closed_flight_time(vertical_speed: np.ndarray, g: np.ndarray,
+                       incline: np.ndarray | None = None) -> np.ndarray:
+    """The drag-free flight's time from the lip back to its height, 2 v_y/(g cos β) (s)."""
+    return closed_flight(0.0, vertical_speed, g, 0.0, incline)["air_time"]
 
 
 def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.ndarray,
@@ -67,7 +89,6 @@ def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.nd
     vy = np.where(stalled, 0.0, np.asarray(com_vy, float))
     g = np.asarray(g, float)
     work = np.asarray(work_per_mass, float)
-    g_section = g if incline is None else g * np.cos(np.asarray(incline, float))
     losses = 0.0 if losses_per_mass is None else np.asarray(losses_per_mass, float)
     kinetic_start = 0.5 * np.asarray(v0, float) ** 2
     if axial_speed_start is not None:
@@ -77,7 +98,7 @@ def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.nd
         "exit_speed": np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())],
                                dtype=float),
         "vertical_speed": vy,
-        "air_height": apex_above(com_y, vy, g_section, lip_height),
+        "air_height": apex_above(com_y, vy, g, lip_height, incline),
         "max_normal_load_g": np.asarray(peak_per_mass, float) / g,
         "pumping_work": np.asarray(mass, float) * work,
         "energy_drift": (np.asarray(energy_end, float) - energy_start - work - losses)
@@ -93,4 +114,4 @@ def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.nd
     return out
 
 
-__all__ = ["apex_above", "closed_flight_time", "end_numbers"]
+__all__ = ["apex_above", "closed_flight", "closed_flight_time", "end_numbers"]

@@ -1,0 +1,79 @@
+"""The drag-free flight of the CoM after it leaves the ramp.
+
+Without drag the CoM flies in the cross-section plane under the gravity
+``g_c = g cos β`` there (β the pipe's incline; physics.md §5)::
+
+    x(t) = x0 + vx t,    y(t) = y0 + vy t − ½ g_c t²
+
+(:func:`ballistic_path`, integrated from ``p'' = (0, −g_c)``). Its apex above a height H
+is ``y0 − H + vy²/(2 g_c)`` and it is back at its starting height after ``2 vy/g_c``
+(:func:`closed_flight`); a CoM that does not rise (vy ≤ 0) has its apex where it starts
+and flies for 0 s, so vy enters as max(vy, 0).
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from codegen import notation as n
+from codegen.emit import CFunction, make_function
+
+#: The flight's symbols: time, start point and velocity, the height H the apex is
+#: measured from.
+TIME = n.real("t")
+START_X, START_Y = n.real("x0"), n.real("y0")
+LIP_HEIGHT = n.real("lip_height")
+
+
+def section_gravity(g: sp.Expr = n.g, incline: sp.Expr = n.incline) -> sp.Expr:
+    """``g_c = g cos β``: gravity in the cross-section plane of a pipe inclined by β."""
+    return g * sp.cos(incline)
+
+
+def ballistic_path(x0, y0, vx, vy, gravity) -> dict[str, sp.Expr]:
+    """Position and velocity at time t of the drag-free flight from (x0, y0) with
+    velocity (vx, vy) under ``(0, −gravity)``, by integrating p'' twice."""
+    tau = sp.Dummy("tau", real=True)
+    velocity_x = vx + sp.integrate(sp.S.Zero, (tau, 0, TIME))
+    velocity_y = vy + sp.integrate(-gravity, (tau, 0, TIME))
+    x = x0 + sp.integrate(velocity_x.subs(TIME, tau), (tau, 0, TIME))
+    y = y0 + sp.integrate(velocity_y.subs(TIME, tau), (tau, 0, TIME))
+    return {"x": x, "y": y, "vx": velocity_x, "vy": velocity_y}
+
+
+def closed_flight(y0, vy, gravity, lip_height) -> dict[str, sp.Expr]:
+    """The drag-free flight's apex above ``lip_height`` and its time back to ``y0``.
+
+    Solved for a rising CoM (vy > 0): the apex where the vertical velocity vanishes, the
+    time at the nonzero root of y(t) = y0; then vy → max(vy, 0) (no rise, no flight).
+    """
+    rising = n.real("vy_rising")
+    path = ballistic_path(sp.S.Zero, y0, sp.S.Zero, rising, gravity)
+    (apex_time,) = sp.solve(sp.Eq(path["vy"], 0), TIME)
+    back = [t for t in sp.solve(sp.Eq(path["y"], y0), TIME) if t != 0]
+    if len(back) != 1:
+        raise ArithmeticError(f"the flight returns to its height at {back}")
+    apex = sp.expand(path["y"].subs(TIME, apex_time) - lip_height)
+    flies = sp.Max(vy, 0)
+    return {"apex": apex.subs(rising, flies), "time": back[0].subs(rising, flies)}
+
+
+def functions() -> list[CFunction]:
+    """The flight functions emitted to ``generated/flight.c``."""
+    com_y, vy = n.real("com_y"), n.velocity_y
+    flight = closed_flight(com_y, vy, section_gravity(), LIP_HEIGHT)
+    return [
+        make_function(
+            "flight_closed",
+            "drag-free flight from the CoM's exit state: apex above the lip, time back to "
+            "the exit height (g cos beta in the cross-section)",
+            [(com_y, "CoM height at the exit (m)"), (vy, "CoM vertical speed at the exit (m/s)"),
+             (LIP_HEIGHT, "height the apex is measured from (m)"),
+             (n.g, "gravitational acceleration (m/s^2)"),
+             (n.incline, "incline of the pipe's axis beta (rad)")],
+            [],
+            [("apex_above", flight["apex"],
+              "com_y + max(vy, 0)^2/(2 g cos beta) - lip_height (m)"),
+             ("air_time", flight["time"], "2 max(vy, 0)/(g cos beta) (s)")],
+        ),
+    ]
