@@ -62,6 +62,7 @@ def functions() -> list[CFunction]:
     """The flight functions emitted to ``generated/flight.c``."""
     com_y, vy = n.real("com_y"), n.velocity_y
     flight = closed_flight(com_y, vy, section_gravity(), LIP_HEIGHT)
+    path = ballistic_path(START_X, START_Y, n.velocity_x, n.velocity_y, section_gravity())
     return [
         make_function(
             "flight_closed",
@@ -75,5 +76,17 @@ def functions() -> list[CFunction]:
             [("apex_above", flight["apex"],
               "com_y + max(vy, 0)^2/(2 g cos beta) - lip_height (m)"),
              ("air_time", flight["time"], "2 max(vy, 0)/(g cos beta) (s)")],
+        ),
+        make_function(
+            "flight_position",
+            "drag-free flight: CoM position and velocity at time t after the exit",
+            [(TIME, "time since the exit (s)")],
+            [(START_X, "CoM x at the exit (m)"), (START_Y, "CoM y at the exit (m)"),
+             (n.velocity_x, "CoM vx at the exit (m/s)"),
+             (n.velocity_y, "CoM vy at the exit (m/s)"),
+             (n.g, "gravitational acceleration (m/s^2)"),
+             (n.incline, "incline of the pipe's axis beta (rad)")],
+            [("x", path["x"], "CoM x (m)"), ("y", path["y"], "CoM y (m)"),
+             ("vx", path["vx"], "CoM vx (m/s)"), ("vy", path["vy"], "CoM vy (m/s)")],
         ),
     ]

@@ -194,6 +194,12 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[1] = 2*w0*w1;",
         "out[1] = w0*w1;",
         (FLIGHT,)),
+    Mutation(
+        "F2", "the drawn drag-free flight falls with g_c, not g_c/2, in t^2, in the generated C",
+        "generated/flight.c",
+        "out[1] = -1.0/2.0*(t*t)*w0 + t*vy + y0;",
+        "out[1] = -(t*t)*w0 + t*vy + y0;",
+        (FLIGHT,)),
 )
 
 

@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from halfpipe_cli.forward.flight import flight_path
 from halfpipe_cli.model.ramps import ramp_samples
 from halfpipe_cli.report.plots import (
     NOTE_BOX,
-    flight_path,
     plot_format,
     pyplot,
     save_figure,
@@ -143,7 +143,7 @@ def _draw_design(ax: Any, entry: _Entry, problem: Any, digits: int) -> Any:
     if not check.rideable:
         label += _draw_unrideable(ax, entry, color)
     elif ride.reached_lip:
-        label += _draw_flight(ax, entry, problem.g, digits, color)
+        label += _draw_flight(ax, entry, digits, color)
     else:
         outcome = "thrown off" if ride.left_ramp else ride.outcome.value
         label += f": {outcome} (exact model), peak {ride.max_normal_load_g:.2f} g"
@@ -179,11 +179,11 @@ def _draw_unrideable(ax: Any, entry: _Entry, color: str) -> str:
     return label
 
 
-def _draw_flight(ax: Any, entry: _Entry, g: float, digits: int, color: str) -> str:
+def _draw_flight(ax: Any, entry: _Entry, digits: int, color: str) -> str:
     """The flight after the lip and its apex, labelled with the air height; returns the
     legend's words for the ride."""
     ride = entry.ride
-    fx, fy = flight_path(ride, g, samples=120)
+    fx, fy = flight_path(ride, samples=120)
     ax.plot(fx, fy, color=color, linestyle=(0, (1, 2)), linewidth=1.6, zorder=2)
     apex = int(np.argmax(fy))
     ax.plot(fx[apex], fy[apex], marker="^", color=color, markersize=8, zorder=4)

@@ -1,7 +1,8 @@
 """The figure of ``halfpipe simulate --plot``: geometry, speed, normal load, h and energy.
 
-Left: the ramp (feet path) with the CoM path coloured by speed and the flight parabola
-after the lip (or after the rider is thrown off), in true proportions; ``--model both``
+Left: the ramp (feet path) with the CoM path coloured by speed and the flight after the
+lip (or after the rider is thrown off; :func:`halfpipe_cli.forward.flight.flight_path`),
+in true proportions; ``--model both``
 draws each model in its own panel, side by side at the same scale, with the CoM marked
 at the same times in both. Right, against time: CoM speed, normal load λ/(mg), the CoM
 height h, and the CoM energy E with E − W (pumping work removed, which the exact model
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from halfpipe_cli.errors import InputError
+from halfpipe_cli.forward.flight import flight_path
 from halfpipe_cli.report.text import describe_ramp
 
 FORMATS = ("png", "svg", "pdf")
@@ -76,18 +78,6 @@ def pyplot() -> Any:
     return plt
 
 
-def flight_path(ride: Any, g: float, samples: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """The CoM's ballistic flight from where it left the ramp (the lip, or where it was
-    thrown off), up to its apex and back to that height."""
-    (x0, y0), (vx, vy) = ride.exit.position, ride.exit.velocity
-    if ride.flight is not None and ride.flight.apex > 0 and _has_snow(ride):
-        # Drawn as the parabola of the integrated flight's apex (drag bends it slightly).
-        g = vy**2 / (2 * ride.flight.apex)
-    duration = max(2 * vy / g, 0.0)
-    t = np.linspace(0.0, duration, samples)
-    return x0 + vx * t, y0 + vy * t - 0.5 * g * t**2
-
-
 def plot_simulation(simulation: Any, path: str | Path) -> None:
     """Draw a :class:`~halfpipe_cli.forward.simulation.Simulation` and save it to ``path`` (png,
     svg or pdf), atomically."""
@@ -113,8 +103,8 @@ def simulation_figure(simulation: Any) -> Any:
     outline = _ramp_outline(simulation)
     step = _time_step(max(float(r.trajectory.t[-1]) for r in rides))
     for ax, ride in zip(geometry, rides):
-        _draw_ride_geometry(ax, ride, outline, norm, g, step)
-    _fit_geometry(geometry, rides, outline, g)
+        _draw_ride_geometry(ax, ride, outline, norm, step)
+    _fit_geometry(geometry, rides, outline)
     for ax in geometry[1:]:
         ax.tick_params(labelleft=False)
         ax.set_ylabel("")
@@ -152,7 +142,7 @@ def _simulation_title(rides: Sequence[Any]) -> str:
 
 
 def _draw_ride_geometry(ax: Any, ride: Any, outline: tuple[np.ndarray, np.ndarray],
-                        norm: Any, g: float, step: float) -> None:
+                        norm: Any, step: float) -> None:
     """One model's panel: the ramp, the CoM path coloured by speed, the CoM every
     ``step`` seconds, and how the ride ended (flight and air height, thrown off, stalled)."""
     from matplotlib.collections import LineCollection
@@ -177,19 +167,19 @@ def _draw_ride_geometry(ax: Any, ride: Any, outline: tuple[np.ndarray, np.ndarra
     ax.plot(np.interp(times, tr.t, tr.com_x), np.interp(times, tr.t, tr.com_y),
             linestyle="none", marker="o", markersize=7, color=color,
             markeredgecolor="white", zorder=6)
-    _draw_ending(ax, ride, g, color, middle=0.5 * (np.min(ramp_x) + np.max(ramp_x)))
+    _draw_ending(ax, ride, color, middle=0.5 * (np.min(ramp_x) + np.max(ramp_x)))
     ax.set_title(f"{ride.model} model", color=color)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
 
 
-def _draw_ending(ax: Any, ride: Any, g: float, color: str, middle: float) -> None:
+def _draw_ending(ax: Any, ride: Any, color: str, middle: float) -> None:
     """The flight and its apex (air height) after the lip or the throw-off, a cross where
     the rider was thrown off, or a dot where the ride stalled or ran out of time (notes
     on the side of the cross towards ``middle``, the ramp's middle x)."""
     thrown = ride.left_ramp
     if ride.exit.air_height is not None and (ride.reached_lip or thrown is not None):
-        fx, fy = flight_path(ride, g)
+        fx, fy = flight_path(ride)
         ax.plot(fx, fy, color=color, linestyle=":", linewidth=2, zorder=3)
         apex = int(np.argmax(fy))
         ax.plot(fx[apex], fy[apex], marker="^", color=color, markersize=8, zorder=4)
@@ -214,7 +204,7 @@ def _draw_ending(ax: Any, ride: Any, g: float, color: str, middle: float) -> Non
 
 
 def _fit_geometry(axes: Sequence[Any], rides: Sequence[Any],
-                  outline: tuple[np.ndarray, np.ndarray], g: float) -> None:
+                  outline: tuple[np.ndarray, np.ndarray]) -> None:
     """Limits that fit the ramp, the CoM paths and the flights (room above an apex for
     its label), at equal scale in x and y."""
     xs, ys = [outline[0]], [outline[1]]
@@ -222,7 +212,7 @@ def _fit_geometry(axes: Sequence[Any], rides: Sequence[Any],
         xs.append(ride.trajectory.com_x)
         ys.append(ride.trajectory.com_y)
         if ride.reached_lip or ride.left_ramp is not None:
-            fx, fy = flight_path(ride, g)
+            fx, fy = flight_path(ride)
             xs.append(fx)
             ys.append(fy)
     x, y = np.concatenate(xs), np.concatenate(ys)
@@ -242,8 +232,9 @@ def _geometry_legend(rides: Sequence[Any], step: float) -> list[Any]:
                       markeredgecolor="white", markersize=7, label=f"CoM every {step:g} s")]
     if any(r.reached_lip or r.left_ramp is not None for r in rides):
         handles.append(Line2D([], [], color="#777777", linestyle=":", linewidth=2, marker="^",
-                              label=("flight (with drag: its apex's parabola); apex: air "
-                                     "height" if any(_has_snow(r) for r in rides)
+                              label=("flight (with drag from the lip, without after a "
+                                     "throw-off); apex: air height"
+                                     if any(_has_snow(r) for r in rides)
                                      else "flight (no drag); apex: air height")))
     if any(r.left_ramp is not None for r in rides):
         handles.append(Line2D([], [], color="#777777", marker="X", markeredgecolor="black",

@@ -10,12 +10,18 @@ knows no closed form.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from halfpipe_cli.forward.flight import flight_path
+from halfpipe_cli.forward.ride import ExactModel, Snow
+from halfpipe_cli.forward.simulation import ride
 from halfpipe_cli.forward.summary import apex_above, closed_flight, closed_flight_time
+from halfpipe_cli.model.pumping import Pumping
+from halfpipe_cli.model.ramps import QuarterPipe
 
 
 def _integrated_flight(y0: float, vy: float, gravity: float) -> tuple[float, float]:
@@ -74,3 +80,46 @@ def test_an_unknown_vertical_speed_gives_no_flight():
     assert np.isnan(flight["apex_above"][0]) and np.isnan(flight["air_time"][0])
     assert np.isfinite(flight["apex_above"][1]) and np.isfinite(flight["air_time"][1])
     assert closed_flight([], [], 9.81, 4.0)["apex_above"].shape == (0,)
+
+
+# --- the sampled flight path (figures) --------------------------------------------------
+
+
+def _exit(position, velocity, g=9.81, snow=None, flight=None, axial_speed=0.0):
+    """A ride's exit as the figures see it (the fields flight_path reads)."""
+    return SimpleNamespace(
+        exit=SimpleNamespace(position=position, velocity=velocity, axial_speed=axial_speed),
+        parameters={"model": {"g": g, **({"snow": snow} if snow else {})},
+                    "rider": {"mass": 70.0}},
+        flight=flight)
+
+
+def test_the_drawn_flight_without_drag_is_the_parabola():
+    x0, y0, vx, vy, g = 1.5, 4.0, 0.8, 6.0, 9.81
+    x, y = flight_path(_exit((x0, y0), (vx, vy), g), samples=201)
+    t = np.linspace(0.0, 2 * vy / g, 201)
+    np.testing.assert_allclose(x, x0 + vx * t, rtol=1e-14)
+    np.testing.assert_allclose(y, y0 + vy * t - g * t**2 / 2, rtol=1e-14, atol=1e-14)
+    assert y[100] == pytest.approx(y0 + vy**2 / (2 * g), rel=1e-14)  # the apex, mid-flight
+    assert y[-1] == pytest.approx(y0, abs=1e-13)
+
+
+def test_the_drawn_flight_on_an_incline_falls_with_g_cos_beta():
+    snow = {"friction": 0.0, "drag_area": 0.0, "air_density": 1.0, "incline": 30.0,
+            "axial_speed": 0.0}
+    x, y = flight_path(_exit((0.0, 4.0), (0.0, 5.0), snow=snow), samples=3)
+    assert y[1] - 4.0 == pytest.approx(25.0 / (2 * 9.81 * math.sqrt(0.75)), rel=1e-14)
+
+
+def test_the_drawn_flight_with_drag_tops_out_at_the_log_apex():
+    """Straight up with drag c: y'' = −g − c|v|v rises ln(1 + c v²/g)/(2c)."""
+    snow = Snow(drag_area=0.5, air_density=1.2)
+    result = ride(QuarterPipe(3.5, 1.0, 0.5), Pumping.named("none", {"h_const": 0.9}),
+                  ExactModel(snow), v0=12.0, mass=70.0, g=9.81)
+    c, v = snow.drag_per_mass(70.0), result.exit.vertical_speed
+    x, y = flight_path(result, samples=4001)
+    lip = result.exit.position[1]
+    assert y.max() - lip == pytest.approx(math.log(1 + c * v**2 / 9.81) / (2 * c), rel=1e-6)
+    assert y.max() - lip < v**2 / (2 * 9.81)  # lower than without drag
+    assert y[-1] == pytest.approx(lip, abs=1e-8)  # back at the lip after the air time
+    np.testing.assert_allclose(x, result.exit.position[0], atol=1e-8)
