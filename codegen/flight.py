@@ -1,4 +1,4 @@
-"""The drag-free flight of the CoM after it leaves the ramp.
+"""The drag-free flight of the CoM after it leaves the ramp, and the energy book of a ride.
 
 Without drag the CoM flies in the cross-section plane under the gravity
 ``g_c = g cos β`` there (β the pipe's incline; physics.md §5)::
@@ -9,6 +9,14 @@ Without drag the CoM flies in the cross-section plane under the gravity
 is ``y0 − H + vy²/(2 g_c)`` and it is back at its starting height after ``2 vy/g_c``
 (:func:`closed_flight`); a CoM that does not rise (vy ≤ 0) has its apex where it starts
 and flies for 0 s, so vy enters as max(vy, 0).
+
+The energy book (:func:`apex_from_energy`): the frictionless exact model keeps
+``E/m − W/m`` constant, ``E/m = ½|p'|² + g p_y`` (``geometry.com_energy_per_mass``, as
+``com_state``'s), so a ride
+that starts with CoM speed v0 at CoM height p_y(0) and leaves with horizontal speed vx
+reaches the apex ``v0²/(2g) + p_y(0) − H + W/(mg) − vx²/(2g)`` above H; and the pumping
+work ``W = ∫λ h_σ σ' dt = ∫λ dh`` is at most ``λ_max Σ dh⁺``, ``λ_max`` the load limit
+(in g) times m g.
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ import sympy as sp
 
 from codegen import notation as n
 from codegen.emit import CFunction, make_function
+from codegen.geometry import com_energy_per_mass
 
 #: The flight's symbols: time, start point and velocity, the height H the apex is
 #: measured from.
@@ -58,11 +67,28 @@ def closed_flight(y0, vy, gravity, lip_height) -> dict[str, sp.Expr]:
     return {"apex": apex.subs(rising, flies), "time": back[0].subs(rising, flies)}
 
 
+def apex_from_energy(v0, com_y_start, lip_height, work_per_mass, exit_vx) -> sp.Expr:
+    """The apex above ``lip_height`` that the energy book predicts (the module docstring):
+    the exit's vertical speed from ``E_end = E_start + W``, put into the flight's apex."""
+    exit_y, vertical_squared = n.real("exit_y"), sp.Symbol("vy_squared", positive=True)
+    balance = sp.Eq(com_energy_per_mass(exit_vx**2 + vertical_squared, exit_y, n.g),
+                    com_energy_per_mass(v0**2, com_y_start, n.g) + work_per_mass)
+    (solved,) = sp.solve(balance, vertical_squared)
+    apex = closed_flight(exit_y, sp.sqrt(vertical_squared), n.g, lip_height)["apex"]
+    predicted = sp.expand(apex.subs(vertical_squared, solved))
+    if exit_y in predicted.free_symbols:
+        raise ArithmeticError("the predicted apex depends on the exit height")
+    return predicted
+
+
 def functions() -> list[CFunction]:
-    """The flight functions emitted to ``generated/flight.c``."""
+    """The flight and energy-book functions emitted to ``generated/flight.c``."""
     com_y, vy = n.real("com_y"), n.velocity_y
     flight = closed_flight(com_y, vy, section_gravity(), LIP_HEIGHT)
     path = ballistic_path(START_X, START_Y, n.velocity_x, n.velocity_y, section_gravity())
+    v0, com_y_start = n.real("v0"), n.real("com_y_start")
+    work, exit_vx = n.real("work_per_mass"), n.real("exit_vx")
+    rise, max_load = n.real("h_rise"), n.real("max_load")
     return [
         make_function(
             "flight_closed",
@@ -88,5 +114,23 @@ def functions() -> list[CFunction]:
              (n.incline, "incline of the pipe's axis beta (rad)")],
             [("x", path["x"], "CoM x (m)"), ("y", path["y"], "CoM y (m)"),
              ("vx", path["vx"], "CoM vx (m/s)"), ("vy", path["vy"], "CoM vy (m/s)")],
+        ),
+        make_function(
+            "energy_book",
+            "frictionless ride: the apex the energy book E_end - E_start = W predicts, the "
+            "height W/(m g) the pumping work buys and its bound lambda_max sum(dh+)",
+            [(v0, "CoM speed at the start (m/s)"), (com_y_start, "CoM height at the start (m)"),
+             (LIP_HEIGHT, "height the apex is measured from (m)"),
+             (work, "pumping work per mass W/m (J/kg)"),
+             (exit_vx, "CoM horizontal speed at the exit (m/s)"),
+             (rise, "the rises of h along the ride, sum(dh+) (m)"),
+             (max_load, "the normal load limit (g)")],
+            [(n.g, "gravitational acceleration (m/s^2)")],
+            [("air_height_from_energy",
+              apex_from_energy(v0, com_y_start, LIP_HEIGHT, work, exit_vx),
+              "v0^2/(2g) + p_y(0) - H + W/(m g) - vx^2/(2g) (m)"),
+             ("work_height", work / n.g, "W/(m g) (m)"),
+             ("work_bound_per_mass", max_load * n.g * rise,
+              "lambda_max/m sum(dh+) >= W/m (J/kg)")],
         ),
     ]

@@ -37,6 +37,7 @@ from codegen.emit import CFunction, make_function
 from codegen.geometry import (
     com_curvature_exact,
     com_curvature_paper,
+    com_energy_per_mass,
     com_path_derivatives,
     com_position,
     com_speed_per_rate,
@@ -289,7 +290,8 @@ def functions() -> list[CFunction]:
                 ("com_y", com[1], "CoM y (m)"),
                 ("com_vx", velocity[0], "CoM vx (m/s)"),
                 ("com_vy", velocity[1], "CoM vy (m/s)"),
-                ("energy_per_mass", dot(velocity, velocity) / 2 + n.g * com[1], "E/m (J/kg)"),
+                ("energy_per_mass", com_energy_per_mass(dot(velocity, velocity), com[1], n.g),
+                 "E/m (J/kg)"),
                 ("com_speed", com_speed_per_rate(n.kappa, n.h, n.h_s) * n.speed,
                  "|p'| = |P_sigma| sigma' (m/s)"),
             ],

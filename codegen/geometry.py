@@ -71,6 +71,11 @@ def com_position(feet: sp.Matrix, normal: sp.Matrix, h) -> sp.Matrix:
     return feet + h * normal
 
 
+def com_energy_per_mass(speed_squared, com_y, g) -> sp.Expr:
+    """``E/m = ½|p'|² + g p_y``: the CoM's energy per mass (frictionless, level pipe)."""
+    return speed_squared / 2 + g * com_y
+
+
 def torque_radius(com: sp.Matrix, origin_x, origin_y) -> sp.Matrix:
     """The paper's lever ``R = p − O`` from the torque origin O to the CoM."""
     return com - sp.Matrix([origin_x, origin_y])

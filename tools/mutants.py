@@ -200,6 +200,21 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[1] = -1.0/2.0*(t*t)*w0 + t*vy + y0;",
         "out[1] = -(t*t)*w0 + t*vy + y0;",
         (FLIGHT,)),
+    Mutation(
+        "E1", "the energy book's start kinetic energy v0^2/g, not v0^2/(2g), in the "
+        "generated C (optimise's air_height_from_energy)",
+        "generated/flight.c",
+        "out[0] = com_y_start - (exit_vx*exit_vx)*w2 - lip_height + (v0*v0)*w2 + w1;",
+        "out[0] = com_y_start - (exit_vx*exit_vx)*w2 - lip_height + (v0*v0)*w0 + w1;",
+        (f"{FLIGHT}::test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip",
+         "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
+    Mutation(
+        "E2", "the bound on the pumping work without g (the load limit in g taken for m/s^2)",
+        "generated/flight.c",
+        "out[2] = g*h_rise*max_load;",
+        "out[2] = h_rise*max_load;",
+        (f"{FLIGHT}::test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip",
+         "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
 )
 
 

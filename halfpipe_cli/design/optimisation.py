@@ -71,6 +71,7 @@ from halfpipe_cli.model.ramps import (
     ramp_samples,
 )
 from halfpipe_cli.native.blas import one_blas_thread
+from halfpipe_cli.native.build import load_model
 from halfpipe_cli.report.text import table_row
 
 
@@ -522,6 +523,20 @@ def lip_report(ramp: Ramp) -> dict[str, float]:
             "from_vertical": theta - math.pi / 2}
 
 
+def energy_books(problem: Problem, rides: Sequence[Any]) -> list[list[float]]:
+    """Each ride's energy book (the emitted ``energy_book``): the apex above its lip's
+    height that E_end − E_start = W predicts (m), W/(mg) (m) and the bound λ_max Σdh⁺ on
+    W per mass (J/kg); one row per ride (a
+    :class:`~halfpipe_cli.forward.simulation.RideResult`)."""
+    rows = []
+    for ride in rides:
+        rises = np.diff(ride.trajectory.h)
+        rows.append([problem.v0, float(ride.trajectory.com_y[0]), ride.exit.lip_height,
+                     ride.pumping_work / problem.mass, ride.exit.velocity[0],
+                     float(np.sum(rises[rises > 0])), problem.max_load])
+    return load_model().function("energy_book")(np.array(rows), [problem.g]).tolist()
+
+
 def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
     """Air height and pumping work against the baseline, and the energy budget.
 
@@ -537,7 +552,7 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
     along the ride).
     """
     ride, base = check.exact, baseline.exact
-    g, mass = problem.g, problem.mass
+    mass = problem.mass
     out: dict[str, Any] = {"model": "exact"}
     if ride is None:
         out.update({key: None for key in (
@@ -550,13 +565,10 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
                     "note": "the candidate cannot be ridden under the exact model (see "
                             "exact_check.reason): no gain is defined"})
         return out
-    exit_x = ride.exit.velocity[0]
-    com_start = float(ride.trajectory.com_y[0])
     # The apex above the lip's height, as air_height is measured (at any lip).
-    predicted = (problem.v0**2 / (2 * g) + com_start - ride.exit.lip_height
-                 + ride.pumping_work / (mass * g) - exit_x**2 / (2 * g))
-    rises = np.diff(ride.trajectory.h)
-    bound = problem.max_load * mass * g * float(np.sum(rises[rises > 0]))
+    (predicted, work_height, bound_per_mass), (_, base_work_height, _) = energy_books(
+        problem, (ride, base))
+    bound = mass * bound_per_mass
     out.update({
         "reached_lip": ride.reached_lip, "air_height": ride.exit.air_height,
         "baseline_air_height": base.exit.air_height if base.reached_lip else None,
@@ -571,8 +583,8 @@ def compare(check: Check, baseline: Check, problem: Problem) -> dict[str, Any]:
         gain = ride.exit.air_height - base.exit.air_height
         work_gain = ride.pumping_work - base.pumping_work
         out.update({"air_height_gain": gain, "pumping_work_gain": work_gain,
-                    "gain_from_work": work_gain / (mass * g),
-                    "gain_not_from_work": gain - work_gain / (mass * g)})
+                    "gain_from_work": work_height - base_work_height,
+                    "gain_not_from_work": gain - (work_height - base_work_height)})
     else:
         out.update({"air_height_gain": None, "pumping_work_gain": None,
                     "gain_from_work": None, "gain_not_from_work": None,

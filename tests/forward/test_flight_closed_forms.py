@@ -123,3 +123,32 @@ def test_the_drawn_flight_with_drag_tops_out_at_the_log_apex():
     assert y.max() - lip < v**2 / (2 * 9.81)  # lower than without drag
     assert y[-1] == pytest.approx(lip, abs=1e-8)  # back at the lip after the air time
     np.testing.assert_allclose(x, result.exit.position[0], atol=1e-8)
+
+
+# --- the energy book --------------------------------------------------------------------
+
+
+def test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip():
+    """E/m = ½|p'|² + g p_y changes by W/m along a frictionless ride, so the exit's
+    vertical speed, hence the apex y + v_y²/(2g) − H, follows from the start and W."""
+    from halfpipe_cli import simulate
+    from halfpipe_cli.native.build import load_model
+
+    g, mass = 9.81, 70.0
+    result = simulate(ramp="curve", x="u", y="u**2/4", u_range="0,3", v0=8.0,
+                      model="exact", g=g, mass=mass).ride
+    assert result.reached_lip and result.pumping_work > 1.0
+    (_, y_end), (vx, vy) = result.exit.position, result.exit.velocity
+    assert vx > 1.0  # the lip is not vertical: the book must take vx out
+    tr, lip = result.trajectory, result.exit.lip_height
+    h_rise = float(np.sum(np.clip(np.diff(tr.h), 0.0, None)))
+    work = result.pumping_work / mass
+    book = load_model().function("energy_book")(
+        [8.0, tr.com_y[0], lip, work, vx, h_rise, 5.0], [g])
+    # The apex of the ride's own exit state, and E_end − E_start − W ≈ 0 (its drift).
+    assert book[0] == pytest.approx(y_end + vy**2 / (2 * g) - lip, rel=1e-7)
+    vy_squared = 8.0**2 + 2 * g * (tr.com_y[0] - y_end) + 2 * work - vx**2
+    assert book[0] == pytest.approx(y_end + vy_squared / (2 * g) - lip, rel=1e-13)
+    assert book[1] == pytest.approx(result.pumping_work / (mass * g), rel=1e-14)
+    assert book[2] == pytest.approx(5.0 * g * h_rise, rel=1e-14)
+    assert result.pumping_work <= mass * book[2]  # W = ∫λ dh ≤ λ_max Σdh⁺
