@@ -41,6 +41,7 @@ from codegen.geometry import (
     com_path_derivatives,
     com_position,
     com_speed_per_rate,
+    com_velocity_per_rate,
     cross,
     dot,
     frame,
@@ -240,6 +241,7 @@ def functions() -> list[CFunction]:
         ),
     ]
     result += snow_functions()
+    result.append(kink_function())
     denominator = paper_curvature_denominator(n.kappa, n.h, n.h_s)
     for curvature in CURVATURES:
         for gravity in GRAVITIES:
@@ -321,6 +323,43 @@ def functions() -> list[CFunction]:
         )
     )
     return result
+
+
+_H_S_BEFORE, _H_S_AFTER = n.real("h_s_before"), n.real("h_s_after")
+
+
+def kink_impulse() -> dict[str, sp.Expr]:
+    """The impulse per mass along the ramp normal and the energy per mass it puts in where
+    h_σ jumps (a kink of h): the CoM velocity ``P_σ σ'`` jumps by ``Δh_σ σ' N`` with σ'
+    kept (the tangential part ``(1 − hκ)σ'`` does not jump, so the impulse is normal).
+    Both depend on σ' and the two slopes only."""
+    tangent, normal = frame(n.theta)
+    before, after = (com_velocity_per_rate(tangent, normal, n.kappa, n.h, h_s) * n.speed
+                     for h_s in (_H_S_BEFORE, _H_S_AFTER))
+    jump = after - before
+    if sp.simplify(dot(jump, tangent)) != 0:
+        raise ArithmeticError("a kink of h changes the CoM velocity along the ramp")
+    out = {"impulse": sp.factor(sp.simplify(dot(jump, normal))),
+           "energy": sp.factor(sp.simplify((dot(after, after) - dot(before, before)) / 2))}
+    local = {n.theta, n.kappa, n.h}
+    if any(value.free_symbols & local for value in out.values()):
+        raise ArithmeticError("the kink's impulse depends on the ramp's local geometry")
+    return out
+
+
+def kink_function() -> CFunction:
+    """``kink_impulse`` for C and Python."""
+    kink = kink_impulse()
+    return make_function(
+        "kink_impulse",
+        "where h_sigma jumps: the impulse per mass along the ramp normal and its work",
+        [(n.speed, "dsigma/dt at the kink (m/s)"), (_H_S_BEFORE, "dh/dsigma before it"),
+         (_H_S_AFTER, "dh/dsigma after it")],
+        [],
+        [("impulse_per_mass", kink["impulse"], "sigma' (h_s after - h_s before) (m/s)"),
+         ("energy_per_mass", kink["energy"],
+          "sigma'^2 (h_s after^2 - h_s before^2)/2 (J/kg)")],
+    )
 
 
 _SNOW = [

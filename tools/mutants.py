@@ -57,7 +57,9 @@ class Mutation:
 FORWARD = "tests/forward/test_forward_physics.py"
 SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
-FLIGHT = "tests/forward/test_flight_closed_forms.py"
+CLOSED_FORMS = "tests/forward/test_closed_forms.py"
+ENERGY_BOOK = (f"{CLOSED_FORMS}::"
+               "test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip")
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -187,34 +189,40 @@ MUTATIONS: tuple[Mutation, ...] = (
         "generated/flight.c",
         "out[0] = com_y - lip_height + (1.0/2.0)*(w0*w0)*w1;",
         "out[0] = com_y - lip_height + (w0*w0)*w1;",
-        (FLIGHT, "tests/cli/test_air_height_cli.py")),
+        (CLOSED_FORMS, "tests/cli/test_air_height_cli.py")),
     Mutation(
         "F1b", "the drag-free flight's air time v_y/g_c, not 2 v_y/g_c, in the generated C",
         "generated/flight.c",
         "out[1] = 2*w0*w1;",
         "out[1] = w0*w1;",
-        (FLIGHT,)),
+        (CLOSED_FORMS,)),
     Mutation(
         "F2", "the drawn drag-free flight falls with g_c, not g_c/2, in t^2, in the generated C",
         "generated/flight.c",
         "out[1] = -1.0/2.0*(t*t)*w0 + t*vy + y0;",
         "out[1] = -(t*t)*w0 + t*vy + y0;",
-        (FLIGHT,)),
+        (CLOSED_FORMS,)),
     Mutation(
         "E1", "the energy book's start kinetic energy v0^2/g, not v0^2/(2g), in the "
         "generated C (optimise's air_height_from_energy)",
         "generated/flight.c",
         "out[0] = com_y_start - (exit_vx*exit_vx)*w2 - lip_height + (v0*v0)*w2 + w1;",
         "out[0] = com_y_start - (exit_vx*exit_vx)*w2 - lip_height + (v0*v0)*w0 + w1;",
-        (f"{FLIGHT}::test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip",
-         "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
+        (ENERGY_BOOK, "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
     Mutation(
         "E2", "the bound on the pumping work without g (the load limit in g taken for m/s^2)",
         "generated/flight.c",
         "out[2] = g*h_rise*max_load;",
         "out[2] = h_rise*max_load;",
-        (f"{FLIGHT}::test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip",
-         "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
+        (ENERGY_BOOK, "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
+    Mutation(
+        "K1", "the work of a kink's impulse without its 1/2 (sigma'^2 (h_s+^2 - h_s-^2)), in "
+        "the generated C (the pumping-kink warning's energy)",
+        "generated/forward.c",
+        "out[1] = (1.0/2.0)*(ds_dt*ds_dt)*w0*(h_s_after + h_s_before);",
+        "out[1] = (ds_dt*ds_dt)*w0*(h_s_after + h_s_before);",
+        (f"{CLOSED_FORMS}::test_a_kink_s_impulse_is_the_jump_of_the_com_velocity",
+         f"{FORWARD}::test_a_kink_of_h_is_ridden_with_its_impulse_and_energy_stated")),
 )
 
 

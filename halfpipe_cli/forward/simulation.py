@@ -846,7 +846,8 @@ def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[K
     """One warning per kink of h the ride passed: h_σ jumps there, so the CoM velocity
     jumps, which takes an impulse along the ramp normal. The tangential momentum, hence
     σ', is unchanged (the integration is right); the impulse m σ' Δh_σ and its work
-    ½ m σ'² (h_σ+² − h_σ−²) are outside the normal load and W."""
+    ½ m σ'² (h_σ+² − h_σ−²) (the emitted ``kink_impulse``) are outside the normal load
+    and W."""
     out = []
     s_path, rate = raw.y[:, 1], raw.y[:, 2]
     for kink in pumping_kinks(native.ramp, native.pumping):
@@ -857,8 +858,8 @@ def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[K
         weight = (kink.s - s_path[i - 1]) / (s_path[i] - s_path[i - 1])
         speed = float(rate[i - 1] + weight * (rate[i] - rate[i - 1]))
         time = float(raw.t[i - 1] + weight * (raw.t[i] - raw.t[i - 1]))
-        impulse = native.mass * speed * kink.size
-        energy = 0.5 * native.mass * speed**2 * (kink.after**2 - kink.before**2)
+        per_mass = load_model().function("kink_impulse")([speed, kink.before, kink.after])
+        impulse, energy = native.mass * float(per_mass[0]), native.mass * float(per_mass[1])
         pull = (" (a pull: contact = bilateral lets the ramp give it)"
                 if impulse < 0 and contact is Contact.BILATERAL else "")
         out.append(KinkWarning(

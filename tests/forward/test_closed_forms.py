@@ -1,5 +1,5 @@
-"""The closed forms emitted by ``codegen/flight.py``, through the functions that call them,
-against kinematics worked out here.
+"""The closed forms emitted by codegen (``flight.py``, ``forward.kink_impulse``), through
+the functions that call them, against kinematics and energy books worked out here.
 
 The drag-free flight from the CoM's exit state (y0, v_y) under g_c = g cos β is
 y(t) = y0 + v_y t − ½ g_c t²: its apex is where y'(t) = 0, it is back at y0 at the other
@@ -152,3 +152,26 @@ def test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip():
     assert book[1] == pytest.approx(result.pumping_work / (mass * g), rel=1e-14)
     assert book[2] == pytest.approx(5.0 * g * h_rise, rel=1e-14)
     assert result.pumping_work <= mass * book[2]  # W = ∫λ dh ≤ λ_max Σdh⁺
+
+
+# --- the kink of h ----------------------------------------------------------------------
+
+
+def test_a_kink_s_impulse_is_the_jump_of_the_com_velocity(model, rng):
+    """The CoM velocity is ((1 − hκ)T + h_σ N)σ' (T = (cos θ, sin θ), N = (−sin θ, cos θ));
+    where h_σ jumps with σ' kept, the impulse per mass is the jump along N (there is none
+    along T) and its work per mass the jump of ½|p'|²."""
+    kink = model.function("kink_impulse")
+    for _ in range(20):
+        theta, kappa, h = rng.uniform(-1.4, 1.5), rng.uniform(-0.3, 0.45), rng.uniform(0.4, 1.2)
+        speed, before, after = rng.uniform(1.0, 12.0), rng.uniform(-0.5, 0.5), rng.uniform(
+            -0.5, 0.5)
+        tangent = np.array([math.cos(theta), math.sin(theta)])
+        normal = np.array([-tangent[1], tangent[0]])
+        v_before, v_after = (((1 - h * kappa) * tangent + h_s * normal) * speed
+                             for h_s in (before, after))
+        impulse, energy = kink([speed, before, after])
+        assert impulse == pytest.approx((v_after - v_before) @ normal, rel=1e-12, abs=1e-13)
+        assert (v_after - v_before) @ tangent == pytest.approx(0.0, abs=1e-12)
+        assert energy == pytest.approx((v_after @ v_after - v_before @ v_before) / 2,
+                                       rel=1e-10, abs=1e-12)
