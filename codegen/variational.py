@@ -38,6 +38,7 @@ import sympy as sp
 
 from codegen import notation as n
 from codegen.emit import CFunction, make_function
+from codegen.forward import exact_acceleration
 from codegen.geometry import (
     along_com_path,
     com_curvature_paper,
@@ -233,6 +234,70 @@ def rhs_program() -> Program:
 RHS_NAMES = tuple(f"d{name}_dt" for name in STATE_NAMES)
 
 
+def baseline_circle() -> dict[str, sp.Expr]:
+    """The unpumped ride on the baseline quarter pipe: feet on the circle of radius R about
+    (centre_x, centre_y), tangent angle θ from its bottom, h constant (0 < h < R), CoM
+    speed v0 at θ = 0, under the exact model (the paper's coincides there).
+
+    The forward model's σ'' with κ = 1/R, h_σ = 0 and σ = Rθ gives θ''(θ); its first
+    integral θ'² = θ'(0)² + 2∫₀^θ θ'' dθ the speeds (CoM speed (1 − h/R)σ', the CoM path's
+    |P_σ| on the circle); ``least_speed`` is the v0 whose kinetic energy the climb to the
+    lip θ = π/2 takes (θ' vanishes there).
+    """
+    radius, v0 = n.real("radius"), n.real("v0")
+    centre = sp.Matrix([n.real("centre_x"), n.real("centre_y")])
+    circle = {n.kappa: 1 / radius, n.kappa_s: 0, n.h_s: 0, n.h_ss: 0}
+    tangent, normal = frame(n.theta)
+    per_rate = sp.trigsimp(com_velocity_per_rate(tangent, normal, 1 / radius, n.h, 0)
+                           .dot(tangent))  # |P_σ| along T: the CoM moves along T
+    theta_accel = sp.simplify(exact_acceleration().xreplace(circle) / radius)
+    angle = sp.Dummy("angle", real=True)
+    rate_squared = ((v0 / (radius * per_rate)) ** 2
+                    + 2 * sp.integrate(theta_accel.xreplace({n.theta: angle}), (angle, 0, n.theta)))
+    # v0² less the factored loss of kinetic energy: no cancellation of large terms.
+    loss = sp.factor(sp.expand((radius * per_rate) ** 2 * rate_squared - v0**2))
+    com_speed_squared = v0**2 + loss
+    com_speed = sp.sqrt(sp.Max(com_speed_squared, 0))
+    if v0 in loss.free_symbols:
+        raise ArithmeticError("the circle's loss of kinetic energy depends on v0")
+    arm = sp.expand(radius * per_rate)  # R − h: the CoM's distance from the centre
+    feet_speed = radius * com_speed / arm
+    return {
+        "feet": centre - radius * normal,
+        "theta_accel": theta_accel, "com_speed": com_speed, "feet_speed": feet_speed,
+        "least_speed": sp.sqrt(-loss.subs(n.theta, sp.pi / 2)),
+        "params": (n.g, radius, n.h, v0, centre[0], centre[1]),
+    }
+
+
+def baseline_function() -> CFunction:
+    """``baseline_circle`` for Python (the variational solver's default end time and
+    first guess)."""
+    ride = baseline_circle()
+    docs = ("gravitational acceleration (m/s^2)", "radius R of the circle (m)",
+            "CoM height h, constant (m), 0 < h < R", "CoM speed at the bottom (m/s)",
+            "centre x (m)", "centre y (m)")
+    tangent, normal = frame(n.theta)
+    radius, feet_speed = ride["params"][1], ride["feet_speed"]
+    feet_acceleration = (radius * ride["theta_accel"] * tangent
+                         + feet_speed**2 / radius * normal)
+    return make_function(
+        "baseline_circle",
+        "the unpumped exact ride on a circular quarter pipe at tangent angle theta",
+        [(n.theta, "tangent angle from the bottom of the circle (rad)")],
+        list(zip(ride["params"], docs)),
+        [("feet_x", ride["feet"][0], "feet x (m)"), ("feet_y", ride["feet"][1], "feet y (m)"),
+         ("theta_rate", feet_speed / radius, "dtheta/dt (1/s)"),
+         ("theta_accel", ride["theta_accel"], "d2theta/dt2 (1/s^2)"),
+         ("com_speed", ride["com_speed"], "CoM speed (m/s); 0 where the ride turned back"),
+         ("feet_speed", feet_speed, "dsigma/dt (m/s)"),
+         ("feet_vx", feet_speed * tangent[0], "feet velocity x (m/s)"),
+         ("feet_vy", feet_speed * tangent[1], "feet velocity y (m/s)"),
+         ("feet_ax", feet_acceleration[0], "feet acceleration x (m/s^2)"),
+         ("feet_ay", feet_acceleration[1], "feet acceleration y (m/s^2)"),
+         ("least_speed", ride["least_speed"], "the least v0 that reaches theta = pi/2 (m/s)")])
+
+
 def functions() -> list[CFunction]:
     """The variational functions emitted to ``generated/variational.c``."""
     eq = reduced_equations()
@@ -289,4 +354,5 @@ def functions() -> list[CFunction]:
             program=with_jacobian(boundary_exprs, state[:5], symbolic=(n.speed, n.kappa)),
             output_ports=[(nm, "boundary quantity") for nm in boundary_names]
             + _jacobian_ports(boundary_names, names[:5])),
+        baseline_function(),
     ]

@@ -58,6 +58,7 @@ FORWARD = "tests/forward/test_forward_physics.py"
 SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
 CLOSED_FORMS = "tests/forward/test_closed_forms.py"
+VARIATIONAL = "tests/design/test_variational.py"
 ENERGY_BOOK = (f"{CLOSED_FORMS}::"
                "test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip")
 
@@ -223,6 +224,21 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[1] = (ds_dt*ds_dt)*w0*(h_s_after + h_s_before);",
         (f"{CLOSED_FORMS}::test_a_kink_s_impulse_is_the_jump_of_the_com_velocity",
          f"{FORWARD}::test_a_kink_of_h_is_ridden_with_its_impulse_and_energy_stated")),
+    Mutation(
+        "B1", "the baseline circle's CoM speed loses g(R - h)(1 - cos theta), not twice it, "
+        "in the generated C (the Euler-Lagrange route's default end time and first guess)",
+        "generated/variational.c",
+        "const double w7 = fmax(0, (v0*v0) - 2*w6*(w2 - 1));",
+        "const double w7 = fmax(0, (v0*v0) - w6*(w2 - 1));",
+        (f"{VARIATIONAL}::test_the_baseline_circle_is_the_pendulum_s_energy_book",
+         f"{VARIATIONAL}::test_baseline_time_agrees_with_the_equation_of_motion")),
+    Mutation(
+        "B2", "the least speed that reaches the baseline's lip sqrt(g (R - h)), not "
+        "sqrt(2 g (R - h)), in the generated C",
+        "generated/variational.c",
+        "out[10] = sqrt(2)*sqrt(-w6);",
+        "out[10] = sqrt(-w6);",
+        (f"{VARIATIONAL}::test_the_baseline_circle_is_the_pendulum_s_energy_book",)),
 )
 
 

@@ -293,7 +293,8 @@ class BaselineRide:
     heading +x, to its vertical lip at height H, with constant ``h``. Both the exact
     model and the paper's coincide there: ``(1 − hκ)σ'' = −g sin θ`` with κ = 1/R, i.e.
     the CoM speed obeys ``u(θ)² = v0² − 2g(R − h)(1 − cos θ)`` and
-    ``t(θ) = ∫₀^θ (R − h)/u dθ'`` (quadrature).
+    ``t(θ) = ∫₀^θ (R − h)/u dθ'`` (quadrature); the emitted ``baseline_circle`` gives
+    the ride at θ.
     """
 
     radius: float
@@ -303,30 +304,43 @@ class BaselineRide:
     g: float
     time_to_lip: float
 
+    def at(self, theta) -> dict[str, np.ndarray]:
+        """The ride at tangent angles ``theta`` (the emitted ``baseline_circle``'s outputs
+        by name: feet position, velocity and acceleration, θ', θ'', speeds)."""
+        return circle_ride(theta, self.g, self.radius, self.h, self.v0, self.centre)
+
     def com_speed(self, theta):
-        return np.sqrt(np.maximum(self.v0**2 - 2 * self.g * (self.radius - self.h)
-                                  * (1 - np.cos(theta)), 0.0))
+        return self.at(theta)["com_speed"]
 
     def theta_at(self, t: np.ndarray) -> np.ndarray:
         """θ(t) along the ride (t ≤ time_to_lip)."""
-        arm = self.radius - self.h
-        solution = solve_ivp(lambda _t, th: self.com_speed(th) / arm, (0.0, self.time_to_lip),
+        solution = solve_ivp(lambda _t, th: self.at(th)["theta_rate"], (0.0, self.time_to_lip),
                              [0.0], dense_output=True, rtol=1e-11, atol=1e-12)
         return np.clip(solution.sol(np.clip(t, 0, self.time_to_lip))[0], 0.0, HALF_PI)
 
     def state(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """Feet position, angle, feet speed and curvature along the ride at times t."""
         theta = self.theta_at(np.asarray(t, dtype=float))
-        speed = self.com_speed(theta) * self.radius / (self.radius - self.h)
+        ride = self.at(theta)
         return {
-            "alpha_x": self.centre[0] + self.radius * np.sin(theta),
-            "alpha_y": self.centre[1] - self.radius * np.cos(theta),
-            "theta": theta, "v": speed, "kappa": np.full_like(theta, 1 / self.radius),
+            "alpha_x": ride["feet_x"], "alpha_y": ride["feet_y"],
+            "theta": theta, "v": ride["feet_speed"], "kappa": np.full_like(theta, 1 / self.radius),
         }
 
     def to_dict(self) -> dict[str, Any]:
         return {"radius": self.radius, "centre": list(self.centre), "h": self.h,
                 "v0": self.v0, "time_to_lip": self.time_to_lip}
+
+
+def circle_ride(theta, g: float, radius: float, h: float, v0: float,
+                centre: tuple[float, float] = (0.0, 0.0)) -> dict[str, np.ndarray]:
+    """The unpumped exact ride on a circle of ``radius`` about ``centre`` at tangent angles
+    ``theta`` (h constant, CoM speed v0 at θ = 0): the emitted ``baseline_circle``'s
+    outputs by name, one entry per angle."""
+    function = _native().baseline
+    angles = np.atleast_1d(np.asarray(theta, dtype=float))
+    out = function(angles.reshape(-1, 1), [g, radius, h, v0, *centre])
+    return {name: out[:, k].reshape(angles.shape) for k, name in enumerate(function.outputs)}
 
 
 def baseline_ride(problem: VariationalProblem, speed: float | None = None) -> BaselineRide:
@@ -338,18 +352,19 @@ def baseline_ride(problem: VariationalProblem, speed: float | None = None) -> Ba
     if not 0 < h < radius:
         raise InputError(f"the baseline quarter pipe needs 0 < h < R: h = {h:g} m, "
                          f"R = {radius:g} m")
-    arm = radius - h
     v0 = problem.v0 if speed is None else speed
-    if v0**2 <= 2 * problem.g * arm:
+    centre = (x0, y0 + radius)
+    least = float(circle_ride(0.0, problem.g, radius, h, v0, centre)["least_speed"][0])
+    if v0 <= least:
         raise InputError(
             f"v0 = {problem.v0:g} m/s does not carry the rider to the lip of the baseline "
-            f"quarter pipe (needs v0 > {math.sqrt(2 * problem.g * arm):.4g} m/s): no default "
-            "end time; give one")
+            f"quarter pipe (needs v0 > {least:.4g} m/s): no default end time; give one")
     nodes, weights = np.polynomial.legendre.leggauss(64)
     th = 0.25 * math.pi * (nodes + 1)
-    integrand = arm / np.sqrt(v0**2 - 2 * problem.g * arm * (1 - np.cos(th)))
-    time_to_lip = float(0.25 * math.pi * weights @ integrand)
-    return BaselineRide(radius, (x0, y0 + radius), h, v0, problem.g, time_to_lip)
+    rate = circle_ride(th, problem.g, radius, h, v0, centre)["theta_rate"]
+    time_to_lip = float(0.25 * math.pi * weights @ (1 / rate))  # t = ∫ dθ/θ'
+
+    return BaselineRide(radius, centre, h, v0, problem.g, time_to_lip)
 
 
 def guess_ride(problem: VariationalProblem) -> BaselineRide:
@@ -359,10 +374,11 @@ def guess_ride(problem: VariationalProblem) -> BaselineRide:
         return baseline_ride(problem)
     except InputError:
         x0, y0 = problem.start_feet()
-        arm = problem.height - y0 - float(problem.heights(y0)[0, 0])
-        if arm <= 0:
+        radius, h = problem.height - y0, float(problem.heights(y0)[0, 0])
+        if radius - h <= 0:
             raise
-        return baseline_ride(problem, speed=1.25 * math.sqrt(2 * problem.g * arm))
+        least = circle_ride(0.0, problem.g, radius, h, 0.0)["least_speed"][0]
+        return baseline_ride(problem, speed=1.25 * float(least))
 
 
 # --- compiled functions and state layout ----------------------------------------------
@@ -377,6 +393,7 @@ class _Native:
     torque: NativeFunction
     taylor_data: NativeFunction
     taylor_el: NativeFunction
+    baseline: NativeFunction
 
 
 @functools.cache
@@ -384,7 +401,7 @@ def _native() -> _Native:
     model = load_model()
     return _Native(*(model.function(name) for name in (
         "var_rhs", "var_pencil", "var_lagrangian", "var_boundary", "torque", "taylor_data",
-        "taylor_el_coefficients")))
+        "taylor_el_coefficients", "baseline_circle")))
 
 
 def pack_state(**components: np.ndarray | float) -> np.ndarray:
@@ -1081,16 +1098,11 @@ def _first_order_form(equations: np.ndarray, e_t: np.ndarray, e_n: np.ndarray
 def _taylor_guess(problem: VariationalProblem, system: TaylorSystem, ride: BaselineRide,
                   end_time: float, s: np.ndarray) -> np.ndarray:
     """The baseline ride, run in the time ``end_time``, in the Taylor state Y."""
-    scale = ride.time_to_lip / end_time
-    theta = ride.theta_at(s * ride.time_to_lip)
-    arm = ride.radius - ride.h
-    omega = ride.com_speed(theta) / arm * scale
-    omega_dot = -ride.g * np.sin(theta) / arm * scale**2
-    radius = ride.radius
-    cos, sin = np.cos(theta), np.sin(theta)
-    alpha = np.vstack([ride.centre[0] + radius * sin, ride.centre[1] - radius * cos])
-    d1 = radius * omega * np.vstack([cos, sin])
-    d2 = radius * omega_dot * np.vstack([cos, sin]) + radius * omega**2 * np.vstack([-sin, cos])
+    scale = ride.time_to_lip / end_time  # run faster by scale: alpha' by scale, alpha'' by scale²
+    at = ride.at(ride.theta_at(s * ride.time_to_lip))
+    alpha = np.vstack([at["feet_x"], at["feet_y"]])
+    d1 = scale * np.vstack([at["feet_vx"], at["feet_vy"]])
+    d2 = scale**2 * np.vstack([at["feet_ax"], at["feet_ay"]])
     d3 = np.gradient(d2, s * end_time, axis=1)
     e_t, e_n = system.basis[:, 0], system.basis[:, 1]
     if system.pivot == "a_tt":

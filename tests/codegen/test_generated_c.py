@@ -41,6 +41,7 @@ RANGES = {
     "y0": (0.5, 6.0), "v0": (5.0, 12.0), "com_y_start": (0.5, 1.2),
     "work_per_mass": (0.0, 20.0), "exit_vx": (-2.0, 2.0), "h_rise": (0.0, 0.6),
     "max_load": (2.0, 8.0), "h_s_before": (-0.5, 0.5), "h_s_after": (-0.5, 0.5),
+    "radius": (3.0, 6.0), "centre_x": (-1.0, 1.0), "centre_y": (2.0, 6.0),
 }
 PUMP_PARAMETER_RANGES = {"h1": (0.5, 0.7), "h2": (0.9, 1.1)}  # clash with h-derivative names
 

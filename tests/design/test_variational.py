@@ -376,6 +376,41 @@ def test_baseline_time_agrees_with_the_equation_of_motion():
     assert ride.time_to_lip == pytest.approx(sol.t_events[0][0], rel=1e-9)
 
 
+def test_the_baseline_circle_is_the_pendulum_s_energy_book(rng):
+    """On the circle the CoM moves on radius R − h about the centre, at height
+    c_y − (R − h) cos θ: ½u² + g p_y is kept, so u² = v0² − 2g(R − h)(1 − cos θ); the feet
+    (radius R) move R/(R − h) times as fast, θ' = u/(R − h), and the feet acceleration
+    is σ'' T + σ'²/R N with σ'' = R θ'' = R dθ'/dθ θ'."""
+    for _ in range(10):
+        g, radius, h = rng.uniform(1.6, 25.0), rng.uniform(2.0, 8.0), rng.uniform(0.4, 1.2)
+        arm, centre = radius - h, (rng.uniform(-1, 1), rng.uniform(2, 8))
+        v0 = math.sqrt(2 * g * arm) * rng.uniform(1.05, 2.0)  # reaches the lip
+        theta = rng.uniform(0.0, 0.5 * math.pi, 7)
+        at = var.circle_ride(theta, g, radius, h, v0, centre)
+        u = np.sqrt(v0**2 - 2 * g * arm * (1 - np.cos(theta)))
+        np.testing.assert_allclose(at["com_speed"], u, rtol=1e-13)
+        np.testing.assert_allclose(at["theta_rate"], u / arm, rtol=1e-13)
+        np.testing.assert_allclose(at["feet_speed"], u * radius / arm, rtol=1e-13)
+        np.testing.assert_allclose(at["feet_x"], centre[0] + radius * np.sin(theta), rtol=1e-14)
+        np.testing.assert_allclose(at["feet_y"], centre[1] - radius * np.cos(theta), rtol=1e-14)
+        tangent = np.array([np.cos(theta), np.sin(theta)])
+        normal = np.array([-tangent[1], tangent[0]])
+        np.testing.assert_allclose([at["feet_vx"], at["feet_vy"]], at["feet_speed"] * tangent,
+                                   rtol=1e-13, atol=1e-13)
+        step = 1e-6  # dθ'/dθ by central differences
+        slope = (var.circle_ride(theta + step, g, radius, h, v0)["theta_rate"]
+                 - var.circle_ride(theta - step, g, radius, h, v0)["theta_rate"]) / (2 * step)
+        np.testing.assert_allclose(at["theta_accel"], slope * at["theta_rate"], rtol=1e-6,
+                                   atol=1e-8)
+        np.testing.assert_allclose(at["theta_accel"], -g * np.sin(theta) / arm, rtol=1e-13,
+                                   atol=1e-14)
+        accel = radius * at["theta_accel"] * tangent + at["feet_speed"]**2 / radius * normal
+        np.testing.assert_allclose([at["feet_ax"], at["feet_ay"]], accel, rtol=1e-12, atol=1e-12)
+        least = var.circle_ride(0.5 * math.pi, g, radius, h, v0)["least_speed"]
+        assert least[0] == pytest.approx(math.sqrt(2 * g * arm), rel=1e-14)
+        assert var.circle_ride(0.5 * math.pi, g, radius, h, least[0])["com_speed"][0] < 1e-6
+
+
 def test_default_end_time_is_the_stated_fraction(regular_fixed):
     ride = var.baseline_ride(regular_fixed.problem)
     assert regular_fixed.end_time == pytest.approx(0.95 * ride.time_to_lip, rel=1e-14)
