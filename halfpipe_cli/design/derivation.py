@@ -148,8 +148,11 @@ def baseline_expansion_point(scenario: Scenario, pumping: Pumping) -> tuple[floa
     """The rider's start on the baseline quarter pipe: feet at (0, 0), heading +x.
 
     Feet speed ``v0/(1 − h/R)`` (``v0`` is the CoM speed) and feet acceleration
-    ``(0, v_feet²/R)`` (the circle's centripetal acceleration).
+    ``(0, v_feet²/R)`` (the circle's centripetal acceleration): the emitted
+    ``baseline_circle`` at θ = 0 (:func:`halfpipe_cli.design.variational.circle_ride`).
     """
+    from halfpipe_cli.design.variational import circle_ride
+
     radius = scenario.get("ramp", "radius")
     v0 = scenario.get("rider", "v0")
     if radius is None or v0 is None:
@@ -159,8 +162,11 @@ def baseline_expansion_point(scenario: Scenario, pumping: Pumping) -> tuple[floa
     if not 0 < h0 < radius:
         raise InputError(f"the CoM height at the start, h = {h0:g} m, must be between 0 "
                          f"and the radius {radius:g} m")
-    feet_speed = v0 / (1 - h0 / radius)
-    return (0.0, 0.0, feet_speed, 0.0, 0.0, feet_speed**2 / radius)
+    start = circle_ride(0.0, scenario.get("model", "g") or defaults.G, radius, h0, v0,
+                        (0.0, radius))
+    # + 0.0: no signed zeros (sin 0 times a negative number) in the stated point.
+    return tuple(float(start[k][0]) + 0.0 for k in ("feet_x", "feet_y", "feet_vx", "feet_vy",
+                                                    "feet_ax", "feet_ay"))
 
 
 def derive(

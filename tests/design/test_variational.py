@@ -411,6 +411,20 @@ def test_the_baseline_circle_is_the_pendulum_s_energy_book(rng):
         assert var.circle_ride(0.5 * math.pi, g, radius, h, least[0])["com_speed"][0] < 1e-6
 
 
+def test_derive_s_default_point_is_the_start_of_the_baseline_ride():
+    """Feet at (0, 0) heading +x at v0/(1 − h/R) (the CoM, at h on the normal, moves at
+    v0), accelerating only centripetally, v_feet²/R straight up."""
+    from halfpipe_cli.config.scenario import load_preset
+    from halfpipe_cli.design.derivation import baseline_expansion_point
+
+    scenario = load_preset("paper")
+    radius, v0 = scenario.get("ramp", "radius"), scenario.get("rider", "v0")
+    h = float(PAPER.height_derivatives(0.0)[0])
+    feet_speed = v0 / (1 - h / radius)
+    expected = (0.0, 0.0, feet_speed, 0.0, 0.0, feet_speed**2 / radius)
+    assert baseline_expansion_point(scenario, PAPER) == pytest.approx(expected, rel=1e-14)
+
+
 def test_default_end_time_is_the_stated_fraction(regular_fixed):
     ride = var.baseline_ride(regular_fixed.problem)
     assert regular_fixed.end_time == pytest.approx(0.95 * ride.time_to_lip, rel=1e-14)
