@@ -284,10 +284,49 @@ static void pad_state(int n, const double *y, double *full)
         full[k] = k < n ? y[k] : 0.0;
 }
 
-/* The grown model (hp_forward_snow) at the inputs of hp_forward_exact plus z'. */
-static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, double *mout)
+/* h, h_sigma, h_sigma_sigma of the pumping law at the feet point pt and arc length s:
+ * the law's h(y, s) and partials, then the chain rule along the ramp (hp_pumping_chain). */
+static void pumping_along(const hp_ride *ride, const hp_ramp_point *pt, double s, double h[3])
 {
-    double in[8], par[4];
+    double pin[2], pout[8], cin[7], cout[2];
+    pin[0] = pt->y;
+    pin[1] = s;
+    ride->pump(pin, ride->pump_par, pout);
+    cin[0] = pt->theta;
+    cin[1] = pt->kappa;
+    cin[2] = pout[1]; /* h_y */
+    cin[3] = pout[2]; /* h_yy */
+    cin[4] = pout[7]; /* h_ys */
+    cin[5] = pout[5]; /* h_s (partial) */
+    cin[6] = pout[6]; /* h_ss (partial) */
+    hp_pumping_chain(cin, NULL, cout);
+    h[0] = pout[0];
+    h[1] = cout[0];
+    h[2] = cout[1];
+}
+
+/* The inputs of hp_forward_exact (the first 7 of hp_forward_snow's) at a point. */
+static void exact_inputs(const hp_ramp_point *pt, const double h[3], double speed, double in[7])
+{
+    in[0] = pt->theta;
+    in[1] = pt->kappa;
+    in[2] = pt->kappa_s;
+    in[3] = h[0];
+    in[4] = h[1];
+    in[5] = h[2];
+    in[6] = speed;
+}
+
+/* The outputs of the grown model (hp_forward_snow), by name. */
+typedef struct {
+    double accel, lambda, axial_accel, power, friction_power, drag_power;
+    double one_minus_hk, determinant;
+} snow_terms;
+
+/* The grown model at the inputs of hp_forward_exact plus z'. */
+static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, snow_terms *out)
+{
+    double in[8], par[4], mout[8];
     memcpy(in, min7, 7 * sizeof(double));
     in[7] = dz_dt;
     par[0] = ride->g;
@@ -295,6 +334,14 @@ static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, dou
     par[2] = ride->drag;
     par[3] = ride->incline;
     hp_forward_snow(in, par, mout);
+    out->accel = mout[0];
+    out->lambda = mout[1];
+    out->axial_accel = mout[2];
+    out->power = mout[3];
+    out->friction_power = mout[4];
+    out->drag_power = mout[5];
+    out->one_minus_hk = mout[6];
+    out->determinant = mout[7];
 }
 
 static int ride_valid(const hp_ride *ride)
@@ -312,47 +359,31 @@ static int ride_valid(const hp_ride *ride)
 
 static void ride_local_eval(const hp_ride *ride, int segment, const double *y, ride_local *L)
 {
-    double pin[2], pout[8], cin[7], cout[2], min[9], mout[6], par[3];
+    double hh[3], min[9], mout[6], par[3];
     hp_ramp_eval(&ride->ramp, segment, y[0], &L->pt);
-    pin[0] = L->pt.y;
-    pin[1] = y[1];
-    ride->pump(pin, ride->pump_par, pout);
-    cin[0] = L->pt.theta;
-    cin[1] = L->pt.kappa;
-    cin[2] = pout[1]; /* h_y */
-    cin[3] = pout[2]; /* h_yy */
-    cin[4] = pout[7]; /* h_ys */
-    cin[5] = pout[5]; /* h_s (partial) */
-    cin[6] = pout[6]; /* h_ss (partial) */
-    hp_pumping_chain(cin, NULL, cout);
-    L->h = pout[0];
-    L->h_s = cout[0];
-    L->h_ss = cout[1];
+    pumping_along(ride, &L->pt, y[1], hh);
+    L->h = hh[0];
+    L->h_s = hh[1];
+    L->h_ss = hh[2];
     L->speed = y[2];
 
     par[0] = ride->g;
     par[1] = ride->origin_x;
     par[2] = ride->origin_y;
     if (ride->model == HP_MODEL_EXACT) {
-        min[0] = L->pt.theta;
-        min[1] = L->pt.kappa;
-        min[2] = L->pt.kappa_s;
-        min[3] = L->h;
-        min[4] = L->h_s;
-        min[5] = L->h_ss;
-        min[6] = L->speed;
+        exact_inputs(&L->pt, hh, L->speed, min);
         L->axial_accel = L->friction_power = L->drag_power = 0.0;
         if (ride_snow(ride)) {
-            double sout[8];
-            snow_eval(ride, min, y[5], sout);
-            L->accel = sout[0];
-            L->lambda = sout[1];
-            L->axial_accel = sout[2];
-            L->power = sout[3];
-            L->friction_power = sout[4];
-            L->drag_power = sout[5];
-            L->one_minus_hk = sout[6];
-            L->determinant = sout[7];
+            snow_terms snow;
+            snow_eval(ride, min, y[5], &snow);
+            L->accel = snow.accel;
+            L->lambda = snow.lambda;
+            L->axial_accel = snow.axial_accel;
+            L->power = snow.power;
+            L->friction_power = snow.friction_power;
+            L->drag_power = snow.drag_power;
+            L->one_minus_hk = snow.one_minus_hk;
+            L->determinant = snow.determinant;
         } else {
             hp_forward_exact(min, par, mout);
             L->accel = mout[0];
@@ -451,9 +482,8 @@ static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int
 
 static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ride_fast *F)
 {
-    double pin[2], pout[8], cin[7], cout[2], min[7], mout[4], par[1];
+    double hh[3], min[7], mout[4], par[1];
     hp_ramp_point pt;
-    double h;
     if (ride->model != HP_MODEL_EXACT) {
         ride_local L;
         ride_local_eval(ride, segment, y, &L);
@@ -469,37 +499,20 @@ static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ri
         ramp_eval_arc_lean(&ride->ramp, segment, y[0], &pt);
     else
         hp_ramp_eval(&ride->ramp, segment, y[0], &pt);
-    pin[0] = pt.y;
-    pin[1] = y[1];
-    ride->pump(pin, ride->pump_par, pout);
-    cin[0] = pt.theta;
-    cin[1] = pt.kappa;
-    cin[2] = pout[1];
-    cin[3] = pout[2];
-    cin[4] = pout[7];
-    cin[5] = pout[5];
-    cin[6] = pout[6];
-    hp_pumping_chain(cin, NULL, cout);
-    h = pout[0];
+    pumping_along(ride, &pt, y[1], hh);
     par[0] = ride->g;
-    min[0] = pt.theta;
-    min[1] = pt.kappa;
-    min[2] = pt.kappa_s;
-    min[3] = h;
-    min[4] = cout[0];
-    min[5] = cout[1];
-    min[6] = y[2];
+    exact_inputs(&pt, hh, y[2], min);
     F->metric = pt.metric;
     if (ride_snow(ride)) {
-        double sout[8];
-        snow_eval(ride, min, y[5], sout);
-        F->accel = sout[0];
-        F->lambda = sout[1];
-        F->axial_accel = sout[2];
-        F->power = sout[3];
-        F->friction_power = sout[4];
-        F->drag_power = sout[5];
-        F->margin = fmin(sout[6], sout[7]) - RIDE_CENTRE_MARGIN;
+        snow_terms snow;
+        snow_eval(ride, min, y[5], &snow);
+        F->accel = snow.accel;
+        F->lambda = snow.lambda;
+        F->axial_accel = snow.axial_accel;
+        F->power = snow.power;
+        F->friction_power = snow.friction_power;
+        F->drag_power = snow.drag_power;
+        F->margin = fmin(snow.one_minus_hk, snow.determinant) - RIDE_CENTRE_MARGIN;
         return;
     }
     hp_forward_exact(min, par, mout);
