@@ -369,6 +369,12 @@ _SNOW = [
 ]
 
 
+def gravity_potential(com_y: sp.Expr, axial: sp.Expr) -> sp.Expr:
+    """``g (p_y cos β − z sin β)``: the potential per mass on a pipe inclined by β (its axis
+    z downhill), the CoM at height p_y in the cross-section."""
+    return n.g * (com_y * sp.cos(n.incline) - axial * sp.sin(n.incline))
+
+
 def snow_functions() -> list[CFunction]:
     """The grown model (physics.md §5): the ride, its energy and the flight."""
     grown = grown_model()
@@ -377,8 +383,7 @@ def snow_functions() -> list[CFunction]:
     com = com_position(sp.Matrix([n.x, n.y]), normal, n.h)
     velocity = p_s * n.speed
     speed = com_speed_3d()
-    energy = (speed**2 / 2
-              + n.g * (com[1] * sp.cos(n.incline) - n.axial * sp.sin(n.incline)))
+    energy = speed**2 / 2 + gravity_potential(com[1], n.axial)
     flight_speed = sp.sqrt(n.velocity_x**2 + n.velocity_y**2 + n.velocity_z**2)
     return [
         make_function(
@@ -412,6 +417,15 @@ def snow_functions() -> list[CFunction]:
              ("energy_per_mass", energy, "e (J/kg)"),
              ("com_vx", velocity[0], "CoM vx (m/s)"),
              ("com_vy", velocity[1], "CoM vy (m/s)")],
+        ),
+        make_function(
+            "gravity_potential",
+            "potential per mass g (p_y cos beta - z sin beta); minus its change is the work "
+            "of gravity",
+            [(n.real("com_y"), "CoM height in the cross-section (m)"),
+             (n.axial, "z along the pipe (m)")],
+            _G + [_SNOW[2]],
+            [("potential_per_mass", gravity_potential(n.real("com_y"), n.axial), "(J/kg)")],
         ),
         make_function(
             "flight_rhs",

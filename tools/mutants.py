@@ -239,6 +239,14 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[10] = sqrt(2)*sqrt(-w6);",
         "out[10] = sqrt(-w6);",
         (f"{VARIATIONAL}::test_the_baseline_circle_is_the_pendulum_s_energy_book",)),
+    Mutation(
+        "D2", "the inclined potential with +z sin(beta) (uphill), in the generated C (the work "
+        "of gravity in the work budget)",
+        "generated/forward.c",
+        "out[0] = g*(com_y*cos(beta) - z*sin(beta));",
+        "out[0] = g*(com_y*cos(beta) + z*sin(beta));",
+        (f"{CLOSED_FORMS}::test_gravity_s_work_is_minus_the_change_of_the_inclined_potential",
+         f"{SNOW}::test_energy_books_balance_with_every_term")),
 )
 
 

@@ -752,7 +752,7 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         max_normal_load_g=numbers["max_normal_load_g"], energy_drift=drift,
         warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics,
-        flight=flight, work=_work_budget(mass, raw, obs))
+        flight=flight, work=_work_budget(native, raw, obs))
 
 
 def _flight(native: NativeRide, raw: RawRide, speed: float, vertical: float) -> Flight | None:
@@ -783,14 +783,16 @@ def _stall_warning(raw: RawRide, obs: Mapping[str, np.ndarray],
                         "the energy", (s, s), (t, t), (x, y))]
 
 
-def _work_budget(mass: float, raw: RawRide, obs: Mapping[str, np.ndarray]) -> WorkBudget:
+def _work_budget(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray]) -> WorkBudget:
     """The work of each force over the ride (J); gravity's is minus the change of the
-    potential ``g (p_y cos β − z sin β)``, the energy less its kinetic part."""
-    end = len(raw.t) - 1
-    potential = obs["energy_per_mass"] - 0.5 * obs["com_speed"] ** 2
+    potential ``g (p_y cos β − z sin β)`` (the emitted ``gravity_potential``)."""
+    mass, end = native.mass, len(raw.t) - 1
+    potential = load_model().function("gravity_potential")(
+        np.column_stack([obs["com_y"][[0, end]], raw.y[[0, end], 4]]),
+        [native.g, float(native.struct.incline)])[:, 0]  # at the start and the end
     return WorkBudget(pumping=mass * float(raw.y[end, 3]), friction=mass * float(raw.y[end, 6]),
                       drag=mass * float(raw.y[end, 7]),
-                      gravity=-mass * (float(potential[end]) - float(potential[0])))
+                      gravity=-mass * (float(potential[1]) - float(potential[0])))
 
 
 @dataclass(frozen=True)

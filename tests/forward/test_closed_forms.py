@@ -19,7 +19,11 @@ from scipy.integrate import solve_ivp
 from halfpipe_cli.forward.flight import flight_path
 from halfpipe_cli.forward.ride import ExactModel, Snow
 from halfpipe_cli.forward.simulation import ride
-from halfpipe_cli.forward.summary import apex_above, closed_flight, closed_flight_time
+from halfpipe_cli.forward.summary import (
+    apex_above,
+    closed_flight,
+    closed_flight_time,
+)
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import QuarterPipe
 
@@ -175,3 +179,19 @@ def test_a_kink_s_impulse_is_the_jump_of_the_com_velocity(model, rng):
         assert (v_after - v_before) @ tangent == pytest.approx(0.0, abs=1e-12)
         assert energy == pytest.approx((v_after @ v_after - v_before @ v_before) / 2,
                                        rel=1e-10, abs=1e-12)
+
+
+# --- the energy books of a ride ---------------------------------------------------------
+
+
+def test_gravity_s_work_is_minus_the_change_of_the_inclined_potential():
+    """On a pipe inclined by β the CoM at height p_y in the cross-section, z down the axis,
+    is g (p_y cos β − z sin β) above the start per mass."""
+    snow = Snow(incline=12.0, axial_speed=3.0)
+    result = ride(QuarterPipe(3.5, 1.0, 0.5), Pumping.named("none", {"h_const": 0.9}),
+                  ExactModel(snow), v0=12.0, mass=70.0, g=9.81)
+    tr, beta = result.trajectory, math.radians(12.0)
+    assert tr.z[-1] > 1.0  # the rider went down the pipe
+    height = tr.com_y * math.cos(beta) - tr.z * math.sin(beta)
+    assert result.work.gravity == pytest.approx(-70.0 * 9.81 * (height[-1] - height[0]),
+                                                rel=1e-12)
