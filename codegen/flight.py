@@ -81,6 +81,14 @@ def apex_from_energy(v0, com_y_start, lip_height, work_per_mass, exit_vx) -> sp.
     return predicted
 
 
+def energy_drift(energy_end, energy_start, work, losses, v0, axial_speed) -> dict[str, sp.Expr]:
+    """A ride's energy book, relative: ``(E_end − E_start − W − W_losses)/K0`` per mass, K0
+    the start's kinetic energy ½(v0² + w0²) (CoM speed v0 in the cross-section, w0 along
+    the pipe); 0 for an exact integration of the exact model (physics.md §3, §5)."""
+    kinetic = (v0**2 + axial_speed**2) / 2
+    return {"drift": (energy_end - energy_start - work - losses) / kinetic, "kinetic": kinetic}
+
+
 def functions() -> list[CFunction]:
     """The flight and energy-book functions emitted to ``generated/flight.c``."""
     com_y, vy = n.real("com_y"), n.velocity_y
@@ -89,6 +97,9 @@ def functions() -> list[CFunction]:
     v0, com_y_start = n.real("v0"), n.real("com_y_start")
     work, exit_vx = n.real("work_per_mass"), n.real("exit_vx")
     rise, max_load = n.real("h_rise"), n.real("max_load")
+    ends = n.real("energy_end"), n.real("energy_start")
+    losses, axial_start = n.real("losses_per_mass"), n.real("axial_speed_start")
+    book = energy_drift(*ends, work, losses, v0, axial_start)
     return [
         make_function(
             "flight_closed",
@@ -132,5 +143,19 @@ def functions() -> list[CFunction]:
              ("work_height", work / n.g, "W/(m g) (m)"),
              ("work_bound_per_mass", max_load * n.g * rise,
               "lambda_max/m sum(dh+) >= W/m (J/kg)")],
+        ),
+        make_function(
+            "energy_drift",
+            "a ride's energy book relative to its start's kinetic energy: "
+            "(E_end - E_start - W - W_friction - W_drag)/K0",
+            [(ends[0], "energy per mass at the end (J/kg)"),
+             (ends[1], "energy per mass at the start (J/kg)"),
+             (work, "pumping work per mass (J/kg)"),
+             (losses, "work of friction and drag per mass (J/kg, <= 0)"),
+             (v0, "CoM speed in the cross-section at the start (m/s)"),
+             (axial_start, "speed along the pipe at the start (m/s)")],
+            [],
+            [("energy_drift", book["drift"], "(E_end - E_start - W - losses)/K0"),
+             ("kinetic_start", book["kinetic"], "K0 = (v0^2 + w0^2)/2 (J/kg)")],
         ),
     ]

@@ -240,6 +240,13 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[10] = sqrt(-w6);",
         (f"{VARIATIONAL}::test_the_baseline_circle_is_the_pendulum_s_energy_book",)),
     Mutation(
+        "D1", "the energy drift relative to v0^2/2 only, without the start's speed along the "
+        "pipe, in the generated C",
+        "generated/flight.c",
+        "const double w0 = (1.0/2.0)*(axial_speed_start*axial_speed_start) + (1.0/2.0)*(v0*v0);",
+        "const double w0 = (1.0/2.0)*(v0*v0);",
+        (f"{CLOSED_FORMS}::test_the_energy_drift_is_the_book_over_the_start_s_kinetic_energy",)),
+    Mutation(
         "D2", "the inclined potential with +z sin(beta) (uphill), in the generated C (the work "
         "of gravity in the work budget)",
         "generated/forward.c",

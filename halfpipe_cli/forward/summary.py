@@ -18,7 +18,8 @@ The rules (``docs/forward.md``):
   the CoM's velocity vanishes; what the integrator reports there is rounding).
 * on real snow (physics.md §5) the apex is that of the flight integrated with drag
   (``flight_apex``, from the lip) or ``v_y²/(2 g cos β)`` without it, the drift subtracts
-  the work of friction and drag too, and is relative to ``½(v0² + w0²)``.
+  the work of friction and drag too, and is relative to ``½(v0² + w0²)`` (the emitted
+  ``energy_drift``).
 """
 
 from __future__ import annotations
@@ -64,6 +65,21 @@ def closed_flight_time(vertical_speed: np.ndarray, g: np.ndarray,
     return closed_flight(0.0, vertical_speed, g, 0.0, incline)["air_time"]
 
 
+def energy_drift(energy_end: np.ndarray, energy_start: np.ndarray, work_per_mass: np.ndarray,
+                 losses_per_mass: np.ndarray | None, v0: np.ndarray,
+                 axial_speed_start: np.ndarray | None) -> np.ndarray:
+    """``(E_end − E_start − W − W_losses)/K0`` per ride, K0 = ½(v0² + w0²) (the emitted
+    ``energy_drift``; no losses and w0 = 0 where None)."""
+    columns = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, float)) for v in (
+        energy_end, energy_start, work_per_mass,
+        0.0 if losses_per_mass is None else losses_per_mass, v0,
+        0.0 if axial_speed_start is None else axial_speed_start)))
+    inputs = np.column_stack([c.ravel() for c in columns])
+    if not len(inputs):
+        return np.empty(0)
+    return load_model().function("energy_drift")(inputs)[:, 0]
+
+
 def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.ndarray,
                 com_vy: np.ndarray, work_per_mass: np.ndarray, energy_end: np.ndarray,
                 energy_start: np.ndarray, peak_per_mass: np.ndarray, mass: np.ndarray,
@@ -89,10 +105,6 @@ def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.nd
     vy = np.where(stalled, 0.0, np.asarray(com_vy, float))
     g = np.asarray(g, float)
     work = np.asarray(work_per_mass, float)
-    losses = 0.0 if losses_per_mass is None else np.asarray(losses_per_mass, float)
-    kinetic_start = 0.5 * np.asarray(v0, float) ** 2
-    if axial_speed_start is not None:
-        kinetic_start = kinetic_start + 0.5 * np.asarray(axial_speed_start, float) ** 2
     out = {
         # math.hypot per ride, so that single rides and batches agree bit for bit.
         "exit_speed": np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())],
@@ -101,8 +113,8 @@ def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.nd
         "air_height": apex_above(com_y, vy, g, lip_height, incline),
         "max_normal_load_g": np.asarray(peak_per_mass, float) / g,
         "pumping_work": np.asarray(mass, float) * work,
-        "energy_drift": (np.asarray(energy_end, float) - energy_start - work - losses)
-        / kinetic_start,
+        "energy_drift": energy_drift(energy_end, energy_start, work, losses_per_mass, v0,
+                                     axial_speed_start),
     }
     if flight_apex is not None:
         apex = np.asarray(flight_apex, float)

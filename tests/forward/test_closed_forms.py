@@ -23,6 +23,7 @@ from halfpipe_cli.forward.summary import (
     apex_above,
     closed_flight,
     closed_flight_time,
+    energy_drift,
 )
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import QuarterPipe
@@ -182,6 +183,17 @@ def test_a_kink_s_impulse_is_the_jump_of_the_com_velocity(model, rng):
 
 
 # --- the energy books of a ride ---------------------------------------------------------
+
+
+def test_the_energy_drift_is_the_book_over_the_start_s_kinetic_energy(rng):
+    e_end, e_start = rng.uniform(50, 120, 9), rng.uniform(40, 100, 9)
+    work, losses = rng.uniform(0, 20, 9), rng.uniform(-20, 0, 9)
+    v0, w0 = rng.uniform(5, 12, 9), rng.uniform(-5, 5, 9)
+    expected = (e_end - e_start - work - losses) / (0.5 * v0**2 + 0.5 * w0**2)
+    np.testing.assert_allclose(energy_drift(e_end, e_start, work, losses, v0, w0), expected,
+                               rtol=1e-13)
+    np.testing.assert_allclose(energy_drift(e_end, e_start, work, None, v0, None),
+                               (e_end - e_start - work) / (0.5 * v0**2), rtol=1e-13)
 
 
 def test_gravity_s_work_is_minus_the_change_of_the_inclined_potential():
