@@ -37,9 +37,11 @@ from codegen.emit import CFunction, make_function
 from codegen.geometry import (
     com_curvature_exact,
     com_curvature_paper,
+    com_energy_per_mass,
     com_path_derivatives,
     com_position,
     com_speed_per_rate,
+    com_velocity_per_rate,
     cross,
     dot,
     frame,
@@ -286,6 +288,7 @@ def functions() -> list[CFunction]:
         ),
     ]
     result += snow_functions()
+    result.append(kink_function())
     denominator = paper_curvature_denominator(n.kappa, n.h, n.h_s)
     for curvature in CURVATURES:
         for gravity in GRAVITIES:
@@ -336,7 +339,8 @@ def functions() -> list[CFunction]:
                 ("com_y", com[1], "CoM y (m)"),
                 ("com_vx", velocity[0], "CoM vx (m/s)"),
                 ("com_vy", velocity[1], "CoM vy (m/s)"),
-                ("energy_per_mass", dot(velocity, velocity) / 2 + n.g * com[1], "E/m (J/kg)"),
+                ("energy_per_mass", com_energy_per_mass(dot(velocity, velocity), com[1], n.g),
+                 "E/m (J/kg)"),
                 ("com_speed", com_speed_per_rate(n.kappa, n.h, n.h_s) * n.speed,
                  "|p'| = |P_sigma| sigma' (m/s)"),
             ],
@@ -368,11 +372,54 @@ def functions() -> list[CFunction]:
     return result
 
 
+_H_S_BEFORE, _H_S_AFTER = n.real("h_s_before"), n.real("h_s_after")
+
+
+def kink_impulse() -> dict[str, sp.Expr]:
+    """The impulse per mass along the ramp normal and the energy per mass it puts in where
+    h_σ jumps (a kink of h): the CoM velocity ``P_σ σ'`` jumps by ``Δh_σ σ' N`` with σ'
+    kept (the tangential part ``(1 − hκ)σ'`` does not jump, so the impulse is normal).
+    Both depend on σ' and the two slopes only."""
+    tangent, normal = frame(n.theta)
+    before, after = (com_velocity_per_rate(tangent, normal, n.kappa, n.h, h_s) * n.speed
+                     for h_s in (_H_S_BEFORE, _H_S_AFTER))
+    jump = after - before
+    if sp.simplify(dot(jump, tangent)) != 0:
+        raise ArithmeticError("a kink of h changes the CoM velocity along the ramp")
+    out = {"impulse": sp.factor(sp.simplify(dot(jump, normal))),
+           "energy": sp.factor(sp.simplify((dot(after, after) - dot(before, before)) / 2))}
+    local = {n.theta, n.kappa, n.h}
+    if any(value.free_symbols & local for value in out.values()):
+        raise ArithmeticError("the kink's impulse depends on the ramp's local geometry")
+    return out
+
+
+def kink_function() -> CFunction:
+    """``kink_impulse`` for C and Python."""
+    kink = kink_impulse()
+    return make_function(
+        "kink_impulse",
+        "where h_sigma jumps: the impulse per mass along the ramp normal and its work",
+        [(n.speed, "dsigma/dt at the kink (m/s)"), (_H_S_BEFORE, "dh/dsigma before it"),
+         (_H_S_AFTER, "dh/dsigma after it")],
+        [],
+        [("impulse_per_mass", kink["impulse"], "sigma' (h_s after - h_s before) (m/s)"),
+         ("energy_per_mass", kink["energy"],
+          "sigma'^2 (h_s after^2 - h_s before^2)/2 (J/kg)")],
+    )
+
+
 _SNOW = [
     (n.mu, "Coulomb friction coefficient of the board on the snow"),
     (n.drag, "drag per mass c = rho C_dA / (2 m) (1/m)"),
     (n.incline, "incline of the pipe's axis below the horizontal beta (rad)"),
 ]
+
+
+def gravity_potential(com_y: sp.Expr, axial: sp.Expr) -> sp.Expr:
+    """``g (p_y cos β − z sin β)``: the potential per mass on a pipe inclined by β (its axis
+    z downhill), the CoM at height p_y in the cross-section."""
+    return n.g * (com_y * sp.cos(n.incline) - axial * sp.sin(n.incline))
 
 
 def snow_functions() -> list[CFunction]:
@@ -383,8 +430,7 @@ def snow_functions() -> list[CFunction]:
     com = com_position(sp.Matrix([n.x, n.y]), normal, n.h)
     velocity = p_s * n.speed
     speed = com_speed_3d()
-    energy = (speed**2 / 2
-              + n.g * (com[1] * sp.cos(n.incline) - n.axial * sp.sin(n.incline)))
+    energy = speed**2 / 2 + gravity_potential(com[1], n.axial)
     flight_speed = sp.sqrt(n.velocity_x**2 + n.velocity_y**2 + n.velocity_z**2)
     return [
         make_function(
@@ -430,6 +476,15 @@ def snow_functions() -> list[CFunction]:
             [("drag_power_per_mass", -n.drag * flight_speed**3, "-c |v|^3 (W/kg)")],
         ),
         landing_function(),
+        make_function(
+            "gravity_potential",
+            "potential per mass g (p_y cos beta - z sin beta); minus its change is the work "
+            "of gravity",
+            [(n.real("com_y"), "CoM height in the cross-section (m)"),
+             (n.axial, "z along the pipe (m)")],
+            _G + [_SNOW[2]],
+            [("potential_per_mass", gravity_potential(n.real("com_y"), n.axial), "(J/kg)")],
+        ),
         make_function(
             "flight_rhs",
             "flight with drag: p'' = (0, -g cos beta, g sin beta) - c |v| p' (physics.md 5)",

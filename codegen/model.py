@@ -14,6 +14,7 @@ from codegen import (
     arclength_gradients,
     cross_section,
     euler_lagrange,
+    flight,
     forward,
     pumping,
     seal,
@@ -36,6 +37,7 @@ GROUPS: dict[str, Callable[[], list[CFunction]]] = {
     "torque": torque.functions,
     "euler_lagrange": euler_lagrange.functions,
     "variational": variational.functions,
+    "flight": flight.functions,
 }
 
 

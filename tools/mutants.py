@@ -59,6 +59,10 @@ SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
 DIRECT_SNOW = "tests/design/test_direct_snow.py"
 QUADRATURE = "tests/forward/test_quadrature.py"
+CLOSED_FORMS = "tests/forward/test_closed_forms.py"
+VARIATIONAL = "tests/design/test_variational.py"
+ENERGY_BOOK = (f"{CLOSED_FORMS}::"
+               "test_the_energy_book_predicts_the_apex_of_a_pumped_ride_to_a_slanted_lip")
 
 MUTATIONS: tuple[Mutation, ...] = (
     Mutation(
@@ -72,8 +76,8 @@ MUTATIONS: tuple[Mutation, ...] = (
         "M2", "the summary's air height (of sweeps and single rides) with g = 9.81 "
         "written in, not the row's g",
         "halfpipe_cli/forward/summary.py",
-        '"air_height": apex_above(com_y, vy, g_section, lip_height),',
-        '"air_height": apex_above(com_y, vy, 9.81, lip_height),',
+        '"air_height": apex_above(com_y, vy, g, lip_height, incline),',
+        '"air_height": apex_above(com_y, vy, 9.81, lip_height, incline),',
         ("tests/forward/test_sweep_rider_parameters.py", "tests/forward/test_perf_sweep.py")),
     Mutation(
         "M3a", "the pumping work rate (lambda/m) h_sigma sigma' of the exact model halved, "
@@ -226,6 +230,76 @@ MUTATIONS: tuple[Mutation, ...] = (
         "        s.work = y_plus[3];\n",
         "",
         (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
+    Mutation(
+        "F1a", "the drag-free flight's apex v_y^2/g_c, not v_y^2/(2 g_c), in the generated C "
+        "(every air height of a ride that leaves the ramp)",
+        "generated/flight.c",
+        "out[0] = com_y - lip_height + (1.0/2.0)*(w0*w0)*w1;",
+        "out[0] = com_y - lip_height + (w0*w0)*w1;",
+        (CLOSED_FORMS, "tests/cli/test_air_height_cli.py")),
+    Mutation(
+        "F1b", "the drag-free flight's air time v_y/g_c, not 2 v_y/g_c, in the generated C",
+        "generated/flight.c",
+        "out[1] = 2*w0*w1;",
+        "out[1] = w0*w1;",
+        (CLOSED_FORMS,)),
+    Mutation(
+        "F2", "the drawn drag-free flight falls with g_c, not g_c/2, in t^2, in the generated C",
+        "generated/flight.c",
+        "out[1] = -1.0/2.0*(t*t)*w0 + t*vy + y0;",
+        "out[1] = -(t*t)*w0 + t*vy + y0;",
+        (CLOSED_FORMS,)),
+    Mutation(
+        "E1", "the energy book's start kinetic energy v0^2/g, not v0^2/(2g), in the "
+        "generated C (optimise's air_height_from_energy)",
+        "generated/flight.c",
+        "out[0] = com_y_start - (exit_vx*exit_vx)*w2 - lip_height + (v0*v0)*w2 + w1;",
+        "out[0] = com_y_start - (exit_vx*exit_vx)*w2 - lip_height + (v0*v0)*w0 + w1;",
+        (ENERGY_BOOK, "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
+    Mutation(
+        "E2", "the bound on the pumping work without g (the load limit in g taken for m/s^2)",
+        "generated/flight.c",
+        "out[2] = g*h_rise*max_load;",
+        "out[2] = h_rise*max_load;",
+        (ENERGY_BOOK, "tests/design/test_optimise.py::test_the_gain_is_the_extra_pumping_work")),
+    Mutation(
+        "K1", "the work of a kink's impulse without its 1/2 (sigma'^2 (h_s+^2 - h_s-^2)), in "
+        "the generated C (the pumping-kink warning's energy)",
+        "generated/forward.c",
+        "out[1] = (1.0/2.0)*(ds_dt*ds_dt)*w0*(h_s_after + h_s_before);",
+        "out[1] = (ds_dt*ds_dt)*w0*(h_s_after + h_s_before);",
+        (f"{CLOSED_FORMS}::test_a_kink_s_impulse_is_the_jump_of_the_com_velocity",
+         f"{FORWARD}::test_a_kink_of_h_is_ridden_with_its_impulse_and_energy_stated")),
+    Mutation(
+        "B1", "the baseline circle's CoM speed loses g(R - h)(1 - cos theta), not twice it, "
+        "in the generated C (the Euler-Lagrange route's default end time and first guess)",
+        "generated/variational.c",
+        "const double w7 = fmax(0, (v0*v0) - 2*w6*(w2 - 1));",
+        "const double w7 = fmax(0, (v0*v0) - w6*(w2 - 1));",
+        (f"{VARIATIONAL}::test_the_baseline_circle_is_the_pendulum_s_energy_book",
+         f"{VARIATIONAL}::test_baseline_time_agrees_with_the_equation_of_motion")),
+    Mutation(
+        "B2", "the least speed that reaches the baseline's lip sqrt(g (R - h)), not "
+        "sqrt(2 g (R - h)), in the generated C",
+        "generated/variational.c",
+        "out[10] = sqrt(2)*sqrt(-w6);",
+        "out[10] = sqrt(-w6);",
+        (f"{VARIATIONAL}::test_the_baseline_circle_is_the_pendulum_s_energy_book",)),
+    Mutation(
+        "D1", "the energy drift relative to v0^2/2 only, without the start's speed along the "
+        "pipe, in the generated C",
+        "generated/flight.c",
+        "const double w0 = (1.0/2.0)*(axial_speed_start*axial_speed_start) + (1.0/2.0)*(v0*v0);",
+        "const double w0 = (1.0/2.0)*(v0*v0);",
+        (f"{CLOSED_FORMS}::test_the_energy_drift_is_the_book_over_the_start_s_kinetic_energy",)),
+    Mutation(
+        "D2", "the inclined potential with +z sin(beta) (uphill), in the generated C (the work "
+        "of gravity in the work budget)",
+        "generated/forward.c",
+        "out[0] = g*(com_y*cos(beta) - z*sin(beta));",
+        "out[0] = g*(com_y*cos(beta) + z*sin(beta));",
+        (f"{CLOSED_FORMS}::test_gravity_s_work_is_minus_the_change_of_the_inclined_potential",
+         f"{SNOW}::test_energy_books_balance_with_every_term")),
 )
 
 

@@ -39,7 +39,7 @@ from halfpipe_cli.forward.ride import (
     RawRide,
     default_integrator,
 )
-from halfpipe_cli.forward.summary import apex_above, closed_flight_time, end_numbers
+from halfpipe_cli.forward.summary import closed_flight, end_numbers
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import Jump, QuarterPipe, Ramp, SplineRamp, find_jumps
 from halfpipe_cli.native.build import load_model
@@ -799,19 +799,19 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         max_normal_load_g=numbers["max_normal_load_g"], energy_drift=drift,
         warnings=tuple(warnings), parameters=parameters,
         outcome=raw.outcome, trajectory=trajectory, statistics=raw.statistics,
-        flight=flight, work=_work_budget(mass, raw, obs))
+        flight=flight, work=_work_budget(native, raw, obs))
 
 
 def _flight(native: NativeRide, raw: RawRide, speed: float, vertical: float) -> Flight | None:
     """The flight from the lip (None: the ride did not reach it): integrated with drag
-    (``hp_ride_flight``) on real snow; a frictionless ride's is the parabola, in the
-    sweep's arithmetic (batch.py), apex v_y²/(2g), time 2v_y/g."""
+    (``hp_ride_flight``) on real snow; a frictionless ride's is the parabola (the emitted
+    ``flight_closed``, as the sweep's: apex v_y²/(2g), time 2v_y/g)."""
     if raw.outcome is not Outcome.LIP:
         return None
     if native.dimension != 4:
         return Flight(**native.flight(raw.segment_end, raw.y_end))
-    return Flight(apex=float(apex_above(0.0, vertical, native.g, 0.0)),
-                  time=float(closed_flight_time(vertical, native.g)),
+    parabola = closed_flight(0.0, vertical, native.g, 0.0)
+    return Flight(apex=float(parabola["apex_above"][0]), time=float(parabola["air_time"][0]),
                   landing_speed=speed, distance_along_pipe=0.0)
 
 
@@ -830,14 +830,16 @@ def _stall_warning(raw: RawRide, obs: Mapping[str, np.ndarray],
                         "the energy", (s, s), (t, t), (x, y))]
 
 
-def _work_budget(mass: float, raw: RawRide, obs: Mapping[str, np.ndarray]) -> WorkBudget:
+def _work_budget(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray]) -> WorkBudget:
     """The work of each force over the ride (J); gravity's is minus the change of the
-    potential ``g (p_y cos β − z sin β)``, the energy less its kinetic part."""
-    end = len(raw.t) - 1
-    potential = obs["energy_per_mass"] - 0.5 * obs["com_speed"] ** 2
+    potential ``g (p_y cos β − z sin β)`` (the emitted ``gravity_potential``)."""
+    mass, end = native.mass, len(raw.t) - 1
+    potential = load_model().function("gravity_potential")(
+        np.column_stack([obs["com_y"][[0, end]], raw.y[[0, end], 4]]),
+        [native.g, float(native.struct.incline)])[:, 0]  # at the start and the end
     return WorkBudget(pumping=mass * float(raw.y[end, 3]), friction=mass * float(raw.y[end, 6]),
                       drag=mass * float(raw.y[end, 7]),
-                      gravity=-mass * (float(potential[end]) - float(potential[0])))
+                      gravity=-mass * (float(potential[1]) - float(potential[0])))
 
 
 @dataclass(frozen=True)
@@ -893,7 +895,8 @@ def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[K
     """One warning per kink of h the ride passed: h_σ jumps there, so the CoM velocity
     jumps, which takes an impulse along the ramp normal. The tangential momentum, hence
     σ', is unchanged (the integration is right); the impulse m σ' Δh_σ and its work
-    ½ m σ'² (h_σ+² − h_σ−²) are outside the normal load and W."""
+    ½ m σ'² (h_σ+² − h_σ−²) (the emitted ``kink_impulse``) are outside the normal load
+    and W."""
     out = []
     s_path, rate = raw.y[:, 1], raw.y[:, 2]
     for kink in pumping_kinks(native.ramp, native.pumping):
@@ -904,8 +907,8 @@ def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[K
         weight = (kink.s - s_path[i - 1]) / (s_path[i] - s_path[i - 1])
         speed = float(rate[i - 1] + weight * (rate[i] - rate[i - 1]))
         time = float(raw.t[i - 1] + weight * (raw.t[i] - raw.t[i - 1]))
-        impulse = native.mass * speed * kink.size
-        energy = 0.5 * native.mass * speed**2 * (kink.after**2 - kink.before**2)
+        per_mass = load_model().function("kink_impulse")([speed, kink.before, kink.after])
+        impulse, energy = native.mass * float(per_mass[0]), native.mass * float(per_mass[1])
         pull = (" (a pull: contact = bilateral lets the ramp give it)"
                 if impulse < 0 and contact is Contact.BILATERAL else "")
         out.append(KinkWarning(
