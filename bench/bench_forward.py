@@ -472,9 +472,11 @@ def snow_sweep_rows() -> list[Row]:
     from halfpipe_cli.forward.sweep import default_workers, sweep
 
     workers = default_workers()
-    cases: dict[object, dict] = {"frictionless": {}}
+    # Both in the time domain: the inclined snow rides do not qualify for quadrature,
+    # and the frictionless ones would otherwise take it (sweep_rows compares the two).
+    cases: dict[object, dict] = {"frictionless": {"ride_method": "time"}}
     for w0 in SNOW_SPEEDS:
-        cases[w0] = dict(SNOW, axial_speed=w0)
+        cases[w0] = dict(SNOW, axial_speed=w0, ride_method="time")
     results = {k: sweep(grid_axes=SWEEP_AXES, workers=1, **kw) for k, kw in cases.items()}
     rows: list[Row] = []
     load = os.getloadavg()[0]
