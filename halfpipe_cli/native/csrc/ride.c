@@ -341,9 +341,9 @@ static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, sno
         cpar[5] = sin(ride->line_angle);
         hp_forward_carve(in, cpar, cout);
         memcpy(mout, cout, 8 * sizeof(double));
-        return;
+    } else {
+        hp_forward_snow(in, par, mout);
     }
-    hp_forward_snow(in, par, mout);
     out->accel = mout[0];
     out->lambda = mout[1];
     out->axial_accel = mout[2];
