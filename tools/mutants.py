@@ -59,6 +59,7 @@ SNOW = "tests/forward/test_real_snow.py"
 ORACLES = "tests/forward/test_oracles_more.py"
 DIRECT_SNOW = "tests/design/test_direct_snow.py"
 QUADRATURE = "tests/forward/test_quadrature.py"
+RUN = "tests/forward/test_run.py"
 CLOSED_FORMS = "tests/forward/test_closed_forms.py"
 VARIATIONAL = "tests/design/test_variational.py"
 ENERGY_BOOK = (f"{CLOSED_FORMS}::"
@@ -230,6 +231,22 @@ MUTATIONS: tuple[Mutation, ...] = (
         "        s.work = y_plus[3];\n",
         "",
         (f"{QUADRATURE}::test_random_rides_agree_with_the_converged_time_domain_ride",)),
+    Mutation(
+        "R1", "a carved run: the speed along the pipe z'' = sigma'' tan(alpha) for the line's "
+        "sigma'' cot(alpha), in the generated C (hp_forward_carve)",
+        "generated/forward.c",
+        "out[2] = cos_alpha*w28/sin_alpha;",
+        "out[2] = sin_alpha*w28/cos_alpha;",
+        (f"{RUN}::test_carve_turns_speed_along_the_pipe_into_height",
+         f"{RUN}::test_carve_energy_books_close_on_real_snow")),
+    Mutation(
+        "R2", "a run's landing books (v.N)^2, not half of it, as the energy the snow's impulse "
+        "takes, in the generated C (hp_landing)",
+        "generated/forward.c",
+        "out[2] = -1.0/2.0*(w2*w2);",
+        "out[2] = -(w2*w2);",
+        (f"{RUN}::test_a_landing_stops_the_velocity_across_the_wall_and_books_it",
+         f"{RUN}::test_energy_books_close_at_every_exit_with_snow_and_pumping")),
     Mutation(
         "F1a", "the drag-free flight's apex v_y^2/g_c, not v_y^2/(2 g_c), in the generated C "
         "(every air height of a ride that leaves the ramp)",
