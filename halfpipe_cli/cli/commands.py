@@ -165,6 +165,24 @@ SNOW_OPTIONS = _options(
                       "speed across it."),
 )
 #: A named pumping strategy and its parameters (simulate, optimise).
+#: The integrator and its tolerances (simulate, run: a run's time limit is per climb and
+#: descent).
+SOLVER_OPTIONS = _options(
+    click.option("--integrator", type=click.Choice(["scipy", "native"]),
+                 help="native: the compiled DOP853 (default); scipy: solve_ivp, the "
+                      "cross-check (also chosen by a --method other than DOP853)."),
+    click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
+                                                "LSODA"]),
+                 help="scipy method (default DOP853)."),
+    click.option("--rtol", type=scenario_number("solver", "rtol"),
+                 help="Relative tolerance (default 1e-10)."),
+    click.option("--atol", type=scenario_number("solver", "atol"),
+                 help="Absolute tolerance (default 1e-12)."),
+    click.option("--max-step", type=scenario_number("solver", "max_step"),
+                 help="Largest time step (s; never more than 1 s, which the events need)."),
+    click.option("--t-max", type=scenario_number("solver", "t_max"),
+                 help="Time limit (s; default 60; in a run, of each climb and descent)."),
+)
 PUMP_OPTIONS = _options(
     click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
                  help="Named pumping strategy."),
@@ -319,20 +337,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
 @click.option("--contact", type=click.Choice(["unilateral", "bilateral"]),
               help="unilateral (default): lambda < 0 ends the ride; bilateral: the ramp "
                    "may pull.")
-@click.option("--integrator", type=click.Choice(["scipy", "native"]),
-              help="native: the compiled DOP853 (default); scipy: solve_ivp, the "
-                   "cross-check (also chosen by a --method other than DOP853).")
-@click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
-                                             "LSODA"]),
-              help="scipy method (default DOP853).")
-@click.option("--rtol", type=scenario_number("solver", "rtol"),
-              help="Relative tolerance (default 1e-10).")
-@click.option("--atol", type=scenario_number("solver", "atol"),
-              help="Absolute tolerance (default 1e-12).")
-@click.option("--max-step", type=scenario_number("solver", "max_step"),
-              help="Largest time step (s; never more than 1 s, which the events need).")
-@click.option("--t-max", type=scenario_number("solver", "t_max"),
-              help="Time limit (s; default 60).")
+@SOLVER_OPTIONS
 @click.option("--h-range", metavar="MIN,MAX",
               help="Warn where h leaves this range (m; default 0.3,1.3: a human rider).")
 @click.option("--max-load-warning", type=scenario_number("rider", "max_load_warning"),
@@ -405,19 +410,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--line-angle", type=scenario_number("run", "line_angle"),
               help="The carved line's angle to the pipe's axis (degrees, 0 < A <= 90; "
                    "default the start's heading).")
-@click.option("--integrator", type=click.Choice(["scipy", "native"]),
-              help="scipy solve_ivp (default) or the compiled DOP853.")
-@click.option("--method", type=click.Choice(["DOP853", "RK45", "RK23", "Radau", "BDF",
-                                             "LSODA"]),
-              help="scipy method (default DOP853).")
-@click.option("--rtol", type=scenario_number("solver", "rtol"),
-              help="Relative tolerance (default 1e-10).")
-@click.option("--atol", type=scenario_number("solver", "atol"),
-              help="Absolute tolerance (default 1e-12).")
-@click.option("--max-step", type=scenario_number("solver", "max_step"),
-              help="Largest time step (s).")
-@click.option("--t-max", type=scenario_number("solver", "t_max"),
-              help="Time limit of each climb and descent (s; default 60).")
+@SOLVER_OPTIONS
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
 @click.option("--plot", "plot_target", metavar="FILE",
