@@ -1403,8 +1403,10 @@ static double flight_above_lip(void *ctx, double t, const double *q)
     return q[1] - ((const flight_ctx *)ctx)->y_lip;
 }
 
-/* One phase of the flight: from (*t, q) until `fn` falls through 0; 0 or a failure. */
-static int flight_phase(flight_ctx *c, hp_event_fn fn, double *t, double *q)
+/* One phase of a flight: the `dim` states q of `rhs` from (*t, q) until `fn` falls
+   through 0; 0 or a failure. */
+static int flight_phase(flight_ctx *c, hp_rhs_fn rhs, int dim, hp_event_fn fn, double *t,
+                        double *q)
 {
     hp_ode_options o;
     hp_ode_result r;
@@ -1417,11 +1419,11 @@ static int flight_phase(flight_ctx *c, hp_event_fn fn, double *t, double *q)
     ev.fn = fn;
     ev.direction = -1;
     ev.terminal = 1;
-    rc = hp_dop853(flight_rhs, c, FLIGHT_DIM, *t, q, *t + FLIGHT_T_MAX, &o, &ev, 1, &r, NULL);
+    rc = hp_dop853(rhs, c, dim, *t, q, *t + FLIGHT_T_MAX, &o, &ev, 1, &r, NULL);
     if (rc != HP_ODE_TERMINATED)
         return rc == HP_ODE_SUCCESS ? HP_ODE_MAX_STEPS : rc;
     *t = r.t;
-    memcpy(q, r.y, FLIGHT_DIM * sizeof(double));
+    memcpy(q, r.y, (size_t)dim * sizeof(double));
     return 0;
 }
 
@@ -1451,11 +1453,11 @@ int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *ou
         out[3] = 0.0;
         return 0;
     }
-    rc = flight_phase(&c, flight_rising, &t, q);
+    rc = flight_phase(&c, flight_rhs, FLIGHT_DIM, flight_rising, &t, q);
     if (rc != 0)
         return rc;
     out[0] = q[1] - c.y_lip;
-    rc = flight_phase(&c, flight_above_lip, &t, q);
+    rc = flight_phase(&c, flight_rhs, FLIGHT_DIM, flight_above_lip, &t, q);
     if (rc != 0)
         return rc;
     out[1] = t;
@@ -1475,29 +1477,6 @@ static int flight_work_rhs(void *ctx, double t, const double *q, double *dq)
     flight_rhs(ctx, t, q, dq);
     par[0] = c->ride->drag;
     hp_flight_drag_power(q + 3, par, dq + 6);
-    return 0;
-}
-
-/* One phase of the run's flight (flight_phase with the drag work). */
-static int flight_work_phase(flight_ctx *c, hp_event_fn fn, double *t, double *q)
-{
-    hp_ode_options o;
-    hp_ode_result r;
-    hp_event ev;
-    int rc;
-    memset(&o, 0, sizeof o);
-    memset(&ev, 0, sizeof ev);
-    o.rtol = FLIGHT_RTOL;
-    o.atol = FLIGHT_ATOL;
-    ev.fn = fn;
-    ev.direction = -1;
-    ev.terminal = 1;
-    rc = hp_dop853(flight_work_rhs, c, FLIGHT_WORK_DIM, *t, q, *t + FLIGHT_T_MAX, &o, &ev, 1,
-                   &r, NULL);
-    if (rc != HP_ODE_TERMINATED)
-        return rc == HP_ODE_SUCCESS ? HP_ODE_MAX_STEPS : rc;
-    *t = r.t;
-    memcpy(q, r.y, FLIGHT_WORK_DIM * sizeof(double));
     return 0;
 }
 
@@ -1553,11 +1532,11 @@ int hp_ride_flight_landing(const hp_ride *ride, int segment, const double *y, do
     if (!all_finite(q, FLIGHT_WORK_DIM))
         return HP_ODE_NONFINITE;
     if (q[4] > 0.0) {
-        rc = flight_work_phase(&c, flight_rising, &t, q);
+        rc = flight_phase(&c, flight_work_rhs, FLIGHT_WORK_DIM, flight_rising, &t, q);
         if (rc != 0)
             return rc;
         out[0] = q[1] - c.y_lip;
-        rc = flight_work_phase(&c, flight_above_lip, &t, q);
+        rc = flight_phase(&c, flight_work_rhs, FLIGHT_WORK_DIM, flight_above_lip, &t, q);
         if (rc != 0)
             return rc;
         q[1] = c.y_lip;  /* the event's root, to roundoff: the landing is at the lip's height */
