@@ -33,7 +33,12 @@ from halfpipe_cli.forward.ride import (
     fault_text,
     native_options,
 )
-from halfpipe_cli.forward.summary import closed_flight_time, end_numbers
+from halfpipe_cli.forward.summary import (
+    _energy_drift,
+    _flight_closed,
+    closed_flight_time,
+    end_numbers,
+)
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import Ramp
 
@@ -224,14 +229,16 @@ def row_summary(row: Sequence[float], c: Mapping[str, int], *, mass: float, g: f
     reached, stalled = outcome is Outcome.LIP, outcome is Outcome.STALLED
     vx = 0.0 if stalled else row[c["COM_VX"]]
     vy = 0.0 if stalled else row[c["COM_VY"]]
-    g_section = g * float(np.cos(incline))
-    kinetic_start = 0.5 * (v0 * v0) + 0.5 * (axial_speed_start * axial_speed_start)
     losses = row[c["WORK_FRICTION"]] + row[c["WORK_DRAG"]]
     work = row[c["WORK"]]
     exit_speed = math.hypot(vx, vy)
-    rise = float(np.maximum(vy, 0.0))  # NumPy's maximum, as the table (its zero's sign)
-    air_height: float | None = ((row[c["COM_Y"]] - lip_height)
-                                + (rise * rise) / (2 * g_section))
+    # The emitted drag-free flight and energy drift, at one point (the table calls their
+    # batch forms: the same operations).
+    air_height: float | None
+    air_height, closed_air_time = _flight_closed()(
+        [row[c["COM_Y"]], vy, lip_height, g, incline]).tolist()
+    drift = _energy_drift()([row[c["ENERGY"]], row[c["ENERGY_START"]], work, losses, v0,
+                             axial_speed_start]).tolist()[0]
     apex = row[c["APEX"]] if reached else math.nan
     integrated = reached and math.isfinite(apex)
     if integrated:
@@ -242,9 +249,8 @@ def row_summary(row: Sequence[float], c: Mapping[str, int], *, mass: float, g: f
     if integrated:
         flight = (row[c["AIR_TIME"]], row[c["LANDING_SPEED"]], row[c["AIR_DISTANCE"]])
     elif reached:
-        flight = ((2 * rise) / g_section, exit_speed, 0.0)
+        flight = (closed_air_time, exit_speed, 0.0)
     left = row[c["LEFT"]] == 1
-    drift = (row[c["ENERGY"]] - row[c["ENERGY_START"]] - work - losses) / kinetic_start
     numbers = (row[c["T_END"]] if reached else None, exit_speed, vy, air_height,
                row[c["PEAK"]] / g, row[c["T_LEFT"]] if left else None,
                row[c["S_LEFT"]] if left else None, mass * work, drift, row[c["DZ_END"]],

@@ -39,6 +39,11 @@ def _flight_closed():
     return load_model().function("flight_closed")
 
 
+@functools.cache
+def _energy_drift():
+    return load_model().function("energy_drift")
+
+
 def closed_flight(com_y: np.ndarray, vertical_speed: np.ndarray, g: np.ndarray,
                   lip_height: np.ndarray, incline: np.ndarray | None = None
                   ) -> dict[str, np.ndarray]:
@@ -77,7 +82,7 @@ def energy_drift(energy_end: np.ndarray, energy_start: np.ndarray, work_per_mass
     inputs = np.column_stack([c.ravel() for c in columns])
     if not len(inputs):
         return np.empty(0)
-    return load_model().function("energy_drift")(inputs)[:, 0]
+    return _energy_drift()(inputs)[:, 0]
 
 
 def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.ndarray,
