@@ -331,56 +331,22 @@ class _Prepared:
     """A plan turned into native structs: templates, per-ride arrays, a RideBatch."""
 
     def __init__(self, plan: SweepPlan) -> None:
-        from halfpipe_cli.forward.ride import ExactModel, NativeIntegrator, NativeRide, PaperModel
-        from halfpipe_cli.forward.simulation import check_pumping, origin_at_the_start
-        from halfpipe_cli.model.ramps import ramp_from_section
+        from halfpipe_cli.forward.ride import NativeIntegrator
 
         spec = resolve_ride(scenario=Scenario(plan.scenario, plan.source), partial=True)
-        scenario, pumping = spec.scenario, spec.pumping
+        pumping = spec.pumping
         names = plan.rides.names
-        values = plan.rides.values
-        n = len(values)
-        column = {name: values[:, j] for j, name in enumerate(names)}
-        ramp_names = [nm for nm in names if nm in RAMP_PARAMETERS]
-        snow_names = [nm for nm in names if nm in SNOW_PARAMETERS]
-        # The drag per mass c = rho C_dA/(2m) depends on the mass: then it is a template's.
-        drags = ("drag_area" in names and np.any(column["drag_area"] != 0)) or (
-            "drag_area" not in names and spec.drag_area != 0)
-        template_names = (ramp_names + (["g"] if "g" in names else []) + snow_names
-                          + (["mass"] if "mass" in names and drags else []))
-        pumping_section = scenario.section("pumping")
+        n = len(plan.rides.values)
+        column = {name: plan.rides.values[:, j] for j, name in enumerate(names)}
+        pumping_section = spec.scenario.section("pumping")
         named_law = pumping_section and "h" not in pumping_section
         pump_names = [k for k, _ in pumping.parameters] if named_law else []
         base_pump = dict(pumping.parameters)
         swept_pump = [nm for nm in names if nm in base_pump]
-        g_base, mass_base = spec.g, spec.mass
         v0_base = spec.v0 if spec.v0 is not None else math.nan
-        # Templates: one per distinct (ramp parameters, g).
-        keys = (np.column_stack([column[nm] for nm in template_names]) if template_names
-                else np.zeros((n, 0)))
-        unique, index = np.unique(keys, axis=0, return_inverse=True)
-        index = np.asarray(index).reshape(-1)
-        self.templates = []
-        self.ramps = []
-        for row in unique:
-            overrides = dict(zip(template_names, row.tolist()))
-            ramp_section = scenario.section("ramp")
-            ramp_section.update({k: overrides[k] for k in ramp_names})
-            ramp = ramp_from_section(ramp_section, f"{plan.source}: [ramp]")
-            snow = dataclasses.replace(spec.snow(), **{k: overrides[k] for k in snow_names})
-            if plan.model == "paper" and not snow.is_frictionless:
-                raise InputError("the paper model has no friction, drag, incline or speed "
-                                 "along the pipe: sweep them with --model exact")
-            model = (spec.paper_model(ramp, how="[model].origin") if plan.model == "paper"
-                     else ExactModel(snow))
-            g = overrides.get("g", g_base)
-            self.ramps.append(ramp)
-            self.templates.append(NativeRide(ramp, pumping, model, g=g,
-                                             mass=overrides.get("mass", mass_base),
-                                             v0=v0_base if math.isfinite(v0_base) else 1.0))
-        self.index = index.astype(np.int32)
+        self.index = self._build_templates(plan, spec, column, v0_base).astype(np.int32)
         self.v0 = column["v0"] if "v0" in column else np.full(n, float(v0_base))
-        self.mass = column["mass"] if "mass" in column else np.full(n, float(mass_base))
+        self.mass = column["mass"] if "mass" in column else np.full(n, float(spec.mass))
         if swept_pump:
             self.pump = np.column_stack([column[k] if k in column else np.full(n, base_pump[k])
                                          for k in pump_names])
@@ -396,9 +362,55 @@ class _Prepared:
             _require_quadrature(self.batch, self.index)
         self.struct, self._keep, _ = self.batch.prepare(self.index, self.v0, self.pump,
                                                         count=n)
-        # 0 < h < 1/kappa, once per distinct (ramp, pumping parameters): a message per ride.
-        self.errors: dict[int, str] = {}
-        pump_rows = self.pump if self.pump is not None else np.zeros((n, 0))
+        self.errors: dict[int, str] = self._input_errors(plan, pumping, pump_names)
+
+    def _build_templates(self, plan: SweepPlan, spec: RideSpec,
+                         column: dict[str, np.ndarray], v0_base: float) -> np.ndarray:
+        """One native ride per distinct (ramp parameters, g, snow, mass if it drags): sets
+        ``templates`` and ``ramps``, returns each ride's template index."""
+        from halfpipe_cli.forward.ride import ExactModel, NativeRide
+        from halfpipe_cli.model.ramps import ramp_from_section
+
+        names = plan.rides.names
+        ramp_names = [nm for nm in names if nm in RAMP_PARAMETERS]
+        snow_names = [nm for nm in names if nm in SNOW_PARAMETERS]
+        # The drag per mass c = rho C_dA/(2m) depends on the mass: then it is a template's.
+        drags = ("drag_area" in names and np.any(column["drag_area"] != 0)) or (
+            "drag_area" not in names and spec.drag_area != 0)
+        template_names = (ramp_names + (["g"] if "g" in names else []) + snow_names
+                          + (["mass"] if "mass" in names and drags else []))
+        # Templates: one per distinct (ramp parameters, g).
+        keys = (np.column_stack([column[nm] for nm in template_names]) if template_names
+                else np.zeros((len(plan.rides.values), 0)))
+        unique, index = np.unique(keys, axis=0, return_inverse=True)
+        self.templates = []
+        self.ramps = []
+        for row in unique:
+            overrides = dict(zip(template_names, row.tolist()))
+            ramp_section = spec.scenario.section("ramp")
+            ramp_section.update({k: overrides[k] for k in ramp_names})
+            ramp = ramp_from_section(ramp_section, f"{plan.source}: [ramp]")
+            snow = dataclasses.replace(spec.snow(), **{k: overrides[k] for k in snow_names})
+            if plan.model == "paper" and not snow.is_frictionless:
+                raise InputError("the paper model has no friction, drag, incline or speed "
+                                 "along the pipe: sweep them with --model exact")
+            model = (spec.paper_model(ramp, how="[model].origin") if plan.model == "paper"
+                     else ExactModel(snow))
+            self.ramps.append(ramp)
+            self.templates.append(NativeRide(ramp, spec.pumping, model,
+                                             g=overrides.get("g", spec.g),
+                                             mass=overrides.get("mass", spec.mass),
+                                             v0=v0_base if math.isfinite(v0_base) else 1.0))
+        return np.asarray(index).reshape(-1)
+
+    def _input_errors(self, plan: SweepPlan, pumping: Pumping,
+                      pump_names: list[str]) -> dict[int, str]:
+        """0 < h < 1/kappa, once per distinct (ramp, pumping parameters): a message per ride."""
+        from halfpipe_cli.forward.ride import PaperModel
+        from halfpipe_cli.forward.simulation import check_pumping, origin_at_the_start
+
+        errors: dict[int, str] = {}
+        pump_rows = self.pump if self.pump is not None else np.zeros((len(self.index), 0))
         combos = np.column_stack([self.index, pump_rows])
         seen: dict[bytes, str | None] = {}
         for i, combo in enumerate(combos):
@@ -411,7 +423,7 @@ class _Prepared:
                                             dict(zip(pump_names, self.pump[i].tolist())))
                     except InputError as exc:
                         seen[key] = exc.message
-                        self.errors[i] = exc.message
+                        errors[i] = exc.message
                         continue
                 try:
                     ramp_i = self.ramps[int(self.index[i])]
@@ -422,7 +434,8 @@ class _Prepared:
                 except InputError as exc:
                     seen[key] = exc.message
             if seen[key] is not None:
-                self.errors[i] = seen[key]
+                errors[i] = seen[key]
+        return errors
 
     def run(self, first: int, count: int) -> np.ndarray:
         return self.batch.run_raw(self.struct, first, count)
