@@ -747,16 +747,38 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
     SweepResult
         One row per ride, in input order, whatever ran it.
     """
+    base = _sweep_base(spec, preset, scenario, pump, pump_params,
+                       {"friction": friction, "drag_area": drag_area,
+                        "air_density": air_density, "incline": incline,
+                        "axial_speed": axial_speed})
+    settings = base.section("sweep")
+    table = _sweep_rides(base, settings, grid_axes, rides)
+    if workers is None:
+        workers = settings.get("workers")
+    plan = make_plan(base, table, model=model, contact=contact, rtol=rtol, atol=atol,
+                     t_max=t_max, ride_method=ride_method)
+    return execute(plan, workers=workers, scheduler=scheduler, progress=progress)
+
+
+def _sweep_base(spec: RideSpec | None, preset: str | None, scenario: str | Path | None,
+                pump: str | None, pump_params: Mapping[str, float] | Sequence[str] | None,
+                snow: Mapping[str, float | None]) -> Scenario:
+    """The sweep's base scenario: the ride specification's or the preset/file's, with the
+    pumping strategy and real-snow overrides merged in."""
     if spec is not None and (preset is not None or scenario is not None):
         raise InputError("give either a ride specification or --preset/--scenario, not both")
     base = spec.scenario if spec is not None else resolve(preset, scenario)
-    snow = {"friction": friction, "drag_area": drag_area, "air_density": air_density,
-            "incline": incline, "axial_speed": axial_speed}
     if pump is not None or pump_params or any(v is not None for v in snow.values()):
         from halfpipe_cli.config.resolve import merge
 
         base = merge(base, {"pump": pump, "pump_params": pump_params, **snow})
-    settings = base.section("sweep")
+    return base
+
+
+def _sweep_rides(base: Scenario, settings: Mapping[str, Any],
+                 grid_axes: Sequence[str] | Mapping[str, Any] | None,
+                 rides: str | Path | Rides | None) -> Rides:
+    """The rides to sweep: a grid or a list of rides, given or from ``[sweep]``."""
     if grid_axes is None and rides is None:
         grid_axes = settings.get("grid")
         rides = settings.get("rides")
@@ -770,24 +792,17 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
     if rides is not None:
         what = (f"{base.source}: [sweep].rides" if rides is settings.get("rides")
                 else "--rides")
-        table = rides if isinstance(rides, Rides) else read_rides(rides, what)
-    elif isinstance(grid_axes, Mapping):
+        return rides if isinstance(rides, Rides) else read_rides(rides, what)
+    if isinstance(grid_axes, Mapping):
         where = f"{base.source}: [sweep].grid" if grid_axes is settings.get("grid") else "grid"
-        table = grid([(check_parameter(str(k), where),
-                       axis_values(str(k), v, f"{where}.{k}")) for k, v in grid_axes.items()],
-                     where)
-    else:
-        if isinstance(grid_axes, str):
-            grid_axes = [grid_axes]
-        if not grid_axes:
-            raise InputError("--grid: no axes")
-        table = grid([parse_axis(a) for a in grid_axes])
-    if workers is None:
-        workers = settings.get("workers")
-    plan = make_plan(base, table, model=model, contact=contact, rtol=rtol, atol=atol,
-                     t_max=t_max, ride_method=ride_method)
-    return execute(plan, workers=workers, scheduler=scheduler, progress=progress)
-
+        return grid([(check_parameter(str(k), where),
+                      axis_values(str(k), v, f"{where}.{k}")) for k, v in grid_axes.items()],
+                    where)
+    if isinstance(grid_axes, str):
+        grid_axes = [grid_axes]
+    if not grid_axes:
+        raise InputError("--grid: no axes")
+    return grid([parse_axis(a) for a in grid_axes])
 
 __all__ = ["CHUNK", "PARAMETER_SECTIONS", "RESULT_COLUMNS", "RIDE_METHODS", "Rides", "SweepPlan",
            "SweepResult", "execute", "grid", "make_plan", "read_rides", "run_chunk", "sweep"]
