@@ -211,9 +211,15 @@ _DENOMINATOR_DOC = "1 - h kappa - h_sigma^2/2: the approximation needs it > 0"
 
 def functions() -> list[CFunction]:
     """Every forward-model function emitted to ``generated/forward.c``."""
+    return (_exact_functions() + snow_functions() + _paper_functions() + _com_functions()
+            + [_pumping_chain_function()])
+
+
+def _exact_functions() -> list[CFunction]:
+    """The exact frictionless model's sigma'' and normal force, and the normal force of any
+    model's sigma''."""
     accel = exact_acceleration()
-    a = 1 - n.h * n.kappa
-    result = [
+    return [
         make_function(
             "forward_exact",
             "exact frictionless point-mass model: sigma'' and the normal force (physics.md 3)",
@@ -225,7 +231,7 @@ def functions() -> list[CFunction]:
                  "lambda/m along the ramp normal (m/s^2); the rider leaves the ramp where < 0"),
                 ("pumping_power_per_mass", normal_force_per_mass(accel) * n.h_s * n.speed,
                  "dE/dt / m = (lambda/m) h_sigma sigma' (W/kg)"),
-                ("com_denominator", a, "1 - h kappa (must stay > 0)"),
+                ("com_denominator", 1 - n.h * n.kappa, "1 - h kappa (must stay > 0)"),
             ],
         ),
         make_function(
@@ -238,8 +244,13 @@ def functions() -> list[CFunction]:
               "dE/dt / m = (lambda/m) h_sigma sigma' (W/kg)")],
         ),
     ]
-    result += snow_functions()
+
+
+def _paper_functions() -> list[CFunction]:
+    """The paper's eq. 3 for every curvature and gravity variant, and its lever at a state."""
+    a = 1 - n.h * n.kappa
     denominator = paper_curvature_denominator(n.kappa, n.h, n.h_s)
+    result = []
     for curvature in CURVATURES:
         for gravity in GRAVITIES:
             terms = paper_terms(curvature, gravity)
@@ -272,11 +283,17 @@ def functions() -> list[CFunction]:
              ("curvature_denominator", denominator, _DENOMINATOR_DOC)],
         )
     )
-    tangent, normal = frame(n.theta)
+    return result
+
+
+def _com_functions() -> list[CFunction]:
+    """The CoM state (position, velocity, energy, speed) and the feet path's centre of
+    curvature."""
+    _, normal = frame(n.theta)
     p_s, _ = com_path_derivatives(n.theta, n.kappa, n.kappa_s, n.h, n.h_s, n.h_ss)
     com = com_position(sp.Matrix([n.x, n.y]), normal, n.h)
     velocity = p_s * n.speed
-    result.append(
+    return [
         make_function(
             "com_state",
             "CoM position, velocity, energy per mass E/m = |p'|^2/2 + g p_y and speed",
@@ -293,9 +310,7 @@ def functions() -> list[CFunction]:
                 ("com_speed", com_speed_per_rate(n.kappa, n.h, n.h_s) * n.speed,
                  "|p'| = |P_sigma| sigma' (m/s)"),
             ],
-        )
-    )
-    result.append(
+        ),
         make_function(
             "centre_of_curvature",
             "centre of curvature of the feet path, phi + N/kappa (kappa != 0)",
@@ -303,23 +318,24 @@ def functions() -> list[CFunction]:
             [],
             [("centre_x", (sp.Matrix([n.x, n.y]) + normal / n.kappa)[0], "x (m)"),
              ("centre_y", (sp.Matrix([n.x, n.y]) + normal / n.kappa)[1], "y (m)")],
-        )
-    )
+        ),
+    ]
+
+
+def _pumping_chain_function() -> CFunction:
+    """The chain rule of a pumping law h(y, s) along the ramp."""
+    tangent, _ = frame(n.theta)
     h_sigma, h_sigma_sigma = height_along_path(tangent, n.kappa, n.h_y, n.h_yy, n.h_ys,
                                                n.h_s_partial, n.h_ss_partial)
-    result.append(
-        make_function(
-            "pumping_chain",
-            "chain rule: h(y, s) along the ramp -> dh/dsigma, d2h/dsigma2 (y feet height)",
-            [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)"),
-             (n.h_y, "dh/dy"), (n.h_yy, "d2h/dy2"), (n.h_ys, "d2h/dy ds"),
-             (n.h_s_partial, "dh/ds (partial)"), (n.h_ss_partial, "d2h/ds2 (partial)")],
-            [],
-            [("h_s", h_sigma, "dh/dsigma"), ("h_ss", h_sigma_sigma, "d2h/dsigma2")],
-        )
+    return make_function(
+        "pumping_chain",
+        "chain rule: h(y, s) along the ramp -> dh/dsigma, d2h/dsigma2 (y feet height)",
+        [(n.theta, "tangent angle (rad)"), (n.kappa, "curvature (1/m)"),
+         (n.h_y, "dh/dy"), (n.h_yy, "d2h/dy2"), (n.h_ys, "d2h/dy ds"),
+         (n.h_s_partial, "dh/ds (partial)"), (n.h_ss_partial, "d2h/ds2 (partial)")],
+        [],
+        [("h_s", h_sigma, "dh/dsigma"), ("h_ss", h_sigma_sigma, "d2h/dsigma2")],
     )
-    return result
-
 
 _SNOW = [
     (n.mu, "Coulomb friction coefficient of the board on the snow"),
