@@ -367,6 +367,22 @@ class Optimisation:
 
     def table(self) -> str:
         """A short summary for the terminal."""
+        columns = [("baseline", self.baseline, None)] + [(c.method, c.check, c)
+                                                         for c in self.candidates]
+        lines = self._setting_lines() + self._candidate_lines()
+        lines += ["", "  exact model" + " " * 14 + "".join(f"{n:>16}" for n, _, _ in columns)]
+        lines += _comparison_rows(columns) + self._gain_lines()
+        if any(check.exact is None and check.partial is not None for _, check, _ in columns):
+            lines.append("  * unrideable ramp: the exact ride until the rider stalls or leaves "
+                         "it,\n    before the place where it stops being rideable")
+        warnings = self.warnings()
+        if warnings:
+            lines.append("")
+            lines += [f"WARNING: {w}" for w in warnings]
+        return "\n".join(lines)
+
+    def _setting_lines(self) -> list[str]:
+        """The table's head: the lip, rider, pumping law, snow and baseline ramp."""
         p = self.problem
         lines = [f"optimise ({self.method.value}): lip height H = {p.height:g} m, rider m = "
                  f"{p.mass:g} kg, v0 = {p.v0:g} m/s (CoM), load limit {p.max_load:g} g",
@@ -377,70 +393,26 @@ class Optimisation:
             lines.insert(2, f"snow (exact model): friction mu = {p.snow.friction:g}, drag area "
                             f"C_dA = {p.snow.drag_area:g} m^2, air density "
                             f"{p.snow.air_density:g} kg/m^3, incline {p.snow.incline:g} deg")
+        return lines
+
+    def _candidate_lines(self) -> list[str]:
+        """How each method's solve ended (iterations, residual, message, its pumping law)."""
+        lines = []
         for c in self.candidates:
             what = ("largest ODE/boundary residual" if c.method == "euler-lagrange"
                     else "constraint violation")
             end = f", T = {c.end_time:.4g} s" if c.end_time is not None else ""
             lines.append(f"{c.method}: {c.iterations} iterations, {what} {c.residual:.2g}"
                          f"{end}: {c.message}")
-            if c.check.pumping is not p.pumping:
+            if c.check.pumping is not self.problem.pumping:
                 lines.append(f"{c.method} pumping: h(s) = {c.check.pumping.formula()}")
             if c.method == "direct" and c.details.get("refinement"):
                 lines.append(direct_discretisation_line(c.details))
-        columns = [("baseline", self.baseline, None)] + [(c.method, c.check, c)
-                                                         for c in self.candidates]
-        lines += ["", "  exact model" + " " * 14 + "".join(f"{n:>16}" for n, _, _ in columns)]
+        return lines
 
-        def row(label: str, values: Sequence[Any]) -> str:
-            return table_row(label, values, 25, 16)
-
-        def ridden(check: Check) -> Any:
-            # An unrideable ramp: the exact ride up to where it stops being rideable
-            # (marked * in the outcome row), if the rider stalled or left it before.
-            return check.exact if check.exact is not None else check.partial
-
-        def exact(attribute: Callable[[Any], Any]) -> list[Any]:
-            return [attribute(ridden(check)) if ridden(check) is not None else None
-                    for _, check, _ in columns]
-
-        def outcome(check: Check) -> str:
-            if check.exact is not None:
-                return check.exact.outcome.value
-            return f"{check.partial.outcome.value}*" if check.partial is not None \
-                else "not ridden"
-
-        def lip_x(check: Check, candidate: Candidate | None) -> float:
-            return (candidate.lip() if candidate is not None else lip_report(check.ramp))["x"]
-
-        def length(check: Check, candidate: Candidate | None) -> float:
-            if check.ramp is not None:
-                return check.ramp.length
-            return candidate.samples()["s"][-1]
-
-        lines.append(row("outcome", [outcome(check) for _, check, _ in columns]))
-        lines.append(row("air height (m)", exact(
-            lambda r: r.exit.air_height if r.reached_lip else None)))
-        lines.append(row("exit speed (m/s)", exact(lambda r: r.exit.speed)))
-        lines.append(row("pumping work (J)", exact(lambda r: r.pumping_work)))
-        lines.append(row("max normal load (g)", exact(lambda r: r.max_normal_load_g)))
-        lines.append(row("time to lip (s)", exact(lambda r: r.time_to_lip)))
-        lines.append(row("width x(lip) (m)", [lip_x(check, c) for _, check, c in columns]))
-        lines.append(row("length (m)", [length(check, c) for _, check, c in columns]))
-        def paper_air(check: Check) -> Any:
-            # The air height when the paper's model reaches the lip, else its outcome.
-            if check.paper is None:
-                return "not ridden"
-            return (check.paper.exit.air_height if check.paper.reached_lip
-                    else check.paper.outcome.value)
-
-        lines.append(row("paper model: air (m)", [paper_air(check) for _, check, _ in columns]))
-        for name, check, _ in columns:
-            if check.paper is None and check.paper_failure is not None:
-                lines.append(f"  paper model, {name}: {check.paper_failure.message}")
-            elif check.paper is not None and not check.paper.reached_lip:
-                lines.append(f"  paper model, {name}: {check.paper.outcome.value}; its eq. 3 "
-                             f"changes E - W by {check.paper.energy_drift:+.3g} of the "
-                             "initial kinetic energy")
+    def _gain_lines(self) -> list[str]:
+        """Each candidate's air-height gain over the baseline, split into work and the rest."""
+        lines = []
         for c in self.candidates:
             comp = self.comparison(c)
             if comp.get("air_height_gain") is not None:
@@ -451,17 +423,10 @@ class Optimisation:
                     f"{comp['gain_from_work']:+.4g} m of air (ΔW/mg); the rest "
                     f"{comp['gain_not_from_work']:+.2g} m")
                 if comp.get("work_bound") is not None:
-                    lines.append(f"  bound on the work at {p.max_load:g} g: "
+                    lines.append(f"  bound on the work at {self.problem.max_load:g} g: "
                                  f"{comp['work_bound']:.4g} J (this ramp uses "
                                  f"{100 * comp['work_efficiency']:.1f} %)")
-        if any(check.exact is None and check.partial is not None for _, check, _ in columns):
-            lines.append("  * unrideable ramp: the exact ride until the rider stalls or leaves "
-                         "it,\n    before the place where it stops being rideable")
-        warnings = self.warnings()
-        if warnings:
-            lines.append("")
-            lines += [f"WARNING: {w}" for w in warnings]
-        return "\n".join(lines)
+        return lines
 
     def warnings(self) -> list[str]:
         """One line per converged candidate that the exact model cannot ride."""
@@ -512,6 +477,68 @@ class Optimisation:
             "ride it: halfpipe simulate --ramp csv --path FILE (with the same rider and "
             "pumping)"]
         return write_points_csv(path, candidate.ramp, spacing, comments)
+
+
+TableColumn = tuple[str, Check, Candidate | None]
+
+
+def _comparison_rows(columns: Sequence[TableColumn]) -> list[str]:
+    """The table's body: one row per quantity, one column per ramp (baseline first)."""
+    def row(label: str, values: Sequence[Any]) -> str:
+        return table_row(label, values, 25, 16)
+
+    def exact(attribute: Callable[[Any], Any]) -> list[Any]:
+        return [attribute(_ridden(check)) if _ridden(check) is not None else None
+                for _, check, _ in columns]
+
+    lines = [row("outcome", [_outcome_cell(check) for _, check, _ in columns]),
+             row("air height (m)", exact(lambda r: r.exit.air_height if r.reached_lip else None)),
+             row("exit speed (m/s)", exact(lambda r: r.exit.speed)),
+             row("pumping work (J)", exact(lambda r: r.pumping_work)),
+             row("max normal load (g)", exact(lambda r: r.max_normal_load_g)),
+             row("time to lip (s)", exact(lambda r: r.time_to_lip)),
+             row("width x(lip) (m)", [_lip_x(check, c) for _, check, c in columns]),
+             row("length (m)", [_ramp_length(check, c) for _, check, c in columns]),
+             row("paper model: air (m)", [_paper_air(check) for _, check, _ in columns])]
+    for name, check, _ in columns:
+        if check.paper is None and check.paper_failure is not None:
+            lines.append(f"  paper model, {name}: {check.paper_failure.message}")
+        elif check.paper is not None and not check.paper.reached_lip:
+            lines.append(f"  paper model, {name}: {check.paper.outcome.value}; its eq. 3 "
+                         f"changes E - W by {check.paper.energy_drift:+.3g} of the "
+                         "initial kinetic energy")
+    return lines
+
+
+def _ridden(check: Check) -> Any:
+    # An unrideable ramp: the exact ride up to where it stops being rideable
+    # (marked * in the outcome row), if the rider stalled or left it before.
+    return check.exact if check.exact is not None else check.partial
+
+
+def _outcome_cell(check: Check) -> str:
+    if check.exact is not None:
+        return check.exact.outcome.value
+    return f"{check.partial.outcome.value}*" if check.partial is not None \
+        else "not ridden"
+
+
+def _lip_x(check: Check, candidate: Candidate | None) -> float:
+    return (candidate.lip() if candidate is not None else lip_report(check.ramp))["x"]
+
+
+def _ramp_length(check: Check, candidate: Candidate | None) -> float:
+    if check.ramp is not None:
+        return check.ramp.length
+    return candidate.samples()["s"][-1]
+
+
+def _paper_air(check: Check) -> Any:
+    # The air height when the paper's model reaches the lip, else its outcome.
+    if check.paper is None:
+        return "not ridden"
+    return (check.paper.exit.air_height if check.paper.reached_lip
+            else check.paper.outcome.value)
 
 
 def path_samples(path: Mapping[str, Any], count: int = RAMP_SAMPLES) -> dict[str, list[float]]:
