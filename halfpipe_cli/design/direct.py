@@ -508,6 +508,10 @@ class DirectOptions:
         Optimise the pumping law within these bounds (``None``: keep the given law).
     pump_degree
         Degree m of the optimised pumping polynomial.
+    refine
+        Refinements of the basis from ``basis``: a break where the curvature jumps, then
+        the intervals doubled (default 2); stops early when the air height changes by
+        < 0.1 mm.
     """
 
     max_load: float = DEFAULT_MAX_LOAD

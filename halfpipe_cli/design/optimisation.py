@@ -1041,24 +1041,21 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
 
 @one_blas_thread
 def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None,
-             preset: str | None = None,
-             scenario: str | Path | None = None, height: float | None = None,
-             v0: float | None = None, mass: float | None = None, g: float | None = None,
-             h: str | None = None, pump: str | None = None,
+             preset: str | None = None, scenario: str | Path | None = None,
+             height: float | None = None, v0: float | None = None, mass: float | None = None,
+             g: float | None = None, h: str | None = None, pump: str | None = None,
              pump_params: Mapping[str, float] | Sequence[str] | None = None,
-             origin: str | Sequence[float] | None = None,
-             integrand: str | None = None, end_time: float | None = None,
-             free_end_time: bool | None = None,
-             expand_at: str | Sequence[float] | None = None,
-             max_load: float | None = None, width: float | None = None,
-             radius_margin: float | None = None, seed: int | None = None,
-             starts: int | None = None, max_iterations: int | None = None,
+             origin: str | Sequence[float] | None = None, integrand: str | None = None,
+             end_time: float | None = None, free_end_time: bool | None = None,
+             expand_at: str | Sequence[float] | None = None, max_load: float | None = None,
+             width: float | None = None, radius_margin: float | None = None,
+             seed: int | None = None, starts: int | None = None, max_iterations: int | None = None,
              basis: int | None = None, refine: int | None = None,
-             optimise_pumping: bool | None = None,
-             h_min: float | None = None, h_max: float | None = None,
-             rate_limit: float | None = None, pump_degree: int | None = None,
-             friction: float | None = None, drag_area: float | None = None,
-             air_density: float | None = None, incline: float | None = None,
+             optimise_pumping: bool | None = None, h_min: float | None = None,
+             h_max: float | None = None, rate_limit: float | None = None,
+             pump_degree: int | None = None, friction: float | None = None,
+             drag_area: float | None = None, air_density: float | None = None,
+             incline: float | None = None,
              progress: Callable[[Progress], None] | None = None) -> Optimisation:
     """Design a ramp, like ``halfpipe optimise``; every option overrides the scenario.
 
@@ -1086,23 +1083,18 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         expansion point x1..x6.
     max_load
         Normal-load limit (g), default 5.
-    width, radius_margin, seed, starts, max_iterations, basis
+    width, radius_margin, seed, starts, max_iterations, basis, refine
         Direct only: largest width x(L) (m), κh ≤ 1 − margin, the random starts' seed,
-        the number of starts, SLSQP iterations per start, curvature coefficients.
-    refine
-        Direct only: refinements of the basis from ``basis`` (a break where the
-        curvature jumps, then the intervals doubled; default 2; stops early when the air
-        height changes by < 0.1 mm).
+        the number of starts, SLSQP iterations per start, curvature coefficients, the
+        basis's refinements (:class:`~halfpipe_cli.design.direct.DirectOptions`).
     optimise_pumping, h_min, h_max, rate_limit, pump_degree
         Direct only: optimise h(σ) too, within [h_min, h_max] (default: the given law's
         range over 0 ≤ y ≤ H), |dh/dσ| ≤ rate_limit (default 0.25), as a polynomial of
         this degree (default 8).
     friction, drag_area, air_density, incline
-        Real snow (physics.md §5), as for :func:`~halfpipe_cli.forward.simulation.simulate`:
-        Coulomb friction μ (0..1), the rider's drag area C_dA (m²), the air density ρ
-        (kg/m³, default 1.0) and the pipe's incline β (degrees, 0 ≤ β < 90; g cos β in the
-        cross-section); all 0 by default (frictionless).
-        They act in the direct method's inner model and in every exact re-simulation.
+        Real snow (physics.md §5; g cos β in the cross-section), as for
+        :func:`~halfpipe_cli.forward.simulation.simulate` (units, ranges, defaults: there),
+        in the direct method's inner model and in every exact re-simulation.
     progress
         Called with a :class:`~halfpipe_cli.design.direct.Progress` after every SLSQP iteration.
 
@@ -1116,21 +1108,29 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
         candidate that exact physics cannot ride is returned, not raised: its
         ``check.exact_failure`` says why (:meth:`Optimisation.warnings`).
     """
-    if spec is not None and (preset is not None or scenario is not None):
-        raise InputError("give either a ride specification or --preset/--scenario, not both")
-    base = spec.scenario if spec is not None else resolve(preset, scenario)
+    base = _optimise_base(spec, preset, scenario)
     options = {"method": method.value if isinstance(method, Method) else method,
                "height": height, "v0": v0, "mass": mass, "g": g, "h": h, "pump": pump,
                "pump_params": pump_params, "origin": origin, "integrand": integrand,
                "end_time": end_time, "free_end_time": free_end_time, "expand_at": expand_at,
-               "max_load": max_load, "width": width, "radius_margin": radius_margin,
-               "seed": seed, "starts": starts, "max_iterations": max_iterations,
-               "basis": basis, "refine": refine, "optimise_pumping": optimise_pumping,
-               "h_min": h_min,
-               "h_max": h_max, "rate_limit": rate_limit, "pump_degree": pump_degree,
-               "friction": friction, "drag_area": drag_area, "air_density": air_density,
-               "incline": incline}
-    merged = merge(base, options)
+               "max_load": max_load, "width": width, "radius_margin": radius_margin, "seed": seed,
+               "starts": starts, "max_iterations": max_iterations, "basis": basis, "refine": refine,
+               "optimise_pumping": optimise_pumping, "h_min": h_min, "h_max": h_max,
+               "rate_limit": rate_limit, "pump_degree": pump_degree, "friction": friction,
+               "drag_area": drag_area, "air_density": air_density, "incline": incline}
+    return _run_methods(merge(base, options), options, progress)
+
+
+def _optimise_base(spec: RideSpec | None, preset: str | None,
+                   scenario: str | Path | None) -> Scenario:
+    """The scenario the options override: the ride specification's or the preset/file's."""
+    if spec is not None and (preset is not None or scenario is not None):
+        raise InputError("give either a ride specification or --preset/--scenario, not both")
+    return spec.scenario if spec is not None else resolve(preset, scenario)
+
+
+def _chosen_method(merged: Scenario, options: Mapping[str, Any]) -> Method:
+    """The method to run; an option given for the other method only is an input error."""
     chosen = Method(merged.get("variational", "method", Method.DIRECT.value))
     given = {k for k, v in options.items() if v not in (None, False)}
     if chosen is Method.DIRECT and given & set(_EL_ONLY):
@@ -1139,6 +1139,13 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
     if chosen is Method.EULER_LAGRANGE and given & set(_DIRECT_ONLY):
         flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_DIRECT_ONLY)))
         raise InputError(f"{flags}: only for --method direct (or both)")
+    return chosen
+
+
+def _run_methods(merged: Scenario, options: Mapping[str, Any],
+                 progress: Callable[[Progress], None] | None) -> Optimisation:
+    """Check the options, ride the baseline, run the chosen methods and check their ramps."""
+    chosen = _chosen_method(merged, options)
     problem = build_problem(merged)
     if chosen is not Method.EULER_LAGRANGE:
         inner_model_snow(problem.snow, problem.mass)
@@ -1164,7 +1171,6 @@ def optimise(spec: RideSpec | None = None, *, method: str | Method | None = None
                   if chosen is not Method.DIRECT else None,
                   "direct": settings.to_dict() if settings is not None else None}
     return Optimisation(chosen, problem, baseline, tuple(candidates), parameters)
-
 
 def _baseline(problem: Problem) -> Check:
     try:
