@@ -17,6 +17,7 @@ prints the message (no traceback unless ``--debug``) and exits with
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,14 +54,19 @@ class HalfpipeError(Exception):
         The parameter at fault, as the Python API names it (``"radius"``, ``"v0"``).
     place
         Where on the ride it happened.
+    mentions
+        Other parameters the detail names by their API names (``"give either h or pump,
+        not both"`` mentions ``("h", "pump")``); the CLI writes their flags instead.
     """
 
     exit_code: int = 1
     default_code: str = "error"
 
     def __init__(self, detail: str, *, code: str | None = None,
-                 parameter: str | None = None, place: Place | None = None) -> None:
+                 parameter: str | None = None, place: Place | None = None,
+                 mentions: tuple[str, ...] = ()) -> None:
         self.detail = detail
+        self.mentions = tuple(mentions)
         self.code = code or self.default_code
         self.parameter = parameter
         self.place = place
@@ -70,6 +76,18 @@ class HalfpipeError(Exception):
     def named(self, name: str) -> str:
         """The message with the parameter called ``name`` (e.g. its command-line flag)."""
         return f"{name}: {self.detail}"
+
+    def renamed(self, prefix: str | None, spelled: dict[str, str]) -> str:
+        """The message with the parameter at fault called ``prefix`` (None: its API name)
+        and each parameter of :attr:`mentions` in the detail spelled as ``spelled`` says
+        (a whole word only: ``h`` in ``give h`` but not in ``h1`` or ``pumping.h``)."""
+        detail = self.detail
+        for name in sorted(self.mentions, key=len, reverse=True):
+            if name in spelled:
+                detail = re.sub(rf"(?<![\w.=-]){re.escape(name)}(?![\w=-])",
+                                lambda _match, new=spelled[name]: new, detail)
+        prefix = prefix or self.parameter
+        return f"{prefix}: {detail}" if prefix else detail
 
     def to_dict(self) -> dict[str, Any]:
         return {"code": self.code, "parameter": self.parameter, "message": self.message,

@@ -173,17 +173,33 @@ PUMP_OPTIONS = _options(
 )
 
 
-def flag_for(ctx: click.Context, parameter: str) -> str | None:
-    """The command-line flag of an API parameter (``"t_max"`` -> ``--t-max``), if the
-    command has it and the value was given on the command line (else None: the value
-    came from the scenario or a default, and the message keeps the parameter's name)."""
+def _option_of(ctx: click.Context, parameter: str) -> click.Option | None:
+    """The command's option for an API parameter (``"t_max"`` -> ``--t-max``), if any."""
     spelled = f"--{parameter.replace('_', '-')}"
     for option in ctx.command.params:
         if isinstance(option, click.Option) and (option.name == parameter
                                                  or spelled in option.opts):
-            given = ctx.get_parameter_source(option.name) is ParameterSource.COMMANDLINE
-            return max(option.opts, key=len) if given else None
+            return option
     return None
+
+
+def flag_for(ctx: click.Context, parameter: str) -> str | None:
+    """The command-line flag of an API parameter (``"t_max"`` -> ``--t-max``), if the
+    command has it and the value was given on the command line (else None: the value
+    came from the scenario or a default, and the message keeps the parameter's name)."""
+    option = _option_of(ctx, parameter)
+    if option is None or ctx.get_parameter_source(option.name) is not \
+            ParameterSource.COMMANDLINE:
+        return None
+    return max(option.opts, key=len)
+
+
+def flags_of(ctx: click.Context, parameters: tuple[str, ...]) -> dict[str, str]:
+    """The flags of the parameters a message mentions (``"v0"`` -> ``--v0``), given or
+    not: a message that says what to give names what to type."""
+    options = {name: _option_of(ctx, name) for name in parameters}
+    return {name: max(option.opts, key=len) for name, option in options.items()
+            if option is not None}
 
 
 class HalfpipeCommand(GroupedCommand):
@@ -195,8 +211,8 @@ class HalfpipeCommand(GroupedCommand):
             return super().invoke(ctx)
         except HalfpipeError as exc:
             flag = flag_for(ctx, exc.parameter) if exc.parameter else None
-            if flag is not None:
-                exc.message = exc.named(flag)
+            if flag is not None or exc.mentions:
+                exc.message = exc.renamed(flag, flags_of(ctx, exc.mentions))
             raise
 
 

@@ -48,8 +48,9 @@ OBJECT_OPTIONS = ("ramp", "h", "integrator")
 # --- scenario + keyword overrides -> a merged scenario --------------------------------
 
 
-def _check(section: str, key: str, value: Any, flag: str) -> Any:
-    return validate_value(flag, SCHEMA[section][key], value)
+def _check(section: str, key: str, value: Any, parameter: str) -> Any:
+    """``value`` of the API parameter ``parameter`` checked against ``[section].key``."""
+    return validate_value(parameter, SCHEMA[section][key], value, parameter)
 
 
 def _flag(option: str) -> str:
@@ -66,12 +67,12 @@ def pump_parameters(values: Mapping[str, Any] | Sequence[str] | None) -> dict[st
     for item in values:
         name, sep, text = str(item).partition("=")
         if not sep:
-            raise InputError(f"--pump-param: expected NAME=VALUE, got {item!r}")
+            raise InputError(f"expected NAME=VALUE, got {item!r}", parameter="pump_params")
         try:
             out[name.strip()] = float(text)
         except ValueError:
-            raise InputError(f"--pump-param {name.strip()}: expected a number, got "
-                             f"{text!r}") from None
+            raise InputError(f"expected a number, got {text!r}",
+                             parameter=name.strip()) from None
     return out
 
 
@@ -90,10 +91,10 @@ def _ramp_overrides(options: Mapping[str, Any]) -> dict[str, Any]:
         if value is None:
             continue
         if key == "u_range":
-            value = parse_numbers(value, 2, "--u-range")
+            value = parse_numbers(value, 2, "u_range", "u_range")
         if key == "path":
             value = str(value)
-        out[key] = _check("ramp", key, value, _flag(option))
+        out[key] = _check("ramp", key, value, option)
     return out
 
 
@@ -105,37 +106,38 @@ def _pumping_overrides(base: Scenario, options: Mapping[str, Any]) -> tuple[dict
     h, pump = options.get("h"), options.get("pump")
     params = pump_parameters(options.get("pump_params"))
     if h is not None and pump is not None:
-        raise InputError("give either --h or --pump, not both")
+        raise InputError("give either h or pump, not both", mentions=("h", "pump"))
     new_law = False
     if h is not None:
         if params:
-            raise InputError("--pump-param applies to --pump strategies, not to --h")
-        out["h"] = _check("pumping", "h", h, "--h")
+            raise InputError("applies to pump strategies, not to h", parameter="pump_params",
+                             mentions=("pump", "h"))
+        out["h"] = _check("pumping", "h", h, "h")
         new_law = True
     if pump is not None:
-        out["strategy"] = _check("pumping", "strategy", pump, "--pump")
+        out["strategy"] = _check("pumping", "strategy", pump, "pump")
         new_law = pump != scenario_strategy(base)
     for key, value in params.items():
         if key not in SCHEMA["pumping"]:
             from halfpipe_cli.model.pumping import PARAMETERS
 
             known = sorted({k for p in PARAMETERS.values() for k, _ in p})
-            raise InputError(f"--pump-param: unknown parameter {key!r}; known: "
-                             f"{', '.join(known)}")
-        out[key] = _check("pumping", key, value, f"--pump-param {key}")
+            raise InputError(f"unknown parameter {key!r}; known: {', '.join(known)}",
+                             parameter="pump_params")
+        out[key] = _check("pumping", key, value, key)
     return out, new_law
 
 
 def _model_overrides(options: Mapping[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if options.get("model") is not None:
-        out["name"] = _check("model", "name", options["model"], "--model")
+        out["name"] = _check("model", "name", options["model"], "model")
     if options.get("origin") is not None:
         out["origin"] = _check("model", "origin",
-                               parse_numbers(options["origin"], 2, "--origin"), "--origin")
+                               parse_numbers(options["origin"], 2, "origin", "origin"), "origin")
     for option in MODEL_OPTIONS:
         if options.get(option) is not None:
-            out[option] = _check("model", option, options[option], _flag(option))
+            out[option] = _check("model", option, options[option], option)
     return out
 
 
@@ -152,9 +154,9 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
     value is validated, and errors name the flag."""
     ramp = _ramp_overrides(options)
     pumping, new_law = _pumping_overrides(base, options)
-    rider = {o: _check("rider", o, options[o], _flag(o)) for o in RIDER_OPTIONS
+    rider = {o: _check("rider", o, options[o], o) for o in RIDER_OPTIONS
              if options.get(o) is not None}
-    solver = {o: _check("solver", o, options[o], _flag(o)) for o in SOLVER_OPTIONS
+    solver = {o: _check("solver", o, options[o], o) for o in SOLVER_OPTIONS
               if options.get(o) is not None}
     replace = ()
     if "kind" in ramp and ramp["kind"] != base.get("ramp", "kind", "quarter-pipe"):
@@ -262,8 +264,9 @@ class SolverOptions:
         if name is None:  # another scipy method named: scipy it is
             name = "scipy" if method != defaults.METHOD else defaults.INTEGRATOR
         if check and name == "native" and method != defaults.METHOD:
-            raise InputError(f"--method {method}: the native integrator is DOP853 only (use "
-                             "--integrator scipy for other methods)")
+            raise InputError(f"the native integrator is DOP853 only, not {method!r} (use "
+                             "integrator scipy for other methods)", parameter="method",
+                             mentions=("integrator",))
         return cls(name, method, solver.get("rtol", defaults.RTOL),
                    solver.get("atol", defaults.ATOL),
                    solver.get("max_step", defaults.MAX_STEP), t_max, stated=stated)
@@ -353,9 +356,10 @@ class RideSpec:
 
         snow = self.snow()
         if "paper" in self.model_names and not snow.is_frictionless:
-            raise InputError("the paper model has no friction, drag, incline or speed along "
-                             "the pipe: --friction, --drag-area, --incline and --axial-speed "
-                             "apply to --model exact")
+            raise InputError("the paper model has no snow, drag, slope or speed along the "
+                             "pipe: friction, drag_area, incline and axial_speed apply to "
+                             "the exact model only",
+                             mentions=("friction", "drag_area", "incline", "axial_speed"))
         return tuple(ExactModel(snow) if name == "exact" else self.paper_model()
                      for name in self.model_names)
 
@@ -365,7 +369,8 @@ class RideSpec:
 
     def require_v0(self) -> float:
         if self.v0 is None:
-            raise InputError("the CoM speed at the start is needed: give --v0")
+            raise InputError("the CoM speed at the start is needed: give v0",
+                             mentions=("v0",))
         return self.v0
 
     def replace(self, partial: bool | None = None, **overrides: Any) -> RideSpec:
@@ -414,7 +419,8 @@ def resolve_ride(preset: str | None = None, scenario: str | Path | Scenario | No
         raise InputError(f"unknown option(s) {', '.join(unknown)}")
     base = scenario if isinstance(scenario, Scenario) else resolve(preset, scenario)
     if isinstance(scenario, Scenario) and preset is not None:
-        raise InputError("give either --preset or --scenario, not both")
+        raise InputError("give either preset or scenario, not both",
+                         mentions=("preset", "scenario"))
     given = {k: overrides[k] for k in OBJECT_OPTIONS
              if overrides.get(k) is not None and not isinstance(overrides[k], str)}
     merged = merge(base, {k: v for k, v in overrides.items() if k not in given})
@@ -422,7 +428,7 @@ def resolve_ride(preset: str | None = None, scenario: str | Path | Scenario | No
     pumping = pumping_of(merged, given.get("h"))
     v0 = merged.get("rider", "v0")
     if v0 is None and not partial:
-        raise InputError("the CoM speed at the start is needed: give --v0")
+        raise InputError("the CoM speed at the start is needed: give v0", mentions=("v0",))
     solver = SolverOptions.from_scenario(merged, given.get("integrator"), check=not partial)
     return RideSpec(
         scenario=merged, ramp=ramp, pumping=pumping,

@@ -217,43 +217,56 @@ class OutOfRangeError(InputError):
     """A well-formed number outside [MIN_POSITIVE, MAX_MAGNITUDE] (its message says so)."""
 
 
-def _out_of_range(where: str, value: float, positive: bool = False) -> InputError | None:
+def _error(where: str, detail: str, parameter: str | None = None,
+           kind: type[InputError] = InputError) -> InputError:
+    """``kind`` about ``parameter`` (an API parameter) if given, else ``"WHERE: DETAIL"``
+    (a scenario key)."""
+    if parameter is not None:
+        return kind(detail, parameter=parameter)
+    return kind(f"{where}: {detail}")
+
+
+def _out_of_range(where: str, value: float, positive: bool = False,
+                  parameter: str | None = None) -> InputError | None:
     if abs(value) > MAX_MAGNITUDE or (positive and value < MIN_POSITIVE):
         bounds = (f"between {MIN_POSITIVE:g} and {MAX_MAGNITUDE:g}" if positive
                   else f"at most {MAX_MAGNITUDE:g} in magnitude")
-        return OutOfRangeError(f"{where}: {value!r} is outside the range halfpipe handles "
-                          f"(SI units; a value {bounds})")
+        return _error(where, f"{value!r} is outside the range halfpipe handles "
+                      f"(SI units; a value {bounds})", parameter, OutOfRangeError)
     return None
 
 
-def parse_numbers(value: Any, count: int, what: str) -> tuple[float, ...]:
-    """``count`` finite numbers in range from ``"X,Y,..."`` or a sequence (flags such as
-    ``--origin``, ``--u-range``, ``--expand-at``); InputError naming ``what`` otherwise."""
+def parse_numbers(value: Any, count: int, what: str,
+                  parameter: str | None = None) -> tuple[float, ...]:
+    """``count`` finite numbers in range from ``"X,Y,..."`` or a sequence (parameters
+    such as ``origin``, ``u_range``, ``expand_at``); an InputError about ``parameter``
+    (else naming ``what``) otherwise."""
     if isinstance(value, str):
         try:
             numbers = [float(p) for p in value.split(",")]
         except ValueError:
-            raise InputError(f"{what}: expected {count} comma-separated numbers, got "
-                             f"{value!r}") from None
+            raise _error(what, f"expected {count} comma-separated numbers, got {value!r}",
+                         parameter) from None
     else:
         try:
             numbers = [float(v) for v in value]
         except (TypeError, ValueError):
-            raise InputError(f"{what}: expected {count} finite numbers, got {value!r}"
-                             ) from None
+            raise _error(what, f"expected {count} finite numbers, got {value!r}",
+                         parameter) from None
     if len(numbers) != count or not all(math.isfinite(v) for v in numbers):
-        raise InputError(f"{what}: expected {count} finite numbers, got {value!r}")
+        raise _error(what, f"expected {count} finite numbers, got {value!r}", parameter)
     for number in numbers:
-        if error := _out_of_range(what, number):
+        if error := _out_of_range(what, number, parameter=parameter):
             raise error
     return tuple(numbers)
 
 
-def validate_value(where: str, spec: Field, value: Any) -> Any:
-    """Check one value against its field; return it normalised (floats, tuples)."""
+def validate_value(where: str, spec: Field, value: Any, parameter: str | None = None) -> Any:
+    """Check one value against its field; return it normalised (floats, tuples). Errors
+    are about ``parameter`` (an API parameter) if given, else name ``where``."""
     def fail() -> InputError:
-        return InputError(f"{where}: expected {spec.describe()}, got {value!r} "
-                          f"({type(value).__name__})")
+        return _error(where, f"expected {spec.describe()}, got {value!r} "
+                      f"({type(value).__name__})", parameter)
 
     kind = spec.kind
     if kind == "interval":
@@ -269,7 +282,8 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
         if ((kind == "positive" and value <= 0) or (kind == "nonnegative" and value < 0)
                 or (kind == "fraction" and not 0 < value < 1)):
             raise fail()
-        if kind != "fraction" and (error := _out_of_range(where, value, kind == "positive")):
+        if kind != "fraction" and (error := _out_of_range(where, value, kind == "positive",
+                                                          parameter)):
             raise error
         return value
     if kind == "integer":
@@ -288,8 +302,9 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
         return value
     if kind == "choice":
         if not isinstance(value, str) or value not in spec.choices:
-            raise InputError(f"{where}: expected {spec.describe()}, got {value!r}"
-                             + (suggest(value, spec.choices) if isinstance(value, str) else ""))
+            raise _error(where, f"expected {spec.describe()}, got {value!r}"
+                         + (suggest(value, spec.choices) if isinstance(value, str) else ""),
+                         parameter)
         return value
     if kind in ("point", "numbers"):
         length = 2 if kind == "point" else spec.length
@@ -297,7 +312,7 @@ def validate_value(where: str, spec: Field, value: Any) -> Any:
                 or not all(_is_number(v) and math.isfinite(v) for v in value)):
             raise fail()
         for v in value:
-            if error := _out_of_range(where, float(v)):
+            if error := _out_of_range(where, float(v), parameter=parameter):
                 raise error
         return tuple(float(v) for v in value)
     if kind == "table":
@@ -473,7 +488,8 @@ def _validated_scenario(text: str, source: str) -> Scenario:
 def resolve(preset: str | None = None, scenario_file: str | Path | None = None) -> Scenario:
     """The scenario a verb starts from: a file, a preset, or the default preset."""
     if preset is not None and scenario_file is not None:
-        raise InputError("give either --preset or --scenario, not both")
+        raise InputError("give either preset or scenario, not both",
+                         mentions=("preset", "scenario"))
     if scenario_file is not None:
         return load_file(scenario_file)
     return load_preset(preset or DEFAULT_PRESET)

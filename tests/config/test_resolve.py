@@ -174,7 +174,7 @@ def test_unknown_options_and_missing_speed_are_input_errors(tmp_path):
         resolve_ride(radiuss=3.0)
     scenario = tmp_path / "still.toml"
     scenario.write_text("[ramp]\nradius = 4.0\n")
-    with pytest.raises(InputError, match="give --v0"):
+    with pytest.raises(InputError, match="give v0"):
         resolve_ride(scenario=scenario)
     assert resolve_ride(scenario=scenario, partial=True).v0 is None
 

@@ -83,5 +83,5 @@ def test_non_utf8_and_missing_files(tmp_path):
         load_file(tmp_path / "missing.toml")
     with pytest.raises(InputError, match="unknown preset 'paperr'.*did you mean 'paper'"):
         load_preset("paperr")
-    with pytest.raises(InputError, match="either --preset or --scenario"):
+    with pytest.raises(InputError, match="either preset or scenario"):
         resolve("paper", tmp_path / "x.toml")
