@@ -188,10 +188,19 @@ def flag_for(ctx: click.Context, parameter: str) -> str | None:
     command has it and the value was given on the command line (else None: the value
     came from the scenario or a default, and the message keeps the parameter's name)."""
     option = _option_of(ctx, parameter)
-    if option is None or ctx.get_parameter_source(option.name) is not \
-            ParameterSource.COMMANDLINE:
+    if option is None:
+        return _pump_param_flag(ctx, parameter)
+    if ctx.get_parameter_source(option.name) is not ParameterSource.COMMANDLINE:
         return None
     return max(option.opts, key=len)
+
+
+def _pump_param_flag(ctx: click.Context, parameter: str) -> str | None:
+    """``--pump-param h1`` for a pumping strategy's parameter given as ``h1=VALUE``."""
+    given = ctx.params.get("pump_params") or ()
+    if any(str(item).partition("=")[0].strip() == parameter for item in given):
+        return f"--pump-param {parameter}"
+    return None
 
 
 def flags_of(ctx: click.Context, parameters: tuple[str, ...]) -> dict[str, str]:

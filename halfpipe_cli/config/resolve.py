@@ -265,8 +265,7 @@ class SolverOptions:
             name = "scipy" if method != defaults.METHOD else defaults.INTEGRATOR
         if check and name == "native" and method != defaults.METHOD:
             raise InputError(f"the native integrator is DOP853 only, not {method!r} (use "
-                             "integrator scipy for other methods)", parameter="method",
-                             mentions=("integrator",))
+                             "the scipy integrator for other methods)", parameter="method")
         return cls(name, method, solver.get("rtol", defaults.RTOL),
                    solver.get("atol", defaults.ATOL),
                    solver.get("max_step", defaults.MAX_STEP), t_max, stated=stated)

@@ -129,8 +129,8 @@ class ExactModel:
         angle = self.line_angle
         if angle is not None and (isinstance(angle, bool) or not isinstance(angle, int | float)
                                   or not math.isfinite(angle) or not 0 < angle <= 90):
-            raise InputError(f"--line-angle: expected an angle in (0, 90] degrees, got "
-                             f"{angle!r}")
+            raise InputError(f"expected an angle in (0, 90] degrees, got {angle!r}",
+                             parameter="line_angle")
 
     def to_dict(self) -> dict[str, Any]:
         if self.line_angle is not None:
@@ -160,7 +160,8 @@ class PaperModel:
 
     def __post_init__(self) -> None:
         if len(self.origin) != 2 or not all(math.isfinite(v) for v in self.origin):
-            raise InputError(f"--origin: expected two finite numbers, got {self.origin}")
+            raise InputError(f"expected two finite numbers, got {self.origin}",
+                             parameter="origin")
         object.__setattr__(self, "origin", (float(self.origin[0]), float(self.origin[1])))
         object.__setattr__(self, "curvature", Curvature(self.curvature))
         object.__setattr__(self, "gravity", Gravity(self.gravity))
@@ -214,7 +215,7 @@ class NativeIntegrator:
                       if ride.ramp.kind == "spline" else "")
             raise InputError(f"the native integrator handles ramps of at most {limit} "
                              f"segments; this one has {ride.nsegments}{pieces} (use "
-                             "--integrator scipy)")
+                             "the scipy integrator)")
         return _run_native(ride, self, t_max, contact)
 
 
@@ -713,8 +714,8 @@ class _ScipyRide:
             place = ride.place(fault.t, fault.y, segment)
             raise SolverError(f"scipy {options.method} took more than {RECORD_CAPACITY} steps "
                               f"(reached {place.describe()}); no result "
-                              "was produced: raise the tolerances or --max-step, or lower "
-                              "--t-max", place=place) from None
+                              "was produced: raise the tolerances or max_step, or lower "
+                              "t_max", place=place, mentions=("max_step", "t_max")) from None
         _pad_solution(solution)
         self.statistics["nfev"] += int(solution.nfev)
         self.statistics["nsteps"] += len(solution.t) - 1

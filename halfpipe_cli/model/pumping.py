@@ -76,7 +76,8 @@ class Pumping:
             raise InputError(f"unknown pumping strategy {name!r}; choose one of "
                              f"{', '.join(s.value for s in PARAMETERS)}") from None
         if strategy is Strategy.EXPRESSION:
-            raise InputError("the 'expression' strategy needs a formula: use --h EXPR")
+            raise InputError("the 'expression' strategy needs a formula: give h",
+                             mentions=("h",))
         values = dict(values or {})
         parameters = tuple((key, float(values.get(key, default)))
                            for key, default in PARAMETERS[strategy])

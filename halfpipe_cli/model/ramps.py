@@ -1244,7 +1244,8 @@ def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
     from halfpipe_cli.report.io import output_text
 
     if not (math.isfinite(spacing) and spacing > 0):
-        raise InputError(f"--spacing: expected a positive length (m), got {spacing!r}")
+        raise InputError(f"expected a positive length (m), got {spacing!r}",
+                         parameter="spacing")
     u, breaks = _survey_parameters(ramp, spacing)
     points = ramp.evaluate(np.array(u))
     with output_text(path, newline="", what=what) as handle:
@@ -1292,8 +1293,8 @@ def _survey_parameters(ramp: Ramp, spacing: float) -> tuple[list[float], set[int
     refined = [(k > 0, k < last) for k in range(len(counts))]  # a junction at start, end
     total = sum(counts) - last + 2 * last * BREAK_REFINE_INTERVALS * (BREAK_REFINE_SPLIT - 1)
     if total > MAX_SURVEY_POINTS:
-        raise InputError(f"--spacing {spacing:g}: {total} points for a {ramp.length:.4g} m "
-                         f"ramp; at most {MAX_SURVEY_POINTS}")
+        raise InputError(f"{spacing:g} m gives {total} points for a {ramp.length:.4g} m "
+                         f"ramp; at most {MAX_SURVEY_POINTS}", parameter="spacing")
     u = [ramp.u_start]
     breaks = set()
     start = arc(ramp.u_start)
@@ -1509,19 +1510,19 @@ def _ramp_from_section(section: dict[str, Any], source: str,
         values = superpipe_dimensions() if kind == "superpipe" else {}
         values.update({k: v for k, v in section.items() if k in ("radius", "flat", "vert")})
         if "radius" not in values:
-            raise InputError(f"{source}: a quarter pipe needs radius (--radius)")
+            raise InputError(f"{source}: a quarter pipe needs radius", mentions=("radius",))
         return QuarterPipe(values["radius"], values.get("flat", 0.0), values.get("vert", 0.0),
                            section.get("blend", 0.0), name=kind)
     if kind == "curve":
         missing = [k for k in ("x", "y", "u_range") if k not in section]
         if missing:
-            flags = ", ".join("--" + k.replace("_", "-") for k in missing)
-            raise InputError(f"{source}: a curve ramp needs {', '.join(missing)} ({flags})")
+            raise InputError(f"{source}: a curve ramp needs {', '.join(missing)}",
+                             mentions=tuple(missing))
         what = tuple(f"--{k.replace('_', '-')}" if f"ramp.{k}" in overridden
                      else f"{source}.{k}" for k in ("x", "y", "u_range"))
         return CurveRamp(section["x"], section["y"], tuple(section["u_range"]), what=what)
     if "path" not in section:
-        raise InputError(f"{source}: a csv ramp needs path (--path FILE)")
+        raise InputError(f"{source}: a csv ramp needs path", mentions=("path",))
     names = tuple(f"{source}.{key}" if key in section and f"ramp.{key}" not in overridden
                   else f"--{key.replace('_', '-')}" for key in ("path", "units", "ramp_name"))
     return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0), names[0],

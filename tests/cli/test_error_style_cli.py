@@ -123,3 +123,56 @@ def test_a_syntax_error_names_the_column_where_the_formula_breaks(formula, colum
     err = result.stderr.decode()
     assert err.startswith(PREFIX + "--h: syntax error"), err
     assert err.rstrip().endswith(f"at column {column}"), err
+
+
+def test_a_refusal_names_parameters_in_the_api_and_flags_in_the_cli(tmp_path):
+    from halfpipe_cli.config.resolve import resolve_ride
+
+    with pytest.raises(InputError) as raised:
+        resolve_ride(h="0.9", pump="none")
+    assert raised.value.message == "give either h or pump, not both"
+    assert raised.value.mentions == ("h", "pump")
+    result = run_cli("simulate", "--h", "0.9", "--pump", "none")
+    assert result.returncode == 2
+    assert result.stderr.decode().startswith(PREFIX + "give either --h or --pump, not both")
+
+    scenario = tmp_path / "still.toml"
+    scenario.write_text("[ramp]\nradius = 4.0\n")
+    with pytest.raises(InputError, match="give v0$"):
+        resolve_ride(scenario=scenario)
+    err = run_cli("simulate", "--scenario", str(scenario)).stderr.decode()
+    assert err.startswith(PREFIX + "the CoM speed at the start is needed: give --v0"), err
+
+
+def test_a_parameter_at_fault_is_named_in_the_api_and_by_its_flag_in_the_cli():
+    from halfpipe_cli.config.resolve import resolve_ride
+    from halfpipe_cli.model.ramps import QuarterPipe, write_points_csv
+
+    with pytest.raises(InputError) as raised:
+        write_points_csv("unused.csv", QuarterPipe(3.5), -1.0)
+    assert raised.value.parameter == "spacing"
+    assert raised.value.message.startswith("spacing: expected a positive length")
+    with pytest.raises(InputError) as raised:
+        resolve_ride(method="RK45", integrator="native")
+    assert raised.value.parameter == "method"
+    assert raised.value.message.startswith("method: the native integrator is DOP853 only")
+    err = run_cli("simulate", "--method", "RK45", "--integrator", "native").stderr.decode()
+    assert err.startswith(PREFIX + "--method: the native integrator is DOP853 only"), err
+
+
+def test_only_a_whole_mentioned_name_becomes_a_flag():
+    error = InputError("give h, not h1, pumping.h or h=0.5", mentions=("h",))
+    assert error.renamed(None, {"h": "--h"}) == "give --h, not h1, pumping.h or h=0.5"
+    assert error.renamed(None, {}) == error.message
+    assert InputError("x", parameter="v0").renamed("--v0", {}) == "--v0: x"
+    assert InputError("x", parameter="v0").renamed(None, {}) == "v0: x"
+
+
+def test_a_pumping_parameter_is_named_as_the_api_names_it_and_as_pump_param_in_the_cli():
+    from halfpipe_cli.config.resolve import resolve_ride
+
+    with pytest.raises(InputError) as raised:
+        resolve_ride(pump="stand-up", pump_params={"h1": -1.0})
+    assert raised.value.parameter == "h1" and raised.value.message.startswith("h1: expected")
+    err = run_cli("simulate", "--pump", "stand-up", "--pump-param", "h1=-1").stderr.decode()
+    assert err.startswith(PREFIX + "--pump-param h1: expected"), err
