@@ -40,6 +40,14 @@ class Place:
         return {"t": self.t, "s": self.s, "x": self.x, "y": self.y}
 
 
+class Parameter(str):
+    """A label that is an API parameter's name (``Parameter("h")``), not free text such
+    as a scenario key (``"[pumping].h"``): errors about it carry it as their
+    :attr:`~HalfpipeError.parameter`, which the CLI spells as its flag."""
+
+    __slots__ = ()
+
+
 class HalfpipeError(Exception):
     """Base class of every error halfpipe reports to its user.
 

@@ -40,7 +40,7 @@ from fractions import Fraction
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Union
 
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter
 
 if TYPE_CHECKING:
     import numpy
@@ -258,6 +258,14 @@ def _canonical(node: _Node) -> str:
 # Public API
 
 
+def _fail(what: str, detail: str, separator: str = ": ") -> InputError:
+    """The error about the formula called ``what``: about the parameter if ``what`` is a
+    :class:`~halfpipe_cli.errors.Parameter`, else ``"WHAT: DETAIL"``."""
+    if isinstance(what, Parameter):
+        return InputError(detail, parameter=str(what))
+    return InputError(f"{what}{separator}{detail}")
+
+
 def symbol(name: str) -> sympy.Symbol:
     """Return the SymPy symbol halfpipe uses for the variable ``name``.
 
@@ -350,12 +358,12 @@ class Expression:
         try:
             expression = _build_sympy(self._root, sympy)
         except RecursionError:  # pragma: no cover - MAX_NODES keeps trees far shallower
-            raise InputError(f"{self.what}: is too complex for SymPy") from None
+            raise _fail(self.what, "is too complex for SymPy") from None
         undefined = (sympy.nan, sympy.zoo, sympy.oo, -sympy.oo)
         if expression.has(*undefined):
-            raise InputError(f"{self.what}: is undefined (infinite or NaN) in exact arithmetic")
+            raise _fail(self.what, "is undefined (infinite or NaN) in exact arithmetic")
         if expression.has(sympy.I):
-            raise InputError(f"{self.what}: is not real-valued")
+            raise _fail(self.what, "is not real-valued")
         return expression
 
     def evaluate(self, **values: float | numpy.ndarray) -> numpy.ndarray:
@@ -384,13 +392,13 @@ class Expression:
 
         unknown = [name for name in values if name not in self.variables]
         if unknown:
-            raise InputError(
-                f"{self.what}: no variable named {unknown[0]!r}; "
+            raise _fail(
+                self.what, f"no variable named {unknown[0]!r}; "
                 f"allowed variables: {_list_or_none(self.variables)}"
             )
         missing = [name for name in self.used if name not in values]
         if missing:
-            raise InputError(f"{self.what}: needs a value for variable {missing[0]!r}")
+            raise _fail(self.what, f"needs a value for variable {missing[0]!r}")
         arrays = {
             name: _as_float_array(self.what, name, value, np) for name, value in values.items()
         }
@@ -400,7 +408,7 @@ class Expression:
                 result = _evaluate_numpy(self._root, arrays, np)
                 return np.array(np.broadcast_to(np.asarray(result, dtype=float), shape))
         except ValueError as error:
-            raise InputError(f"{self.what}: values of different shapes: {error}") from None
+            raise _fail(self.what, f"values of different shapes: {error}") from None
 
     def check_finite_on(self, **arrays: float | numpy.ndarray) -> None:
         """Check that the formula is finite on sample values; see :func:`check_finite_on`."""
@@ -436,7 +444,8 @@ def check_finite_on(expression: Expression, **arrays: float | numpy.ndarray) -> 
             sample = np.broadcast_to(np.asarray(arrays[name], dtype=float), result.shape)[index]
             where.append(f"{name} = {float(sample)!r}")
     at = f" at {', '.join(where)}" if where else ""
-    raise InputError(f"{expression.what} is not finite{at} (value: {float(result[index])!r})")
+    raise _fail(expression.what, f"is not finite{at} (value: {float(result[index])!r})",
+                separator=" ")
 
 
 def parse_expression(
@@ -465,7 +474,7 @@ def parse_expression(
         For every problem, with a message ``"<what>: <problem> at column <n>; ..."``.
     """
     try:
-        key = (text, tuple(variables), what)
+        key = (text, tuple(variables), what, isinstance(what, Parameter))
         found = _PARSED.get(key)
     except TypeError:  # unhashable input: parsed (and refused) below
         key, found = None, None
@@ -497,17 +506,17 @@ def _list_or_none(names: Sequence[str]) -> str:
 
 def _check_variables(variables: object, what: str) -> tuple[str, ...]:
     if isinstance(variables, (str, bytes)) or not isinstance(variables, Sequence):
-        raise InputError(f"{what}: the variables must be a sequence of names, got {variables!r}")
+        raise _fail(what, f"the variables must be a sequence of names, got {variables!r}")
     names = tuple(variables)
     for name in names:
         if not isinstance(name, str) or not name.isascii() or not name.isidentifier():
-            raise InputError(f"{what}: invalid variable name {name!r}")
+            raise _fail(what, f"invalid variable name {name!r}")
         if keyword.iskeyword(name) or name.startswith("__"):
-            raise InputError(f"{what}: invalid variable name {name!r}")
+            raise _fail(what, f"invalid variable name {name!r}")
         if name in FUNCTIONS or name in CONSTANTS:
-            raise InputError(f"{what}: variable name {name!r} clashes with a function or constant")
+            raise _fail(what, f"variable name {name!r} clashes with a function or constant")
     if len(set(names)) != len(names):
-        raise InputError(f"{what}: duplicate variable names in {names!r}")
+        raise _fail(what, f"duplicate variable names in {names!r}")
     return names
 
 
@@ -538,12 +547,12 @@ def _check_text(text: object, what: str) -> _Source:
         try:
             text = bytes(text).decode("utf-8")
         except UnicodeDecodeError as error:
-            raise InputError(
-                f"{what}: is not valid UTF-8 (byte 0x{text[error.start]:02x} at "
+            raise _fail(
+                what, f"is not valid UTF-8 (byte 0x{text[error.start]:02x} at "
                 f"position {error.start + 1})"
             ) from None
     if not isinstance(text, str):
-        raise InputError(f"{what}: expected the formula as text, got {type(text).__name__}")
+        raise _fail(what, f"expected the formula as text, got {type(text).__name__}")
     stripped = text.strip()
     lead = text[: len(text) - len(text.lstrip())]
     source = _Source(
@@ -553,10 +562,10 @@ def _check_text(text: object, what: str) -> _Source:
         multiline="\n" in stripped,
     )
     if not stripped:
-        raise InputError(f"{what}: is empty; expected a formula such as '0.5 + 0.1*y'")
+        raise _fail(what, "is empty; expected a formula such as '0.5 + 0.1*y'")
     if len(stripped) > MAX_TEXT_LENGTH:
-        raise InputError(
-            f"{what}: is too long ({len(stripped)} characters; at most {MAX_TEXT_LENGTH})"
+        raise _fail(
+            what, f"is too long ({len(stripped)} characters; at most {MAX_TEXT_LENGTH})"
         )
     for index, character in enumerate(stripped):
         if " " <= character <= "~" or character in "\t\n\r":
@@ -564,17 +573,17 @@ def _check_text(text: object, what: str) -> _Source:
         at = source.where_index(index)
         code = ord(character)
         if character == "\x00":
-            raise InputError(f"{what}: NUL character at {at}")
+            raise _fail(what, f"NUL character at {at}")
         if 0xDC80 <= code <= 0xDCFF:  # how Python decodes undecodable bytes (surrogateescape)
-            raise InputError(f"{what}: is not valid UTF-8 (byte 0x{code - 0xDC00:02x} at {at})")
+            raise _fail(what, f"is not valid UTF-8 (byte 0x{code - 0xDC00:02x} at {at})")
         if 0xD800 <= code <= 0xDFFF:
-            raise InputError(f"{what}: is not valid UTF-8 (lone surrogate U+{code:04X} at {at})")
+            raise _fail(what, f"is not valid UTF-8 (lone surrogate U+{code:04X} at {at})")
         if code < 0x20 or 0x7F <= code < 0xA0:
-            raise InputError(f"{what}: control character U+{code:04X} at {at}")
+            raise _fail(what, f"control character U+{code:04X} at {at}")
         hint = _CHARACTER_HINTS.get(character)
         advice = f" (did you mean {hint!r}?)" if hint else ""
-        raise InputError(
-            f"{what}: character {character!r} (U+{code:04X}) at {at} is not allowed; "
+        raise _fail(
+            what, f"character {character!r} (U+{code:04X}) at {at} is not allowed; "
             f"formulas are plain ASCII{advice}"
         )
     return source
@@ -608,7 +617,7 @@ class _Validator:
         if node is not None and hasattr(node, "col_offset"):
             line, column = node.lineno, node.col_offset
         at = f" at {self.source.where(line or 1, column)}" if column is not None else ""
-        return InputError(f"{self.what}: {problem}{at}{advice}")
+        return _fail(self.what, f"{problem}{at}{advice}")
 
     def names_advice(self) -> str:
         return (
@@ -994,10 +1003,10 @@ def _as_float_array(what: str, name: str, value: object, np: ModuleType) -> nump
     try:
         array = np.asarray(value)
     except (TypeError, ValueError) as error:  # e.g. ragged nested lists
-        raise InputError(f"{what}: the value of {name!r} is not an array: {error}") from None
+        raise _fail(what, f"the value of {name!r} is not an array: {error}") from None
     if array.dtype.kind not in "iuf":
-        raise InputError(
-            f"{what}: the value of {name!r} must be real numbers, got {array.dtype} data"
+        raise _fail(
+            what, f"the value of {name!r} must be real numbers, got {array.dtype} data"
         )
     return array.astype(float, copy=False)
 

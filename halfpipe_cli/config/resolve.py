@@ -26,7 +26,7 @@ from typing import Any
 
 import halfpipe_cli.defaults as defaults
 from halfpipe_cli.config.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter
 
 __all__ = ["RideSpec", "SolverOptions", "merge", "paper_model", "resolve_ride",
            "section_origin"]
@@ -200,7 +200,7 @@ def pumping_of(scenario: Scenario, given: Any = None):
         return given
     section = scenario.section("pumping")
     if "pumping.h" in scenario.overridden:
-        return Pumping.from_expression(section["h"], "--h")
+        return Pumping.from_expression(section["h"], Parameter("h"))
     if not section:
         return Pumping.named(defaults.PUMPING)
     return Pumping.from_scenario(section, scenario.source)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter
 from halfpipe_cli.native.build import NativeFunction, load_model, user_function
 
 OUTPUTS = ("h", "h_y", "h_yy", "h_yyy", "h_yyyy", "h_s", "h_ss", "h_ys")
@@ -86,7 +86,7 @@ class Pumping:
         return pumping
 
     @classmethod
-    def from_expression(cls, text: str, what: str = "--h") -> Pumping:
+    def from_expression(cls, text: str, what: str = Parameter("h")) -> Pumping:
         """A user formula in ``y`` (feet height, m) and ``s`` (arc length, m)."""
         from halfpipe_cli.config.expr import parse_expression
 

@@ -176,3 +176,17 @@ def test_a_pumping_parameter_is_named_as_the_api_names_it_and_as_pump_param_in_t
     assert raised.value.parameter == "h1" and raised.value.message.startswith("h1: expected")
     err = run_cli("simulate", "--pump", "stand-up", "--pump-param", "h1=-1").stderr.decode()
     assert err.startswith(PREFIX + "--pump-param h1: expected"), err
+
+
+def test_a_bad_formula_names_h_in_the_api_and_a_scenario_key_by_its_key():
+    from halfpipe_cli.config.expr import parse_expression
+    from halfpipe_cli.model.pumping import Pumping
+
+    with pytest.raises(InputError) as raised:
+        Pumping.from_expression("0.5 + ")
+    assert raised.value.parameter == "h"
+    assert raised.value.message.startswith("h: syntax error"), raised.value.message
+    with pytest.raises(InputError) as raised:
+        parse_expression("0.5 + ", ("y",), what="[pumping].h")
+    assert raised.value.parameter is None
+    assert raised.value.message.startswith("[pumping].h: syntax error")
