@@ -127,14 +127,16 @@ def ensure_generated(out: str | Path | None = None, force: bool = False) -> Gene
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"--out: cannot create {directory}: {exc.strerror or exc}") from None
+        raise InputError(f"cannot create {directory}: {exc.strerror or exc}",
+                         parameter="out") from None
     from codegen import model
 
     files = model.build()
     try:
         changed = model.write(directory, files)
     except OSError as exc:
-        raise InputError(f"--out: cannot write {directory}: {exc.strerror or exc}") from None
+        raise InputError(f"cannot write {directory}: {exc.strerror or exc}",
+                         parameter="out") from None
     return Generation(str(directory), True, tuple(changed), time.perf_counter() - start, stamp)
 
 
@@ -156,8 +158,9 @@ def baseline_expansion_point(scenario: Scenario, pumping: Pumping) -> tuple[floa
     radius = scenario.get("ramp", "radius")
     v0 = scenario.get("rider", "v0")
     if radius is None or v0 is None:
-        raise InputError("no expansion point: give --expand-at X1,...,X6 (the scenario has "
-                         "no transition radius and v0 to build the default from)")
+        raise InputError("no expansion point: give expand_at X1,...,X6 (the scenario has "
+                         "no transition radius and v0 to build the default from)",
+                         mentions=("expand_at",))
     h0 = float(pumping.height_derivatives(0.0)[0])
     if not 0 < h0 < radius:
         raise InputError(f"the CoM height at the start, h = {h0:g} m, must be between 0 "
@@ -210,7 +213,8 @@ def derive(
     if pumping.depends_on_arc_length:
         raise InputError("the torque functional takes h as a function of the feet height "
                          "y only; this expression uses s", parameter="h")
-    point = None if expand_at is None else parse_numbers(expand_at, 6, "--expand-at")
+    point = None if expand_at is None else parse_numbers(expand_at, 6, "expand_at",
+                                                         "expand_at")
     generation = ensure_generated(out, force)
     model = load_model(Path(generation.directory) if out is not None else None)
     if point is None:
@@ -240,7 +244,8 @@ def _derive_spec(spec: RideSpec | None, preset: str | None, scenario: str | Path
         return resolve_ride(preset if preset or scenario else defaults.DERIVE_PRESET,
                             scenario, partial=True, **options)
     if preset is not None or scenario is not None:
-        raise InputError("give either a ride specification or --preset/--scenario, not both")
+        raise InputError("give either a ride specification or preset/scenario, not both",
+                         mentions=("preset", "scenario"))
     return spec.replace(**options)
 
 

@@ -629,7 +629,7 @@ def ride(ramp: Ramp, pumping: Pumping, model: Model | str = "exact", *, v0: floa
     native = NativeRide(ramp, pumping, model, g=g, mass=mass, v0=v0)
     if isinstance(model, PaperModel) and (
             problem := origin_at_the_start(ramp, pumping, model.origin)):
-        raise InputError(problem)
+        raise InputError(problem, parameter="origin")
     raw, obs, integrator, missed, again = _integrate(native, integrator, t_max, contact)
     used = {
         "ramp": ramp.to_dict(),
@@ -742,7 +742,7 @@ def _model_object(model: Model | str, ramp: Ramp) -> Model:
         return ExactModel()
     if model == "paper":
         return paper_model(ramp)
-    raise InputError(f"--model: expected 'exact' or 'paper', got {model!r}")
+    raise InputError(f"expected 'exact' or 'paper', got {model!r}", parameter="model")
 
 
 def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], model: Model,
@@ -1072,7 +1072,7 @@ def origin_at_the_start(ramp: Ramp, pumping: Pumping, origin: Sequence[float]) -
     if math.dist(com, origin) <= 1e-9 * max(1.0, math.hypot(*com)):
         return (f"the torque origin O = ({origin[0]:g}, {origin[1]:g}) m is the CoM's start "
                 "point, where the paper's lever R = P - O vanishes; choose another origin "
-                "(--origin or [model].origin)")
+                "([model].origin in a scenario)")
     return None
 
 
@@ -1188,7 +1188,8 @@ def _specification(spec: RideSpec | None, preset: str | None, scenario: str | Pa
     if spec is None:
         return resolve_ride(preset, scenario, **options)
     if preset is not None or scenario is not None:
-        raise InputError("give either a ride specification or --preset/--scenario, not both")
+        raise InputError("give either a ride specification or preset/scenario, not both",
+                         mentions=("preset", "scenario"))
     return spec.replace(partial=False, **options)
 
 
