@@ -206,7 +206,7 @@ class Pipe:
     def build(cls, wall: Ramp, flat_width: float | None) -> Pipe:
         if not isinstance(wall, QuarterPipe):
             raise InputError(f"a run needs walls of kind quarter-pipe or superpipe, not "
-                             f"{wall.kind!r} (--ramp)")
+                             f"{wall.kind!r}", parameter="ramp")
         width = 2 * wall.flat if flat_width is None else float(flat_width)
         if not (math.isfinite(width) and width >= 0):
             raise InputError(f"expected a finite width >= 0 (m), got {flat_width!r}",
@@ -492,9 +492,9 @@ def parse_hits(text: str | int | None) -> int | None:
     try:
         value = int(str(text).strip(), 10)
     except ValueError:
-        raise InputError(f"--hits: expected {SCHEMA['run']['hits'].describe()}, got "
-                         f"{text!r}") from None
-    return validate_value("--hits", SCHEMA["run"]["hits"], value)
+        raise InputError(f"expected {SCHEMA['run']['hits'].describe()}, got {text!r}",
+                         parameter="hits") from None
+    return validate_value("hits", SCHEMA["run"]["hits"], value, "hits")
 
 
 def run_options(scenario: Any, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -517,7 +517,8 @@ def carve_angle(own: Mapping[str, Any], v0: float, axial_speed: float) -> float 
     angle = own.get("line_angle")
     if line == "free":
         if angle is not None:
-            raise InputError("--line-angle applies to --line carve")
+            raise InputError("applies to line carve", parameter="line_angle",
+                             mentions=("line",))
         return None
     if angle is None:
         angle = math.degrees(math.atan2(v0, axial_speed))
@@ -564,7 +565,8 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
     else:
         spec = spec.replace(partial=False, **ride_options)
     if spec.model != "exact":
-        raise InputError(f"a run rides the exact model only, not {spec.model!r} (--model)")
+        raise InputError(f"a run rides the exact model only, not {spec.model!r}",
+                         parameter="model")
     own = run_options(spec.scenario, {"flat_width": flat_width, "length": length,
                                       "hits": hits, "line": line, "line_angle": line_angle})
     angle = carve_angle(own, spec.require_v0(), spec.axial_speed)

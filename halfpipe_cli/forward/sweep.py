@@ -286,7 +286,8 @@ def make_plan(base: Scenario, rides: Rides, *, model: str | None = None,
     data = spec.scenario.to_dict()
     model_name = spec.model
     if model_name not in ("exact", "paper"):
-        raise InputError(f"--model {model_name}: a sweep rides one model, exact or paper")
+        raise InputError(f"a sweep rides one model, exact or paper, not {model_name!r}",
+                         parameter="model")
     contact_value = spec.contact
     # Sweeps always ride the native DOP853; [solver].integrator/method apply to simulate.
     kind = base.get("ramp", "kind", "quarter-pipe")
@@ -313,7 +314,8 @@ def make_plan(base: Scenario, rides: Rides, *, model: str | None = None,
     how = base.get("sweep", "ride_method", RIDE_METHODS[0]) if ride_method is None \
         else ride_method
     if how not in RIDE_METHODS:
-        raise InputError(f"--ride-method {how!r}: choose one of {', '.join(RIDE_METHODS)}")
+        raise InputError(f"{how!r}: choose one of {', '.join(RIDE_METHODS)}",
+                         parameter="ride_method")
     plan = SweepPlan(data, base.source, rides, model_name, contact_value,
                      (float(solver.rtol), float(solver.atol), float(solver.max_step)),
                      float(solver.t_max), how)
@@ -370,7 +372,8 @@ class _Prepared:
             snow = dataclasses.replace(spec.snow(), **{k: overrides[k] for k in snow_names})
             if plan.model == "paper" and not snow.is_frictionless:
                 raise InputError("the paper model has no friction, drag, incline or speed "
-                                 "along the pipe: sweep them with --model exact")
+                                 "along the pipe: sweep them with the exact model",
+                                 parameter="model")
             model = (spec.paper_model(ramp, how="[model].origin") if plan.model == "paper"
                      else ExactModel(snow))
             g = overrides.get("g", g_base)
@@ -600,7 +603,7 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
 
     if scheduler is None:
         workers = default_workers() if workers is None else workers
-        workers = validate_value("--workers", SCHEMA["sweep"]["workers"], workers)
+        workers = validate_value("workers", SCHEMA["sweep"]["workers"], workers, "workers")
     if progress is not None:
         progress(0, n)
 
@@ -656,8 +659,8 @@ def _run_dask(plan: SweepPlan, parts: list[tuple[int, int]], scheduler: Any, don
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise InputError("--scheduler needs dask.distributed: pip install 'halfpipe[dask]'"
-                         ) from None
+        raise InputError("needs dask.distributed: pip install 'halfpipe[dask]'",
+                         parameter="scheduler") from None
     own = not isinstance(scheduler, Client)
     if own:
         try:
@@ -665,8 +668,8 @@ def _run_dask(plan: SweepPlan, parts: list[tuple[int, int]], scheduler: Any, don
             # default; DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT=5s to shorten it).
             client = Client(str(scheduler))
         except (OSError, TimeoutError, ValueError) as exc:
-            raise InputError(f"--scheduler {scheduler}: cannot connect to the Dask scheduler "
-                             f"({exc})") from None
+            raise InputError(f"cannot connect to the Dask scheduler at {scheduler} ({exc})",
+                             parameter="scheduler") from None
     else:
         client = scheduler
     try:
@@ -735,7 +738,8 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
         One row per ride, in input order, whatever ran it.
     """
     if spec is not None and (preset is not None or scenario is not None):
-        raise InputError("give either a ride specification or --preset/--scenario, not both")
+        raise InputError("give either a ride specification or preset/scenario, not both",
+                         mentions=("preset", "scenario"))
     base = spec.scenario if spec is not None else resolve(preset, scenario)
     snow = {"friction": friction, "drag_area": drag_area, "air_density": air_density,
             "incline": incline, "axial_speed": axial_speed}
@@ -748,12 +752,14 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
         grid_axes = settings.get("grid")
         rides = settings.get("rides")
         if grid_axes is None and rides is None:
-            raise InputError("nothing to sweep: give --grid NAME=START:STOP:COUNT or --rides "
-                             "FILE (or a [sweep] section with grid or rides)")
+            raise InputError("nothing to sweep: give grid_axes NAME=START:STOP:COUNT or rides "
+                             "FILE (or [sweep].grid or [sweep].rides in the scenario)",
+                             mentions=("grid_axes", "rides"))
         if grid_axes is not None and rides is not None:
             raise InputError(f"{base.source}: [sweep] gives both grid and rides; choose one")
     if grid_axes is not None and rides is not None:
-        raise InputError("give either --grid or --rides, not both")
+        raise InputError("give either grid_axes or rides, not both",
+                         mentions=("grid_axes", "rides"))
     if rides is not None:
         what = (f"{base.source}: [sweep].rides" if rides is settings.get("rides")
                 else "--rides")
@@ -767,7 +773,7 @@ def sweep(spec: RideSpec | None = None, *, preset: str | None = None,
         if isinstance(grid_axes, str):
             grid_axes = [grid_axes]
         if not grid_axes:
-            raise InputError("--grid: no axes")
+            raise InputError("no axes", parameter="grid_axes")
         table = grid([parse_axis(a) for a in grid_axes])
     if workers is None:
         workers = settings.get("workers")
