@@ -61,24 +61,26 @@ def parse_tradeoff(text: str) -> tuple[str, np.ndarray]:
     """``NAME=LO:HI:N`` -> (name, N increasing values from LO to HI); InputError else."""
     match = _RANGE.match(text or "")
     if match is None:
-        raise InputError(f"--tradeoff: expected NAME=LO:HI:N (e.g. max-load=4:7:7), got "
-                         f"{text!r}")
+        raise InputError(f"expected NAME=LO:HI:N (e.g. max-load=4:7:7), got {text!r}",
+                         parameter="tradeoff")
     name, low, high, count = match.groups()
     if name not in TRADEOFFS:
-        raise InputError(f"--tradeoff: unknown trade-off {name!r} (known: "
-                         f"{', '.join(sorted(TRADEOFFS))})")
+        raise InputError(f"unknown trade-off {name!r} (known: "
+                         f"{', '.join(sorted(TRADEOFFS))})", parameter="tradeoff")
     try:
         low_value, high_value, points = float(low), float(high), int(count)
     except ValueError:
-        raise InputError(f"--tradeoff {name}: LO and HI must be numbers and N a whole "
-                         f"number, got {low!r}, {high!r}, {count!r}") from None
+        raise InputError(f"{name}: LO and HI must be numbers and N a whole "
+                         f"number, got {low!r}, {high!r}, {count!r}",
+                         parameter="tradeoff") from None
     if not (math.isfinite(low_value) and math.isfinite(high_value) and low_value > 0):
-        raise InputError(f"--tradeoff {name}: LO and HI must be finite and > 0")
+        raise InputError(f"{name}: LO and HI must be finite and > 0", parameter="tradeoff")
     if not high_value > low_value:
-        raise InputError(f"--tradeoff {name}: the range {low_value:g}:{high_value:g} is empty "
-                         "or decreasing (need LO < HI)")
+        raise InputError(f"{name}: the range {low_value:g}:{high_value:g} is empty "
+                         "or decreasing (need LO < HI)", parameter="tradeoff")
     if not 2 <= points <= MAX_POINTS:
-        raise InputError(f"--tradeoff {name}: N must be 2 to {MAX_POINTS}, got {points}")
+        raise InputError(f"{name}: N must be 2 to {MAX_POINTS}, got {points}",
+                         parameter="tradeoff")
     return name, np.linspace(low_value, high_value, points)
 
 
@@ -189,10 +191,11 @@ def tradeoff(text: str, **options: Any) -> Tradeoff:
     name, values = parse_tradeoff(text)
     option = _OPTION[name]
     if options.get(option) is not None:
-        raise InputError(f"--{option.replace('_', '-')}: not with --tradeoff {name} (the "
-                         "front sets it)")
+        raise InputError(f"not with tradeoff {name} (the front sets it)", parameter=option,
+                         mentions=("tradeoff",))
     if options.get("method") not in (None, "direct"):
-        raise InputError("--tradeoff: only for --method direct")
+        raise InputError("only for method direct", parameter="tradeoff",
+                         mentions=("method",))
     progress = options.pop("progress", None)
     base = resolve(options.pop("preset", None), options.pop("scenario", None))
     merged = merge(base, {k: v for k, v in options.items() if v is not None})
