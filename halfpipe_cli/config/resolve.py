@@ -355,10 +355,8 @@ class RideSpec:
 
         snow = self.snow()
         if "paper" in self.model_names and not snow.is_frictionless:
-            raise InputError("the paper model has no snow, drag, slope or speed along the "
-                             "pipe: friction, drag_area, incline and axial_speed apply to "
-                             "the exact model only",
-                             mentions=("friction", "drag_area", "incline", "axial_speed"))
+            raise InputError("the paper model has no friction, drag, incline or speed along "
+                             "the pipe: they apply to the exact model only")
         return tuple(ExactModel(snow) if name == "exact" else self.paper_model()
                      for name in self.model_names)
 
