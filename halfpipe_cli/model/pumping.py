@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter
 from halfpipe_cli.native.build import NativeFunction, load_model, user_function
 
 OUTPUTS = ("h", "h_y", "h_yy", "h_yyy", "h_yyyy", "h_s", "h_ss", "h_ys")
@@ -76,7 +76,8 @@ class Pumping:
             raise InputError(f"unknown pumping strategy {name!r}; choose one of "
                              f"{', '.join(s.value for s in PARAMETERS)}") from None
         if strategy is Strategy.EXPRESSION:
-            raise InputError("the 'expression' strategy needs a formula: use --h EXPR")
+            raise InputError("the 'expression' strategy needs a formula: give h",
+                             mentions=("h",))
         values = dict(values or {})
         parameters = tuple((key, float(values.get(key, default)))
                            for key, default in PARAMETERS[strategy])
@@ -85,7 +86,7 @@ class Pumping:
         return pumping
 
     @classmethod
-    def from_expression(cls, text: str, what: str = "--h") -> Pumping:
+    def from_expression(cls, text: str, what: str = Parameter("h")) -> Pumping:
         """A user formula in ``y`` (feet height, m) and ``s`` (arc length, m)."""
         from halfpipe_cli.config.expr import parse_expression
 
