@@ -355,8 +355,11 @@ class RideSpec:
 
         snow = self.snow()
         if "paper" in self.model_names and not snow.is_frictionless:
-            raise InputError("the paper model has no friction, drag, incline or speed along "
-                             "the pipe: they apply to the exact model only")
+            given = tuple(name for name in ("friction", "drag_area", "incline", "axial_speed")
+                          if getattr(snow, name) != 0)
+            raise InputError("the paper model is frictionless, drag-free and level (no speed "
+                             f"along the pipe); the exact model takes {', '.join(given)}",
+                             parameter="model", mentions=given)
         return tuple(ExactModel(snow) if name == "exact" else self.paper_model()
                      for name in self.model_names)
 

@@ -355,7 +355,7 @@ def test_random_scenarios_give_a_result_or_a_clear_error(verb, case):
 #: expansion point from; a start height outside (0, R); an expansion point with zero feet
 #: velocity (tau is singular there) or where h is not finite.
 VALID_BUT_REFUSED = {
-    "simulate": {2: ("pumping: ", "torque origin O = ", "the paper model has no friction"),
+    "simulate": {2: ("pumping: ", "torque origin O = ", "the paper model is frictionless"),
                  1: ("no result was produced",)},
     "derive": {2: ("takes h as a function of the feet height y only",
                    "no expansion point: give --expand-at",
