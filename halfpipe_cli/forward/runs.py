@@ -16,6 +16,9 @@ incline, the speed along the pipe):
    (:func:`descent_ramp`), crouched at the climb law's height on the flat (the descent
    law, physics.md §6: h changes freely in the air, where λ = 0).
 
+The climb's and the descent's rides are prepared once and restarted hit after hit
+(:mod:`halfpipe_cli.forward.run_rides`); the pipe's walls are built once per shape.
+
 The run ends at the pipe's end (``length`` along the axis), after ``hits`` hits, at a
 stall on a climb (the rider turns back below the lip) or at a loss of contact below the
 lip. Results are plain data: :class:`RunResult` ``to_dict()`` is the JSON; figures live
@@ -25,6 +28,7 @@ in :mod:`halfpipe_cli.report.run_plots`.
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -35,6 +39,7 @@ import numpy as np
 
 from halfpipe_cli.errors import InputError, SolverError
 from halfpipe_cli.forward.ride import ExactModel, Outcome, Snow
+from halfpipe_cli.forward.run_rides import PhaseRide, PhaseRider, flight_start
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import CurvatureRamp, QuarterPipe, Ramp
 
@@ -86,6 +91,8 @@ class Hit:
                 "max_normal_load_g": self.max_normal_load_g, "work": dict(self.work)}
 
 
+#: The phases of a run's trajectory rows.
+PHASES = ("climb", "flight", "descent")
 #: CSV columns of a run's trajectory, with units (``phase``: climb, flight or descent).
 CSV_COLUMNS = (("t", "s"), ("hit", ""), ("phase", ""), ("x", "m"), ("y", "m"), ("z", "m"),
                ("vx", "m/s"), ("vy", "m/s"), ("vz", "m/s"), ("speed", "m/s"),
@@ -211,16 +218,23 @@ class Pipe:
         if not (math.isfinite(width) and width >= 0):
             raise InputError(f"expected a finite width >= 0 (m), got {flat_width!r}",
                              parameter="flat_width")
-        climb = QuarterPipe(wall.radius, width / 2, wall.vert, wall.blend, name=wall.kind)
-        lip = climb.lip()
-        return cls(climb, descent_ramp(climb), float(lip.x[0]), float(lip.y[0]),
-                   float(lip.theta[0]))
+        return _pipe(wall.kind, wall.radius, wall.vert, wall.blend, width)
 
     def to_dict(self) -> dict[str, Any]:
         wall = self.climb
         return {"kind": wall.kind, "radius": wall.radius, "vert": wall.vert,
                 "blend": wall.blend, "flat_width": 2 * wall.flat,
                 "width_lip_to_lip": 2 * self.lip_x, "lip_height": self.lip_y}
+
+
+@functools.lru_cache(maxsize=32)
+def _pipe(kind: str, radius: float, vert: float, blend: float, width: float) -> Pipe:
+    """The pipe of these walls, built once: its ramps are immutable, and building the
+    descent's reversed pieces costs more than a hit's rides."""
+    climb = QuarterPipe(radius, width / 2, vert, blend, name=kind)
+    lip = climb.lip()
+    return Pipe(climb, descent_ramp(climb), float(lip.x[0]), float(lip.y[0]),
+                float(lip.theta[0]))
 
 
 # --- the run ----------------------------------------------------------------------------
@@ -250,17 +264,18 @@ class _Pieces:
         name: [] for name in ("t", "hit", "phase", "x", "y", "z", "vx", "vy", "vz",
                               "normal_load_g", "h")})
 
-    def add(self, **values: np.ndarray) -> None:
+    def add(self, **values: Any) -> None:
         count = len(values["t"])
+        values["phase"] = PHASES.index(values["phase"])
         for name, column in self.columns.items():
             value = values[name]
-            column.append(np.full(count, value, dtype=object if name == "phase" else float)
-                          if np.ndim(value) == 0 else np.asarray(value))
+            column.append(np.full(count, value, dtype=float) if np.ndim(value) == 0
+                          else np.asarray(value, dtype=float))
 
     def build(self) -> RunTrajectory:
         joined = {name: (np.concatenate(parts) if parts else np.array([]))
                   for name, parts in self.columns.items()}
-        joined["phase"] = joined["phase"].astype(str)
+        joined["phase"] = np.array(PHASES)[joined["phase"].astype(int)]
         joined["hit"] = joined["hit"].astype(int)
         return RunTrajectory(**joined)
 
@@ -295,80 +310,62 @@ class _Run:
         self.pieces = _Pieces()
         self.hits: list[Hit] = []
         self.warnings: list[str] = []
-        self.descent_pumping = Pumping.named("none", {"h_const": self._crouch()})
         self.load_since_exit = 0.0
         self.end: dict[str, Any] = {}
-        self._native: dict[int, Any] = {}
-
-    def _native_ride(self, ramp: Ramp, pumping: Pumping):
-        """The ``hp_ride`` of a ramp (the climb or the descent) for the C calls outside a
-        ride (the flight, the start's |P_σ|): the run's snow, line and constants."""
-        from halfpipe_cli.forward.ride import NativeRide
-
-        if id(ramp) not in self._native:
-            s = self.settings
-            self._native[id(ramp)] = NativeRide(ramp, pumping, ExactModel(s.snow, s.line_angle),
-                                                g=s.g, mass=s.mass, v0=1.0)
-        return self._native[id(ramp)]
+        s = settings
+        constants = {"g": s.g, "mass": s.mass, "integrator": s.integrator, "t_max": s.t_max,
+                     "contact": s.contact}
+        self.climb = PhaseRider(pipe.climb, s.pumping, s.snow, s.line_angle, **constants)
+        descent_pumping = Pumping.named("none", {"h_const": self._crouch()})
+        self.descent = PhaseRider(pipe.descent, descent_pumping, s.snow, s.line_angle,
+                                  **constants)
 
     def _crouch(self) -> float:
         """The descent law's height: the climb law's on the flat at the centre line."""
         return float(self.settings.pumping.evaluate(0.0, 0.0)[0, 0])
 
-    def _ride(self, ramp: Ramp, pumping: Pumping, v0: float, axial: float, check: bool):
-        from halfpipe_cli.forward.simulation import ride
+    def _ride(self, rider: PhaseRider, v0: float, axial: float, check: bool) -> PhaseRide:
+        if self.settings.line_angle is not None:
+            v0, axial = self._onto_line(rider, v0, axial)
+        return rider.ride(v0, axial, check)
 
-        s = self.settings
-        if s.line_angle is not None:
-            v0, axial = self._onto_line(ramp, pumping, v0, axial)
-        snow = Snow(s.snow.friction, s.snow.drag_area, s.snow.air_density, s.snow.incline,
-                    axial)
-        return ride(ramp, pumping, ExactModel(snow, s.line_angle), v0=v0, mass=s.mass,
-                    g=s.g, integrator=s.integrator, contact=s.contact, t_max=s.t_max,
-                    check=check)
-
-    def _onto_line(self, ramp: Ramp, pumping: Pumping, v0: float,
-                   axial: float) -> tuple[float, float]:
+    def _onto_line(self, rider: PhaseRider, v0: float, axial: float) -> tuple[float, float]:
         """A carved line's start of a phase: the CoM's speed kept, its velocity turned onto
         the line, z' = σ' cos α / sin α (the edge turns it; no energy changes). Returns
         the CoM's speed across the pipe and its speed along it."""
         s = self.settings
-        per_rate = 1.0 / float(self._native_ride(ramp, pumping).initial_state()[2])  # |P_σ|
+        per_rate = rider.per_rate()
         alpha = math.radians(s.line_angle)
         cot = math.cos(alpha) / math.sin(alpha)
         rate = math.sqrt((v0 * v0 + axial * axial) / (per_rate**2 + cot**2))
         return per_rate * rate, rate * cot
 
-    def _record_ride(self, result, hit: int, phase: str, sign: float, descent: bool) -> None:
-        tr = result.trajectory
+    def _record_ride(self, tr: PhaseRide, hit: int, phase: str, sign: float,
+                     descent: bool) -> None:
         x = sign * (self.pipe.lip_x - tr.com_x) if descent else sign * tr.com_x
         vx = -sign * tr.com_vx if descent else sign * tr.com_vx
         self.pieces.add(t=self.books.t + tr.t, hit=hit, phase=phase, x=x, y=tr.com_y,
                         z=self.books.z + tr.z, vx=vx, vy=tr.com_vy, vz=tr.axial_speed,
-                        normal_load_g=tr.normal_force / (self.settings.mass * self.settings.g),
-                        h=tr.h)
-        work = result.work
-        b = self.books
-        b.pumping += work.pumping
-        b.friction += work.friction
-        b.drag += work.drag
+                        normal_load_g=tr.normal_force_per_mass / self.settings.g, h=tr.h)
+        mass, b = self.settings.mass, self.books
+        b.pumping += mass * float(tr.y_end[3])
+        b.friction += mass * float(tr.y_end[6])
+        b.drag += mass * float(tr.y_end[7])
         b.t += float(tr.t[-1])
         b.z += float(tr.z[-1])
-        self.load_since_exit = max(self.load_since_exit, result.max_normal_load_g)
+        self.load_since_exit = max(self.load_since_exit, tr.max_normal_load_g)
 
-    def _ended(self, result, hit: int, phase: str) -> str | None:
+    def _ended(self, tr: PhaseRide, hit: int, phase: str) -> str | None:
         """The run's outcome if this ride ended it (a stall, a loss of contact, the time
         limit), with where; None if it went on to the end of its ramp."""
-        outcome = result.outcome
-        if outcome is Outcome.LIP:
+        if tr.outcome is Outcome.LIP:
             return None
-        tr = result.trajectory
         where = {"hit": hit, "phase": phase, "time": self.books.t, "z": self.books.z,
                  "feet_height": float(tr.feet_y[-1]), "s": float(tr.s[-1])}
-        if outcome is Outcome.LEFT and result.left_ramp is not None:
-            where["s"] = result.left_ramp.s
+        if tr.outcome is Outcome.LEFT and tr.left_s is not None:
+            where["s"] = tr.left_s
         self.end = where
-        return outcome.value
+        return tr.outcome.value
 
     def run(self) -> str:
         s = self.settings
@@ -376,7 +373,7 @@ class _Run:
         limit = s.hits if s.hits is not None else MAX_HITS
         for k in range(1, limit + 1):
             sign = 1.0 if k % 2 else -1.0
-            climb = self._ride(self.pipe.climb, s.pumping, v, w, check=k <= 1)
+            climb = self._ride(self.climb, v, w, check=k <= 1)
             self._record_ride(climb, k, "climb", sign, descent=False)
             if (ended := self._ended(climb, k, "climb")) is not None:
                 return ended
@@ -393,16 +390,14 @@ class _Run:
                             "z": self.books.z}
                 return "hits"
             v, w = self._landing(state)
-            descent = self._ride(self.pipe.descent, self.descent_pumping, v, w,
-                                 check=k <= 1)
+            descent = self._ride(self.descent, v, w, check=k <= 1)
             self._record_ride(descent, k + 1, "descent", sign, descent=True)
             if (ended := self._ended(descent, k + 1, "descent")) is not None:
                 return ended
             if self.books.z > s.length:
                 return self._past_end(k + 1)
-            end = descent.trajectory
-            v = float(math.hypot(end.com_vx[-1], end.com_vy[-1]))
-            w = float(end.axial_speed[-1])
+            v = float(math.hypot(descent.com_vx[-1], descent.com_vy[-1]))
+            w = float(descent.axial_speed[-1])
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _past_end(self, hit: int) -> str:
@@ -418,12 +413,12 @@ class _Run:
                     "z": self.settings.length}
         return "end-of-pipe"
 
-    def _flight(self, climb, k: int, sign: float) -> np.ndarray:
+    def _flight(self, climb: PhaseRide, k: int, sign: float) -> np.ndarray:
         """Fly from the climb's lip exit; book the hit; return the landing state (x, y, z
         relative to the exit's z, vx, vy, vz in the climb's frame, drag work per mass)."""
         s, lib, ffi = self.settings, self.model.lib, self.model.ffi
-        native = self._native_ride(self.pipe.climb, s.pumping)
-        end_state = _end_state(climb)
+        native = self.climb.native
+        end_state = flight_start(climb)
         out = np.empty(int(lib.HP_FLIGHT_LANDING_NOUT))
         times = np.empty(FLIGHT_SAMPLES)
         path = np.empty((FLIGHT_SAMPLES, 7))
@@ -433,7 +428,7 @@ class _Run:
             ffi.from_buffer("double[]", times), ffi.from_buffer("double[]", path))
         if status != 0:
             raise SolverError(f"the flight of hit {k} failed (integrator status {status})")
-        exit_row = climb.trajectory
+        exit_row = climb
         vx, vy, vz = (float(exit_row.com_vx[-1]), float(exit_row.com_vy[-1]),
                       float(exit_row.axial_speed[-1]))
         z_exit = self.books.z
@@ -463,17 +458,6 @@ class _Run:
             [float(state[3]), float(state[4]), self.pipe.lip_theta])
         self.books.landing += self.settings.mass * float(loss)
         return -float(along), float(state[5])
-
-
-def _end_state(result) -> np.ndarray:
-    """The 8-value ride state at the end of a ride (ride.h), from its trajectory."""
-    tr = result.trajectory
-    state = np.zeros(8)
-    state[0] = state[1] = float(tr.s[-1])
-    state[2] = float(tr.ds_dt[-1])
-    state[4] = float(tr.z[-1])
-    state[5] = float(tr.axial_speed[-1])
-    return state
 
 
 # --- the entry point --------------------------------------------------------------------
