@@ -24,6 +24,7 @@ _LAZY = {
     "RideProblem": "forward.batch", "RideBatch": "forward.batch",
     "sweep": "forward.sweep",
     "run": "forward.runs", "RunResult": "forward.runs",
+    "sweep_runs": "forward.run_sweep",
     "optimise": "design.optimisation", "Optimisation": "design.optimisation",
     "resolve_ride": "config.resolve", "RideSpec": "config.resolve",
     "Pumping": "model.pumping",
@@ -50,6 +51,8 @@ def _defining_module(module: str | None, name: str) -> Any:
         from halfpipe_cli.forward import sweep as loaded
     elif module == "forward.runs":
         from halfpipe_cli.forward import runs as loaded
+    elif module == "forward.run_sweep":
+        from halfpipe_cli.forward import run_sweep as loaded
     elif module == "design.optimisation":
         from halfpipe_cli.design import optimisation as loaded
     elif module == "config.resolve":

@@ -469,6 +469,17 @@ def run_verb(preset, scenario_file, ramp, radius, vert, blend, flat_width, v0, m
                                         plot_run))
 
 
+def _refuse_with_runs(**given: Any) -> None:
+    """``sweep --run`` rides whole runs one after another in this process, on a grid: the
+    ride sweep's list of rides, model, contact and ways of running do not apply."""
+    from halfpipe_cli.errors import InputError
+
+    named = [name for name, value in given.items() if value is not None]
+    if named:
+        flags = ", ".join("--" + name.replace("_", "-") for name in named)
+        raise InputError(f"{flags}: not options of a sweep of runs (--run)")
+
+
 @cli.command()
 @click.option("--preset", help="Preset to start from (default: default).")
 @click.option("--scenario", "scenario_file", type=click.Path(dir_okay=False),
@@ -506,13 +517,21 @@ def run_verb(preset, scenario_file, ramp, radius, vert, blend, flat_width, v0, m
               help="Write the table as CSV (default: to stdout).")
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the table as JSON.")
 @click.option("--quiet", is_flag=True, help="No progress bar and no summary.")
+@click.option("--run", "whole_runs", is_flag=True,
+              help="Sweep whole runs (halfpipe run; default preset superpipe-run): one row "
+                   "per run with each hit's air_height_k and air_time_k. Grid axes may also "
+                   "be the run's flat_width, line_angle, length and hits.")
 def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, atol, t_max,
           workers, ride_method, pump, pump_params, friction, drag_area, air_density, incline,
-          axial_speed, scheduler, csv_target, json_target, quiet) -> None:
+          axial_speed, scheduler, csv_target, json_target, quiet, whole_runs) -> None:
     """Ride many scenarios: a grid or a list in, one row per ride out (CSV/JSON)."""
     from halfpipe_cli.config.scenario import resolve
     from halfpipe_cli.forward.sweep import sweep as run
 
+    if whole_runs:
+        _refuse_with_runs(rides=rides_file, model=model, contact=contact, workers=workers,
+                          ride_method=ride_method, scheduler=scheduler)
+        preset = preset or (None if scenario_file else "superpipe-run")
     base = resolve(preset, scenario_file)
     targets = output_targets(base, csv=csv_target, json=json_target)
     if targets["csv"][1] is None and targets["json"][1] is None:
@@ -530,14 +549,23 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
             state["bar"].__enter__()
         state["bar"].update(count)
 
+    snow = {"friction": friction, "drag_area": drag_area, "air_density": air_density,
+            "incline": incline, "axial_speed": axial_speed}
     try:
-        result = run(preset=preset, scenario=scenario_file,
-                     grid_axes=list(grid_axes) or None, rides=rides_file, model=model,
-                     contact=contact, rtol=rtol, atol=atol, t_max=t_max, pump=pump,
-                     pump_params=list(pump_params) or None, workers=workers,
-                     friction=friction, drag_area=drag_area, air_density=air_density,
-                     incline=incline, axial_speed=axial_speed, ride_method=ride_method,
-                     scheduler=scheduler, progress=None if quiet else progress)
+        if whole_runs:
+            from halfpipe_cli.forward.run_sweep import sweep_runs
+
+            result = sweep_runs(preset=preset, scenario=scenario_file,
+                                grid_axes=list(grid_axes) or None, rtol=rtol, atol=atol,
+                                t_max=t_max, pump=pump, pump_params=list(pump_params) or None,
+                                progress=None if quiet else progress, **snow)
+        else:
+            result = run(preset=preset, scenario=scenario_file,
+                         grid_axes=list(grid_axes) or None, rides=rides_file, model=model,
+                         contact=contact, rtol=rtol, atol=atol, t_max=t_max, pump=pump,
+                         pump_params=list(pump_params) or None, workers=workers,
+                         ride_method=ride_method, scheduler=scheduler,
+                         progress=None if quiet else progress, **snow)
     finally:
         if "bar" in state:
             state["bar"].__exit__(None, None, None)

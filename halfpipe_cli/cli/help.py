@@ -39,7 +39,7 @@ GROUPS = {
                     "model"),
     **dict.fromkeys(("integrator", "method", "rtol", "atol", "max_step", "t_max",
                      "workers", "scheduler", "ride_method"), "solver"),
-    **dict.fromkeys(("grid_axes", "rides_file"), "sweep"),
+    **dict.fromkeys(("grid_axes", "rides_file", "whole_runs"), "sweep"),
     **dict.fromkeys(("friction", "drag_area", "air_density", "incline", "axial_speed"),
                     "snow"),
     **dict.fromkeys(("json_target", "csv_target", "ramp_csv_target", "spacing", "plot_target",
