@@ -183,6 +183,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
                       "axis", choices=("free", "carve")),
         "line_angle": Field("interval", "the carved line's angle to the pipe's axis, "
                             "degrees (default: the start's heading)", limits=(0.0, 90.0)),
+        "start": Field("choice", "centre: on the flat's centre line heading for the right "
+                       "wall, v0 across the pipe; drop-in: at the left wall's lip heading "
+                       "down it, v0 down the wall", choices=("centre", "drop-in")),
     },
     "outputs": {"json": Field("text"), "csv": Field("text"), "plot": Field("text")},
     "sweep": {

@@ -89,19 +89,21 @@ class PhaseRider:
         self.native = NativeRide(ramp, pumping, ExactModel(snow, line_angle), g=g,
                                  mass=mass, v0=1.0)
         self.lean = isinstance(integrator, NativeIntegrator)
+        self.checked = False
 
     def per_rate(self) -> float:
         """|P_σ| at the start: the CoM's speed across the pipe per unit σ' (the start's
         σ' is v0/|P_σ|)."""
         return float(self.native.struct.v0) / float(self.native.initial_state()[2])
 
-    def ride(self, v0: float, axial: float, check: bool) -> PhaseRide:
-        """The phase from CoM speed ``v0`` across the pipe and ``axial`` along it
-        (``check``: check 0 < h < 1/κ along the ramp first)."""
-        if check:
+    def ride(self, v0: float, axial: float) -> PhaseRide:
+        """The phase from CoM speed ``v0`` across the pipe and ``axial`` along it (the
+        first checks 0 < h < 1/κ along the ramp before riding)."""
+        if not self.checked:
             from halfpipe_cli.forward.simulation import check_pumping
 
             check_pumping(self.ramp, self.pumping, self.contact)
+            self.checked = True
         if self.lean and v0 > 0 and math.isfinite(v0) and math.isfinite(axial):
             found = self._lean_ride(v0, axial)
             if found is not None:

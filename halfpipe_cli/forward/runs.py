@@ -2,7 +2,9 @@
 
 The pipe is two mirrored walls of one quarter-pipe cross-section (``quarter-pipe`` or
 ``superpipe``) either side of a flat of ``flat_width``; its axis falls at the incline.
-The rider starts on the flat's centre line heading for the right wall. Each hit is four
+The rider starts on the flat's centre line heading for the right wall, or (a drop-in,
+``start="drop-in"``) at the left wall's lip heading down it, which is that wall's descent
+(phase 4 below) before the first hit. Each hit is four
 phases, every one ridden with the exact model of physics.md §5 (friction, drag, the
 incline, the speed along the pipe):
 
@@ -52,6 +54,8 @@ MAX_HITS = 200
 FLIGHT_SAMPLES = 41
 #: The lines a rider can take (``--line``).
 LINES = ("free", "carve")
+#: Where a run can start (``--start``).
+STARTS = ("centre", "drop-in")
 
 
 # --- results --------------------------------------------------------------------------
@@ -296,6 +300,9 @@ class RunSettings:
     hits: int | None
     #: The carved line's angle to the axis (degrees; physics.md §6), None: the free line.
     line_angle: float | None = None
+    #: Where the run starts (:data:`STARTS`): ``centre``, on the flat's centre line heading
+    #: for the right wall, or ``drop-in``, at the left wall's lip heading down it.
+    start: str = "centre"
 
 
 class _Run:
@@ -319,15 +326,18 @@ class _Run:
         descent_pumping = Pumping.named("none", {"h_const": self._crouch()})
         self.descent = PhaseRider(pipe.descent, descent_pumping, s.snow, s.line_angle,
                                   **constants)
+        #: The CoM at the start in the pipe's frame: on the centre line, or at the left
+        #: wall's lip for a drop-in (set by its descent).
+        self.start_position = (0.0, self._crouch(), 0.0)
 
     def _crouch(self) -> float:
         """The descent law's height: the climb law's on the flat at the centre line."""
         return float(self.settings.pumping.evaluate(0.0, 0.0)[0, 0])
 
-    def _ride(self, rider: PhaseRider, v0: float, axial: float, check: bool) -> PhaseRide:
+    def _ride(self, rider: PhaseRider, v0: float, axial: float) -> PhaseRide:
         if self.settings.line_angle is not None:
             v0, axial = self._onto_line(rider, v0, axial)
-        return rider.ride(v0, axial, check)
+        return rider.ride(v0, axial)
 
     def _onto_line(self, rider: PhaseRider, v0: float, axial: float) -> tuple[float, float]:
         """A carved line's start of a phase: the CoM's speed kept, its velocity turned onto
@@ -370,10 +380,14 @@ class _Run:
     def run(self) -> str:
         s = self.settings
         v, w = s.v0, s.snow.axial_speed
+        if s.start == "drop-in":  # down the left wall to the centre line first
+            ended, v, w = self._descend(1, -1.0, v, w, first=True)
+            if ended is not None:
+                return ended
         limit = s.hits if s.hits is not None else MAX_HITS
         for k in range(1, limit + 1):
             sign = 1.0 if k % 2 else -1.0
-            climb = self._ride(self.climb, v, w, check=k <= 1)
+            climb = self._ride(self.climb, v, w)
             self._record_ride(climb, k, "climb", sign, descent=False)
             if (ended := self._ended(climb, k, "climb")) is not None:
                 return ended
@@ -389,16 +403,28 @@ class _Run:
                 self.end = {"hit": k, "phase": "flight", "time": self.books.t,
                             "z": self.books.z}
                 return "hits"
-            v, w = self._landing(state)
-            descent = self._ride(self.descent, v, w, check=k <= 1)
-            self._record_ride(descent, k + 1, "descent", sign, descent=True)
-            if (ended := self._ended(descent, k + 1, "descent")) is not None:
+            ended, v, w = self._descend(k + 1, sign, *self._landing(state))
+            if ended is not None:
                 return ended
-            if self.books.z > s.length:
-                return self._past_end(k + 1)
-            v = float(math.hypot(descent.com_vx[-1], descent.com_vy[-1]))
-            w = float(descent.axial_speed[-1])
         raise AssertionError("unreachable")  # pragma: no cover
+
+    def _descend(self, hit: int, sign: float, v: float, w: float,
+                 first: bool = False) -> tuple[str | None, float, float]:
+        """Ride down the wall of ``sign`` from its lip with CoM speed ``v`` down the wall
+        and ``w`` along the pipe, to the centre line (leading to ``hit``; ``first``: the
+        drop-in that starts the run): the run's outcome if that ended it (else None), and
+        the CoM's speeds across and along the pipe there."""
+        descent = self._ride(self.descent, v, w)
+        if first:
+            self.start_position = (sign * (self.pipe.lip_x - float(descent.com_x[0])),
+                                   float(descent.com_y[0]), 0.0)
+        self._record_ride(descent, hit, "descent", sign, descent=True)
+        if (ended := self._ended(descent, hit, "descent")) is not None:
+            return ended, v, w
+        if self.books.z > self.settings.length:
+            return self._past_end(hit), v, w
+        return (None, float(math.hypot(descent.com_vx[-1], descent.com_vy[-1])),
+                float(descent.axial_speed[-1]))
 
     def _past_end(self, hit: int) -> str:
         """The rider passed the pipe's end: the run ends there (its hits before it)."""
@@ -463,7 +489,7 @@ class _Run:
 # --- the entry point --------------------------------------------------------------------
 
 #: Keyword options of :func:`run` that are its own ([run] keys), beside the ride's.
-RUN_OPTIONS = ("flat_width", "length", "hits", "line", "line_angle")
+RUN_OPTIONS = ("flat_width", "length", "hits", "line", "line_angle", "start")
 
 
 def parse_hits(text: str | int | None) -> int | None:
@@ -495,8 +521,10 @@ def run_options(scenario: Any, options: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def carve_angle(own: Mapping[str, Any], v0: float, axial_speed: float) -> float | None:
-    """The carved line's angle to the axis (degrees): ``line_angle``, else the start's
-    heading atan2(v0, w0); None on the free line (where ``line_angle`` is refused)."""
+    """The carved line's angle to the axis (degrees): ``line_angle``, else the heading
+    atan2(v0, w0) of the start on the centre line (``v0``: the CoM's speed across the
+    pipe there; see :func:`drop_in_speed` for a drop-in); None on the free line (where
+    ``line_angle`` is refused)."""
     line = own.get("line", "free")
     angle = own.get("line_angle")
     if line == "free":
@@ -510,6 +538,15 @@ def carve_angle(own: Mapping[str, Any], v0: float, axial_speed: float) -> float 
     return float(angle)
 
 
+def drop_in_speed(pipe: Pipe, settings_v0: float, crouch: float, g: float,
+                  incline: float) -> float:
+    """A drop-in's CoM speed across the pipe on the centre line without friction or drag,
+    for its default line angle: √(v0² + 2 g cos β (y_lip − h)), the CoM falling from the
+    lip's height to the crouch's height ``h`` above the flat (energy, physics.md §6)."""
+    drop = pipe.lip_y - crouch
+    return math.sqrt(settings_v0**2 + 2 * g * math.cos(math.radians(incline)) * max(drop, 0.0))
+
+
 def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | None = None,
         ramp: str | None = None, radius: float | None = None, vert: float | None = None,
         blend: float | None = None, flat_width: float | None = None,
@@ -519,7 +556,7 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
         friction: float | None = None, drag_area: float | None = None,
         air_density: float | None = None, incline: float | None = None,
         length: float | None = None, hits: int | None = None, line: str | None = None,
-        line_angle: float | None = None,
+        line_angle: float | None = None, start: str | None = None,
         integrator: str | None = None, method: str | None = None,
         rtol: float | None = None, atol: float | None = None,
         max_step: float | None = None, t_max: float | None = None) -> RunResult:
@@ -533,7 +570,10 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
     ``length`` (m along the axis; default 150) and ``hits`` (stop after this many),
     ``line`` (``free``: the snow exerts the normal force and friction only; ``carve``:
     the board also holds the feet's velocity at ``line_angle`` degrees to the axis,
-    default the start's heading, physics.md §6).
+    default the start's heading, physics.md §6) and ``start`` (``centre``: ``v0`` across
+    the pipe on the centre line; ``drop-in``: ``v0`` down the left wall from its lip, the
+    default line angle then the heading on the centre line that the drop's energy gives,
+    :func:`drop_in_speed`).
     Returns a :class:`RunResult`; its ``to_dict()`` is the JSON of ``halfpipe run``.
     """
     from halfpipe_cli.config.resolve import resolve_ride
@@ -552,30 +592,38 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
         raise InputError(f"a run rides the exact model only, not {spec.model!r}",
                          parameter="model")
     own = run_options(spec.scenario, {"flat_width": flat_width, "length": length,
-                                      "hits": hits, "line": line, "line_angle": line_angle})
-    angle = carve_angle(own, spec.require_v0(), spec.axial_speed)
+                                      "hits": hits, "line": line, "line_angle": line_angle,
+                                      "start": start})
     pipe = Pipe.build(spec.ramp, own.get("flat_width"))
+    start_kind = own.get("start", STARTS[0])
+    across = spec.require_v0() if start_kind == "centre" else drop_in_speed(
+        pipe, spec.require_v0(), float(spec.pumping.evaluate(0.0, 0.0)[0, 0]), spec.g,
+        spec.snow().incline)
+    angle = carve_angle(own, across, spec.axial_speed)
     settings = RunSettings(
         pumping=spec.pumping, snow=spec.snow(), v0=spec.require_v0(), mass=spec.mass,
         g=spec.g, integrator=spec.integrator(), t_max=spec.solver.t_max,
         contact=spec.contact, length=own.get("length", DEFAULT_LENGTH),
-        hits=own.get("hits"), line_angle=angle)
-    parameters = {"source": spec.scenario.source, "overridden": list(spec.scenario.overridden),
-                  "pipe": pipe.to_dict(), "rider": {"mass": spec.mass, "v0": spec.v0,
-                                                    "axial_speed": spec.axial_speed},
-                  "pumping": {"climb": spec.pumping.to_dict(),
-                              "descent": "crouched at the climb law's height on the flat "
-                                         "(constant h), set in the air after each landing"},
-                  "model": {**ExactModel(spec.snow(), angle).to_dict(),
-                            "snow": spec.snow().to_dict(), "g": spec.g,
-                            "contact": spec.contact, "line": own.get("line", "free"),
-                            "line_angle": angle,
-                            "landing": "the impulse along the wall's normal stops the CoM's "
-                                       "velocity across the wall (physics.md 6)"},
-                  "run": {"length": settings.length, "hits": settings.hits,
-                          "flat_width": 2 * pipe.climb.flat},
-                  "solver": spec.solver.to_dict()}
-    return ride_run(pipe, settings, parameters)
+        hits=own.get("hits"), line_angle=angle, start=start_kind)
+    return ride_run(pipe, settings, _parameters(spec, pipe, settings, own.get("line", "free")))
+
+
+def _parameters(spec: Any, pipe: Pipe, settings: RunSettings, line: str) -> dict[str, Any]:
+    """The ``parameters`` of a run's JSON: everything that produced it."""
+    return {"source": spec.scenario.source, "overridden": list(spec.scenario.overridden),
+            "pipe": pipe.to_dict(), "rider": {"mass": spec.mass, "v0": spec.v0,
+                                              "axial_speed": spec.axial_speed},
+            "pumping": {"climb": spec.pumping.to_dict(),
+                        "descent": "crouched at the climb law's height on the flat "
+                                   "(constant h), set in the air after each landing"},
+            "model": {**ExactModel(spec.snow(), settings.line_angle).to_dict(),
+                      "snow": spec.snow().to_dict(), "g": spec.g, "contact": spec.contact,
+                      "line": line, "line_angle": settings.line_angle,
+                      "landing": "the impulse along the wall's normal stops the CoM's "
+                                 "velocity across the wall (physics.md 6)"},
+            "run": {"length": settings.length, "hits": settings.hits,
+                    "flat_width": 2 * pipe.climb.flat, "start": settings.start},
+            "solver": spec.solver.to_dict()}
 
 
 def ride_run(pipe: Pipe, settings: RunSettings, parameters: Mapping[str, Any]) -> RunResult:
@@ -587,10 +635,9 @@ def ride_run(pipe: Pipe, settings: RunSettings, parameters: Mapping[str, Any]) -
         keep = trajectory.z <= settings.length
         trajectory = RunTrajectory(**{name: getattr(trajectory, name)[keep]
                                       for name in RunTrajectory.__dataclass_fields__})
-    h0 = float(settings.pumping.evaluate(0.0, 0.0)[0, 0])
     return RunResult(
         start_speed=math.hypot(settings.v0, settings.snow.axial_speed),
-        start_position=(0.0, h0, 0.0), hits=tuple(runner.hits), outcome=outcome,
+        start_position=runner.start_position, hits=tuple(runner.hits), outcome=outcome,
         total_time=runner.books.t, distance_along_pipe=runner.books.z,
         end=runner.end, parameters=parameters, trajectory=trajectory,
         warnings_list=tuple(runner.warnings))
