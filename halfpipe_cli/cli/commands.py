@@ -438,6 +438,9 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--start", "start", type=click.Choice(["centre", "drop-in"]),
               help="centre (default): on the flat's centre line, --v0 across the pipe; "
                    "drop-in: at the left wall's lip, --v0 down the wall (e.g. --v0 0.5).")
+@click.option("--speed-check/--no-speed-check", "speed_check", default=None,
+              help="At each centre line after the first climb's start, skid back to the "
+                   "speed the rider had there (booked as speed_check work).")
 @SOLVER_OPTIONS
 @click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
 @click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
@@ -446,8 +449,8 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
 @click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
 def run_verb(preset, scenario_file, ramp, radius, vert, blend, flat_width, v0, mass, g,
              friction, drag_area, air_density, incline, axial_speed, h, pump, pump_params,
-             length, hits, line, line_angle, start, integrator, method, rtol, atol, max_step,
-             t_max, json_target, csv_target, plot_target, quiet) -> None:
+             length, hits, line, line_angle, start, speed_check, integrator, method, rtol,
+             atol, max_step, t_max, json_target, csv_target, plot_target, quiet) -> None:
     """A whole run down the pipe: hit after hit, wall to wall, with each hit's air."""
     from halfpipe_cli.config.scenario import resolve
     from halfpipe_cli.forward.runs import parse_hits, run
@@ -466,8 +469,8 @@ def run_verb(preset, scenario_file, ramp, radius, vert, blend, flat_width, v0, m
                  pump=pump, pump_params=list(pump_params) or None, friction=friction,
                  drag_area=drag_area, air_density=air_density, incline=incline,
                  length=length, hits=parse_hits(hits), line=line, line_angle=line_angle,
-                 start=start, integrator=integrator, method=method, rtol=rtol, atol=atol,
-                 max_step=max_step, t_max=t_max)
+                 start=start, speed_check=speed_check, integrator=integrator, method=method,
+                 rtol=rtol, atol=atol, max_step=max_step, t_max=t_max)
     report(result, quiet, write_outputs(result, json_target, csv_target, plot_target,
                                         plot_run))
 

@@ -50,7 +50,8 @@ GROUPS = {
 #: {verb: {option: group}} where a verb's option belongs elsewhere than :data:`GROUPS`.
 VERB_GROUPS = {
     "run": {**dict.fromkeys(("flat_width",), "ramp"), "start": "rider",
-            **dict.fromkeys(("length", "hits", "line", "line_angle"), "model")},
+            **dict.fromkeys(("length", "hits", "line", "line_angle", "speed_check"),
+                            "model")},
     "optimise": {**dict.fromkeys(("method", "height", "integrand", "end_time",
                                   "free_end_time", "expand_at", "max_load", "width",
                                   "radius_margin", "seed", "starts", "max_iterations",

@@ -186,6 +186,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "start": Field("choice", "centre: on the flat's centre line heading for the right "
                        "wall, v0 across the pipe; drop-in: at the left wall's lip heading "
                        "down it, v0 down the wall", choices=("centre", "drop-in")),
+        "speed_check": Field("boolean", "at each centre line after the first climb's start "
+                             "the rider skids back to the speed it had there"),
     },
     "outputs": {"json": Field("text"), "csv": Field("text"), "plot": Field("text")},
     "sweep": {

@@ -254,10 +254,11 @@ class _Books:
     friction: float = 0.0
     drag: float = 0.0
     landing: float = 0.0
+    speed_check: float = 0.0
 
     def work(self) -> dict[str, float]:
         return {"pumping": self.pumping, "friction": self.friction, "drag": self.drag,
-                "landing": self.landing}
+                "landing": self.landing, "speed_check": self.speed_check}
 
 
 @dataclass
@@ -303,6 +304,9 @@ class RunSettings:
     #: Where the run starts (:data:`STARTS`): ``centre``, on the flat's centre line heading
     #: for the right wall, or ``drop-in``, at the left wall's lip heading down it.
     start: str = "centre"
+    #: The rider's speed check (physics.md §6): at each centre line after the first hit's,
+    #: a skid back to the CoM's speed at the first hit's centre line, if faster.
+    speed_check: bool = False
 
 
 class _Run:
@@ -329,6 +333,8 @@ class _Run:
         #: The CoM at the start in the pipe's frame: on the centre line, or at the left
         #: wall's lip for a drop-in (set by its descent).
         self.start_position = (0.0, self._crouch(), 0.0)
+        #: The CoM's speed at the first climb's start (the speed check's target).
+        self.reference_speed: float | None = None
 
     def _crouch(self) -> float:
         """The descent law's height: the climb law's on the flat at the centre line."""
@@ -387,6 +393,7 @@ class _Run:
         limit = s.hits if s.hits is not None else MAX_HITS
         for k in range(1, limit + 1):
             sign = 1.0 if k % 2 else -1.0
+            v, w = self._check_speed(v, w)
             climb = self._ride(self.climb, v, w)
             self._record_ride(climb, k, "climb", sign, descent=False)
             if (ended := self._ended(climb, k, "climb")) is not None:
@@ -425,6 +432,21 @@ class _Run:
             return self._past_end(hit), v, w
         return (None, float(math.hypot(descent.com_vx[-1], descent.com_vy[-1])),
                 float(descent.axial_speed[-1]))
+
+    def _check_speed(self, v: float, w: float) -> tuple[float, float]:
+        """The speed check at a centre line (``settings.speed_check``): the CoM's velocity
+        scaled back to its speed at the first climb's start if it is faster, the kinetic
+        energy taken booked as ``speed_check`` work; the first centre line sets that speed.
+        Returns the CoM's speeds across and along the pipe after it."""
+        speed = math.hypot(v, w)
+        if self.reference_speed is None:
+            self.reference_speed = speed
+        if not self.settings.speed_check or speed <= self.reference_speed:
+            return v, w
+        scale = self.reference_speed / speed
+        self.books.speed_check += 0.5 * self.settings.mass * (self.reference_speed**2
+                                                               - speed**2)
+        return v * scale, w * scale
 
     def _past_end(self, hit: int) -> str:
         """The rider passed the pipe's end: the run ends there (its hits before it)."""
@@ -489,7 +511,8 @@ class _Run:
 # --- the entry point --------------------------------------------------------------------
 
 #: Keyword options of :func:`run` that are its own ([run] keys), beside the ride's.
-RUN_OPTIONS = ("flat_width", "length", "hits", "line", "line_angle", "start")
+RUN_OPTIONS = ("flat_width", "length", "hits", "line", "line_angle", "start",
+               "speed_check")
 
 
 def parse_hits(text: str | int | None) -> int | None:
@@ -557,7 +580,7 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
         air_density: float | None = None, incline: float | None = None,
         length: float | None = None, hits: int | None = None, line: str | None = None,
         line_angle: float | None = None, start: str | None = None,
-        integrator: str | None = None, method: str | None = None,
+        speed_check: bool | None = None, integrator: str | None = None, method: str | None = None,
         rtol: float | None = None, atol: float | None = None,
         max_step: float | None = None, t_max: float | None = None) -> RunResult:
     """Ride a whole run down the pipe, like ``halfpipe run``.
@@ -573,7 +596,8 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
     default the start's heading, physics.md §6) and ``start`` (``centre``: ``v0`` across
     the pipe on the centre line; ``drop-in``: ``v0`` down the left wall from its lip, the
     default line angle then the heading on the centre line that the drop's energy gives,
-    :func:`drop_in_speed`).
+    :func:`drop_in_speed`), ``speed_check`` (True: at each centre line after the first
+    climb's start the rider skids back to the speed it had there, physics.md §6).
     Returns a :class:`RunResult`; its ``to_dict()`` is the JSON of ``halfpipe run``.
     """
     from halfpipe_cli.config.resolve import resolve_ride
@@ -593,7 +617,7 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
                          parameter="model")
     own = run_options(spec.scenario, {"flat_width": flat_width, "length": length,
                                       "hits": hits, "line": line, "line_angle": line_angle,
-                                      "start": start})
+                                      "start": start, "speed_check": speed_check})
     pipe = Pipe.build(spec.ramp, own.get("flat_width"))
     start_kind = own.get("start", STARTS[0])
     across = spec.require_v0() if start_kind == "centre" else drop_in_speed(
@@ -604,7 +628,8 @@ def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | N
         pumping=spec.pumping, snow=spec.snow(), v0=spec.require_v0(), mass=spec.mass,
         g=spec.g, integrator=spec.integrator(), t_max=spec.solver.t_max,
         contact=spec.contact, length=own.get("length", DEFAULT_LENGTH),
-        hits=own.get("hits"), line_angle=angle, start=start_kind)
+        hits=own.get("hits"), line_angle=angle, start=start_kind,
+        speed_check=bool(own.get("speed_check", False)))
     return ride_run(pipe, settings, _parameters(spec, pipe, settings, own.get("line", "free")))
 
 
@@ -622,7 +647,8 @@ def _parameters(spec: Any, pipe: Pipe, settings: RunSettings, line: str) -> dict
                       "landing": "the impulse along the wall's normal stops the CoM's "
                                  "velocity across the wall (physics.md 6)"},
             "run": {"length": settings.length, "hits": settings.hits,
-                    "flat_width": 2 * pipe.climb.flat, "start": settings.start},
+                    "flat_width": 2 * pipe.climb.flat, "start": settings.start,
+                    "speed_check": settings.speed_check},
             "solver": spec.solver.to_dict()}
 
 
