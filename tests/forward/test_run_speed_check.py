@@ -44,3 +44,4 @@ def test_scenario_speed_check_must_be_true_or_false(tmp_path):
     done = run_cli("run", "--scenario", str(scenario))
     assert done.returncode == 2
     assert "[run].speed_check" in done.stderr.decode()
+
