@@ -304,8 +304,8 @@ class RunSettings:
     #: Where the run starts (:data:`STARTS`): ``centre``, on the flat's centre line heading
     #: for the right wall, or ``drop-in``, at the left wall's lip heading down it.
     start: str = "centre"
-    #: The rider's speed check (physics.md §6): at each centre line after the first hit's,
-    #: a skid back to the CoM's speed at the first hit's centre line, if faster.
+    #: The rider's speed check (physics.md §6): at each centre line after the first climb's
+    #: start, a skid back to the CoM's speed there, if faster.
     speed_check: bool = False
 
 
@@ -476,14 +476,13 @@ class _Run:
             ffi.from_buffer("double[]", times), ffi.from_buffer("double[]", path))
         if status != 0:
             raise SolverError(f"the flight of hit {k} failed (integrator status {status})")
-        exit_row = climb
-        vx, vy, vz = (float(exit_row.com_vx[-1]), float(exit_row.com_vy[-1]),
-                      float(exit_row.axial_speed[-1]))
+        vx, vy, vz = (float(climb.com_vx[-1]), float(climb.com_vy[-1]),
+                      float(climb.axial_speed[-1]))
         z_exit = self.books.z
         landing = out[2:]
         self.hits.append(Hit(
             index=k, wall="right" if sign > 0 else "left", time=self.books.t,
-            position=(sign * float(exit_row.com_x[-1]), float(exit_row.com_y[-1]), z_exit),
+            position=(sign * float(climb.com_x[-1]), float(climb.com_y[-1]), z_exit),
             speed=math.sqrt(vx * vx + vy * vy + vz * vz), vertical_speed=vy, axial_speed=vz,
             air_height=float(out[0]), air_time=float(out[1]),
             landing_speed=float(np.sqrt(np.sum(landing[3:6] ** 2))),
@@ -561,13 +560,13 @@ def carve_angle(own: Mapping[str, Any], v0: float, axial_speed: float) -> float 
     return float(angle)
 
 
-def drop_in_speed(pipe: Pipe, settings_v0: float, crouch: float, g: float,
-                  incline: float) -> float:
+def drop_in_speed(pipe: Pipe, v0: float, crouch: float, g: float, incline: float) -> float:
     """A drop-in's CoM speed across the pipe on the centre line without friction or drag,
     for its default line angle: √(v0² + 2 g cos β (y_lip − h)), the CoM falling from the
-    lip's height to the crouch's height ``h`` above the flat (energy, physics.md §6)."""
-    drop = pipe.lip_y - crouch
-    return math.sqrt(settings_v0**2 + 2 * g * math.cos(math.radians(incline)) * max(drop, 0.0))
+    lip's height (the lip is vertical) to the crouch's height ``h`` above the flat
+    (energy, physics.md §6); ``incline`` in degrees."""
+    drop = max(pipe.lip_y - crouch, 0.0)
+    return math.sqrt(v0**2 + 2 * g * math.cos(math.radians(incline)) * drop)
 
 
 def run(spec: Any = None, *, preset: str | None = None, scenario: str | Path | None = None,
