@@ -18,6 +18,9 @@ prints the message (no traceback unless ``--debug``) and exits with
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,6 +49,62 @@ class Parameter(str):
     :attr:`~HalfpipeError.parameter`, which the CLI spells as its flag."""
 
     __slots__ = ()
+
+
+#: A mention written as a keyword with a value: ``NAME='text'`` or ``NAME=PLACEHOLDER``
+#: (capitals: ``height=H``, ``origin=X,Y``); the CLI writes ``FLAG text``.
+_KEYWORD = r"=(?:'(?P<quoted>[^']*)'|(?P<placeholder>[A-Z][A-Z0-9_,]*)(?![\w-]))"
+
+
+def spell(text: str, mentions: Iterable[str], spelled: Mapping[str, str]) -> str:
+    """``text`` with each parameter of ``mentions`` written as ``spelled`` says (e.g. as
+    its flag). A parameter written in ``text`` as a keyword with a value
+    (``contact='bilateral'``, ``height=H``) becomes ``FLAG VALUE`` (``--contact
+    bilateral``), and then only those keyword forms are spelled, so that the word may
+    appear in the prose too ("the torque origin O; give origin=X,Y"); else each whole
+    word ``NAME`` is (``h`` in ``give h`` but not in ``h1``, ``pumping.h``, ``[h]``,
+    ``h=0.5`` or ``h = 0.5 m``, which state a value)."""
+    for name in sorted(set(mentions), key=len, reverse=True):
+        if name not in spelled:
+            continue
+        new, keyword = spelled[name], rf"(?<![\w.=\[-]){re.escape(name)}{_KEYWORD}"
+        if re.search(keyword, text):
+            text = re.sub(keyword, lambda m, new=new: f"{new} " + (
+                m["quoted"] if m["quoted"] is not None else m["placeholder"]), text)
+        else:
+            text = re.sub(rf"(?<![\w.=\[-]){re.escape(name)}(?![\w=\]-])(?!\s*=)",
+                          lambda _match, new=new: new, text)
+    return text
+
+
+#: How the present reader calls parameters: None (a Python caller: by their API names),
+#: or a function from parameters to their spellings (the CLI: their flags).
+_SPELLINGS: ContextVar[Callable[[tuple[str, ...]], Mapping[str, str]] | None] = ContextVar(
+    "halfpipe_spellings", default=None)
+
+
+@contextmanager
+def spellings(spelled: Callable[[tuple[str, ...]], Mapping[str, str]]) -> Iterator[None]:
+    """Within the block, :func:`as_read` and :func:`called` spell parameters by
+    ``spelled`` (the CLI installs its flags for the verb it runs)."""
+    token = _SPELLINGS.set(spelled)
+    try:
+        yield
+    finally:
+        _SPELLINGS.reset(token)
+
+
+def as_read(text: str, mentions: Iterable[str]) -> str:
+    """``text``, which names ``mentions`` by their API names, as its reader calls them:
+    unchanged for a Python caller, with flags inside the CLI (see :func:`spellings`)."""
+    mentions = tuple(mentions)
+    spelled = _SPELLINGS.get()
+    return spell(text, mentions, spelled(mentions)) if spelled and mentions else text
+
+
+def called(parameter: str) -> str:
+    """What the reader calls ``parameter``: its API name, or its flag inside the CLI."""
+    return as_read(parameter, (parameter,))
 
 
 class HalfpipeError(Exception):
@@ -88,12 +147,8 @@ class HalfpipeError(Exception):
     def renamed(self, prefix: str | None, spelled: dict[str, str]) -> str:
         """The message with the parameter at fault called ``prefix`` (None: its API name)
         and each parameter of :attr:`mentions` in the detail spelled as ``spelled`` says
-        (a whole word only: ``h`` in ``give h`` but not in ``h1`` or ``pumping.h``)."""
-        detail = self.detail
-        for name in sorted(self.mentions, key=len, reverse=True):
-            if name in spelled:
-                detail = re.sub(rf"(?<![\w.=-]){re.escape(name)}(?![\w=-])",
-                                lambda _match, new=spelled[name]: new, detail)
+        (see :func:`spell`)."""
+        detail = spell(self.detail, self.mentions, spelled)
         prefix = prefix or self.parameter
         return f"{prefix}: {detail}" if prefix else detail
 
@@ -124,3 +179,14 @@ class NativeError(HalfpipeError):
 
     exit_code = 1
     default_code = "native"
+
+
+def about(what: str, detail: str, error: type[HalfpipeError] | None = None,
+          **details: Any) -> HalfpipeError:
+    """The error (default :class:`InputError`) about ``what``: about that parameter if
+    ``what`` is a :class:`Parameter` (the CLI then names its flag), else the message
+    ``"WHAT: DETAIL"`` (``what`` a file, a scenario key, ...)."""
+    error = error or InputError
+    if isinstance(what, Parameter):
+        return error(detail, parameter=str(what), **details)
+    return error(f"{what}: {detail}", **details)

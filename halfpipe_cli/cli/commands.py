@@ -22,7 +22,7 @@ from halfpipe_cli import __version__
 from halfpipe_cli.cli.help import GroupedCommand, HalfpipeGroup
 from halfpipe_cli.cli.options import FiniteNumber, scenario_number
 from halfpipe_cli.config.scenario import Field
-from halfpipe_cli.errors import HalfpipeError
+from halfpipe_cli.errors import HalfpipeError, spellings
 
 #: m: the default largest distance between the points of ``optimise --ramp-csv``.
 RAMP_CSV_SPACING = 0.05
@@ -225,17 +225,24 @@ def flags_of(ctx: click.Context, parameters: tuple[str, ...]) -> dict[str, str]:
     """The flags of the parameters a message mentions (``"v0"`` -> ``--v0``), given or
     not: a message that says what to give names what to type."""
     options = {name: _option_of(ctx, name) for name in parameters}
-    return {name: max(option.opts, key=len) for name, option in options.items()
-            if option is not None}
+    flags = {name: max(option.opts, key=len) for name, option in options.items()
+             if option is not None}
+    for name in set(parameters) - set(flags):
+        if (pumping := _pump_param_flag(ctx, name)) is not None:
+            flags[name] = pumping
+    return flags
 
 
 class HalfpipeCommand(GroupedCommand):
     """A verb whose errors name the flag of the parameter at fault (library code names
-    the parameter, :attr:`~halfpipe_cli.errors.HalfpipeError.parameter`)."""
+    the parameter, :attr:`~halfpipe_cli.errors.HalfpipeError.parameter`), and whose
+    warnings and other texts name the flags of the parameters they mention
+    (:func:`halfpipe_cli.errors.spellings`)."""
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
-            return super().invoke(ctx)
+            with spellings(lambda names: flags_of(ctx, names)):
+                return super().invoke(ctx)
         except HalfpipeError as exc:
             flag = flag_for(ctx, exc.parameter) if exc.parameter else None
             if flag is not None or exc.mentions:

@@ -26,7 +26,7 @@ from typing import Any
 
 import halfpipe_cli.defaults as defaults
 from halfpipe_cli.config.scenario import SCHEMA, Scenario, parse_numbers, resolve, validate_value
-from halfpipe_cli.errors import InputError, Parameter
+from halfpipe_cli.errors import InputError, Parameter, called
 
 __all__ = ["RideSpec", "SolverOptions", "merge", "paper_model", "resolve_ride",
            "section_origin"]
@@ -51,10 +51,6 @@ OBJECT_OPTIONS = ("ramp", "h", "integrator")
 def _check(section: str, key: str, value: Any, parameter: str) -> Any:
     """``value`` of the API parameter ``parameter`` checked against ``[section].key``."""
     return validate_value(parameter, SCHEMA[section][key], value, parameter)
-
-
-def _flag(option: str) -> str:
-    return "--" + option.replace("_", "-")
 
 
 def pump_parameters(values: Mapping[str, Any] | Sequence[str] | None) -> dict[str, Any]:
@@ -168,19 +164,20 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
                                replace_sections=replace)
 
 
-#: The options whose names differ from their scenario keys.
-_FLAG_OF = {("pumping", "h"): "--h", ("pumping", "strategy"): "--pump",
-            ("ramp", "kind"): "--ramp"}
+#: The API parameters whose names differ from their scenario keys.
+_PARAMETER_OF = {("pumping", "strategy"): "pump", ("ramp", "kind"): "ramp"}
+
+#: How a message says to give the paper model's torque origin (the CLI: ``--origin X,Y``).
+GIVE_ORIGIN = "origin=X,Y"
 
 
 def section_origin(scenario: Scenario, section: str) -> str:
-    """Where a scenario section's values came from, for messages: its file, the options
-    that override keys of it, or both."""
+    """Where a scenario section's values came from, for messages: its file, the
+    parameters that override keys of it (as the reader calls them: the CLI names their
+    flags, ``--pump-param h1`` for a strategy's parameter), or both."""
     given = [name.split(".", 1)[1] for name in scenario.overridden
              if name.startswith(section + ".")]
-    flags = ", ".join(_FLAG_OF.get((section, key), f"--pump-param {key}" if section ==
-                                   "pumping" else _flag(key))
-                      for key in given)
+    flags = ", ".join(called(_PARAMETER_OF.get((section, key), key)) for key in given)
     if not given:
         return f"{scenario.source} [{section}]"
     if not scenario.section(section).keys() - set(given):
@@ -219,7 +216,7 @@ def ramp_of(scenario: Scenario, given: Any = None):
 
 def paper_model(ramp: Any, origin: Sequence[float] | None = None,
                 curvature: str = defaults.CURVATURE, gravity: str = defaults.GRAVITY,
-                how: str = "--origin X,Y"):
+                how: str = GIVE_ORIGIN):
     """The paper model about ``origin``, else about the ramp's default origin (the
     transition circle's centre); ``how`` says in the error how to give one."""
     from halfpipe_cli.forward.ride import Curvature, Gravity, PaperModel
@@ -228,7 +225,8 @@ def paper_model(ramp: Any, origin: Sequence[float] | None = None,
         origin = ramp.default_origin() if ramp is not None else None
     if origin is None:
         raise InputError(f"the paper model needs a torque origin: give {how} (the ramp has "
-                         "no transition circle to take its centre from)")
+                         "no transition circle to take its centre from)",
+                         mentions=("origin",) if how == GIVE_ORIGIN else ())
     return PaperModel(tuple(origin), Curvature(curvature), Gravity(gravity))
 
 
@@ -338,11 +336,11 @@ class RideSpec:
         """The ramp, built from the scenario if this specification has none yet."""
         return self.ramp if self.ramp is not None else ramp_of(self.scenario)
 
-    def paper_origin(self, ramp: Any = None, how: str = "--origin X,Y") -> tuple[float, float]:
+    def paper_origin(self, ramp: Any = None, how: str = GIVE_ORIGIN) -> tuple[float, float]:
         """The torque origin O on ``ramp`` (default: this specification's ramp)."""
         return self.paper_model(ramp, how).origin
 
-    def paper_model(self, ramp: Any = None, how: str = "--origin X,Y"):
+    def paper_model(self, ramp: Any = None, how: str = GIVE_ORIGIN):
         """The paper model on ``ramp`` (default: this specification's ramp)."""
         explicit = self.scenario.get("model", "origin")
         if explicit is None and ramp is None:

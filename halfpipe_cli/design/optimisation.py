@@ -53,7 +53,7 @@ from halfpipe_cli.design.variational import (
     VariationalProblem,
     solve_euler_lagrange,
 )
-from halfpipe_cli.errors import HalfpipeError, InputError, SolverError
+from halfpipe_cli.errors import HalfpipeError, InputError, Parameter, SolverError
 from halfpipe_cli.forward.ride import (
     FRICTIONLESS,
     Contact,
@@ -440,7 +440,7 @@ class Optimisation:
 
         ramps = [("baseline", ramp_samples(self.baseline.ramp))] + [
             (c.method, c.samples()) for c in self.candidates]
-        with output_text(path, newline="", what="--csv") as handle:
+        with output_text(path, newline="", what=Parameter("csv")) as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(["ramp", "s", "x", "y", "theta", "kappa"])
             for name, samples in ramps:
@@ -454,8 +454,8 @@ class Optimisation:
             for candidate in self.candidates:
                 if candidate.method == method and candidate.ramp is not None:
                     return candidate
-        raise SolverError("--ramp-csv: no designed ramp to write: the Euler-Lagrange "
-                          "extremal is no ramp (see the table)")
+        raise SolverError("no designed ramp to write: the Euler-Lagrange extremal is no "
+                          "ramp (see the table)", parameter="ramp_csv")
 
     def write_ramp_csv(self, path: str | Path, spacing: float) -> int:
         """The designed ramp's feet path as a survey (``x_m, y_m`` in ride order, a point
@@ -888,8 +888,9 @@ def solve_euler_lagrange_candidate(problem: Problem, *, integrand: Integrand,
         usable path.
     """
     if problem.pumping.depends_on_arc_length:
-        raise InputError("--method euler-lagrange: the torque functional takes h as a "
-                         "function of the feet height y only; this pumping law uses s")
+        raise InputError("the Euler-Lagrange method's torque functional takes h as a "
+                         "function of the feet height y only; this pumping law uses s",
+                         parameter="method")
     started = time.perf_counter()
     variational = VariationalProblem(
         height=problem.height, v0=problem.v0, mass=problem.mass, g=problem.g,
@@ -952,8 +953,9 @@ def check_start(path: Mapping[str, np.ndarray], problem: Problem, *, what: str
 # --- options --------------------------------------------------------------------------
 
 
-def _check(section: str, key: str, value: Any, flag: str) -> Any:
-    return validate_value(flag, SCHEMA[section][key], value)
+def _check(section: str, key: str, value: Any, parameter: str) -> Any:
+    """``value`` of the API parameter ``parameter`` checked against ``[section].key``."""
+    return validate_value(parameter, SCHEMA[section][key], value, parameter)
 
 
 _EL_ONLY = ("integrand", "end_time", "free_end_time", "expand_at")
@@ -979,8 +981,8 @@ def build_problem(merged: Scenario) -> Problem:
     height = merged.get("variational", "height")
     if height is None:
         if scenario_ramp is None:
-            raise InputError("the lip height is needed: give --height H (the scenario has no "
-                             "quarter pipe to take it from)")
+            raise InputError("the lip height is needed: give height=H (the scenario has no "
+                             "quarter pipe to take it from)", mentions=("height",))
         height = float(scenario_ramp.lip().y[0])
     if scenario_ramp is not None and abs(float(scenario_ramp.lip().y[0]) - height) <= \
             1e-9 * height:
@@ -1009,8 +1011,9 @@ def direct_options(merged: Scenario, problem: Problem) -> DirectOptions:
             h_min = float(np.min(h)) if h_min is None else h_min
             h_max = float(np.max(h)) if h_max is None else h_max
         if not h_max > h_min:
-            raise InputError(f"--optimise-pumping: h must be allowed to change: h_min = "
-                             f"{h_min:g} m, h_max = {h_max:g} m (give --h-min/--h-max)")
+            raise InputError(f"h must be allowed to change: h_min = {h_min:g} m, h_max = "
+                             f"{h_max:g} m (give h_min below h_max)",
+                             parameter="optimise_pumping", mentions=("h_min", "h_max"))
         pump = PumpBounds(float(h_min), float(h_max),
                           float(p.get("rate_limit", DEFAULT_RATE_LIMIT)))
     return DirectOptions(
@@ -1035,19 +1038,18 @@ def merge(base: Scenario, options: Mapping[str, Any]) -> Scenario:
                 "radius_margin", "starts", "max_iterations", "basis", "refine", "pump_degree"):
         value = options.get(key)
         if value is not None:
-            v[key] = _check("variational", key, value, "--" + key.replace("_", "-"))
+            v[key] = _check("variational", key, value, key)
     for key in ("free_end_time", "optimise_pumping"):
         if options.get(key):
-            v[key] = _check("variational", key, bool(options[key]), "--" + key.replace("_", "-"))
+            v[key] = _check("variational", key, bool(options[key]), key)
     if options.get("expand_at") is not None:
-        point = parse_numbers(options["expand_at"], 6, "--expand-at")
-        v["expand_at"] = _check("variational", "expand_at", point, "--expand-at")
+        point = parse_numbers(options["expand_at"], 6, "expand_at", "expand_at")
+        v["expand_at"] = _check("variational", "expand_at", point, "expand_at")
     if options.get("width") is not None:
-        overrides["ramp"]["width"] = _check("ramp", "width", options["width"], "--width")
+        overrides["ramp"]["width"] = _check("ramp", "width", options["width"], "width")
     for key in ("h_min", "h_max", "rate_limit"):
         if options.get(key) is not None:
-            overrides["pumping"][key] = _check("pumping", key, options[key],
-                                               "--" + key.replace("_", "-"))
+            overrides["pumping"][key] = _check("pumping", key, options[key], key)
     return merged.with_overrides(overrides)
 
 
@@ -1137,7 +1139,8 @@ def _optimise_base(spec: RideSpec | None, preset: str | None,
                    scenario: str | Path | None) -> Scenario:
     """The scenario the options override: the ride specification's or the preset/file's."""
     if spec is not None and (preset is not None or scenario is not None):
-        raise InputError("give either a ride specification or --preset/--scenario, not both")
+        raise InputError("give either a ride specification or preset/scenario, not both",
+                         mentions=("preset", "scenario"))
     return spec.scenario if spec is not None else resolve(preset, scenario)
 
 
@@ -1145,12 +1148,12 @@ def _chosen_method(merged: Scenario, options: Mapping[str, Any]) -> Method:
     """The method to run; an option given for the other method only is an input error."""
     chosen = Method(merged.get("variational", "method", Method.DIRECT.value))
     given = {k for k, v in options.items() if v not in (None, False)}
-    if chosen is Method.DIRECT and given & set(_EL_ONLY):
-        flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_EL_ONLY)))
-        raise InputError(f"{flags}: only for --method euler-lagrange (or both)")
-    if chosen is Method.EULER_LAGRANGE and given & set(_DIRECT_ONLY):
-        flags = ", ".join("--" + k.replace("_", "-") for k in sorted(given & set(_DIRECT_ONLY)))
-        raise InputError(f"{flags}: only for --method direct (or both)")
+    for method, only in ((Method.DIRECT, _EL_ONLY), (Method.EULER_LAGRANGE, _DIRECT_ONLY)):
+        if chosen is method and given & set(only):
+            names = sorted(given & set(only))
+            other = Method.EULER_LAGRANGE if method is Method.DIRECT else Method.DIRECT
+            raise InputError(f"{', '.join(names)}: only for method='{other.value}' (or "
+                             "both)", mentions=(*names, "method"))
     return chosen
 
 
@@ -1190,7 +1193,8 @@ def _baseline(problem: Problem) -> Check:
                           what="the baseline quarter pipe")
     except SolverError as exc:
         # A pumping law that breaks 0 < h < 1/kappa on the baseline is the user's input.
-        raise InputError(exc.message) from None
+        raise InputError(exc.detail, parameter=exc.parameter, place=exc.place,
+                         mentions=exc.mentions) from None
 
 
 __all__ = ["Candidate", "Check", "Integrand", "Method", "Optimisation", "Problem",

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.errors import InputError, Parameter, SolverError
 
 #: The requirements a front can be computed against: name -> (unit, what it limits).
 TRADEOFFS = {"max-load": ("g", "normal-load limit"),
@@ -152,7 +152,7 @@ class Tradeoff:
         keys = ("value", "air_height", "air_height_inner_model",
                 "discretisation_error_estimate", "max_normal_load_g", "pumping_work", "length",
                 "width", "snow_volume", "limit_active", "kept_previous")
-        with output_text(path, newline="", what="--csv") as handle:
+        with output_text(path, newline="", what=Parameter("csv")) as handle:
             writer = csv.writer(handle, lineterminator="\n")
             # The limit's column is headed by the trade-off's name (width_limit beside
             # the measured width).
@@ -212,8 +212,8 @@ def tradeoff(text: str, **options: Any) -> Tradeoff:
                 warm=(_design(points[-1].candidate),) if points else ())
         except SolverError as exc:
             unit = TRADEOFFS[name][0]
-            raise SolverError(f"--tradeoff {name} = {limit:g} {unit}: {exc.message}",
-                              code=exc.code) from None
+            raise SolverError(f"tradeoff {name} = {limit:g} {unit}: {exc.message}",
+                              code=exc.code, mentions=("tradeoff",)) from None
         point = FrontPoint(limit, candidate)
         if points and point.air_height < points[-1].air_height:
             point = FrontPoint(limit, points[-1].candidate, kept_previous=True)

@@ -93,7 +93,7 @@ class Snow:
             value = getattr(self, name)
             if (isinstance(value, bool) or not isinstance(value, int | float)
                     or not math.isfinite(value) or not ok(value)):
-                raise InputError(f"--{name.replace('_', '-')}: expected {what}, got {value!r}")
+                raise InputError(f"expected {what}, got {value!r}", parameter=name)
             object.__setattr__(self, name, float(value))
 
     @property
@@ -543,10 +543,12 @@ def _step_bounds(max_step: float) -> dict[str, float | None]:
 SINGULAR_REASONS = {
     1: "the CoM reached the centre of curvature of the ramp (1 - h*kappa -> 0)",
     2: "the paper model became singular: R x P_sigma -> 0 (the CoM moves along the line "
-       "through the torque origin O; choose another --origin)",
+       "through the torque origin O; choose another origin=X,Y)",
     3: "the paper model became singular: its approximate rho_p = "
        "rho*(1 - h*kappa - h_sigma^2/2) reached 0",
 }
+#: The parameters each reason's text names (the CLI spells them as flags).
+SINGULAR_MENTIONS = {2: ("origin",)}
 
 
 class _NonFiniteError(Exception):
@@ -654,7 +656,8 @@ class _ScipyRide:
         if values[EVENT_SINGULAR] <= 0:
             reason = ride.singular_reason(segment, y)
             raise SolverError(ride.singular_message(reason, t0, y, segment),
-                              place=ride.place(t0, y, segment))
+                              place=ride.place(t0, y, segment),
+                              mentions=SINGULAR_MENTIONS.get(reason, ()))
         if values[EVENT_LEAVE] < 0:
             self._mark_left(t0, y, segment)
             if self.stop_on_leave:
@@ -762,7 +765,8 @@ class _ScipyRide:
         if which == EVENT_SINGULAR:
             reason = self.ride.singular_reason(segment, y_end)
             raise SolverError(self.ride.singular_message(reason, t_end, y_end, segment),
-                              place=self.ride.place(t_end, y_end, segment))
+                              place=self.ride.place(t_end, y_end, segment),
+                              mentions=SINGULAR_MENTIONS.get(reason, ()))
         if which == EVENT_STALL:
             return _End(Outcome.STALLED, t_end, y_end)
         if which == EVENT_LEAVE:
@@ -780,7 +784,8 @@ class _ScipyRide:
         if status != 0:
             reason = 2 if isinstance(ride.model, PaperModel) else 1
             raise SolverError(ride.singular_message(reason, t_end, y_end, segment),
-                              place=ride.place(t_end, y_end, segment))
+                              place=ride.place(t_end, y_end, segment),
+                              mentions=SINGULAR_MENTIONS.get(reason, ()))
         self.junctions.append((t_end, segment, y_end, y_plus))
         return t_end, y_plus
 
@@ -964,10 +969,13 @@ def _run_native(ride: NativeRide, options: NativeIntegrator, t_max: float,
             where = f"at t = {result.t_fault:.6g} s (last good state {place.describe()})"
         else:
             where = place.describe()
-        raise SolverError(f"{what} {where}; no result was produced", place=place)
+        mentions = (SINGULAR_MENTIONS.get(int(result.singular_reason), ())
+                    if outcome is Outcome.SINGULAR else ())
+        raise SolverError(f"{what} {where}; no result was produced", place=place,
+                          mentions=mentions)
     if record.overflow:
         raise SolverError(f"the ride took more than {RECORD_CAPACITY} steps; raise the "
-                          "tolerances or lower t_max")
+                          "tolerances or lower t_max", mentions=("t_max",))
     t_end = float(result.t)
     grid = sample_times(t_end)
     nseg = int(result.nsegments)

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.errors import InputError, Parameter, SolverError
 from halfpipe_cli.forward.ride import ExactModel, Outcome, Snow
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import CurvatureRamp, QuarterPipe, Ramp
@@ -155,7 +155,7 @@ class RunResult:
         columns = {"t": tr.t, "hit": tr.hit, "phase": tr.phase, "x": tr.x, "y": tr.y,
                    "z": tr.z, "vx": tr.vx, "vy": tr.vy, "vz": tr.vz, "speed": tr.speed,
                    "normal_load_g": tr.normal_load_g, "h": tr.h}
-        with output_text(path, newline="", what="--csv") as handle:
+        with output_text(path, newline="", what=Parameter("csv")) as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow([name for name, _ in CSV_COLUMNS])
             for i in range(len(tr.t)):
@@ -499,14 +499,13 @@ def parse_hits(text: str | int | None) -> int | None:
 
 def run_options(scenario: Any, options: Mapping[str, Any]) -> dict[str, Any]:
     """The ``[run]`` settings: the scenario's, with the keyword options over them, each
-    validated (errors name the flag)."""
+    validated (errors name the parameter)."""
     from halfpipe_cli.config.scenario import SCHEMA, validate_value
 
     merged = dict(scenario.section("run"))
     for key in RUN_OPTIONS:
         if options.get(key) is not None:
-            merged[key] = validate_value("--" + key.replace("_", "-"), SCHEMA["run"][key],
-                                         options[key])
+            merged[key] = validate_value(key, SCHEMA["run"][key], options[key], key)
     return merged
 
 

@@ -26,7 +26,7 @@ import numpy as np
 import halfpipe_cli.defaults as defaults
 from halfpipe_cli.config.resolve import RideSpec, paper_model, resolve_ride, section_origin
 from halfpipe_cli.config.scenario import Scenario, parse_numbers
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter, as_read
 from halfpipe_cli.forward.ride import (
     Contact,
     Curvature,
@@ -96,19 +96,27 @@ class RiderLimits:
 
 @dataclass(frozen=True)
 class RideWarning:
-    """A warning with where it applies (feet arc length, time and feet position)."""
+    """A warning with where it applies (feet arc length, time and feet position) and the
+    parameters its message names by their API names (``mentions``: a hint such as "lower
+    max_step", which the CLI reads as "lower --max-step")."""
 
     code: str
     message: str
     s: tuple[float, float] | None = None
     time: tuple[float, float] | None = None
     position: tuple[float, float] | None = None
+    mentions: tuple[str, ...] = ()
+
+    def text(self) -> str:
+        """The message as its reader calls the parameters (the CLI: by their flags)."""
+        return as_read(self.message, self.mentions)
 
     def to_dict(self) -> dict[str, Any]:
         return {"code": self.code, "message": self.message,
                 "s": list(self.s) if self.s else None,
                 "time": list(self.time) if self.time else None,
-                "position": list(self.position) if self.position else None}
+                "position": list(self.position) if self.position else None,
+                "mentions": list(self.mentions)}
 
 
 @dataclass(frozen=True)
@@ -375,20 +383,20 @@ class Simulation:
         models: dict[str, list[str]] = {}
         for r in self.rides:
             for w in r.warnings:
-                models.setdefault(w.message, []).append(r.model)
+                models.setdefault(w.text(), []).append(r.model)
         lines += [f"  warning ({', '.join(m)}): {message}" for message, m in models.items()]
         return "\n".join(lines)
 
     def warnings(self) -> list[str]:
         """Every ride's warnings, one line each: ``MODEL model: message``."""
-        return [f"{r.model} model: {w.message}" for r in self.rides for w in r.warnings]
+        return [f"{r.model} model: {w.text()}" for r in self.rides for w in r.warnings]
 
     def write_csv(self, path: str | Path) -> None:
         """The trajectories as CSV (``-`` for stdout; files atomically): a ``model``
         column, then :data:`CSV_COLUMNS`."""
         from halfpipe_cli.report.io import output_text
 
-        with output_text(path, newline="", what="--csv") as handle:
+        with output_text(path, newline="", what=Parameter("csv")) as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(["model", *(name for name, _ in CSV_COLUMNS)])
             for r in self.rides:
@@ -421,7 +429,8 @@ class PumpingViolation:
     ``condition``: ``h-finite``, ``h-positive``, ``h-below-radius``, ``h-continuous`` or
     ``h-kink-pull`` (see :func:`pumping_violations`); ``s`` the feet arc
     length, ``x``, ``y`` the feet, ``h`` the CoM height and ``radius`` 1/κ there (None
-    where κ ≤ 0 or h is not finite); ``message`` the text :func:`check_pumping` raises.
+    where κ ≤ 0 or h is not finite); ``message`` the text :func:`check_pumping` raises,
+    which names the parameters ``mentions`` by their API names.
     """
 
     condition: str
@@ -431,6 +440,7 @@ class PumpingViolation:
     y: float
     h: float
     radius: float | None
+    mentions: tuple[str, ...] = ()
 
     def where(self) -> dict[str, Any]:
         return {"s": self.s, "x": self.x, "y": self.y, "h": self.h, "radius": self.radius}
@@ -527,7 +537,7 @@ def _pumping_violations(ramp: Ramp, pumping: Pumping,
                     "stopping the CoM's motion along the normal at once takes a pull from "
                     "the ramp (an impulse m*ds/dt*(jump) < 0), which a unilateral contact "
                     "cannot give, so a real rider is thrown off there; smooth h (the "
-                    "stand-up strategy is C3) or use --contact bilateral"))
+                    "stand-up strategy is C3) or use contact='bilateral'", ("contact",)))
     return found
 
 
@@ -559,8 +569,10 @@ def _distinct(jumps: list[Jump]) -> list[Jump]:
     return kept
 
 
-def _jump_violation(condition: str, jump: Jump, h: float, message: str) -> PumpingViolation:
-    return PumpingViolation(condition, message, jump.s, jump.x, jump.y, float(h), None)
+def _jump_violation(condition: str, jump: Jump, h: float, message: str,
+                    mentions: tuple[str, ...] = ()) -> PumpingViolation:
+    return PumpingViolation(condition, message, jump.s, jump.x, jump.y, float(h), None,
+                            mentions)
 
 
 def check_pumping(ramp: Ramp, pumping: Pumping,
@@ -570,7 +582,7 @@ def check_pumping(ramp: Ramp, pumping: Pumping,
     integrating."""
     found = pumping_violations(ramp, pumping, Contact(contact))
     if found:
-        raise InputError(found[0].message)
+        raise InputError(found[0].message, mentions=found[0].mentions)
 
 
 # --- one ride -------------------------------------------------------------------------
@@ -677,8 +689,9 @@ def _resolved_warning(missed: tuple[float, float] | None,
             f"repeated with steps of at most {RESOLVE_MAX_STEP:g} s")
     if again is not None:
         text += (f"; lambda still reaches {again[1]:.3g} g at t = {again[0]:.4g} s unseen: "
-                 "the outcome is not reliable, lower --max-step")
-    return (RideWarning("contact-resolved", text, None, (t_missed, t_missed)),)
+                 "the outcome is not reliable, lower max_step")
+    return (RideWarning("contact-resolved", text, None, (t_missed, t_missed),
+                        mentions=("max_step",)),)
 
 
 #: The step bound of a ride integrated again because its samples show a loss of contact
@@ -720,16 +733,17 @@ def _spline_wiggles(ramp: Ramp) -> RideWarning | None:
         "spline-wiggles", f"the spline through the points turns left and right {turns} times "
         f"(curvature from {kappa.min():.3g} to {kappa.max():.3g} 1/m); a spline through "
         "points follows any noise in them and rings where the surveyed shape's curvature "
-        "jumps: if that is not the ramp, --smoothing S fits one within S m^2 (sum of squared "
+        "jumps: if that is not the ramp, smoothing=S fits one within S m^2 (sum of squared "
         "residuals) of them instead of through them; where the ramp's curvature does jump "
-        "(a flat into an arc), mark that point with 1 in a 'break' column of the survey")
+        "(a flat into an arc), mark that point with 1 in a 'break' column of the survey",
+        mentions=("smoothing",))
 
 
 def _junction_hint(ramp: Ramp) -> str:
     """How to smooth a curvature jump of ``ramp``, as the end of a warning ('' if the
     ramp has no setting for it)."""
     if isinstance(ramp, QuarterPipe):
-        return "; use --blend to smooth the junction"
+        return "; smooth the junction with blend=B (m)"
     if isinstance(ramp, SplineRamp):
         return "; the survey marks a curvature break there (its break column)"
     return ""
@@ -1033,7 +1047,7 @@ def _junction_warnings(native: NativeRide, raw: RawRide) -> list[RideWarning]:
                 f"{jump * native.mass:.4g} J, counted in the pumping work)"
                 f"{_junction_hint(native.ramp)}",
                 (float(y_minus[1]), float(y_minus[1])), (t_junction, t_junction),
-                (float(before["feet_x"][0]), float(before["feet_y"][0]))))
+                (float(before["feet_x"][0]), float(before["feet_y"][0])), ("blend",)))
     return out
 
 
@@ -1053,7 +1067,8 @@ def _ramp_warnings(native: NativeRide, obs: Mapping[str, np.ndarray]) -> list[Ri
     if wiggles is not None:
         out.append(wiggles)
     if isinstance(native.ramp, SplineRamp):
-        out += [RideWarning(code, text) for code, text in native.ramp.survey_hints()]
+        out += [RideWarning(code, text, mentions=("units",))
+                for code, text in native.ramp.survey_hints()]
     return out
 
 
@@ -1201,7 +1216,8 @@ def _simulation(spec: RideSpec, h_range: str | Sequence[float] | None,
     try:
         check_pumping(spec.ramp, spec.pumping, spec.contact)
     except InputError as error:
-        raise InputError(f"{error} ({_origins(spec)})") from None
+        raise InputError(f"{error.detail} ({_origins(spec)})", parameter=error.parameter,
+                         mentions=error.mentions) from None
     extra = {"source": spec.scenario.source, "overridden": list(spec.scenario.overridden)}
     integrator_object = spec.integrator()
     limits = rider_limits(spec.scenario, h_range, max_load_warning)

@@ -60,7 +60,7 @@ from halfpipe_cli.config.scenario import (
     suggest,
     validate_value,
 )
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter, called
 from halfpipe_cli.forward.batch import SUMMARY_COLUMNS, RideBatch
 from halfpipe_cli.forward.ride import Outcome
 from halfpipe_cli.model.pumping import PARAMETERS, Pumping, Strategy
@@ -119,8 +119,10 @@ def _value(name: str, value: Any, where: str, text: bool = True,
     return validate_value(what, SCHEMA[section][key], value)
 
 
-def parse_axis(text: str, where: str = "--grid") -> tuple[str, list[float]]:
-    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` -> (name, values)."""
+def parse_axis(text: str, where: str | None = None) -> tuple[str, list[float]]:
+    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` -> (name, values); ``where`` names
+    the axis's source in messages (default: ``grid_axes``, as the reader calls it)."""
+    where = where or called("grid_axes")
     name, sep, spec = str(text).partition("=")
     name, spec = name.strip(), spec.strip()
     if not sep or not name or not spec:
@@ -184,8 +186,9 @@ class Rides:
         return len(self.values)
 
 
-def grid(axes: Sequence[tuple[str, Sequence[float]]], source: str = "--grid") -> Rides:
+def grid(axes: Sequence[tuple[str, Sequence[float]]], source: str | None = None) -> Rides:
     """All combinations of the axes (the first varies slowest)."""
+    source = source or called("grid_axes")
     names = [name for name, _ in axes]
     if len(set(names)) != len(names):
         repeated = sorted({n for n in names if names.count(n) > 1})
@@ -219,9 +222,10 @@ def rides_from_table(names: Sequence[str], rows: Sequence[Sequence[Any]], source
     return Rides(tuple(names), values, source)
 
 
-def read_rides(path: str | Path, what: str = "--rides") -> Rides:
+def read_rides(path: str | Path, what: str | None = None) -> Rides:
     """A list of rides from CSV (header = parameter names) or TOML (``[[ride]]`` tables);
-    ``what`` names where the path came from."""
+    ``what`` names where the path came from (default: ``rides``, as the reader calls it)."""
+    what = what or called("rides")
     path = Path(path)
     source = str(path)
     try:
@@ -445,13 +449,13 @@ class _Prepared:
 
 
 def _require_quadrature(batch: RideBatch, index: np.ndarray) -> None:
-    """``--ride-method quadrature``: every ride must qualify (see the module docstring)."""
+    """``ride_method='quadrature'``: every ride must qualify (see the module docstring)."""
     refused = int(np.count_nonzero(~batch.qualifies()[index]))
     if refused:
-        raise InputError(f"--ride-method quadrature: {refused} of the {len(index)} rides "
+        raise InputError(f"ride_method='quadrature': {refused} of the {len(index)} rides "
                          "cannot be ridden by quadrature (the paper model, an incline or speed "
-                         "along the pipe need the time-domain ride); use --ride-method auto "
-                         "or time")
+                         "along the pipe need the time-domain ride); use ride_method='auto' "
+                         "or ride_method='time'", mentions=("ride_method",))
 
 
 _CACHE: dict[str, _Prepared] = {}
@@ -526,7 +530,7 @@ class SweepResult:
         """The table as CSV (``-`` for stdout; files atomically)."""
         from halfpipe_cli.report.io import output_text
 
-        with output_text(target, newline="", what="--csv") as handle:
+        with output_text(target, newline="", what=Parameter("csv")) as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(self.columns)
             for row in self.rows:
@@ -797,7 +801,7 @@ def _sweep_rides(base: Scenario, settings: Mapping[str, Any],
                          mentions=("grid_axes", "rides"))
     if rides is not None:
         what = (f"{base.source}: [sweep].rides" if rides is settings.get("rides")
-                else "--rides")
+                else None)
         return rides if isinstance(rides, Rides) else read_rides(rides, what)
     if isinstance(grid_axes, Mapping):
         where = f"{base.source}: [sweep].grid" if grid_axes is settings.get("grid") else "grid"

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter, about
 from halfpipe_cli.native.build import load_model
 from halfpipe_cli.report.io import csv_rows
 
@@ -781,9 +781,10 @@ class SplineRamp(Ramp):
         return self.arc_length(np.array(self.curvature_breaks)).tolist()
 
     @classmethod
-    def from_csv(cls, path: str | Path, smoothing: float = 0.0, what: str = "--path",
+    def from_csv(cls, path: str | Path, smoothing: float = 0.0, what: str = Parameter("path"),
                  units: str | None = None, ramp_name: str | None = None,
-                 option_names: tuple[str, str] = ("--units", "--ramp-name")) -> SplineRamp:
+                 option_names: tuple[str, str] = (Parameter("units"), Parameter("ramp_name")),
+                 ) -> SplineRamp:
         """Read surveyed points from a CSV file (see :func:`read_points_csv`: a header
         naming x and y, ``units`` m, cm or mm unless the header names one, ``ramp_name``
         for a file of several ramps); ``what`` names where the path came from."""
@@ -817,8 +818,8 @@ class SplineRamp(Ramp):
                           "columns are the other way round, say so in its header (y,x)"))
         if extent > SURVEY_PLAUSIBLE_EXTENT and self.units == "m":
             hints.append(("survey-units", f"{where}the ramp spans {extent:.4g} m: if the "
-                          "survey is in centimetres or millimetres, say so with --units cm|mm "
-                          "or in its header (x_mm,y_mm)"))
+                          "survey is in centimetres or millimetres, say so with units='cm' or "
+                          "units='mm', or in its header (x_mm,y_mm)"))
         return hints
 
     def _check_regular(self, where: str) -> None:
@@ -1098,45 +1099,57 @@ def _is_number(text: str) -> bool:
 
 
 def survey_scale(columns: SurveyColumns, units: str | None, source: str,
-                 units_what: str = "--units") -> tuple[float, str]:
+                 units_what: str = Parameter("units")) -> tuple[float, str]:
     """(metres per unit, unit) of a survey: the header's unit or ``units`` (default m);
     InputError if both are given and differ."""
     if units is not None and units not in SURVEY_UNITS:
-        raise InputError(f"{units_what}: expected one of {', '.join(SURVEY_UNITS)}, got "
-                         f"{units!r}")
+        raise about(units_what, f"expected one of {', '.join(SURVEY_UNITS)}, got {units!r}")
     if columns.unit is not None and units is not None and units != columns.unit:
-        raise InputError(f"{units_what} {units}: the header of {source} says its points are "
-                         f"in {columns.unit}")
+        given, mentions = _given(units_what, units)
+        raise InputError(f"{given}: the header of {source} says its points are in "
+                         f"{columns.unit}", mentions=mentions)
     unit = columns.unit or units or "m"
     return SURVEY_UNITS[unit], unit
 
 
+def _given(what: str, value: str | None) -> tuple[str, tuple[str, ...]]:
+    """How a message writes the option ``what`` given as ``value`` (None: a placeholder),
+    and the parameters that names: ``ramp_name='jump'`` for a :class:`Parameter` (the CLI
+    writes ``--ramp-name jump``), else ``WHAT jump``."""
+    if isinstance(what, Parameter):
+        return (f"{what}=NAME" if value is None else f"{what}='{value}'"), (str(what),)
+    return f"{what} {'NAME' if value is None else value}", ()
+
+
 def select_ramp(rows: list[list[str]], columns: SurveyColumns, ramp_name: str | None,
-                source: str, name_what: str = "--ramp-name") -> list[tuple[int, list[str]]]:
+                source: str, name_what: str = Parameter("ramp_name"),
+                ) -> list[tuple[int, list[str]]]:
     """The data rows (numbered as in the file's rows) of the chosen ramp of a file of
     several ramps, or all of them for a single survey."""
     numbered = list(enumerate(rows[1:], start=2))
+    given, mentions = _given(name_what, ramp_name)
     if columns.ramp is None:
         if ramp_name is not None:
-            raise InputError(f"{name_what} {ramp_name}: {source} has no {RAMP_COLUMN!r} "
-                             "column to choose a ramp from")
+            raise InputError(f"{given}: {source} has no {RAMP_COLUMN!r} column to choose a "
+                             "ramp from", mentions=mentions)
         return numbered
     names = list(dict.fromkeys(row[columns.ramp] if columns.ramp < len(row) else ""
                                for _, row in numbered))
     if ramp_name is None:
         if len(names) <= 1:
             return numbered
+        example, mentions = _given(name_what, names[-1])
         raise InputError(f"{source} holds {len(names)} ramps in its {RAMP_COLUMN!r} column "
-                         f"({', '.join(names)}): choose one with {name_what} NAME, e.g. "
-                         f"{name_what} {names[-1]}")
+                         f"({', '.join(names)}): choose one with {_given(name_what, None)[0]}, "
+                         f"e.g. {example}", mentions=mentions)
     if ramp_name not in names:
-        raise InputError(f"{name_what} {ramp_name}: no such ramp in {source} (its "
-                         f"{RAMP_COLUMN!r} column names {', '.join(names)})")
+        raise InputError(f"{given}: no such ramp in {source} (its {RAMP_COLUMN!r} column "
+                         f"names {', '.join(names)})", mentions=mentions)
     return [(n, row) for n, row in numbered
             if columns.ramp < len(row) and row[columns.ramp] == ramp_name]
 
 
-def read_points_csv(path: str | Path, what: str = "--path", units: str | None = None,
+def read_points_csv(path: str | Path, what: str = Parameter("path"), units: str | None = None,
                     ramp_name: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The points of a survey CSV file in metres (see :func:`read_survey`)."""
     xs, ys, _ = read_survey(path, what, units, ramp_name)
@@ -1154,18 +1167,19 @@ class Survey:
     breaks: tuple[int, ...] = ()
 
 
-def read_survey(path: str | Path, what: str = "--path", units: str | None = None,
+def read_survey(path: str | Path, what: str = Parameter("path"), units: str | None = None,
                 ramp_name: str | None = None,
-                option_names: tuple[str, str] = ("--units", "--ramp-name"),
+                option_names: tuple[str, str] = (Parameter("units"), Parameter("ramp_name")),
                 ) -> tuple[np.ndarray, np.ndarray, str]:
     """x, y (m) and the unit of a survey CSV file (see :func:`read_survey_file`)."""
     survey = read_survey_file(path, what, units, ramp_name, option_names)
     return survey.x, survey.y, survey.unit
 
 
-def read_survey_file(path: str | Path, what: str = "--path", units: str | None = None,
-                     ramp_name: str | None = None,
-                     option_names: tuple[str, str] = ("--units", "--ramp-name")) -> Survey:
+def read_survey_file(path: str | Path, what: str = Parameter("path"),
+                     units: str | None = None, ramp_name: str | None = None,
+                     option_names: tuple[str, str] = (Parameter("units"),
+                                                      Parameter("ramp_name"))) -> Survey:
     """The points of a survey CSV file, in metres, in file order.
 
     The first row is a header naming the columns x and y in any order (other columns are
@@ -1180,7 +1194,7 @@ def read_survey_file(path: str | Path, what: str = "--path", units: str | None =
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
-        raise InputError(f"{what}: cannot read {source}: {exc.strerror or exc}") from None
+        raise about(what, f"cannot read {source}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
         raise InputError(f"{source}: not UTF-8 text") from None
     rows = csv_rows(text, source)
@@ -1234,7 +1248,7 @@ def _marks_a_break(row: list[str], number: int, columns: SurveyColumns, source: 
 
 
 def write_points_csv(path: str | Path, ramp: Ramp, spacing: float,
-                     comments: Sequence[str] = (), what: str = "--ramp-csv") -> int:
+                     comments: Sequence[str] = (), what: str = Parameter("ramp_csv")) -> int:
     """Write a ramp's feet path as a survey (``x_m, y_m``: metres, in ride order) that
     :func:`read_survey_file` reads back: points every ``spacing`` metres of arc length or
     closer (the ends included), ``comments`` as ``#`` lines first. A ramp with junctions
@@ -1337,7 +1351,8 @@ class CurveRamp(Ramp):
     kind = "curve"
 
     def __init__(self, x: str, y: str, u_range: tuple[float, float], *,
-                 what: tuple[str, str, str] = ("--x", "--y", "--u-range")) -> None:
+                 what: tuple[str, str, str] = (Parameter("x"), Parameter("y"),
+                                               Parameter("u_range"))) -> None:
         from halfpipe_cli.config.expr import parse_expression
 
         self._what = what  # how x, y and u_range are named in messages
@@ -1345,7 +1360,7 @@ class CurveRamp(Ramp):
         self.y_expression = parse_expression(y, ("u",), what=what[1])
         lo, hi = (float(v) for v in u_range)
         if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
-            raise InputError(f"{what[2]}: expected two finite numbers A < B, got {u_range}")
+            raise about(what[2], f"expected two finite numbers A < B, got {u_range}")
         self._range = (lo, hi)
         self.key = hashlib.sha256(
             f"{self.x_expression.key}\0{self.y_expression.key}".encode()).hexdigest()
@@ -1397,14 +1412,15 @@ class CurveRamp(Ramp):
         largest = float(np.max(finite_metric)) if finite_metric.size else 0.0
         low = np.flatnonzero(metric <= 1e-9 * largest)
         both = f"{self._what[0]}/{self._what[1]}"
+        mentions = tuple(str(w) for w in self._what[:2] if isinstance(w, Parameter))
         if low.size:
             raise InputError(f"{both}: the curve is not regular at u = {grid[low[0]]:.6g} "
-                             "(dx/du = dy/du = 0 there)")
+                             "(dx/du = dy/du = 0 there)", mentions=mentions)
         values = np.column_stack([points.x, points.y, points.kappa, points.kappa_s, metric])
         bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
         if bad.size:
             raise InputError(f"{both}: the curve or its derivatives are not finite at "
-                             f"u = {grid[bad[0]]:.6g}")
+                             f"u = {grid[bad[0]]:.6g}", mentions=mentions)
         if self.x_expression.smooth and self.y_expression.smooth:
             return  # no corner or gap can hide in a formula of smooth form
         scale = max(1.0, float(np.max(np.abs(points.x))), float(np.max(np.abs(points.y))))
@@ -1454,8 +1470,9 @@ def ramp_from_section(section: dict[str, Any], source: str = "[ramp]",
                       overridden: Sequence[str] = ()) -> Ramp:
     """Build the ramp described by a validated ``[ramp]`` section.
 
-    Messages name a key by its flag (``--x``) if it is in ``overridden`` (``"ramp.x"``),
-    else by ``source`` and the key (``"file.toml: [ramp].x"``). A quarter pipe or curve
+    Messages name a key as the API parameter (``x``, which the CLI names by its flag) if
+    it is in ``overridden`` (``"ramp.x"``), else by ``source`` and the key
+    (``"file.toml: [ramp].x"``). A quarter pipe or curve
     ramp of the same section (and the same names for messages) is built once: ramps are
     not changed after construction, and building one integrates its curvature or
     compiles its formulas. A csv ramp is read from its file every time.
@@ -1501,11 +1518,12 @@ def _ramp_from_section(section: dict[str, Any], source: str,
     extra = sorted(set(section) - allowed)
     if extra:
         takes = ", ".join(sorted(allowed - {"kind", "width"}))
-        flags = [f"--{key.replace('_', '-')}" for key in extra if f"ramp.{key}" in overridden]
+        given = [key for key in extra if f"ramp.{key}" in overridden]
         keys = [key for key in extra if f"ramp.{key}" not in overridden]
-        what = ", ".join(flags + ([f"{source}: {', '.join(keys)}"] if keys else []))
+        what = ", ".join(given + ([f"{source}: {', '.join(keys)}"] if keys else []))
         verb = "does" if len(extra) == 1 else "do"
-        raise InputError(f"{what} {verb} not apply to ramp kind {kind!r} (it takes {takes})")
+        raise InputError(f"{what} {verb} not apply to ramp kind {kind!r} (it takes {takes})",
+                         mentions=tuple(given))
     if kind in ("quarter-pipe", "superpipe"):
         values = superpipe_dimensions() if kind == "superpipe" else {}
         values.update({k: v for k, v in section.items() if k in ("radius", "flat", "vert")})
@@ -1518,13 +1536,13 @@ def _ramp_from_section(section: dict[str, Any], source: str,
         if missing:
             raise InputError(f"{source}: a curve ramp needs {', '.join(missing)}",
                              mentions=tuple(missing))
-        what = tuple(f"--{k.replace('_', '-')}" if f"ramp.{k}" in overridden
+        what = tuple(Parameter(k) if f"ramp.{k}" in overridden
                      else f"{source}.{k}" for k in ("x", "y", "u_range"))
         return CurveRamp(section["x"], section["y"], tuple(section["u_range"]), what=what)
     if "path" not in section:
         raise InputError(f"{source}: a csv ramp needs path", mentions=("path",))
     names = tuple(f"{source}.{key}" if key in section and f"ramp.{key}" not in overridden
-                  else f"--{key.replace('_', '-')}" for key in ("path", "units", "ramp_name"))
+                  else Parameter(key) for key in ("path", "units", "ramp_name"))
     return SplineRamp.from_csv(section["path"], section.get("smoothing", 0.0), names[0],
                                section.get("units"), section.get("ramp_name"), names[1:])
 

@@ -31,7 +31,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import InputError, Parameter, about
 
 __all__ = [
     "atomic_output",
@@ -65,8 +65,10 @@ def _umask() -> int:
     return mask  # pragma: no cover
 
 
-def _describe(path: Path, what: str | None) -> str:
-    return f"{what}: cannot write '{path}'" if what else f"cannot write '{path}'"
+def _cannot_write(path: Path, what: str | None, reason: Any) -> InputError:
+    """The error that ``path`` cannot be written, about ``what`` if given."""
+    detail = f"cannot write '{path}': {reason}"
+    return about(what, detail) if what else InputError(detail)
 
 
 def _fsync_directory(directory: Path) -> None:
@@ -103,7 +105,8 @@ def atomic_output(
     encoding, newline
         As for :func:`open`, text mode only.
     what
-        The option the path came from (e.g. ``"--json"``), used in messages.
+        What the path is, for messages: an API parameter (``Parameter("json")``, which
+        the CLI names by its flag) or a label.
 
     Yields
     ------
@@ -142,9 +145,9 @@ def _existing_target(target: Path, what: str | None) -> os.stat_result | None:
         return None
     except OSError as error:  # e.g. a parent is a regular file
         check_writable(target, what or "output")
-        raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+        raise _cannot_write(target, what, error.strerror or error) from None
     if stat.S_ISDIR(existing.st_mode):
-        raise InputError(f"{_describe(target, what)}: it is a directory")
+        raise _cannot_write(target, what, "it is a directory")
     return existing
 
 
@@ -160,7 +163,7 @@ def _write_through(target: Path, mode: str, options: dict[str, Any],
     except OSError as error:
         if in_body and error.errno not in _WRITE_FAILURES:
             raise
-        raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+        raise _cannot_write(target, what, error.strerror or error) from None
 
 
 def _temporary_beside(target: Path, what: str | None) -> tuple[int, Path]:
@@ -172,7 +175,7 @@ def _temporary_beside(target: Path, what: str | None) -> tuple[int, Path]:
         )
     except OSError as error:
         check_writable(target, what or "output")  # raises with the precise reason if it can
-        raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+        raise _cannot_write(target, what, error.strerror or error) from None
     return descriptor, Path(temporary_name)
 
 
@@ -199,7 +202,7 @@ def _write_and_replace(target: Path, mode: str, options: dict[str, Any], file_mo
         with contextlib.suppress(OSError):
             temporary.unlink()
         if isinstance(error, OSError) and (not in_body or error.errno in _WRITE_FAILURES):
-            raise InputError(f"{_describe(target, what)}: {error.strerror or error}") from None
+            raise _cannot_write(target, what, error.strerror or error) from None
         raise
 
 
@@ -246,7 +249,7 @@ def check_writable(path: PathLike, what: str) -> None:
     path
         The output path; ``"-"`` means standard output and is always fine.
     what
-        The option the path came from, e.g. ``"--json"``.
+        What the path is: an API parameter (``Parameter("json")``) or a label.
 
     Raises
     ------
@@ -256,40 +259,38 @@ def check_writable(path: PathLike, what: str) -> None:
     if str(path) == "-":
         return
     if str(path) == "":
-        raise InputError(f"{what}: the output path is empty")
+        raise about(what, "the output path is empty")
     try:
         _check_writable(Path(path), what)
     except OSError as error:  # e.g. a directory on the way that may not be searched
-        raise InputError(f"{what}: cannot write '{path}': {error.strerror or error}") from None
+        raise about(what, f"cannot write '{path}': {error.strerror or error}") from None
 
 
 def _check_writable(path: Path, what: str) -> None:
     target = Path(os.path.realpath(path)) if os.path.islink(path) else path
     if target.is_dir():
-        raise InputError(f"{what}: '{path}' is a directory")
+        raise about(what, f"'{path}' is a directory")
     if target.exists() and not target.is_file():
         if not os.access(target, os.W_OK):
-            raise InputError(f"{what}: '{path}' is not writable")
+            raise about(what, f"'{path}' is not writable")
         return
     ancestor = target.parent
     while not ancestor.exists():
         if ancestor.is_symlink():  # dangling link: nothing can be created through it
-            raise InputError(f"{what}: cannot create '{path}': '{ancestor}' is a broken link")
+            raise about(what, f"cannot create '{path}': '{ancestor}' is a broken link")
         ancestor = ancestor.parent
     if not ancestor.is_dir():
-        raise InputError(f"{what}: cannot create '{path}': '{ancestor}' is not a directory")
+        raise about(what, f"cannot create '{path}': '{ancestor}' is not a directory")
     if ancestor != target.parent:
         if not os.access(ancestor, os.W_OK | os.X_OK):
-            raise InputError(
-                f"{what}: cannot create '{path}': directory '{ancestor}' is not writable"
+            raise about(what, f"cannot create '{path}': directory '{ancestor}' is not writable"
             )
         return
     try:
         descriptor, probe = tempfile.mkstemp(dir=ancestor, prefix=f".{target.name}.",
                                              suffix=_TEMP_SUFFIX)
     except OSError as error:
-        raise InputError(
-            f"{what}: cannot write '{path}': directory '{ancestor}' is not writable "
+        raise about(what, f"cannot write '{path}': directory '{ancestor}' is not writable "
             f"({error.strerror})"
         ) from None
     os.close(descriptor)
@@ -379,7 +380,7 @@ def output_text(path_or_dash: PathLike, *, newline: str | None = None,
         yield stream
 
 
-def write_json(path_or_dash: PathLike, obj: object, *, what: str = "--json") -> None:
+def write_json(path_or_dash: PathLike, obj: object, *, what: str = Parameter("json")) -> None:
     """Write ``obj`` as JSON to a file (atomically) or, for ``"-"``, to standard output.
 
     The text is ``json.dumps(to_jsonable(obj), indent=2, allow_nan=False)`` plus a trailing

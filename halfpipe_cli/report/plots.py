@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from halfpipe_cli.errors import InputError
+from halfpipe_cli.errors import Parameter, about
 from halfpipe_cli.forward.flight import flight_path
 from halfpipe_cli.report.text import describe_ramp
 
@@ -38,13 +38,13 @@ _RC = {"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.font
        "axes.grid": True, "grid.alpha": 0.3}
 
 
-def plot_format(path: str | Path, what: str = "--plot") -> str:
+def plot_format(path: str | Path, what: str = Parameter("plot")) -> str:
     """The figure format of ``path`` from its extension; InputError if unsupported
     (``what`` names where the path came from)."""
     suffix = Path(path).suffix.lower().lstrip(".")
     if suffix not in FORMATS:
-        raise InputError(f"{what} {path}: unknown figure format {suffix or '(none)'!r}; use a "
-                         f"file name ending in {', '.join('.' + f for f in FORMATS)}")
+        raise about(what, f"{path}: unknown figure format {suffix or '(none)'!r}; use a "
+                    f"file name ending in {', '.join('.' + f for f in FORMATS)}")
     return suffix
 
 
@@ -62,7 +62,7 @@ def save_figure(fig: Any, path: str | Path, dpi: int) -> None:
 
     fmt = plot_format(path)
     try:
-        with atomic_output(path, "wb", what="--plot") as handle:
+        with atomic_output(path, "wb", what=Parameter("plot")) as handle:
             fig.savefig(handle, format=fmt, dpi=dpi)
     finally:
         plt.close(fig)

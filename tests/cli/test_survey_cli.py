@@ -122,7 +122,7 @@ def test_a_survey_in_millimetres_read_as_metres_gets_a_hint(tmp_path):
     done = run_cli("simulate", "--ramp", "csv", "--path", path, *RIDE)
     assert done.returncode == 0, done.stderr.decode()
     err = done.stderr.decode()
-    assert "ramp spans 3000 m" in err and "--units cm|mm" in err
+    assert "ramp spans 3000 m" in err and "say so with --units cm or --units mm" in err
     assert "spans" not in run_cli("simulate", "--ramp", "csv", "--path", path, *RIDE,
                                   "--units", "mm").stderr.decode()
 

@@ -80,7 +80,7 @@ def test_without_a_transition_circle_both_verbs_ask_for_an_origin(kind):
             run()
         messages.append(caught.value.message)
     assert messages[0] == messages[1]
-    assert "needs a torque origin: give --origin X,Y" in messages[0]
+    assert "needs a torque origin: give origin=X,Y" in messages[0]
 
 
 def test_derive_and_simulate_agree_on_the_origin_through_the_cli(tmp_path):

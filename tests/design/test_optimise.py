@@ -243,8 +243,8 @@ def test_infeasible_problem_is_a_solver_error():
 
 
 @pytest.mark.parametrize(("options", "match"), [
-    ({"max_load": -1.0}, "max-load"),
-    ({"integrand": "full"}, "only for --method euler-lagrange"),
+    ({"max_load": -1.0}, "^max_load: "),
+    ({"integrand": "full"}, "^integrand: only for method='euler-lagrange'"),
     ({"seed": -3}, "seed"),
     ({"starts": 0}, "starts"),
     ({"radius_margin": 1.5}, "radius_margin"),  # the API names its keyword
@@ -252,8 +252,9 @@ def test_infeasible_problem_is_a_solver_error():
     ({"optimise_pumping": True, "h_min": 1.2, "h_max": 0.8}, "h_min"),
 ])
 def test_bad_options_are_input_errors(options, match):
-    with pytest.raises(InputError, match=match):
+    with pytest.raises(InputError, match=match) as raised:
         optimise(**options)
+    assert "--" not in raised.value.message  # the API names keywords, not flags
 
 
 def test_summary_says_how_each_paper_ride_ended(default_result):

@@ -187,7 +187,7 @@ def test_a_path_that_is_no_ramp_is_reported_not_raised(fake_solver, tmp_path):
 
 
 def test_direct_options_are_refused_for_euler_lagrange(fake_solver):
-    with pytest.raises(InputError, match="only for --method direct"):
+    with pytest.raises(InputError, match="^starts: only for method='direct'"):
         optimise(method="euler-lagrange", starts=3)
 
 
