@@ -743,7 +743,7 @@ def _junction_hint(ramp: Ramp) -> str:
     """How to smooth a curvature jump of ``ramp``, as the end of a warning ('' if the
     ramp has no setting for it)."""
     if isinstance(ramp, QuarterPipe):
-        return "; smooth the junction with blend=B (m)"
+        return "; smooth the junction with blend=L (a curvature blend L m long)"
     if isinstance(ramp, SplineRamp):
         return "; the survey marks a curvature break there (its break column)"
     return ""
