@@ -122,8 +122,9 @@ def test_a_curve_from_a_file_is_named_by_its_key():
     section = {"kind": "curve", "x": "u", "y": "u.real", "u_range": (0.0, 1.0)}
     with pytest.raises(InputError, match=r"^s\.toml: \[ramp\]\.y: attribute access"):
         ramp_from_section(section, "s.toml: [ramp]")
-    with pytest.raises(InputError, match=r"^--y: attribute access"):
+    with pytest.raises(InputError, match=r"^y: attribute access") as raised:
         ramp_from_section(section, "s.toml: [ramp]", overridden=("ramp.y",))
+    assert raised.value.parameter == "y"  # an override is the API parameter (CLI: --y)
 
 
 # --- native sources -------------------------------------------------------------------
