@@ -291,8 +291,9 @@ def test_curve_ramp_from_formulas_is_exact():
     ("u**2", "u**3", (-1, 1), "not regular at u"),
     ("u", "sqrt(u)", (-1, 1), "not finite at u"),
     ("u", "w", (0, 1), "w"),
-    ("u", "u", (1, 0), "--u-range"),
+    ("u", "u", (1, 0), "^u_range: "),
 ])
 def test_curve_ramp_errors(x, y, u_range, message):
-    with pytest.raises(InputError, match=message):
+    with pytest.raises(InputError, match=message) as raised:
         CurveRamp(x, y, u_range)
+    assert "--" not in raised.value.message  # the API names its parameters
