@@ -881,7 +881,7 @@ def plausibility_warnings(result: RideResult, limits: RiderLimits) -> list[RideW
             "rider-h-range", f"the CoM height h goes from {tr.h.min():.4g} to "
             f"{tr.h.max():.4g} m, "
             f"outside the range a rider can take ({low:g} to {high:g} m, h_range), "
-            f"{_where(s, t)}: no human rides this pumping law", s, t, position))
+            f"{_where(s, t)}: no human rides this pumping law", s, t, position, ("h_range",)))
     load = tr.normal_force / (result.parameters["rider"]["mass"] * result.parameters[
         "model"]["g"])
     if result.max_normal_load_g > limits.max_load:
@@ -892,7 +892,7 @@ def plausibility_warnings(result: RideResult, limits: RiderLimits) -> list[RideW
         out.append(RideWarning(
             "rider-max-load", f"the normal load reaches {result.max_normal_load_g:.4g} g, "
             f"more than a rider can hold ({limits.max_load:g} g, max_load_warning), "
-            f"{_where(s, t)}", s, t, position))
+            f"{_where(s, t)}", s, t, position, ("max_load_warning",)))
     return out
 
 
@@ -932,7 +932,7 @@ def _kink_warnings(native: NativeRide, raw: RawRide, contact: Contact) -> list[K
             f"normal{pull} (an unbounded load for an instant, not in the max normal load) "
             f"and changes the energy by {energy:.4g} J (not in the pumping work); smooth h "
             "to ride it with finite forces", (kink.s, kink.s), (time, time),
-            (kink.x, kink.y), energy))
+            (kink.x, kink.y), energy=energy))
     return out
 
 

@@ -100,6 +100,20 @@ def test_a_survey_hint_names_units_in_python():
     assert "--" not in hints["survey-units"]
 
 
+def test_the_rider_s_limits_are_named_as_keywords_and_as_flags():
+    """Standing up to h = 3 m: h leaves the human range and the load passes 8 g."""
+    from halfpipe_cli.forward.simulation import simulate
+
+    ride = simulate(pump="stand-up", pump_params={"h2": 3.0})["exact"]
+    warnings = {w.code: w for w in ride.warnings}
+    assert "(0.3 to 1.3 m, h_range)" in warnings["rider-h-range"].message
+    assert "(8 g, max_load_warning)" in warnings["rider-max-load"].message
+    out = run_cli("simulate", "--pump", "stand-up", "--pump-param", "h2=3")
+    assert out.returncode == 0, out.stderr.decode()
+    table = out.stdout.decode()
+    assert "(0.3 to 1.3 m, --h-range)" in table and "(8 g, --max-load-warning)" in table
+
+
 def test_a_warning_is_read_with_flags_inside_the_cli_only():
     from halfpipe_cli.forward.simulation import RideWarning
 
