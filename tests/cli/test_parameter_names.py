@@ -100,6 +100,16 @@ def test_a_survey_hint_names_units_in_python():
     assert "--" not in hints["survey-units"]
 
 
+def test_the_hint_to_smooth_a_noisy_survey_names_the_smoothing_flag_in_the_cli():
+    """docs/examples/survey.csv has 1 cm of noise: the spline through it wiggles (the
+    Python side: tests/forward/test_forward_physics.py)."""
+    out = run_cli("simulate", "--ramp", "csv", "--path", "docs/examples/survey.csv",
+                  "--quiet")
+    assert out.returncode == 0, out.stderr.decode()
+    err = out.stderr.decode()
+    assert "if that is not the ramp, --smoothing S fits one within S m^2" in err, err
+
+
 def test_the_rider_s_limits_are_named_as_keywords_and_as_flags():
     """Standing up to h = 3 m: h leaves the human range and the load passes 8 g."""
     from halfpipe_cli.forward.simulation import simulate

@@ -74,7 +74,8 @@ def test_a_spline_through_noisy_points_gets_a_hint_to_smooth():
     survey = Path(__file__).resolve().parents[2] / "docs" / "examples" / "survey.csv"
     through = ride(SplineRamp.from_csv(survey), STAND_UP, "exact", v0=9.0)
     hint = {w.code: w for w in through.warnings}["spline-wiggles"]
-    assert "--smoothing" in hint.message and through.outcome is Outcome.LEFT
+    assert "smoothing=S fits one" in hint.message and hint.mentions == ("smoothing",)
+    assert through.outcome is Outcome.LEFT
     smoothed = ride(SplineRamp.from_csv(survey, smoothing=0.01), STAND_UP, "exact", v0=9.0)
     assert smoothed.reached_lip and not smoothed.warnings
     # A straight survey: kappa is rounding noise of either sign, not wiggles.
