@@ -16,7 +16,7 @@ Named laws (their parameters are passed by pointer):
   smoothstep ``S(z) = 35z⁴ − 84z⁵ + 70z⁶ − 20z⁷`` on [0, 1] (0 below, 1 above).
 
 ``smoothstep7_coefficients`` (not a pumping law) gives the coefficients of S(t/L) in t,
-with which :class:`halfpipe_cli.ramps.QuarterPipe` blends its curvature jumps.
+with which :class:`halfpipe_cli.model.ramps.QuarterPipe` blends its curvature jumps.
 """
 
 from __future__ import annotations
