@@ -13,6 +13,12 @@ prints the message (no traceback unless ``--debug``) and exits with
 * ``1`` -- :class:`SolverError`: a solver or physics outcome that is not a result
   (non-convergence, a singular model, NaN in the state, an integrator failure).
 * ``1`` -- :class:`NativeError`: the compiled module could not be built or loaded.
+
+Other parameters a message names (``give v0``, ``use contact='bilateral'``) are its
+:attr:`~HalfpipeError.mentions`, and a warning lists its own the same way; :func:`spell`
+writes them as flags. Texts that are not errors (warnings in a table, where a value came
+from) are read through :func:`as_read` and :func:`called`: API names for a Python caller,
+flags inside the CLI, which installs its spelling with :func:`spellings`.
 """
 
 from __future__ import annotations

@@ -305,7 +305,8 @@ class Expression:
         same formula modulo whitespace, comments and redundant parentheses gives the same
         key, and equal keys mean the same exact formula. Computed without SymPy.
     what
-        What the formula is called in messages, e.g. ``"--h"``.
+        What the formula is called in messages: an API parameter, e.g.
+        ``Parameter("h")`` (the CLI names its flag, ``--h``), or a label.
     """
 
     text: str
@@ -429,7 +430,7 @@ def check_finite_on(expression: Expression, **arrays: float | numpy.ndarray) -> 
     ------
     InputError
         Naming the first sample (in C order) where the value is not finite, e.g.
-        ``--h is not finite at y = 1.5 (value: nan)``.
+        ``h: is not finite at y = 1.5 (value: nan)``.
     """
     import numpy as np
 
@@ -461,7 +462,8 @@ def parse_expression(
     variables
         The variables the formula may use, e.g. ``("y", "s")``.
     what
-        What the formula is called in messages, e.g. ``"--h"`` or ``"ramp.x"``.
+        What the formula is called in messages: an API parameter
+        (``Parameter("h")``, which the CLI names by its flag) or a label (``"ramp.x"``).
 
     Returns
     -------
