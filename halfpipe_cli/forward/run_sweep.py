@@ -31,7 +31,7 @@ import numpy as np
 
 from halfpipe_cli.config.resolve import RideSpec, resolve_ride
 from halfpipe_cli.config.scenario import SCHEMA, validate_value
-from halfpipe_cli.errors import InputError, SolverError
+from halfpipe_cli.errors import InputError, Parameter, SolverError, called
 from halfpipe_cli.forward.sweep import MAX_RIDES, PARAMETER_SECTIONS, axis_values
 
 #: The run's own grid axes ([run] keys).
@@ -44,8 +44,11 @@ RESULT_COLUMNS = ("outcome", "hit_count", "total_time", "distance_along_pipe")
 INPUT_ERROR, SOLVER_ERROR = "input-error", "solver-error"
 
 
-def run_axis(text: str, where: str = "--grid") -> tuple[str, list[Any]]:
-    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` of a run sweep -> (name, values)."""
+def run_axis(text: str, where: str | None = None) -> tuple[str, list[Any]]:
+    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` of a run sweep -> (name, values);
+    ``where`` names the axis's source in messages (default: ``grid_axes``, as the reader
+    calls it)."""
+    where = where or called("grid_axes")
     name, sep, spec = str(text).partition("=")
     name, spec = name.strip(), spec.strip()
     if not sep or not name or not spec:
@@ -116,7 +119,7 @@ class RunSweepResult:
         """The table as CSV (``-`` for stdout; files atomically)."""
         from halfpipe_cli.report.io import output_text
 
-        with output_text(target, newline="", what="--csv") as handle:
+        with output_text(target, newline="", what=Parameter("csv")) as handle:
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(self.columns)
             for row in self.rows:
@@ -168,7 +171,7 @@ def _axes(base: Any, grid_axes: Sequence[str] | Mapping[str, Any] | None
         grid_axes = [grid_axes]
     if not grid_axes:
         raise InputError("no axes", parameter="grid_axes")
-    return [run_axis(a) for a in grid_axes], "--grid"
+    return [run_axis(a) for a in grid_axes], called("grid_axes")
 
 
 def _run_options(options: Mapping[str, Any], names: Sequence[str],
