@@ -86,7 +86,8 @@ def energy_drift(energy_end, energy_start, work, losses, v0, axial_speed) -> dic
     the start's kinetic energy ½(v0² + w0²) (CoM speed v0 in the cross-section, w0 along
     the pipe); 0 for an exact integration of the exact model (physics.md §3, §5)."""
     kinetic = (v0**2 + axial_speed**2) / 2
-    return {"drift": (energy_end - energy_start - work - losses) / kinetic, "kinetic": kinetic}
+    change = energy_end - energy_start - work - losses
+    return {"drift": change / kinetic, "kinetic": kinetic, "change": change}
 
 
 def functions() -> list[CFunction]:
@@ -156,6 +157,8 @@ def functions() -> list[CFunction]:
              (axial_start, "speed along the pipe at the start (m/s)")],
             [],
             [("energy_drift", book["drift"], "(E_end - E_start - W - losses)/K0"),
-             ("kinetic_start", book["kinetic"], "K0 = (v0^2 + w0^2)/2 (J/kg)")],
+             ("kinetic_start", book["kinetic"], "K0 = (v0^2 + w0^2)/2 (J/kg)"),
+             ("energy_change", book["change"],
+              "E_end - E_start - W - losses: what the book leaves over (J/kg)")],
         ),
     ]

@@ -306,9 +306,17 @@ MUTATIONS: tuple[Mutation, ...] = (
         "D1", "the energy drift relative to v0^2/2 only, without the start's speed along the "
         "pipe, in the generated C",
         "generated/flight.c",
-        "const double w0 = (1.0/2.0)*(axial_speed_start*axial_speed_start) + (1.0/2.0)*(v0*v0);",
-        "const double w0 = (1.0/2.0)*(v0*v0);",
+        "const double w1 = (1.0/2.0)*(axial_speed_start*axial_speed_start) + (1.0/2.0)*(v0*v0);",
+        "const double w1 = (1.0/2.0)*(v0*v0);",
         (f"{CLOSED_FORMS}::test_the_energy_drift_is_the_book_over_the_start_s_kinetic_energy",)),
+    Mutation(
+        "D3", "the energy book in J that the energy warnings state as the drift times "
+        "v0^2/2, without the start's speed along the pipe, in the generated C",
+        "generated/flight.c",
+        "    out[2] = w0;\n}",
+        "    out[2] = w0*(1.0/2.0)*(v0*v0)/w1;\n}",
+        (f"{CLOSED_FORMS}::"
+         "test_the_energy_warning_states_the_book_with_the_speed_along_the_pipe",)),
     Mutation(
         "D2", "the inclined potential with +z sin(beta) (uphill), in the generated C (the work "
         "of gravity in the work budget)",

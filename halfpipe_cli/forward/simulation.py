@@ -39,7 +39,7 @@ from halfpipe_cli.forward.ride import (
     RawRide,
     default_integrator,
 )
-from halfpipe_cli.forward.summary import closed_flight, end_numbers
+from halfpipe_cli.forward.summary import closed_flight, end_numbers, energy_book
 from halfpipe_cli.model.pumping import Pumping
 from halfpipe_cli.model.ramps import Jump, QuarterPipe, Ramp, SplineRamp, find_jumps
 from halfpipe_cli.native.build import load_model
@@ -789,8 +789,11 @@ def _result(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], mod
         left = LeftRamp(time=float(t_left), s=float(y_left[1]),
                         position=(float(point["feet_x"][0]), float(point["feet_y"][0])))
     drift = numbers["energy_drift"]
-    warnings = _warnings(native, raw, obs, model, contact, drift) + _stall_warning(raw, obs,
-                                                                                  model)
+    change = mass * float(energy_book(
+        energy[end:], energy[:1], raw.y[end:, 3], snow.get("losses_per_mass"), np.array([v0]),
+        snow.get("axial_speed_start"))["energy_change"][0])
+    warnings = (_warnings(native, raw, obs, model, contact, drift, change)
+                + _stall_warning(raw, obs, model))
     reached = raw.outcome is Outcome.LIP
     return RideResult(
         model=model.name, reached_lip=reached, time_to_lip=raw.t_end if reached else None,
@@ -941,14 +944,15 @@ def _span_warning(code: str, mask: np.ndarray, text: str, raw: RawRide,
 
 
 def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], model: Model,
-              contact: Contact, drift: float) -> list[RideWarning]:
+              contact: Contact, drift: float, change: float) -> list[RideWarning]:
+    """The ride's warnings; ``drift`` is its energy book relative to the start's kinetic
+    energy, ``change`` the book in J (``energy_book``: w0's kinetic energy included)."""
     out: list[RideWarning] = []
     if isinstance(model, PaperModel):
-        out += _paper_warnings(native, raw, obs, model, drift)
+        out += _paper_warnings(native, raw, obs, model, drift, change)
     kinks = _kink_warnings(native, raw, contact)
     out += kinks
     if not isinstance(model, PaperModel) and abs(drift) > EXACT_DRIFT_WARNING:
-        change = drift * 0.5 * native.v0**2 * native.mass
         from_kinks = sum(k.energy for k in kinks)
         cause = (f"{from_kinks:.4g} J of it is the work of the impulses at the kinks of h "
                  "(pumping-kink), which W leaves out" if kinks else
@@ -972,7 +976,7 @@ def _warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray], m
 
 
 def _paper_warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarray],
-                    model: PaperModel, drift: float) -> list[RideWarning]:
+                    model: PaperModel, drift: float, change: float) -> list[RideWarning]:
     """Where the paper model's approximations do not hold, and its energy book."""
     out: list[RideWarning] = []
     if model.curvature is Curvature.APPROX:
@@ -1003,7 +1007,7 @@ def _paper_warnings(native: NativeRide, raw: RawRide, obs: Mapping[str, np.ndarr
     if abs(drift) > 1e-6:
         out.append(RideWarning(
             "paper-energy", f"the paper model does not keep E - W constant: E_end - "
-            f"E_start - W = {drift * 0.5 * native.v0**2 * native.mass:.4g} J "
+            f"E_start - W = {change:.4g} J "
             f"({drift:.3g} of the initial kinetic energy): eq. 3 is not a force balance "
             "(it adds the whole gravity torque to the centripetal one, and its "
             "centripetal torque is not a real torque once h varies)"))

@@ -70,19 +70,30 @@ def closed_flight_time(vertical_speed: np.ndarray, g: np.ndarray,
     return closed_flight(0.0, vertical_speed, g, 0.0, incline)["air_time"]
 
 
-def energy_drift(energy_end: np.ndarray, energy_start: np.ndarray, work_per_mass: np.ndarray,
-                 losses_per_mass: np.ndarray | None, v0: np.ndarray,
-                 axial_speed_start: np.ndarray | None) -> np.ndarray:
-    """``(E_end − E_start − W − W_losses)/K0`` per ride, K0 = ½(v0² + w0²) (the emitted
-    ``energy_drift``; no losses and w0 = 0 where None)."""
+def energy_book(energy_end: np.ndarray, energy_start: np.ndarray, work_per_mass: np.ndarray,
+                losses_per_mass: np.ndarray | None, v0: np.ndarray,
+                axial_speed_start: np.ndarray | None) -> dict[str, np.ndarray]:
+    """A ride's energy book per mass, one entry per ride (the emitted ``energy_drift``'s
+    outputs by name; no losses and w0 = 0 where None): ``energy_drift``
+    ``(E_end − E_start − W − W_losses)/K0``, ``kinetic_start`` K0 = ½(v0² + w0²) and
+    ``energy_change`` ``E_end − E_start − W − W_losses`` (J/kg)."""
+    function = _energy_drift()
     columns = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, float)) for v in (
         energy_end, energy_start, work_per_mass,
         0.0 if losses_per_mass is None else losses_per_mass, v0,
         0.0 if axial_speed_start is None else axial_speed_start)))
     inputs = np.column_stack([c.ravel() for c in columns])
-    if not len(inputs):
-        return np.empty(0)
-    return _energy_drift()(inputs)[:, 0]
+    out = function(inputs) if len(inputs) else np.empty((0, len(function.outputs)))
+    return {name: out[:, k] for k, name in enumerate(function.outputs)}
+
+
+def energy_drift(energy_end: np.ndarray, energy_start: np.ndarray, work_per_mass: np.ndarray,
+                 losses_per_mass: np.ndarray | None, v0: np.ndarray,
+                 axial_speed_start: np.ndarray | None) -> np.ndarray:
+    """``(E_end − E_start − W − W_losses)/K0`` per ride, K0 = ½(v0² + w0²)
+    (:func:`energy_book`)."""
+    return energy_book(energy_end, energy_start, work_per_mass, losses_per_mass, v0,
+                       axial_speed_start)["energy_drift"]
 
 
 def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.ndarray,

@@ -196,6 +196,29 @@ def test_the_energy_drift_is_the_book_over_the_start_s_kinetic_energy(rng):
                                (e_end - e_start - work) / (0.5 * v0**2), rtol=1e-13)
 
 
+def test_the_energy_warning_states_the_book_with_the_speed_along_the_pipe():
+    """A kink of h puts in energy that W leaves out, so the exact model's energy warning
+    fires. With a speed w0 along the pipe the J it states is the whole book
+    E_end − E_start − W − W_friction − W_drag (E with ½w² in it), which here is the kink's
+    impulse work ½m σ'²(h_σ+² − h_σ−²) (the pumping-kink warning); ½m v0² times the drift
+    would leave out w0's share of K0 = ½m(v0² + w0²)."""
+    import re
+
+    from halfpipe_cli.forward.simulation import simulate
+
+    result = simulate(h="min(0.9, 0.7 + 0.1*y)", integrator="native", contact="bilateral",
+                      axial_speed=5.0)["exact"]
+    path = result.trajectory
+    assert path.axial_speed[0] == 5.0
+    book = (path.energy[-1] - path.energy[0] - path.pumping_work[-1]
+            - path.friction_work[-1] - path.drag_work[-1])
+    (warning,) = [w for w in result.warnings if w.code == "exact-energy"]
+    stated = float(re.search(r"changed by (\S+) J", warning.message).group(1))
+    kinks = [w.energy for w in result.warnings if w.code == "pumping-kink"]
+    assert stated == pytest.approx(book, rel=1e-3)
+    assert stated == pytest.approx(sum(kinks), rel=1e-3)
+
+
 def test_gravity_s_work_is_minus_the_change_of_the_inclined_potential():
     """On a pipe inclined by β the CoM at height p_y in the cross-section, z down the axis,
     is g (p_y cos β − z sin β) above the start per mass."""
