@@ -164,7 +164,6 @@ SNOW_OPTIONS = _options(
                  help="Speed along the pipe at the start (m/s; default 0); --v0 is the "
                       "speed across it."),
 )
-#: A named pumping strategy and its parameters (simulate, optimise).
 #: The integrator and its tolerances (simulate, run: a run's time limit is per climb and
 #: descent).
 SOLVER_OPTIONS = _options(
@@ -183,11 +182,20 @@ SOLVER_OPTIONS = _options(
     click.option("--t-max", type=scenario_number("solver", "t_max"),
                  help="Time limit (s; default 60; in a run, of each climb and descent)."),
 )
+#: A named pumping strategy and its parameters (simulate, optimise).
 PUMP_OPTIONS = _options(
     click.option("--pump", type=click.Choice(["none", "paper", "stand-up"]),
                  help="Named pumping strategy."),
     click.option("--pump-param", "pump_params", multiple=True, metavar="NAME=VALUE",
                  help=PUMP_PARAM_HELP),
+)
+#: What a ride's verb writes and prints (simulate, run).
+RIDE_OUTPUT_OPTIONS = _options(
+    click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON."),
+    click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV."),
+    click.option("--plot", "plot_target", metavar="FILE",
+                 help="Write a figure (.png, .svg or .pdf)."),
+    click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings."),
 )
 
 
@@ -367,11 +375,7 @@ def derive(preset, scenario_file, mass, g, origin, h, expand_at, out, json_targe
               help="Warn where h leaves this range (m; default 0.3,1.3: a human rider).")
 @click.option("--max-load-warning", type=scenario_number("rider", "max_load_warning"),
               metavar="G", help="Warn where the normal load passes this (g; default 8).")
-@click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
-@click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
-@click.option("--plot", "plot_target", metavar="FILE",
-              help="Write a figure (.png, .svg or .pdf).")
-@click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@RIDE_OUTPUT_OPTIONS
 def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, y_formula,
              u_range, csv_path, smoothing, units, ramp_name, v0, mass, g, friction, drag_area,
              air_density, incline, axial_speed, h, pump, pump_params,
@@ -436,11 +440,7 @@ def simulate(preset, scenario_file, ramp, radius, flat, vert, blend, x_formula, 
               help="The carved line's angle to the pipe's axis (degrees, 0 < A <= 90; "
                    "default the start's heading).")
 @SOLVER_OPTIONS
-@click.option("--json", "json_target", metavar="FILE|-", help="Write the result as JSON.")
-@click.option("--csv", "csv_target", metavar="FILE|-", help="Write the trajectory as CSV.")
-@click.option("--plot", "plot_target", metavar="FILE",
-              help="Write a figure (.png, .svg or .pdf).")
-@click.option("--quiet", is_flag=True, help="Print nothing but errors and warnings.")
+@RIDE_OUTPUT_OPTIONS
 def run_verb(preset, scenario_file, ramp, radius, vert, blend, flat_width, v0, mass, g,
              friction, drag_area, air_density, incline, axial_speed, h, pump, pump_params,
              length, hits, line, line_angle, integrator, method, rtol, atol, max_step, t_max,
