@@ -233,6 +233,38 @@ def rhs_program() -> Program:
 
 RHS_NAMES = tuple(f"d{name}_dt" for name in STATE_NAMES)
 
+#: The feet speed's rate v' = dv/dt, an input of the feet jet.
+SPEED_RATE = n.real("dv_dt")
+
+
+def feet_jet() -> dict[str, sp.Matrix]:
+    """The feet velocity α' = v T(θ) and acceleration α'' = dα'/dt of a reduced state,
+    by the chain rule with θ' = vκ (κ = θ'/v) and v' given: ``α'' = v' T + v² κ N``."""
+    _, _, theta, v, kappa, _ = STATE
+    tangent, _ = frame(theta)
+    velocity = v * tangent
+    rates = {theta: v * kappa, v: SPEED_RATE}
+    acceleration = velocity.applyfunc(
+        lambda e: sum((sp.diff(e, s) * r for s, r in rates.items()), sp.S.Zero))
+    return {"velocity": velocity, "acceleration": acceleration}
+
+
+def feet_jet_function() -> CFunction:
+    """``feet_jet`` for Python: x = (α, α', α'') from the reduced state and v'."""
+    jet = feet_jet()
+    velocity, acceleration = jet["velocity"], jet["acceleration"]
+    return make_function(
+        "var_feet_jet",
+        "the feet velocity alpha' = v T and acceleration alpha'' = v' T + v^2 kappa N of a "
+        "reduced state",
+        [(n.theta, STATE_DOC[2]), (n.speed, STATE_DOC[3]), (n.kappa, STATE_DOC[4]),
+         (SPEED_RATE, "rate dv/dt of the feet speed (m/s^2)")],
+        [],
+        [("feet_vx", velocity[0], "feet velocity x (m/s)"),
+         ("feet_vy", velocity[1], "feet velocity y (m/s)"),
+         ("feet_ax", acceleration[0], "feet acceleration x (m/s^2)"),
+         ("feet_ay", acceleration[1], "feet acceleration y (m/s^2)")])
+
 
 def baseline_circle() -> dict[str, sp.Expr]:
     """The unpumped ride on the baseline quarter pipe: feet on the circle of radius R about
@@ -355,4 +387,5 @@ def functions() -> list[CFunction]:
             output_ports=[(nm, "boundary quantity") for nm in boundary_names]
             + _jacobian_ports(boundary_names, names[:5])),
         baseline_function(),
+        feet_jet_function(),
     ]

@@ -303,6 +303,15 @@ MUTATIONS: tuple[Mutation, ...] = (
         "out[10] = sqrt(-w6);",
         (f"{VARIATIONAL}::test_the_baseline_circle_is_the_pendulum_s_energy_book",)),
     Mutation(
+        "V1", "the feet acceleration of a reduced state without its v' T term (only v^2 kappa "
+        "N), in the generated C (the Euler-Lagrange route's jets x = (alpha, alpha', "
+        "alpha''))",
+        "generated/variational.c",
+        "    out[2] = dv_dt*w0 - w1*w2;\n    out[3] = dv_dt*w1 + w0*w2;",
+        "    out[2] = -w1*w2;\n    out[3] = w0*w2;",
+        (f"{VARIATIONAL}::"
+         "test_the_feet_jet_has_the_reduced_state_s_speed_heading_curvature_and_rate",)),
+    Mutation(
         "D1", "the energy drift relative to v0^2/2 only, without the start's speed along the "
         "pipe, in the generated C",
         "generated/flight.c",

@@ -394,6 +394,7 @@ class _Native:
     taylor_data: NativeFunction
     taylor_el: NativeFunction
     baseline: NativeFunction
+    feet_jet: NativeFunction
 
 
 @functools.cache
@@ -401,7 +402,7 @@ def _native() -> _Native:
     model = load_model()
     return _Native(*(model.function(name) for name in (
         "var_rhs", "var_pencil", "var_lagrangian", "var_boundary", "torque", "taylor_data",
-        "taylor_el_coefficients", "baseline_circle")))
+        "taylor_el_coefficients", "baseline_circle", "var_feet_jet")))
 
 
 def pack_state(**components: np.ndarray | float) -> np.ndarray:
@@ -642,7 +643,7 @@ def singular_start(problem: VariationalProblem, branch: str = "up",
     # mode's business when an exponent is near 2, and decays otherwise).
     v1, k1 = big_y
     y2 = np.zeros(6)
-    y2[0], y2[1] = v1, v0**2 * kappa0
+    y2[0], y2[1] = _feet_jet(0.0, v0, kappa0, v1)[2:, 0]
     y2[2] = v1 * kappa0 + v0 * k1
     y2[5] = float(d[6] @ y1)
     return SingularStart(state0, y1, y2, exponents, left[~keep], right[:, keep],
@@ -855,21 +856,22 @@ def _solve_bvp(fun, fun_jac, bc, bc_jac, s, y, p, options: SolverOptions):
 
 def default_expansion_point(problem: VariationalProblem, fraction: float = 0.5
                             ) -> tuple[float, ...]:
-    """The baseline ride's state ``x1..x6 = (α, α', α'')`` at ``fraction`` of its time.
+    """The baseline ride's feet position and velocity at ``fraction`` of its time, with
+    the centripetal part v²κN of its acceleration: ``x1..x6 = (α, α', α'')``.
 
     The paper's expansion point is lost. Its natural reading, the start state (what
     ``halfpipe derive`` expands about), is degenerate here: with O above the start the
     lever vanishes there, so τ's Hessian has no α'' block and no α'α'' coupling and the
     Euler–Lagrange system drops to order 4 (docs/variational.md §4). Half-way through the
     baseline ride the system has order 6 with moderate exponents.
+
+    α'' leaves out the ride's tangential v'T (v' = Rθ'' < 0 as the ride climbs), so the
+    point is not quite on the ride; the Taylor results in docs/ are expanded here.
     """
     ride = guess_ride(problem)
     state = ride.state(np.array([fraction * ride.time_to_lip]))
-    theta, speed, kappa = state["theta"][0], state["v"][0], state["kappa"][0]
-    tangent = np.array([math.cos(theta), math.sin(theta)])
-    normal = np.array([-tangent[1], tangent[0]])
-    return (float(state["alpha_x"][0]), float(state["alpha_y"][0]), *(speed * tangent),
-            *(speed**2 * kappa * normal))
+    jet = _feet_jet(state["theta"], state["v"], state["kappa"], 0.0)[:, 0]
+    return (float(state["alpha_x"][0]), float(state["alpha_y"][0]), *map(float, jet))
 
 
 def _jet_map(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -1418,14 +1420,19 @@ def _exact_torque(problem: VariationalProblem, x: np.ndarray) -> dict[str, np.nd
 
 def _jet_from_reduced(problem: VariationalProblem, y: np.ndarray,
                       dv: np.ndarray | None = None) -> np.ndarray:
-    """x = (α, α', α'') (6, n) from reduced states (α'' = v' T + v² κ N); v' from the
-    system unless given."""
+    """x = (α, α', α'') (6, n) from reduced states (the emitted ``var_feet_jet``:
+    α'' = v' T + v² κ N); v' from the system unless given."""
     if dv is None:
         dv = reduced_rhs(problem, y)[0][3]
-    cos, sin = np.cos(y[2]), np.sin(y[2])
-    v, kappa = y[3], y[4]
-    return np.vstack([y[0], y[1], v * cos, v * sin, dv * cos - v**2 * kappa * sin,
-                      dv * sin + v**2 * kappa * cos])
+    return np.vstack([y[0], y[1], _feet_jet(y[2], y[3], y[4], dv)])
+
+
+def _feet_jet(theta, speed, kappa, speed_rate) -> np.ndarray:
+    """α' and α'' (4, n) of the feet at tangent angles θ, speeds v, curvatures κ and
+    speed rates v' (the emitted ``var_feet_jet``; arguments broadcast)."""
+    columns = np.broadcast_arrays(*(np.atleast_1d(np.asarray(c, dtype=float))
+                                    for c in (theta, speed, kappa, speed_rate)))
+    return _native().feet_jet(np.column_stack([c.ravel() for c in columns])).T
 
 
 def _quadrature(t0: float, t1: float, fun: Callable[[np.ndarray], np.ndarray],

@@ -191,6 +191,26 @@ def test_reduced_system_satisfies_the_emitted_original_equations(model, rng):
                                    atol=1e-8 * np.abs(reduced[name]).max())
 
 
+def test_the_feet_jet_has_the_reduced_state_s_speed_heading_curvature_and_rate(rng):
+    """x = (α, α', α'') from (α, θ, v, κ) and v' inverts the reduced variables' definitions:
+    |α'| = v along (cos θ, sin θ), κ = (α' × α'')/v³ and v' = α'·α''/v (the rate of |α'|)."""
+    problem = var.VariationalProblem(**REGULAR)
+    states = np.vstack([rng.uniform(-2, 4, 9), rng.uniform(0, 6, 9), rng.uniform(-3, 3, 9),
+                        rng.uniform(0.5, 14, 9), rng.uniform(-0.5, 0.5, 9), np.zeros(9)])
+    rate = rng.uniform(-9, 9, 9)
+    x = var._jet_from_reduced(problem, states, rate)
+    velocity, acceleration = x[2:4], x[4:6]
+    speed = np.hypot(*velocity)
+    np.testing.assert_array_equal(x[:2], states[:2])
+    np.testing.assert_allclose(speed, states[3], rtol=1e-14)
+    np.testing.assert_allclose(velocity / speed, [np.cos(states[2]), np.sin(states[2])],
+                               rtol=1e-14, atol=1e-15)
+    cross = velocity[0] * acceleration[1] - velocity[1] * acceleration[0]
+    np.testing.assert_allclose(cross / speed**3, states[4], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose((velocity * acceleration).sum(axis=0) / speed, rate,
+                               rtol=1e-12, atol=1e-12)
+
+
 def test_reduced_lagrangian_is_the_paper_torque(model, rng):
     problem = var.VariationalProblem(**REGULAR)
     states = np.vstack([rng.uniform(-2, 4, 8), rng.uniform(0, 6, 8), rng.uniform(-1, 1.5, 8),
