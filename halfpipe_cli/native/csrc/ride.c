@@ -246,22 +246,29 @@ int hp_ramp_eval_batch(const hp_ramp *ramp, int segment, long n, const double *u
 /* ------------------------------------------------------------------------ */
 /* The local state of the ride at one point                                  */
 
+/* The forward model's outputs at one point, by name: hp_forward_snow's on real snow;
+ * without friction, drag and incline the losses and z'' are 0 and the determinant is
+ * 1 - h kappa. Both the full local state and the integrator's lean one hold it. */
+typedef struct {
+    double accel;          /* sigma'' */
+    double lambda;         /* normal force per mass (m/s^2) */
+    double axial_accel;    /* z'' */
+    double power;          /* pumping power per mass dE/dt / m (W/kg) */
+    double friction_power; /* per mass (W/kg) */
+    double drag_power;     /* per mass (W/kg) */
+    double one_minus_hk;
+    double determinant;    /* 1 - h kappa + mu h_sigma sigma'/|v_f| (1 - h kappa without) */
+} forward_terms;
+
 typedef struct {
     hp_ramp_point pt;
     double h, h_s, h_ss;
     double speed;          /* sigma' */
-    double accel;          /* sigma'' */
-    double lambda;         /* normal force per mass (m/s^2) */
-    double power;          /* pumping power per mass dE/dt / m (W/kg) */
-    double one_minus_hk;
+    forward_terms m;       /* sigma'', lambda, the powers, z'' and the margins */
     double denominator;    /* 1 - h kappa - h_s^2/2 */
     double lever;          /* R x P_sigma */
     double lever_ratio;    /* |R x P_sigma| / (|R| |P_sigma|) */
     double com[6];         /* x, y, vx, vy, E/m, |p'| (hp_com_state; real snow: e and |v|) */
-    double axial_accel;    /* z'' */
-    double friction_power; /* per mass (W/kg) */
-    double drag_power;     /* per mass (W/kg) */
-    double determinant;    /* 1 - h kappa + mu h_sigma sigma'/|v_f| (1 - h kappa without) */
 } ride_local;
 
 /* Whether a ride has friction, drag, an incline or speed along the pipe. */
@@ -317,14 +324,8 @@ static void exact_inputs(const hp_ramp_point *pt, const double h[3], double spee
     in[6] = speed;
 }
 
-/* The outputs of the grown model (hp_forward_snow), by name. */
-typedef struct {
-    double accel, lambda, axial_accel, power, friction_power, drag_power;
-    double one_minus_hk, determinant;
-} snow_terms;
-
 /* The grown model at the inputs of hp_forward_exact plus z'. */
-static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, snow_terms *out)
+static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, forward_terms *out)
 {
     double in[8], par[4], mout[8];
     memcpy(in, min7, 7 * sizeof(double));
@@ -352,6 +353,26 @@ static void snow_eval(const hp_ride *ride, const double *min7, double dz_dt, sno
     out->drag_power = mout[5];
     out->one_minus_hk = mout[6];
     out->determinant = mout[7];
+}
+
+/* The exact model at the inputs of hp_forward_exact and the state y: the grown model on
+ * real snow (z' = y[5]), else the frictionless one (y may then hold 4 values only). */
+static void exact_eval(const hp_ride *ride, const double *min7, const double *y,
+                       forward_terms *out)
+{
+    double par[1], mout[4];
+    if (ride_snow(ride)) {
+        snow_eval(ride, min7, y[5], out);
+        return;
+    }
+    par[0] = ride->g;
+    hp_forward_exact(min7, par, mout);
+    out->accel = mout[0];
+    out->lambda = mout[1];
+    out->power = mout[2];
+    out->one_minus_hk = mout[3];
+    out->determinant = mout[3];
+    out->axial_accel = out->friction_power = out->drag_power = 0.0;
 }
 
 static int ride_valid(const hp_ride *ride)
@@ -385,26 +406,7 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
     par[2] = ride->origin_y;
     if (ride->model == HP_MODEL_EXACT) {
         exact_inputs(&L->pt, hh, L->speed, min);
-        L->axial_accel = L->friction_power = L->drag_power = 0.0;
-        if (ride_snow(ride)) {
-            snow_terms snow;
-            snow_eval(ride, min, y[5], &snow);
-            L->accel = snow.accel;
-            L->lambda = snow.lambda;
-            L->axial_accel = snow.axial_accel;
-            L->power = snow.power;
-            L->friction_power = snow.friction_power;
-            L->drag_power = snow.drag_power;
-            L->one_minus_hk = snow.one_minus_hk;
-            L->determinant = snow.determinant;
-        } else {
-            hp_forward_exact(min, par, mout);
-            L->accel = mout[0];
-            L->lambda = mout[1];
-            L->power = mout[2];
-            L->one_minus_hk = mout[3];
-            L->determinant = L->one_minus_hk;
-        }
+        exact_eval(ride, min, y, &L->m);
         {
             /* The paper's lever about O, reported for the exact model's ride too. */
             double lin[6], lout[3];
@@ -441,18 +443,18 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
             else
                 hp_forward_paper_exact_tangential(min, par, mout);
         }
-        L->accel = mout[0];
+        L->m.accel = mout[0];
         L->lever = mout[1];
         L->denominator = mout[3];
-        L->one_minus_hk = mout[4];
+        L->m.one_minus_hk = mout[4];
         L->lever_ratio = mout[5];
         memcpy(nin, min + 2, 7 * sizeof(double));
-        nin[7] = L->accel;
+        nin[7] = L->m.accel;
         hp_normal_force(nin, par, nout);
-        L->lambda = nout[0];
-        L->power = nout[1];
-        L->axial_accel = L->friction_power = L->drag_power = 0.0;
-        L->determinant = L->one_minus_hk;
+        L->m.lambda = nout[0];
+        L->m.power = nout[1];
+        L->m.axial_accel = L->m.friction_power = L->m.drag_power = 0.0;
+        L->m.determinant = L->m.one_minus_hk;
     }
 
     {
@@ -484,28 +486,22 @@ static void ride_local_eval(const hp_ride *ride, int segment, const double *y, r
  * exact model (no CoM state, no lever; an arc-length ramp without x). */
 typedef struct {
     double metric;
-    double accel;
-    double lambda;
-    double power;
+    forward_terms m;
     double margin;     /* ride_singular_margin */
-    double axial_accel, friction_power, drag_power;  /* real snow; else 0 */
 } ride_fast;
 
 static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason);
 
 static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ride_fast *F)
 {
-    double hh[3], min[7], mout[4], par[1];
+    double hh[3], min[7];
     hp_ramp_point pt;
     if (ride->model != HP_MODEL_EXACT) {
         ride_local L;
         ride_local_eval(ride, segment, y, &L);
         F->metric = L.pt.metric;
-        F->accel = L.accel;
-        F->lambda = L.lambda;
-        F->power = L.power;
+        F->m = L.m;
         F->margin = ride_singular_margin(ride, &L, NULL);
-        F->axial_accel = F->friction_power = F->drag_power = 0.0;
         return;
     }
     if (ride->ramp.kind == HP_RAMP_ARC_LENGTH)
@@ -513,35 +509,18 @@ static void ride_fast_eval(const hp_ride *ride, int segment, const double *y, ri
     else
         hp_ramp_eval(&ride->ramp, segment, y[0], &pt);
     pumping_along(ride, &pt, y[1], hh);
-    par[0] = ride->g;
     exact_inputs(&pt, hh, y[2], min);
     F->metric = pt.metric;
-    if (ride_snow(ride)) {
-        snow_terms snow;
-        snow_eval(ride, min, y[5], &snow);
-        F->accel = snow.accel;
-        F->lambda = snow.lambda;
-        F->axial_accel = snow.axial_accel;
-        F->power = snow.power;
-        F->friction_power = snow.friction_power;
-        F->drag_power = snow.drag_power;
-        F->margin = fmin(snow.one_minus_hk, snow.determinant) - RIDE_CENTRE_MARGIN;
-        return;
-    }
-    hp_forward_exact(min, par, mout);
-    F->accel = mout[0];
-    F->lambda = mout[1];
-    F->power = mout[2];
-    F->margin = mout[3] - RIDE_CENTRE_MARGIN;
-    F->axial_accel = F->friction_power = F->drag_power = 0.0;
+    exact_eval(ride, min, y, &F->m);
+    F->margin = fmin(F->m.one_minus_hk, F->m.determinant) - RIDE_CENTRE_MARGIN;
 }
 
 static double ride_singular_margin(const hp_ride *ride, const ride_local *L, int *reason)
 {
-    double margin = L->one_minus_hk - RIDE_CENTRE_MARGIN;
+    double margin = L->m.one_minus_hk - RIDE_CENTRE_MARGIN;
     int which = HP_SINGULAR_CENTRE;
-    if (L->determinant - RIDE_CENTRE_MARGIN < margin) {
-        margin = L->determinant - RIDE_CENTRE_MARGIN;
+    if (L->m.determinant - RIDE_CENTRE_MARGIN < margin) {
+        margin = L->m.determinant - RIDE_CENTRE_MARGIN;
         which = HP_SINGULAR_FRICTION;
     }
     if (ride->model == HP_MODEL_PAPER) {
@@ -595,12 +574,12 @@ static void fast_derivatives(const ride_fast *F, const double *y, double *dydt)
 {
     dydt[0] = y[2] / F->metric;
     dydt[1] = y[2];
-    dydt[2] = F->accel;
-    dydt[3] = F->power;
+    dydt[2] = F->m.accel;
+    dydt[3] = F->m.power;
     dydt[4] = y[5];
-    dydt[5] = F->axial_accel;
-    dydt[6] = F->friction_power;
-    dydt[7] = F->drag_power;
+    dydt[5] = F->m.axial_accel;
+    dydt[6] = F->m.friction_power;
+    dydt[7] = F->m.drag_power;
 }
 
 int hp_ride_rhs(const hp_ride *ride, int segment, double t, const double *y, double *dydt)
@@ -626,7 +605,7 @@ static void event_values(const hp_ride *ride, int segment, const double *y, doub
     ride_local L;
     ride_local_eval(ride, segment, y, &L);
     values[HP_EVENT_SEGMENT_END] = segment_end_value(y, u_end);
-    values[HP_EVENT_LEAVE] = L.lambda / ride->g + hp_ride_leave_tolerance;
+    values[HP_EVENT_LEAVE] = L.m.lambda / ride->g + hp_ride_leave_tolerance;
     values[HP_EVENT_STALL] = y[2];
     values[HP_EVENT_SINGULAR] = ride_singular_margin(ride, &L, NULL);
 }
@@ -661,9 +640,9 @@ int hp_ride_junction(const hp_ride *ride, int segment, const double *y_minus, do
     ride_local_eval(ride, segment, y_minus, &before);
     ride_local_eval(ride, segment + 1, y_minus, &after);
     if (ride->model == HP_MODEL_EXACT) {
-        if (!(after.one_minus_hk > RIDE_CENTRE_MARGIN))
+        if (!(after.m.one_minus_hk > RIDE_CENTRE_MARGIN))
             return HP_RIDE_SINGULAR;
-        factor = before.one_minus_hk / after.one_minus_hk;
+        factor = before.m.one_minus_hk / after.m.one_minus_hk;
     } else {
         if (!(after.lever_ratio > RIDE_LEVER_MARGIN) || !(before.lever_ratio > RIDE_LEVER_MARGIN))
             return HP_RIDE_SINGULAR;
@@ -673,8 +652,8 @@ int hp_ride_junction(const hp_ride *ride, int segment, const double *y_minus, do
     if (ride->line == HP_LINE_CARVE) {
         /* The edge's impulse keeps the line (hp_carve_junction). */
         double jin[3], jpar[2], jout[2];
-        jin[0] = before.one_minus_hk;
-        jin[1] = after.one_minus_hk;
+        jin[0] = before.m.one_minus_hk;
+        jin[1] = after.m.one_minus_hk;
         jin[2] = y_minus[2];
         jpar[0] = cos(ride->line_angle);
         jpar[1] = sin(ride->line_angle);
@@ -717,18 +696,18 @@ void hp_ride_observe(const hp_ride *ride, long n, const int *segment, const doub
         o[HP_OBS_COM_Y] = L.com[1];
         o[HP_OBS_COM_VX] = L.com[2];
         o[HP_OBS_COM_VY] = L.com[3];
-        o[HP_OBS_ACCEL] = L.accel;
-        o[HP_OBS_NORMAL_FORCE] = L.lambda;
+        o[HP_OBS_ACCEL] = L.m.accel;
+        o[HP_OBS_NORMAL_FORCE] = L.m.lambda;
         o[HP_OBS_ENERGY] = L.com[4];
-        o[HP_OBS_PUMPING_POWER] = L.power;
-        o[HP_OBS_ONE_MINUS_HK] = L.one_minus_hk;
+        o[HP_OBS_PUMPING_POWER] = L.m.power;
+        o[HP_OBS_ONE_MINUS_HK] = L.m.one_minus_hk;
         o[HP_OBS_DENOMINATOR] = L.denominator;
         o[HP_OBS_LEVER] = L.lever;
         o[HP_OBS_LEVER_RATIO] = L.lever_ratio;
         o[HP_OBS_Z] = y[i * HP_RIDE_NSTATE + 4];
         o[HP_OBS_AXIAL_SPEED] = y[i * HP_RIDE_NSTATE + 5];
-        o[HP_OBS_FRICTION_POWER] = L.friction_power;
-        o[HP_OBS_DRAG_POWER] = L.drag_power;
+        o[HP_OBS_FRICTION_POWER] = L.m.friction_power;
+        o[HP_OBS_DRAG_POWER] = L.m.drag_power;
         o[HP_OBS_COM_SPEED] = L.com[5];
     }
 }
@@ -793,14 +772,14 @@ static double interp_lambda(const hp_ride *ride, int segment, const ride_interp 
     if (interp_eval(d, t, y) != 0)
         return NAN;
     ride_fast_eval(ride, segment, y, &F);
-    return F.lambda;
+    return F.m.lambda;
 }
 
 static double state_lambda(const hp_ride *ride, int segment, const double *y)
 {
     ride_fast F;
     ride_fast_eval(ride, segment, y, &F);
-    return F.lambda;
+    return F.m.lambda;
 }
 
 /* The largest lambda on [d->a, d->b] of one step's interpolant, by golden-section
@@ -932,7 +911,7 @@ static double leave_value(const hp_ride *ride, double lambda)
 static double ev_leave(void *ctx, double t, const double *y)
 {
     ride_ctx *c = (ride_ctx *)ctx;
-    return leave_value(c->ride, ctx_point(c, t, y)->lambda);
+    return leave_value(c->ride, ctx_point(c, t, y)->m.lambda);
 }
 
 static double ev_stall(void *ctx, double t, const double *y)
@@ -1076,7 +1055,7 @@ static void ctx_on_step(void *ctx, const hp_ode_step *step)
     if (!c->track_peak)
         return;
     peak_step(&c->peak, c->ride, c->segment, step->t_end,
-              ctx_point(c, step->t_end, step->y_end)->lambda, step->last,
+              ctx_point(c, step->t_end, step->y_end)->m.lambda, step->last,
               dop853_step_interp, step);
 }
 
@@ -1211,7 +1190,7 @@ static int ride_run(const hp_ride *ride, const hp_ride_options *opt, hp_ride_res
             break;
         }
         if (ctx.track_peak)
-            peak_segment_start(&ctx.peak, segment, t0, ctx_point(&ctx, t0, y)->lambda);
+            peak_segment_start(&ctx.peak, segment, t0, ctx_point(&ctx, t0, y)->m.lambda);
         if (values[HP_EVENT_LEAVE] < 0.0) {
             mark_left(res, segment, t0, y);
             if (opt->stop_on_leave) {
