@@ -412,10 +412,11 @@ def _zoom_inset(ax, drawn: dict[str, list]) -> list[tuple[float, float, float, f
     # The corner whose box hides the fewest drawn points (of any ramp or path).
     fractions = (np.vstack([inner, outer]) - [x0, y0]) / [x1 - x0, y1 - y0]
     side = 0.34  # axes fraction; the corners leave room for the inset's own tick labels
+    title = 0.07  # the band above the inset its title takes, and the labels of points there
 
     def hidden(place: tuple[float, float]) -> int:
         inside = (fractions >= np.subtract(place, 0.01)) & (
-            fractions <= np.add(place, side + 0.01))
+            fractions <= np.add(place, (side + 0.01, side + title)))
         return int(np.sum(np.all(inside, axis=1)))
 
     places = [(0.09, 0.07), (0.63, 0.07), (0.09, 0.58), (0.63, 0.58)]
