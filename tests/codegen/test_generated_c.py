@@ -46,7 +46,7 @@ RANGES = {
     "max_load": (2.0, 8.0), "h_s_before": (-0.5, 0.5), "h_s_after": (-0.5, 0.5),
     "radius": (3.0, 6.0), "centre_x": (-1.0, 1.0), "centre_y": (2.0, 6.0),
     "energy_end": (50.0, 120.0), "energy_start": (40.0, 100.0), "losses_per_mass": (-20.0, 0.0),
-    "axial_speed_start": (-5.0, 5.0),
+    "axial_speed_start": (-5.0, 5.0), "dv_dt": (-9.0, 9.0),
 }
 PUMP_PARAMETER_RANGES = {"h1": (0.5, 0.7), "h2": (0.9, 1.1)}  # clash with h-derivative names
 
