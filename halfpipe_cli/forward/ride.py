@@ -327,6 +327,10 @@ class NativeRide:
         if self._pump_par.size:
             self._pump_par_ptr = self.ffi.from_buffer("double[]", self._pump_par)
             s.pump_par = self._pump_par_ptr
+        breaks = pumping.break_parameters
+        s.npump_breaks = len(breaks)
+        for k, index in enumerate(breaks):
+            s.pump_break[k] = index
         s.g, s.mass, s.v0 = float(g), float(mass), float(v0)
         if isinstance(model, PaperModel):
             s.model = self.lib.HP_MODEL_PAPER

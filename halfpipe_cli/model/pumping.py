@@ -45,6 +45,10 @@ PARAMETERS: dict[Strategy, tuple[tuple[str, float], ...]] = {
     # The default preset's stand-up (crouched 0.7 m at the bottom, standing 1.0 m at 3 m).
     Strategy.STAND_UP: (("h1", 0.7), ("h2", 1.0), ("y1", 0.0), ("y2", 3.0)),
 }
+#: The parameters of a named strategy that are feet heights where its h changes formula
+#: (``codegen.pumping.standup_expression``: h1 below y1, the smoothstep between, h2 above;
+#: its fourth derivative jumps there). A numerical hint for the quadrature's panels.
+BREAK_HEIGHTS: dict[Strategy, tuple[str, ...]] = {Strategy.STAND_UP: ("y1", "y2")}
 _NATIVE = {Strategy.NONE: "pump_constant", Strategy.PAPER: "pump_arctan",
            Strategy.STAND_UP: "pump_standup"}
 
@@ -155,6 +159,13 @@ class Pumping:
     def __getstate__(self) -> dict[str, Any]:
         # A copy for another process leaves the loaded module behind (it reloads it).
         return {k: v for k, v in self.__dict__.items() if k != "_native_cache"}
+
+    @property
+    def break_parameters(self) -> tuple[int, ...]:
+        """Indices in :attr:`native_parameters` of the feet heights where h changes
+        formula (:data:`BREAK_HEIGHTS`)."""
+        names = [k for k, _ in self.parameters]
+        return tuple(names.index(k) for k in BREAK_HEIGHTS.get(self.strategy, ()))
 
     @property
     def native_parameters(self) -> np.ndarray:

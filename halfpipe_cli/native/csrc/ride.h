@@ -121,6 +121,11 @@ typedef struct {
      * (hp_forward_carve; the start's z' must be sigma' cos/sin of it: the caller's). */
     int line;
     double line_angle;
+    /* Feet heights where the pumping law changes formula (its derivatives jump there):
+     * the indices in pump_par of the npump_breaks (0..2) parameters that are such
+     * heights.  A numerical hint: the quadrature (ride_quadrature.h) ends panels there. */
+    int npump_breaks;
+    int pump_break[2];
 } hp_ride;
 
 #define HP_LINE_FREE 0

@@ -9,13 +9,16 @@
  */
 #include <float.h>
 #include <math.h>
+#include <stdlib.h>
 #include <stddef.h>
 #include <string.h>
 
 #include "halfpipe_model.h"
 #include "ride_quadrature.h"
 
-#define QN HP_QUAD_NODES
+#define QK HP_QUAD_NODES   /* Kronrod nodes of a panel */
+#define QG 7               /* the Gauss nodes among them */
+#define QMAX QK
 /* The nearest approach to a singular margin (1 - h kappa, and the 2x2 system's
  * determinant) the quadrature rides; ride.c stops at 1e-6, and a ride nearer than this
  * is handed to hp_ride_run, which reports where. */
@@ -24,10 +27,12 @@
 #define QUAD_D_MIN 1e-9
 /* Panels (accepted and rejected) after which a ride goes to hp_ride_run. */
 #define QUAD_MAX_PANELS 200000
-/* Step doubling: the panel length changes by at most these factors per panel. */
-#define QUAD_GROW 2.0
+/* Step control: the panel length changes by at most these factors per panel; the
+ * estimate (the Gauss rule's error) is of local order 2 QG + 1. */
+#define QUAD_GROW 3.0
 #define QUAD_SHRINK 0.2
 #define QUAD_SAFETY 0.8
+#define QUAD_ORDER (2 * QG + 1)
 /* Points of the scan that brackets a stall within a panel. */
 #define QUAD_STALL_SCAN 8
 
@@ -35,11 +40,21 @@
 #define PANEL_STALL 1
 #define PANEL_FAULT 2
 
-/* Gauss-Legendre nodes xi and weights on [0, 1], and S with
- * sum_k S[j][k] f(xi_k) = int_0^{xi_j} of the interpolant of f. */
+/* The nodes of a rule on [0, 1], its (interpolatory) weights, and S with
+ * sum_k S[j][k] f(xi_k) = int_0^{xi_j} of the polynomial through the nodes' f. */
 typedef struct {
-    double xi[QN], wt[QN], S[QN][QN];
+    int n;
+    double xi[QMAX], wt[QMAX], S[QMAX][QMAX];
+    double bary[QMAX];   /* barycentric weights 1 / prod_{i != k} (xi_k - xi_i) */
 } quad_rule;
+
+/* The panel rules: the 15-point Kronrod rule, and the 7-point Gauss rule on its
+ * nodes with odd index (gauss_node), whose difference is the error estimate; the Gauss
+ * rule alone rides the short panels of the event searches. */
+typedef struct {
+    quad_rule kronrod, gauss;
+    int gauss_node[QG];
+} quad_rules;
 
 /* The ride at a point: u, sigma, w and the integrals t, W/m, W_f/m, W_d/m. */
 typedef struct {
@@ -60,22 +75,40 @@ typedef struct {
 
 typedef struct {
     const hp_ride *ride;
-    const quad_rule *rule;
+    const quad_rules *rules;
     int segment;
     double par[5];        /* g, d_min, mu, c, beta */
     double rtol, atol;
     double wscale;        /* w at the start: the scale of w and of the works */
+    double trusted;       /* the length of the last accepted panel (HUGE_VAL before one) */
     long nfev;
 } quad_ctx;
 
 typedef struct {
     quad_state start, end;
-    double u[QN], w[QN], lambda[QN];
-    quad_rates end_rates;
+    int n;                /* nodes */
+    const double *bary;   /* their rule's barycentric weights */
+    double u[QMAX], w[QMAX], lambda[QMAX];
     int status;
 } quad_panel;
 
-/* ---- The rule ------------------------------------------------------------ */
+/* What a panel's nodes hold before w is known: the local inputs, the coefficients of
+ * dw/du = a w + b, and sigma at the end. */
+typedef struct {
+    int n;
+    double u[QMAX], a[QMAX], b[QMAX], s_end;
+    quad_local L[QMAX];
+} quad_nodes;
+
+/* ---- The rules ----------------------------------------------------------- */
+
+/* The positive Kronrod nodes of the 15-point rule on [-1, 1] (Piessens et al.,
+ * QUADPACK qk15); those of odd index are the 7-point Gauss-Legendre nodes. */
+static const double KRONROD_NODES[8] = {
+    0.991455371120812639206854697526329, 0.949107912342758524526189684047851,
+    0.864864423359769072789712788640926, 0.741531185599394439863864773280788,
+    0.586087235467691130294144845693013, 0.405845151377397166906606412076961,
+    0.207784955007898467600689403773245, 0.0};
 
 static void legendre(int n, double x, double *p, double *dp)
 {
@@ -90,40 +123,81 @@ static void legendre(int n, double x, double *p, double *dp)
     *dp = n * (x * p1 - p0) / (x * x - 1.0);
 }
 
-static double lagrange(const double *xi, int k, double x)
+/* The n-point Gauss-Legendre rule on [0, 1] (Newton on P_n). */
+#define QUAD_INNER 10
+static void gauss_legendre(int n, double *xi, double *wt)
 {
-    double v = 1.0;
-    int i;
-    for (i = 0; i < QN; i++)
-        if (i != k)
-            v *= (x - xi[i]) / (xi[k] - xi[i]);
-    return v;
-}
-
-static void rule_init(quad_rule *r)
-{
-    int j, k, m, it;
-    for (j = 0; j < QN; j++) {
-        double x = cos(3.14159265358979323846 * (j + 0.75) / (QN + 0.5)), p, dp;
+    int j, it;
+    for (j = 0; j < n; j++) {
+        double x = cos(3.14159265358979323846 * (j + 0.75) / (n + 0.5)), p, dp;
         for (it = 0; it < 100; it++) {
             double dx;
-            legendre(QN, x, &p, &dp);
+            legendre(n, x, &p, &dp);
             dx = p / dp;
             x -= dx;
             if (fabs(dx) < 1e-16)
                 break;
         }
-        legendre(QN, x, &p, &dp);
-        r->xi[QN - 1 - j] = 0.5 * (1.0 + x);
-        r->wt[QN - 1 - j] = 1.0 / ((1.0 - x * x) * dp * dp);
+        legendre(n, x, &p, &dp);
+        xi[n - 1 - j] = 0.5 * (1.0 + x);
+        wt[n - 1 - j] = 1.0 / ((1.0 - x * x) * dp * dp);
     }
-    for (j = 0; j < QN; j++)
-        for (k = 0; k < QN; k++) {
-            double s = 0.0;
-            for (m = 0; m < QN; m++)
-                s += r->wt[m] * lagrange(r->xi, k, r->xi[j] * r->xi[m]);
-            r->S[j][k] = r->xi[j] * s;
+}
+
+/* The Lagrange polynomials of nodes xi[0..n-1] at x; den[k] = prod_{i != k} (xi_k - xi_i). */
+static void lagrange_all(const double *xi, const double *den, int n, double x, double *l)
+{
+    int k, i;
+    for (k = 0; k < n; k++) {
+        double v = 1.0;
+        for (i = 0; i < n; i++)
+            if (i != k)
+                v *= x - xi[i];
+        l[k] = v / den[k];
+    }
+}
+
+/* The weights and S of the interpolatory rule on nodes xi[0..n-1] (in r), by an inner
+ * Gauss-Legendre rule exact for the Lagrange polynomials (degree n - 1 <= 2 QUAD_INNER - 1). */
+static void rule_weights(quad_rule *r)
+{
+    double gx[QUAD_INNER], gw[QUAD_INNER], den[QMAX], l[QMAX];
+    int j, k, m, i;
+    gauss_legendre(QUAD_INNER, gx, gw);
+    for (k = 0; k < r->n; k++) {
+        den[k] = 1.0;
+        for (i = 0; i < r->n; i++)
+            if (i != k)
+                den[k] *= r->xi[k] - r->xi[i];
+        r->bary[k] = 1.0 / den[k];
+    }
+    for (j = 0; j <= r->n; j++) {
+        double end = j < r->n ? r->xi[j] : 1.0, *row = j < r->n ? r->S[j] : r->wt;
+        for (k = 0; k < r->n; k++)
+            row[k] = 0.0;
+        for (m = 0; m < QUAD_INNER; m++) {
+            lagrange_all(r->xi, den, r->n, end * gx[m], l);
+            for (k = 0; k < r->n; k++)
+                row[k] += end * gw[m] * l[k];
         }
+    }
+}
+
+static void rules_init(quad_rules *q)
+{
+    int k;
+    q->kronrod.n = QK;
+    for (k = 0; k < QK; k++) {
+        double x = k < 8 ? -KRONROD_NODES[k] : KRONROD_NODES[QK - 1 - k];
+        q->kronrod.xi[k] = 0.5 * (1.0 + x);
+    }
+    q->gauss.n = QG;
+    for (k = 0; k < QG; k++) {
+        q->gauss_node[k] = 2 * k + 1;
+        q->gauss.xi[k] = q->kronrod.xi[2 * k + 1];
+    }
+    rule_weights(&q->kronrod);
+    rule_weights(&q->gauss);
 }
 
 /* ---- Points -------------------------------------------------------------- */
@@ -197,16 +271,118 @@ static int point_rates(quad_ctx *c, double u, double sigma, double w, quad_rates
 
 /* ---- One panel ----------------------------------------------------------- */
 
-/* lambda at the nodes of a panel whose w are known, and t and the works at its end. */
-static int panel_integrals(const quad_ctx *c, quad_local *L, double h, quad_panel *P)
+/* The ramp, the pumping law and the coefficients at the nodes of rule r on
+ * [s0.u, s0.u + h] (sigma at the nodes by the rule's S). */
+static int nodes_eval(quad_ctx *c, const quad_rule *r, const quad_state *s0, double h,
+                      quad_nodes *N)
 {
-    const quad_rule *r = c->rule;
+    hp_ramp_point pt[QMAX];
+    int j, k;
+    N->n = r->n;
+    for (j = 0; j < r->n; j++) {
+        N->u[j] = s0->u + h * r->xi[j];
+        if (hp_ramp_eval(&c->ride->ramp, c->segment, N->u[j], &pt[j]) != 0)
+            return PANEL_FAULT;
+    }
+    for (j = 0; j < r->n; j++) {
+        double sigma = 0.0;
+        for (k = 0; k < r->n; k++)
+            sigma += r->S[j][k] * pt[k].metric;
+        local_eval(c, &pt[j], s0->sigma + h * sigma, &N->L[j]);
+        N->a[j] = N->L[j].metric * N->L[j].A;
+        N->b[j] = N->L[j].metric * N->L[j].B;
+    }
+    return PANEL_OK;
+}
+
+/* The nodes `index[0..n-1]` of `all`. */
+static void nodes_subset(const quad_nodes *all, const int *index, int n, quad_nodes *sub)
+{
+    int j;
+    sub->n = n;
+    for (j = 0; j < n; j++) {
+        sub->u[j] = all->u[index[j]];
+        sub->a[j] = all->a[index[j]];
+        sub->b[j] = all->b[index[j]];
+        sub->L[j] = all->L[index[j]];
+    }
+}
+
+#if defined(__GNUC__)
+#define QUAD_INLINE static inline __attribute__((always_inline))
+#else
+#define QUAD_INLINE static inline
+#endif
+
+/* w at the nodes by collocation of dw/du = a w + b: W_j = w0 + h sum_k S_jk (a_k W_k +
+ * b_k), the rule's n x n linear system, by Gaussian elimination with partial pivoting
+ * (n a constant where it is inlined).  Returns 0, or -1 if it is singular. */
+QUAD_INLINE int collocate_n(const quad_rule *r, const quad_nodes *N, double w0, double h,
+                            double *W, const int n)
+{
+    double M[QMAX][QMAX], rhs[QMAX], ha[QMAX];
+    int i, j, k;
+    for (k = 0; k < n; k++)
+        ha[k] = h * N->a[k];
+    for (j = 0; j < n; j++) {
+        double sum = 0.0;
+        for (k = 0; k < n; k++) {
+            M[j][k] = -r->S[j][k] * ha[k];
+            sum += r->S[j][k] * N->b[k];
+        }
+        M[j][j] += 1.0;
+        rhs[j] = w0 + h * sum;
+    }
+    for (i = 0; i < n; i++) {
+        int p = i;
+        double inv;
+        for (j = i + 1; j < n; j++)
+            if (fabs(M[j][i]) > fabs(M[p][i]))
+                p = j;
+        if (!(fabs(M[p][i]) > 0.0))
+            return -1;
+        if (p != i) {
+            double t = rhs[i];
+            rhs[i] = rhs[p];
+            rhs[p] = t;
+            for (k = i; k < n; k++) {
+                t = M[i][k];
+                M[i][k] = M[p][k];
+                M[p][k] = t;
+            }
+        }
+        inv = 1.0 / M[i][i];
+        for (j = i + 1; j < n; j++) {
+            double f = M[j][i] * inv;
+            for (k = i + 1; k < n; k++)
+                M[j][k] -= f * M[i][k];
+            rhs[j] -= f * rhs[i];
+        }
+    }
+    for (i = n - 1; i >= 0; i--) {
+        double sum = rhs[i];
+        for (k = i + 1; k < n; k++)
+            sum -= M[i][k] * W[k];
+        W[i] = sum / M[i][i];
+    }
+    return 0;
+}
+
+static int collocate(const quad_rule *r, const quad_nodes *N, double w0, double h, double *W)
+{
+    return r->n == QK ? collocate_n(r, N, w0, h, W, QK) : collocate_n(r, N, w0, h, W, QG);
+}
+
+/* lambda at the nodes of a panel whose w are known, and t and the works at its end. */
+static int panel_integrals(const quad_ctx *c, const quad_rule *r, quad_nodes *N, double h,
+                           quad_panel *P)
+{
     double sums[4] = {0.0, 0.0, 0.0, 0.0};
     int j;
-    for (j = 0; j < QN; j++) {
+    for (j = 0; j < r->n; j++) {
         quad_rates R;
-        double weight = h * r->wt[j] * L[j].metric;
-        if (rates_eval(c, &L[j], P->w[j], &R) != PANEL_OK)
+        double weight = h * r->wt[j] * N->L[j].metric;
+        if (rates_eval(c, &N->L[j], P->w[j], &R) != PANEL_OK)
             return PANEL_FAULT;
         P->lambda[j] = R.lambda;
         sums[0] += weight * R.dt;
@@ -221,71 +397,63 @@ static int panel_integrals(const quad_ctx *c, quad_local *L, double h, quad_pane
     return PANEL_OK;
 }
 
-/* The integrals over the panel [u0, u0 + h] (h of either sign) from s0 at the nodes:
- * w by the integrating factor, then (with `rates`) lambda, t and the works. */
-static void panel_run(quad_ctx *c, const quad_state *s0, double h, int rates, quad_panel *P)
+/* The panel [u0, u0 + h] (h of either sign) from s0 on the nodes N of rule r: w by
+ * collocation (the Gauss-type end values: w, sigma, and with `rates` lambda, t and the
+ * works, are the rule's quadratures). */
+static void panel_solve(const quad_ctx *c, const quad_rule *r, const quad_state *s0, double h,
+                        quad_nodes *N, int rates, quad_panel *P)
 {
-    const quad_rule *r = c->rule;
-    hp_ramp_point pt[QN];
-    quad_local L[QN];
-    double a[QN], b[QN], ia[QN], g[QN], ia_end = 0.0, g_end = 0.0, s_end = 0.0;
-    int j, k, end_stall;
+    double w_end = 0.0, s_end = 0.0;
+    int j, end_stall;
     P->start = *s0;
     P->status = PANEL_OK;
-    for (j = 0; j < QN; j++) {
-        P->u[j] = s0->u + h * r->xi[j];
-        if (hp_ramp_eval(&c->ride->ramp, c->segment, P->u[j], &pt[j]) != 0) {
-            P->status = PANEL_FAULT;
-            return;
-        }
+    P->n = r->n;
+    P->bary = r->bary;
+    memcpy(P->u, N->u, sizeof(double) * (size_t)r->n);
+    if (collocate(r, N, s0->w, h, P->w) != 0) {
+        P->status = PANEL_FAULT;
+        return;
     }
-    for (j = 0; j < QN; j++) {
-        double sigma = 0.0;
-        for (k = 0; k < QN; k++)
-            sigma += r->S[j][k] * pt[k].metric;
-        local_eval(c, &pt[j], s0->sigma + h * sigma, &L[j]);
-        a[j] = L[j].metric * L[j].A;
-        b[j] = L[j].metric * L[j].B;
-        ia_end += r->wt[j] * a[j];
-        s_end += r->wt[j] * pt[j].metric;
-    }
-    for (j = 0; j < QN; j++) {
-        ia[j] = 0.0;
-        for (k = 0; k < QN; k++)
-            ia[j] += r->S[j][k] * a[k];
-        ia[j] *= h;
-        g[j] = b[j] * exp(-ia[j]);
-        g_end += r->wt[j] * g[j];
-    }
-    for (j = 0; j < QN; j++) {
-        double integral = 0.0;
-        for (k = 0; k < QN; k++)
-            integral += r->S[j][k] * g[k];
-        P->w[j] = exp(ia[j]) * (s0->w + h * integral);
+    for (j = 0; j < r->n; j++) {
+        w_end += r->wt[j] * (N->a[j] * P->w[j] + N->b[j]);
+        s_end += r->wt[j] * N->L[j].metric;
     }
     P->end = *s0;
     P->end.u = s0->u + h;
     P->end.sigma = s0->sigma + h * s_end;
-    P->end.w = exp(h * ia_end) * (s0->w + h * g_end);
-    for (j = 0; j <= QN; j++) {
-        double v = j < QN ? P->w[j] : P->end.w;
+    P->end.w = s0->w + h * w_end;
+    for (j = 0; j <= r->n; j++) {
+        double v = j < r->n ? P->w[j] : P->end.w;
         if (!isfinite(v)) {
             P->status = PANEL_FAULT;
             return;
         }
     }
-    for (j = 0; j < QN; j++)
+    for (j = 0; j < r->n; j++)
         if (!(P->w[j] > 0.0))
             P->status = PANEL_STALL;
     /* w <= 0 at the end only (a panel that ends at a stall): the rates at the nodes hold */
     end_stall = !(P->end.w > 0.0);
-    if (rates && P->status == PANEL_OK && panel_integrals(c, L, h, P) != PANEL_OK)
+    if (rates && P->status == PANEL_OK && panel_integrals(c, r, N, h, P) != PANEL_OK)
         P->status = PANEL_FAULT;
     else if (end_stall)
         P->status = PANEL_STALL;
 }
 
-/* The state and the rates at u, by one panel from `base` (within a panel's length). */
+/* The panel [s0.u, s0.u + h] by rule r (see panel_solve). */
+static void panel_run(quad_ctx *c, const quad_rule *r, const quad_state *s0, double h,
+                      int rates, quad_panel *P)
+{
+    quad_nodes N;
+    if (nodes_eval(c, r, s0, h, &N) != PANEL_OK) {
+        P->status = PANEL_FAULT;
+        return;
+    }
+    panel_solve(c, r, s0, h, &N, rates, P);
+}
+
+/* The state and the rates at u, by one Gauss panel from `base` (within an accepted
+ * panel's length, where that rule met the tolerance). */
 static int point_at(quad_ctx *c, const quad_state *base, double u, quad_state *s,
                     quad_rates *R)
 {
@@ -293,7 +461,7 @@ static int point_at(quad_ctx *c, const quad_state *base, double u, quad_state *s
     if (u == base->u) {
         *s = *base;
     } else {
-        panel_run(c, base, u - base->u, 1, &P);
+        panel_run(c, &c->rules->gauss, base, u - base->u, 1, &P);
         if (P.status != PANEL_OK)
             return P.status;
         *s = P.end;
@@ -301,26 +469,30 @@ static int point_at(quad_ctx *c, const quad_state *base, double u, quad_state *s
     return point_rates(c, s->u, s->sigma, s->w, R);
 }
 
-/* The panel [s0.u, s0.u + h] and its two halves; the halves' result in half[0..1] and
- * the estimated error relative to the tolerance in *err.  Returns the worst status. */
-static int panel_doubled(quad_ctx *c, const quad_state *s0, double h, quad_panel *half,
+/* The Kronrod panel [s0.u, s0.u + h] in *P, and the difference of the Gauss rule on the
+ * same nodes relative to the tolerance in *err (w, t, sigma and the works; w and the
+ * works relative to the start's w).  Returns P's status. */
+static int panel_checked(quad_ctx *c, const quad_state *s0, double h, quad_panel *P,
                          double *err)
 {
-    quad_panel full;
+    const quad_rules *q = c->rules;
+    quad_nodes N, G;
+    quad_panel gauss;
     const quad_state *f, *e;
-    double wscale, d[7], tol[7];
+    double wscale, d[6], tol[6];
     int k;
-    panel_run(c, s0, h, 1, &full);
-    panel_run(c, s0, 0.5 * h, 1, &half[0]);
-    if (half[0].status != PANEL_OK)
-        return half[0].status;
-    panel_run(c, &half[0].end, 0.5 * h, 1, &half[1]);
-    if (full.status == PANEL_FAULT || half[1].status != PANEL_OK)
-        return half[1].status != PANEL_OK ? half[1].status : PANEL_FAULT;
-    if (full.status != PANEL_OK)
-        return full.status;
-    f = &full.end;
-    e = &half[1].end;
+    *err = HUGE_VAL;
+    if (nodes_eval(c, &q->kronrod, s0, h, &N) != PANEL_OK)
+        return PANEL_FAULT;
+    panel_solve(c, &q->kronrod, s0, h, &N, 1, P);
+    if (P->status != PANEL_OK)
+        return P->status;
+    nodes_subset(&N, q->gauss_node, QG, &G);
+    panel_solve(c, &q->gauss, s0, h, &G, 1, &gauss);
+    if (gauss.status != PANEL_OK)
+        return PANEL_OK;   /* the estimate fails: a shorter panel */
+    f = &gauss.end;
+    e = &P->end;
     wscale = fmax(fabs(e->w), c->wscale);
     d[0] = f->w - e->w;                  tol[0] = wscale;
     d[1] = f->t - e->t;                  tol[1] = fabs(e->t);
@@ -462,7 +634,7 @@ static double probe(void *arg, double u, int *bad)
     quad_rates R;
     if (p->what == FN_W) {
         quad_panel P;
-        panel_run(p->c, p->base, u - p->base->u, 0, &P);
+        panel_run(p->c, &p->c->rules->gauss, p->base, u - p->base->u, 0, &P);
         *bad = P.status == PANEL_FAULT;
         return P.end.w;
     }
@@ -496,8 +668,9 @@ typedef struct {
     int segment;
     quad_state base;        /* where u is reached from */
     double u, lo, hi, lambda, lambda_lo, lambda_hi;
-    int nodes;              /* 1: lambda on the nodes of the panel u is in */
-    double node_u[QN], node_lambda[QN];
+    int nodes;              /* > 0: lambda on the `nodes` nodes of the panel u is in */
+    const double *node_bary;  /* and their barycentric weights */
+    double node_u[QMAX], node_lambda[QMAX];
 } quad_peak;
 
 typedef struct {
@@ -580,8 +753,9 @@ static void peak_offer(quad_ctx *c, quad_events *ev, const quad_state *base, dou
         ev->open.lambda = lambda;
         ev->open.lo = ev->have_prev ? ev->u_prev : u;
         ev->open.lambda_lo = ev->have_prev ? ev->lambda_prev : lambda;
-        ev->open.nodes = ev->panel != NULL;
+        ev->open.nodes = ev->panel != NULL ? ev->panel->n : 0;
         if (ev->panel != NULL) {
+            ev->open.node_bary = ev->panel->bary;
             memcpy(ev->open.node_u, ev->panel->u, sizeof ev->open.node_u);
             memcpy(ev->open.node_lambda, ev->panel->lambda, sizeof ev->open.node_lambda);
         }
@@ -593,12 +767,12 @@ static void peak_offer(quad_ctx *c, quad_events *ev, const quad_state *base, dou
  * Returns NaN if a point fails. */
 static double stall_time(quad_ctx *c, const quad_state *s, double b, double u_stall)
 {
-    const quad_rule *r = c->rule;
+    const quad_rule *r = &c->rules->kronrod;
     double rho_a = sqrt(u_stall - s->u), rho_b = sqrt(fmax(u_stall - b, 0.0)), t = s->t;
     quad_state p;
     quad_rates R;
     int j;
-    for (j = 0; j < QN; j++) {
+    for (j = 0; j < r->n; j++) {
         double rho = rho_b + (rho_a - rho_b) * r->xi[j];
         if (point_at(c, s, u_stall - rho * rho, &p, &R) != PANEL_OK)
             return NAN;
@@ -633,25 +807,28 @@ static int mark_left(quad_ctx *c, quad_events *ev, const quad_state *base, doubl
     return SEG_STOP;
 }
 
-/* The polynomial through QN points (u, v) at x (Lagrange). */
+/* The polynomial through n points (u, v) at x (the barycentric formula; bary: the
+ * weights of the rule whose nodes the u are, which the panel's scale leaves alone). */
 typedef struct {
-    const double *u, *v;
+    int n;
+    const double *u, *v, *bary;
 } quad_points;
 
 static double interpolant(void *arg, double x, int *bad)
 {
     const quad_points *p = arg;
-    double sum = 0.0;
-    int k, i;
+    double num = 0.0, den = 0.0;
+    int k;
     *bad = 0;
-    for (k = 0; k < QN; k++) {
-        double l = 1.0;
-        for (i = 0; i < QN; i++)
-            if (i != k)
-                l *= (x - p->u[i]) / (p->u[k] - p->u[i]);
-        sum += l * p->v[k];
+    for (k = 0; k < p->n; k++) {
+        double d = x - p->u[k], q;
+        if (d == 0.0)
+            return p->v[k];
+        q = p->bary[k] / d;
+        num += q * p->v[k];
+        den += q;
     }
-    return sum;
+    return num / den;
 }
 
 static double negated_interpolant(void *arg, double x, int *bad)
@@ -666,7 +843,7 @@ static double negated_interpolant(void *arg, double x, int *bad)
 static double leave_root(quad_ctx *c, quad_events *ev, const quad_state *base, double u,
                          double f)
 {
-    double nodes_f[QN], a = ev->u_prev, b = u, x, tol = 4.0 * DBL_EPSILON * fmax(1.0, fabs(u));
+    double nodes_f[QMAX], a = ev->u_prev, b = u, x, tol = 4.0 * DBL_EPSILON * fmax(1.0, fabs(u));
     quad_points points;
     quad_probe p;
     int j, it, bad = 0;
@@ -675,8 +852,10 @@ static double leave_root(quad_ctx *c, quad_events *ev, const quad_state *base, d
     p.what = FN_LEAVE;
     if (ev->panel == NULL)
         return root_brent(probe, &p, a, b, ev->f_prev, f, tol);
-    for (j = 0; j < QN; j++)
+    for (j = 0; j < ev->panel->n; j++)
         nodes_f[j] = ev->panel->lambda[j] / c->par[0] + hp_ride_leave_tolerance;
+    points.n = ev->panel->n;
+    points.bary = ev->panel->bary;
     points.u = ev->panel->u;
     points.v = nodes_f;
     x = root_brent(interpolant, &points, a, b, ev->f_prev, f, tol);
@@ -773,6 +952,8 @@ static double peak_argmax(quad_ctx *c, const quad_peak *peak)
     quad_probe p;
     quad_fn f = negated_interpolant;
     void *arg = &points;
+    points.n = peak->nodes;
+    points.bary = peak->node_bary;
     points.u = peak->node_u;
     points.v = peak->node_lambda;
     if (!peak->nodes) {
@@ -815,23 +996,27 @@ static double peak_polish(quad_ctx *c, const quad_peak *peak, double x)
     return fmax(peak->lo, fmin(peak->hi, mid + fmax(-2.0 * d, fmin(2.0 * d, step))));
 }
 
-/* The largest lambda near a candidate, and where (*u). */
-static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *u)
+/* The largest lambda near a candidate, and the time there (*t, NaN where unknown). */
+static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *t)
 {
     quad_state s;
     quad_rates R;
     double x;
-    *u = peak->u;
-    if (!(peak->lo < peak->hi))
-        return peak->lambda;
+    *t = NAN;
     c->segment = peak->segment;
-    x = peak_argmax(c, peak);
-    if (peak->nodes)
-        x = peak_polish(c, peak, x);
+    if (!(peak->lo < peak->hi)) {
+        x = peak->u;
+    } else {
+        x = peak_argmax(c, peak);
+        if (peak->nodes < QK)   /* fewer nodes than a full panel: polished on lambda */
+            x = peak_polish(c, peak, x);
+    }
     if (point_at(c, &peak->base, x, &s, &R) == PANEL_OK && R.lambda > peak->lambda) {
-        *u = x;
+        *t = s.t;
         return R.lambda;
     }
+    if (point_at(c, &peak->base, peak->u, &s, &R) == PANEL_OK)
+        *t = s.t;
     return peak->lambda;
 }
 
@@ -839,13 +1024,11 @@ static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *u)
  * parabola through its neighbours could rise above that node. */
 static void peak_refine(quad_ctx *c, quad_events *ev, hp_ride_result *res)
 {
-    quad_state s;
-    quad_rates R;
-    double best = -HUGE_VAL, best_u = NAN;
+    double best = -HUGE_VAL, best_t = NAN;
     int k, best_k = 0;
     for (k = 0; k < ev->npeaks; k++) {
         const quad_peak *p = &ev->peaks[k];
-        double u, value;
+        double t, value;
         if (k > 0) {
             /* how far above its node it may rise: the parabola, or at a segment's end
              * the change from its neighbour */
@@ -856,10 +1039,10 @@ static void peak_refine(quad_ctx *c, quad_events *ev, hp_ride_result *res)
             if (!(p->lambda + 2.0 * rise >= ev->peaks[0].lambda))
                 continue;
         }
-        value = peak_refine_one(c, p, &u);
+        value = peak_refine_one(c, p, &t);
         if (value > best) {
             best = value;
-            best_u = u;
+            best_t = t;
             best_k = k;
         }
     }
@@ -867,7 +1050,7 @@ static void peak_refine(quad_ctx *c, quad_events *ev, hp_ride_result *res)
     res->have_peak = 1;
     res->peak_segment = ev->peaks[best_k].segment;
     res->peak_lambda = best;
-    res->t_peak = point_at(c, &ev->peaks[best_k].base, best_u, &s, &R) == PANEL_OK ? s.t : NAN;
+    res->t_peak = best_t;
 }
 
 /* ---- Stalls -------------------------------------------------------------- */
@@ -881,13 +1064,13 @@ static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u
     quad_rates R;
     quad_panel P;
     int j, rc = SEG_END;
-    panel_run(c, s, u_stall - s->u, 1, &P);
+    panel_run(c, &c->rules->kronrod, s, u_stall - s->u, 1, &P);
     if (P.status == PANEL_FAULT)
         return SEG_FALLBACK;
     ev->u_stall = u_stall;
     ev->stall_base = *s;
     ev->panel = &P;
-    for (j = 0; j < QN && rc == SEG_END; j++)
+    for (j = 0; j < P.n && rc == SEG_END; j++)
         rc = offer(c, ev, s, P.u[j], P.lambda[j]);
     ev->panel = NULL;
     end = P.end;
@@ -912,7 +1095,7 @@ static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u
 /* A panel from s of length h where w reaches 0: the stall located by a scan and
  * Brent's method and checked by two half panels; SEG_RETRY with a shorter *h where
  * that check fails or the last leg is longer than `trusted` (the last accepted panel:
- * the leg's integrals are not checked by step doubling). */
+ * the leg's integrals have no error estimate). */
 static int ride_stall(quad_ctx *c, quad_events *ev, const quad_state *s, double *h,
                       double trusted, hp_ride_result *res)
 {
@@ -943,8 +1126,8 @@ static int ride_stall(quad_ctx *c, quad_events *ev, const quad_state *s, double 
     if (isnan(u_stall))
         return SEG_FALLBACK;
     half = 0.5 * (u_stall - s->u);
-    panel_run(c, s, half, 0, &a);
-    panel_run(c, &a.end, half, 0, &b);
+    panel_run(c, &c->rules->gauss, s, half, 0, &a);
+    panel_run(c, &c->rules->gauss, &a.end, half, 0, &b);
     if (a.status == PANEL_FAULT || b.status == PANEL_FAULT)
         return SEG_FALLBACK;
     if (!(fabs(b.end.w) <= c->atol + c->rtol * c->wscale) || 2.0 * half > trusted) {
@@ -956,57 +1139,130 @@ static int ride_stall(quad_ctx *c, quad_events *ev, const quad_state *s, double 
 
 /* ---- Segments and rides -------------------------------------------------- */
 
-/* The nodes and ends of an accepted panel's halves, in order; *end: the rates at its end. */
-static int offer_panel(quad_ctx *c, quad_events *ev, const quad_panel *half, quad_rates *end)
+/* The nodes and the end of an accepted panel, in order; *end: the rates at its end. */
+static int offer_panel(quad_ctx *c, quad_events *ev, const quad_panel *P, quad_rates *end)
 {
-    int k, j, rc;
-    for (k = 0; k < 2; k++) {
-        const quad_state *e = &half[k].end;
-        ev->panel = &half[k];
-        for (j = 0; j < QN; j++) {
-            rc = offer(c, ev, &half[k].start, half[k].u[j], half[k].lambda[j]);
-            if (rc != SEG_END)
-                break;
-        }
-        if (rc == SEG_END && point_rates(c, e->u, e->sigma, e->w, end) != PANEL_OK)
-            rc = SEG_FALLBACK;
-        if (rc == SEG_END)
-            rc = offer(c, ev, &half[k].start, e->u, end->lambda);
-        ev->panel = NULL;
-        if (rc != SEG_END)
-            return rc;
-    }
-    return SEG_END;
+    int j, rc = SEG_END;
+    ev->panel = P;
+    for (j = 0; j < P->n && rc == SEG_END; j++)
+        rc = offer(c, ev, &P->start, P->u[j], P->lambda[j]);
+    if (rc == SEG_END && point_rates(c, P->end.u, P->end.sigma, P->end.w, end) != PANEL_OK)
+        rc = SEG_FALLBACK;
+    if (rc == SEG_END)
+        rc = offer(c, ev, &P->start, P->end.u, end->lambda);
+    ev->panel = NULL;
+    return rc;
 }
 
-/* Rides the context's segment from s (its start) to u = hi by accepted panels. */
+/* Panel ends a segment's panels keep to: at most this many between its ends. */
+#define QUAD_MAX_BREAKS 128
+/* Intervals of the scan for the law's break heights on a ramp without pieces. */
+#define QUAD_HEIGHT_SCAN 16
+
+typedef struct {
+    quad_ctx *c;
+    double y;
+} quad_height;
+
+/* The feet height above h->y at u. */
+static double height_above(void *arg, double u, int *bad)
+{
+    const quad_height *h = arg;
+    hp_ramp_point pt;
+    *bad = hp_ramp_eval(&h->c->ride->ramp, h->c->segment, u, &pt) != 0;
+    return *bad ? NAN : pt.y - h->y;
+}
+
+/* Adds x to breaks[0..*n-1] if it lies inside (lo, hi) and there is room. */
+static void break_add(double *breaks, int *n, double x, double lo, double hi)
+{
+    if (x > lo && x < hi && *n < QUAD_MAX_BREAKS)
+        breaks[(*n)++] = x;
+}
+
+static int compare_doubles(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Where the panels of the segment [lo, hi] end, increasing, the last hi: every break of
+ * the ramp's pieces inside it and every point where the feet cross a height at which
+ * the pumping law changes formula (ride->pump_break; found on each piece, or on a scan,
+ * by Brent's method).  High-order panels lose their order across such points.
+ * Returns the count. */
+static int segment_breaks(quad_ctx *c, double lo, double hi, double *breaks)
+{
+    const hp_ride *ride = c->ride;
+    const hp_ramp *ramp = &ride->ramp;
+    double grid[QUAD_MAX_BREAKS + 2];
+    int n = 0, ngrid, i, k, out = 0;
+    if (ramp->kind != HP_RAMP_FUNCTION)
+        for (i = 1; i < ramp->npieces; i++)
+            break_add(breaks, &n, ramp->breaks[i], lo, hi);
+    ngrid = n;
+    memcpy(grid + 1, breaks, sizeof(double) * (size_t)n);
+    if (ramp->kind == HP_RAMP_FUNCTION || n == 0)
+        for (ngrid = 0; ngrid < QUAD_HEIGHT_SCAN - 1; ngrid++)
+            grid[ngrid + 1] = lo + (hi - lo) * (ngrid + 1) / QUAD_HEIGHT_SCAN;
+    grid[0] = lo;
+    grid[ngrid + 1] = hi;
+    for (k = 0; k < ride->npump_breaks && ride->pump_par != NULL; k++) {
+        quad_height h;
+        double f0, f1;
+        int bad0 = 0, bad1 = 0;
+        h.c = c;
+        h.y = ride->pump_par[ride->pump_break[k]];
+        for (i = 0; i <= ngrid; i++) {
+            f0 = height_above(&h, grid[i], &bad0);
+            f1 = height_above(&h, grid[i + 1], &bad1);
+            if (!bad0 && !bad1 && ((f0 < 0.0 && f1 > 0.0) || (f0 > 0.0 && f1 < 0.0)))
+                break_add(breaks, &n, root_brent(height_above, &h, grid[i], grid[i + 1], f0, f1,
+                                                 4.0 * DBL_EPSILON * fmax(1.0, fabs(hi))),
+                          lo, hi);
+        }
+    }
+    qsort(breaks, (size_t)n, sizeof(double), compare_doubles);
+    for (i = 0; i < n; i++)   /* no panel shorter than a few rounding errors */
+        if (breaks[i] - (out > 0 ? breaks[out - 1] : lo) > 64.0 * DBL_EPSILON * fmax(1.0, fabs(hi))
+            && hi - breaks[i] > 64.0 * DBL_EPSILON * fmax(1.0, fabs(hi)))
+            breaks[out++] = breaks[i];
+    breaks[out++] = hi;
+    return out;
+}
+
+/* Rides the context's segment from s (its start) to u = hi by accepted panels, each
+ * within one interval between the segment's breaks. */
 static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
                         double *h_carry, hp_ride_result *res, quad_rates *end)
 {
-    double h;
-    int rc;
+    double h, breaks[QUAD_MAX_BREAKS + 1];
+    int rc, next = 0;
     if (point_rates(c, s->u, s->sigma, s->w, end) != PANEL_OK)
         return SEG_FALLBACK;
     ev->have_prev = ev->have_prev2 = 0;
     rc = offer(c, ev, s, s->u, end->lambda);
     if (rc != SEG_END)
         return rc;
+    segment_breaks(c, s->u, hi, breaks);
     h = fmin(hi - s->u, *h_carry);
     while (s->u < hi) {
-        quad_panel half[2];
-        double err = 0.0;
+        quad_panel P;
+        double err = 0.0, wanted = h, stop = breaks[next];
         int last = 0, st;
         if (res->naccepted + res->nrejected > QUAD_MAX_PANELS || !(h > 0.0))
             return SEG_FALLBACK;
-        if (h >= hi - s->u) {
-            h = hi - s->u;
+        if (h >= 0.8 * (stop - s->u)) {
+            h = stop - s->u;
             last = 1;
+        } else if (h > 0.5 * (stop - s->u)) {
+            h = 0.5 * (stop - s->u);   /* two even panels, not one and a sliver */
         }
-        st = panel_doubled(c, s, h, half, &err);
+        st = panel_checked(c, s, h, &P, &err);
         if (st == PANEL_FAULT)
             return SEG_FALLBACK;
         if (st == PANEL_STALL) {
-            rc = ride_stall(c, ev, s, &h, *h_carry, res);
+            rc = ride_stall(c, ev, s, &h, c->trusted, res);
             if (rc != SEG_RETRY)
                 return rc;
             res->nrejected++;
@@ -1014,18 +1270,21 @@ static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
         }
         if (!(err <= 1.0)) {
             res->nrejected++;
-            h *= fmax(QUAD_SHRINK, QUAD_SAFETY * pow(err, -1.0 / (QN + 1)));
+            h *= fmax(QUAD_SHRINK, QUAD_SAFETY * pow(err, -1.0 / QUAD_ORDER));
             continue;
         }
         res->naccepted++;
-        rc = offer_panel(c, ev, half, end);
+        rc = offer_panel(c, ev, &P, end);
         if (rc != SEG_END)
             return rc;
-        *s = half[1].end;
+        *s = P.end;
         if (last)
-            s->u = hi;
+            s->u = breaks[next++];
+        c->trusted = h;
+        h *= fmin(QUAD_GROW, QUAD_SAFETY * pow(fmax(err, 1e-30), -1.0 / QUAD_ORDER));
+        if (c->trusted < wanted)   /* cut short at a break: that says little of the next */
+            h = fmax(h, wanted);
         *h_carry = h;
-        h *= fmin(QUAD_GROW, QUAD_SAFETY * pow(fmax(err, 1e-30), -1.0 / (QN + 1)));
     }
     peak_close(ev);
     return SEG_END;
@@ -1038,7 +1297,7 @@ int hp_quad_qualifies(const hp_ride *ride)
 }
 
 /* The start of a ride by quadrature: its context and state.  Returns 0, or -1. */
-static int quad_start(const hp_ride *ride, const hp_ride_options *opt, const quad_rule *rule,
+static int quad_start(const hp_ride *ride, const hp_ride_options *opt, const quad_rules *rules,
                       quad_ctx *c, quad_state *s)
 {
     double y0[HP_RIDE_NSTATE];
@@ -1047,12 +1306,13 @@ static int quad_start(const hp_ride *ride, const hp_ride_options *opt, const qua
         return -1;
     memset(c, 0, sizeof *c);
     c->ride = ride;
-    c->rule = rule;
+    c->rules = rules;
     c->par[0] = ride->g;
     c->par[1] = QUAD_D_MIN;
     c->par[2] = ride->mu;
     c->par[3] = ride->drag;
     c->par[4] = ride->incline;
+    c->trusted = HUGE_VAL;
     c->rtol = opt->ode.rtol;
     c->atol = opt->ode.atol;
     if (point_rates(c, y0[0], 0.0, 1.0, &R) != PANEL_OK)
@@ -1065,7 +1325,7 @@ static int quad_start(const hp_ride *ride, const hp_ride_options *opt, const qua
 }
 
 /* One ride by quadrature into res.  Returns 0, or -1 if hp_ride_run must ride it. */
-static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad_rule *rule,
+static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad_rules *rules,
                      hp_ride_result *res)
 {
     quad_ctx c;
@@ -1077,7 +1337,7 @@ static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad
     memset(res, 0, offsetof(hp_ride_result, t_segment));
     res->left_segment = -1;
     nsegments = (ride->ramp.kind == HP_RAMP_FUNCTION ? 0 : ride->ramp.njunctions) + 1;
-    if (nsegments > HP_RIDE_MAX_SEGMENTS || quad_start(ride, opt, rule, &c, &s) != 0)
+    if (nsegments > HP_RIDE_MAX_SEGMENTS || quad_start(ride, opt, rules, &c, &s) != 0)
         return -1;
     memset(&ev, 0, sizeof ev);
     ev.u_stall = NAN;
@@ -1116,11 +1376,11 @@ static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad
 int hp_quad_batch_run(const hp_ride_batch *batch, long first, long count,
                       const hp_ride_options *opt, double *summary)
 {
-    quad_rule rule;
+    quad_rules rules;
     long i;
     if (!hp_ride_batch_valid(batch, first, count, opt, summary))
         return HP_RIDE_BAD_INPUT;
-    rule_init(&rule);
+    rules_init(&rules);
     for (i = 0; i < count; i++) {
         double *row = summary + i * HP_SUMMARY_NCOLS;
         hp_ride ride;
@@ -1128,7 +1388,7 @@ int hp_quad_batch_run(const hp_ride_batch *batch, long first, long count,
         int by_quadrature;
         if (hp_ride_batch_ride(batch, first + i, &ride, row) != 0)
             continue;
-        by_quadrature = quad_ride(&ride, opt, &rule, &res) == 0;
+        by_quadrature = quad_ride(&ride, opt, &rules, &res) == 0;
         if (!by_quadrature)
             hp_ride_run(&ride, opt, &res, NULL, NULL);
         hp_ride_summary_row(&ride, &res, row);

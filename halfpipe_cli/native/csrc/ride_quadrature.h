@@ -26,8 +26,8 @@ extern "C" {
 
 /* BEGIN CDEF */
 
-/* Gauss-Legendre nodes per panel. */
-#define HP_QUAD_NODES 8
+/* Gauss-Kronrod nodes per panel. */
+#define HP_QUAD_NODES 15
 
 /* 1 if a ride can be ridden by quadrature: the exact model, no speed along the pipe
  * at the start and a level pipe (incline 0: on an incline z' grows from rest, and
