@@ -462,14 +462,24 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
     return list(found)
 
 
+def _check_points(ramp: Ramp) -> tuple[tuple[np.ndarray, Any], ...]:
+    """Per segment, the feet arc lengths and the ramp's points on its check grid; once per
+    ramp object (a ramp is not changed after it is built), whatever the law checked."""
+    found = ramp.__dict__.get("_check_points")
+    if found is None:
+        grids = [ramp.check_grid(segment) for segment in range(ramp.segments)]
+        lengths = np.split(ramp.arc_length(np.concatenate(grids)),  # one quadrature for all
+                           np.cumsum([len(u) for u in grids])[:-1])
+        found = tuple((s, ramp.evaluate(u, segment))
+                      for segment, (u, s) in enumerate(zip(grids, lengths)))
+        ramp.__dict__["_check_points"] = found
+    return found
+
+
 def _pumping_violations(ramp: Ramp, pumping: Pumping,
                         contact: Contact) -> list[PumpingViolation]:
     found: list[PumpingViolation] = []
-    grids = [ramp.check_grid(segment) for segment in range(ramp.segments)]
-    lengths = np.split(ramp.arc_length(np.concatenate(grids)),  # one quadrature for all
-                       np.cumsum([len(u) for u in grids])[:-1])
-    for segment, (u, s) in enumerate(zip(grids, lengths)):
-        points = ramp.evaluate(u, segment)
+    for segment, (s, points) in enumerate(_check_points(ramp)):
         values = pumping.evaluate(points.y, s)
         h = values[:, 0]
 

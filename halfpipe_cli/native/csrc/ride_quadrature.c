@@ -25,8 +25,10 @@
 #define QUAD_MARGIN 1e-5
 /* The floor d_min of D in the emitted forms (inactive above QUAD_MARGIN). */
 #define QUAD_D_MIN 1e-9
-/* Panels (accepted and rejected) after which a ride goes to hp_ride_run. */
+/* Panels (accepted and rejected) after which a ride goes to hp_ride_run, and the
+ * shortest panel, in units of the spacing between numbers at u. */
 #define QUAD_MAX_PANELS 200000
+#define QUAD_MIN_PANEL 1024.0
 /* Step control: the panel length changes by at most these factors per panel; the
  * estimate (the Gauss rule's error) is of local order 2 QG + 1. */
 #define QUAD_GROW 3.0
@@ -1250,7 +1252,10 @@ static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
         quad_panel P;
         double err = 0.0, wanted = h, stop = breaks[next];
         int last = 0, st;
-        if (res->naccepted + res->nrejected > QUAD_MAX_PANELS || !(h > 0.0))
+        /* the panel limit, or a panel at the spacing between numbers (a tolerance
+         * below rounding): hp_ride_run rides it and reports */
+        if (res->naccepted + res->nrejected > QUAD_MAX_PANELS
+            || !(h > QUAD_MIN_PANEL * DBL_EPSILON * fmax(1.0, fabs(s->u))))
             return SEG_FALLBACK;
         if (h >= 0.8 * (stop - s->u)) {
             h = stop - s->u;
