@@ -188,6 +188,25 @@ def test_the_sweep_rides_by_quadrature_and_keeps_its_columns():
                 assert row[key] == pytest.approx(other[key], rel=1e-7, abs=1e-9), key
 
 
+def _numbers(table, key):
+    return np.array([np.nan if v is None else v for v in table.column(key)], float)
+
+
+def test_the_bench_sweep_agrees_with_the_converged_time_domain_ride():
+    """The bench's sweep (R x v0 x h2 of the default stand-up, whose break height y2 = 3 m
+    lies inside the arc for R > 3: panels end there), coarser: every outcome, the rides
+    that barely reach the lip included, to 1e-8 of the DOP853 converged."""
+    axes = ["radius=3:5:5", "v0=8:12:7", "h2=0.9:1.1:5"]
+    quad = sweep(grid_axes=axes, workers=1)
+    ref = sweep(grid_axes=axes, workers=1, ride_method="time", rtol=1e-13, atol=1e-15)
+    assert quad.settings["rides_by_quadrature"] == len(quad) == 175
+    outcomes = quad.column("outcome")
+    assert outcomes == ref.column("outcome")
+    assert {"lip", "left-ramp", "stalled"} <= set(outcomes)
+    for key in ("exit_speed", "time_to_lip", "left_s", "max_normal_load_g", "air_height"):
+        _close(_numbers(quad, key), _numbers(ref, key), 1e-8)
+
+
 def test_rides_that_need_the_time_domain_get_it():
     """Speed along the pipe: those rides in time (row for row the time-domain rows)."""
     mixed = sweep(grid_axes=["axial_speed=0,1", "v0=8,10"], workers=1)

@@ -226,6 +226,16 @@ int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out)
     return 0;
 }
 
+int hp_ramp_eval_local(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out)
+{
+    if (ramp != NULL && ramp->kind == HP_RAMP_ARC_LENGTH && out != NULL && ramp_valid(ramp)
+        && ramp_piece(ramp, segment, u) >= 0) {
+        ramp_eval_arc_lean(ramp, segment, u, out);
+        return 0;
+    }
+    return hp_ramp_eval(ramp, segment, u, out);
+}
+
 int hp_ramp_eval_batch(const hp_ramp *ramp, int segment, long n, const double *u, double *out)
 {
     long i;

@@ -88,6 +88,9 @@ typedef struct {
  * with segment = -1, the piece containing u (the right-hand one at a break).
  * Returns 0, or -1 for bad arguments. */
 int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out);
+/* As hp_ramp_eval, with x left unset (NaN) on arc-length pieces, where that saves work:
+ * what the local quantities of a ride need (the same bits otherwise). */
+int hp_ramp_eval_local(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out);
 /* n points; out holds 6 values per point in the order of hp_ramp_point. */
 int hp_ramp_eval_batch(const hp_ramp *ramp, int segment, long n, const double *u, double *out);
 /* The parameter range [lo, hi] of a segment. Returns 0, or -1. */

@@ -265,7 +265,7 @@ static int point_rates(quad_ctx *c, double u, double sigma, double w, quad_rates
 {
     hp_ramp_point pt;
     quad_local L;
-    if (hp_ramp_eval(&c->ride->ramp, c->segment, u, &pt) != 0)
+    if (hp_ramp_eval_local(&c->ride->ramp, c->segment, u, &pt) != 0)
         return PANEL_FAULT;
     local_eval(c, &pt, sigma, &L);
     return rates_eval(c, &L, w, R);
@@ -283,7 +283,7 @@ static int nodes_eval(quad_ctx *c, const quad_rule *r, const quad_state *s0, dou
     N->n = r->n;
     for (j = 0; j < r->n; j++) {
         N->u[j] = s0->u + h * r->xi[j];
-        if (hp_ramp_eval(&c->ride->ramp, c->segment, N->u[j], &pt[j]) != 0)
+        if (hp_ramp_eval_local(&c->ride->ramp, c->segment, N->u[j], &pt[j]) != 0)
             return PANEL_FAULT;
     }
     for (j = 0; j < r->n; j++) {
@@ -370,9 +370,38 @@ QUAD_INLINE int collocate_n(const quad_rule *r, const quad_nodes *N, double w0, 
     return 0;
 }
 
+/* w at the nodes of the Kronrod rule by the integrating factor, W_j = e^{IA_j} (w0 +
+ * int_0^{x_j} b e^{-IA}) with IA = int a, both inner integrals from the polynomials
+ * through the nodes (order 16 at the nodes, as collocation's, at a few exponentials'
+ * cost instead of a 15 x 15 system). */
+static void integrating_factor(const quad_rule *r, const quad_nodes *N, double w0, double h,
+                               double *W)
+{
+    double ia[QMAX], g[QMAX];
+    int j, k;
+    for (j = 0; j < QK; j++) {
+        double sum = 0.0;
+        for (k = 0; k < QK; k++)
+            sum += r->S[j][k] * N->a[k];
+        ia[j] = h * sum;
+        W[j] = exp(ia[j]);
+        g[j] = N->b[j] / W[j];
+    }
+    for (j = 0; j < QK; j++) {
+        double sum = 0.0;
+        for (k = 0; k < QK; k++)
+            sum += r->S[j][k] * g[k];
+        W[j] *= w0 + h * sum;
+    }
+}
+
 static int collocate(const quad_rule *r, const quad_nodes *N, double w0, double h, double *W)
 {
-    return r->n == QK ? collocate_n(r, N, w0, h, W, QK) : collocate_n(r, N, w0, h, W, QG);
+    if (r->n == QK) {
+        integrating_factor(r, N, w0, h, W);
+        return 0;
+    }
+    return collocate_n(r, N, w0, h, W, QG);
 }
 
 /* lambda at the nodes of a panel whose w are known, and t and the works at its end. */
@@ -1171,7 +1200,7 @@ static double height_above(void *arg, double u, int *bad)
 {
     const quad_height *h = arg;
     hp_ramp_point pt;
-    *bad = hp_ramp_eval(&h->c->ride->ramp, h->c->segment, u, &pt) != 0;
+    *bad = hp_ramp_eval_local(&h->c->ride->ramp, h->c->segment, u, &pt) != 0;
     return *bad ? NAN : pt.y - h->y;
 }
 
