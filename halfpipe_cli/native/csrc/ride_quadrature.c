@@ -395,6 +395,9 @@ static void integrating_factor(const quad_rule *r, const quad_nodes *N, double w
     }
 }
 
+/* w at the nodes: the Kronrod rule's by the integrating factor, the Gauss rule's (the
+ * estimate, and the short panels of the event searches) by collocation (order 14 at the
+ * end, where the integrating factor on 7 nodes has 8). */
 static int collocate(const quad_rule *r, const quad_nodes *N, double w0, double h, double *W)
 {
     if (r->n == QK) {
@@ -428,9 +431,9 @@ static int panel_integrals(const quad_ctx *c, const quad_rule *r, quad_nodes *N,
     return PANEL_OK;
 }
 
-/* The panel [u0, u0 + h] (h of either sign) from s0 on the nodes N of rule r: w by
- * collocation (the Gauss-type end values: w, sigma, and with `rates` lambda, t and the
- * works, are the rule's quadratures). */
+/* The panel [u0, u0 + h] (h of either sign) from s0 on the nodes N of rule r: w at the
+ * nodes (collocate), then the end values of w and sigma, and with `rates` lambda at the
+ * nodes and t and the works at the end, by the rule's weights. */
 static void panel_solve(const quad_ctx *c, const quad_rule *r, const quad_state *s0, double h,
                         quad_nodes *N, int rates, quad_panel *P)
 {

@@ -5,12 +5,15 @@
  * model (friction and drag included) is linear in w = ((1 - h kappa) sigma')^2 along
  * the ramp: dw/dsigma = A w + B (physics.md 5, "The linear form"; A, B, lambda and
  * the rates below are emitted by codegen/arclength.py).  A ride is then a quadrature:
- * on each panel of the ramp parameter u, composite Gauss-Legendre nodes give
- * w = e^{int A} (w_0 + int B e^{-int A}) (the integrating factor), and the time and
- * the works are integrals of known functions of w (dt = dsigma/sigma').
+ * on each panel of the ramp parameter u, w at the 15 Gauss-Kronrod nodes by the
+ * integrating factor w = e^{int A} (w_0 + int B e^{-int A}), the end values by the
+ * Kronrod weights, and the time and the works as integrals of known functions of w
+ * (dt = dsigma/sigma').
  *
- * The driver here holds only numerics: panels (step doubling against the
- * integrator's rtol/atol), the events on the nodes (loss of contact, stall, the
+ * The driver here holds only numerics: panels (the 7-point Gauss rule on the same
+ * nodes, by collocation, as the error estimate against the integrator's rtol/atol;
+ * panels end at the ramp's pieces and where the feet cross a height at which the
+ * pumping law changes formula), the events on the nodes (loss of contact, stall, the
  * peak load) refined by root finding, and the junction rule of ride.c (w is
  * continuous where kappa jumps).  Its summary rows are those of hp_ride_batch_run
  * (HP_SUM_*; nfev counts node evaluations, naccepted accepted panels).
