@@ -197,7 +197,9 @@ class SummaryTable:
             return [bool(v) for v in values]
         if values.dtype.kind in "iu":
             return [int(v) for v in values]
-        return [None if math.isnan(v) else v for v in values.tolist()]
+        cells = values.astype(object)   # Python floats, the same numbers
+        cells[np.isnan(values)] = None
+        return cells.tolist()
 
     def value(self, name: str, i: int) -> Any:
         """Row ``i`` of one column as :meth:`column` gives it (outcomes as strings)."""

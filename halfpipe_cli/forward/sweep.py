@@ -572,13 +572,12 @@ class SweepResult:
 def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
     prepared = _prepared(plan)
     table = prepared.batch.table(raw, prepared.index, prepared.v0, prepared.mass)
-    values = plan.rides.values.tolist()
-    results = list(zip(*[table.column(name) for name in SUMMARY_COLUMNS], table.error))
+    inputs = plan.rides.values.T.tolist()
+    rows = list(zip(*inputs, *[table.column(name) for name in SUMMARY_COLUMNS], table.error))
     blank = (Outcome.INPUT_ERROR.value,) + (None,) * (len(SUMMARY_COLUMNS) - 1)
     for i, error in prepared.errors.items():
         if error:
-            results[i] = blank + (error,)
-    rows = [tuple(inputs) + result for inputs, result in zip(values, results)]
+            rows[i] = rows[i][:len(inputs)] + blank + (error,)
     settings = {"source": plan.source, "grid_or_list": plan.rides.source, "model": plan.model,
                 "contact": plan.contact, "integrator": "native", "method": "DOP853",
                 "rtol": plan.tolerances[0], "atol": plan.tolerances[1], "t_max": plan.t_max,
