@@ -188,6 +188,27 @@ def test_the_sweep_rides_by_quadrature_and_keeps_its_columns():
                 assert row[key] == pytest.approx(other[key], rel=1e-7, abs=1e-9), key
 
 
+def test_rides_sharing_a_ramp_and_law_give_the_rows_they_give_alone():
+    """Rides of one batch with the same template and law share their panels (a profile);
+    a row must not depend on which rides it was ridden with."""
+    ramp, law = QuarterPipe(4.0, flat=0.5, vert=0.5), EVENTS[1]
+    v0 = np.array([6.0, 8.0, 9.5, 11.0, 13.0])
+    template = NativeRide(ramp, law, ExactModel(Snow(friction=0.05, drag_area=0.3)), g=G,
+                          mass=MASS, v0=9.0)
+    batch = RideBatch([template], by_quadrature=True, contact="bilateral")
+    struct, keep, n = batch.prepare(v0=v0)
+    together = batch.table(batch.run_raw(struct, 0, n), v0=v0)
+    for i, speed in enumerate(v0):
+        struct, keep, n = batch.prepare(v0=np.array([speed]))
+        alone = batch.table(batch.run_raw(struct, 0, n), v0=np.array([speed]))
+        for key in ("exit_speed", "time_to_lip", "max_normal_load_g", "pumping_work",
+                    "friction_work", "drag_work"):
+            assert np.array_equal(getattr(alone, key), getattr(together, key)[i:i + 1],
+                                  equal_nan=True), key
+    assert together.by_quadrature.all()
+    del keep
+
+
 def _numbers(table, key):
     return np.array([np.nan if v is None else v for v in table.column(key)], float)
 

@@ -1173,19 +1173,25 @@ static int ride_stall(quad_ctx *c, quad_events *ev, const quad_state *s, double 
 
 /* ---- Segments and rides -------------------------------------------------- */
 
-/* The nodes and the end of an accepted panel, in order; *end: the rates at its end. */
-static int offer_panel(quad_ctx *c, quad_events *ev, const quad_panel *P, quad_rates *end)
+/* The nodes and the end of a panel, in order (lambda_end: lambda at its end). */
+static int offer_points(quad_ctx *c, quad_events *ev, const quad_panel *P, double lambda_end)
 {
     int j, rc = SEG_END;
     ev->panel = P;
     for (j = 0; j < P->n && rc == SEG_END; j++)
         rc = offer(c, ev, &P->start, P->u[j], P->lambda[j]);
-    if (rc == SEG_END && point_rates(c, P->end.u, P->end.sigma, P->end.w, end) != PANEL_OK)
-        rc = SEG_FALLBACK;
     if (rc == SEG_END)
-        rc = offer(c, ev, &P->start, P->end.u, end->lambda);
+        rc = offer(c, ev, &P->start, P->end.u, lambda_end);
     ev->panel = NULL;
     return rc;
+}
+
+/* The nodes and the end of an accepted panel, in order; *end: the rates at its end. */
+static int offer_panel(quad_ctx *c, quad_events *ev, const quad_panel *P, quad_rates *end)
+{
+    if (point_rates(c, P->end.u, P->end.sigma, P->end.w, end) != PANEL_OK)
+        return SEG_FALLBACK;
+    return offer_points(c, ev, P, end->lambda);
 }
 
 /* Panel ends a segment's panels keep to: at most this many between its ends. */
@@ -1361,9 +1367,319 @@ static int quad_start(const hp_ride *ride, const hp_ride_options *opt, const qua
     return 0;
 }
 
-/* One ride by quadrature into res.  Returns 0, or -1 if hp_ride_run must ride it. */
+/* ---- Profiles: the panels of a ramp and law, shared by every start speed ---- */
+
+/* w is linear in its start value on a panel (w_j = w_start phi_j + psi_j, the
+ * integrating factor's and collocation's alike), and the nodes' local inputs, A and B
+ * do not depend on w: the rides of a batch with the same template and pumping
+ * parameters share their panels.  A profile holds them, chosen by the error of phi and
+ * psi (not of one ride's w); a ride on it checks its own t and works on every panel
+ * (the Gauss rule again) and goes to its own panels where that fails or w reaches 0. */
+
+/* Profiles kept per batch call, panels per profile, pumping parameters in a key. */
+#define PROFILE_SLOTS 32
+#define PROFILE_MAX_PANELS 2048
+#define PROFILE_MAX_PUMP 8
+/* A profile's panels meet a tolerance this many times tighter than a ride's own: a ride
+ * then checks its t and works on them (the start speed changes the integrand 1/sqrt(w))
+ * and rarely has to take its own panels instead. */
+#define PROFILE_MARGIN 256.0
+
+typedef struct {
+    double u0, h, u_end, sigma_end;   /* u_end: the next panel's u0, or the segment's end */
+    double phi[QK], psi[QK], phi_end, psi_end;   /* Kronrod nodes and end */
+    double phi7[QG], psi7[QG];                    /* the Gauss rule's, at its nodes */
+    quad_local L[QK], L_end;                      /* local inputs at the nodes, the end */
+} profile_panel;
+
+typedef struct {
+    int state;                 /* 0 empty, 1 built, -1 could not be built */
+    int template_index, npump;
+    double pump[PROFILE_MAX_PUMP];
+    double u_start;
+    int seg_first[HP_RIDE_MAX_SEGMENTS + 1];   /* panels of segment k: [first[k], first[k+1]) */
+    profile_panel *panels;
+    int npanels, cap;
+    long nfev, nrejected;      /* what building it took (charged to its first ride) */
+    int charged;
+} quad_profile;
+
+/* phi and psi at the Kronrod nodes (the integrating factor) and at the end. */
+static void profile_kronrod(const quad_rule *r, const quad_nodes *N, double h, profile_panel *P)
+{
+    double g[QMAX], phi_end = 0.0, psi_end = 0.0;
+    int j, k;
+    for (j = 0; j < QK; j++) {
+        double sum = 0.0;
+        for (k = 0; k < QK; k++)
+            sum += r->S[j][k] * N->a[k];
+        P->phi[j] = exp(h * sum);
+        g[j] = N->b[j] / P->phi[j];
+    }
+    for (j = 0; j < QK; j++) {
+        double sum = 0.0;
+        for (k = 0; k < QK; k++)
+            sum += r->S[j][k] * g[k];
+        P->psi[j] = P->phi[j] * h * sum;
+        phi_end += r->wt[j] * N->a[j] * P->phi[j];
+        psi_end += r->wt[j] * (N->a[j] * P->psi[j] + N->b[j]);
+    }
+    P->phi_end = 1.0 + h * phi_end;
+    P->psi_end = h * psi_end;
+}
+
+/* The panel [s0.u, s0.u + h] of a profile and its error relative to the tolerance:
+ * phi_end relative to itself, psi_end to the size of its integrand, sigma. */
+static int profile_panel_checked(quad_ctx *c, const quad_state *s0, double h,
+                                 profile_panel *P, double *err)
+{
+    const quad_rules *q = c->rules;
+    quad_nodes N, G, G0;
+    quad_state end;
+    hp_ramp_point pt;
+    double phi7_end = 0.0, psi7_end = 0.0, size = 0.0, s7 = 0.0, s15 = 0.0, d[3];
+    int j;
+    if (nodes_eval(c, &q->kronrod, s0, h, &N) != PANEL_OK)
+        return PANEL_FAULT;
+    profile_kronrod(&q->kronrod, &N, h, P);
+    nodes_subset(&N, q->gauss_node, QG, &G);
+    G0 = G;
+    for (j = 0; j < QG; j++)
+        G0.b[j] = 0.0;
+    if (collocate(&q->gauss, &G0, 1.0, h, P->phi7) != 0
+        || collocate(&q->gauss, &G, 0.0, h, P->psi7) != 0)
+        return PANEL_FAULT;
+    for (j = 0; j < QG; j++) {
+        phi7_end += q->gauss.wt[j] * G.a[j] * P->phi7[j];
+        psi7_end += q->gauss.wt[j] * (G.a[j] * P->psi7[j] + G.b[j]);
+        s7 += q->gauss.wt[j] * G.L[j].metric;
+    }
+    for (j = 0; j < QK; j++) {
+        size += q->kronrod.wt[j] * fabs(N.b[j]);
+        s15 += q->kronrod.wt[j] * N.L[j].metric;
+        P->L[j] = N.L[j];
+    }
+    P->u0 = s0->u;
+    P->h = h;
+    P->sigma_end = s0->sigma + h * s15;
+    d[0] = fabs(1.0 + h * phi7_end - P->phi_end) / (c->rtol * fabs(P->phi_end));
+    d[1] = fabs(h * psi7_end - P->psi_end)
+           / (c->atol + c->rtol * fmax(fabs(P->psi_end), h * size));
+    d[2] = fabs(h * (s7 - s15)) / (c->atol + c->rtol * fabs(P->sigma_end));
+    *err = PROFILE_MARGIN * fmax(d[0], fmax(d[1], d[2]));
+    if (!isfinite(*err) || !isfinite(P->phi_end) || !isfinite(P->psi_end))
+        return PANEL_FAULT;
+    end = *s0;
+    end.sigma = P->sigma_end;
+    if (hp_ramp_eval_local(&c->ride->ramp, c->segment, s0->u + h, &pt) != 0)
+        return PANEL_FAULT;
+    local_eval(c, &pt, end.sigma, &P->L_end);
+    return PANEL_OK;
+}
+
+/* Room for one more panel in a profile: 0, or -1. */
+static int profile_grow(quad_profile *p)
+{
+    if (p->npanels < p->cap)
+        return 0;
+    if (p->cap >= PROFILE_MAX_PANELS)
+        return -1;
+    {
+        int cap = p->cap > 0 ? 2 * p->cap : 32;
+        profile_panel *more = realloc(p->panels, sizeof(profile_panel) * (size_t)cap);
+        if (more == NULL)
+            return -1;
+        p->panels = more;
+        p->cap = cap;
+    }
+    return 0;
+}
+
+/* The profile's panels of the context's segment from s to hi (the stepping of
+ * ride_segment, on phi and psi).  Returns 0, or -1. */
+static int profile_segment(quad_ctx *c, quad_profile *p, quad_state *s, double hi,
+                           double *h_carry, long *nrejected)
+{
+    double h = fmin(hi - s->u, *h_carry), breaks[QUAD_MAX_BREAKS + 1];
+    int next = 0;
+    segment_breaks(c, s->u, hi, breaks);
+    while (s->u < hi) {
+        double err, wanted = h, stop = breaks[next];
+        int last = 0;
+        if (!(h > QUAD_MIN_PANEL * DBL_EPSILON * fmax(1.0, fabs(s->u))) || profile_grow(p) != 0)
+            return -1;
+        if (h >= 0.8 * (stop - s->u)) {
+            h = stop - s->u;
+            last = 1;
+        } else if (h > 0.5 * (stop - s->u)) {
+            h = 0.5 * (stop - s->u);
+        }
+        if (profile_panel_checked(c, s, h, &p->panels[p->npanels], &err) != PANEL_OK)
+            return -1;
+        if (!(err <= 1.0)) {
+            (*nrejected)++;
+            h *= fmax(QUAD_SHRINK, QUAD_SAFETY * pow(err, -1.0 / QUAD_ORDER));
+            continue;
+        }
+        s->sigma = p->panels[p->npanels].sigma_end;
+        s->u = last ? breaks[next++] : s->u + h;
+        p->panels[p->npanels++].u_end = s->u;
+        c->trusted = h;
+        h *= fmin(QUAD_GROW, QUAD_SAFETY * pow(fmax(err, 1e-30), -1.0 / QUAD_ORDER));
+        if (c->trusted < wanted)
+            h = fmax(h, wanted);
+        *h_carry = h;
+    }
+    return 0;
+}
+
+/* Builds the profile of a ride's template and law (its start speed is not used). */
+static void profile_build(const hp_ride *ride, const hp_ride_options *opt,
+                          const quad_rules *rules, quad_profile *p)
+{
+    quad_ctx c;
+    quad_state s;
+    double h_carry = HUGE_VAL;
+    int nsegments = (ride->ramp.kind == HP_RAMP_FUNCTION ? 0 : ride->ramp.njunctions) + 1;
+    int segment;
+    p->state = -1;
+    p->npanels = 0;
+    p->nrejected = 0;
+    p->charged = 0;
+    if (nsegments > HP_RIDE_MAX_SEGMENTS || quad_start(ride, opt, rules, &c, &s) != 0)
+        return;
+    p->u_start = s.u;
+    for (segment = 0; segment < nsegments; segment++) {
+        double lo, hi;
+        c.segment = segment;
+        p->seg_first[segment] = p->npanels;
+        hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
+        if (profile_segment(&c, p, &s, hi, &h_carry, &p->nrejected) != 0)
+            return;
+    }
+    p->seg_first[nsegments] = p->npanels;
+    p->nfev = c.nfev;
+    p->state = 1;
+}
+
+/* The profile for ride r of a batch: found among the slots, else built in the next one. */
+static quad_profile *profile_for(quad_profile *slots, int *next, const hp_ride_batch *batch,
+                                 long r, const hp_ride *ride, const hp_ride_options *opt,
+                                 const quad_rules *rules)
+{
+    int index = batch->template_index != NULL ? batch->template_index[r] : 0, k;
+    int npump = batch->npump;
+    const double *pump = npump > 0 ? batch->pump_par + r * npump : NULL;
+    quad_profile *p;
+    if (npump > PROFILE_MAX_PUMP)
+        return NULL;
+    for (k = 0; k < PROFILE_SLOTS; k++) {
+        p = &slots[k];
+        if (p->state != 0 && p->template_index == index && p->npump == npump
+            && (npump == 0 || memcmp(p->pump, pump, sizeof(double) * (size_t)npump) == 0))
+            return p->state == 1 ? p : NULL;
+    }
+    p = &slots[*next];
+    *next = (*next + 1) % PROFILE_SLOTS;
+    p->template_index = index;
+    p->npump = npump;
+    if (npump > 0)
+        memcpy(p->pump, pump, sizeof(double) * (size_t)npump);
+    profile_build(ride, opt, rules, p);
+    return p->state == 1 ? p : NULL;
+}
+
+/* A profile panel ridden from s: w, lambda, t and the works on its nodes in *P, and
+ * the rates at its end in *end.  PANEL_OK, or PANEL_FAULT where the ride must take its
+ * own panels (w reaches 0, a rate fails, or the Gauss rule's t or works miss the
+ * tolerance). */
+static int profile_ride_panel(quad_ctx *c, const profile_panel *pp, const quad_state *s,
+                              quad_panel *P, quad_rates *end)
+{
+    const quad_rules *q = c->rules;
+    double g[4] = {0.0, 0.0, 0.0, 0.0}, d[4], tol[4], wscale;
+    int j, k;
+    quad_local L;
+    P->start = *s;
+    P->end = *s;
+    P->n = QK;
+    P->bary = q->kronrod.bary;
+    P->status = PANEL_OK;
+    P->end.u = pp->u_end;
+    P->end.sigma = pp->sigma_end;
+    P->end.w = s->w * pp->phi_end + pp->psi_end;
+    for (j = 0; j < QK; j++) {
+        quad_rates R;
+        double weight = pp->h * q->kronrod.wt[j] * pp->L[j].metric;
+        P->u[j] = pp->u0 + pp->h * q->kronrod.xi[j];
+        P->w[j] = s->w * pp->phi[j] + pp->psi[j];
+        L = pp->L[j];
+        if (!(P->w[j] > 0.0) || rates_eval(c, &L, P->w[j], &R) != PANEL_OK)
+            return PANEL_FAULT;
+        P->lambda[j] = R.lambda;
+        P->end.t += weight * R.dt;
+        P->end.work += weight * R.pump;
+        P->end.wf += weight * R.friction;
+        P->end.wd += weight * R.drag;
+    }
+    for (j = 0; j < QG; j++) {
+        quad_rates R;
+        double weight = pp->h * q->gauss.wt[j] * pp->L[q->gauss_node[j]].metric;
+        double w = s->w * pp->phi7[j] + pp->psi7[j];
+        L = pp->L[q->gauss_node[j]];
+        if (!(w > 0.0) || rates_eval(c, &L, w, &R) != PANEL_OK)
+            return PANEL_FAULT;
+        g[0] += weight * R.dt;
+        g[1] += weight * R.pump;
+        g[2] += weight * R.friction;
+        g[3] += weight * R.drag;
+    }
+    wscale = fmax(fabs(P->end.w), c->wscale);
+    d[0] = s->t + g[0] - P->end.t;        tol[0] = fabs(P->end.t);
+    d[1] = s->work + g[1] - P->end.work;  tol[1] = wscale;
+    d[2] = s->wf + g[2] - P->end.wf;      tol[2] = wscale;
+    d[3] = s->wd + g[3] - P->end.wd;      tol[3] = wscale;
+    for (k = 0; k < 4; k++)
+        if (!(fabs(d[k]) <= c->atol + c->rtol * tol[k]))
+            return PANEL_FAULT;
+    L = pp->L_end;
+    if (!(P->end.w > 0.0) || rates_eval(c, &L, P->end.w, end) != PANEL_OK)
+        return PANEL_FAULT;
+    return PANEL_OK;
+}
+
+/* Rides the context's segment from s on the profile's panels (the events as in
+ * ride_segment).  SEG_FALLBACK where the ride must take its own panels. */
+static int ride_segment_profiled(quad_ctx *c, quad_events *ev, quad_state *s,
+                                 const quad_profile *p, hp_ride_result *res, quad_rates *end)
+{
+    int k, rc;
+    if (point_rates(c, s->u, s->sigma, s->w, end) != PANEL_OK)
+        return SEG_FALLBACK;
+    ev->have_prev = ev->have_prev2 = 0;
+    rc = offer(c, ev, s, s->u, end->lambda);
+    if (rc != SEG_END)
+        return rc;
+    for (k = p->seg_first[c->segment]; k < p->seg_first[c->segment + 1]; k++) {
+        const profile_panel *pp = &p->panels[k];
+        quad_panel P;
+        if (pp->u0 != s->u || profile_ride_panel(c, pp, s, &P, end) != PANEL_OK)
+            return SEG_FALLBACK;
+        res->naccepted++;
+        c->trusted = pp->h;
+        rc = offer_points(c, ev, &P, end->lambda);
+        if (rc != SEG_END)
+            return rc;
+        *s = P.end;
+    }
+    peak_close(ev);
+    return SEG_END;
+}
+
+/* One ride by quadrature into res, on a profile's panels or (NULL) its own.  Returns 0,
+ * or -1 if it must be ridden otherwise. */
 static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad_rules *rules,
-                     hp_ride_result *res)
+                     const quad_profile *profile, hp_ride_result *res)
 {
     quad_ctx c;
     quad_events ev;
@@ -1385,7 +1701,8 @@ static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad
         c.segment = segment;
         res->nsegments = segment + 1;
         hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
-        rc = ride_segment(&c, &ev, &s, hi, &h_carry, res, &end);
+        rc = profile != NULL ? ride_segment_profiled(&c, &ev, &s, profile, res, &end)
+                             : ride_segment(&c, &ev, &s, hi, &h_carry, res, &end);
         if (rc != SEG_END)
             break;
         state_vector(&s, end.d, y_minus);
@@ -1410,26 +1727,53 @@ static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad
     return 0;
 }
 
+/* One ride of a batch by quadrature: on its profile, else on its own panels.  Returns 1,
+ * or 0 if hp_ride_run must ride it. */
+static int quad_batch_ride(const hp_ride *ride, const hp_ride_options *opt,
+                           const quad_rules *rules, quad_profile *profile, hp_ride_result *res)
+{
+    if (profile != NULL && quad_ride(ride, opt, rules, profile, res) == 0) {
+        if (!profile->charged) {
+            res->nfev += profile->nfev;
+            res->nrejected += profile->nrejected;
+            res->nsteps = res->naccepted + res->nrejected;
+            profile->charged = 1;
+        }
+        return 1;
+    }
+    return quad_ride(ride, opt, rules, NULL, res) == 0;
+}
+
 int hp_quad_batch_run(const hp_ride_batch *batch, long first, long count,
                       const hp_ride_options *opt, double *summary)
 {
     quad_rules rules;
+    quad_profile *slots;
     long i;
+    int next = 0, k;
     if (!hp_ride_batch_valid(batch, first, count, opt, summary))
         return HP_RIDE_BAD_INPUT;
     rules_init(&rules);
+    slots = calloc(PROFILE_SLOTS, sizeof *slots);
     for (i = 0; i < count; i++) {
         double *row = summary + i * HP_SUMMARY_NCOLS;
         hp_ride ride;
         hp_ride_result res;
+        quad_profile *profile = NULL;
         int by_quadrature;
         if (hp_ride_batch_ride(batch, first + i, &ride, row) != 0)
             continue;
-        by_quadrature = quad_ride(&ride, opt, &rules, &res) == 0;
+        if (slots != NULL && hp_quad_qualifies(&ride))
+            profile = profile_for(slots, &next, batch, first + i, &ride, opt, &rules);
+        by_quadrature = quad_batch_ride(&ride, opt, &rules, profile, &res);
         if (!by_quadrature)
             hp_ride_run(&ride, opt, &res, NULL, NULL);
         hp_ride_summary_row(&ride, &res, row);
         row[HP_SUM_BY_QUADRATURE] = by_quadrature;
     }
+    if (slots != NULL)
+        for (k = 0; k < PROFILE_SLOTS; k++)
+            free(slots[k].panels);
+    free(slots);
     return 0;
 }
