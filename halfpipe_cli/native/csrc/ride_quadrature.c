@@ -1271,19 +1271,23 @@ static int segment_breaks(quad_ctx *c, double lo, double hi, double *breaks)
     return out;
 }
 
-/* Rides the context's segment from s (its start) to u = hi by accepted panels, each
- * within one interval between the segment's breaks. */
-static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
-                        double *h_carry, hp_ride_result *res, quad_rates *end)
+/* The start of the context's segment at s: its rates in *end, offered to the events. */
+static int segment_start(quad_ctx *c, quad_events *ev, const quad_state *s, quad_rates *end)
 {
-    double h, breaks[QUAD_MAX_BREAKS + 1];
-    int rc, next = 0;
     if (point_rates(c, s->u, s->sigma, s->w, end) != PANEL_OK)
         return SEG_FALLBACK;
     ev->have_prev = ev->have_prev2 = 0;
-    rc = offer(c, ev, s, s->u, end->lambda);
-    if (rc != SEG_END)
-        return rc;
+    return offer(c, ev, s, s->u, end->lambda);
+}
+
+/* Rides the context's segment on from s (its start, offered, or a point on it) to
+ * u = hi by accepted panels, each within one interval between the segment's breaks;
+ * *end: the rates at the last point. */
+static int ride_segment_on(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
+                           double *h_carry, hp_ride_result *res, quad_rates *end)
+{
+    double h, breaks[QUAD_MAX_BREAKS + 1];
+    int rc, next = 0;
     segment_breaks(c, s->u, hi, breaks);
     h = fmin(hi - s->u, *h_carry);
     while (s->u < hi) {
@@ -1331,6 +1335,14 @@ static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
     }
     peak_close(ev);
     return SEG_END;
+}
+
+/* Rides the context's segment from s, its start, to u = hi on its own panels. */
+static int ride_segment(quad_ctx *c, quad_events *ev, quad_state *s, double hi,
+                        double *h_carry, hp_ride_result *res, quad_rates *end)
+{
+    int rc = segment_start(c, ev, s, end);
+    return rc != SEG_END ? rc : ride_segment_on(c, ev, s, hi, h_carry, res, end);
 }
 
 int hp_quad_qualifies(const hp_ride *ride)
@@ -1648,23 +1660,25 @@ static int profile_ride_panel(quad_ctx *c, const profile_panel *pp, const quad_s
     return PANEL_OK;
 }
 
-/* Rides the context's segment from s on the profile's panels (the events as in
- * ride_segment).  SEG_FALLBACK where the ride must take its own panels. */
+/* Rides the context's segment from s, its start, to u = hi on the profile's panels (the
+ * events as in ride_segment), and on its own from the first profile panel that does
+ * not serve it. */
 static int ride_segment_profiled(quad_ctx *c, quad_events *ev, quad_state *s,
-                                 const quad_profile *p, hp_ride_result *res, quad_rates *end)
+                                 const quad_profile *p, double hi, hp_ride_result *res,
+                                 quad_rates *end)
 {
-    int k, rc;
-    if (point_rates(c, s->u, s->sigma, s->w, end) != PANEL_OK)
-        return SEG_FALLBACK;
-    ev->have_prev = ev->have_prev2 = 0;
-    rc = offer(c, ev, s, s->u, end->lambda);
+    int k, rc = segment_start(c, ev, s, end);
     if (rc != SEG_END)
         return rc;
     for (k = p->seg_first[c->segment]; k < p->seg_first[c->segment + 1]; k++) {
         const profile_panel *pp = &p->panels[k];
         quad_panel P;
-        if (pp->u0 != s->u || profile_ride_panel(c, pp, s, &P, end) != PANEL_OK)
-            return SEG_FALLBACK;
+        quad_rates at_end;
+        if (pp->u0 != s->u || profile_ride_panel(c, pp, s, &P, &at_end) != PANEL_OK) {
+            double h = pp->h;
+            return ride_segment_on(c, ev, s, hi, &h, res, end);
+        }
+        *end = at_end;
         res->naccepted++;
         c->trusted = pp->h;
         rc = offer_points(c, ev, &P, end->lambda);
@@ -1701,7 +1715,7 @@ static int quad_ride(const hp_ride *ride, const hp_ride_options *opt, const quad
         c.segment = segment;
         res->nsegments = segment + 1;
         hp_ramp_segment_bounds(&ride->ramp, segment, &lo, &hi);
-        rc = profile != NULL ? ride_segment_profiled(&c, &ev, &s, profile, res, &end)
+        rc = profile != NULL ? ride_segment_profiled(&c, &ev, &s, profile, hi, res, &end)
                              : ride_segment(&c, &ev, &s, hi, &h_carry, res, &end);
         if (rc != SEG_END)
             break;
