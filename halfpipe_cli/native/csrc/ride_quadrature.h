@@ -15,8 +15,11 @@
  * panels end at the ramp's pieces and where the feet cross a height at which the
  * pumping law changes formula), the events on the nodes (loss of contact, stall, the
  * peak load) refined by root finding, and the junction rule of ride.c (w is
- * continuous where kappa jumps).  Its summary rows are those of hp_ride_batch_run
- * (HP_SUM_*; nfev counts node evaluations, naccepted accepted panels).
+ * continuous where kappa jumps).  The rides of one call with the same template and
+ * pumping parameters share their panels (a profile: w is linear in its start value on
+ * a panel, and nothing else at the nodes depends on w).  Its summary rows are those of
+ * hp_ride_batch_run (HP_SUM_*; nfev counts node evaluations, a profile's in the first
+ * ride that used it; naccepted accepted panels).
  */
 #ifndef HALFPIPE_RIDE_QUADRATURE_H
 #define HALFPIPE_RIDE_QUADRATURE_H
