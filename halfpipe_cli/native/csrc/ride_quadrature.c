@@ -17,6 +17,7 @@
 #include "ride_quadrature.h"
 
 #define QK HP_QUAD_NODES   /* Kronrod nodes of a panel */
+#define QUAD_INNER 10      /* Gauss-Legendre points that integrate their polynomials */
 #define QG 7               /* the Gauss nodes among them */
 #define QMAX QK
 /* The nearest approach to a singular margin (1 - h kappa, and the 2x2 system's
@@ -56,6 +57,7 @@ typedef struct {
 typedef struct {
     quad_rule kronrod, gauss;
     int gauss_node[QG];
+    double inner_x[QUAD_INNER], inner_w[QUAD_INNER];   /* Gauss-Legendre on [0, 1] */
 } quad_rules;
 
 /* The ride at a point: u, sigma, w and the integrals t, W/m, W_f/m, W_d/m. */
@@ -82,15 +84,28 @@ typedef struct {
     double par[5];        /* g, d_min, mu, c, beta */
     double rtol, atol;
     double wscale;        /* w at the start: the scale of w and of the works */
+    const struct quad_panel_s *dense;   /* the panel whose points are offered, or NULL */
     double trusted;       /* the length of the last accepted panel (HUGE_VAL before one) */
     long nfev;
 } quad_ctx;
 
-typedef struct {
+/* Rates per unit u at a panel's nodes, whose polynomials give its points (dense_at). */
+#define DENSE_W 0
+#define DENSE_SIGMA 1
+#define DENSE_T 2
+#define DENSE_WORK 3
+#define DENSE_WF 4
+#define DENSE_WD 5
+#define DENSE_N 6
+
+typedef struct quad_panel_s {
     quad_state start, end;
     int n;                /* nodes */
     const double *bary;   /* their rule's barycentric weights */
+    const quad_rule *rule;  /* their rule, where f is known (else NULL) */
+    double h;
     double u[QMAX], w[QMAX], lambda[QMAX];
+    double f[DENSE_N][QMAX];
     int status;
 } quad_panel;
 
@@ -126,7 +141,6 @@ static void legendre(int n, double x, double *p, double *dp)
 }
 
 /* The n-point Gauss-Legendre rule on [0, 1] (Newton on P_n). */
-#define QUAD_INNER 10
 static void gauss_legendre(int n, double *xi, double *wt)
 {
     int j, it;
@@ -200,6 +214,7 @@ static void rules_init(quad_rules *q)
     }
     rule_weights(&q->kronrod);
     rule_weights(&q->gauss);
+    gauss_legendre(QUAD_INNER, q->inner_x, q->inner_w);
 }
 
 /* ---- Points -------------------------------------------------------------- */
@@ -423,6 +438,10 @@ static int panel_integrals(const quad_ctx *c, const quad_rule *r, quad_nodes *N,
         sums[1] += weight * R.pump;
         sums[2] += weight * R.friction;
         sums[3] += weight * R.drag;
+        P->f[DENSE_T][j] = N->L[j].metric * R.dt;
+        P->f[DENSE_WORK][j] = N->L[j].metric * R.pump;
+        P->f[DENSE_WF][j] = N->L[j].metric * R.friction;
+        P->f[DENSE_WD][j] = N->L[j].metric * R.drag;
     }
     P->end.t += sums[0];
     P->end.work += sums[1];
@@ -443,13 +462,17 @@ static void panel_solve(const quad_ctx *c, const quad_rule *r, const quad_state 
     P->status = PANEL_OK;
     P->n = r->n;
     P->bary = r->bary;
+    P->rule = NULL;
+    P->h = h;
     memcpy(P->u, N->u, sizeof(double) * (size_t)r->n);
     if (collocate(r, N, s0->w, h, P->w) != 0) {
         P->status = PANEL_FAULT;
         return;
     }
     for (j = 0; j < r->n; j++) {
-        w_end += r->wt[j] * (N->a[j] * P->w[j] + N->b[j]);
+        P->f[DENSE_W][j] = N->a[j] * P->w[j] + N->b[j];
+        P->f[DENSE_SIGMA][j] = N->L[j].metric;
+        w_end += r->wt[j] * P->f[DENSE_W][j];
         s_end += r->wt[j] * N->L[j].metric;
     }
     P->end = *s0;
@@ -472,6 +495,48 @@ static void panel_solve(const quad_ctx *c, const quad_rule *r, const quad_state 
         P->status = PANEL_FAULT;
     else if (end_stall)
         P->status = PANEL_STALL;
+    if (rates && P->status == PANEL_OK)
+        P->rule = r;
+}
+
+/* The state at u within panel P (P->rule set): w, sigma, t and the works integrated
+ * from its start over the polynomials through its nodes' rates (exactly, by the inner
+ * Gauss rule). */
+static void dense_at(const quad_ctx *c, const quad_panel *P, double u, quad_state *s)
+{
+    const quad_rule *r = P->rule;
+    double xi = (u - P->start.u) / P->h, sums[DENSE_N] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    int m, k, i;
+    for (m = 0; m < QUAD_INNER; m++) {
+        double x = xi * c->rules->inner_x[m], l[QMAX], den = 0.0;
+        int exact = -1;
+        for (k = 0; k < r->n && exact < 0; k++) {
+            double d = x - r->xi[k];
+            if (d == 0.0)
+                exact = k;
+            l[k] = d == 0.0 ? 0.0 : r->bary[k] / d;
+            den += l[k];
+        }
+        for (i = 0; i < DENSE_N; i++) {
+            double v = 0.0;
+            if (exact >= 0) {
+                v = P->f[i][exact];
+            } else {
+                for (k = 0; k < r->n; k++)
+                    v += l[k] * P->f[i][k];
+                v /= den;
+            }
+            sums[i] += c->rules->inner_w[m] * v;
+        }
+    }
+    *s = P->start;
+    s->u = u;
+    s->w += P->h * xi * sums[DENSE_W];
+    s->sigma += P->h * xi * sums[DENSE_SIGMA];
+    s->t += P->h * xi * sums[DENSE_T];
+    s->work += P->h * xi * sums[DENSE_WORK];
+    s->wf += P->h * xi * sums[DENSE_WF];
+    s->wd += P->h * xi * sums[DENSE_WD];
 }
 
 /* The panel [s0.u, s0.u + h] by rule r (see panel_solve). */
@@ -486,14 +551,19 @@ static void panel_run(quad_ctx *c, const quad_rule *r, const quad_state *s0, dou
     panel_solve(c, r, s0, h, &N, rates, P);
 }
 
-/* The state and the rates at u, by one Gauss panel from `base` (within an accepted
- * panel's length, where that rule met the tolerance). */
+/* The state and the rates at u: on the panel being offered (c->dense) where u lies in
+ * it, else by one Gauss panel from `base` (within an accepted panel's length, where
+ * that rule met the tolerance). */
 static int point_at(quad_ctx *c, const quad_state *base, double u, quad_state *s,
                     quad_rates *R)
 {
     quad_panel P;
+    const quad_panel *D = c->dense;
     if (u == base->u) {
         *s = *base;
+    } else if (D != NULL && D->rule != NULL && D->start.u == base->u && u > base->u
+               && u <= D->end.u) {
+        dense_at(c, D, u, s);
     } else {
         panel_run(c, &c->rules->gauss, base, u - base->u, 1, &P);
         if (P.status != PANEL_OK)
@@ -702,9 +772,8 @@ typedef struct {
     int segment;
     quad_state base;        /* where u is reached from */
     double u, lo, hi, lambda, lambda_lo, lambda_hi;
-    int nodes;              /* > 0: lambda on the `nodes` nodes of the panel u is in */
-    const double *node_bary;  /* and their barycentric weights */
-    double node_u[QMAX], node_lambda[QMAX];
+    int nodes;              /* > 0: the panel u is in, with lambda on its nodes */
+    quad_panel panel;
 } quad_peak;
 
 typedef struct {
@@ -787,12 +856,11 @@ static void peak_offer(quad_ctx *c, quad_events *ev, const quad_state *base, dou
         ev->open.lambda = lambda;
         ev->open.lo = ev->have_prev ? ev->u_prev : u;
         ev->open.lambda_lo = ev->have_prev ? ev->lambda_prev : lambda;
+        if (ev->panel != NULL && !(ev->open.nodes > 0 && ev->open.panel.start.u
+                                   == ev->panel->start.u && ev->open.panel.end.u
+                                   == ev->panel->end.u))
+            ev->open.panel = *ev->panel;   /* a new panel (copied once) */
         ev->open.nodes = ev->panel != NULL ? ev->panel->n : 0;
-        if (ev->panel != NULL) {
-            ev->open.node_bary = ev->panel->bary;
-            memcpy(ev->open.node_u, ev->panel->u, sizeof ev->open.node_u);
-            memcpy(ev->open.node_lambda, ev->panel->lambda, sizeof ev->open.node_lambda);
-        }
     }
 }
 
@@ -987,9 +1055,9 @@ static double peak_argmax(quad_ctx *c, const quad_peak *peak)
     quad_fn f = negated_interpolant;
     void *arg = &points;
     points.n = peak->nodes;
-    points.bary = peak->node_bary;
-    points.u = peak->node_u;
-    points.v = peak->node_lambda;
+    points.bary = peak->panel.bary;
+    points.u = peak->panel.u;
+    points.v = peak->panel.lambda;
     if (!peak->nodes) {
         p.c = c;
         p.base = &peak->base;
@@ -1036,8 +1104,10 @@ static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *t)
     quad_state s;
     quad_rates R;
     double x;
+    double value = peak->lambda;
     *t = NAN;
     c->segment = peak->segment;
+    c->dense = peak->nodes > 0 ? &peak->panel : NULL;
     if (!(peak->lo < peak->hi)) {
         x = peak->u;
     } else {
@@ -1047,11 +1117,12 @@ static double peak_refine_one(quad_ctx *c, const quad_peak *peak, double *t)
     }
     if (point_at(c, &peak->base, x, &s, &R) == PANEL_OK && R.lambda > peak->lambda) {
         *t = s.t;
-        return R.lambda;
-    }
-    if (point_at(c, &peak->base, peak->u, &s, &R) == PANEL_OK)
+        value = R.lambda;
+    } else if (point_at(c, &peak->base, peak->u, &s, &R) == PANEL_OK) {
         *t = s.t;
-    return peak->lambda;
+    }
+    c->dense = NULL;
+    return value;
 }
 
 /* The peak load: the highest local maximum on the nodes refined, and every other whose
@@ -1101,6 +1172,7 @@ static int stall_leg(quad_ctx *c, quad_events *ev, const quad_state *s, double u
     panel_run(c, &c->rules->kronrod, s, u_stall - s->u, 1, &P);
     if (P.status == PANEL_FAULT)
         return SEG_FALLBACK;
+    P.rule = NULL;   /* t is singular at its end: no points from its polynomials */
     ev->u_stall = u_stall;
     ev->stall_base = *s;
     ev->panel = &P;
@@ -1178,11 +1250,13 @@ static int offer_points(quad_ctx *c, quad_events *ev, const quad_panel *P, doubl
 {
     int j, rc = SEG_END;
     ev->panel = P;
+    c->dense = P;
     for (j = 0; j < P->n && rc == SEG_END; j++)
         rc = offer(c, ev, &P->start, P->u[j], P->lambda[j]);
     if (rc == SEG_END)
         rc = offer(c, ev, &P->start, P->end.u, lambda_end);
     ev->panel = NULL;
+    c->dense = NULL;
     return rc;
 }
 
@@ -1616,6 +1690,8 @@ static int profile_ride_panel(quad_ctx *c, const profile_panel *pp, const quad_s
     P->end = *s;
     P->n = QK;
     P->bary = q->kronrod.bary;
+    P->rule = &q->kronrod;
+    P->h = pp->h;
     P->status = PANEL_OK;
     P->end.u = pp->u_end;
     P->end.sigma = pp->sigma_end;
@@ -1633,6 +1709,12 @@ static int profile_ride_panel(quad_ctx *c, const profile_panel *pp, const quad_s
         P->end.work += weight * R.pump;
         P->end.wf += weight * R.friction;
         P->end.wd += weight * R.drag;
+        P->f[DENSE_W][j] = L.metric * (L.A * P->w[j] + L.B);
+        P->f[DENSE_SIGMA][j] = L.metric;
+        P->f[DENSE_T][j] = L.metric * R.dt;
+        P->f[DENSE_WORK][j] = L.metric * R.pump;
+        P->f[DENSE_WF][j] = L.metric * R.friction;
+        P->f[DENSE_WD][j] = L.metric * R.drag;
     }
     for (j = 0; j < QG; j++) {
         quad_rates R;
