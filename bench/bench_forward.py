@@ -341,6 +341,7 @@ def _sweep_rows(ride_method: str, label: str) -> list[Row]:
     table = results[workers]
     n = len(table)
     assert results[1].rows == table.rows, "the sweep depends on the number of workers"
+    c_alone = _batch_calls_alone(sweep_module, n)
     nfev = sum(table.column("nfev"))
     quadrature = ride_method != "time"
     cost = node_cost() if quadrature else rhs_cost()[0]
@@ -366,6 +367,11 @@ def _sweep_rows(ride_method: str, label: str) -> list[Row]:
         Row(GROUP, f"{label}: ratio wall time / floor", times[workers] / floor_all, "x", "<= 3"),
         Row(GROUP, f"{label}: ratio 1-process wall time / 1-core floor",
             times[1] / (nfev * cost), "x", "", "the same on one core"),
+        Row(GROUP, f"{label}: the C of the rides alone, per ride", c_alone / n * 1e6, "us",
+            "", "CPU time of the sweep's batch calls (its chunks, one process; the plan "
+            "built): the wall time above less the ramps, checks, rows and pool"),
+        Row(GROUP, f"{label}: ratio C alone / 1-core floor", c_alone / (nfev * cost), "x",
+            "<= 3"),
     ]
     if quadrature and "ride_s" in _JITCODE:
         rows.append(Row(GROUP, f"{label}: rides/s over JiTCODE's one-core ride rate",
@@ -374,6 +380,19 @@ def _sweep_rows(ride_method: str, label: str) -> list[Row]:
     rows.append(Row(GROUP, "machine load average before the sweep", load, "",
                     "", "other processes share the cores: figures above include their effect"))
     return rows
+
+
+def _batch_calls_alone(sweep_module, n: int, repeats: int = 3) -> float:
+    """CPU seconds of the last sweep's batch calls alone (its plan, prepared and cached
+    by ``sweep()``), chunk by chunk in this process, the best of ``repeats``."""
+    prepared = next(iter(sweep_module._CACHE.values()))
+    best = math.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        for first, count in sweep_module.chunks(n):
+            prepared.run(first, count)
+        best = min(best, time.process_time() - start)
+    return best
 
 
 def simulate_rows() -> list[Row]:
