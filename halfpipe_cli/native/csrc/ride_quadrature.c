@@ -1675,6 +1675,38 @@ static quad_profile *profile_for(quad_profile *slots, int *next, const hp_ride_b
     return p->state == 1 ? p : NULL;
 }
 
+/* The Gauss rule's t and works on a profile panel ridden from s against the Kronrod
+ * values in P (within the tolerance, as in panel_checked): PANEL_OK, or PANEL_FAULT. */
+static int profile_gauss_check(const quad_ctx *c, const profile_panel *pp,
+                               const quad_state *s, const quad_panel *P)
+{
+    const quad_rules *q = c->rules;
+    double g[4] = {0.0, 0.0, 0.0, 0.0}, d[4], tol[4], wscale;
+    int j, k;
+    quad_local L;
+    for (j = 0; j < QG; j++) {
+        quad_rates R;
+        double weight = pp->h * q->gauss.wt[j] * pp->L[q->gauss_node[j]].metric;
+        double w = s->w * pp->phi7[j] + pp->psi7[j];
+        L = pp->L[q->gauss_node[j]];
+        if (!(w > 0.0) || rates_eval(c, &L, w, &R) != PANEL_OK)
+            return PANEL_FAULT;
+        g[0] += weight * R.dt;
+        g[1] += weight * R.pump;
+        g[2] += weight * R.friction;
+        g[3] += weight * R.drag;
+    }
+    wscale = fmax(fabs(P->end.w), c->wscale);
+    d[0] = s->t + g[0] - P->end.t;        tol[0] = fabs(P->end.t);
+    d[1] = s->work + g[1] - P->end.work;  tol[1] = wscale;
+    d[2] = s->wf + g[2] - P->end.wf;      tol[2] = wscale;
+    d[3] = s->wd + g[3] - P->end.wd;      tol[3] = wscale;
+    for (k = 0; k < 4; k++)
+        if (!(fabs(d[k]) <= c->atol + c->rtol * tol[k]))
+            return PANEL_FAULT;
+    return PANEL_OK;
+}
+
 /* A profile panel ridden from s: w, lambda, t and the works on its nodes in *P, and
  * the rates at its end in *end.  PANEL_OK, or PANEL_FAULT where the ride must take its
  * own panels (w reaches 0, a rate fails, or the Gauss rule's t or works miss the
@@ -1683,8 +1715,7 @@ static int profile_ride_panel(quad_ctx *c, const profile_panel *pp, const quad_s
                               quad_panel *P, quad_rates *end)
 {
     const quad_rules *q = c->rules;
-    double g[4] = {0.0, 0.0, 0.0, 0.0}, d[4], tol[4], wscale;
-    int j, k;
+    int j;
     quad_local L;
     P->start = *s;
     P->end = *s;
@@ -1716,26 +1747,8 @@ static int profile_ride_panel(quad_ctx *c, const profile_panel *pp, const quad_s
         P->f[DENSE_WF][j] = L.metric * R.friction;
         P->f[DENSE_WD][j] = L.metric * R.drag;
     }
-    for (j = 0; j < QG; j++) {
-        quad_rates R;
-        double weight = pp->h * q->gauss.wt[j] * pp->L[q->gauss_node[j]].metric;
-        double w = s->w * pp->phi7[j] + pp->psi7[j];
-        L = pp->L[q->gauss_node[j]];
-        if (!(w > 0.0) || rates_eval(c, &L, w, &R) != PANEL_OK)
-            return PANEL_FAULT;
-        g[0] += weight * R.dt;
-        g[1] += weight * R.pump;
-        g[2] += weight * R.friction;
-        g[3] += weight * R.drag;
-    }
-    wscale = fmax(fabs(P->end.w), c->wscale);
-    d[0] = s->t + g[0] - P->end.t;        tol[0] = fabs(P->end.t);
-    d[1] = s->work + g[1] - P->end.work;  tol[1] = wscale;
-    d[2] = s->wf + g[2] - P->end.wf;      tol[2] = wscale;
-    d[3] = s->wd + g[3] - P->end.wd;      tol[3] = wscale;
-    for (k = 0; k < 4; k++)
-        if (!(fabs(d[k]) <= c->atol + c->rtol * tol[k]))
-            return PANEL_FAULT;
+    if (profile_gauss_check(c, pp, s, P) != PANEL_OK)
+        return PANEL_FAULT;
     L = pp->L_end;
     if (!(P->end.w > 0.0) || rates_eval(c, &L, P->end.w, end) != PANEL_OK)
         return PANEL_FAULT;
