@@ -361,11 +361,15 @@ def _exp_series(g: np.ndarray, count: int) -> np.ndarray:
 
 
 def _shift(coefficients: np.ndarray, a: float) -> np.ndarray:
-    """Ascending coefficients of p(t + a) for p with ascending ``coefficients``."""
-    p = np.polynomial.Polynomial(coefficients)
-    shifted = p(np.polynomial.Polynomial([a, 1.0]))
-    out = np.zeros(len(coefficients))
-    out[: len(shifted.coef)] = shifted.coef
+    """Ascending coefficients of p(t + a) for p with ascending ``coefficients``: Horner's
+    scheme on polynomials, r <- r (t + a) + c_k (numpy's ``p(Polynomial([a, 1]))``, the
+    same operations, without its objects)."""
+    c = np.asarray(coefficients, dtype=float)
+    out = np.zeros(len(c))
+    out[0] = c[-1]
+    for k in range(len(c) - 2, -1, -1):
+        out[1:] = out[1:] * a + out[:-1]
+        out[0] = out[0] * a + c[k]
     return out
 
 

@@ -296,3 +296,20 @@ def test_curve_ramp_from_formulas_is_exact():
 def test_curve_ramp_errors(x, y, u_range, message):
     with pytest.raises(InputError, match=message):
         CurveRamp(x, y, u_range)
+
+
+def test_a_shifted_polynomial_takes_the_values_of_the_polynomial_shifted():
+    """The Taylor shift the arc-length pieces are built with: q(t) = p(t + a), exactly
+    the polynomial of numpy's composition p(t + a)."""
+    from halfpipe_cli.model.ramps import _shift
+
+    rng = np.random.default_rng(7)
+    for degree in (0, 1, 5, 17):
+        coefficients, a = rng.normal(size=degree + 1), rng.uniform(-3, 3)
+        t = np.linspace(-1, 1, 9)
+        shifted = _shift(coefficients, a)
+        expected = np.polynomial.polynomial.polyval(t + a, coefficients)
+        assert np.allclose(np.polynomial.polynomial.polyval(t, shifted), expected,
+                           rtol=1e-12, atol=1e-12 * np.abs(coefficients).sum() * 4**degree)
+        composed = np.polynomial.Polynomial(coefficients)(np.polynomial.Polynomial([a, 1.0]))
+        assert np.array_equal(shifted[:len(composed.coef)], composed.coef)
