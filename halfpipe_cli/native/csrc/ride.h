@@ -88,6 +88,9 @@ typedef struct {
  * with segment = -1, the piece containing u (the right-hand one at a break).
  * Returns 0, or -1 for bad arguments. */
 int hp_ramp_eval(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out);
+/* As hp_ramp_eval, with x left unset (NaN) on arc-length pieces, where that saves work:
+ * what the local quantities of a ride need (the same bits otherwise). */
+int hp_ramp_eval_local(const hp_ramp *ramp, int segment, double u, hp_ramp_point *out);
 /* n points; out holds 6 values per point in the order of hp_ramp_point. */
 int hp_ramp_eval_batch(const hp_ramp *ramp, int segment, long n, const double *u, double *out);
 /* The parameter range [lo, hi] of a segment. Returns 0, or -1. */
@@ -121,6 +124,11 @@ typedef struct {
      * (hp_forward_carve; the start's z' must be sigma' cos/sin of it: the caller's). */
     int line;
     double line_angle;
+    /* Feet heights where the pumping law changes formula (its derivatives jump there):
+     * the indices in pump_par of the npump_breaks (0..2) parameters that are such
+     * heights.  A numerical hint: the quadrature (ride_quadrature.h) ends panels there. */
+    int npump_breaks;
+    int pump_break[2];
 } hp_ride;
 
 #define HP_LINE_FREE 0
