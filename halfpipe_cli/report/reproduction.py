@@ -541,7 +541,10 @@ def _euler_lagrange_section(el_rows: list[Row]) -> list[str]:
             + ", ".join(f"{v:.4g}" for v in expansion["expansion_point"])
             + ") in SI units (x1..x6 = α_x, α_y, α_x', α_y', α_x'', α_y''; the start "
             "state, `halfpipe derive`'s point, is degenerate for this problem: the lever "
-            "of the centripetal force vanishes there, `docs/variational.md` §4). The "
+            "of the centripetal force vanishes there, `docs/variational.md` §4). Its α'' "
+            "is the centripetal v²κN alone, without the baseline ride's tangential "
+            "deceleration v'T, so the point is near the ride but not on it; with the full "
+            "α'' the free-T Taylor problem does not converge. The "
             "order of its Euler–Lagrange system there is "
             f"{expansion['taylor_system']['order']}.",
             "",
