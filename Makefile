@@ -8,6 +8,11 @@ KEY    := $(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 BASE_STAMP := $(VENV)/.installed-$(KEY)
 STAMP  := $(VENV)/.installed-$(KEY)-test
 OUT    := out
+# Test processes (pytest-xdist): one per CPU this process may use, at most 4 (each holds
+# SymPy and the model; the longest tests bound what more would win). `make test JOBS=0`
+# runs the suite in one process.
+JOBS   ?= $(shell $(BIN)/python -c "import os; print(min(4, len(os.sched_getaffinity(0)) \
+	if hasattr(os, 'sched_getaffinity') else os.cpu_count() or 1))")
 
 .PHONY: all install test demo generated check-generated native bench paper lint mutants clean
 
@@ -30,9 +35,9 @@ install: $(STAMP)
 native: $(BASE_STAMP)
 	$(BIN)/halfpipe derive --quiet
 
-## test: set up, build, and run the whole test suite
+## test: set up, build, and run the whole test suite, on JOBS processes
 test: $(STAMP) native
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup
 
 ## demo: the main job on the built-in default scenario, outputs into out/
 demo: $(BASE_STAMP)

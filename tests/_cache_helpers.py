@@ -1,6 +1,6 @@
-"""Helpers for the native-cache tests: a copy of the built main module in a fresh cache,
-and writes under a directory refused as if it were read-only (which works as root too,
-where permission bits do not stop writes)."""
+"""Helpers for the native-cache tests: a one-function module for the cache logic, a copy
+of the built main module in a fresh cache, and writes under a directory refused as if it
+were read-only (which works as root too, where permission bits do not stop writes)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,20 @@ import tempfile
 from pathlib import Path
 
 from halfpipe_cli.native import build as native
+
+#: The probe module: one C function, ``hp_probe_sqrt(x) = sqrt(x)``. The cache code
+#: (keys, lock, hash check, rebuild, fallback, no compiler) is the same for every
+#: :class:`~halfpipe_cli.native.build.ModuleSpec`; this one compiles in about a second,
+#: the main model in ten or more, so the cache tests that build again and again use it.
+PROBE_HEADER = "/* BEGIN CDEF */\ndouble hp_probe_sqrt(double x);\n/* END CDEF */\n"
+PROBE_SOURCE = ('#include <math.h>\n#include "probe.h"\n'
+                "double hp_probe_sqrt(double x) { return sqrt(x); }\n")
+
+
+def probe_spec() -> native.ModuleSpec:
+    """The spec of the probe module (file names and text, as codegen's modules have)."""
+    return native.ModuleSpec("probe", (("probe.c", PROBE_SOURCE), ("probe.h", PROBE_HEADER)),
+                             native.extract_cdef(PROBE_HEADER), '#include "probe.h"')
 
 
 def main_spec() -> native.ModuleSpec:

@@ -1,9 +1,9 @@
 """The native cache under contention and damage, beyond tests/native/test_native_cache.py.
 
-That file starts 4 and 8 processes one after another on a cold cache and counts the
-builds; here 8 processes wait behind a barrier and are released together, each needing
-the model *and* the same user formula, and the test checks that they really overlapped
-(every one was released before the first finished). The C text cached for a user formula
+That file runs the cache's build, lock and rebuild on a one-function probe module; here
+8 processes wait behind a barrier and are released together on a cold cache, each
+needing the main model *and* the same user formula, and the test checks that they really
+overlapped (every one was released before the first finished). The C text cached for a user formula
 (``sources/*.json``) is damaged and altered in every way that used to be trusted.
 """
 
@@ -60,6 +60,19 @@ def test_eight_processes_released_together_on_a_cold_cache_build_each_module_onc
     assert "sha256" in json.loads(text_cache.read_text())
 
 
+@pytest.fixture
+def own_cache(tmp_path, monkeypatch):
+    """A cache of this test's own (the text cache it damages is no other test's, also
+    under pytest-xdist): the module is compiled there, or taken from this process's
+    loaded modules, and its C text emitted there."""
+    from halfpipe_cli.native.build import cache_dir
+
+    monkeypatch.setenv("HALFPIPE_CACHE_DIR", str(tmp_path / "cache"))
+    cache_dir.cache_clear()
+    yield tmp_path / "cache"
+    cache_dir.cache_clear()
+
+
 def _text_cache(expression) -> Path:
     import codegen
     from halfpipe_cli.native.build import cache_dir
@@ -80,12 +93,13 @@ def _altered_c(path: Path) -> str:
 
 @pytest.mark.parametrize("damage", ["{}", "[1]", "null", '{"files": {}, "functions": {}}',
                                     "truncated", "altered C, old digest", "no digest"])
-def test_a_damaged_or_altered_text_cache_is_emitted_again(damage):
+def test_a_damaged_or_altered_text_cache_is_emitted_again(damage, own_cache):
     from halfpipe_cli.model.pumping import Pumping
 
     pumping = Pumping.from_expression("0.85 + 0.01*atan(y - 0.75)")
     expected = pumping.evaluate(1.0)
     path = _text_cache(pumping.expression)
+    assert path.is_relative_to(own_cache)
     good = path.read_text()
     broken = {"truncated": good[: len(good) // 2],
               "altered C, old digest": _altered_c(path),

@@ -9,16 +9,34 @@ import shutil
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import pytest
 
 from tests.conftest import ROOT
 
+#: What a copy of the tree to build from leaves out: git, environments, caches, outputs
+#: and earlier build products.
+NOT_SOURCES = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-info",
+                                     "__pycache__", ".hypothesis", ".pytest_cache",
+                                     ".ruff_cache", "out")
 
-def test_wheel_ships_the_c_sources_presets_and_codegen(tmp_path):
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    """The project's wheel, built once (for the tests of one worker) from a copy of the
+    tree: a build writes build/ and *.egg-info into the directory it builds, which is
+    then neither the repository nor shared by two builds at once (pytest-xdist)."""
+    work = tmp_path_factory.mktemp("wheel")
+    shutil.copytree(ROOT, work / "source", ignore=NOT_SOURCES)
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-                    "--quiet", "-w", str(tmp_path), str(ROOT)], check=True, timeout=300)
-    (wheel,) = tmp_path.glob("halfpipe-*.whl")
+                    "--quiet", "-w", str(work), str(work / "source")], check=True, timeout=300)
+    (built,) = work.glob("halfpipe-*.whl")
+    return built
+
+
+@pytest.mark.xdist_group("wheel")
+def test_wheel_ships_the_c_sources_presets_and_codegen(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     generated = {p.name for p in (ROOT / "generated").iterdir()}
     assert {f"halfpipe_cli/_generated/{n}" for n in generated} <= names
@@ -32,10 +50,13 @@ def test_wheel_ships_the_c_sources_presets_and_codegen(tmp_path):
     assert "License-Expression: MIT" in fields  # an SPDX expression (PEP 639)
 
 
-def test_installed_copy_builds_and_derives_outside_the_repository(tmp_path):
+@pytest.mark.xdist_group("wheel")
+def test_installed_copy_builds_and_derives_outside_the_repository(tmp_path, wheel):
+    """Installed from the wheel (what pip installs from the tree, built once above) into a
+    bare directory, with an empty cache: the first derive builds the module there."""
     site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-build-isolation",
-                    "--quiet", "--target", str(site), str(ROOT)], check=True, timeout=300)
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index",
+                    "--quiet", "--target", str(site), str(wheel)], check=True, timeout=300)
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = dict(os.environ, PYTHONPATH=str(site), HALFPIPE_CACHE_DIR=str(tmp_path / "cache"))

@@ -1,7 +1,16 @@
-"""The native cache: concurrent cold builds, tampering, unwritable caches, no compiler."""
+"""The native cache: concurrent cold builds, tampering, unwritable caches, no compiler.
+
+The cache code is the same for every module, so these tests run it on the one-function
+probe module of ``_cache_helpers`` (``sqrt(x)``, compiled in about a second where the main
+model takes ten or more), each build by a fresh process. The main model's own cold build
+by processes released together is in tests/hostile/test_hostile_cache.py, its loading with
+no compiler left in test_native_cache_paths.py, and its cold build into a private cache
+in tests/cli/test_interrupt.py.
+"""
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
@@ -11,19 +20,24 @@ import pytest
 
 from tests.conftest import ROOT, run_cli
 
+#: Loads the probe module (once the file ``argv[1]`` exists, if given) and prints sqrt(2).
 PROBE = (
-    "import numpy as np\n"
-    "from halfpipe_cli.native.build import load_model\n"
-    "f = load_model().function('forward_exact')\n"
-    "print(repr(float(f([0.3, 0.2, 0.05, 0.9, 0.1, 0.02, 6.0], [9.81])[0])))\n"
+    "import os, sys, time\n"
+    "from halfpipe_cli.native.build import load\n"
+    "from tests._cache_helpers import probe_spec\n"
+    "while len(sys.argv) > 1 and not os.path.exists(sys.argv[1]):\n"
+    "    time.sleep(0.001)\n"
+    "print(repr(float(load(probe_spec()).lib.hp_probe_sqrt(2.0))))\n"
 )
+SQRT_2 = repr(math.sqrt(2.0))  # IEEE sqrt is correctly rounded: the same bits in C
 
 
-def _start(cache: Path, extra_env: dict | None = None) -> subprocess.Popen:
+def _start(cache: Path, extra_env: dict | None = None, go: Path | None = None
+           ) -> subprocess.Popen:
     env = dict(os.environ, HALFPIPE_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT))
     env.update(extra_env or {})
-    return subprocess.Popen([sys.executable, "-c", PROBE], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, env=env, cwd=ROOT)
+    return subprocess.Popen([sys.executable, "-c", PROBE, *([str(go)] if go else [])],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, cwd=ROOT)
 
 
 def _builds(cache: Path) -> list[str]:
@@ -32,18 +46,19 @@ def _builds(cache: Path) -> list[str]:
 
 
 def _module_files(cache: Path) -> list[Path]:
-    return [p for p in cache.glob("*/_halfpipe_model_*") if p.is_file()]
+    return [p for p in cache.glob("*/_halfpipe_probe_*") if p.is_file()]
 
 
 @pytest.mark.parametrize("processes", [4, 8])
 def test_processes_on_a_cold_cache_all_succeed_and_build_once(tmp_path, processes):
-    cache = tmp_path / "cache"
-    started = [_start(cache) for _ in range(processes)]
+    cache, go = tmp_path / "cache", tmp_path / "go"
+    started = [_start(cache, go=go) for _ in range(processes)]
+    go.touch()  # released together: they all find the cache cold
     results = [p.communicate(timeout=300) for p in started]
     codes = [p.returncode for p in started]
     assert codes == [0] * processes, [r[1].decode()[-2000:] for r in results]
     values = {r[0].decode().strip() for r in results}
-    assert len(values) == 1  # every process computed the same number
+    assert values == {SQRT_2}  # every process computed sqrt(2), with the one module
     assert len(_builds(cache)) == 1
     assert len(_module_files(cache)) == 1
 
@@ -53,6 +68,7 @@ def test_truncated_or_tampered_module_is_rebuilt(tmp_path):
     first = _start(cache)
     out, err = first.communicate(timeout=300)
     assert first.returncode == 0, err.decode()
+    assert out.decode().strip() == SQRT_2
     (module_file,) = _module_files(cache)
     data = module_file.read_bytes()
     module_file.write_bytes(data[: len(data) // 3])  # truncated
@@ -85,7 +101,7 @@ def test_truncated_or_tampered_module_is_rebuilt(tmp_path):
     assert len(_builds(cache)) == 4
 
 
-def test_unwritable_cache_falls_back_to_a_private_one_with_a_warning(tmp_path, model):
+def test_unwritable_cache_falls_back_to_a_private_one_with_a_warning(tmp_path):
     blocker = tmp_path / "not-a-directory"
     blocker.write_text("a regular file where the cache directory should be")
     process = _start(blocker / "cache")
@@ -93,8 +109,7 @@ def test_unwritable_cache_falls_back_to_a_private_one_with_a_warning(tmp_path, m
     assert process.returncode == 0, err.decode()
     assert "not writable" in err.decode()
     assert "private temporary cache" in err.decode()
-    expected = model.function("forward_exact")([0.3, 0.2, 0.05, 0.9, 0.1, 0.02, 6.0], [9.81])
-    assert float(out.decode()) == float(expected[0])
+    assert out.decode().strip() == SQRT_2
 
 
 def test_a_module_built_earlier_loads_when_the_compiler_is_gone(tmp_path):
@@ -102,6 +117,7 @@ def test_a_module_built_earlier_loads_when_the_compiler_is_gone(tmp_path):
     first = _start(cache)
     out, err = first.communicate(timeout=300)
     assert first.returncode == 0, err.decode()
+    assert out.decode().strip() == SQRT_2
     second = _start(cache, {"CC": "/nonexistent/bin/cc"})
     out2, err2 = second.communicate(timeout=300)
     assert second.returncode == 0, err2.decode()
