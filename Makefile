@@ -10,7 +10,8 @@ STAMP  := $(VENV)/.installed-$(KEY)-test
 OUT    := out
 # Test processes (pytest-xdist): one per CPU this process may use, at most 4 (each holds
 # SymPy and the model; the longest tests bound what more would win). `make test JOBS=0`
-# runs the suite in one process.
+# runs the suite in one process. A test file runs in one process (--dist loadfile): its
+# module fixtures (optimisations, a wheel) are computed once, not once per process.
 JOBS   ?= $(shell $(BIN)/python -c "import os; print(min(4, len(os.sched_getaffinity(0)) \
 	if hasattr(os, 'sched_getaffinity') else os.cpu_count() or 1))")
 
@@ -37,7 +38,7 @@ native: $(BASE_STAMP)
 
 ## test: set up, build, and run the whole test suite, on JOBS processes
 test: $(STAMP) native
-	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile
 
 ## demo: the main job on the built-in default scenario, outputs into out/
 demo: $(BASE_STAMP)

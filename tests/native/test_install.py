@@ -24,9 +24,9 @@ NOT_SOURCES = shutil.ignore_patterns(".git", ".venv", "build", "dist", "*.egg-in
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
-    """The project's wheel, built once (for the tests of one worker) from a copy of the
-    tree: a build writes build/ and *.egg-info into the directory it builds, which is
-    then neither the repository nor shared by two builds at once (pytest-xdist)."""
+    """The project's wheel, built once from a copy of the tree: a build writes build/ and
+    *.egg-info into the directory it builds, which is then neither the repository nor
+    shared by two builds at once (under pytest-xdist)."""
     work = tmp_path_factory.mktemp("wheel")
     shutil.copytree(ROOT, work / "source", ignore=NOT_SOURCES)
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
@@ -35,7 +35,6 @@ def wheel(tmp_path_factory) -> Path:
     return built
 
 
-@pytest.mark.xdist_group("wheel")
 def test_wheel_ships_the_c_sources_presets_and_codegen(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     generated = {p.name for p in (ROOT / "generated").iterdir()}
@@ -50,7 +49,6 @@ def test_wheel_ships_the_c_sources_presets_and_codegen(wheel):
     assert "License-Expression: MIT" in fields  # an SPDX expression (PEP 639)
 
 
-@pytest.mark.xdist_group("wheel")
 def test_installed_copy_builds_and_derives_outside_the_repository(tmp_path, wheel):
     """Installed from the wheel (what pip installs from the tree, built once above) into a
     bare directory, with an empty cache: the first derive builds the module there."""
