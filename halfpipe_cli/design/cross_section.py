@@ -47,13 +47,13 @@ def along_model(model: Any, ride: dict[str, np.ndarray]) -> dict[str, np.ndarray
     """W and S (each (k,)) of the rows of :meth:`ArcLengthRide.evaluate
     <halfpipe_cli.design.direct.ArcLengthRide.evaluate>` (``ride``; the feet start at (0, 0))."""
     rates = _rates(ride["theta"], ride["y"])
-    return {name: model._cumulative(rates[i], ride["length"])[:, -1, -1]
+    return {name: model._cumulative(rates[i], ride["stretch"])[:, -1, -1]
             for i, name in enumerate(MEASURES)}
 
 
 def gradients(sensitivities: Any) -> dict[str, np.ndarray]:
     """dW/dz and dS/dz (each (len(z),)) from a :class:`~halfpipe_cli.design.direct_gradients.
-    Sensitivities` (values and tangents of θ and y, the length moving with z₀)."""
+    Sensitivities` (values and tangents of θ and y, dσ/du moving with ℓ and the breaks)."""
     v, t = sensitivities.values, sensitivities.tangents
     rates = _rates(v["theta"], v["y"])
     jacobian = _rate_jacobian(v["theta"], v["y"])

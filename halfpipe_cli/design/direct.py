@@ -77,8 +77,23 @@ DEFAULT_BASIS = 13
 #: Refinement of the optimum (a break where κ jumps, then the intervals doubled,
 #: warm-started; see DirectProblem.refine) until the air
 #: height changes by less than REFINE_TOLERANCE (m), at most DEFAULT_REFINE times.
-DEFAULT_REFINE = 2
+DEFAULT_REFINE = 3
 REFINE_TOLERANCE = 1e-4
+#: SLSQP iterations of a refined level at least (an arc at the load limit holds the
+#: constraint at nearly every node there, which slows SLSQP's active set down).
+REFINE_MAX_ITERATIONS = 800
+#: The smallest segment between breaks (a fraction of L).
+MIN_SEGMENT = 0.01
+#: Breaks where the optimum's arcs meet (opt-in, ``max_breaks``): at most
+#: DEFAULT_MAX_BREAKS of them, placed after SMOOTH_LEVELS levels with one break, on
+#: ARC_INTERVALS intervals (doubled on each further level); arcs are told apart
+#: (:func:`arc_breaks`) by κ or the load within ARC_TOLERANCE (relative) of 0 or of the
+#: limit, contact by a load of at most CONTACT_ARC (g).
+DEFAULT_MAX_BREAKS = 0
+SMOOTH_LEVELS = 2
+ARC_INTERVALS = 32
+ARC_TOLERANCE = 0.01
+CONTACT_ARC = 0.05
 #: Fresh starts per refinement level, besides the coarser optimum.
 REFINE_STARTS = 0
 #: The largest curvature basis a refinement reaches (``--basis`` itself stops at 40).
@@ -103,6 +118,8 @@ DENOMINATOR_FLOOR = 0.02
 #: Quadrature: Gauss–Lobatto nodes per panel and panels per B-spline interval.
 LOBATTO_NODES = 8
 PANELS = 30
+#: Panels per B-spline interval at least (the constraints hold at the nodes).
+PANELS_PER_INTERVAL = 1
 
 
 # --- the decision vector --------------------------------------------------------------
@@ -118,28 +135,47 @@ class Layout:
         n, the number of curvature coefficients (≥ 6: a quintic B-spline).
     pump_degree
         m, the degree of the optimised pumping law; 0 when the law is given.
+    break_at
+        Fixed breaks, where κ may jump (fractions of L, one number or an increasing
+        tuple; see :func:`knots`), or ``None``.
+    free_breaks
+        k free breaks: the ramp is cut into k + 1 segments, each with its own quintic
+        basis (κ may jump between them), and the breaks' positions p_1 < … < p_k (fractions
+        of L) are unknowns at the end of ``z`` (:func:`segment_map`). Not with
+        ``break_at`` nor an optimised pumping law.
     """
 
     curvature: int = DEFAULT_BASIS
     pump_degree: int = 0
-    #: Where κ may jump (a fraction of L; see :func:`knots`), or ``None``.
-    break_at: float | None = None
+    break_at: float | tuple[float, ...] | None = None
+    free_breaks: int = 0
 
     def __post_init__(self) -> None:
-        if self.break_at is not None and not (0 < self.break_at < 1
-                                              and self.curvature >= 2 * DEGREE + 2):
-            raise InputError(f"a curvature break needs 0 < break_at < 1 and 12 or more "
-                             f"coefficients, got {self.break_at!r}, {self.curvature!r}")
+        breaks = break_tuple(self.break_at)
+        edges = np.diff([0.0, *breaks, 1.0])
+        if breaks and not (np.all(edges >= MIN_SEGMENT)
+                           and self.curvature >= (len(breaks) + 1) * (DEGREE + 1)):
+            raise InputError(f"curvature breaks need 0 < break_at < 1, increasing and "
+                             f"{MIN_SEGMENT:g} apart, and {(len(breaks) + 1) * (DEGREE + 1)} "
+                             f"or more coefficients, got {self.break_at!r}, "
+                             f"{self.curvature!r}")
         if not (isinstance(self.curvature, int) and 6 <= self.curvature <= MAX_BASIS):
             raise InputError(f"the curvature basis needs 6 to 40 coefficients, got "
                              f"{self.curvature!r} (a refinement reaches at most {MAX_BASIS})")
         if not (isinstance(self.pump_degree, int) and 0 <= self.pump_degree <= 12):
             raise InputError(f"the pumping polynomial's degree must be 0 to 12, got "
                              f"{self.pump_degree!r}")
+        segments = self.free_breaks + 1
+        if self.free_breaks and not (
+                isinstance(self.free_breaks, int) and self.break_at is None
+                and self.pump_degree == 0 and self.curvature >= segments * (DEGREE + 1)):
+            raise InputError(f"{self.free_breaks!r} free curvature breaks need no fixed "
+                             f"break, a given pumping law and {segments * (DEGREE + 1)} or "
+                             f"more coefficients, got {self.curvature!r}")
 
     @property
     def size(self) -> int:
-        return 1 + self.curvature + self.pump_degree
+        return 1 + self.curvature + self.pump_degree + self.free_breaks
 
     @property
     def length(self) -> slice:
@@ -151,10 +187,25 @@ class Layout:
 
     @property
     def pump(self) -> slice:
-        return slice(1 + self.curvature, self.size)
+        return slice(1 + self.curvature, 1 + self.curvature + self.pump_degree)
 
-    def pack(self, ell: float, c: np.ndarray, b: np.ndarray | None = None) -> np.ndarray:
-        """``z`` from ℓ = L/H, the curvature coefficients and the pumping b_1..b_m."""
+    @property
+    def breaks(self) -> slice:
+        """The free breaks' positions p_1..p_k in ``z``."""
+        return slice(1 + self.curvature + self.pump_degree, self.size)
+
+    @property
+    def unit_breaks(self) -> tuple[float, ...]:
+        """The breaks of the basis in its own coordinate u ∈ [0, 1]: the fixed break, or
+        k free breaks at u = j/(k + 1) (which :func:`segment_map` moves to p_j)."""
+        if self.break_at is not None:
+            return break_tuple(self.break_at)
+        return tuple(j / (self.free_breaks + 1) for j in range(1, self.free_breaks + 1))
+
+    def pack(self, ell: float, c: np.ndarray, b: np.ndarray | None = None,
+             p: np.ndarray | None = None) -> np.ndarray:
+        """``z`` from ℓ = L/H, the curvature coefficients, the pumping b_1..b_m and the
+        free breaks' positions (default: where the basis has them, :attr:`unit_breaks`)."""
         c = np.asarray(c, dtype=float)
         if c.shape != (self.curvature,):
             raise InputError(f"expected {self.curvature} curvature coefficients, got "
@@ -162,46 +213,89 @@ class Layout:
         b = np.zeros(0) if b is None else np.asarray(b, dtype=float)
         if b.shape != (self.pump_degree,):
             raise InputError(f"expected {self.pump_degree} pumping coefficients, got {b.shape}")
-        return np.concatenate([[float(ell)], c, b])
+        p = np.asarray(self.unit_breaks[:self.free_breaks] if p is None else p, dtype=float)
+        if p.shape != (self.free_breaks,):
+            raise InputError(f"expected {self.free_breaks} break positions, got {p.shape}")
+        return np.concatenate([[float(ell)], c, b, p])
 
     def unpack(self, z: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """ℓ, the curvature coefficients and b_1..b_m of ``z``."""
+        """ℓ, the curvature coefficients and b_1..b_m of ``z`` (:meth:`positions`: the
+        free breaks)."""
         z = np.asarray(z, dtype=float)
         if z.shape != (self.size,):
             raise InputError(f"expected a decision vector of {self.size} numbers, got {z.shape}")
         return float(z[0]), z[self.coefficients].copy(), z[self.pump].copy()
 
+    def positions(self, z: np.ndarray) -> np.ndarray:
+        """The breaks' positions in σ/L: the free ones of ``z``, else :attr:`unit_breaks`."""
+        if self.free_breaks:
+            return np.asarray(z, dtype=float)[self.breaks].copy()
+        return np.asarray(self.unit_breaks, dtype=float)
+
     def names(self) -> list[str]:
         """A name per entry of ``z`` (for reports)."""
         return (["ell"] + [f"c{j}" for j in range(self.curvature)]
-                + [f"b{j}" for j in range(1, self.pump_degree + 1)])
+                + [f"b{j}" for j in range(1, self.pump_degree + 1)]
+                + [f"p{j}" for j in range(1, self.free_breaks + 1)])
 
     def to_dict(self) -> dict[str, Any]:
-        return {"z": "[ell, c_0..c_{n-1}, b_1..b_m]", "size": self.size,
+        if self.free_breaks:
+            shape = (f"B-splines on {self.free_breaks + 1} segments with free ends p_j "
+                     "(kappa may jump there), in each equal intervals")
+        elif self.break_at is None:
+            shape = f"B-splines on {self.curvature - DEGREE} equal intervals"
+        else:
+            shape = ("B-splines with breaks (kappa may jump) at sigma/L = "
+                     + ", ".join(f"{b:.6g}" for b in self.unit_breaks))
+        return {"z": "[ell, c_0..c_{n-1}, b_1..b_m, p_1..p_k]", "size": self.size,
                 "curvature_coefficients": self.curvature, "pump_degree": self.pump_degree,
                 "ell": "L/H (arc length over lip height)",
-                "curvature": "kappa(sigma) = (pi/2L) sum_j c_j B_j(sigma/L), clamped quintic "
-                             + (f"B-splines on {self.curvature - DEGREE} equal intervals"
-                                if self.break_at is None else
-                                f"B-splines with a break (kappa may jump) at sigma/L = "
-                                f"{self.break_at:.6g}"),
-                "break_at": self.break_at,
+                "curvature": "kappa(sigma) = (pi/2L) sum_j c_j B_j(u)/phi'(u), sigma = "
+                             "L phi(u), clamped quintic " + shape,
+                "break_at": (list(self.unit_breaks) if np.ndim(self.break_at) else
+                             self.break_at), "free_breaks": self.free_breaks,
                 "pumping": ("h(sigma) = sum_j b_j Bernstein_{j,m}(sigma/L), b_0 fixed"
                             if self.pump_degree else "given law h(y, s)")}
 
 
-def knots(n: int, break_at: float | None = None) -> np.ndarray:
-    """Clamped knots on [0, 1] of n quintic B-splines: n − 5 equal intervals, or with a
-    break (a knot of multiplicity 6, where κ may jump) at ``break_at``, n − 10 intervals
-    shared by [0, break_at] and [break_at, 1] in proportion."""
+def break_tuple(break_at: float | tuple[float, ...] | None) -> tuple[float, ...]:
+    """Breaks given as ``None``, one number or a sequence, as a tuple."""
     if break_at is None:
-        inner = np.linspace(0.0, 1.0, n - DEGREE + 1)
-        return np.concatenate([[0.0] * DEGREE, inner, [1.0] * DEGREE])
-    total = n - 2 * DEGREE
-    left = min(max(1, round(total * break_at)), total - 1)
-    return np.concatenate([[0.0] * DEGREE, np.linspace(0.0, break_at, left + 1),
-                           [break_at] * (DEGREE - 1),
-                           np.linspace(break_at, 1.0, total - left + 1), [1.0] * DEGREE])
+        return ()
+    if np.ndim(break_at) == 0:
+        return (float(break_at),)
+    return tuple(float(b) for b in break_at)
+
+
+def knots(n: int, break_at: float | tuple[float, ...] | None = None) -> np.ndarray:
+    """Clamped knots on [0, 1] of n quintic B-splines: n − 5 equal intervals, or with
+    breaks (knots of multiplicity 6, where κ may jump) at ``break_at`` (one or several),
+    n − 5(k + 1) intervals shared by the k + 1 segments in proportion to their widths."""
+    breaks = break_tuple(break_at)
+    edges = [0.0, *breaks, 1.0]
+    total = n - DEGREE * len(edges[1:])
+    if total < len(edges) - 1:
+        raise InputError(f"{n} coefficients are too few for {len(breaks)} breaks")
+    widths = np.diff(edges)
+    counts = np.maximum(1, np.round(total * widths).astype(int))
+    while counts.sum() != total:  # rounding: adjust the widest (or most crowded) segment
+        j = int(np.argmax(widths / counts)) if counts.sum() < total else int(np.argmax(counts))
+        counts[j] += 1 if counts.sum() < total else -1
+    parts = [[0.0] * DEGREE]
+    for j, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
+        parts.append(np.linspace(a, b, counts[j] + 1))
+        parts.append([b] * (DEGREE - 1 if j < len(breaks) else DEGREE))
+    return np.concatenate(parts)
+
+
+def segment_map(unit_breaks: tuple[float, ...], positions: np.ndarray, u: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """σ/L = φ(u), the piecewise linear map of the basis coordinate u that takes the
+    basis's breaks to the breaks' positions, and the index of u's segment."""
+    edges = np.concatenate([[0.0], unit_breaks, [1.0]])
+    targets = np.concatenate([[0.0], positions, [1.0]])
+    segment = np.clip(np.searchsorted(edges, u, side="right") - 1, 0, len(edges) - 2)
+    return np.interp(u, edges, targets), segment
 
 
 def _basis_matrices(n: int, s: np.ndarray, break_at: float | None = None
@@ -349,20 +443,25 @@ class ArcLengthRide:
         self.layout, self.pumping = layout, pumping
         self.h_start, self.v0, self.g, self.height = float(h_start), float(v0), float(g), \
             float(height)
-        spans = np.unique(knots(layout.curvature, layout.break_at))
-        per = max(1, math.ceil(panels / (len(spans) - 1)))
+        breaks = layout.unit_breaks
+        spans = np.unique(knots(layout.curvature, breaks or None))
+        per = max(PANELS_PER_INTERVAL, math.ceil(panels / (len(spans) - 1)))
         edges = np.concatenate([np.linspace(a, b, per + 1)[:-1]
                                 for a, b in zip(spans[:-1], spans[1:], strict=True)] + [[1.0]])
         xi, self._S = _lobatto(nodes)
         self._half = np.diff(edges) / 2
         self.s = ((edges[:-1] + edges[1:]) / 2)[:, None] + self._half[:, None] * xi[None, :]
         self.shape = self.s.shape
+        # The segment of each panel and each segment's width in u (free breaks move the
+        # segments' ends: σ/L = φ(u), segment_map).
+        self._segment = segment_map(breaks, np.asarray(breaks), (edges[:-1] + edges[1:]) / 2)[1]
+        self._unit_widths = np.diff(np.concatenate([[0.0], breaks, [1.0]]))
         # Each panel's last node takes the limit from inside the panel (where κ jumps at
         # a break, the panel on the left needs the left limit).
         inside = self.s.copy()
         inside[:-1, -1] = np.nextafter(inside[:-1, -1], 0.0)
         flat = inside.ravel()
-        B, dB, IB, self.omega = _basis_matrices(layout.curvature, flat, layout.break_at)
+        B, dB, IB, self.omega = _basis_matrices(layout.curvature, flat, breaks or None)
         self._B, self._dB, self._IB = B, dB, IB
         if layout.pump_degree:
             m = layout.pump_degree
@@ -372,9 +471,27 @@ class ArcLengthRide:
         keep = np.zeros(self.shape, dtype=bool)
         keep[:, :-1] = True
         keep[-1, -1] = True
-        if layout.break_at is not None:
-            keep[np.isclose(edges[1:], layout.break_at, rtol=0, atol=1e-14), -1] = True
+        for u in breaks:
+            keep[np.isclose(edges[1:], u, rtol=0, atol=1e-14), -1] = True
         self.unique = keep.ravel()
+
+    def stretch(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """dσ/du on every panel, L φ' (k, panels), and σ at every node (k, panels, nodes)
+        for the rows of Z (without free breaks φ is the identity)."""
+        layout = self.layout
+        length = Z[:, 0] * self.height
+        if not layout.free_breaks:
+            return (np.broadcast_to(length[:, None], (len(Z), self.shape[0])),
+                    self.s[None, :, :] * length[:, None, None])
+        unit = np.asarray(layout.unit_breaks)
+        edges = np.concatenate([np.zeros((len(Z), 1)), Z[:, layout.breaks],
+                                np.ones((len(Z), 1))], axis=1)
+        slope = np.diff(edges, axis=1) / self._unit_widths[None, :]
+        panel = slope[:, self._segment]
+        start = np.concatenate([[0.0], unit])[self._segment]
+        offset = (edges[:, :-1])[:, self._segment]
+        phi = offset[:, :, None] + panel[:, :, None] * (self.s[None] - start[None, :, None])
+        return length[:, None] * panel, phi * length[:, None, None]
 
     @property
     def parameters(self) -> tuple[float, ...]:
@@ -410,9 +527,11 @@ class ArcLengthRide:
         return (DENOMINATOR_FLOOR,)
 
     def _cumulative(self, f: np.ndarray, length: np.ndarray) -> np.ndarray:
-        """∫_0^σ f dσ at every node for a batch f of shape (k, panels, nodes)."""
+        """∫_0^σ f dσ at every node for a batch f of shape (k, panels, nodes); ``length``
+        is dσ/du, (k,) or per panel (k, panels) (:meth:`stretch`)."""
         local = np.einsum("bpj,ij->bpi", f, self._S) * self._half[None, :, None]
-        local *= length[:, None, None]
+        length = np.asarray(length)
+        local *= length[:, :, None] if length.ndim == 2 else length[:, None, None]
         totals = local[:, :, -1]
         offsets = np.concatenate([np.zeros((len(f), 1)), np.cumsum(totals, axis=1)[:, :-1]],
                                  axis=1)
@@ -429,15 +548,15 @@ class ArcLengthRide:
         layout, g = self.layout, self.g
         k = len(Z)
         length = Z[:, 0] * self.height
+        stretch, sigma = self.stretch(Z)
         c = Z[:, layout.coefficients]
         shape = (k, *self.shape)
-        scale = (math.pi / 2) / length
-        kappa = (c @ self._B.T).reshape(shape) * scale[:, None, None]
-        kappa_s = (c @ self._dB.T).reshape(shape) * (scale / length)[:, None, None]
+        scale = ((math.pi / 2) / stretch)[:, :, None]
+        kappa = (c @ self._B.T).reshape(shape) * scale
+        kappa_s = (c @ self._dB.T).reshape(shape) * scale / stretch[:, :, None]
         theta = (c @ self._IB.T).reshape(shape) * (math.pi / 2)
-        x = self._cumulative(np.cos(theta), length)
-        y = self._cumulative(np.sin(theta), length)
-        sigma = self.s[None, :, :] * length[:, None, None]
+        x = self._cumulative(np.cos(theta), stretch)
+        y = self._cumulative(np.sin(theta), stretch)
         if layout.pump_degree:
             b = self.pump_full(Z[:, layout.pump])
             h = (b @ self._P[0].T).reshape(shape)
@@ -451,19 +570,19 @@ class ArcLengthRide:
                  "h_sigma2": h_sigma2, "kappa_s": kappa_s}
         a, rhs = self._emitted(self.coefficient_function, self.coefficient_inputs(nodes),
                                self.parameters)[:2]
-        A = np.minimum(self._cumulative(a, length), 50.0)
+        A = np.minimum(self._cumulative(a, stretch), 50.0)
         w0 = self._emitted("arc_length_start", (kappa[:, :1, :1], h[:, :1, :1],
                                                 h_sigma[:, :1, :1],
                                                 np.full((k, 1, 1), self.v0)),
                            self.start_parameters)[0]
-        integral = self._cumulative(rhs * np.exp(-A), length)
+        integral = self._cumulative(rhs * np.exp(-A), stretch)
         w = np.exp(A) * (w0 + integral)
         _, _, force, kh, air = self._emitted(
             self.state_function, (theta, kappa, kappa_s, h, h_sigma, h_sigma2, w),
             self.parameters)
         return {"sigma": sigma, "kappa": kappa, "theta": theta, "x": x, "y": y, "h": h,
                 "h_sigma": h_sigma, "kh": kh, "w": w, "load": force / g,
-                "length": length, "air": air[:, -1, -1],
+                "length": length, "stretch": stretch, "air": air[:, -1, -1],
                 "lip_x": x[:, -1, -1], "lip_y": y[:, -1, -1],
                 "lip_theta": theta[:, -1, -1]}
 
@@ -509,9 +628,22 @@ class DirectOptions:
     pump_degree
         Degree m of the optimised pumping polynomial.
     refine
-        Refinements of the basis from ``basis``: a break where the curvature jumps, then
-        the intervals doubled (default 2); stops early when the air height changes by
-        < 0.1 mm.
+        Refinements of the basis from ``basis`` (default 3): a break where the
+        curvature falls fastest, then the intervals doubled (13 → 21 → 32 → 54); stops
+        early when the air height changes by < 0.1 mm (:meth:`DirectProblem.refine`).
+    break_at
+        Fixed breaks of the basis (fractions of L in (0, 1), one number or an increasing
+        tuple at least 0.01 apart): knots of multiplicity 6 where κ may jump; with k
+        breaks the basis needs 6(k + 1) or more coefficients. ``None`` (default): the
+        multi-start's basis is smooth.
+    free_breaks
+        k free breaks in the basis (default 0): k + 1 segments whose ends p_j are
+        unknowns of the optimisation, each with its own quintic basis (:class:`Layout`);
+        needs 6(k + 1) or more coefficients, no ``break_at`` and a given pumping law.
+    max_breaks
+        Opt-in (default 0): after two levels with one break, the refinement places up
+        to this many breaks where the optimum's arcs meet (:func:`arc_breaks`: load
+        limit, straight, contact) and doubles their intervals (32, 64).
     """
 
     max_load: float = DEFAULT_MAX_LOAD
@@ -524,10 +656,15 @@ class DirectOptions:
     pump: PumpBounds | None = None
     pump_degree: int = DEFAULT_PUMP_DEGREE
     refine: int = DEFAULT_REFINE
-    break_at: float | None = None
+    break_at: float | tuple[float, ...] | None = None
     snow_volume: float | None = None
+    free_breaks: int = 0
+    max_breaks: int = DEFAULT_MAX_BREAKS
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.max_breaks, int) and 0 <= self.max_breaks <= 8):
+            raise InputError(f"expected a whole number from 0 to 8, got {self.max_breaks!r}",
+                             parameter="max_breaks")
         if not (isinstance(self.refine, int) and not isinstance(self.refine, bool)
                 and 0 <= self.refine <= 4):
             raise InputError(f"expected a whole number from 0 to 4, got {self.refine!r}",
@@ -567,11 +704,12 @@ class DirectOptions:
         if not (isinstance(self.basis, int) and 6 <= self.basis <= MAX_BASIS):
             raise InputError(f"expected a whole number from 6 to 40, got {self.basis!r}",
                              parameter="basis")
-        Layout(self.basis, self.pump_degree if self.pump else 0, self.break_at)
+        _ = self.layout
 
     @property
     def layout(self) -> Layout:
-        return Layout(self.basis, self.pump_degree if self.pump else 0, self.break_at)
+        return Layout(self.basis, self.pump_degree if self.pump else 0, self.break_at,
+                      self.free_breaks)
 
     def to_dict(self) -> dict[str, Any]:
         return {"max_load_g": self.max_load, "radius_margin": self.radius_margin,
@@ -581,7 +719,9 @@ class DirectOptions:
                 "pump_bounds": self.pump.to_dict() if self.pump else None,
                 "pump_degree": self.pump_degree if self.pump else None,
                 "refine": self.refine, "refine_tolerance": REFINE_TOLERANCE,
-                "break_at": self.break_at, "snow_volume": self.snow_volume}
+                "break_at": list(break_tuple(self.break_at)) if np.ndim(self.break_at)
+                else self.break_at, "snow_volume": self.snow_volume,
+                "free_breaks": self.free_breaks, "max_breaks": self.max_breaks}
 
 
 @dataclass(frozen=True)
@@ -608,15 +748,26 @@ class DirectDesign:
     length: float
     coefficients: tuple[float, ...]
     pump: tuple[float, ...] = ()
-    break_at: float | None = None
+    break_at: float | tuple[float, ...] | None = None
+    #: The free breaks' positions p_1..p_k (fractions of L), see :class:`Layout`.
+    breaks: tuple[float, ...] = ()
 
     def kappa_spline(self):
         """κ(σ) as a :class:`scipy.interpolate.BSpline` in σ (1/m)."""
         from scipy.interpolate import BSpline
 
         n = len(self.coefficients)
-        c = np.asarray(self.coefficients) * (math.pi / 2) / self.length
-        return BSpline(knots(n, self.break_at) * self.length, c, DEGREE)
+        layout = Layout(n, 0, self.break_at, len(self.breaks))
+        unit = layout.unit_breaks
+        t = knots(n, unit or None)
+        phi, _ = segment_map(unit, np.asarray(self.breaks or unit), t)
+        # Each basis function lives in one segment (the breaks have full multiplicity);
+        # there κ = (π/2) c_j B_j(u)/(L φ').
+        _, segment = segment_map(unit, np.asarray(unit), (t[:n] + t[DEGREE + 1:]) / 2)
+        edges = np.concatenate([[0.0], self.breaks or unit, [1.0]])
+        slope = np.diff(edges) / np.diff(np.concatenate([[0.0], unit, [1.0]]))
+        c = np.asarray(self.coefficients) * (math.pi / 2) / (self.length * slope[segment])
+        return BSpline(phi * self.length, c, DEGREE)
 
     def ramp(self) -> CurvatureRamp:
         """The ramp as a :class:`~halfpipe_cli.model.ramps.CurvatureRamp` (feet start at (0, 0))."""
@@ -658,7 +809,10 @@ class DirectDesign:
                 "coefficients": list(self.coefficients),
                 "curvature_breaks": ramp.breaks.tolist(),
                 "curvature_pieces": [c.tolist() for c in ramp.coefficients],
-                "pump_bernstein": list(self.pump) or None, "break_at": self.break_at,
+                "pump_bernstein": list(self.pump) or None,
+                "break_at": list(break_tuple(self.break_at)) if np.ndim(self.break_at)
+                else self.break_at,
+                "breaks": list(self.breaks),
                 "pump_formula": self.pumping().formula() if self.pump else None}
 
 
@@ -811,6 +965,10 @@ class DirectProblem:
         if o.pump is not None:
             rate = r["h_sigma"].reshape(k, -1)[:, unique] / o.pump.rate_limit
             parts += [1 - rate, 1 + rate]
+        if self.layout.free_breaks:
+            ends = np.concatenate([np.zeros((k, 1)), Z[:, self.layout.breaks],
+                                   np.ones((k, 1))], axis=1)
+            parts.append(np.diff(ends, axis=1) / MIN_SEGMENT - 1)
         inequalities = np.concatenate(parts, axis=1)
         c = Z[:, self.layout.coefficients]
         equalities = np.column_stack([(r["lip_y"] - self.height) / self.height,
@@ -859,6 +1017,8 @@ class DirectProblem:
             out.append(("snow_volume", 1))
         if self.options.pump is not None:
             out += [("rate", n), ("rate", n)]
+        if self.layout.free_breaks:
+            out.append(("segment", self.layout.free_breaks + 1))
         return out
 
     def describe(self, z: np.ndarray) -> str:
@@ -885,7 +1045,7 @@ class DirectProblem:
         r = self.model.evaluate(z)
         where = r["sigma"].reshape(-1)[self.model.unique]
         at = (f" at s = {where[index - start]:.3g} m"
-              if family not in ("width", "snow_volume") else "")
+              if family not in ("width", "snow_volume", "segment") else "")
         if family == "load":
             return (f"load limit: the normal load reaches {(1 - value) * o.max_load:.4g} g > "
                     f"{o.max_load:g} g{at}")
@@ -902,6 +1062,9 @@ class DirectProblem:
         if family == "width":
             return (f"width: the lip is at x = {o.width - value * self.height:.4g} m > "
                     f"{o.width:g} m")
+        if family == "segment":
+            return (f"segments: curvature segment {index - start + 1} is shorter than "
+                    f"{MIN_SEGMENT:g} L")
         if family == "snow_volume":
             return (f"snow volume: the ramp holds "
                     f"{o.snow_volume - value * self.height**2:.4g} m^3/m > "
@@ -960,6 +1123,13 @@ class DirectProblem:
         if o.pump is not None:
             rate = nodes(t["h_sigma"]) / o.pump.rate_limit
             parts += [-rate, rate]
+        if self.layout.free_breaks:
+            k = self.layout.free_breaks
+            segments = np.zeros((n, k + 1))
+            rows = np.arange(n)[self.layout.breaks]
+            segments[rows, np.arange(k)] = 1 / MIN_SEGMENT
+            segments[rows, np.arange(1, k + 1)] = -1 / MIN_SEGMENT
+            parts.append(segments)
         jac_ineq = np.concatenate(parts, axis=1).T
         jac_eq = np.zeros((2, n))
         jac_eq[0] = t["y"][:, -1, -1] / self.height
@@ -1073,6 +1243,7 @@ class DirectProblem:
         if self.options.pump is not None:
             out += [(self.options.pump.h_min, self.options.pump.h_max)] * \
                 self.layout.pump_degree
+        out += [(MIN_SEGMENT, 1 - MIN_SEGMENT)] * self.layout.free_breaks
         return out
 
     def solve_start(self, index: int, kind: str, z0: np.ndarray,
@@ -1133,8 +1304,10 @@ class DirectProblem:
         ell, c, b = self.layout.unpack(np.asarray(z, dtype=float))
         pump = tuple(float(v) for v in self.model.pump_full(b)[0]) if self.layout.pump_degree \
             else ()
+        breaks = tuple(float(v) for v in self.layout.positions(z)) \
+            if self.layout.free_breaks else ()
         return DirectDesign(self.height, ell * self.height, tuple(float(v) for v in c), pump,
-                            self.layout.break_at)
+                            self.layout.break_at, breaks)
 
     def check(self, design: DirectDesign):
         """Ride the design in compiled code (native DOP853 in time): its summary."""
@@ -1196,10 +1369,11 @@ class DirectProblem:
                    f"optimum; best from start {best.index + 1}/{len(results)} ({best.kind}): "
                    f"{best.message}")
         history = [(self.layout.curvature, best.air_height)]
-        final, best, levels, note = self.refine(best, progress)
+        final, best, levels, note, family = self.refine(best, progress)
         history += [(n, r.air_height) for n, r in levels]
-        # The error estimate from the levels of one family (with the break, when any).
-        family = [a for n, a in history[1:]] if len(levels) >= 2 else [a for _, a in history]
+        # The error estimate from the levels of one family (the same breaks, when any).
+        if len(family) < 2:
+            family = tuple(a for _, a in history)
         iterations = total_iterations + sum(r.iterations for _, r in levels)
         evaluations = total_evaluations + sum(r.evaluations for _, r in levels)
         return DirectSolution(True, message + note, final.design(best.z), best.air_height,
@@ -1209,9 +1383,109 @@ class DirectProblem:
                               discretisation_error(tuple(family)))
 
     def refine(self, best: StartResult, progress=None
-               ) -> tuple[DirectProblem, StartResult, list[tuple[int, StartResult]], str]:
+               ) -> tuple[DirectProblem, StartResult, list[tuple[int, StartResult]], str,
+                          tuple[float, ...]]:
         """Refine the basis until the air height changes by less than REFINE_TOLERANCE or
-        ``options.refine`` refinements are done.
+        ``options.refine`` refinements are done: SMOOTH_LEVELS levels with one break
+        where κ falls fastest (:meth:`_refine_fixed_break`), then, unless ``max_breaks``
+        is 0, a fixed break was given or the pumping law is optimised, breaks where the
+        optimum's arcs meet (:meth:`_refine_arc_breaks`). Returns the finest problem, its
+        optimum, every level's (basis, best result), a note and the air heights of the
+        levels that share the finest level's breaks (for :func:`discretisation_error`)."""
+        o = self.options
+        arcs = (o.max_breaks and o.break_at is None and not self.layout.pump_degree
+                and not self.layout.free_breaks)
+        smooth = min(o.refine, SMOOTH_LEVELS) if arcs else o.refine
+        problem, best, levels, note = self._refine_fixed_break(best, progress, smooth)
+        converged = len(levels) >= 2 and abs(levels[-1][1].air_height
+                                             - levels[-2][1].air_height) < REFINE_TOLERANCE
+        if arcs and levels and len(levels) == smooth and not converged and o.refine > smooth:
+            problem, best, more, note = problem._refine_arc_breaks(
+                best, progress, o.refine - smooth, levels[-1][1].air_height)
+            levels += more
+            if len(more) >= 2:
+                return problem, best, levels, note, tuple(r.air_height for _, r in more)
+        return problem, best, levels, note, tuple(r.air_height for _, r in levels)
+
+    def _refine_level(self, n: int, free_breaks: int, break_at: float | None,
+                      z0: np.ndarray, what: str, progress) -> tuple[DirectProblem, list]:
+        """The problem on a finer basis and its judged results from z0 (and from
+        REFINE_STARTS fresh starts)."""
+        import dataclasses
+
+        options = dataclasses.replace(
+            self.options, basis=n, starts=max(1, REFINE_STARTS), break_at=break_at,
+            free_breaks=free_breaks,
+            max_iterations=max(self.options.max_iterations, REFINE_MAX_ITERATIONS))
+        finer = DirectProblem(self.pumping, v0=self.v0, mass=self.mass, g=self.g,
+                              height=self.height, options=options, snow=self.snow)
+        points = [(f"basis {n}, {what}", z0)]
+        points += [(f"basis {n}, {kind}", z)
+                   for kind, z in finer.start_points()[:REFINE_STARTS]]
+        return finer, [finer._judge(finer.solve_start(i, kind, z, progress), progress)
+                       for i, (kind, z) in enumerate(points)]
+
+    def _refine_arc_breaks(self, best: StartResult, progress, count: int,
+                           previous: float) -> tuple[DirectProblem, StartResult, list, str]:
+        """Breaks where this optimum's arcs meet, then finer bases.
+
+        The optimum is made of arcs: at the load limit, straight (κ = 0), at contact
+        (λ = 0); κ jumps where they meet, which a smooth spline resolves only slowly.
+        The first level places breaks there (:func:`arc_breaks`) on ARC_INTERVALS
+        intervals, fitted to this optimum's curvature; each further level doubles the
+        intervals (exact knot insertion, the same breaks). Each segment then holds
+        smooth arcs, which its quintic basis resolves at a high order."""
+        breaks = arc_breaks(self, best.z, self.options.max_breaks)
+        problem, levels, intervals = self, [], ARC_INTERVALS
+        for _ in range(count):
+            n = intervals + DEGREE * (len(breaks) + 1)
+            if n > MAX_BASIS:
+                break
+            layout = Layout(n, 0, breaks)
+            if problem is self:
+                z0, what = fitted_point(layout, self.design(best.z), self), "fitted to"
+            else:
+                ell, c, _ = problem.layout.unpack(np.asarray(best.z))
+                z0 = layout.pack(ell, refined_coefficients(c, n, breaks, breaks))
+                what = "from"
+            finer, results = problem._refine_level(
+                n, 0, breaks, z0, f"{what} basis {problem.layout.curvature}", progress)
+            outcome = self._accept_level(problem, best, n, results)
+            if isinstance(outcome, str):
+                return problem, best, levels, outcome
+            levels.append((n, outcome[1]))
+            problem, best = finer, outcome[0]
+            if abs(best.air_height - previous) < REFINE_TOLERANCE:
+                break
+            previous, intervals = best.air_height, 2 * intervals
+        note = (f"; refined to basis {problem.layout.curvature} with breaks at sigma/L = "
+                + ", ".join(f"{b:.4g}" for b in problem.layout.unit_breaks) if levels else "")
+        return problem, best, levels, note
+
+    @staticmethod
+    def _accept_level(coarser: DirectProblem, best: StartResult, n: int,
+                      results: list[StartResult]) -> tuple[StartResult, StartResult] | str:
+        """The best accepted result of a level and that result with the level's totals,
+        or the note why the coarser level is kept."""
+        accepted = [r for r in results if r.accepted]
+        if not accepted:
+            return (f"; no start on basis {n} was accepted ({results[0].reason}), basis "
+                    f"{coarser.layout.curvature} kept")
+        result = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
+        if result.air_height < best.air_height - REFINE_TOLERANCE:
+            # The coarser optimum fitted to these knots is a start: less air means the
+            # compiled ride's checks between the nodes tightened the constraints.
+            return (f"; on basis {n} the best accepted optimum has less air "
+                    f"({result.air_height:.6g} m; {result.reason or 'constraints tightened'}"
+                    f"), basis {coarser.layout.curvature} kept")
+        spent = _replace(result, iterations=sum(r.iterations for r in results),
+                         evaluations=sum(r.evaluations for r in results),
+                         seconds=sum(r.seconds for r in results))
+        return result, spent
+
+    def _refine_fixed_break(self, best: StartResult, progress, count: int
+                            ) -> tuple[DirectProblem, StartResult, list, str]:
+        """One fixed break, then finer bases.
 
         The first refinement puts a break (a knot where κ may jump) where the coarse
         optimum's curvature falls fastest, :func:`steepest_fall`: the optimum hands over
@@ -1219,12 +1493,9 @@ class DirectProblem:
         smooth spline resolves only as about h^1.5. Each refinement then doubles the
         intervals on both sides. Each level starts from the coarser optimum (fitted to
         the new knots, exactly where they contain the old ones) and from REFINE_STARTS
-        fresh starts; the best accepted is kept. Returns the finest problem, its optimum,
-        every level's (basis, best result) and a note."""
-        import dataclasses
-
+        fresh starts; the best accepted is kept."""
         problem, levels, previous = self, [], best.air_height
-        for _ in range(self.options.refine):
+        for _ in range(count):
             layout = problem.layout
             if layout.break_at is None:
                 n, break_at = DEGREE + 2 * (layout.curvature - DEGREE), steepest_fall(
@@ -1234,36 +1505,17 @@ class DirectProblem:
                 n, break_at = 2 * DEGREE + 2 * (layout.curvature - 2 * DEGREE), layout.break_at
             if n > MAX_BASIS:
                 break
-            options = dataclasses.replace(self.options, basis=n, starts=max(1, REFINE_STARTS),
-                                          break_at=break_at)
-            finer = DirectProblem(self.pumping, v0=self.v0, mass=self.mass, g=self.g,
-                                  height=self.height, options=options, snow=self.snow)
             ell, c, b = problem.layout.unpack(np.asarray(best.z))
-            points = [(f"basis {n}, from basis {problem.layout.curvature}",
-                       finer.layout.pack(ell, refined_coefficients(
-                           c, n, layout.break_at, break_at), b))]
-            points += [(f"basis {n}, {kind}", z)
-                       for kind, z in finer.start_points()[:REFINE_STARTS]]
-            results = [finer._judge(finer.solve_start(i, kind, z0, progress), progress)
-                       for i, (kind, z0) in enumerate(points)]
-            accepted = [r for r in results if r.accepted]
-            if not accepted:
-                return problem, best, levels, (f"; no start on basis {n} was accepted "
-                                               f"({results[0].reason}), basis "
-                                               f"{problem.layout.curvature} kept")
-            result = max(accepted, key=lambda r: (round(r.check_air_height, 9), -r.index))
-            if result.air_height < best.air_height - REFINE_TOLERANCE:
-                # The coarser optimum fitted to these knots is a start: less air means the
-                # compiled ride's checks between the nodes tightened the constraints.
-                return problem, best, levels, (
-                    f"; on basis {n} the best accepted optimum has less air "
-                    f"({result.air_height:.6g} m; {result.reason or 'constraints tightened'}"
-                    f"), basis {problem.layout.curvature} kept")
-            spent = dataclasses.replace(result, iterations=sum(r.iterations for r in results),
-                                        evaluations=sum(r.evaluations for r in results),
-                                        seconds=sum(r.seconds for r in results))
-            levels.append((n, spent))
-            problem, best = finer, result
+            z0 = Layout(n, layout.pump_degree, break_at).pack(
+                ell, refined_coefficients(c, n, layout.break_at, break_at), b)
+            finer, results = problem._refine_level(
+                n, 0, break_at, z0, f"from basis {problem.layout.curvature}", progress)
+            outcome = self._accept_level(problem, best, n, results)
+            if isinstance(outcome, str):
+                return problem, best, levels, outcome
+            levels.append((n, outcome[1]))
+            problem, best = finer, outcome[0]
+            result = best
             if abs(result.air_height - previous) < REFINE_TOLERANCE:
                 break
             previous = result.air_height
@@ -1379,6 +1631,69 @@ def refined_coefficients(c: np.ndarray, n: int, break_from: float | None = None,
     coarse = _basis_matrices(len(c), s, break_from)[0] @ np.asarray(c, dtype=float)
     fine = _basis_matrices(n, s, break_to)[0]
     return np.linalg.lstsq(fine, coarse, rcond=None)[0]
+
+
+def arc_breaks(problem: DirectProblem, z: np.ndarray | tuple[float, ...],
+               most: int) -> tuple[float, ...]:
+    """Where (σ/L, increasing) the arcs of the optimum z meet: at most ``most`` breaks.
+
+    On the inner model 8 times finer (:meth:`DirectProblem.fine_model`) every node is
+    classed as straight (κ ≤ 1 % of its largest), at the load limit (within 1 %), at
+    contact (λ ≤ 0.05 g) or free; runs of one class at least 0.005 L long are arcs. Between
+    two arcs of different classes, ending at a and beginning at b, the break is where a
+    jump from κ(a) to κ(b) turns the ramp by as much as the optimum turns over [a, b];
+    where the arcs touch (a break already there) it stays. Beyond ``most`` the smallest
+    jumps are dropped; with no two arcs, the steepest fall of κ."""
+    ride = problem.fine_model().evaluate(np.asarray(z, dtype=float)[None])
+    length = float(ride["length"][0])
+    s, kappa, load, theta = ((ride[k][0] / (length if k == "sigma" else 1)).ravel()
+                             for k in ("sigma", "kappa", "load", "theta"))
+    limit = problem.options.max_load
+    kinds = np.select([kappa <= ARC_TOLERANCE * kappa.max(),
+                       load >= limit * (1 - ARC_TOLERANCE), load <= CONTACT_ARC],
+                      [1, 2, 3], 0)
+    change = np.flatnonzero(np.diff(kinds)) + 1
+    starts, ends = np.concatenate([[0], change]), np.concatenate([change - 1, [len(s) - 1]])
+    arcs = [(kinds[i], i, j) for i, j in zip(starts, ends, strict=True)
+            if kinds[i] and s[j] - s[i] >= 0.005]
+    found = []
+    for (kind_a, _, a), (kind_b, b, _) in zip(arcs[:-1], arcs[1:], strict=False):
+        if kind_a == kind_b:
+            continue
+        jump = kappa[a] - kappa[b]
+        turn = (theta[b] - theta[a]) / length
+        at = ((turn - kappa[b] * s[b] + kappa[a] * s[a]) / jump if abs(jump) > 1e-12
+              else (s[a] + s[b]) / 2)
+        found.append((-abs(float(jump)), float(np.clip(at, s[a], s[b]))))
+    found = sorted(found)[:most] if most else []
+    chosen: list[float] = []
+    for _, at in sorted(found, key=lambda item: item[1]):
+        if MIN_SEGMENT <= at <= 1 - MIN_SEGMENT and all(at - c >= MIN_SEGMENT
+                                                        for c in chosen):
+            chosen.append(round(at, 12))
+    return tuple(chosen) or (steepest_fall(problem.design(z)),)
+
+
+def fitted_point(layout: Layout, design: DirectDesign, problem: DirectProblem,
+                 positions: tuple[float, ...] | None = None) -> np.ndarray:
+    """z on ``layout`` (free breaks at ``positions``, default where the basis has
+    them) whose curvature is the least-squares fit (c ≥ 0, the lip vertical) of the
+    curvature of ``design``."""
+    from scipy.optimize import nnls
+
+    unit = layout.unit_breaks
+    positions = unit if positions is None else positions
+    edges = np.concatenate([[0.0], unit, [1.0]])
+    u = np.concatenate([np.linspace(a, b, 12 * layout.curvature)[1:-1]
+                        for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    phi, segment = segment_map(unit, np.asarray(positions), u)
+    slope = (np.diff(np.concatenate([[0.0], positions, [1.0]])) / np.diff(edges))[segment]
+    values, _, _, omega = _basis_matrices(layout.curvature, u, unit or None)
+    target = design.kappa_spline()(phi * design.length) * design.length / (math.pi / 2)
+    c = nnls(values / slope[:, None], target)[0]
+    c = c / (omega @ c)
+    free = np.asarray(positions) if layout.free_breaks else None
+    return layout.pack(design.length / problem.height, c, None, free)
 
 
 def steepest_fall(design: DirectDesign) -> float:

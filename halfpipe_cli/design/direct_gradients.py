@@ -13,7 +13,9 @@ basis, the quadrature and the integrating factor, all of them linear::
     A(σ) = ∫₀^σ a,   I(σ) = ∫₀^σ B e^{−A},   w = e^{A} (w₀ + I)
     dA = ∫ da,       dI = ∫ (dB − B dA) e^{−A},   dw = w dA + e^{A} (dw₀ + dI)
 
-where ``∫₀^σ f dσ = L ∫₀^s f ds`` also moves with the length L = ℓH. No finite
+where ``∫₀^σ f dσ = ∫₀^u f σ_u du`` also moves with σ_u = dσ/du, the length L = ℓH
+times the slope φ' of the segment map (free breaks, ``segment_map`` in
+:mod:`halfpipe_cli.design.direct`; κ = (π/2) Σ c_j B_j(u)/σ_u). No finite
 differences: the result is exact up to rounding (tests/design/test_direct_gradients.py compares
 it with central differences).
 """
@@ -72,12 +74,13 @@ class Sensitivities:
         return self.model._cumulative(f, np.ones(len(f)))
 
     def _integral(self, f: np.ndarray, df: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """F = L ∫₀^s f ds and its tangents from the tangents df of f (and of L)."""
-        length = self.values["length"]
-        unit = self._cumulative(f[None])[0]
-        tangent = length * self._cumulative(df)
-        tangent[0] += unit * self.model.height
-        return length * unit, tangent
+        """F = ∫₀^u f σ_u du and its tangents from the tangents df of f (and of σ_u)."""
+        stretch, moving = self.values["stretch"], self._moving
+        integrate = self.model._cumulative
+        tangent = integrate(df, np.broadcast_to(stretch, (len(df), len(stretch))))
+        tangent[moving] += integrate(np.broadcast_to(f, (len(moving), *f.shape)),
+                                     self.tangents["stretch"][moving])
+        return integrate(f[None], stretch[None])[0], tangent
 
     def _geometry(self) -> None:
         m, z = self.model, self.z
@@ -85,29 +88,54 @@ class Sensitivities:
         n_z = len(z)
         ell, c = z[0], z[layout.coefficients]
         length = ell * height
-        scale = (math.pi / 2) / length
+        stretch, d_stretch, sigma, d_sigma = self._segment_map()
+        scale = ((math.pi / 2) / stretch)[:, None]
         shape = m.shape
         B, dB, IB = (a.reshape(*shape, -1) for a in (m._B, m._dB, m._IB))
         kappa = (B @ c) * scale
-        kappa_s = (dB @ c) * scale / length
+        kappa_s = (dB @ c) * scale / stretch[:, None]
         theta = (IB @ c) * (math.pi / 2)
         d_kappa = np.zeros((n_z, *shape))
         d_kappa_s = np.zeros_like(d_kappa)
         d_theta = np.zeros_like(d_kappa)
-        d_kappa[0] = -kappa / ell
-        d_kappa_s[0] = -2 * kappa_s / ell
+        relative = d_stretch[self._moving] / stretch[None]
+        d_kappa[self._moving] = -kappa[None] * relative[:, :, None]
+        d_kappa_s[self._moving] = -2 * kappa_s[None] * relative[:, :, None]
         d_kappa[layout.coefficients] = np.moveaxis(B, -1, 0) * scale
-        d_kappa_s[layout.coefficients] = np.moveaxis(dB, -1, 0) * scale / length
+        d_kappa_s[layout.coefficients] = np.moveaxis(dB, -1, 0) * scale / stretch[:, None]
         d_theta[layout.coefficients] = np.moveaxis(IB, -1, 0) * (math.pi / 2)
-        self.values.update(length=length, kappa=kappa, kappa_s=kappa_s, theta=theta,
-                           sigma=m.s * length)
+        self.values.update(length=length, stretch=stretch, kappa=kappa, kappa_s=kappa_s,
+                           theta=theta, sigma=sigma)
+        self.tangents.update(stretch=d_stretch)
         x, d_x = self._integral(np.cos(theta), -np.sin(theta)[None] * d_theta)
         y, d_y = self._integral(np.sin(theta), np.cos(theta)[None] * d_theta)
-        d_sigma = np.zeros_like(d_kappa)
-        d_sigma[0] = m.s * height
         self.values.update(x=x, y=y)
         self.tangents.update(kappa=d_kappa, kappa_s=d_kappa_s, theta=d_theta, x=d_x, y=d_y,
                              sigma=d_sigma)
+
+    def _segment_map(self) -> tuple[np.ndarray, ...]:
+        """σ_u per panel and σ at the nodes, with their tangents (ℓ and the free breaks
+        move them: σ = ℓH φ(u), φ linear on each segment from p_{j−1} to p_j)."""
+        m, z = self.model, self.z
+        layout = m.layout
+        stretch, sigma = (a[0] for a in m.stretch(z[None]))
+        d_stretch = np.zeros((len(z), len(stretch)))
+        d_sigma = np.zeros((len(z), *m.shape))
+        d_stretch[0] = stretch / z[0]
+        d_sigma[0] = sigma / z[0]
+        self._moving = np.concatenate([[0], np.arange(len(z))[layout.breaks]]).astype(int)
+        length = z[0] * m.height
+        segment, widths = m._segment, m._unit_widths
+        starts = np.concatenate([[0.0], layout.unit_breaks])
+        # Within segment j, φ = p_{j−1} + (u − u_{j−1}) (p_j − p_{j−1})/w_j.
+        fraction = (m.s - starts[segment][:, None]) / widths[segment][:, None]
+        for k, row in enumerate(np.arange(len(z))[layout.breaks]):
+            right, left = segment == k, segment == k + 1  # p_k ends segment k, starts k+1
+            d_stretch[row, right] = length / widths[k]
+            d_stretch[row, left] = -length / widths[k + 1]
+            d_sigma[row, right] = length * fraction[right]
+            d_sigma[row, left] = length * (1 - fraction[left])
+        return stretch, d_stretch, sigma, d_sigma
 
     def _pumping(self) -> None:
         m, v, t = self.model, self.values, self.tangents

@@ -229,7 +229,8 @@ def _design(candidate: Any):
 
     d = candidate.details["design"]
     return DirectDesign(d["height"], d["length"], tuple(d["coefficients"]),
-                        tuple(d["pump_bernstein"] or ()), d.get("break_at"))
+                        tuple(d["pump_bernstein"] or ()), d.get("break_at"),
+                        tuple(d.get("breaks") or ()))
 
 
 def plot_tradeoff(result: Tradeoff, path: str) -> None:

@@ -15,15 +15,17 @@ from halfpipe_cli.native.build import load_model
 
 G = 9.81
 STAND_UP = "0.5 + 0.5*(atan(2*(y - 1))/pi + 0.5)"
-QUANTITIES = ("x", "y", "h", "h_sigma", "w", "load", "kh")
+QUANTITIES = ("x", "y", "h", "h_sigma", "w", "load", "kh", "sigma", "kappa")
 
 
 def _problem(law: str, pump: PumpBounds | None = None, basis: int = 12,
-             break_at: float | None = None) -> DirectProblem:
+             break_at: float | tuple[float, ...] | None = None,
+             free_breaks: int = 0) -> DirectProblem:
     return DirectProblem(Pumping.from_expression(law, "test law"), v0=9.0, mass=70.0, g=G,
                          height=3.5, options=DirectOptions(max_load=6.5, basis=basis,
                                                            pump=pump, pump_degree=4,
-                                                           break_at=break_at))
+                                                           break_at=break_at,
+                                                           free_breaks=free_breaks))
 
 
 def _random_point(problem: DirectProblem, seed: int) -> np.ndarray:
@@ -36,15 +38,20 @@ def _relative_error(exact: np.ndarray, differences: np.ndarray, scale: float) ->
     return float(np.max(np.abs(exact - differences)) / max(np.max(np.abs(exact)), scale))
 
 
-@pytest.mark.parametrize(("law", "pump", "break_at"), [
-    (STAND_UP, None, None),
-    (STAND_UP, None, 0.62),
-    ("0.9 + 0.1*sin(y) + 0.01*s**2", None, None),
-    ("0.9", PumpBounds(0.4, 1.2, 0.25), None),
+@pytest.mark.parametrize(("law", "pump", "break_at", "free_breaks"), [
+    (STAND_UP, None, None, 0),
+    (STAND_UP, None, 0.62, 0),
+    (STAND_UP, None, (0.2, 0.55, 0.8), 0),
+    # Free breaks: their positions are unknowns, which move the nodes in σ.
+    (STAND_UP, None, None, 2),
+    ("0.9 + 0.1*sin(y) + 0.01*s**2", None, None, 2),
+    ("0.9 + 0.1*sin(y) + 0.01*s**2", None, None, 0),
+    ("0.9", PumpBounds(0.4, 1.2, 0.25), None, 0),
 ])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_sensitivities_match_central_differences(law, pump, break_at, seed):
-    problem = _problem(law, pump, break_at=break_at)
+def test_sensitivities_match_central_differences(law, pump, break_at, free_breaks, seed):
+    problem = _problem(law, pump, basis=24 if break_at or free_breaks else 12,
+                       break_at=break_at, free_breaks=free_breaks)
     z = _random_point(problem, seed)
     sens = Sensitivities(problem.model, z)
     ride = problem.model.evaluate(z)
@@ -65,8 +72,9 @@ def test_sensitivities_match_central_differences(law, pump, break_at, seed):
                 (key, problem.layout.names()[j])
 
 
-def test_constraint_jacobians_match_central_differences():
-    problem = _problem(STAND_UP)
+@pytest.mark.parametrize("free_breaks", [0, 2])
+def test_constraint_jacobians_match_central_differences(free_breaks):
+    problem = _problem(STAND_UP, basis=21 if free_breaks else 12, free_breaks=free_breaks)
     z = _random_point(problem, 3)
     jac_f, jac_eq, jac_ineq = problem._jacobian(z)
     for j in range(len(z)):
