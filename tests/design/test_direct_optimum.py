@@ -89,6 +89,12 @@ def test_reported_error_bounds_the_change_on_a_finer_basis():
     result = finer.solve_start(0, "from basis 32", z0)
     assert result.success and result.violation < 1e-7
     assert abs(result.air_height - solution.air_height) <= estimate
+    # The refinement converges: each doubling of the intervals shrinks the change of the
+    # air height by more than 4 (second order or better), so the geometric tail of the
+    # three levels is below the last change.
+    (_, a21), (_, a32) = solution.air_by_basis[1:]
+    assert abs(result.air_height - a32) < abs(a32 - a21) / 4
+    assert discretisation_error((a21, a32, result.air_height)) < abs(result.air_height - a32)
 
 
 def test_a_break_lets_the_curvature_jump():
@@ -107,3 +113,27 @@ def test_a_break_lets_the_curvature_jump():
             assert error < tolerance
         else:
             assert error > 0.1
+
+
+def test_free_breaks_move_the_segments_and_the_ride_agrees():
+    """With free breaks, κ on each segment is its basis stretched to the segment's
+    length: the design's curvature is the inner model's at the nodes, the segments end
+    where z says, and the compiled ride of the design (in time) has the inner model's
+    air height."""
+    problem = _problem(basis=35, free_breaks=4, starts=1)
+    rng = np.random.default_rng(4)
+    c = rng.uniform(0.8, 1.2, 35)
+    c /= problem.model.omega @ c
+    positions = np.array([0.1, 0.3, 0.7, 0.9])
+    z = problem.layout.pack(1.9, c, None, positions)
+    ride = problem.model.evaluate(z)
+    design = problem.design(z)
+    inside = (slice(None), slice(1, -1))  # panel ends take one-sided limits at breaks
+    sigma, kappa = ride["sigma"][0][inside], ride["kappa"][0][inside]
+    np.testing.assert_allclose(design.kappa_spline()(sigma), kappa, rtol=1e-12, atol=1e-12)
+    knots = np.unique(design.kappa_spline().t) / design.length
+    assert all(np.min(np.abs(knots - p)) < 1e-12 for p in positions)
+    assert ride["lip_theta"][0] == pytest.approx(math.pi / 2, abs=1e-12)
+    summary = problem.check(design)
+    assert summary.outcome == "lip"
+    assert summary.air_height == pytest.approx(float(ride["air"][0]), rel=1e-6)
