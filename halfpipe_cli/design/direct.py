@@ -16,7 +16,7 @@ discretisation error reported.
 
 Decision vector (``z``, see :class:`Layout`)::
 
-    z = [ ℓ,  c_0 … c_{n−1},  b_1 … b_m ]
+    z = [ ℓ,  c_0 … c_{n−1},  b_1 … b_m,  p_1 … p_k ]
 
 * ``ℓ = L/H``: the ramp's arc length L over the lip height H (a circle: π/2);
 * ``c_j ≥ 0``: curvature coefficients, ``κ(σ) = (π/2L) Σ_j c_j B_j(σ/L)`` with
@@ -26,7 +26,9 @@ Decision vector (``z``, see :class:`Layout`)::
   θ rises monotonically from 0 to π/2 (no bumps, no overhang);
 * ``b_j`` (only with the pumping optimised): ``h(σ) = Σ_{j=0}^{m} b_j β_{j,m}(σ/L)``,
   Bernstein polynomials of degree m; ``b_0`` is fixed to the given law's h at the
-  start (the rider arrives in the same state), ``h_min ≤ b_j ≤ h_max``.
+  start (the rider arrives in the same state), ``h_min ≤ b_j ≤ h_max``;
+* ``p_j`` (only with free breaks, :class:`Layout`): the ends of the basis's segments as
+  fractions of L, where κ may jump.
 
 :meth:`Layout.pack` and :meth:`Layout.unpack` convert between ``z`` and its parts.
 
@@ -118,8 +120,10 @@ DENOMINATOR_FLOOR = 0.02
 #: Quadrature: Gauss–Lobatto nodes per panel and panels per B-spline interval.
 LOBATTO_NODES = 8
 PANELS = 30
-#: Panels per B-spline interval at least (the constraints hold at the nodes).
-PANELS_PER_INTERVAL = 1
+#: Panels per B-spline interval at least with several breaks: the segments are short
+#: and the constraints hold at the nodes only (on one panel per interval a
+#: 57-coefficient optimum lost contact between the nodes, at -0.18 g).
+PANELS_PER_INTERVAL = 3
 
 
 # --- the decision vector --------------------------------------------------------------
@@ -165,9 +169,12 @@ class Layout:
         if not (isinstance(self.pump_degree, int) and 0 <= self.pump_degree <= 12):
             raise InputError(f"the pumping polynomial's degree must be 0 to 12, got "
                              f"{self.pump_degree!r}")
+        if not (isinstance(self.free_breaks, int) and self.free_breaks >= 0):
+            raise InputError(f"the number of free curvature breaks must be a whole number "
+                             f">= 0, got {self.free_breaks!r}")
         segments = self.free_breaks + 1
         if self.free_breaks and not (
-                isinstance(self.free_breaks, int) and self.break_at is None
+                self.break_at is None
                 and self.pump_degree == 0 and self.curvature >= segments * (DEGREE + 1)):
             raise InputError(f"{self.free_breaks!r} free curvature breaks need no fixed "
                              f"break, a given pumping law and {segments * (DEGREE + 1)} or "
@@ -445,7 +452,8 @@ class ArcLengthRide:
             float(height)
         breaks = layout.unit_breaks
         spans = np.unique(knots(layout.curvature, breaks or None))
-        per = max(PANELS_PER_INTERVAL, math.ceil(panels / (len(spans) - 1)))
+        per = max(PANELS_PER_INTERVAL if len(breaks) > 1 else 1,
+                  math.ceil(panels / (len(spans) - 1)))
         edges = np.concatenate([np.linspace(a, b, per + 1)[:-1]
                                 for a, b in zip(spans[:-1], spans[1:], strict=True)] + [[1.0]])
         xi, self._S = _lobatto(nodes)
