@@ -886,10 +886,21 @@ class DirectSolution:
     #: :func:`discretisation_error`).
     discretisation_error: float = math.nan
 
+    @property
+    def discretisation_converged(self) -> bool:
+        """The refinement met its criterion: the last change of the air height and the
+        estimate are below REFINE_TOLERANCE (else the estimate is the last change or a
+        geometric tail, and a level that found less air ended it: a lower bound)."""
+        if len(self.air_by_basis) < 2:
+            return False
+        last = abs(self.air_by_basis[-1][1] - self.air_by_basis[-2][1])
+        return bool(last < REFINE_TOLERANCE and self.discretisation_error < REFINE_TOLERANCE)
+
     def to_dict(self) -> dict[str, Any]:
         return {"converged": self.converged, "message": self.message,
                 "air_height_inner_model": self.air_height, "violation": self.violation,
                 "discretisation_error_estimate": self.discretisation_error,
+                "discretisation_converged": self.discretisation_converged,
                 "refinement": [{"basis": n, "air_height_inner_model": a}
                                for n, a in self.air_by_basis],
                 "refinement_starts": [{"basis": n, **r.to_dict()} for n, r in self.refinement],

@@ -83,6 +83,8 @@ def test_reported_error_bounds_the_change_on_a_finer_basis():
     assert break_at is not None
     estimate = solution.discretisation_error
     assert math.isfinite(estimate) and estimate > 0
+    # Two levels changing by millimetres: not converged to 0.1 mm, and the result says so.
+    assert estimate > 1e-4 and solution.to_dict()["discretisation_converged"] is False
     finer = _problem(basis=54, starts=1, refine=0, break_at=break_at)
     ell, c, b = solution.layout.unpack(np.array(solution.z))
     z0 = finer.layout.pack(ell, refined_coefficients(c, 54, break_at, break_at), b)
