@@ -582,7 +582,7 @@ def sweep(preset, scenario_file, grid_axes, rides_file, model, contact, rtol, at
 @click.option("--basis", type=int, help="Direct: curvature coefficients (default 13).")
 @click.option("--refine", type=int,
               help="Direct: refinements of the basis: a break where the curvature jumps, "
-                   "then the intervals doubled (default 3; stops when the air height "
+                   "then the intervals doubled (default 2; stops when the air height "
                    "changes by < 0.1 mm).")
 @click.option("--optimise-pumping", is_flag=True,
               help="Direct: optimise h(s) too, within --h-min/--h-max and --rate-limit.")

@@ -79,7 +79,7 @@ DEFAULT_BASIS = 13
 #: Refinement of the optimum (a break where κ jumps, then the intervals doubled,
 #: warm-started; see DirectProblem.refine) until the air
 #: height changes by less than REFINE_TOLERANCE (m), at most DEFAULT_REFINE times.
-DEFAULT_REFINE = 3
+DEFAULT_REFINE = 2
 REFINE_TOLERANCE = 1e-4
 #: SLSQP iterations of a refined level at least (an arc at the load limit holds the
 #: constraint at nearly every node there, which slows SLSQP's active set down).
@@ -636,7 +636,7 @@ class DirectOptions:
     pump_degree
         Degree m of the optimised pumping polynomial.
     refine
-        Refinements of the basis from ``basis`` (default 3): a break where the
+        Refinements of the basis from ``basis`` (default 2): a break where the
         curvature falls fastest, then the intervals doubled (13 → 21 → 32 → 54); stops
         early when the air height changes by < 0.1 mm (:meth:`DirectProblem.refine`).
     break_at
