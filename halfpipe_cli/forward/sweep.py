@@ -366,8 +366,15 @@ class _Prepared:
                                by_quadrature=plan.ride_method != "time")
         if plan.ride_method == "quadrature":
             _require_quadrature(self.batch, self.index)
-        self.struct, self._keep, _ = self.batch.prepare(self.index, self.v0, self.pump,
-                                                        count=n)
+        #: The riding order: rides of one template and law side by side (in input order
+        #: among themselves), so that a chunk's rides share their profiles; ``parts`` are
+        #: the chunks of positions in that order.
+        self.order, starts = _riding_order(self.index, self.pump)
+        self.parts = _group_chunks(starts, n)
+        order = self.order
+        self.struct, self._keep, _ = self.batch.prepare(
+            self.index[order], self.v0[order],
+            None if self.pump is None else self.pump[order], count=n)
         self.errors: dict[int, str] = self._input_errors(plan, pumping, pump_names)
 
     def _build_templates(self, plan: SweepPlan, spec: RideSpec,
@@ -445,7 +452,30 @@ class _Prepared:
         return errors
 
     def run(self, first: int, count: int) -> np.ndarray:
+        """Raw summary rows of positions ``first .. first+count-1`` of the riding order."""
         return self.batch.run_raw(self.struct, first, count)
+
+
+def _riding_order(index: np.ndarray, pump: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The permutation that puts rides of one template and pumping parameters next to
+    each other (stable: input order within a group), and where each group starts in it."""
+    keys = [index] if pump is None else [*pump.T[::-1], index]
+    order = np.lexsort(keys)
+    combos = np.column_stack([index[order], *(() if pump is None else pump[order].T)])
+    changes = np.flatnonzero(np.any(combos[1:] != combos[:-1], axis=1)) + 1
+    return order, np.concatenate([[0], changes]).astype(np.int64)
+
+
+def _group_chunks(starts: np.ndarray, n: int, size: int = CHUNK) -> list[tuple[int, int]]:
+    """Chunks ``(first, count)`` of the riding order of about ``size`` rides that end
+    where a group of rides sharing a template and law ends, if one ends within ``size``
+    rides of the cut (so at most ``2 size`` rides a chunk; a longer group is cut); they
+    depend on the plan only, never on the workers."""
+    targets = np.arange(size, n, size)
+    nearest = starts[np.minimum(np.searchsorted(starts, targets), len(starts) - 1)]
+    cuts = np.where((nearest >= targets) & (nearest < targets + size), nearest, targets)
+    edges = np.unique(np.concatenate([[0], cuts, [n]]))
+    return [(int(a), int(b - a)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 def _require_quadrature(batch: RideBatch, index: np.ndarray) -> None:
@@ -473,7 +503,9 @@ def _prepared(plan: SweepPlan) -> _Prepared:
 
 
 def run_chunk(plan: SweepPlan, first: int, count: int) -> np.ndarray:
-    """Ride rides ``first .. first+count-1`` of a plan: raw summary rows (any process)."""
+    """Ride positions ``first .. first+count-1`` of a plan's riding order (rides sorted by
+    template and law; input rows ``_prepared(plan).order[first:first+count]``): raw
+    summary rows (any process)."""
     return _prepared(plan).run(first, count)
 
 
@@ -606,11 +638,12 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
             progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Ride every chunk of a plan (in-process, a process pool or Dask); rows in order."""
     n = len(plan.rides)
-    parts = chunks(n)
-    out = np.empty((n, _prepared(plan).batch.ncols))
+    prepared = _prepared(plan)
+    parts = prepared.parts
+    out = np.empty((n, prepared.batch.ncols))
 
     def done(first: int, rows: np.ndarray) -> None:
-        out[first:first + len(rows)] = rows
+        out[prepared.order[first:first + len(rows)]] = rows  # back in input order
         if progress is not None:
             progress(len(rows), n)
 
