@@ -37,6 +37,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import functools
 import hashlib
 import itertools
 import math
@@ -61,7 +62,7 @@ from halfpipe_cli.config.scenario import (
     validate_value,
 )
 from halfpipe_cli.errors import InputError, Parameter, called
-from halfpipe_cli.forward.batch import SUMMARY_COLUMNS, RideBatch
+from halfpipe_cli.forward.batch import SUMMARY_COLUMNS, RideBatch, SummaryTable
 from halfpipe_cli.forward.ride import Outcome
 from halfpipe_cli.model.pumping import PARAMETERS, Pumping, Strategy
 from halfpipe_cli.report.io import csv_rows
@@ -533,30 +534,65 @@ def chunks(n: int, size: int = CHUNK) -> list[tuple[int, int]]:
 # --- results --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
 class SweepResult:
-    """The table of a sweep: input columns, then :data:`RESULT_COLUMNS`, one row per ride."""
+    """The table of a sweep: input columns, then :data:`RESULT_COLUMNS`, one row per ride.
 
-    parameters: tuple[str, ...]
-    columns: tuple[str, ...]
-    rows: tuple[tuple[Any, ...], ...]
-    settings: dict[str, Any]
+    Held as columns (the inputs and the rides' :class:`~halfpipe_cli.forward.batch.SummaryTable`);
+    a column as Python values, and ``rows``, are made when first asked for.
+    """
+
+    def __init__(self, parameters: tuple[str, ...], columns: tuple[str, ...],
+                 inputs: np.ndarray, summaries: SummaryTable, errors: Mapping[int, str],
+                 settings: dict[str, Any]) -> None:
+        self.parameters, self.columns, self.settings = parameters, columns, settings
+        self._inputs, self._summaries = inputs, summaries
+        #: Rides without a result of their own (input errors): row index -> message.
+        self._errors = {i: e for i, e in errors.items() if e}
+        self._cells: dict[str, list[Any]] = {}
 
     def __len__(self) -> int:
-        return len(self.rows)
+        return len(self._inputs)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SweepResult):
+            return NotImplemented
+        return (self.parameters, self.columns, self.settings, self.rows) == (
+            other.parameters, other.columns, other.settings, other.rows)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @functools.cached_property
+    def rows(self) -> tuple[tuple[Any, ...], ...]:
+        """The rows as tuples, in :attr:`columns` order."""
+        return tuple(zip(*(self.column(name) for name in self.columns)))
 
     def records(self) -> list[dict[str, Any]]:
         """The rows as dicts."""
         return [dict(zip(self.columns, row)) for row in self.rows]
 
     def column(self, name: str) -> list[Any]:
-        j = self.columns.index(name)
-        return [row[j] for row in self.rows]
+        """One column as Python values (None for missing numbers), row by row."""
+        found = self._cells.get(name)
+        if found is None:
+            found = self._cells[name] = self._column(name)
+        return list(found)
+
+    def _column(self, name: str) -> list[Any]:
+        if name not in self.columns:
+            raise ValueError(f"{name!r} is not a column of this sweep")
+        if name in self.parameters:
+            return self._inputs[:, self.parameters.index(name)].tolist()
+        values = (list(self._summaries.error) if name == "error"
+                  else self._summaries.column(name))
+        blank = {"error": None, "outcome": Outcome.INPUT_ERROR.value}.get(name)
+        for i, error in self._errors.items():
+            values[i] = error if name == "error" else blank
+        return values
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON of ``halfpipe sweep --json``."""
         return {"parameters": list(self.parameters), "columns": list(self.columns),
-                "count": len(self.rows), "settings": self.settings, "rows": self.records()}
+                "count": len(self), "settings": self.settings, "rows": self.records()}
 
     def write_csv(self, target: str | Path) -> None:
         """The table as CSV (``-`` for stdout; files atomically)."""
@@ -575,7 +611,7 @@ class SweepResult:
         for value in self.column("outcome"):
             outcomes[value] = outcomes.get(value, 0) + 1
         speeds = [v for v in self.column("exit_speed") if v is not None]
-        lines = [f"{len(self.rows)} rides over {', '.join(self.parameters)} "
+        lines = [f"{len(self)} rides over {', '.join(self.parameters)} "
                  f"({self.settings['workers']})",
                  "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))]
         if speeds:
@@ -608,19 +644,13 @@ class SweepResult:
 def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
     prepared = _prepared(plan)
     table = prepared.batch.table(raw, prepared.index, prepared.v0, prepared.mass)
-    inputs = plan.rides.values.T.tolist()
-    rows = list(zip(*inputs, *[table.column(name) for name in SUMMARY_COLUMNS], table.error))
-    blank = (Outcome.INPUT_ERROR.value,) + (None,) * (len(SUMMARY_COLUMNS) - 1)
-    for i, error in prepared.errors.items():
-        if error:
-            rows[i] = rows[i][:len(inputs)] + blank + (error,)
     settings = {"source": plan.source, "grid_or_list": plan.rides.source, "model": plan.model,
                 "contact": plan.contact, "integrator": "native", "method": "DOP853",
                 "rtol": plan.tolerances[0], "atol": plan.tolerances[1], "t_max": plan.t_max,
                 "workers": how, "ride_method": plan.ride_method,
                 "rides_by_quadrature": int(np.count_nonzero(table.by_quadrature))}
-    return SweepResult(plan.rides.names, (*plan.rides.names, *RESULT_COLUMNS), tuple(rows),
-                       settings)
+    return SweepResult(plan.rides.names, (*plan.rides.names, *RESULT_COLUMNS),
+                       plan.rides.values, table, prepared.errors, settings)
 
 
 # --- running --------------------------------------------------------------------------
