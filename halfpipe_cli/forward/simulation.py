@@ -472,6 +472,29 @@ def pumping_violations(ramp: Ramp, pumping: Pumping,
     return list(found)
 
 
+def smooth_laws_pass(ramp: Ramp, laws: Sequence[Pumping], block: int = 64) -> np.ndarray:
+    """Per law, True if :func:`pumping_violations` finds nothing for it on ``ramp``
+    (either contact): the checks of :func:`_pumping_violations` -- h and its derivatives
+    finite, h > 0, 1 - hκ at least the margin -- on the same points, for many laws at
+    once. Only for smooth laws (no jumps or kinks to look for); a False means the law
+    breaks one, and :func:`check_pumping` says which and where."""
+    if not all(law.smooth for law in laws):
+        raise ValueError("smooth_laws_pass checks smooth laws only")
+    parts = _check_points(ramp)
+    points = np.column_stack([np.concatenate([p.y for _, p in parts]),
+                              np.concatenate([s for s, _ in parts])])
+    kappa = np.concatenate([p.kappa for _, p in parts])
+    passes = np.empty(len(laws), dtype=bool)
+    for start in range(0, len(laws), block):
+        chunk = laws[start:start + block]
+        values = np.stack([law.native()(points, law.native_parameters) for law in chunk])
+        h = values[:, :, 0]
+        finite = np.all(np.isfinite(values[:, :, [0, 1, 2, 5, 6, 7]]), axis=(1, 2))
+        inside = np.all(h > 0, axis=1) & np.all(~(1 - h * kappa < CENTRE_MARGIN), axis=1)
+        passes[start:start + len(chunk)] = finite & inside
+    return passes
+
+
 def _check_points(ramp: Ramp) -> tuple[tuple[np.ndarray, Any], ...]:
     """Per segment, the feet arc lengths and the ramp's points on its check grid; once per
     ramp object (a ramp is not changed after it is built), whatever the law checked."""

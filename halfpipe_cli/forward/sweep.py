@@ -420,37 +420,57 @@ class _Prepared:
 
     def _input_errors(self, plan: SweepPlan, pumping: Pumping,
                       pump_names: list[str]) -> dict[int, str]:
-        """0 < h < 1/kappa, once per distinct (ramp, pumping parameters): a message per ride."""
-        from halfpipe_cli.forward.ride import PaperModel
-        from halfpipe_cli.forward.simulation import check_pumping, origin_at_the_start
-
-        errors: dict[int, str] = {}
+        """0 < h < 1/kappa (and the paper model's origin), once per distinct (ramp,
+        pumping parameters): a message per ride that breaks it."""
         pump_rows = self.pump if self.pump is not None else np.zeros((len(self.index), 0))
-        combos = np.column_stack([self.index, pump_rows])
-        seen: dict[bytes, str | None] = {}
-        for i, combo in enumerate(combos):
-            key = combo.tobytes()
-            if key not in seen:
-                law = pumping
-                if self.pump is not None:
-                    try:
-                        law = Pumping.named(pumping.strategy.value,
-                                            dict(zip(pump_names, self.pump[i].tolist())))
-                    except InputError as exc:
-                        seen[key] = exc.message
-                        errors[i] = exc.message
-                        continue
+        combos, inverse = np.unique(np.column_stack([self.index, pump_rows]), axis=0,
+                                    return_inverse=True)
+        messages = self._law_problems(plan, pumping, pump_names, combos)
+        broken = np.array([m is not None for m in messages], dtype=bool)
+        rides = np.flatnonzero(broken[np.asarray(inverse).reshape(-1)])
+        return {int(i): messages[inverse[i]] for i in rides}
+
+    def _law_problems(self, plan: SweepPlan, pumping: Pumping, pump_names: list[str],
+                      combos: np.ndarray) -> list[str | None]:
+        """Per distinct (template, pumping parameters) row of ``combos``: what is wrong
+        with that law on that ramp, or None. The pumping bounds of the swept (smooth,
+        named) laws of one ramp are checked together (``smooth_laws_pass``); a law that
+        fails them gets :func:`check_pumping`'s message."""
+        from halfpipe_cli.forward.ride import PaperModel
+        from halfpipe_cli.forward.simulation import (
+            check_pumping,
+            origin_at_the_start,
+            smooth_laws_pass,
+        )
+
+        messages: list[str | None] = [None] * len(combos)
+        laws: list[Pumping | None] = []
+        for k, combo in enumerate(combos):
+            law = pumping
+            if self.pump is not None:
                 try:
-                    ramp_i = self.ramps[int(self.index[i])]
-                    check_pumping(ramp_i, law, plan.contact)
-                    model_i = self.templates[int(self.index[i])].model
-                    seen[key] = (origin_at_the_start(ramp_i, law, model_i.origin)
-                                 if isinstance(model_i, PaperModel) else None)
+                    law = Pumping.named(pumping.strategy.value,
+                                        dict(zip(pump_names, combo[1:].tolist())))
                 except InputError as exc:
-                    seen[key] = exc.message
-            if seen[key] is not None:
-                errors[i] = seen[key]
-        return errors
+                    law, messages[k] = None, exc.message
+            laws.append(law)
+        templates = combos[:, 0].astype(int)
+        for t in np.unique(templates).tolist():
+            ramp, model = self.ramps[t], self.templates[t].model
+            members = [k for k in np.flatnonzero(templates == t).tolist()
+                       if laws[k] is not None]
+            smooth = [k for k in members if laws[k].smooth]
+            passed = dict(zip(smooth, smooth_laws_pass(ramp, [laws[k] for k in smooth])
+                              .tolist())) if len(smooth) > 1 else {}
+            for k in members:
+                try:
+                    if not passed.get(k, False):
+                        check_pumping(ramp, laws[k], plan.contact)
+                    if isinstance(model, PaperModel):
+                        messages[k] = origin_at_the_start(ramp, laws[k], model.origin)
+                except InputError as exc:
+                    messages[k] = exc.message
+        return messages
 
     def run(self, first: int, count: int) -> np.ndarray:
         """Raw summary rows of positions ``first .. first+count-1`` of the riding order."""
