@@ -134,7 +134,8 @@ class SummaryTable:
         c = _summary_columns(lib)
         status = raw[:, c["STATUS"]].astype(int)
         self.status = status
-        self.outcome = [Outcome.from_status(s) for s in status.tolist()]
+        found = {s: Outcome.from_status(s) for s in np.unique(status).tolist()}
+        self.outcome = [found[s] for s in status.tolist()]
         fault = status < 0
         #: What went wrong, for each faulted ride ("" for the others).
         self.error = ([fault_message(row, lib, ffi) if bad else ""

@@ -114,16 +114,20 @@ def end_numbers(outcomes: Sequence[Outcome], *, com_y: np.ndarray, com_vx: np.nd
     (:attr:`Outcome.is_fault`) get NaN throughout.
     """
     status = list(outcomes)
-    stalled = np.array([o is Outcome.STALLED for o in status], dtype=bool)
-    on_ramp = np.array([o is Outcome.TIME_LIMIT for o in status], dtype=bool)
-    fault = np.array([o.is_fault for o in status], dtype=bool)
+    # Per distinct outcome (a few), then looked up per ride.
+    kinds = {o: k for k, o in enumerate(dict.fromkeys(status))}
+    which = np.fromiter((kinds[o] for o in status), dtype=np.int64, count=len(status))
+    stalled, on_ramp, fault = (np.array([test(o) for o in kinds], dtype=bool)[which]
+                               for test in (lambda o: o is Outcome.STALLED,
+                                            lambda o: o is Outcome.TIME_LIMIT,
+                                            lambda o: o.is_fault))
     vx = np.where(stalled, 0.0, np.asarray(com_vx, float))
     vy = np.where(stalled, 0.0, np.asarray(com_vy, float))
     g = np.asarray(g, float)
     work = np.asarray(work_per_mass, float)
     out = {
         # math.hypot per ride, so that single rides and batches agree bit for bit.
-        "exit_speed": np.array([math.hypot(a, b) for a, b in zip(vx.tolist(), vy.tolist())],
+        "exit_speed": np.array(list(map(math.hypot, vx.tolist(), vy.tolist())),
                                dtype=float),
         "vertical_speed": vy,
         "air_height": apex_above(com_y, vy, g, lip_height, incline),

@@ -396,7 +396,7 @@ class _Prepared:
         # Templates: one per distinct (ramp parameters, g).
         keys = (np.column_stack([column[nm] for nm in template_names]) if template_names
                 else np.zeros((len(plan.rides.values), 0)))
-        unique, index = np.unique(keys, axis=0, return_inverse=True)
+        unique, index = _unique_rows(keys)
         self.templates = []
         self.ramps = []
         for row in unique:
@@ -423,8 +423,7 @@ class _Prepared:
         """0 < h < 1/kappa (and the paper model's origin), once per distinct (ramp,
         pumping parameters): a message per ride that breaks it."""
         pump_rows = self.pump if self.pump is not None else np.zeros((len(self.index), 0))
-        combos, inverse = np.unique(np.column_stack([self.index, pump_rows]), axis=0,
-                                    return_inverse=True)
+        combos, inverse = _unique_rows(np.column_stack([self.index, pump_rows]))
         messages = self._law_problems(plan, pumping, pump_names, combos)
         broken = np.array([m is not None for m in messages], dtype=bool)
         rides = np.flatnonzero(broken[np.asarray(inverse).reshape(-1)])
@@ -475,6 +474,20 @@ class _Prepared:
     def run(self, first: int, count: int) -> np.ndarray:
         """Raw summary rows of positions ``first .. first+count-1`` of the riding order."""
         return self.batch.run_raw(self.struct, first, count)
+
+
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a 2-D array in lexicographic order (the first column first)
+    and each row's index among them: ``np.unique(rows, axis=0, return_inverse=True)``
+    by a lexsort of the columns (much faster on many rows)."""
+    if rows.shape[1] == 0:
+        return rows[:1], np.zeros(len(rows), dtype=np.int64)
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    new = np.concatenate([[True], np.any(ordered[1:] != ordered[:-1], axis=1)])
+    inverse = np.empty(len(rows), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], inverse
 
 
 def _riding_order(index: np.ndarray, pump: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -690,10 +703,10 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
     n = len(plan.rides)
     prepared = _prepared(plan)
     parts = prepared.parts
-    out = np.empty((n, prepared.batch.ncols))
+    ridden = np.empty((n, prepared.batch.ncols))  # in the riding order
 
     def done(first: int, rows: np.ndarray) -> None:
-        out[prepared.order[first:first + len(rows)]] = rows  # back in input order
+        ridden[first:first + len(rows)] = rows
         if progress is not None:
             progress(len(rows), n)
 
@@ -714,6 +727,8 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
         else:
             _run_pool(plan, parts, workers, done)
             how = f"{workers} processes"
+    out = np.empty_like(ridden)
+    out[prepared.order] = ridden  # back in input order
     return _result(plan, out, how)
 
 
