@@ -389,7 +389,7 @@ def _batch_calls_alone(sweep_module, n: int, repeats: int = 3) -> float:
     best = math.inf
     for _ in range(repeats):
         start = time.process_time()
-        for first, count in sweep_module.chunks(n):
+        for first, count in prepared.parts:
             prepared.run(first, count)
         best = min(best, time.process_time() - start)
     return best

@@ -367,16 +367,37 @@ class _Prepared:
                                by_quadrature=plan.ride_method != "time")
         if plan.ride_method == "quadrature":
             _require_quadrature(self.batch, self.index)
-        #: The riding order: rides of one template and law side by side (in input order
-        #: among themselves), so that a chunk's rides share their profiles; ``parts`` are
-        #: the chunks of positions in that order.
-        self.order, starts = _riding_order(self.index, self.pump)
-        self.parts = _group_chunks(starts, n)
+        self.errors: dict[int, str] = self._input_errors(plan, pumping, pump_names)
+        self._order_rides()
+
+    def _order_rides(self) -> None:
+        """The riding order and its batch struct: the rides with a result to come (not
+        the input errors, whose rows are their messages), those of one template and law
+        side by side (in input order among themselves) so that a chunk's rides share
+        their profiles; ``parts`` are the chunks of positions in that order."""
+        ridden = np.ones(len(self.index), dtype=bool)
+        ridden[list(self.errors)] = False
+        ridden = np.flatnonzero(ridden)
+        within, starts = _riding_order(self.index[ridden],
+                                       None if self.pump is None else self.pump[ridden])
+        #: Input row of each position of the riding order.
+        self.order = ridden[within]
+        self.parts = _group_chunks(starts, len(self.order))
         order = self.order
         self.struct, self._keep, _ = self.batch.prepare(
             self.index[order], self.v0[order],
-            None if self.pump is None else self.pump[order], count=n)
-        self.errors: dict[int, str] = self._input_errors(plan, pumping, pump_names)
+            None if self.pump is None else self.pump[order], count=len(order))
+
+    def unridden_rows(self) -> np.ndarray:
+        """The raw summary rows of rides not ridden (input errors): a bad-input row, as
+        the C writes one (NaN, status ``HP_RIDE_BAD_INPUT``), no fault codes or counts."""
+        lib = self.batch.lib
+        rows = np.full((len(self.errors), self.batch.ncols), np.nan)
+        rows[:, int(lib.HP_SUM_STATUS)] = int(lib.HP_RIDE_BAD_INPUT)
+        for name in ("HP_SUM_ODE_STATUS", "HP_SUM_SINGULAR_REASON", "HP_SUM_BY_QUADRATURE",
+                     "HP_SUM_NFEV", "HP_SUM_NACCEPTED"):
+            rows[:, int(getattr(lib, name))] = 0
+        return rows
 
     def _build_templates(self, plan: SweepPlan, spec: RideSpec,
                          column: dict[str, np.ndarray], v0_base: float) -> np.ndarray:
@@ -703,7 +724,7 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
     n = len(plan.rides)
     prepared = _prepared(plan)
     parts = prepared.parts
-    ridden = np.empty((n, prepared.batch.ncols))  # in the riding order
+    ridden = np.empty((len(prepared.order), prepared.batch.ncols))  # in the riding order
 
     def done(first: int, rows: np.ndarray) -> None:
         ridden[first:first + len(rows)] = rows
@@ -715,6 +736,8 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
         workers = validate_value("workers", SCHEMA["sweep"]["workers"], workers, "workers")
     if progress is not None:
         progress(0, n)
+        if prepared.errors:
+            progress(len(prepared.errors), n)  # their rows are their messages: done
 
     if scheduler is not None:
         how = _run_dask(plan, parts, scheduler, done)
@@ -727,8 +750,9 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
         else:
             _run_pool(plan, parts, workers, done)
             how = f"{workers} processes"
-    out = np.empty_like(ridden)
+    out = np.empty((n, prepared.batch.ncols))
     out[prepared.order] = ridden  # back in input order
+    out[list(prepared.errors)] = prepared.unridden_rows()
     return _result(plan, out, how)
 
 

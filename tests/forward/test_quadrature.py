@@ -242,3 +242,51 @@ def test_insisting_on_quadrature_where_a_ride_does_not_qualify_exits_2():
     stderr = result.stderr.decode()
     assert result.returncode == 2, stderr
     assert "--ride-method quadrature: 2 of the 2 rides" in stderr and "Traceback" not in stderr
+
+
+def _alone(radius, v0, h2):
+    """One ride of the default scenario by quadrature, in a batch of its own (the
+    sweep's tolerances, contact and peak search), or the message of its pumping check."""
+    from halfpipe_cli.config.resolve import resolve_ride
+
+    spec = resolve_ride(radius=radius, v0=v0, pump_params={"h2": h2})
+    try:
+        check_pumping(spec.ramp, spec.pumping, spec.contact)
+    except InputError as exc:
+        return exc.message
+    solver = spec.solver
+    template = NativeRide(spec.ramp, spec.pumping, ExactModel(spec.snow()), g=spec.g,
+                          mass=spec.mass, v0=v0)
+    batch = RideBatch([template], by_quadrature=True, contact=spec.contact,
+                      t_max=solver.t_max, integrator=NativeIntegrator(
+                          rtol=solver.rtol, atol=solver.atol, max_step=solver.max_step))
+    struct, keep, n = batch.prepare(v0=np.array([v0]))
+    return batch.table(batch.run_raw(struct, 0, n), v0=np.array([v0])).summary(0).to_dict()
+
+
+def test_a_sweeps_rows_are_its_rides_ridden_one_by_one_in_grid_order():
+    """The sweep rides rides of one ramp and law side by side and in chunks cut where
+    such a group ends; its rows must still be the grid in order (the first axis slowest),
+    each the ride's own: the same numbers as the ride alone, input errors included. (The
+    evaluations of a shared profile count in the ride that built it: nfev differs.)"""
+    radii, speeds, heights = [0.9, 3.0, 4.0], [2.0, 6.0, 9.0, 10.5, 12.0], \
+        [0.9, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.4, 2.5,
+         2.6, 2.7, 2.8]
+    axes = [f"radius={','.join(map(str, radii))}", f"v0={','.join(map(str, speeds))}",
+            f"h2={','.join(map(str, heights))}"]
+    table = sweep(grid_axes=axes, workers=1)
+    assert len(table) == 300  # more than one chunk
+    assert [row[:3] for row in table.rows] == [
+        (r, v, h) for r in radii for v in speeds for h in heights]
+    rows = table.records()
+    assert {"lip", "left-ramp", "stalled", "input-error"} <= set(table.column("outcome"))
+    for i in range(0, 300, 7):
+        row, alone = rows[i], _alone(*table.rows[i][:3])
+        if isinstance(alone, str):
+            assert row["outcome"] == "input-error" and row["error"] == alone
+            continue
+        for key, value in alone.items():
+            if key != "nfev":
+                assert row[key] == value, (i, key)
+        assert row["error"] == ""
+    assert sweep(grid_axes=axes, workers=2).rows == table.rows
