@@ -14,8 +14,10 @@ pumping strategy (``h_const``; ``offset``, ``amplitude``, ``steepness``, ``y_mid
   ``[sweep] rides = "FILE"``).
 
 Every ride is an independent call of the native ride driver; a ramp is built once per
-distinct ramp, and the rides run in chunks of :data:`CHUNK` through
-``hp_ride_batch_run`` -- no Python per ride. Chunks go to ``workers`` processes (default:
+distinct ramp, and the rides run in chunks of about :data:`CHUNK` through
+``hp_ride_batch_run`` -- no Python per ride -- in an order that puts the rides of one ramp
+and pumping law side by side (by quadrature they then share their panels), each chunk
+ending where such a group ends. Chunks go to ``workers`` processes (default:
 all cores) or to a Dask cluster (``scheduler``: an address or a ``distributed.Client``);
 rows come back in input order and do not depend on how the work was split. One row per
 ride: the inputs, then :data:`halfpipe_cli.forward.batch.SUMMARY_COLUMNS` and ``error`` (a ride
@@ -67,7 +69,9 @@ from halfpipe_cli.forward.ride import Outcome
 from halfpipe_cli.model.pumping import PARAMETERS, Pumping, Strategy
 from halfpipe_cli.report.io import csv_rows
 
-#: Rides per chunk (one C call each); fixed, so that chunks never depend on the workers.
+#: Rides per chunk (one C call each), about: a chunk ends where the rides of one template
+#: and law end if they end within as many rides (:func:`_group_chunks`); the chunks
+#: depend on the plan only, never on the workers.
 CHUNK = 250
 #: Sweepable parameters: name -> (scenario section, key).
 PARAMETER_SECTIONS: dict[str, tuple[str, str]] = {
