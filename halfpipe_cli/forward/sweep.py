@@ -41,7 +41,6 @@ import csv
 import dataclasses
 import functools
 import hashlib
-import itertools
 import math
 import os
 import pickle
@@ -201,7 +200,9 @@ def grid(axes: Sequence[tuple[str, Sequence[float]]], source: str | None = None)
     total = math.prod(len(values) for _, values in axes)
     if total > MAX_RIDES:
         raise InputError(f"{source}: {total} rides is more than {MAX_RIDES}")
-    values = np.array(list(itertools.product(*(v for _, v in axes))), dtype=float)
+    # Every combination, the first axis slowest: itertools.product's order, by arrays.
+    mesh = np.meshgrid(*(np.asarray(v, dtype=float) for _, v in axes), indexing="ij")
+    values = np.column_stack([m.reshape(-1) for m in mesh]) if mesh else np.zeros((1, 0))
     return Rides(tuple(names), values.reshape(total, len(names)), source)
 
 
