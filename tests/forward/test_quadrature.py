@@ -290,3 +290,20 @@ def test_a_sweeps_rows_are_its_rides_ridden_one_by_one_in_grid_order():
                 assert row[key] == value, (i, key)
         assert row["error"] == ""
     assert sweep(grid_axes=axes, workers=2).rows == table.rows
+
+
+def test_the_swept_laws_checked_together_pass_exactly_where_each_alone_does():
+    """smooth_laws_pass (the sweep's check of many named laws on one ramp) says True
+    exactly for the laws pumping_violations finds nothing wrong with, on ramps where
+    some laws reach the centre of curvature, or go through the feet."""
+    from halfpipe_cli.forward.simulation import pumping_violations, smooth_laws_pass
+
+    laws = ([Pumping.named("stand-up", {"h1": h1, "h2": h2}) for h1 in (-0.1, 0.0, 0.7)
+             for h2 in (0.9, 1.19, 1.21, 2.5)]
+            + [Pumping.named("none", {"h_const": h}) for h in (0.5, 1.2, 3.0)]
+            + [Pumping.named("paper", {"offset": c, "amplitude": 1.0, "steepness": 5.0,
+                                       "y_mid": 0.6}) for c in (0.4, 1.0, 1.5)])
+    for ramp in (QuarterPipe(1.2), QuarterPipe(3.0, flat=0.5, vert=0.5)):
+        alone = [not pumping_violations(ramp, law) for law in laws]
+        assert True in alone and False in alone
+        assert smooth_laws_pass(ramp, laws, block=5).tolist() == alone
