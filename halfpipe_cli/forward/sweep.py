@@ -14,8 +14,10 @@ pumping strategy (``h_const``; ``offset``, ``amplitude``, ``steepness``, ``y_mid
   ``[sweep] rides = "FILE"``).
 
 Every ride is an independent call of the native ride driver; a ramp is built once per
-distinct ramp, and the rides run in chunks of :data:`CHUNK` through
-``hp_ride_batch_run`` -- no Python per ride. Chunks go to ``workers`` processes (default:
+distinct ramp, and the rides run in chunks of about :data:`CHUNK` through
+``hp_ride_batch_run`` -- no Python per ride -- in an order that puts the rides of one ramp
+and pumping law side by side (by quadrature they then share their panels), each chunk
+ending where such a group ends. Chunks go to ``workers`` processes (default:
 all cores) or to a Dask cluster (``scheduler``: an address or a ``distributed.Client``);
 rows come back in input order and do not depend on how the work was split. One row per
 ride: the inputs, then :data:`halfpipe_cli.forward.batch.SUMMARY_COLUMNS` and ``error`` (a ride
@@ -37,8 +39,8 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import functools
 import hashlib
-import itertools
 import math
 import os
 import pickle
@@ -61,12 +63,14 @@ from halfpipe_cli.config.scenario import (
     validate_value,
 )
 from halfpipe_cli.errors import InputError, Parameter, called
-from halfpipe_cli.forward.batch import SUMMARY_COLUMNS, RideBatch
+from halfpipe_cli.forward.batch import SUMMARY_COLUMNS, RideBatch, SummaryTable
 from halfpipe_cli.forward.ride import Outcome
 from halfpipe_cli.model.pumping import PARAMETERS, Pumping, Strategy
 from halfpipe_cli.report.io import csv_rows
 
-#: Rides per chunk (one C call each); fixed, so that chunks never depend on the workers.
+#: Rides per chunk (one C call each), about: a chunk ends where the rides of one template
+#: and law end if they end within as many rides (:func:`_group_chunks`); the chunks
+#: depend on the plan only, never on the workers.
 CHUNK = 250
 #: Sweepable parameters: name -> (scenario section, key).
 PARAMETER_SECTIONS: dict[str, tuple[str, str]] = {
@@ -196,7 +200,9 @@ def grid(axes: Sequence[tuple[str, Sequence[float]]], source: str | None = None)
     total = math.prod(len(values) for _, values in axes)
     if total > MAX_RIDES:
         raise InputError(f"{source}: {total} rides is more than {MAX_RIDES}")
-    values = np.array(list(itertools.product(*(v for _, v in axes))), dtype=float)
+    # Every combination, the first axis slowest: itertools.product's order, by arrays.
+    mesh = np.meshgrid(*(np.asarray(v, dtype=float) for _, v in axes), indexing="ij")
+    values = np.column_stack([m.reshape(-1) for m in mesh]) if mesh else np.zeros((1, 0))
     return Rides(tuple(names), values.reshape(total, len(names)), source)
 
 
@@ -366,9 +372,37 @@ class _Prepared:
                                by_quadrature=plan.ride_method != "time")
         if plan.ride_method == "quadrature":
             _require_quadrature(self.batch, self.index)
-        self.struct, self._keep, _ = self.batch.prepare(self.index, self.v0, self.pump,
-                                                        count=n)
         self.errors: dict[int, str] = self._input_errors(plan, pumping, pump_names)
+        self._order_rides()
+
+    def _order_rides(self) -> None:
+        """The riding order and its batch struct: the rides with a result to come (not
+        the input errors, whose rows are their messages), those of one template and law
+        side by side (in input order among themselves) so that a chunk's rides share
+        their profiles; ``parts`` are the chunks of positions in that order."""
+        ridden = np.ones(len(self.index), dtype=bool)
+        ridden[list(self.errors)] = False
+        ridden = np.flatnonzero(ridden)
+        within, starts = _riding_order(self.index[ridden],
+                                       None if self.pump is None else self.pump[ridden])
+        #: Input row of each position of the riding order.
+        self.order = ridden[within]
+        self.parts = _group_chunks(starts, len(self.order))
+        order = self.order
+        self.struct, self._keep, _ = self.batch.prepare(
+            self.index[order], self.v0[order],
+            None if self.pump is None else self.pump[order], count=len(order))
+
+    def unridden_rows(self) -> np.ndarray:
+        """The raw summary rows of rides not ridden (input errors): a bad-input row, as
+        the C writes one (NaN, status ``HP_RIDE_BAD_INPUT``), no fault codes or counts."""
+        lib = self.batch.lib
+        rows = np.full((len(self.errors), self.batch.ncols), np.nan)
+        rows[:, int(lib.HP_SUM_STATUS)] = int(lib.HP_RIDE_BAD_INPUT)
+        for name in ("HP_SUM_ODE_STATUS", "HP_SUM_SINGULAR_REASON", "HP_SUM_BY_QUADRATURE",
+                     "HP_SUM_NFEV", "HP_SUM_NACCEPTED"):
+            rows[:, int(getattr(lib, name))] = 0
+        return rows
 
     def _build_templates(self, plan: SweepPlan, spec: RideSpec,
                          column: dict[str, np.ndarray], v0_base: float) -> np.ndarray:
@@ -388,7 +422,7 @@ class _Prepared:
         # Templates: one per distinct (ramp parameters, g).
         keys = (np.column_stack([column[nm] for nm in template_names]) if template_names
                 else np.zeros((len(plan.rides.values), 0)))
-        unique, index = np.unique(keys, axis=0, return_inverse=True)
+        unique, index = _unique_rows(keys)
         self.templates = []
         self.ramps = []
         for row in unique:
@@ -412,40 +446,96 @@ class _Prepared:
 
     def _input_errors(self, plan: SweepPlan, pumping: Pumping,
                       pump_names: list[str]) -> dict[int, str]:
-        """0 < h < 1/kappa, once per distinct (ramp, pumping parameters): a message per ride."""
-        from halfpipe_cli.forward.ride import PaperModel
-        from halfpipe_cli.forward.simulation import check_pumping, origin_at_the_start
-
-        errors: dict[int, str] = {}
+        """0 < h < 1/kappa (and the paper model's origin), once per distinct (ramp,
+        pumping parameters): a message per ride that breaks it."""
         pump_rows = self.pump if self.pump is not None else np.zeros((len(self.index), 0))
-        combos = np.column_stack([self.index, pump_rows])
-        seen: dict[bytes, str | None] = {}
-        for i, combo in enumerate(combos):
-            key = combo.tobytes()
-            if key not in seen:
-                law = pumping
-                if self.pump is not None:
-                    try:
-                        law = Pumping.named(pumping.strategy.value,
-                                            dict(zip(pump_names, self.pump[i].tolist())))
-                    except InputError as exc:
-                        seen[key] = exc.message
-                        errors[i] = exc.message
-                        continue
+        combos, inverse = _unique_rows(np.column_stack([self.index, pump_rows]))
+        messages = self._law_problems(plan, pumping, pump_names, combos)
+        broken = np.array([m is not None for m in messages], dtype=bool)
+        rides = np.flatnonzero(broken[np.asarray(inverse).reshape(-1)])
+        return {int(i): messages[inverse[i]] for i in rides}
+
+    def _law_problems(self, plan: SweepPlan, pumping: Pumping, pump_names: list[str],
+                      combos: np.ndarray) -> list[str | None]:
+        """Per distinct (template, pumping parameters) row of ``combos``: what is wrong
+        with that law on that ramp, or None. The pumping bounds of the swept (smooth,
+        named) laws of one ramp are checked together (``smooth_laws_pass``); a law that
+        fails them gets :func:`check_pumping`'s message."""
+        from halfpipe_cli.forward.ride import PaperModel
+        from halfpipe_cli.forward.simulation import (
+            check_pumping,
+            origin_at_the_start,
+            smooth_laws_pass,
+        )
+
+        messages: list[str | None] = [None] * len(combos)
+        laws: list[Pumping | None] = []
+        for k, combo in enumerate(combos):
+            law = pumping
+            if self.pump is not None:
                 try:
-                    ramp_i = self.ramps[int(self.index[i])]
-                    check_pumping(ramp_i, law, plan.contact)
-                    model_i = self.templates[int(self.index[i])].model
-                    seen[key] = (origin_at_the_start(ramp_i, law, model_i.origin)
-                                 if isinstance(model_i, PaperModel) else None)
+                    law = Pumping.named(pumping.strategy.value,
+                                        dict(zip(pump_names, combo[1:].tolist())))
                 except InputError as exc:
-                    seen[key] = exc.message
-            if seen[key] is not None:
-                errors[i] = seen[key]
-        return errors
+                    law, messages[k] = None, exc.message
+            laws.append(law)
+        templates = combos[:, 0].astype(int)
+        for t in np.unique(templates).tolist():
+            ramp, model = self.ramps[t], self.templates[t].model
+            members = [k for k in np.flatnonzero(templates == t).tolist()
+                       if laws[k] is not None]
+            smooth = [k for k in members if laws[k].smooth]
+            passed = dict(zip(smooth, smooth_laws_pass(ramp, [laws[k] for k in smooth])
+                              .tolist())) if len(smooth) > 1 else {}
+            for k in members:
+                try:
+                    if not passed.get(k, False):
+                        check_pumping(ramp, laws[k], plan.contact)
+                    if isinstance(model, PaperModel):
+                        messages[k] = origin_at_the_start(ramp, laws[k], model.origin)
+                except InputError as exc:
+                    messages[k] = exc.message
+        return messages
 
     def run(self, first: int, count: int) -> np.ndarray:
+        """Raw summary rows of positions ``first .. first+count-1`` of the riding order."""
         return self.batch.run_raw(self.struct, first, count)
+
+
+def _unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a 2-D array in lexicographic order (the first column first)
+    and each row's index among them: ``np.unique(rows, axis=0, return_inverse=True)``
+    by a lexsort of the columns (much faster on many rows)."""
+    if rows.shape[1] == 0:
+        return rows[:1], np.zeros(len(rows), dtype=np.int64)
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    new = np.concatenate([[True], np.any(ordered[1:] != ordered[:-1], axis=1)])
+    inverse = np.empty(len(rows), dtype=np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], inverse
+
+
+def _riding_order(index: np.ndarray, pump: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The permutation that puts rides of one template and pumping parameters next to
+    each other (stable: input order within a group), and where each group starts in it."""
+    keys = [index] if pump is None else [*pump.T[::-1], index]
+    order = np.lexsort(keys)
+    combos = np.column_stack([index[order], *(() if pump is None else pump[order].T)])
+    changes = np.flatnonzero(np.any(combos[1:] != combos[:-1], axis=1)) + 1
+    return order, np.concatenate([[0], changes]).astype(np.int64)
+
+
+def _group_chunks(starts: np.ndarray, n: int, size: int = CHUNK) -> list[tuple[int, int]]:
+    """Chunks ``(first, count)`` of the riding order of about ``size`` rides that end
+    where a group of rides sharing a template and law ends, if one ends within ``size``
+    rides of the cut (so at most ``2 size`` rides a chunk; a longer group is cut); they
+    depend on the plan only, never on the workers."""
+    targets = np.arange(size, n, size)
+    nearest = starts[np.minimum(np.searchsorted(starts, targets), len(starts) - 1)]
+    cuts = np.where((nearest >= targets) & (nearest < targets + size), nearest, targets)
+    edges = np.unique(np.concatenate([[0], cuts, [n]]))
+    return [(int(a), int(b - a)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 def _require_quadrature(batch: RideBatch, index: np.ndarray) -> None:
@@ -473,7 +563,9 @@ def _prepared(plan: SweepPlan) -> _Prepared:
 
 
 def run_chunk(plan: SweepPlan, first: int, count: int) -> np.ndarray:
-    """Ride rides ``first .. first+count-1`` of a plan: raw summary rows (any process)."""
+    """Ride positions ``first .. first+count-1`` of a plan's riding order (rides sorted by
+    template and law; input rows ``_prepared(plan).order[first:first+count]``): raw
+    summary rows (any process)."""
     return _prepared(plan).run(first, count)
 
 
@@ -501,30 +593,65 @@ def chunks(n: int, size: int = CHUNK) -> list[tuple[int, int]]:
 # --- results --------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
 class SweepResult:
-    """The table of a sweep: input columns, then :data:`RESULT_COLUMNS`, one row per ride."""
+    """The table of a sweep: input columns, then :data:`RESULT_COLUMNS`, one row per ride.
 
-    parameters: tuple[str, ...]
-    columns: tuple[str, ...]
-    rows: tuple[tuple[Any, ...], ...]
-    settings: dict[str, Any]
+    Held as columns (the inputs and the rides' :class:`~halfpipe_cli.forward.batch.SummaryTable`);
+    a column as Python values, and ``rows``, are made when first asked for.
+    """
+
+    def __init__(self, parameters: tuple[str, ...], columns: tuple[str, ...],
+                 inputs: np.ndarray, summaries: SummaryTable, errors: Mapping[int, str],
+                 settings: dict[str, Any]) -> None:
+        self.parameters, self.columns, self.settings = parameters, columns, settings
+        self._inputs, self._summaries = inputs, summaries
+        #: Rides without a result of their own (input errors): row index -> message.
+        self._errors = {i: e for i, e in errors.items() if e}
+        self._cells: dict[str, list[Any]] = {}
 
     def __len__(self) -> int:
-        return len(self.rows)
+        return len(self._inputs)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, SweepResult):
+            return NotImplemented
+        return (self.parameters, self.columns, self.settings, self.rows) == (
+            other.parameters, other.columns, other.settings, other.rows)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    @functools.cached_property
+    def rows(self) -> tuple[tuple[Any, ...], ...]:
+        """The rows as tuples, in :attr:`columns` order."""
+        return tuple(zip(*(self.column(name) for name in self.columns)))
 
     def records(self) -> list[dict[str, Any]]:
         """The rows as dicts."""
         return [dict(zip(self.columns, row)) for row in self.rows]
 
     def column(self, name: str) -> list[Any]:
-        j = self.columns.index(name)
-        return [row[j] for row in self.rows]
+        """One column as Python values (None for missing numbers), row by row."""
+        found = self._cells.get(name)
+        if found is None:
+            found = self._cells[name] = self._column(name)
+        return list(found)
+
+    def _column(self, name: str) -> list[Any]:
+        if name not in self.columns:
+            raise ValueError(f"{name!r} is not a column of this sweep")
+        if name in self.parameters:
+            return self._inputs[:, self.parameters.index(name)].tolist()
+        values = (list(self._summaries.error) if name == "error"
+                  else self._summaries.column(name))
+        blank = {"error": None, "outcome": Outcome.INPUT_ERROR.value}.get(name)
+        for i, error in self._errors.items():
+            values[i] = error if name == "error" else blank
+        return values
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON of ``halfpipe sweep --json``."""
         return {"parameters": list(self.parameters), "columns": list(self.columns),
-                "count": len(self.rows), "settings": self.settings, "rows": self.records()}
+                "count": len(self), "settings": self.settings, "rows": self.records()}
 
     def write_csv(self, target: str | Path) -> None:
         """The table as CSV (``-`` for stdout; files atomically)."""
@@ -543,7 +670,7 @@ class SweepResult:
         for value in self.column("outcome"):
             outcomes[value] = outcomes.get(value, 0) + 1
         speeds = [v for v in self.column("exit_speed") if v is not None]
-        lines = [f"{len(self.rows)} rides over {', '.join(self.parameters)} "
+        lines = [f"{len(self)} rides over {', '.join(self.parameters)} "
                  f"({self.settings['workers']})",
                  "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))]
         if speeds:
@@ -576,19 +703,13 @@ class SweepResult:
 def _result(plan: SweepPlan, raw: np.ndarray, how: str) -> SweepResult:
     prepared = _prepared(plan)
     table = prepared.batch.table(raw, prepared.index, prepared.v0, prepared.mass)
-    inputs = plan.rides.values.T.tolist()
-    rows = list(zip(*inputs, *[table.column(name) for name in SUMMARY_COLUMNS], table.error))
-    blank = (Outcome.INPUT_ERROR.value,) + (None,) * (len(SUMMARY_COLUMNS) - 1)
-    for i, error in prepared.errors.items():
-        if error:
-            rows[i] = rows[i][:len(inputs)] + blank + (error,)
     settings = {"source": plan.source, "grid_or_list": plan.rides.source, "model": plan.model,
                 "contact": plan.contact, "integrator": "native", "method": "DOP853",
                 "rtol": plan.tolerances[0], "atol": plan.tolerances[1], "t_max": plan.t_max,
                 "workers": how, "ride_method": plan.ride_method,
                 "rides_by_quadrature": int(np.count_nonzero(table.by_quadrature))}
-    return SweepResult(plan.rides.names, (*plan.rides.names, *RESULT_COLUMNS), tuple(rows),
-                       settings)
+    return SweepResult(plan.rides.names, (*plan.rides.names, *RESULT_COLUMNS),
+                       plan.rides.values, table, prepared.errors, settings)
 
 
 # --- running --------------------------------------------------------------------------
@@ -606,11 +727,12 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
             progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Ride every chunk of a plan (in-process, a process pool or Dask); rows in order."""
     n = len(plan.rides)
-    parts = chunks(n)
-    out = np.empty((n, _prepared(plan).batch.ncols))
+    prepared = _prepared(plan)
+    parts = prepared.parts
+    ridden = np.empty((len(prepared.order), prepared.batch.ncols))  # in the riding order
 
     def done(first: int, rows: np.ndarray) -> None:
-        out[first:first + len(rows)] = rows
+        ridden[first:first + len(rows)] = rows
         if progress is not None:
             progress(len(rows), n)
 
@@ -619,6 +741,8 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
         workers = validate_value("workers", SCHEMA["sweep"]["workers"], workers, "workers")
     if progress is not None:
         progress(0, n)
+        if prepared.errors:
+            progress(len(prepared.errors), n)  # their rows are their messages: done
 
     if scheduler is not None:
         how = _run_dask(plan, parts, scheduler, done)
@@ -631,6 +755,9 @@ def execute(plan: SweepPlan, *, workers: int | None = None, scheduler: Any = Non
         else:
             _run_pool(plan, parts, workers, done)
             how = f"{workers} processes"
+    out = np.empty((n, prepared.batch.ncols))
+    out[prepared.order] = ridden  # back in input order
+    out[list(prepared.errors)] = prepared.unridden_rows()
     return _result(plan, out, how)
 
 
