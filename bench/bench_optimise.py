@@ -67,7 +67,7 @@ def blas_threads_rows(one_thread_seconds: float) -> list[Row]:
     import os
 
     from halfpipe_cli import optimise
-    from halfpipe_cli.native.build import blas
+    from halfpipe_cli.native import blas
     cores = os.cpu_count() or 1
     blas.BLAS_THREADS = cores
     try:
