@@ -19,7 +19,6 @@ inputs (a pumping law that breaks 0 < h < 1/κ on its walls) has the outcome
 
 from __future__ import annotations
 
-import csv
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -31,7 +30,7 @@ import numpy as np
 
 from halfpipe_cli.config.resolve import RideSpec, resolve_ride
 from halfpipe_cli.config.scenario import SCHEMA, validate_value
-from halfpipe_cli.errors import InputError, Parameter, SolverError, called
+from halfpipe_cli.errors import InputError, SolverError, called
 from halfpipe_cli.forward.sweep import MAX_RIDES, PARAMETER_SECTIONS, axis_values
 
 #: The run's own grid axes ([run] keys).
@@ -117,14 +116,9 @@ class RunSweepResult:
 
     def write_csv(self, target: str | Path) -> None:
         """The table as CSV (``-`` for stdout; files atomically)."""
-        from halfpipe_cli.report.io import output_text
+        from halfpipe_cli.report.io import write_rows_csv
 
-        with output_text(target, newline="", what=Parameter("csv")) as handle:
-            writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow(self.columns)
-            for row in self.rows:
-                writer.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
-                                 for v in row])
+        write_rows_csv(target, self.columns, self.rows)
 
     def table(self) -> str:
         """A short summary for the terminal."""

@@ -37,7 +37,6 @@ converged DOP853; tests/forward/test_quadrature.py).
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
 import functools
 import hashlib
@@ -62,7 +61,7 @@ from halfpipe_cli.config.scenario import (
     suggest,
     validate_value,
 )
-from halfpipe_cli.errors import InputError, Parameter, called
+from halfpipe_cli.errors import InputError, called
 from halfpipe_cli.forward.batch import SUMMARY_COLUMNS, RideBatch, SummaryTable
 from halfpipe_cli.forward.ride import Outcome
 from halfpipe_cli.model.pumping import PARAMETERS, Pumping, Strategy
@@ -655,14 +654,9 @@ class SweepResult:
 
     def write_csv(self, target: str | Path) -> None:
         """The table as CSV (``-`` for stdout; files atomically)."""
-        from halfpipe_cli.report.io import output_text
+        from halfpipe_cli.report.io import write_rows_csv
 
-        with output_text(target, newline="", what=Parameter("csv")) as handle:
-            writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow(self.columns)
-            for row in self.rows:
-                writer.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
-                                 for v in row])
+        write_rows_csv(target, self.columns, self.rows)
 
     def table(self) -> str:
         """A short summary for the terminal."""

@@ -19,6 +19,7 @@ files (``/dev/null``, a FIFO) cannot be renamed over and are written directly.
 from __future__ import annotations
 
 import contextlib
+import csv
 import errno
 import json
 import math
@@ -27,7 +28,7 @@ import stat
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -378,6 +379,19 @@ def output_text(path_or_dash: PathLike, *, newline: str | None = None,
         return
     with atomic_output(path_or_dash, "w", newline=newline, what=what) as stream:
         yield stream
+
+
+def write_rows_csv(path_or_dash: PathLike, columns: Sequence[str],
+                   rows: Iterable[Sequence[Any]]) -> None:
+    """A table as CSV: a header of ``columns``, then ``rows`` (floats by ``repr``, so
+    they read back bit for bit; ``None`` as an empty cell); ``-`` for standard output,
+    files atomically."""
+    with output_text(path_or_dash, newline="", what=Parameter("csv")) as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow(["" if v is None else repr(v) if isinstance(v, float) else v
+                             for v in row])
 
 
 def write_json(path_or_dash: PathLike, obj: object, *, what: str = Parameter("json")) -> None:
