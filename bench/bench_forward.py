@@ -376,7 +376,9 @@ def _sweep_rows(ride_method: str, label: str) -> list[Row]:
     if quadrature and "ride_s" in _JITCODE:
         rows.append(Row(GROUP, f"{label}: rides/s over JiTCODE's one-core ride rate",
                         rate * _JITCODE["ride_s"], "x", ">= 25",
-                        "JiTCODE: one integrate() to the known lip time (one_ride)"))
+                        "JiTCODE: one integrate() to the known lip time of one_ride's stiff "
+                        "stand-up, a harder ride than the sweep's (its rhs evaluations "
+                        "above): this ratio flatters the sweep; rides/s is the target"))
     rows.append(Row(GROUP, "machine load average before the sweep", load, "",
                     "", "other processes share the cores: figures above include their effect"))
     return rows
