@@ -1416,14 +1416,12 @@ static int flight_phase(flight_ctx *c, hp_rhs_fn rhs, int dim, hp_event_fn fn, d
     return 0;
 }
 
-int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *out)
+/* The flight's first six states at the lip from the ride's state y: the CoM (x, y, z)
+ * and its velocity (x', y', z'); the context holds the ride and the lip's height. */
+static void flight_start(const hp_ride *ride, int segment, const double *y, double *q,
+                         flight_ctx *c)
 {
     ride_local L;
-    flight_ctx c;
-    double q[FLIGHT_DIM], t = 0.0;
-    int rc;
-    if (!ride_valid(ride) || y == NULL || out == NULL)
-        return HP_ODE_BAD_INPUT;
     ride_local_eval(ride, segment, y, &L);
     q[0] = L.com[0];
     q[1] = L.com[1];
@@ -1431,8 +1429,18 @@ int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *ou
     q[3] = L.com[2];
     q[4] = L.com[3];
     q[5] = y[5];
-    c.ride = ride;
-    c.y_lip = q[1];
+    c->ride = ride;
+    c->y_lip = q[1];
+}
+
+int hp_ride_flight(const hp_ride *ride, int segment, const double *y, double *out)
+{
+    flight_ctx c;
+    double q[FLIGHT_DIM], t = 0.0;
+    int rc;
+    if (!ride_valid(ride) || y == NULL || out == NULL)
+        return HP_ODE_BAD_INPUT;
+    flight_start(ride, segment, y, q, &c);
     if (!all_finite(q, FLIGHT_DIM))
         return HP_ODE_NONFINITE;
     if (!(q[4] > 0.0)) {
@@ -1500,24 +1508,15 @@ static int flight_work_path(flight_ctx *c, const double *q0, double air_time, lo
 int hp_ride_flight_landing(const hp_ride *ride, int segment, const double *y, double *out,
                            long npath, double *times, double *path)
 {
-    ride_local L;
     flight_ctx c;
     double q[FLIGHT_WORK_DIM], q0[FLIGHT_WORK_DIM], t = 0.0;
     int rc;
     if (!ride_valid(ride) || y == NULL || out == NULL || npath < 0
         || (npath > 0 && (times == NULL || path == NULL)))
         return HP_ODE_BAD_INPUT;
-    ride_local_eval(ride, segment, y, &L);
-    q[0] = L.com[0];
-    q[1] = L.com[1];
-    q[2] = y[4];
-    q[3] = L.com[2];
-    q[4] = L.com[3];
-    q[5] = y[5];
+    flight_start(ride, segment, y, q, &c);
     q[6] = 0.0;
     memcpy(q0, q, sizeof q);
-    c.ride = ride;
-    c.y_lip = q[1];
     if (!all_finite(q, FLIGHT_WORK_DIM))
         return HP_ODE_NONFINITE;
     if (q[4] > 0.0) {
