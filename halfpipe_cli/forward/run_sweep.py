@@ -31,7 +31,12 @@ import numpy as np
 from halfpipe_cli.config.resolve import RideSpec, resolve_ride
 from halfpipe_cli.config.scenario import SCHEMA, validate_value
 from halfpipe_cli.errors import InputError, SolverError, called
-from halfpipe_cli.forward.sweep import MAX_RIDES, PARAMETER_SECTIONS, axis_values
+from halfpipe_cli.forward.sweep import (
+    MAX_RIDES,
+    PARAMETER_SECTIONS,
+    axis_values,
+    outcomes_line,
+)
 
 #: The run's own grid axes ([run] keys).
 RUN_AXES = ("flat_width", "line_angle", "length", "hits")
@@ -122,14 +127,11 @@ class RunSweepResult:
 
     def table(self) -> str:
         """A short summary for the terminal."""
-        outcomes: dict[str, int] = {}
-        for value in self.column("outcome"):
-            outcomes[value] = outcomes.get(value, 0) + 1
         first = [v for v in self.column("air_height_1") if v is not None] \
             if "air_height_1" in self.columns else []
         counts = self.column("hit_count")
         lines = [f"{len(self.rows)} runs over {', '.join(self.parameters)}",
-                 "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items())),
+                 outcomes_line(self.column("outcome")),
                  f"hits per run: {min(counts)} .. {max(counts)}"]
         if first:
             lines.append(f"first hit's air: {min(first):.4g} .. {max(first):.4g} m")

@@ -36,6 +36,7 @@ converged DOP853; tests/forward/test_quadrature.py).
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
 import functools
@@ -592,6 +593,12 @@ def chunks(n: int, size: int = CHUNK) -> list[tuple[int, int]]:
 # --- results --------------------------------------------------------------------------
 
 
+def outcomes_line(outcomes: Sequence[str]) -> str:
+    """``outcomes: lip 6392, stalled 705, ...``: how many rows ended each way, by name."""
+    counts = collections.Counter(outcomes)
+    return "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+
+
 class SweepResult:
     """The table of a sweep: input columns, then :data:`RESULT_COLUMNS`, one row per ride.
 
@@ -660,13 +667,10 @@ class SweepResult:
 
     def table(self) -> str:
         """A short summary for the terminal."""
-        outcomes: dict[str, int] = {}
-        for value in self.column("outcome"):
-            outcomes[value] = outcomes.get(value, 0) + 1
         speeds = [v for v in self.column("exit_speed") if v is not None]
         lines = [f"{len(self)} rides over {', '.join(self.parameters)} "
                  f"({self.settings['workers']})",
-                 "outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items()))]
+                 outcomes_line(self.column("outcome"))]
         if speeds:
             lines.append(f"exit speed: {min(speeds):.6g} .. {max(speeds):.6g} m/s")
         lines += self._air_lines()
